@@ -1,0 +1,69 @@
+# roughgen: every target sets up (or reuses) .venv and, as root, the Cortex-M4 toolchain and QEMU.
+PY ?= python3
+VENV := .venv
+BIN := $(VENV)/bin
+STAMP := $(VENV)/.installed-$(shell sha256sum pyproject.toml | cut -c1-12)
+CROSS_PKGS := gcc-arm-none-eabi libnewlib-arm-none-eabi qemu-system-arm
+
+.PHONY: demo test generate build deploy bench lint format test-update toolchain env clean
+
+env: $(STAMP)
+
+$(STAMP): pyproject.toml
+	@test -x $(BIN)/python || $(PY) -m venv $(VENV)
+	@echo "installing Python dependencies into $(VENV) ..."
+	@$(BIN)/pip install -q --upgrade pip
+	@$(BIN)/pip install -q -e '.[dev]'
+	@rm -f $(VENV)/.installed-*
+	@touch $@
+
+toolchain:
+	@if command -v arm-none-eabi-gcc >/dev/null && command -v qemu-system-arm >/dev/null \
+	    && test -f /usr/lib/arm-none-eabi/newlib/libc.a -o -d /usr/lib/arm-none-eabi/lib; then :; \
+	elif [ "$$(id -u)" = 0 ] && command -v apt-get >/dev/null; then \
+	  echo "installing $(CROSS_PKGS) ..."; \
+	  apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq $(CROSS_PKGS) >/dev/null \
+	    || echo "warning: could not install $(CROSS_PKGS): Cortex-M4 and QEMU tests will be skipped"; \
+	else \
+	  echo "note: arm-none-eabi-gcc or qemu-system-arm missing and not root: Cortex-M4 and QEMU tests will be skipped"; \
+	fi
+
+demo: env toolchain
+	$(BIN)/roughgen generate
+	$(BIN)/roughgen build --target host --precision double
+	$(BIN)/roughgen build --target cortex-m4 --precision single
+	$(BIN)/roughgen run-target sixtrack --vectors 20
+	$(BIN)/roughgen bench --quick
+	$(BIN)/roughgen report
+
+test: env toolchain
+	$(BIN)/pytest -q
+
+generate: env
+	$(BIN)/roughgen generate
+
+build: env
+	$(BIN)/roughgen build --target host --precision double
+	$(BIN)/roughgen build --target cortex-m4 --precision single
+
+deploy: env
+	$(BIN)/roughgen deploy sixtrack --target cortex-m4 --out out/deploy/sixtrack/project
+
+bench: env
+	$(BIN)/roughgen bench
+
+lint: env
+	$(BIN)/ruff check .
+	$(BIN)/ruff format --check .
+	$(BIN)/mypy
+
+format: env
+	$(BIN)/ruff format .
+	$(BIN)/ruff check --fix .
+
+test-update: env
+	$(BIN)/roughgen generate
+	ROUGHGEN_UPDATE_GOLDEN=1 $(BIN)/pytest -q tests/test_golden.py
+
+clean:
+	rm -rf build out

@@ -1,0 +1,112 @@
+"""Compile generated models: host shared libraries and Cortex-M4F static libraries."""
+
+from __future__ import annotations
+
+import hashlib
+import shutil
+import subprocess
+from pathlib import Path
+
+from codegen import paths
+from codegen.targets import cortex_m4, host
+
+TARGETS = ("host", "cortex-m4")
+PRECISIONS = ("double", "single")
+
+
+class BuildError(RuntimeError):
+    """A compiler is missing or rejected the code; the message says which and why."""
+
+
+def model_c_files(model: str) -> list[Path]:
+    folder = paths.generated_dir() / model
+    files = sorted(folder.glob("*.c"))
+    if not files:
+        raise BuildError(f"no generated C for '{model}' in {folder}: run `roughgen generate {model}`")
+    return files
+
+
+def precision_flags(precision: str) -> list[str]:
+    if precision not in PRECISIONS:
+        raise BuildError(f"unknown precision '{precision}' (choose from {', '.join(PRECISIONS)})")
+    return ["-DROUGHGEN_SINGLE"] if precision == "single" else []
+
+
+def require(tool: str) -> str:
+    path = shutil.which(tool)
+    if path is None:
+        hint = " (install gcc-arm-none-eabi libnewlib-arm-none-eabi)" if "arm-none-eabi" in tool else ""
+        raise BuildError(f"'{tool}' not found on PATH{hint}")
+    return path
+
+
+def run(cmd: list[str], cwd: Path | None = None) -> None:
+    proc = subprocess.run(cmd, cwd=cwd, capture_output=True, text=True)
+    if proc.returncode != 0:
+        first = (proc.stderr or proc.stdout).strip().splitlines()
+        raise BuildError(f"{Path(cmd[0]).name} failed: {first[0] if first else 'no output'}\n{proc.stderr}")
+
+
+def _stamp(inputs: list[Path], cmd: list[str]) -> str:
+    h = hashlib.sha256(" ".join(cmd).encode())
+    for p in inputs:
+        h.update(p.read_bytes())
+    return h.hexdigest()
+
+
+def _fresh(out: Path, stamp: str) -> bool:
+    s = out.with_name(out.name + ".stamp")
+    return out.is_file() and s.is_file() and s.read_text() == stamp
+
+
+def _mark(out: Path, stamp: str) -> None:
+    out.with_name(out.name + ".stamp").write_text(stamp)
+
+
+def build_host(model: str, precision: str = "double", extra: list[str] | None = None,
+               out: Path | None = None) -> Path:
+    """``build/host/<precision>/lib<model>.so`` (rebuilt only when sources or flags change)."""
+    srcs = model_c_files(model)
+    out = out or paths.build_dir() / "host" / precision / f"lib{model}.so"
+    cmd = [require(host.CC), *host.CFLAGS, *precision_flags(precision), *(extra or []),
+           f"-I{srcs[0].parent}", *map(str, srcs), "-o", str(out), *host.LDFLAGS]
+    stamp = _stamp(srcs + sorted(srcs[0].parent.glob("*.h")), cmd)
+    if _fresh(out, stamp):
+        return out
+    out.parent.mkdir(parents=True, exist_ok=True)
+    tmp = out.with_name(out.name + ".tmp")
+    run([*cmd[:-2], "-o", str(tmp), *host.LDFLAGS])
+    tmp.replace(out)
+    _mark(out, stamp)
+    return out
+
+
+def build_cortex_m4(model: str, precision: str = "single") -> Path:
+    """``build/cortex-m4/<precision>/lib<model>.a``: one object per function, archived."""
+    srcs = model_c_files(model)
+    cc = require(cortex_m4.CC)
+    ar = require("arm-none-eabi-ar")
+    outdir = paths.build_dir() / "cortex-m4" / precision / model
+    lib = outdir.parent / f"lib{model}.a"
+    base = [cc, *cortex_m4.CFLAGS, *precision_flags(precision), f"-I{srcs[0].parent}"]
+    stamp = _stamp(srcs + sorted(srcs[0].parent.glob("*.h")), base)
+    if _fresh(lib, stamp):
+        return lib
+    outdir.mkdir(parents=True, exist_ok=True)
+    objs = []
+    for src in srcs:
+        obj = outdir / (src.stem + ".o")
+        run([*base, "-c", str(src), "-o", str(obj)])
+        objs.append(obj)
+    lib.unlink(missing_ok=True)
+    run([ar, "rcs", str(lib), *map(str, objs)])
+    _mark(lib, stamp)
+    return lib
+
+
+def build(model: str, target: str = "host", precision: str = "double") -> Path:
+    if target == "host":
+        return build_host(model, precision)
+    if target == "cortex-m4":
+        return build_cortex_m4(model, precision)
+    raise BuildError(f"unknown target '{target}' (choose from {', '.join(TARGETS)})")

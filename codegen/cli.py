@@ -1,0 +1,190 @@
+"""The ``roughgen`` command line: list, generate, build, eval, deploy, run-target, bench, report."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+from collections.abc import Callable
+
+from codegen import paths
+
+
+class UserError(Exception):
+    """A problem the user can fix; printed as one line, exit status 2."""
+
+
+def _say(msg: str) -> None:
+    print(msg, file=sys.stderr, flush=True)
+
+
+def _models(name: str | None) -> list[str]:
+    from models import REGISTRY
+
+    if name is None:
+        return sorted(REGISTRY)
+    if name not in REGISTRY:
+        raise UserError(f"unknown model '{name}' (known: {', '.join(sorted(REGISTRY))})")
+    return [name]
+
+
+def cmd_list(args: argparse.Namespace) -> int:
+    from codegen.generate import read_manifest
+
+    data = {}
+    for name in _models(None):
+        manifest = read_manifest(name)
+        if manifest is None:
+            data[name] = {"generated": False}
+            continue
+        data[name] = {
+            "generated": True,
+            "doc": manifest["doc"],
+            "functions": {
+                fn: {"inputs": m["inputs"], "outputs": m["outputs"], "ops": m["n_instructions"]}
+                for fn, m in manifest["functions"].items()
+            },
+            "controllers": manifest["controllers"],
+        }
+    if args.json:
+        print(json.dumps(data, indent=2, sort_keys=True))
+        return 0
+    for name, d in data.items():
+        if not d["generated"]:
+            print(f"{name}: not generated (run `roughgen generate {name}`)")
+            continue
+        print(f"{name}: {d['doc']}")
+        for fn, m in d["functions"].items():
+            ins = ", ".join(f"{p['name']}[{p['shape'][0]}x{p['shape'][1]}]" for p in m["inputs"])
+            outs = ", ".join(f"{p['name']}[{p['shape'][0]}x{p['shape'][1]}]" for p in m["outputs"])
+            print(f"  {fn}({ins}) -> ({outs})  ops={m['ops']}")
+        for c, m in d["controllers"].items():
+            print(f"  controller {c}: {m['c_step']}() memory={list(m['memory'])}")
+    return 0
+
+
+def cmd_generate(args: argparse.Namespace) -> int:
+    from codegen.generate import generate
+
+    t0 = time.perf_counter()
+    reports = generate(_models(args.model), check=args.check, force=args.force, progress=_say)
+    for r in reports:
+        print("\n".join(r.lines()))
+    print(f"({time.perf_counter() - t0:.2f} s)")
+    stale = [r for r in reports if r.status.startswith("stale")]
+    if stale:
+        _say("generated/ is stale: run `roughgen generate`")
+        return 1
+    return 0
+
+
+def cmd_build(args: argparse.Namespace) -> int:
+    from codegen.build import build
+
+    for name in _models(args.model):
+        _say(f"building {name} for {args.target} ({args.precision})")
+        print(build(name, args.target, args.precision))
+    return 0
+
+
+def cmd_eval(args: argparse.Namespace) -> int:
+    from codegen.evaluate import evaluate
+
+    try:
+        inputs = json.loads(args.inputs)
+    except json.JSONDecodeError as exc:
+        raise UserError(f"--inputs is not valid JSON: {exc}") from None
+    if not isinstance(inputs, dict):
+        raise UserError("--inputs must be a JSON object of input names to (nested) lists")
+    print(json.dumps(evaluate(args.model, args.function, inputs, args.backend, args.precision)))
+    return 0
+
+
+def cmd_deploy(args: argparse.Namespace) -> int:
+    from codegen.deploy import deploy
+
+    out = deploy(args.model, args.out, precision=args.precision)
+    print(out)
+    return 0
+
+
+def cmd_run_target(args: argparse.Namespace) -> int:
+    from codegen.run_target import run_target
+
+    report = run_target(args.model, vectors=args.vectors, progress=_say)
+    print(json.dumps(report, indent=2, sort_keys=True))
+    return 0
+
+
+def cmd_bench(args: argparse.Namespace) -> int:
+    from bench.harness import run_bench
+
+    result = run_bench(quick=args.quick, progress=_say)
+    print(json.dumps(result, indent=2, sort_keys=True))
+    return 0
+
+
+def cmd_report(args: argparse.Namespace) -> int:
+    from codegen.report import write_report
+
+    print(write_report())
+    return 0
+
+
+def parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog="roughgen", description=__doc__)
+    sub = p.add_subparsers(dest="command", required=True)
+
+    def add(name: str, fn: Callable[[argparse.Namespace], int], help_: str) -> argparse.ArgumentParser:
+        s = sub.add_parser(name, help=help_)
+        s.set_defaults(func=fn)
+        return s
+
+    s = add("list", cmd_list, "models, functions and signatures")
+    s.add_argument("--json", action="store_true")
+    s = add("generate", cmd_generate, "generate C into generated/<model>/")
+    s.add_argument("model", nargs="?")
+    s.add_argument("--check", action="store_true", help="fail if generated/ is stale; write nothing")
+    s.add_argument("--force", action="store_true", help="regenerate even when up to date")
+    s = add("build", cmd_build, "compile generated C")
+    s.add_argument("model", nargs="?")
+    s.add_argument("--target", choices=["host", "cortex-m4"], default="host")
+    s.add_argument("--precision", choices=["double", "single"], default="double")
+    s = add("eval", cmd_eval, "evaluate one function (CasADi or generated C)")
+    s.add_argument("model")
+    s.add_argument("function")
+    s.add_argument("--inputs", required=True, help='JSON object, e.g. \'{"theta": [0, 0, ...]}\'')
+    s.add_argument("--backend", choices=["casadi", "c"], default="casadi")
+    s.add_argument("--precision", choices=["double", "single"], default="double")
+    s = add("deploy", cmd_deploy, "write a self-contained Cortex-M4 project folder")
+    s.add_argument("model")
+    s.add_argument("--target", choices=["cortex-m4"], default="cortex-m4")
+    s.add_argument("--out", required=True)
+    s.add_argument("--precision", choices=["double", "single"], default="single")
+    s = add("run-target", cmd_run_target, "run golden vectors under QEMU and compare with the host")
+    s.add_argument("model")
+    s.add_argument("--vectors", type=int, default=50)
+    s = add("bench", cmd_bench, "time generated C vs CasADi vs numpy; writes out/bench.json")
+    s.add_argument("--quick", action="store_true", help="fewer repetitions")
+    add("report", cmd_report, "write out/report.md from what is in out/")
+    return p
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = parser().parse_args(argv)
+    paths.out_dir()
+    try:
+        code: int = args.func(args)
+        return code
+    except UserError as exc:
+        _say(f"roughgen: error: {exc}")
+        return 2
+    except (KeyError, ValueError, RuntimeError, OSError) as exc:
+        msg = exc.args[0] if isinstance(exc, KeyError) and exc.args else exc
+        _say(f"roughgen: error: {msg}")
+        return 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())

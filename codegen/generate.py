@@ -1,0 +1,193 @@
+"""Generation: models -> ``generated/<model>/``, deterministic, atomic and incremental."""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import shutil
+import tempfile
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from importlib import metadata
+from pathlib import Path
+
+from codegen import __version__, paths
+from codegen.render import render, template_files
+
+#: Files of the generator whose content changes what it writes.
+GENERATOR_FILES = ("emit.py", "layout.py", "generate.py", "render.py", "views.py")
+MANIFEST = "manifest.json"
+
+Progress = Callable[[str], None]
+
+
+def tools() -> dict[str, str]:
+    """Pinned tool versions written into every generated file."""
+    return {"roughgen": __version__, "casadi": metadata.version("casadi"), "jinja2": metadata.version("jinja2")}
+
+
+def model_sources(name: str) -> list[Path]:
+    """Files a model is built from: its package folder and the shared ``models/common``."""
+    base = paths.root() / "models"
+    files: list[Path] = []
+    for folder in (base / name, base / "common"):
+        files += [p for p in folder.rglob("*") if p.is_file() and "__pycache__" not in p.parts]
+    return sorted(files)
+
+
+def source_hash(name: str) -> str:
+    """SHA-256 over the model's sources, the generator and its templates, and tool versions."""
+    h = hashlib.sha256()
+    h.update(json.dumps(tools(), sort_keys=True).encode())
+    gen = [paths.root() / "codegen" / f for f in GENERATOR_FILES]
+    for p in [*model_sources(name), *gen, *template_files()]:
+        h.update(str(p.relative_to(paths.root())).encode() + b"\0" + p.read_bytes() + b"\0")
+    return h.hexdigest()
+
+
+def _sha(text: str) -> str:
+    return hashlib.sha256(text.encode()).hexdigest()
+
+
+@dataclass
+class ModelReport:
+    """What one generation run did to one model, for the user to review."""
+
+    name: str
+    status: str  # "up to date", "generated", "stale"
+    changes: list[tuple[str, str, int | None, int | None]] = field(default_factory=list)
+
+    def lines(self) -> list[str]:
+        out = [f"{self.name}: {self.status}"]
+        for fn, kind, before, after in self.changes:
+            if kind == "new":
+                out.append(f"  new        {fn:<20} ops {after}")
+            elif kind == "removed":
+                out.append(f"  removed    {fn:<20} ops {before}")
+            else:
+                out.append(f"  {kind:<10} {fn:<20} ops {before} -> {after}")
+        return out
+
+
+def read_manifest(name: str) -> dict | None:
+    path = paths.generated_dir() / name / MANIFEST
+    if not path.is_file():
+        return None
+    try:
+        data: dict = json.loads(path.read_text())
+    except json.JSONDecodeError:
+        return None
+    return data
+
+
+def is_stale(name: str) -> str | None:
+    """Why ``generated/<name>`` does not match its sources, or ``None`` when it does."""
+    manifest = read_manifest(name)
+    if manifest is None:
+        return "not generated yet"
+    if manifest.get("source_hash") != source_hash(name):
+        return "model sources, generator or tool versions changed"
+    folder = paths.generated_dir() / name
+    for fname, digest in manifest.get("files", {}).items():
+        f = folder / fname
+        if not f.is_file() or hashlib.sha256(f.read_bytes()).hexdigest() != digest:
+            return f"{fname} is missing or was edited"
+    extra = {p.name for p in folder.iterdir()} - set(manifest.get("files", {})) - {MANIFEST}
+    if extra:
+        return f"unexpected files: {', '.join(sorted(extra))}"
+    return None
+
+
+def render_model(name: str, digest: str, progress: Progress) -> tuple[dict[str, str], dict]:
+    """Build the model and render all its files (in memory); returns files and manifest."""
+    from codegen.views import model_views  # imports CasADi: only when something must be built
+    from models import load_model
+
+    progress(f"{name}: building the symbolic model")
+    model = load_model(name)
+    ctx, fn_views = model_views(model, digest, tools(), progress)
+    files: dict[str, str] = {
+        f"{name}_real.h": render("real.h.jinja", **ctx, file=f"{name}_real.h", template="real.h.jinja"),
+        f"{name}.h": render("model.h.jinja", **ctx, file=f"{name}.h", template="model.h.jinja"),
+    }
+    functions = {}
+    for fv in fn_views:
+        fname = f"{fv.f.c_name}.c"
+        files[fname] = render(
+            "function.c.jinja", **ctx, file=fname, template="function.c.jinja", f=fv.f, c=fv.c,
+            kernel=fv.kernel, entry=fv.entry,
+        )
+        functions[fv.name] = {**fv.meta, "file": fname, "hash": _sha(fv.kernel + json.dumps(fv.meta, sort_keys=True))}
+    manifest = {
+        "model": name,
+        "doc": model.doc,
+        "source_hash": digest,
+        "tools": tools(),
+        "layout": "dense row-major",
+        "functions": functions,
+        "controllers": ctx["controller_meta"],
+        "files": {f: _sha(t) for f, t in sorted(files.items())},
+    }
+    return files, manifest
+
+
+def _changes(old: dict | None, new: dict) -> list[tuple[str, str, int | None, int | None]]:
+    before = (old or {}).get("functions", {})
+    after = new["functions"]
+    out: list[tuple[str, str, int | None, int | None]] = []
+    for fn in sorted(set(before) | set(after)):
+        b, a = before.get(fn), after.get(fn)
+        if b is None:
+            out.append((fn, "new", None, a["n_instructions"]))
+        elif a is None:
+            out.append((fn, "removed", b["n_instructions"], None))
+        else:
+            kind = "unchanged" if b.get("hash") == a["hash"] else "changed"
+            out.append((fn, kind, b["n_instructions"], a["n_instructions"]))
+    return out
+
+
+def generate(names: list[str], *, check: bool = False, force: bool = False,
+             progress: Progress = lambda s: None) -> list[ModelReport]:
+    """Bring ``generated/`` up to date for ``names`` (all-or-nothing across them).
+
+    With ``check`` nothing is written: stale models are reported as "stale".
+    Models whose source hash matches their manifest are not rebuilt.
+    """
+    reports: list[ModelReport] = []
+    todo: list[str] = []
+    for name in names:
+        why = is_stale(name)
+        if why is None and not force:
+            reports.append(ModelReport(name, "up to date"))
+        elif check:
+            reports.append(ModelReport(name, f"stale ({why})"))
+        else:
+            todo.append(name)
+    if not todo:
+        return reports
+    gen = paths.generated_dir()
+    gen.mkdir(parents=True, exist_ok=True)
+    staging = Path(tempfile.mkdtemp(prefix=".staging-", dir=gen))
+    try:
+        staged = []
+        for name in todo:
+            digest = source_hash(name)
+            files, manifest = render_model(name, digest, progress)
+            folder = staging / name
+            folder.mkdir()
+            for fname, text in files.items():
+                (folder / fname).write_text(text)
+            (folder / MANIFEST).write_text(json.dumps(manifest, indent=2, sort_keys=True) + "\n")
+            staged.append((name, manifest))
+        for name, manifest in staged:  # every model rendered: now swap folders in
+            report = ModelReport(name, "generated", _changes(read_manifest(name), manifest))
+            target = gen / name
+            if target.exists():
+                old = staging / f"{name}.old"
+                target.rename(old)
+            (staging / name).rename(target)
+            reports.append(report)
+    finally:
+        shutil.rmtree(staging, ignore_errors=True)
+    return reports

@@ -1,0 +1,33 @@
+"""The one strict jinja2 environment and its render entry point."""
+
+from __future__ import annotations
+
+from functools import cache
+from pathlib import Path
+
+import jinja2
+
+CODEGEN_DIR = Path(__file__).parent
+TEMPLATE_DIRS = [CODEGEN_DIR / "templates", CODEGEN_DIR / "targets"]
+
+
+@cache
+def _env() -> jinja2.Environment:
+    return jinja2.Environment(
+        loader=jinja2.FileSystemLoader([str(d) for d in TEMPLATE_DIRS]),
+        undefined=jinja2.StrictUndefined,
+        trim_blocks=True,
+        lstrip_blocks=True,
+        keep_trailing_newline=True,
+        autoescape=False,
+    )
+
+
+def render(template_name: str, **context: object) -> str:
+    """Render ``template_name`` (a path under ``codegen/templates`` or ``codegen/targets``)."""
+    return _env().get_template(template_name).render(**context)
+
+
+def template_files() -> list[Path]:
+    """Every template, sorted: their content is part of each model's source hash."""
+    return sorted(p for d in TEMPLATE_DIRS for p in d.rglob("*.jinja"))

@@ -1,0 +1,1 @@
+"""Build backends: one folder per target with its configuration and templates."""

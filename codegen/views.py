@@ -1,0 +1,149 @@
+"""Plain data the templates render: names, declarations, pointers, sizes."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import casadi as ca
+
+from codegen.emit import MATH_FUNCS, make_kernel
+from codegen.layout import Port, ports, row_major
+from models.common.spec import Controller, ModelDef
+
+
+@dataclass(frozen=True)
+class PortView:
+    """A port as the templates see it."""
+
+    name: str
+    decl: str
+    size: int
+    safe: str = "0.0"
+    init: tuple[str, ...] = ()
+
+    def ptr(self, struct: str) -> str:
+        """C expression of a pointer to the first element of this field of ``struct``."""
+        return f"&{struct}->{self.name}" if self.size == 1 else f"&{struct}->{self.name}" + (
+            "[0][0]" if "][" in self.decl else "[0]"
+        )
+
+
+@dataclass(frozen=True)
+class FnView:
+    c_name: str
+    signature: str
+    inputs: list[PortView]
+    outputs: list[PortView]
+    sz_arg: int
+    sz_res: int
+    sz_iw: int
+    sz_w: int
+
+
+@dataclass(frozen=True)
+class CtrlView:
+    c_name: str
+    inputs: list[PortView]
+    outputs: list[PortView]
+    memory: list[PortView]
+    arg_ptrs: list[str]
+    res_ptrs: list[str]
+
+
+@dataclass(frozen=True)
+class Rendered:
+    name: str
+    f: FnView
+    c: CtrlView | None
+    kernel: str
+    entry: str
+    meta: dict
+
+
+def _lit(v: float) -> str:
+    text = repr(float(v))
+    return text if ("." in text or "e" in text) else text + ".0"
+
+
+def _signature(fn: ca.Function, ins: list[Port], outs: list[Port]) -> str:
+    def fmt(p: Port) -> str:
+        return f"{p.name}[{p.rows}x{p.cols}]" if p.is_matrix else f"{p.name}[{p.size}]"
+
+    return f"({', '.join(map(fmt, ins))}) -> ({', '.join(map(fmt, outs))})"
+
+
+def _ctrl_view(ctrl: Controller, c_name: str, ins: list[Port], outs: list[Port], real: str) -> CtrlView:
+    mem_in = set(ctrl.memory)
+    mem_out = {v: k for k, v in ctrl.memory.items()}
+    inputs = [PortView(p.name, p.c_decl(real), p.size) for p in ins if p.name not in mem_in]
+    outputs = [
+        PortView(p.name, p.c_decl(real), p.size, safe=_lit(ctrl.safe_output.get(p.name, 0.0)))
+        for p in outs if p.name not in mem_out
+    ]
+    memory = []
+    for p in ins:
+        if p.name in mem_in:
+            init = ctrl.initial.get(p.name, [0.0] * p.size)
+            if len(init) != p.size:
+                raise ValueError(f"controller '{ctrl.name}': initial '{p.name}' has {len(init)} values, needs {p.size}")
+            memory.append(PortView(p.name, p.c_decl(real), p.size, init=tuple(_lit(v) for v in init)))
+    by_name = {m.name: m for m in memory}
+    arg_ptrs = [by_name[p.name].ptr("mem") if p.name in mem_in else
+                PortView(p.name, p.c_decl(real), p.size).ptr("in") for p in ins]
+    res_ptrs = [f"next_{mem_out[p.name]}" if p.name in mem_out else
+                PortView(p.name, p.c_decl(real), p.size).ptr("out") for p in outs]
+    return CtrlView(f"{c_name}", inputs, outputs, memory, arg_ptrs, res_ptrs)
+
+
+def model_views(model: ModelDef, digest: str, tools: dict, progress) -> tuple[dict, list[Rendered]]:
+    """Template context of the model and one view per function (kernels emitted here)."""
+    name = model.name
+    real, macro = f"{name}_real", name.upper()
+    controllers = {c.function.name(): c for c in model.controllers}
+    fns = model.all_functions()
+    views: list[Rendered] = []
+    ctrl_meta = {}
+    for k, fn in enumerate(fns, 1):
+        progress(f"{name}: [{k}/{len(fns)}] {fn.name()}")
+        c_name = f"{name}_{fn.name()}"
+        rm = row_major(fn)
+        ins, outs = ports(fn)
+        kernel = make_kernel(rm, f"{c_name}_", real, macro)
+        fv = FnView(
+            c_name=c_name,
+            signature=_signature(fn, ins, outs),
+            inputs=[PortView(p.name, p.c_decl(real), p.size) for p in ins],
+            outputs=[PortView(p.name, p.c_decl(real), p.size) for p in outs],
+            sz_arg=max(1, rm.sz_arg()), sz_res=max(1, rm.sz_res()),
+            sz_iw=max(1, rm.sz_iw()), sz_w=max(1, rm.sz_w()),
+        )
+        ctrl = controllers.get(fn.name())
+        cv = _ctrl_view(ctrl, c_name, ins, outs, real) if ctrl else None
+        meta = {
+            "c_name": c_name,
+            "inputs": [p.to_json() for p in ins],
+            "outputs": [p.to_json() for p in outs],
+            "work": {"sz_arg": rm.sz_arg(), "sz_res": rm.sz_res(), "sz_iw": rm.sz_iw(), "sz_w": rm.sz_w()},
+            "n_instructions": fn.n_instructions(),
+        }
+        if ctrl:
+            ctrl_meta[ctrl.name] = {
+                "function": fn.name(),
+                "c_step": f"{c_name}_step",
+                "memory": dict(ctrl.memory),
+                "initial": {k2: list(v) for k2, v in ctrl.initial.items()},
+                "safe_output": dict(ctrl.safe_output),
+            }
+        views.append(Rendered(fn.name(), fv, cv, kernel.code, kernel.entry, meta))
+    ctx = {
+        "model": name,
+        "MODEL": macro,
+        "doc": model.doc,
+        "source_hash": digest,
+        "tools": tools,
+        "math": MATH_FUNCS,
+        "functions": [v.f for v in views],
+        "controllers": [v.c for v in views if v.c],
+        "controller_meta": ctrl_meta,
+    }
+    return ctx, views

@@ -1,0 +1,1 @@
+"""Pieces shared by every model: the model definition and symbolic linear algebra."""

@@ -1,0 +1,44 @@
+"""What a model hands to the code generator: named functions, controllers, sources."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+import casadi as ca
+
+
+@dataclass(frozen=True)
+class Controller:
+    """A function with persistent memory, generated as ``<model>_<name>_step()``.
+
+    ``memory`` maps a memory input name of ``function`` to the output that holds
+    its next value. ``safe_output`` gives, per output, the value the step writes
+    when its inputs or outputs are not finite (the documented fallback).
+    """
+
+    name: str
+    function: ca.Function
+    memory: dict[str, str]
+    initial: dict[str, list[float]] = field(default_factory=dict)
+    safe_output: dict[str, float] = field(default_factory=dict)
+
+
+@dataclass(frozen=True)
+class ModelDef:
+    """A model: its name (the C prefix), functions and controllers."""
+
+    name: str
+    functions: list[ca.Function]
+    controllers: list[Controller]
+    doc: str = ""
+
+    def all_functions(self) -> list[ca.Function]:
+        """Plain functions followed by each controller's function."""
+        return [*self.functions, *(c.function for c in self.controllers)]
+
+    def function(self, name: str) -> ca.Function:
+        """Look up a function (plain or controller) by name."""
+        for f in self.all_functions():
+            if f.name() == name:
+                return f
+        known = ", ".join(f.name() for f in self.all_functions())
+        raise KeyError(f"model '{self.name}' has no function '{name}' (known: {known})")

@@ -1,0 +1,105 @@
+"""Six-track kinematics, system Jacobian with slip, and the unified control law (paper sections 2-5).
+
+Frames: body B (x forward, y left, z up). The paper's base-link frame C0 is B
+rotated by pi/2 about x, so that the joint axes z0 point to the robot's left:
+``p_B = R0B p_0`` with ``R0B = [[1, 0, 0], [0, 0, 1], [0, -1, 0]]``. A positive
+joint angle therefore turns a forward-pointing cantilever downwards.
+"""
+
+from __future__ import annotations
+
+import casadi as ca
+
+from models.common.linalg import cholesky_solve, jacobi_eig_min, rot_rpy, skew
+from models.sixtrack.params import N_LEGS, SixTrackParams
+
+R0B = ca.DM([[1, 0, 0], [0, 0, 1], [0, -1, 0]])
+N_ACTIVE = 2 + N_LEGS  # vr, vl, six flipper rates
+N_U = 2 + 2 * N_LEGS  # vr, vl, (cantilever, flipper) rates per leg
+
+
+def leg_end_point(p: SixTrackParams, leg: int, th1: ca.SX, th2: ca.SX) -> ca.SX:
+    """Origin of wing-wheel frame C3 of ``leg`` (1..6) in the body frame (paper eq. 3-5)."""
+    q12 = th1 + th2 + p.delta
+    local = ca.vertcat(
+        p.L * ca.cos(th1) + p.T / 2 * ca.cos(q12),
+        p.L * ca.sin(th1) + p.T / 2 * ca.sin(q12),
+        p.lateral_sign(leg) * p.D,
+    )
+    return ca.DM(p.mounts[leg - 1]) + ca.mtimes(R0B, local)
+
+
+def end_points(p: SixTrackParams, theta: ca.SX) -> ca.SX:
+    """Stacked end points (18) of ``theta = [th11, th12, ..., th61, th62]``."""
+    return ca.vertcat(*(leg_end_point(p, i + 1, theta[2 * i], theta[2 * i + 1]) for i in range(N_LEGS)))
+
+
+def leg_jacobians(p: SixTrackParams, theta: ca.SX) -> ca.SX:
+    """The six 3x2 leg Jacobians d p_i / d (th_i1, th_i2), stacked into 18x2."""
+    blocks = []
+    for i in range(N_LEGS):
+        q = theta[2 * i : 2 * i + 2]
+        blocks.append(ca.jacobian(leg_end_point(p, i + 1, q[0], q[1]), q))
+    return ca.vertcat(*blocks)
+
+
+def slip_ratios(p: SixTrackParams, v: ca.SX) -> ca.SX:
+    """Slip ratios ``[rho_r, rho_l]`` of the skid-steer law for track speeds ``v = [vr, vl]``.
+
+    ``|rho| = min(rho_max, |(vr - vl) / (vr + vl)|^n)``, positive on the faster
+    (outer) track and negative on the inner one, the sign flipped by
+    ``sgn(vr vl)`` when the tracks counter-rotate; zero when ``vr == vl``.
+    """
+    vr, vl = v[0], v[1]
+    ratio = ca.fabs(vr - vl) / ca.fmax(ca.fabs(vr + vl), p.v_eps)
+    mag = ca.fmin(p.rho_max, ca.power(ratio, p.slip_n))
+    side = ca.sign(vr * vl) * ca.sign(ca.fabs(vr) - ca.fabs(vl))
+    return ca.vertcat(side * mag, -side * mag)
+
+
+def jac_system(p: SixTrackParams, theta: ca.SX, rpy: ca.SX, rho: ca.SX) -> ca.SX:
+    """World-frame end-point velocities per unit ``u = [vr, vl, th11', th12', ..., th62']`` (18x14).
+
+    The body moves along its own x axis at ``Vc = (vr(1-rho_r) + vl(1-rho_l))/2``
+    and yaws about its own z axis at ``(vr(1-rho_r) - vl(1-rho_l))/B`` (paper eq.
+    31-33 written in the body frame, so slopes tilt the motion with the body).
+    """
+    rot = rot_rpy(rpy)
+    ex = ca.DM([1, 0, 0])
+    ez = ca.DM([0, 0, 1])
+    pts = end_points(p, theta)
+    jl = leg_jacobians(p, theta)
+    rows = []
+    for i in range(N_LEGS):
+        pi = pts[3 * i : 3 * i + 3]
+        turn = ca.mtimes(skew(ez), pi) / p.B
+        col_r = ca.mtimes(rot, ex / 2 + turn) * (1 - rho[0])
+        col_l = ca.mtimes(rot, ex / 2 - turn) * (1 - rho[1])
+        legs = [ca.SX.zeros(3, 2) for _ in range(N_LEGS)]
+        legs[i] = ca.mtimes(rot, jl[3 * i : 3 * i + 3, :])
+        rows.append(ca.horzcat(col_r, col_l, *legs))
+    return ca.vertcat(*rows)
+
+
+def split(jac: ca.SX) -> tuple[ca.SX, ca.SX]:
+    """Active columns (vr, vl, flipper rates) and passive columns (cantilever rates)."""
+    active = [0, 1, *(3 + 2 * i for i in range(N_LEGS))]
+    passive = [2 + 2 * i for i in range(N_LEGS)]
+    return jac[:, active], jac[:, passive]
+
+
+def sigma_min(p: SixTrackParams, jt: ca.SX) -> ca.SX:
+    """Estimated smallest singular value of ``jt``: sqrt of the Jacobi estimate of lambda_min(jt' jt)."""
+    return ca.sqrt(ca.fmax(0, jacobi_eig_min(ca.mtimes(jt.T, jt), p.jacobi_sweeps)))
+
+
+def damping(sig: ca.SX, eps: ca.SX, lambda_max: ca.SX) -> ca.SX:
+    """Adaptive damping eta^2: zero outside the singular region, growing to lambda_max^2 at sigma = 0."""
+    return ca.if_else(sig >= eps, 0, (1 - (sig / eps) ** 2) * lambda_max**2)
+
+
+def dls_solve(jt: ca.SX, eta2: ca.SX, rhs: ca.SX) -> ca.SX:
+    """``(jt' jt + eta2 I)^-1 jt' rhs``: equal to ``jt' (jt jt' + eta2 I)^-1 rhs`` for eta2 > 0,
+    and the least-squares (Moore-Penrose) solution for eta2 = 0 and full column rank."""
+    gram = ca.mtimes(jt.T, jt) + eta2 * ca.SX.eye(jt.shape[1])
+    return cholesky_solve(gram, ca.mtimes(jt.T, rhs))
