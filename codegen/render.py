@@ -29,5 +29,7 @@ def render(template_name: str, **context: object) -> str:
 
 
 def template_files() -> list[Path]:
-    """Every template, sorted: their content is part of each model's source hash."""
-    return sorted(p for d in TEMPLATE_DIRS for p in d.rglob("*.jinja"))
+    """The generator's templates, sorted: their content is part of each model's source hash.
+
+    Target templates (``codegen/targets``) shape deploy folders, not ``generated/``."""
+    return sorted((CODEGEN_DIR / "templates").rglob("*.jinja"))

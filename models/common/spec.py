@@ -2,8 +2,10 @@
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass, field
 import casadi as ca
+import numpy as np
 
 
 @dataclass(frozen=True)
@@ -13,6 +15,7 @@ class Controller:
     ``memory`` maps a memory input name of ``function`` to the output that holds
     its next value. ``safe_output`` gives, per output, the value the step writes
     when its inputs or outputs are not finite (the documented fallback).
+    ``sample`` draws realistic step inputs for golden vectors and benchmarks.
     """
 
     name: str
@@ -20,6 +23,8 @@ class Controller:
     memory: dict[str, str]
     initial: dict[str, list[float]] = field(default_factory=dict)
     safe_output: dict[str, float] = field(default_factory=dict)
+    #: Draws one realistic set of step inputs (golden vectors, benchmarks, fuzzing seeds).
+    sample: Callable[[np.random.Generator], dict[str, np.ndarray]] | None = None
 
 
 @dataclass(frozen=True)

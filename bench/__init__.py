@@ -1,0 +1,1 @@
+"""Benchmarks: generated C vs CasADi vs a plain numpy reference, written to ``out/bench.json``."""

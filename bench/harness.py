@@ -1,0 +1,350 @@
+"""``roughgen bench``: generated C vs CasADi vs numpy, timed in one run, written to ``out/bench.json``.
+
+Rows come from each generated model's manifest (every function; a controller's
+function is timed through its ``*_step()``). All three backends get the same
+seeded input sets and the same statistic: a sample is the mean time per call
+of a batch sized to last at least ``target_ns`` (to beat timer resolution);
+medians and 99th percentiles are taken over the samples.
+"""
+
+from __future__ import annotations
+
+import concurrent.futures
+import gc
+import hashlib
+import json
+import os
+import platform
+import subprocess
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+from functools import cache
+from importlib import metadata
+from pathlib import Path
+from typing import Any
+
+import jinja2
+import numpy as np
+
+from codegen import paths
+from codegen.build import precision_flags, require, run
+
+Progress = Callable[[str], None]
+Sampler = Callable[[np.random.Generator], dict[str, Any]]
+
+CC = "gcc"
+CFLAGS = ["-std=c99", "-pedantic", "-O2", "-Wall", "-Wextra"]
+SEED = 20240611
+N_SETS = 16
+#: (C samples, Python samples, target ns per sample) per mode.
+MODES = {"quick": (1000, 400, 20_000), "full": (20_000, 5_000, 50_000)}
+
+
+class BenchError(RuntimeError):
+    """A harness failed to build or run, or a call returned a failure status."""
+
+
+@dataclass(frozen=True)
+class Row:
+    """One benchmarked function: its manifest entry and, for a controller, the step API."""
+
+    model: str
+    name: str
+    meta: dict
+    controller: dict | None = None
+
+    @property
+    def key(self) -> str:
+        return f"{self.model}.{self.name}"
+
+    @property
+    def entry(self) -> str:
+        return self.controller["c_step"] if self.controller else self.meta["c_name"]
+
+
+# --- inputs -----------------------------------------------------------------------------------
+
+
+def _sixtrack_inputs(rng: np.random.Generator) -> dict[str, Any]:
+    """A consistent six-track operating point: Jt from the configuration, pd near the legs."""
+    from bench.numpy_ref import REF, rot_rpy
+
+    p = REF.p
+    theta = rng.uniform(-1, 1, 12)
+    rpy = rng.uniform(-0.3, 0.3, 3)
+    u_prev = rng.normal(0, 0.5, 8)
+    rho = REF.slip_ratios(u_prev[:2])
+    pos = rng.normal(0, 1, 3)
+    pts = REF.end_points_body(theta).reshape(6, 3)
+    return {
+        "theta": theta,
+        "rpy": rpy,
+        "rho": rho,
+        "v": u_prev[:2],
+        "Jt": REF.jac_split(theta, rpy, rho)[0],
+        "eps": p.eps,
+        "lambda_max": p.lambda_max,
+        "pos": pos,
+        "dtheta_p": rng.normal(0, 0.2, 6),
+        "pd": (pos + pts @ rot_rpy(rpy).T).ravel() + rng.normal(0, 0.02, 18),
+        "pd_dot": rng.normal(0, 0.1, 18),
+        "u_prev": u_prev,
+    }
+
+
+def _sixtrack_refs() -> dict[str, Callable[..., Any]]:
+    from bench.numpy_ref import REF
+
+    return REF.functions()
+
+
+#: Per model: a sampler of named inputs (ports it does not name get standard normal values).
+SAMPLERS: dict[str, Sampler] = {"sixtrack": _sixtrack_inputs}
+#: Per model: numpy reference functions by function name (optional, per function).
+NUMPY_REFS: dict[str, Callable[[], dict[str, Callable[..., Any]]]] = {"sixtrack": _sixtrack_refs}
+
+
+def _shape(port: dict) -> tuple[int, ...]:
+    r, c = port["shape"]
+    return (r, c) if r > 1 and c > 1 else (() if r * c == 1 else (r * c,))
+
+
+def input_sets(row: Row, n: int = N_SETS, seed: int = SEED) -> list[list[Any]]:
+    """``n`` seeded input sets, each a list in the manifest's input order (floats for scalars)."""
+    rng = np.random.default_rng([seed, int(hashlib.sha256(row.key.encode()).hexdigest()[:8], 16)])
+    sampler = SAMPLERS.get(row.model)
+    sets = []
+    for _ in range(n):
+        pool = sampler(rng) if sampler else {}
+        args: list[Any] = []
+        for port in row.meta["inputs"]:
+            shape = _shape(port)
+            val = np.asarray(pool[port["name"]], dtype=float) if port["name"] in pool else rng.normal(size=shape)
+            val = val.reshape(shape)
+            args.append(float(val) if shape == () else val)
+        sets.append(args)
+    return sets
+
+
+# --- rows -------------------------------------------------------------------------------------
+
+
+def rows(models: list[str] | None = None) -> list[Row]:
+    """Every function of every generated model, in manifest order."""
+    from codegen.generate import read_manifest
+    from models import REGISTRY
+
+    out = []
+    for model in models or sorted(REGISTRY):
+        manifest = read_manifest(model)
+        if manifest is None:
+            continue
+        step = {c["function"]: c for c in manifest.get("controllers", {}).values()}
+        for name, meta in manifest["functions"].items():
+            out.append(Row(model, name, meta, step.get(name)))
+    return out
+
+
+def find_row(model: str, function: str) -> Row:
+    for r in rows([model]):
+        if r.name == function:
+            return r
+    raise BenchError(f"no generated function '{function}' in model '{model}' (run `roughgen generate {model}`)")
+
+
+# --- C ----------------------------------------------------------------------------------------
+
+
+@cache
+def _env() -> jinja2.Environment:
+    return jinja2.Environment(
+        loader=jinja2.FileSystemLoader(str(Path(__file__).parent)),
+        undefined=jinja2.StrictUndefined,
+        trim_blocks=True,
+        lstrip_blocks=True,
+        keep_trailing_newline=True,
+        autoescape=False,
+    )
+
+
+def render_harness(row: Row, sets: list[list[Any]]) -> str:
+    """C source of the timing program for ``row`` with ``sets`` baked in."""
+    ports, offset = [], 0
+    for port in row.meta["inputs"]:
+        size = port["shape"][0] * port["shape"][1]
+        ports.append({"name": port["name"], "offset": offset, "size": size})
+        offset += size
+    mem_names = set(row.controller["memory"]) if row.controller else set()
+    outputs = row.meta["outputs"]
+    if row.controller:
+        outputs = [o for o in outputs if o["name"] not in set(row.controller["memory"].values())]
+    base = row.entry[: -len("_step")] if row.controller else row.entry
+    data = [", ".join(repr(float(x)) for a in s for x in np.ravel(a)) for s in sets]
+    template = _env().get_template("harness.c.jinja")
+    return template.render(
+        entry=row.entry,
+        exe=row.name,
+        model=row.model,
+        real=f"{row.model}_real",
+        n_sets=len(sets),
+        set_size=offset,
+        data=data,
+        in_type=f"{base}_step_in" if row.controller else f"{base}_in",
+        out_type=f"{base}_step_out" if row.controller else f"{base}_out",
+        mem_type=f"{base}_mem" if row.controller else None,
+        init=f"{base}_init",
+        inputs=[p for p in ports if p["name"] not in mem_names],
+        memory=[p for p in ports if p["name"] in mem_names],
+        first_out=outputs[0]["name"],
+    )
+
+
+def build_harness(row: Row, precision: str = "double") -> Path:
+    """Compile ``build/bench/<model>/<function>/bench`` (rebuilt only when its inputs change)."""
+    gen = paths.generated_dir() / row.model
+    src = gen / row.meta["file"]
+    folder = paths.build_dir() / "bench" / row.model / f"{row.name}-{precision}"
+    folder.mkdir(parents=True, exist_ok=True)
+    harness = folder / "harness.c"
+    text = render_harness(row, input_sets(row))
+    if not harness.is_file() or harness.read_text() != text:
+        harness.write_text(text)
+    exe = folder / "bench"
+    cmd = [require(CC), *CFLAGS, *precision_flags(precision), f"-I{gen}", str(harness), str(src), "-o", str(exe), "-lm"]
+    h = hashlib.sha256(" ".join(cmd).encode())
+    for f in [harness, src, *sorted(gen.glob("*.h"))]:
+        h.update(f.read_bytes())
+    stamp = folder / "bench.stamp"
+    if exe.is_file() and stamp.is_file() and stamp.read_text() == h.hexdigest():
+        return exe
+    run(cmd)
+    stamp.write_text(h.hexdigest())
+    return exe
+
+
+def run_harness(exe: Path, samples: int, target_ns: int) -> tuple[list[float], int]:
+    """Run a built harness: per-sample ns per call and the batch size."""
+    proc = subprocess.run([str(exe), str(samples), str(target_ns)], capture_output=True, text=True)
+    if proc.returncode != 0:
+        raise BenchError(f"{exe} exited with {proc.returncode}: {proc.stderr.strip()}")
+    res = json.loads(proc.stdout)
+    if res["status"] != 0:
+        raise BenchError(f"{exe}: the function returned status {res['status']} on the benchmark inputs")
+    return [float(x) for x in res["ns"]], int(res["batch"])
+
+
+def time_c(model: str, function: str, samples: int = 1000, target_ns: int = 20_000) -> dict[str, float]:
+    """Build and run the C harness of one function: ``median_ns``, ``p99_ns``, ``batch``."""
+    row = find_row(model, function)
+    ns, batch = run_harness(build_harness(row), samples, target_ns)
+    return {"median_ns": float(np.median(ns)), "p99_ns": float(np.percentile(ns, 99)), "batch": float(batch)}
+
+
+# --- Python -----------------------------------------------------------------------------------
+
+
+def time_python(fn: Callable[..., Any], sets: list[list[Any]], samples: int, target_ns: int) -> tuple[list[float], int]:
+    """Same statistic as the C harness for a Python callable (garbage collection paused)."""
+    n = len(sets)
+
+    def batch_ns(batch: int) -> float:
+        t0 = time.perf_counter_ns()
+        for i in range(batch):
+            fn(*sets[i % n])
+        return (time.perf_counter_ns() - t0) / batch
+
+    was_enabled = gc.isenabled()
+    gc.disable()
+    try:
+        batch_ns(2 * n)
+        batch = 1
+        while batch < 1 << 20 and batch_ns(batch) * batch < target_ns:
+            batch *= 2
+        return [batch_ns(batch) for _ in range(samples)], batch
+    finally:
+        if was_enabled:
+            gc.enable()
+
+
+# --- the bench --------------------------------------------------------------------------------
+
+
+def _stats(ns: list[float]) -> tuple[float, float]:
+    return round(float(np.median(ns)), 3), round(float(np.percentile(ns, 99)), 3)
+
+
+def _compiler() -> str:
+    proc = subprocess.run([require(CC), "--version"], capture_output=True, text=True)
+    return proc.stdout.splitlines()[0] if proc.stdout else CC
+
+
+def run_bench(quick: bool = False, progress: Progress = print, models: list[str] | None = None) -> dict:
+    """Time every generated function in C, CasADi and (where there is one) numpy; write ``out/bench.json``."""
+    from models import load_model
+
+    mode = "quick" if quick else "full"
+    c_samples, py_samples, target_ns = MODES[mode]
+    todo = rows(models)
+    if not todo:
+        raise BenchError("nothing to benchmark: no generated models (run `roughgen generate`)")
+    progress(f"bench ({mode}): compiling {len(todo)} C harnesses")
+    with concurrent.futures.ThreadPoolExecutor(max_workers=os.cpu_count() or 1) as pool:
+        exes = list(pool.map(build_harness, todo))
+    result: dict[str, Any] = {}
+    batches: dict[str, dict[str, int]] = {}
+    loaded: dict[str, tuple[Any, dict[str, Callable[..., Any]]]] = {}
+    for row, exe in zip(todo, exes, strict=True):
+        if row.model not in loaded:
+            progress(f"bench: building the CasADi model '{row.model}'")
+            refs = NUMPY_REFS[row.model]() if row.model in NUMPY_REFS else {}
+            loaded[row.model] = (load_model(row.model), refs)
+        model, refs = loaded[row.model]
+        sets = input_sets(row)
+        c_ns, c_batch = run_harness(exe, c_samples, target_ns)
+        ca_ns, ca_batch = time_python(model.function(row.name), sets, py_samples, target_ns)
+        (c_med, c_p99), (ca_med, ca_p99) = _stats(c_ns), _stats(ca_ns)
+        np_med: float | None = None
+        np_p99: float | None = None
+        batches[row.key] = {"c": c_batch, "casadi": ca_batch}
+        if row.name in refs:
+            np_ns, batches[row.key]["numpy"] = time_python(refs[row.name], sets, py_samples, target_ns)
+            np_med, np_p99 = _stats(np_ns)
+        result[row.key] = {
+            "c_ns_median": c_med,
+            "c_ns_p99": c_p99,
+            "casadi_ns_median": ca_med,
+            "casadi_ns_p99": ca_p99,
+            "numpy_ns_median": np_med,
+            "numpy_ns_p99": np_p99,
+            "speedup_vs_numpy": round(np_med / c_med, 2) if np_med is not None else None,
+            "speedup_vs_casadi": round(ca_med / c_med, 2),
+        }
+        np_txt = f"{np_med / 1000:.2f} us" if np_med is not None else "-"
+        progress(f"bench: {row.key:<26} C {c_med / 1000:8.3f} us   CasADi {ca_med / 1000:8.2f} us   numpy {np_txt}")
+    result["_meta"] = {
+        "mode": mode,
+        "samples": {"c": c_samples, "casadi": py_samples, "numpy": py_samples},
+        "sample_target_ns": target_ns,
+        "statistic": "a sample is the mean ns per call over a batch lasting >= sample_target_ns; "
+        "median and p99 over the samples",
+        "batch_sizes": batches,
+        "input_sets": N_SETS,
+        "seed": SEED,
+        "c_entry_points": {r.key: r.entry for r in todo},
+        "compiler": _compiler(),
+        "cflags": [*CFLAGS, *precision_flags("double")],
+        "precision": "double",
+        "casadi_call": "Function(*numpy arrays) -> DM, in-process",
+        "versions": {
+            "python": platform.python_version(),
+            "casadi": metadata.version("casadi"),
+            "numpy": np.__version__,
+        },
+        "machine": f"{platform.system()} {platform.machine()}",
+    }
+    out = paths.out_dir() / "bench.json"
+    out.parent.mkdir(parents=True, exist_ok=True)
+    out.write_text(json.dumps(result, indent=2, sort_keys=True) + "\n")
+    progress(f"bench: wrote {out}")
+    return result

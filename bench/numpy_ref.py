@@ -1,0 +1,177 @@
+"""Plain numpy six-track kinematics and control law: a CasADi-free reference and benchmark baseline.
+
+Written from the parameters alone (not from the symbolic model): the geometry is
+evaluated for all six legs at once, the smallest singular value comes from
+``np.linalg.svd`` and the damped least-squares solve from ``np.linalg.solve``.
+Function and argument names match the CasADi functions of ``models.sixtrack``;
+one output is returned as an array (a float for a scalar), several as a tuple.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from typing import Any
+
+import numpy as np
+
+from models.sixtrack.params import N_LEGS, SixTrackParams, load_params
+
+ArrayLike = Any
+#: Columns of the system Jacobian driven by the controller (vr, vl, flipper rates) and the passive ones.
+ACTIVE = np.array([0, 1, *(3 + 2 * i for i in range(N_LEGS))])
+PASSIVE = np.array([2 + 2 * i for i in range(N_LEGS)])
+_LEGS = np.arange(N_LEGS)
+
+
+def rot_rpy(rpy: ArrayLike) -> np.ndarray:
+    """Body-to-world rotation ``Rz(yaw) Ry(pitch) Rx(roll)``."""
+    roll, pitch, yaw = np.asarray(rpy, dtype=float).ravel().tolist()
+    cr, sr = math.cos(roll), math.sin(roll)
+    cp, sp = math.cos(pitch), math.sin(pitch)
+    cy, sy = math.cos(yaw), math.sin(yaw)
+    return np.array(
+        [
+            [cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr],
+            [sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr],
+            [-sp, cp * sr, cp * cr],
+        ]
+    )
+
+
+def _sign(x: float) -> float:
+    return float((x > 0) - (x < 0))
+
+
+class SixTrackRef:
+    """The six-track functions for one parameter set (constants precomputed once)."""
+
+    def __init__(self, p: SixTrackParams | None = None) -> None:
+        self.p = p if p is not None else load_params()
+        self._base = np.array(self.p.mounts)
+        # mount + the constant lateral offset to the track plane: the end points' y never changes
+        self._base[:, 1] += [self.p.lateral_sign(i + 1) * self.p.D for i in range(N_LEGS)]
+
+    def _legs(self, theta: ArrayLike) -> tuple[np.ndarray, np.ndarray]:
+        """End points (6x3) and leg Jacobians (6x3x2) in the body frame."""
+        p = self.p
+        th = np.asarray(theta, dtype=float).reshape(N_LEGS, 2)
+        ang = np.empty((2, N_LEGS))  # cantilever angle, wing-wheel direction
+        ang[0] = th[:, 0]
+        ang[1] = th[:, 0] + th[:, 1] + p.delta
+        c, s = np.cos(ang), np.sin(ang)
+        hc12, hs12 = (p.T / 2) * c[1], (p.T / 2) * s[1]
+        a = p.L * c[0] + hc12  # in-plane coordinates of the wing-wheel centre
+        b = p.L * s[0] + hs12
+        pts = self._base.copy()
+        pts[:, 0] += a
+        pts[:, 2] -= b
+        jl = np.zeros((N_LEGS, 3, 2))
+        jl[:, 0, 0], jl[:, 0, 1] = -b, -hs12
+        jl[:, 2, 0], jl[:, 2, 1] = -a, -hc12
+        return pts, jl
+
+    def _jac(self, pts: np.ndarray, jl: np.ndarray, rot: np.ndarray, rho: ArrayLike) -> np.ndarray:
+        """System Jacobian (18x14) from end points, leg Jacobians, attitude and slip.
+
+        Built per leg in the body frame (track columns, then the leg's own 3x2
+        block on the diagonal) and rotated to the world frame in one product.
+        """
+        jb = np.zeros((N_LEGS, 3, 2 + 2 * N_LEGS))
+        turn_x, turn_y = -pts[:, 1] / self.p.B, pts[:, 0] / self.p.B
+        kr, kl = 1 - rho[0], 1 - rho[1]
+        jb[:, 0, 0], jb[:, 1, 0] = (0.5 + turn_x) * kr, turn_y * kr
+        jb[:, 0, 1], jb[:, 1, 1] = (0.5 - turn_x) * kl, -turn_y * kl
+        jb[_LEGS, :, 2 + 2 * _LEGS] = jl[:, :, 0]
+        jb[_LEGS, :, 3 + 2 * _LEGS] = jl[:, :, 1]
+        return (rot @ jb).reshape(3 * N_LEGS, 2 + 2 * N_LEGS)
+
+    def _damping(self, sig: float, eps: float, lambda_max: float) -> float:
+        return 0.0 if sig >= eps else (1 - (sig / eps) ** 2) * lambda_max**2
+
+    def end_points_body(self, theta: ArrayLike) -> np.ndarray:
+        """Stacked wing-wheel centres (18) in the body frame."""
+        return self._legs(theta)[0].ravel()
+
+    def leg_jacobians(self, theta: ArrayLike) -> np.ndarray:
+        """The six 3x2 leg Jacobians stacked into 18x2."""
+        return self._legs(theta)[1].reshape(3 * N_LEGS, 2)
+
+    def slip_ratios(self, v: ArrayLike) -> np.ndarray:
+        """``[rho_r, rho_l]`` of the skid-steer slip law."""
+        p = self.p
+        vr, vl = np.asarray(v, dtype=float).ravel().tolist()
+        mag = min(p.rho_max, (abs(vr - vl) / max(abs(vr + vl), p.v_eps)) ** p.slip_n)
+        side = _sign(vr * vl) * _sign(abs(vr) - abs(vl))
+        return np.array([side * mag, -side * mag])
+
+    def jac_system(self, theta: ArrayLike, rpy: ArrayLike, rho: ArrayLike) -> np.ndarray:
+        """World-frame end-point velocities per unit ``u`` (18x14)."""
+        pts, jl = self._legs(theta)
+        return self._jac(pts, jl, rot_rpy(rpy), np.ravel(rho))
+
+    def jac_split(self, theta: ArrayLike, rpy: ArrayLike, rho: ArrayLike) -> tuple[np.ndarray, np.ndarray]:
+        """Active (18x8) and passive (18x6) columns of the system Jacobian."""
+        jac = self.jac_system(theta, rpy, rho)
+        return jac[:, ACTIVE], jac[:, PASSIVE]
+
+    def sigma_min_est(self, Jt: ArrayLike) -> float:
+        """Smallest singular value (exact, by SVD)."""
+        return float(np.linalg.svd(Jt, compute_uv=False)[-1])
+
+    def dls_pinv(self, Jt: ArrayLike, eps: float, lambda_max: float) -> np.ndarray:
+        """Damped pseudo-inverse ``(Jt' Jt + eta2 I)^-1 Jt'`` (8x18) with adaptive damping."""
+        jt = np.asarray(Jt, dtype=float)
+        eta2 = self._damping(self.sigma_min_est(jt), float(eps), float(lambda_max))
+        return np.linalg.solve(jt.T @ jt + eta2 * np.eye(jt.shape[1]), jt.T)
+
+    def ctrl(
+        self,
+        pos: ArrayLike,
+        rpy: ArrayLike,
+        theta: ArrayLike,
+        dtheta_p: ArrayLike,
+        pd: ArrayLike,
+        pd_dot: ArrayLike,
+        u_prev: ArrayLike,
+    ) -> tuple[np.ndarray, np.ndarray, float, float, np.ndarray, np.ndarray]:
+        """One control step: ``(u, rho, sigma_min, eta2, err_norm, u_prev_next)``."""
+        p = self.p
+        rho = self.slip_ratios(np.asarray(u_prev)[:2])
+        rot = rot_rpy(rpy)
+        pts, jl = self._legs(theta)
+        jac = self._jac(pts, jl, rot, rho)
+        jt, d = jac[:, ACTIVE], jac[:, PASSIVE]
+        err = (np.reshape(pd, (N_LEGS, 3)) - (pts @ rot.T + np.ravel(pos))).ravel()
+        sig = self.sigma_min_est(jt)
+        eta2 = self._damping(sig, p.eps, p.lambda_max)
+        rhs = jt.T @ (np.ravel(pd_dot) - d @ np.ravel(dtheta_p) + p.K * err)
+        u = np.linalg.solve(jt.T @ jt + eta2 * np.eye(jt.shape[1]), rhs)
+        err_norm = np.linalg.norm(err.reshape(N_LEGS, 3), axis=1)
+        return u, rho, sig, eta2, err_norm, u.copy()
+
+    def functions(self) -> dict[str, Callable[..., Any]]:
+        """Every reference function by its CasADi name (keyword arguments = CasADi input names)."""
+        names = [
+            "end_points_body",
+            "leg_jacobians",
+            "slip_ratios",
+            "jac_system",
+            "jac_split",
+            "sigma_min_est",
+            "dls_pinv",
+            "ctrl",
+        ]
+        return {n: getattr(self, n) for n in names}
+
+
+#: The reference for ``params.toml``; the module-level functions below are its methods.
+REF = SixTrackRef()
+end_points_body = REF.end_points_body
+leg_jacobians = REF.leg_jacobians
+slip_ratios = REF.slip_ratios
+jac_system = REF.jac_system
+jac_split = REF.jac_split
+sigma_min_est = REF.sigma_min_est
+dls_pinv = REF.dls_pinv
+ctrl = REF.ctrl

@@ -1,0 +1,114 @@
+"""``roughgen run-target``: golden vectors on QEMU mps2-an386 vs the host double build."""
+
+from __future__ import annotations
+
+import json
+import re
+import struct
+import subprocess
+from pathlib import Path
+
+import numpy as np
+
+from codegen import paths
+from codegen.build import BuildError, require, run
+from codegen.deploy import deploy
+from codegen.targets import cortex_m4, host
+
+QEMU_TIMEOUT_S = 300
+
+
+def qemu_cmd(elf: Path) -> list[str]:
+    """QEMU with semihosting and ``-icount shift=0``: one virtual nanosecond per instruction.
+
+    ``sleep=off`` lets virtual time jump over idle (``wfi``) periods instead of waiting them out.
+    """
+    return [require(cortex_m4.QEMU), "-M", cortex_m4.MACHINE, "-nographic", "-monitor", "none", "-serial", "none",
+            "-semihosting", "-icount", "shift=0,sleep=off", "-kernel", str(elf)]
+
+
+def parse_output(text: str) -> dict:
+    """Per-tick statuses, cycle counts and outputs (decoded from IEEE bits), plus the summary line."""
+    ticks, summary = [], {}
+    for line in text.splitlines():
+        parts = line.split()
+        if parts and parts[0] == "O":
+            words = parts[4:]
+            fmt, width = ("<f", 8) if len(words[0]) == 8 else ("<d", 16)
+            vals = [struct.unpack(fmt, int(w, 16).to_bytes(width // 2, "little"))[0] for w in words]
+            ticks.append({"status": int(parts[2]), "cycles": int(parts[3]), "out": np.array(vals)})
+        elif parts and parts[0] == "S":
+            summary = {k: int(v) for k, v in re.findall(r"(\w+)=(\d+)", line)}
+    if not summary:
+        raise BuildError("target output has no summary line: the program did not finish")
+    return {"ticks": ticks, "summary": summary}
+
+
+def host_app(project: Path) -> Path:
+    """Build the deploy folder's app natively in double precision with the host port."""
+    srcs = [*sorted((project / "generated").glob("*.c")), project / "runtime" / "rg_loop.c",
+            paths.runtime_c_dir() / "host" / "port.c", project / "app" / "main.c"]
+    exe = project / "build-host" / "app"
+    exe.parent.mkdir(exist_ok=True)
+    run([require(host.CC), *[f for f in host.CFLAGS if f != "-fPIC"], f"-I{project / 'generated'}",
+         f"-I{project / 'runtime'}", f"-I{project / 'app'}", *map(str, srcs), "-o", str(exe), "-lm"])
+    return exe
+
+
+def _size(elf: Path) -> tuple[int, int]:
+    out = subprocess.run([require("arm-none-eabi-size"), "-A", str(elf)], capture_output=True, text=True,
+                         check=True).stdout
+    sec = {m[0]: int(m[1]) for m in re.findall(r"^(\.\w+)\s+(\d+)", out, flags=re.M)}
+    flash = sec.get(".isr_vector", 0) + sec.get(".text", 0) + sec.get(".ARM.exidx", 0) + sec.get(".data", 0)
+    ram = sec.get(".data", 0) + sec.get(".bss", 0) + sec.get(".stack", 0)
+    return flash, ram
+
+
+def compare(target: dict, ref: dict) -> dict:
+    """Max norm-wise relative error per tick (||a - b||_inf / ||b||_inf), statuses compared too."""
+    errs, mismatched = [], 0
+    for t, r in zip(target["ticks"], ref["ticks"], strict=True):
+        if t["status"] != r["status"]:
+            mismatched += 1
+            continue
+        scale = max(float(np.max(np.abs(r["out"]))), 1e-30)
+        errs.append(float(np.max(np.abs(t["out"] - r["out"]))) / scale)
+    return {"max_rel_err": max(errs) if errs else float("nan"), "status_mismatches": mismatched}
+
+
+def run_target(model: str, vectors: int = 50, precision: str = "single", progress=lambda s: None) -> dict:
+    """Deploy, cross-build, run under QEMU, run the host double build, compare; writes report.json."""
+    outdir = paths.out_dir() / "deploy" / model
+    progress(f"deploying {model} ({vectors} golden vectors) to {outdir / 'project'}")
+    project = deploy(model, outdir / "project", precision=precision, n_vectors=vectors)
+    progress("cross-compiling with arm-none-eabi-gcc")
+    run(["make", "-s", "-j2", "-C", str(project), f"PRECISION={precision}", "app.elf"])
+    elf = project / "app.elf"
+    progress("running under qemu-system-arm -M mps2-an386 -icount shift=0")
+    proc = subprocess.run(qemu_cmd(elf), capture_output=True, text=True, timeout=QEMU_TIMEOUT_S,
+                          stdin=subprocess.DEVNULL)
+    if proc.returncode != 0:
+        raise BuildError(f"QEMU run failed (exit {proc.returncode}): {proc.stderr.strip()[:200]}")
+    target = parse_output(proc.stdout + proc.stderr)  # QEMU writes semihosting output to stderr
+    progress("running the host double build of the same program")
+    ref_proc = subprocess.run([str(host_app(project))], capture_output=True, text=True, timeout=60, check=True)
+    ref = parse_output(ref_proc.stdout)
+    s = target["summary"]
+    insn_per_cycle = s["calib_insns"] / s["calib_cycles"]
+    ok_ticks = [t for t in target["ticks"] if t["status"] == 0]
+    flash, ram = _size(elf)
+    report = {
+        "model": model,
+        "precision": precision,
+        "machine": cortex_m4.MACHINE,
+        "vectors": vectors,
+        **compare(target, ref),
+        "flash_bytes": flash,
+        "ram_bytes": ram,
+        "instr_per_step": round(s["step_cycles"] / max(len(ok_ticks), 1) * insn_per_cycle),
+        "instr_per_systick": insn_per_cycle,
+        "statuses_target": {"ok": s["ok"], "bad_input": s["bad_input"], "bad_output": s["bad_output"]},
+        "deadline_misses": s["misses"],
+    }
+    (outdir / "report.json").write_text(json.dumps(report, indent=2, sort_keys=True) + "\n")
+    return report

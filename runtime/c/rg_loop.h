@@ -1,0 +1,39 @@
+/* rg_loop.h: the fixed-rate control loop shared by every port.
+ *
+ * A port supplies a microsecond clock, a way to wait, a text sink and an exit.
+ * The loop calls one tick function per period, counts deadline misses and the
+ * status codes the tick returns (a controller step's own status). C99, no
+ * allocation, no I/O beyond rg_port_write. */
+#ifndef RG_LOOP_H
+#define RG_LOOP_H
+
+#include <stdint.h>
+
+#define RG_N_STATUS 4 /* OK, bad input, bad output, kernel error */
+
+typedef struct {
+  uint32_t period_us;       /* loop period */
+  uint32_t ticks;           /* ticks run */
+  uint32_t deadline_misses; /* ticks that ended after their deadline */
+  uint32_t status_count[RG_N_STATUS + 1]; /* last slot: unknown status codes */
+  uint32_t max_tick_us;     /* longest tick */
+} rg_loop;
+
+/* A tick: run the controller once; returns its status code. */
+typedef int (*rg_tick_fn)(void *ctx, uint32_t tick);
+
+/* Port interface. */
+uint32_t rg_port_now_us(void);
+void rg_port_wait_until_us(uint32_t t_us);
+void rg_port_write(const char *s);
+void rg_port_exit(int code);
+
+void rg_loop_init(rg_loop *loop, uint32_t period_us);
+/* Run n ticks at the loop's period. Returns the number of ticks whose status was not 0. */
+uint32_t rg_loop_run(rg_loop *loop, uint32_t n, rg_tick_fn fn, void *ctx);
+
+/* Text helpers that need no printf: unsigned decimal and fixed-width hex. */
+void rg_write_u32(uint32_t v);
+void rg_write_hex(uint64_t v, int digits);
+
+#endif /* RG_LOOP_H */
