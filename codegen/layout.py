@@ -58,4 +58,5 @@ def row_major(fn: ca.Function) -> ca.Function:
         args.append(s.T if p.is_matrix else s)
     res = fn.call(args)
     dense = [ca.densify(r.T if p.is_matrix else r) for r, p in zip(res, outs, strict=True)]
-    return ca.Function(fn.name(), syms, dense, [p.name for p in ins], [p.name for p in outs])
+    # Common subexpressions (e.g. the Gram matrix shared by sigma_min and the DLS solve) computed once.
+    return ca.Function(fn.name(), syms, dense, [p.name for p in ins], [p.name for p in outs], {"cse": True})

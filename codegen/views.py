@@ -124,7 +124,7 @@ def model_views(model: ModelDef, digest: str, tools: dict, progress) -> tuple[di
             "inputs": [p.to_json() for p in ins],
             "outputs": [p.to_json() for p in outs],
             "work": {"sz_arg": rm.sz_arg(), "sz_res": rm.sz_res(), "sz_iw": rm.sz_iw(), "sz_w": rm.sz_w()},
-            "n_instructions": fn.n_instructions(),
+            "n_instructions": rm.n_instructions(),
         }
         if ctrl:
             ctrl_meta[ctrl.name] = {

@@ -32,42 +32,6 @@ def sym_entries(a: ca.SX) -> list[list[ca.SX]]:
     return [[a[i, j] for j in range(n)] for i in range(n)]
 
 
-def jacobi_eig_min(g: ca.SX, sweeps: int) -> ca.SX:
-    """Smallest eigenvalue of a symmetric matrix by ``sweeps`` cyclic Jacobi sweeps.
-
-    Each rotation zeroes one off-diagonal pair (Rutishauser's stable formulas);
-    convergence is quadratic, so a handful of sweeps reaches machine precision
-    for the small matrices a controller inverts. Skipped rotations (an already
-    zero pair) are branch-free selects.
-    """
-    n = g.shape[0]
-    a = sym_entries(g)
-    for _ in range(sweeps):
-        for p in range(n - 1):
-            for q in range(p + 1, n):
-                apq = a[p][q]
-                theta = (a[q][q] - a[p][p]) / ca.if_else(apq == 0, 1, 2 * apq)
-                t = ca.sign(theta) / (ca.fabs(theta) + ca.sqrt(theta * theta + 1))
-                t = ca.if_else(theta == 0, 1, t)
-                t = ca.if_else(apq == 0, 0, t)
-                c = 1 / ca.sqrt(t * t + 1)
-                s = t * c
-                app = a[p][p] - t * apq
-                aqq = a[q][q] + t * apq
-                for k in range(n):
-                    if k in (p, q):
-                        continue
-                    akp, akq = a[k][p], a[k][q]
-                    a[k][p] = a[p][k] = c * akp - s * akq
-                    a[k][q] = a[q][k] = s * akp + c * akq
-                a[p][p], a[q][q] = app, aqq
-                a[p][q] = a[q][p] = ca.SX(0)
-    lam = a[0][0]
-    for k in range(1, n):
-        lam = ca.fmin(lam, a[k][k])
-    return lam
-
-
 def cholesky_solve(a: ca.SX, b: ca.SX) -> ca.SX:
     """Solve ``a x = b`` for symmetric positive definite ``a`` by an unrolled Cholesky factorisation."""
     n = a.shape[0]
@@ -98,3 +62,70 @@ def cholesky_solve(a: ca.SX, b: ca.SX) -> ca.SX:
             x[i] = s / low[i][i]
         cols.append(ca.vertcat(*x))
     return ca.horzcat(*cols)
+
+
+def tridiagonalize(g: ca.SX) -> tuple[list[ca.SX], list[ca.SX]]:
+    """Householder reduction of a symmetric matrix to tridiagonal form: (diagonal, off-diagonal)."""
+    n = g.shape[0]
+    a = sym_entries(g)
+    for k in range(n - 2):
+        idx = list(range(k + 1, n))
+        x = [a[i][k] for i in idx]
+        norm = ca.sqrt(sum(xi * xi for xi in x))
+        alpha = ca.if_else(x[0] >= 0, -norm, norm)
+        v = [x[0] - alpha, *x[1:]]
+        vv = sum(vi * vi for vi in v)
+        beta = ca.if_else(vv == 0, 0, 2 / ca.if_else(vv == 0, 1, vv))
+        p = [beta * sum(a[i][j] * v[jj] for jj, j in enumerate(idx)) for i in idx]
+        kk = beta / 2 * sum(vi * pi for vi, pi in zip(v, p, strict=True))
+        w = [pi - kk * vi for pi, vi in zip(p, v, strict=True)]
+        for ii, i in enumerate(idx):
+            for jj, j in enumerate(idx):
+                if jj >= ii:
+                    a[i][j] = a[i][j] - v[ii] * w[jj] - w[ii] * v[jj]
+                    a[j][i] = a[i][j]
+        # Column k is now alpha e_1 where no reflection was needed (v = 0) this keeps x.
+        a[k + 1][k] = a[k][k + 1] = ca.if_else(vv == 0, x[0], alpha)
+        for i in idx[1:]:
+            a[i][k] = a[k][i] = ca.SX(0)
+    return [a[i][i] for i in range(n)], [a[i][i + 1] for i in range(n - 1)]
+
+
+def tridiag_eig_min(g: ca.SX, bisections: int, newton: int) -> ca.SX:
+    """Smallest eigenvalue of a symmetric positive semi-definite matrix, branch-free.
+
+    Householder tridiagonalisation, then bisection on the Sturm pivots of
+    ``T - lambda I`` over ``[0, min diag T]`` (all pivots positive iff lambda is
+    below the smallest eigenvalue), then Newton steps on ``det(T - lambda I)``
+    from the lower bracket end: for a real-rooted polynomial they rise
+    monotonically to the smallest root, so they refine without overshooting.
+    """
+    d, e = tridiagonalize(g)
+    e2 = [ei * ei for ei in e]
+    tiny = 1e-30
+    lo = ca.SX(0)
+    hi = d[0]
+    for di in d[1:]:
+        hi = ca.fmin(hi, di)
+    hi = ca.fmax(hi, 0)
+    for _ in range(bisections):
+        mid = (lo + hi) / 2
+        q = d[0] - mid
+        below = q > 0
+        for i in range(1, len(d)):
+            q = d[i] - mid - e2[i - 1] / ca.fmax(q, tiny)
+            below = ca.logic_and(below, q > 0)
+        lo = ca.if_else(below, mid, lo)
+        hi = ca.if_else(below, hi, mid)
+    lam = lo
+    for _ in range(newton):
+        q = ca.fmax(d[0] - lam, tiny)
+        dq = ca.SX(-1)
+        ratio = dq / q
+        for i in range(1, len(d)):
+            r = e2[i - 1] / q
+            dq = -1 + r / q * dq
+            q = ca.fmax(d[i] - lam - r, tiny)
+            ratio = ratio + dq / q
+        lam = ca.fmin(hi, lam - 1 / ca.fmin(ratio, -tiny))
+    return lam

@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import casadi as ca
 
-from models.common.linalg import cholesky_solve, jacobi_eig_min, rot_rpy, skew
+from models.common.linalg import cholesky_solve, rot_rpy, skew, tridiag_eig_min
 from models.sixtrack.params import N_LEGS, SixTrackParams
 
 R0B = ca.DM([[1, 0, 0], [0, 0, 1], [0, -1, 0]])
@@ -89,8 +89,9 @@ def split(jac: ca.SX) -> tuple[ca.SX, ca.SX]:
 
 
 def sigma_min(p: SixTrackParams, jt: ca.SX) -> ca.SX:
-    """Estimated smallest singular value of ``jt``: sqrt of the Jacobi estimate of lambda_min(jt' jt)."""
-    return ca.sqrt(ca.fmax(0, jacobi_eig_min(ca.mtimes(jt.T, jt), p.jacobi_sweeps)))
+    """Estimated smallest singular value of ``jt``: sqrt of lambda_min(jt' jt) (no LAPACK on the target)."""
+    lam = tridiag_eig_min(ca.mtimes(jt.T, jt), p.sigma_bisections, p.sigma_newton)
+    return ca.sqrt(ca.fmax(0, lam))
 
 
 def damping(sig: ca.SX, eps: ca.SX, lambda_max: ca.SX) -> ca.SX:

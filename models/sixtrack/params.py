@@ -34,7 +34,8 @@ class SixTrackParams:
     K: float
     eps: float
     lambda_max: float
-    jacobi_sweeps: int
+    sigma_bisections: int
+    sigma_newton: int
     body_mass: float
     body_size: tuple[float, float, float]
     cantilever_mass: float
@@ -85,9 +86,12 @@ def load_params(path: Path = PARAMS_FILE) -> SixTrackParams:
         if abs(m[1] - side * W / 2) > 1e-9:
             raise ParamError(f"params.toml: [mounts] leg{i}_m y = {m[1]} must equal {side * W / 2} (+-W/2)")
         mounts.append((m[0], m[1], m[2]))
-    sweeps = _get(table, "control", "jacobi_sweeps")
-    if not isinstance(sweeps, int) or isinstance(sweeps, bool) or not 1 <= sweeps <= 20:
-        raise ParamError(f"params.toml: [control] jacobi_sweeps must be an integer in 1..20, got {sweeps!r}")
+    iters = {}
+    for key, top in (("sigma_bisections", 60), ("sigma_newton", 10)):
+        v = _get(table, "control", key)
+        if not isinstance(v, int) or isinstance(v, bool) or not 0 <= v <= top:
+            raise ParamError(f"params.toml: [control] {key} must be an integer in 0..{top}, got {v!r}")
+        iters[key] = v
     size = _vec(table, "inertia", "body_size_m", 3)
     return SixTrackParams(
         delta=_num(table, g, "delta_rad"),
@@ -105,7 +109,8 @@ def load_params(path: Path = PARAMS_FILE) -> SixTrackParams:
         K=_num(table, "control", "K", positive=True),
         eps=_num(table, "control", "eps", positive=True),
         lambda_max=_num(table, "control", "lambda_max", positive=True),
-        jacobi_sweeps=sweeps,
+        sigma_bisections=iters["sigma_bisections"],
+        sigma_newton=iters["sigma_newton"],
         body_mass=_num(table, "inertia", "body_mass_kg", positive=True),
         body_size=(size[0], size[1], size[2]),
         cantilever_mass=_num(table, "inertia", "cantilever_mass_kg", positive=True),

@@ -1,0 +1,67 @@
+"""Shared fixtures: the six-track model, compiled host libraries, tool availability."""
+
+from __future__ import annotations
+
+import json
+import shutil
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from codegen import paths
+from codegen.build import build_host
+from models import load_model
+from runtime.loader import Library
+
+CROSS = shutil.which("arm-none-eabi-gcc") is not None
+QEMU = shutil.which("qemu-system-arm") is not None
+needs_cross = pytest.mark.skipif(not CROSS, reason="arm-none-eabi-gcc not installed (make toolchain, as root)")
+needs_qemu = pytest.mark.skipif(not (CROSS and QEMU), reason="arm-none-eabi-gcc or qemu-system-arm not installed")
+
+
+def assert_close(actual, expected, *, rtol: float = 0.0, atol: float = 0.0, what: str = "") -> float:
+    """Element-wise check with a message naming the worst entry; returns the max abs error."""
+    a, b = np.asarray(actual, dtype=float), np.asarray(expected, dtype=float)
+    assert a.shape == b.shape, f"{what}: shape {a.shape} != {b.shape}"
+    err = np.abs(a - b)
+    bound = atol + rtol * np.abs(b)
+    if not np.all(err <= bound):
+        k = np.unravel_index(np.argmax(err - bound), err.shape)
+        raise AssertionError(f"{what}: |{a[k]} - {b[k]}| = {err[k]:.3e} > {bound[k]:.3e} at {k}")
+    return float(err.max()) if err.size else 0.0
+
+
+def record(name: str, data: dict) -> None:
+    """Write measured figures to ``out/checks/<name>.json`` for the report."""
+    folder = paths.out_dir() / "checks"
+    folder.mkdir(parents=True, exist_ok=True)
+    (folder / f"{name}.json").write_text(json.dumps(data, indent=2, sort_keys=True) + "\n")
+
+
+@pytest.fixture(scope="session")
+def sixtrack():
+    return load_model("sixtrack")
+
+
+@pytest.fixture(scope="session")
+def lib_double() -> Library:
+    return Library(build_host("sixtrack", "double"), paths.generated_dir() / "sixtrack" / "manifest.json")
+
+
+@pytest.fixture(scope="session")
+def lib_single() -> Library:
+    return Library(build_host("sixtrack", "single"), paths.generated_dir() / "sixtrack" / "manifest.json", "single")
+
+
+def random_inputs(fn_meta: dict, rng: np.random.Generator) -> dict[str, np.ndarray]:
+    """Inputs of the manifest's shapes, standard normal (scalars positive: they are tolerances)."""
+    out = {}
+    for p in fn_meta["inputs"]:
+        r, c = p["shape"]
+        shape = (r, c) if r > 1 and c > 1 else ((r * c,) if r * c > 1 else ())
+        out[p["name"]] = np.abs(rng.normal(0.2, 0.1)) + 0.01 if shape == () else rng.normal(size=shape)
+    return out
+
+
+ROOT = Path(__file__).resolve().parent.parent
