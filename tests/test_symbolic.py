@@ -13,15 +13,22 @@ from tests.conftest import assert_close
 P = load_params()
 
 
-def closed_form_leg_jacobian(leg: int) -> sp.Lambda:
-    """Eq. 19 in the body frame, derived by hand: x and z rows from C0's x and y rows through R0B."""
-    t1, t2 = sp.symbols("t1 t2")
+T1, T2 = sp.symbols("t1 t2")
+R0B = sp.Matrix([[1, 0, 0], [0, 0, 1], [0, -1, 0]])
+
+
+def closed_form_symbolic() -> sp.Matrix:
+    """Eq. 19 in the body frame, written by hand: C0's x and y rows mapped through R0B."""
     L, T, d = sp.Float(P.L), sp.Float(P.T), sp.Float(P.delta)
-    s1, c1 = sp.sin(t1), sp.cos(t1)
-    s12, c12 = sp.sin(t1 + t2 + d), sp.cos(t1 + t2 + d)
+    s1, c1 = sp.sin(T1), sp.cos(T1)
+    s12, c12 = sp.sin(T1 + T2 + d), sp.cos(T1 + T2 + d)
     j0 = sp.Matrix([[-L * s1 - T / 2 * s12, -T / 2 * s12], [L * c1 + T / 2 * c12, T / 2 * c12], [0, 0]])
-    r0b = sp.Matrix([[1, 0, 0], [0, 0, 1], [0, -1, 0]])
-    return sp.lambdify((t1, t2), r0b * j0, "numpy")
+    return R0B * j0
+
+
+def closed_form_leg_jacobian(leg: int):
+    """Numeric closed form (the same for every leg: mounts and the lateral offset are constants)."""
+    return sp.lambdify((T1, T2), closed_form_symbolic(), "numpy")
 
 
 def test_leg_jacobian_equals_sympy_closed_form(sixtrack):
@@ -38,7 +45,7 @@ def test_leg_jacobian_equals_sympy_closed_form(sixtrack):
 
 def test_sympy_derivation_of_end_point_matches_dh_chain():
     """Differentiate the D-H position symbolically and compare with the hand-written eq. 19."""
-    t1, t2 = sp.symbols("t1 t2")
+    t1, t2 = T1, T2
     L, T, d, D = (sp.Float(v) for v in (P.L, P.T, P.delta, P.D))
     def dh(theta, dd, a):
         return sp.Matrix([[sp.cos(theta), -sp.sin(theta), 0, a * sp.cos(theta)],
@@ -46,9 +53,8 @@ def test_sympy_derivation_of_end_point_matches_dh_chain():
                           [0, 0, 1, dd], [0, 0, 0, 1]])
     T30 = dh(t1, D, L) * dh(t2 + d, 0, T / 2)
     p0 = T30[:3, 3]
-    r0b = sp.Matrix([[1, 0, 0], [0, 0, 1], [0, -1, 0]])
-    jac = sp.simplify((r0b * p0).jacobian([t1, t2]) - closed_form_leg_jacobian(1)(t1, t2))
-    assert jac == sp.zeros(3, 2)
+    diff = sp.simplify(sp.expand_trig((R0B * p0).jacobian([t1, t2]) - closed_form_symbolic()))
+    assert diff == sp.zeros(3, 2)
 
 
 def test_jacobians_equal_central_differences(sixtrack):
@@ -138,5 +144,5 @@ def test_slip_law_signs_and_limits(sixtrack):
     assert_close(rho, [expect, -expect], atol=1e-15, what="right track outer")
     rho = np.array(f([0.8, 1.2])).ravel()
     assert_close(rho, [-expect, expect], atol=1e-15, what="left track outer")
-    rho = np.array(f([1.0, -1.0])).ravel()  # spin in place: bounded by rho_max
-    assert abs(rho[0]) == P.rho_max and rho[0] == -rho[1]
+    rho = np.array(f([1.0, -0.5])).ravel()  # counter-rotating: sign flipped, bounded by rho_max
+    assert rho[0] == -P.rho_max and rho[1] == P.rho_max

@@ -1,0 +1,55 @@
+"""The runtime loader: shapes checked with clear errors, controller memory and the NaN guard."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from runtime.loader import ShapeError
+
+
+def test_wrong_shape_is_a_clear_error(lib_double):
+    f = lib_double.functions["end_points_body"]
+    with pytest.raises(ShapeError, match=r"input 'theta' has shape \(11,\), expected \(12,\)"):
+        f(theta=np.zeros(11))
+    with pytest.raises(ShapeError, match="missing inputs"):
+        f()
+    with pytest.raises(ShapeError, match=r"expected \(18, 8\)"):
+        lib_double.functions["sigma_min_est"](Jt=np.zeros((8, 18)))
+
+
+def test_runtime_never_imports_casadi():
+    code = ("import sys, runtime.loader; from codegen import paths; "
+            "assert 'casadi' not in sys.modules, 'runtime imported casadi'")
+    subprocess.run([sys.executable, "-c", code], check=True)
+
+
+def test_controller_step_updates_memory_and_guards_nan(sixtrack, lib_double):
+    ctrl = lib_double.controllers["ctrl"]
+    ctrl.reset()
+    rng = np.random.default_rng(5)
+    x = sixtrack.controllers[0].sample(rng)
+    status, out = ctrl.step(**x)
+    assert status == 0
+    ref = sixtrack.function("ctrl")(**x, u_prev=np.zeros(8))
+    np.testing.assert_allclose(out["u"], np.array(ref["u"]).ravel(), rtol=1e-12, atol=1e-14)
+    np.testing.assert_array_equal(ctrl.memory()["u_prev"], out["u"])
+    before = ctrl.memory()["u_prev"].copy()
+    for bad in (np.nan, np.inf, -np.inf):
+        y = dict(x, theta=np.where(np.arange(12) == 4, bad, x["theta"]))
+        status, out = ctrl.step(**y)
+        assert status == 1  # bad input
+        assert np.all(out["u"] == 0.0)  # documented safe output: stop the tracks, hold the flippers
+        np.testing.assert_array_equal(ctrl.memory()["u_prev"], before)
+
+
+def test_bad_output_is_caught(lib_double):
+    ctrl = lib_double.controllers["ctrl"]
+    ctrl.reset()
+    x = {"pos": np.zeros(3), "rpy": np.zeros(3), "theta": np.zeros(12), "dtheta_p": np.zeros(6),
+         "pd": np.full(18, 1e300), "pd_dot": np.full(18, 1e300)}
+    status, out = ctrl.step(**x)
+    assert status == 2 and np.all(out["u"] == 0.0)
