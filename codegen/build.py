@@ -63,13 +63,21 @@ def _mark(out: Path, stamp: str) -> None:
     out.with_name(out.name + ".stamp").write_text(stamp)
 
 
-def build_host(model: str, precision: str = "double", extra: list[str] | None = None,
-               out: Path | None = None) -> Path:
+def build_host(model: str, precision: str = "double", extra: list[str] | None = None, out: Path | None = None) -> Path:
     """``build/host/<precision>/lib<model>.so`` (rebuilt only when sources or flags change)."""
     srcs = model_c_files(model)
     out = out or paths.build_dir() / "host" / precision / f"lib{model}.so"
-    cmd = [require(host.CC), *host.CFLAGS, *precision_flags(precision), *(extra or []),
-           f"-I{srcs[0].parent}", *map(str, srcs), "-o", str(out), *host.LDFLAGS]
+    cmd = [
+        require(host.CC),
+        *host.CFLAGS,
+        *precision_flags(precision),
+        *(extra or []),
+        f"-I{srcs[0].parent}",
+        *map(str, srcs),
+        "-o",
+        str(out),
+        *host.LDFLAGS,
+    ]
     stamp = _stamp(srcs + sorted(srcs[0].parent.glob("*.h")), cmd)
     if _fresh(out, stamp):
         return out

@@ -32,7 +32,7 @@ def _models(name: str | None) -> list[str]:
 def cmd_list(args: argparse.Namespace) -> int:
     from codegen.generate import read_manifest
 
-    data = {}
+    data: dict[str, dict] = {}
     for name in _models(None):
         manifest = read_manifest(name)
         if manifest is None:
@@ -154,7 +154,7 @@ def parser() -> argparse.ArgumentParser:
     s = add("eval", cmd_eval, "evaluate one function (CasADi or generated C)")
     s.add_argument("model")
     s.add_argument("function")
-    s.add_argument("--inputs", required=True, help='JSON object, e.g. \'{"theta": [0, 0, ...]}\'')
+    s.add_argument("--inputs", required=True, help="JSON object, e.g. '{\"theta\": [0, 0, ...]}'")
     s.add_argument("--backend", choices=["casadi", "c"], default="casadi")
     s.add_argument("--precision", choices=["double", "single"], default="double")
     s = add("deploy", cmd_deploy, "write a self-contained Cortex-M4 project folder")

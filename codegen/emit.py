@@ -17,10 +17,37 @@ from pathlib import Path
 import casadi as ca
 
 #: C math functions CasADi may emit, mapped to their precision macro suffix.
-MATH_FUNCS = (
-    "sin cos tan asin acos atan atan2 sinh cosh tanh asinh acosh atanh exp log log10 "
-    "sqrt fabs fmax fmin pow floor ceil fmod copysign erf round trunc hypot"
-).split()
+MATH_FUNCS = [
+    "sin",
+    "cos",
+    "tan",
+    "asin",
+    "acos",
+    "atan",
+    "atan2",
+    "sinh",
+    "cosh",
+    "tanh",
+    "asinh",
+    "acosh",
+    "atanh",
+    "exp",
+    "log",
+    "log10",
+    "sqrt",
+    "fabs",
+    "fmax",
+    "fmin",
+    "pow",
+    "floor",
+    "ceil",
+    "fmod",
+    "copysign",
+    "erf",
+    "round",
+    "trunc",
+    "hypot",
+]
 
 _COMMENT = re.compile(r"/\*.*?\*/", re.DOTALL)
 _FLOAT_LIT = re.compile(r"(?<![\w.])(\d+\.\d*(?:[eE][+-]?\d+)?|\d+[eE][+-]?\d+|\.\d+(?:[eE][+-]?\d+)?)(?![\w.])")

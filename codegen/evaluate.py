@@ -59,8 +59,9 @@ def _nested(a: np.ndarray) -> Any:
     return a.tolist()
 
 
-def evaluate(model: str, function: str, inputs: dict[str, Any], backend: str = "casadi",
-             precision: str = "double") -> dict[str, Any]:
+def evaluate(
+    model: str, function: str, inputs: dict[str, Any], backend: str = "casadi", precision: str = "double"
+) -> dict[str, Any]:
     """Outputs as nested lists (matrices row-major), keyed by output name."""
     res = _casadi(model, function, inputs) if backend == "casadi" else _c(model, function, inputs, precision)
     return {k: _nested(v) for k, v in res.items()}

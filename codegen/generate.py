@@ -114,8 +114,14 @@ def render_model(name: str, digest: str, progress: Progress) -> tuple[dict[str, 
     for fv in fn_views:
         fname = f"{fv.f.c_name}.c"
         files[fname] = render(
-            "function.c.jinja", **ctx, file=fname, template="function.c.jinja", f=fv.f, c=fv.c,
-            kernel=fv.kernel, entry=fv.entry,
+            "function.c.jinja",
+            **ctx,
+            file=fname,
+            template="function.c.jinja",
+            f=fv.f,
+            c=fv.c,
+            kernel=fv.kernel,
+            entry=fv.entry,
         )
         functions[fv.name] = {**fv.meta, "file": fname, "hash": _sha(fv.kernel + json.dumps(fv.meta, sort_keys=True))}
     manifest = {
@@ -147,8 +153,9 @@ def _changes(old: dict | None, new: dict) -> list[tuple[str, str, int | None, in
     return out
 
 
-def generate(names: list[str], *, check: bool = False, force: bool = False,
-             progress: Progress = lambda s: None) -> list[ModelReport]:
+def generate(
+    names: list[str], *, check: bool = False, force: bool = False, progress: Progress = lambda s: None
+) -> list[ModelReport]:
     """Bring ``generated/`` up to date for ``names`` (all-or-nothing across them).
 
     With ``check`` nothing is written: stale models are reported as "stale".

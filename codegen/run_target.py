@@ -23,8 +23,21 @@ def qemu_cmd(elf: Path) -> list[str]:
 
     ``sleep=off`` lets virtual time jump over idle (``wfi``) periods instead of waiting them out.
     """
-    return [require(cortex_m4.QEMU), "-M", cortex_m4.MACHINE, "-nographic", "-monitor", "none", "-serial", "none",
-            "-semihosting", "-icount", "shift=0,sleep=off", "-kernel", str(elf)]
+    return [
+        require(cortex_m4.QEMU),
+        "-M",
+        cortex_m4.MACHINE,
+        "-nographic",
+        "-monitor",
+        "none",
+        "-serial",
+        "none",
+        "-semihosting",
+        "-icount",
+        "shift=0,sleep=off",
+        "-kernel",
+        str(elf),
+    ]
 
 
 def parse_output(text: str) -> dict:
@@ -46,18 +59,34 @@ def parse_output(text: str) -> dict:
 
 def host_app(project: Path) -> Path:
     """Build the deploy folder's app natively in double precision with the host port."""
-    srcs = [*sorted((project / "generated").glob("*.c")), project / "runtime" / "rg_loop.c",
-            paths.runtime_c_dir() / "host" / "port.c", project / "app" / "main.c"]
+    srcs = [
+        *sorted((project / "generated").glob("*.c")),
+        project / "runtime" / "rg_loop.c",
+        paths.runtime_c_dir() / "host" / "port.c",
+        project / "app" / "main.c",
+    ]
     exe = project / "build-host" / "app"
     exe.parent.mkdir(exist_ok=True)
-    run([require(host.CC), *[f for f in host.CFLAGS if f != "-fPIC"], f"-I{project / 'generated'}",
-         f"-I{project / 'runtime'}", f"-I{project / 'app'}", *map(str, srcs), "-o", str(exe), "-lm"])
+    run(
+        [
+            require(host.CC),
+            *[f for f in host.CFLAGS if f != "-fPIC"],
+            f"-I{project / 'generated'}",
+            f"-I{project / 'runtime'}",
+            f"-I{project / 'app'}",
+            *map(str, srcs),
+            "-o",
+            str(exe),
+            "-lm",
+        ]
+    )
     return exe
 
 
 def _size(elf: Path) -> tuple[int, int]:
-    out = subprocess.run([require("arm-none-eabi-size"), "-A", str(elf)], capture_output=True, text=True,
-                         check=True).stdout
+    out = subprocess.run(
+        [require("arm-none-eabi-size"), "-A", str(elf)], capture_output=True, text=True, check=True
+    ).stdout
     sec = {m[0]: int(m[1]) for m in re.findall(r"^(\.\w+)\s+(\d+)", out, flags=re.M)}
     flash = sec.get(".isr_vector", 0) + sec.get(".text", 0) + sec.get(".ARM.exidx", 0) + sec.get(".data", 0)
     ram = sec.get(".data", 0) + sec.get(".bss", 0) + sec.get(".stack", 0)
@@ -85,8 +114,9 @@ def run_target(model: str, vectors: int = 50, precision: str = "single", progres
     run(["make", "-s", "-j2", "-C", str(project), f"PRECISION={precision}", "app.elf"])
     elf = project / "app.elf"
     progress("running under qemu-system-arm -M mps2-an386 -icount shift=0")
-    proc = subprocess.run(qemu_cmd(elf), capture_output=True, text=True, timeout=QEMU_TIMEOUT_S,
-                          stdin=subprocess.DEVNULL)
+    proc = subprocess.run(
+        qemu_cmd(elf), capture_output=True, text=True, timeout=QEMU_TIMEOUT_S, stdin=subprocess.DEVNULL
+    )
     if proc.returncode != 0:
         raise BuildError(f"QEMU run failed (exit {proc.returncode}): {proc.stderr.strip()[:200]}")
     target = parse_output(proc.stdout + proc.stderr)  # QEMU writes semihosting output to stderr

@@ -23,8 +23,10 @@ class PortView:
 
     def ptr(self, struct: str) -> str:
         """C expression of a pointer to the first element of this field of ``struct``."""
-        return f"&{struct}->{self.name}" if self.size == 1 else f"&{struct}->{self.name}" + (
-            "[0][0]" if "][" in self.decl else "[0]"
+        return (
+            f"&{struct}->{self.name}"
+            if self.size == 1
+            else f"&{struct}->{self.name}" + ("[0][0]" if "][" in self.decl else "[0]")
         )
 
 
@@ -78,7 +80,8 @@ def _ctrl_view(ctrl: Controller, c_name: str, ins: list[Port], outs: list[Port],
     inputs = [PortView(p.name, p.c_decl(real), p.size) for p in ins if p.name not in mem_in]
     outputs = [
         PortView(p.name, p.c_decl(real), p.size, safe=_lit(ctrl.safe_output.get(p.name, 0.0)))
-        for p in outs if p.name not in mem_out
+        for p in outs
+        if p.name not in mem_out
     ]
     memory = []
     for p in ins:
@@ -88,10 +91,14 @@ def _ctrl_view(ctrl: Controller, c_name: str, ins: list[Port], outs: list[Port],
                 raise ValueError(f"controller '{ctrl.name}': initial '{p.name}' has {len(init)} values, needs {p.size}")
             memory.append(PortView(p.name, p.c_decl(real), p.size, init=tuple(_lit(v) for v in init)))
     by_name = {m.name: m for m in memory}
-    arg_ptrs = [by_name[p.name].ptr("mem") if p.name in mem_in else
-                PortView(p.name, p.c_decl(real), p.size).ptr("in") for p in ins]
-    res_ptrs = [f"next_{mem_out[p.name]}" if p.name in mem_out else
-                PortView(p.name, p.c_decl(real), p.size).ptr("out") for p in outs]
+    arg_ptrs = [
+        by_name[p.name].ptr("mem") if p.name in mem_in else PortView(p.name, p.c_decl(real), p.size).ptr("in")
+        for p in ins
+    ]
+    res_ptrs = [
+        f"next_{mem_out[p.name]}" if p.name in mem_out else PortView(p.name, p.c_decl(real), p.size).ptr("out")
+        for p in outs
+    ]
     return CtrlView(f"{c_name}", inputs, outputs, memory, arg_ptrs, res_ptrs)
 
 
@@ -114,8 +121,10 @@ def model_views(model: ModelDef, digest: str, tools: dict, progress) -> tuple[di
             signature=_signature(fn, ins, outs),
             inputs=[PortView(p.name, p.c_decl(real), p.size) for p in ins],
             outputs=[PortView(p.name, p.c_decl(real), p.size) for p in outs],
-            sz_arg=max(1, rm.sz_arg()), sz_res=max(1, rm.sz_res()),
-            sz_iw=max(1, rm.sz_iw()), sz_w=max(1, rm.sz_w()),
+            sz_arg=max(1, rm.sz_arg()),
+            sz_res=max(1, rm.sz_res()),
+            sz_iw=max(1, rm.sz_iw()),
+            sz_w=max(1, rm.sz_w()),
         )
         ctrl = controllers.get(fn.name())
         cv = _ctrl_view(ctrl, c_name, ins, outs, real) if ctrl else None

@@ -17,8 +17,11 @@ from tests.conftest import ROOT, record
 
 
 def snapshot(folder: Path) -> dict[str, str]:
-    return {str(p.relative_to(folder)): hashlib.sha256(p.read_bytes()).hexdigest()
-            for p in sorted(folder.rglob("*")) if p.is_file()}
+    return {
+        str(p.relative_to(folder)): hashlib.sha256(p.read_bytes()).hexdigest()
+        for p in sorted(folder.rglob("*"))
+        if p.is_file()
+    }
 
 
 @pytest.fixture
@@ -31,8 +34,13 @@ def project(tmp_path: Path) -> Path:
 
 def roughgen(root: Path, *args: str) -> subprocess.CompletedProcess:
     env = dict(os.environ, ROUGHGEN_ROOT=str(root), PYTHONPATH=str(root))
-    return subprocess.run([sys.executable, "-c", "import sys; from codegen.cli import main; sys.exit(main())", *args],
-                          cwd=root, env=env, capture_output=True, text=True)
+    return subprocess.run(
+        [sys.executable, "-c", "import sys; from codegen.cli import main; sys.exit(main())", *args],
+        cwd=root,
+        env=env,
+        capture_output=True,
+        text=True,
+    )
 
 
 def test_committed_tree_is_up_to_date():
@@ -85,10 +93,13 @@ def test_failure_part_way_leaves_generated_untouched(project):
     params.write_text(params.read_text().replace("K = 0.4 ", "K = 0.6 "))
     # Inject: the emitter fails on the fourth function, after three were rendered.
     emit = project / "codegen" / "views.py"
-    emit.write_text(emit.read_text().replace(
-        "        kernel = make_kernel(rm, f\"{c_name}_\", real, macro)\n",
-        "        if k == 4:\n            raise RuntimeError('injected failure')\n"
-        "        kernel = make_kernel(rm, f\"{c_name}_\", real, macro)\n"))
+    emit.write_text(
+        emit.read_text().replace(
+            '        kernel = make_kernel(rm, f"{c_name}_", real, macro)\n',
+            "        if k == 4:\n            raise RuntimeError('injected failure')\n"
+            '        kernel = make_kernel(rm, f"{c_name}_", real, macro)\n',
+        )
+    )
     r = roughgen(project, "generate")
     assert r.returncode != 0 and "injected failure" in r.stderr
     assert len(r.stderr.strip().splitlines()[-1]) < 200  # one clear line at the end

@@ -33,8 +33,10 @@ def test_sigma_min_matches_svd(sixtrack):
         assert max(errs) <= 1e-6, f"{label}: {max(errs):.2e}"
     assert worst["near_singular"]["smallest_sigma"] < 1e-3  # the set really reaches the singular region
     # Deeper than that the Gram matrix limits the estimate to absolute accuracy (~1e-16 kappa^2 relative).
-    abs_errs = [abs(float(f(jt)) - np.linalg.svd(jt, compute_uv=False)[-1])
-                for jt in jacobians(sixtrack, rng, 100, True, depth=(-7, -3))]
+    abs_errs = [
+        abs(float(f(jt)) - np.linalg.svd(jt, compute_uv=False)[-1])
+        for jt in jacobians(sixtrack, rng, 100, True, depth=(-7, -3))
+    ]
     worst["deep_singular_max_abs_err"] = max(abs_errs)
     assert max(abs_errs) <= 1e-7  # ~sqrt(machine eps) * sigma_max, far below the damping threshold eps
     # Exactly singular: the estimate is zero to round-off.
@@ -55,10 +57,7 @@ def test_dls_inverse_equals_numpy_formula(sixtrack):
             s = np.linalg.svd(jt, compute_uv=False)[-1]
             eta2 = 0.0 if s >= eps else (1 - (s / eps) ** 2) * lam**2
             branches.add(eta2 > 0)
-            if eta2 > 0:
-                ref = jt.T @ np.linalg.inv(jt @ jt.T + eta2 * np.eye(18))
-            else:
-                ref = np.linalg.pinv(jt)
+            ref = jt.T @ np.linalg.inv(jt @ jt.T + eta2 * np.eye(18)) if eta2 > 0 else np.linalg.pinv(jt)
             got = np.array(f(jt, eps, lam))
             scale = np.abs(ref).max()
             assert_close(got / scale, ref / scale, atol=1e-8, what=f"DLS inverse (eta2={eta2:.3g}, sigma={s:.3g})")

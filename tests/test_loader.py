@@ -22,8 +22,10 @@ def test_wrong_shape_is_a_clear_error(lib_double):
 
 
 def test_runtime_never_imports_casadi():
-    code = ("import sys, runtime.loader; from codegen import paths; "
-            "assert 'casadi' not in sys.modules, 'runtime imported casadi'")
+    code = (
+        "import sys, runtime.loader; from codegen import paths; "
+        "assert 'casadi' not in sys.modules, 'runtime imported casadi'"
+    )
     subprocess.run([sys.executable, "-c", code], check=True)
 
 
@@ -49,7 +51,13 @@ def test_controller_step_updates_memory_and_guards_nan(sixtrack, lib_double):
 def test_bad_output_is_caught(lib_double):
     ctrl = lib_double.controllers["ctrl"]
     ctrl.reset()
-    x = {"pos": np.zeros(3), "rpy": np.zeros(3), "theta": np.zeros(12), "dtheta_p": np.zeros(6),
-         "pd": np.full(18, 1e300), "pd_dot": np.full(18, 1e300)}
+    x = {
+        "pos": np.zeros(3),
+        "rpy": np.zeros(3),
+        "theta": np.zeros(12),
+        "dtheta_p": np.zeros(6),
+        "pd": np.full(18, 1e300),
+        "pd_dot": np.full(18, 1e300),
+    }
     status, out = ctrl.step(**x)
     assert status == 2 and np.all(out["u"] == 0.0)

@@ -47,10 +47,17 @@ def test_sympy_derivation_of_end_point_matches_dh_chain():
     """Differentiate the D-H position symbolically and compare with the hand-written eq. 19."""
     t1, t2 = T1, T2
     L, T, d, D = (sp.Float(v) for v in (P.L, P.T, P.delta, P.D))
+
     def dh(theta, dd, a):
-        return sp.Matrix([[sp.cos(theta), -sp.sin(theta), 0, a * sp.cos(theta)],
-                          [sp.sin(theta), sp.cos(theta), 0, a * sp.sin(theta)],
-                          [0, 0, 1, dd], [0, 0, 0, 1]])
+        return sp.Matrix(
+            [
+                [sp.cos(theta), -sp.sin(theta), 0, a * sp.cos(theta)],
+                [sp.sin(theta), sp.cos(theta), 0, a * sp.sin(theta)],
+                [0, 0, 1, dd],
+                [0, 0, 0, 1],
+            ]
+        )
+
     T30 = dh(t1, D, L) * dh(t2 + d, 0, T / 2)
     p0 = T30[:3, 3]
     diff = sp.simplify(sp.expand_trig((R0B * p0).jacobian([t1, t2]) - closed_form_symbolic()))
@@ -109,7 +116,7 @@ def test_system_jacobian_equals_finite_difference_of_body_motion(sixtrack):
             wz = (u[0] * (1 - rho[0]) - u[1] * (1 - rho[1])) / P.B
             dth = u[2:]
 
-            def pts(s, vc=vc, wz=wz, dth=dth):
+            def pts(s, vc=vc, wz=wz, dth=dth, theta=theta, rpy=rpy):
                 rot = np.array(ca.DM(rot_rpy(ca.DM(rpy))))
                 # body-frame twist integrated exactly for a tiny step: translate along x_B, yaw about z_B
                 c, si = np.cos(wz * s), np.sin(wz * s)

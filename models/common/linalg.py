@@ -4,8 +4,11 @@ from __future__ import annotations
 
 import casadi as ca
 
+#: Anything CasADi accepts where a symbolic expression is expected.
+Sym = ca.SX | ca.DM
 
-def skew(v: ca.SX) -> ca.SX:
+
+def skew(v: Sym) -> ca.SX:
     """Cross-product matrix: ``skew(a) @ b == a x b``."""
     return ca.vertcat(
         ca.horzcat(0, -v[2], v[1]),
@@ -14,7 +17,7 @@ def skew(v: ca.SX) -> ca.SX:
     )
 
 
-def rot_rpy(rpy: ca.SX) -> ca.SX:
+def rot_rpy(rpy: Sym) -> ca.SX:
     """Body-to-world rotation ``Rz(yaw) Ry(pitch) Rx(roll)`` (the URDF/PyBullet convention)."""
     cr, sr = ca.cos(rpy[0]), ca.sin(rpy[0])
     cp, sp = ca.cos(rpy[1]), ca.sin(rpy[1])

@@ -33,9 +33,7 @@ def build(p: SixTrackParams) -> ModelDef:
         ca.Function("leg_jacobians", [theta], [kin.leg_jacobians(p, theta)], ["theta"], ["J"]),
         ca.Function("slip_ratios", [v], [kin.slip_ratios(p, v)], ["v"], ["rho"]),
         ca.Function("jac_system", [theta, rpy, rho], [jac], ["theta", "rpy", "rho"], ["J"]),
-        ca.Function(
-            "jac_split", [theta, rpy, rho], [jt_split, d_split], ["theta", "rpy", "rho"], ["Jt", "D"]
-        ),
+        ca.Function("jac_split", [theta, rpy, rho], [jt_split, d_split], ["theta", "rpy", "rho"], ["Jt", "D"]),
         ca.Function("sigma_min_est", [jt], [sig], ["Jt"], ["s"]),
         ca.Function("dls_pinv", [jt, eps, lam], [pinv], ["Jt", "eps", "lambda_max"], ["Jp"]),
     ]

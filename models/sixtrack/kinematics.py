@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import casadi as ca
 
-from models.common.linalg import cholesky_solve, rot_rpy, skew, tridiag_eig_min
+from models.common.linalg import Sym, cholesky_solve, rot_rpy, skew, tridiag_eig_min
 from models.sixtrack.params import N_LEGS, SixTrackParams
 
 R0B = ca.DM([[1, 0, 0], [0, 0, 1], [0, -1, 0]])
@@ -94,7 +94,7 @@ def sigma_min(p: SixTrackParams, jt: ca.SX) -> ca.SX:
     return ca.sqrt(ca.fmax(0, lam))
 
 
-def damping(sig: ca.SX, eps: ca.SX, lambda_max: ca.SX) -> ca.SX:
+def damping(sig: Sym, eps: Sym | float, lambda_max: Sym | float) -> ca.SX:
     """Adaptive damping eta^2: zero outside the singular region, growing to lambda_max^2 at sigma = 0."""
     return ca.if_else(sig >= eps, 0, (1 - (sig / eps) ** 2) * lambda_max**2)
 

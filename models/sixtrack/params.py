@@ -64,8 +64,10 @@ def _num(table: dict, section: str, key: str, *, positive: bool = False) -> floa
 
 def _vec(table: dict, section: str, key: str, n: int) -> tuple[float, ...]:
     v = _get(table, section, key)
-    if not isinstance(v, list) or len(v) != n or not all(
-        isinstance(x, (int, float)) and not isinstance(x, bool) and math.isfinite(x) for x in v
+    if (
+        not isinstance(v, list)
+        or len(v) != n
+        or not all(isinstance(x, (int, float)) and not isinstance(x, bool) and math.isfinite(x) for x in v)
     ):
         raise ParamError(f"params.toml: [{section}] {key} must be a list of {n} finite numbers, got {v!r}")
     return tuple(float(x) for x in v)

@@ -2,7 +2,16 @@
 
 CC = "arm-none-eabi-gcc"
 ARCH = ["-mcpu=cortex-m4", "-mthumb", "-mfloat-abi=hard", "-mfpu=fpv4-sp-d16"]
-CFLAGS = ["-std=c99", "-pedantic", "-Wall", "-Wextra", "-Werror", "-O2", "-ffunction-sections",
-          "-fdata-sections", *ARCH]
+CFLAGS = [
+    "-std=c99",
+    "-pedantic",
+    "-Wall",
+    "-Wextra",
+    "-Werror",
+    "-O2",
+    "-ffunction-sections",
+    "-fdata-sections",
+    *ARCH,
+]
 QEMU = "qemu-system-arm"
 MACHINE = "mps2-an386"

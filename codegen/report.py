@@ -1,0 +1,62 @@
+"""``roughgen report``: ``out/report.md`` from the figures the commands and tests wrote to ``out/``."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+from codegen import paths
+
+
+def _load(path: Path) -> dict | None:
+    return json.loads(path.read_text()) if path.is_file() else None
+
+
+def _fmt(v: object) -> str:
+    if isinstance(v, float):
+        return f"{v:.3g}"
+    return str(v)
+
+
+def write_report() -> Path:
+    out = paths.out_dir()
+    lines = ["# roughgen report", "", "Figures measured by `make demo` / `make test` on this machine.", ""]
+    dep = _load(out / "deploy" / "sixtrack" / "report.json")
+    lines += ["## six-track: Cortex-M4F (QEMU mps2-an386) vs host double", ""]
+    if dep:
+        lines += [
+            "| precision | vectors | max rel err | flash B | RAM B | instructions / ctrl_step | misses |",
+            "|---|---|---|---|---|---|---|",
+            f"| {dep['precision']} | {dep['vectors']} | {_fmt(dep['max_rel_err'])} | {dep['flash_bytes']} | "
+            f"{dep['ram_bytes']} | {dep['instr_per_step']} | {dep['deadline_misses']} |",
+            "",
+        ]
+    else:
+        lines += ["not run (`roughgen run-target sixtrack`)", ""]
+    bench = _load(out / "bench.json")
+    lines += ["## Benchmark (medians, ns per call, same run)", ""]
+    if bench:
+        lines += ["| function | C | C p99 | CasADi | numpy | vs numpy | vs CasADi |", "|---|---|---|---|---|---|---|"]
+        for k, v in sorted(bench.items()):
+            if k.startswith("_"):
+                continue
+            lines.append(
+                f"| {k} | {_fmt(v['c_ns_median'])} | {_fmt(v['c_ns_p99'])} | {_fmt(v['casadi_ns_median'])} | "
+                f"{_fmt(v.get('numpy_ns_median'))} | {_fmt(v.get('speedup_vs_numpy'))} | "
+                f"{_fmt(v.get('speedup_vs_casadi'))} |"
+            )
+        lines.append("")
+    else:
+        lines += ["not run (`roughgen bench`)", ""]
+    checks = out / "checks"
+    lines += ["## Checks recorded by the test suite", ""]
+    found = sorted(checks.glob("*.json")) if checks.is_dir() else []
+    for f in found:
+        lines += [f"### {f.stem}", "", "```json", f.read_text().strip(), "```", ""]
+    if not found:
+        lines += ["none yet (run `make test`)", ""]
+    lines += ["## Robots", "", "Six-track scenarios, the off-road robot and the biped: not built yet.", ""]
+    path = out / "report.md"
+    out.mkdir(parents=True, exist_ok=True)
+    path.write_text("\n".join(lines))
+    return path

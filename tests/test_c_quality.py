@@ -1,0 +1,113 @@
+"""Generated and runtime C: strict C99 on host and Cortex-M4F, clean symbols, real single precision, sanitizers."""
+
+from __future__ import annotations
+
+import re
+import subprocess
+
+import pytest
+
+from codegen import paths
+from codegen.build import build_cortex_m4, model_c_files, run
+from codegen.fuzz import build_fuzzer, run_fuzzer
+from codegen.targets import cortex_m4, host
+from tests.conftest import needs_cross
+
+FORBIDDEN = {"malloc", "calloc", "realloc", "free", "printf", "fprintf", "puts", "fopen", "sprintf", "snprintf"}
+DOUBLE_LIBM = {
+    "sin",
+    "cos",
+    "tan",
+    "sqrt",
+    "atan2",
+    "exp",
+    "log",
+    "pow",
+    "fabs",
+    "fmax",
+    "fmin",
+    "floor",
+    "asin",
+    "acos",
+    "atan",
+    "tanh",
+    "sinh",
+    "cosh",
+}
+RUNTIME = [paths.runtime_c_dir() / "rg_loop.c"]
+
+
+def nm(tool: str, obj) -> list[tuple[str, str]]:
+    out = subprocess.run([tool, str(obj)], capture_output=True, text=True, check=True).stdout
+    return [(m[0], m[1]) for m in re.findall(r"^\s*(?:[0-9a-f]+\s+)?([A-Za-z])\s+(\S+)$", out, flags=re.M)]
+
+
+@pytest.mark.parametrize("precision", ["double", "single"])
+def test_host_objects_strict_and_prefixed(tmp_path, precision):
+    single = ["-DROUGHGEN_SINGLE"] if precision == "single" else []
+    for src in [*model_c_files("sixtrack"), *RUNTIME, paths.runtime_c_dir() / "host" / "port.c"]:
+        obj = tmp_path / (src.stem + ".o")
+        run(
+            [
+                host.CC,
+                *host.CFLAGS,
+                *single,
+                f"-I{src.parent}",
+                f"-I{paths.runtime_c_dir()}",
+                f"-I{paths.generated_dir() / 'sixtrack'}",
+                "-c",
+                str(src),
+                "-o",
+                str(obj),
+            ]
+        )
+        if src.parent.name != "sixtrack":
+            continue
+        syms = nm("nm", obj)
+        exported = [s for t, s in syms if t.isupper() and t != "U"]
+        assert exported and all(s.startswith("sixtrack_") for s in exported), exported
+        undefined = {s for t, s in syms if t == "U"}
+        assert not undefined & FORBIDDEN, undefined & FORBIDDEN
+
+
+@needs_cross
+@pytest.mark.parametrize("precision", ["double", "single"])
+def test_cortex_m4_objects(precision):
+    lib = build_cortex_m4("sixtrack", precision)
+    syms = nm("arm-none-eabi-nm", lib)
+    exported = [s for t, s in syms if t.isupper() and t != "U"]
+    assert all(s.startswith("sixtrack_") for s in exported), [s for s in exported if not s.startswith("sixtrack_")]
+    undefined = {s for t, s in syms if t == "U"}
+    assert not undefined & FORBIDDEN
+    if precision == "single":  # real single precision: no soft-double helpers, no double libm
+        assert not [s for s in undefined if s.startswith("__aeabi_d")], undefined
+        assert not undefined & DOUBLE_LIBM, undefined & DOUBLE_LIBM
+        assert {"sinf", "cosf", "sqrtf"} <= undefined
+    else:
+        assert "sin" in undefined  # the double build really is double
+
+
+@needs_cross
+def test_runtime_port_compiles_for_cortex_m4(tmp_path):
+    for src in [*RUNTIME, *(paths.runtime_c_dir() / "cortex_m4").glob("*.c")]:
+        run(
+            [
+                cortex_m4.CC,
+                *cortex_m4.CFLAGS,
+                f"-I{paths.runtime_c_dir()}",
+                "-c",
+                str(src),
+                "-o",
+                str(tmp_path / (src.stem + ".o")),
+            ]
+        )
+
+
+@pytest.mark.parametrize("precision", ["double", "single"])
+def test_sanitizer_fuzz(tmp_path, precision):
+    iterations = 1000
+    exe = build_fuzzer("sixtrack", tmp_path, iterations=iterations, seed=42, precision=precision)
+    proc = run_fuzzer(exe)
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    assert "runtime error" not in proc.stderr and "AddressSanitizer" not in proc.stderr
+    assert f"calls={iterations * 9}" in proc.stdout

@@ -1,0 +1,90 @@
+"""The CLI (list, eval on both backends, errors) and the Cortex-M4 target under QEMU."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+
+import numpy as np
+
+from codegen import paths
+from tests.conftest import needs_qemu, record
+
+
+def cli(*args: str) -> subprocess.CompletedProcess:
+    return subprocess.run([sys.executable, "-m", "codegen.cli", *args], capture_output=True, text=True)
+
+
+def test_list_json():
+    r = cli("list", "--json")
+    assert r.returncode == 0
+    data = json.loads(r.stdout)
+    fns = data["sixtrack"]["functions"]
+    assert fns["jac_system"]["outputs"][0]["shape"] == [18, 14]
+    assert data["sixtrack"]["controllers"]["ctrl"]["c_step"] == "sixtrack_ctrl_step"
+
+
+def test_eval_casadi_and_c_agree():
+    theta = np.random.default_rng(3).uniform(-1, 1, 12).tolist()
+    inputs = json.dumps({"theta": theta, "rpy": [0.1, -0.2, 0.3], "rho": [0.1, -0.1]})
+    a = json.loads(cli("eval", "sixtrack", "jac_system", "--inputs", inputs, "--backend", "casadi").stdout)
+    b = json.loads(cli("eval", "sixtrack", "jac_system", "--inputs", inputs, "--backend", "c").stdout)
+    assert np.shape(a["J"]) == (18, 14)
+    np.testing.assert_allclose(a["J"], b["J"], rtol=1e-12, atol=1e-14)
+
+
+def test_errors_are_one_line():
+    for args in (
+        ["eval", "sixtrack", "jac_system", "--inputs", "{bad"],
+        ["eval", "sixtrack", "nope", "--inputs", "{}"],
+        ["eval", "sixtrack", "end_points_body", "--inputs", '{"theta": [1, 2]}', "--backend", "c"],
+        ["generate", "nomodel"],
+    ):
+        r = cli(*args)
+        assert r.returncode != 0
+        lines = r.stderr.strip().splitlines()
+        assert len(lines) == 1 and lines[0].startswith("roughgen: error:"), r.stderr
+
+
+def test_host_loop_counts_deadline_misses(tmp_path):
+    src = tmp_path / "t.c"
+    src.write_text(
+        '#include "rg_loop.h"\n#include <stdio.h>\n'
+        "static int tick(void *c, uint32_t k) { (void)c; if (k % 2) { uint32_t t = rg_port_now_us() + 3000;"
+        " while ((int32_t)(t - rg_port_now_us()) > 0) {} } return (int)(k == 5); }\n"
+        "int main(void) { rg_loop l; rg_loop_init(&l, 1000); rg_loop_run(&l, 10, tick, 0);"
+        ' printf("%u %u %u\\n", l.deadline_misses, l.status_count[0], l.status_count[1]); return 0; }\n'
+    )
+    rt = paths.runtime_c_dir()
+    exe = tmp_path / "t"
+    subprocess.run(
+        [
+            "gcc",
+            "-std=c99",
+            "-Wall",
+            "-Wextra",
+            "-Werror",
+            "-pedantic",
+            f"-I{rt}",
+            str(src),
+            str(rt / "rg_loop.c"),
+            str(rt / "host" / "port.c"),
+            "-o",
+            str(exe),
+        ],
+        check=True,
+    )
+    misses, ok, bad = map(int, subprocess.run([str(exe)], capture_output=True, text=True).stdout.split())
+    assert misses == 5 and ok == 9 and bad == 1
+
+
+@needs_qemu
+def test_run_target_single_matches_host_double():
+    r = cli("run-target", "sixtrack", "--vectors", "20")
+    assert r.returncode == 0, r.stderr
+    report = json.loads((paths.out_dir() / "deploy" / "sixtrack" / "report.json").read_text())
+    assert report["max_rel_err"] <= 1e-4
+    assert report["status_mismatches"] == 0 and report["statuses_target"]["bad_input"] == 1
+    assert report["flash_bytes"] > 0 and report["ram_bytes"] > 0 and report["instr_per_step"] > 1000
+    record("run_target", report)
