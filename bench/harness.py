@@ -19,16 +19,15 @@ import subprocess
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
-from functools import cache
 from importlib import metadata
 from pathlib import Path
 from typing import Any
 
-import jinja2
 import numpy as np
 
 from codegen import paths
 from codegen.build import precision_flags, require, run
+from codegen.render import render
 
 Progress = Callable[[str], None]
 Sampler = Callable[[np.random.Generator], dict[str, Any]]
@@ -156,18 +155,6 @@ def find_row(model: str, function: str) -> Row:
 # --- C ----------------------------------------------------------------------------------------
 
 
-@cache
-def _env() -> jinja2.Environment:
-    return jinja2.Environment(
-        loader=jinja2.FileSystemLoader(str(Path(__file__).parent)),
-        undefined=jinja2.StrictUndefined,
-        trim_blocks=True,
-        lstrip_blocks=True,
-        keep_trailing_newline=True,
-        autoescape=False,
-    )
-
-
 def render_harness(row: Row, sets: list[list[Any]]) -> str:
     """C source of the timing program for ``row`` with ``sets`` baked in."""
     ports, offset = [], 0
@@ -181,8 +168,8 @@ def render_harness(row: Row, sets: list[list[Any]]) -> str:
         outputs = [o for o in outputs if o["name"] not in set(row.controller["memory"].values())]
     base = row.entry[: -len("_step")] if row.controller else row.entry
     data = [", ".join(repr(float(x)) for a in s for x in np.ravel(a)) for s in sets]
-    template = _env().get_template("harness.c.jinja")
-    return template.render(
+    return render(
+        "harness.c.jinja",
         entry=row.entry,
         exe=row.name,
         model=row.model,

@@ -8,7 +8,10 @@ from pathlib import Path
 import jinja2
 
 CODEGEN_DIR = Path(__file__).parent
-TEMPLATE_DIRS = [CODEGEN_DIR / "templates", CODEGEN_DIR / "targets"]
+ROOT_DIR = CODEGEN_DIR.parent
+#: Searched in order: generator templates, target templates, then the bench and model folders
+#: (``bench/harness.c.jinja``, ``sixtrack/sixtrack.urdf.jinja``).
+TEMPLATE_DIRS = [CODEGEN_DIR / "templates", CODEGEN_DIR / "targets", ROOT_DIR / "bench", ROOT_DIR / "models"]
 
 
 @cache

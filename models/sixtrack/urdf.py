@@ -12,11 +12,10 @@ from __future__ import annotations
 from collections.abc import Sequence
 from pathlib import Path
 
-import jinja2
-
+from codegen.render import render
 from models.sixtrack.params import N_LEGS, SixTrackParams, load_params
 
-TEMPLATE = "sixtrack.urdf.jinja"
+TEMPLATE = "sixtrack/sixtrack.urdf.jinja"
 
 #: Cross-section (y, z) of the cantilever beam [m] (visual and inertia only).
 CANTILEVER_SECTION = (0.06, 0.06)
@@ -49,17 +48,6 @@ def box_inertia(mass: float, size: Sequence[float]) -> dict[str, str]:
         "iyy": fmt(mass / 12.0 * (sx**2 + sz**2)),
         "izz": fmt(mass / 12.0 * (sx**2 + sy**2)),
     }
-
-
-def _environment() -> jinja2.Environment:
-    return jinja2.Environment(
-        loader=jinja2.FileSystemLoader(str(Path(__file__).parent)),
-        undefined=jinja2.StrictUndefined,
-        trim_blocks=True,
-        lstrip_blocks=True,
-        keep_trailing_newline=True,
-        autoescape=False,
-    )
 
 
 def _context(p: SixTrackParams) -> dict[str, object]:
@@ -119,7 +107,7 @@ def render_urdf(p: SixTrackParams | None = None) -> str:
         The URDF document.
     """
     params = load_params() if p is None else p
-    return _environment().get_template(TEMPLATE).render(**_context(params))
+    return render(TEMPLATE, **_context(params))
 
 
 def write_urdf(path: str | Path, p: SixTrackParams | None = None) -> Path:
