@@ -28,12 +28,15 @@ import numpy as np
 from codegen import paths
 from codegen.build import precision_flags, require, run
 from codegen.render import render
+from codegen.targets import STRICT, host
+from runtime.loader import port_shape
 
 Progress = Callable[[str], None]
 Sampler = Callable[[np.random.Generator], dict[str, Any]]
 
-CC = "gcc"
-CFLAGS = ["-std=c99", "-pedantic", "-O2", "-Wall", "-Wextra"]
+#: The same compiler and optimisation as the host library the loader opens (strict warnings on).
+CC = host.CC
+CFLAGS = [*STRICT, *host.OPT]
 SEED = 20240611
 N_SETS = 16
 #: (C samples, Python samples, target ns per sample) per mode.
@@ -104,11 +107,6 @@ SAMPLERS: dict[str, Sampler] = {"sixtrack": _sixtrack_inputs}
 NUMPY_REFS: dict[str, Callable[[], dict[str, Callable[..., Any]]]] = {"sixtrack": _sixtrack_refs}
 
 
-def _shape(port: dict) -> tuple[int, ...]:
-    r, c = port["shape"]
-    return (r, c) if r > 1 and c > 1 else (() if r * c == 1 else (r * c,))
-
-
 def input_sets(row: Row, n: int = N_SETS, seed: int = SEED) -> list[list[Any]]:
     """``n`` seeded input sets, each a list in the manifest's input order (floats for scalars)."""
     rng = np.random.default_rng([seed, int(hashlib.sha256(row.key.encode()).hexdigest()[:8], 16)])
@@ -118,7 +116,7 @@ def input_sets(row: Row, n: int = N_SETS, seed: int = SEED) -> list[list[Any]]:
         pool = sampler(rng) if sampler else {}
         args: list[Any] = []
         for port in row.meta["inputs"]:
-            shape = _shape(port)
+            shape = port_shape(port)
             val = np.asarray(pool[port["name"]], dtype=float) if port["name"] in pool else rng.normal(size=shape)
             val = val.reshape(shape)
             args.append(float(val) if shape == () else val)

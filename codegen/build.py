@@ -67,23 +67,17 @@ def build_host(model: str, precision: str = "double", extra: list[str] | None = 
     """``build/host/<precision>/lib<model>.so`` (rebuilt only when sources or flags change)."""
     srcs = model_c_files(model)
     out = out or paths.build_dir() / "host" / precision / f"lib{model}.so"
-    cmd = [
-        require(host.CC),
-        *host.CFLAGS,
-        *precision_flags(precision),
-        *(extra or []),
-        f"-I{srcs[0].parent}",
-        *map(str, srcs),
-        "-o",
-        str(out),
-        *host.LDFLAGS,
-    ]
-    stamp = _stamp(srcs + sorted(srcs[0].parent.glob("*.h")), cmd)
+    flags = [*host.CFLAGS, *precision_flags(precision), *(extra or []), f"-I{srcs[0].parent}"]
+
+    def cmd(dest: Path) -> list[str]:
+        return [require(host.CC), *flags, *map(str, srcs), "-o", str(dest), *host.LDFLAGS]
+
+    stamp = _stamp(srcs + sorted(srcs[0].parent.glob("*.h")), cmd(out))
     if _fresh(out, stamp):
         return out
     out.parent.mkdir(parents=True, exist_ok=True)
     tmp = out.with_name(out.name + ".tmp")
-    run([*cmd[:-2], "-o", str(tmp), *host.LDFLAGS])
+    run(cmd(tmp))
     tmp.replace(out)
     _mark(out, stamp)
     return out

@@ -8,8 +8,6 @@ import sys
 import time
 from collections.abc import Callable
 
-from codegen import paths
-
 
 class UserError(Exception):
     """A problem the user can fix; printed as one line, exit status 2."""
@@ -173,7 +171,6 @@ def parser() -> argparse.ArgumentParser:
 
 def main(argv: list[str] | None = None) -> int:
     args = parser().parse_args(argv)
-    paths.out_dir()
     try:
         code: int = args.func(args)
         return code

@@ -38,15 +38,7 @@ def _c(model: str, function: str, inputs: dict[str, Any], precision: str) -> dic
     lib = Library(build_host(model, precision), paths.generated_dir() / model / "manifest.json", precision)
     if function not in lib.functions:
         raise KeyError(f"model '{model}' has no function '{function}' (known: {', '.join(lib.functions)})")
-    fn = lib.functions[function]
-    shaped = {}
-    for p in fn.inputs:
-        if p["name"] in inputs:
-            arr = np.asarray(inputs[p["name"]], dtype=float)
-            r, c = p["shape"]
-            shaped[p["name"]] = arr.reshape(r * c) if (r == 1 or c == 1) and arr.size == r * c else arr
-    shaped.update({k: v for k, v in inputs.items() if k not in shaped})
-    return fn(**shaped)
+    return lib.functions[function](**inputs)
 
 
 def _nested(a: np.ndarray) -> Any:

@@ -14,7 +14,7 @@ from codegen import paths
 from codegen.build import require, run
 from codegen.generate import read_manifest
 from codegen.render import render
-from codegen.targets import host
+from codegen.targets import STRICT, host
 
 SANITIZE = ["-fsanitize=address,undefined", "-fno-sanitize-recover=all", "-g", "-O1"]
 
@@ -38,12 +38,11 @@ def build_fuzzer(model: str, out_dir: Path, iterations: int, seed: int = 1, prec
     )
     gen = paths.generated_dir() / model
     exe = out_dir / "fuzz"
-    flags = [f for f in host.CFLAGS if f not in ("-O2", "-fPIC")]
     single = ["-DROUGHGEN_SINGLE"] if precision == "single" else []
     run(
         [
             require(host.CC),
-            *flags,
+            *STRICT,
             *single,
             *SANITIZE,
             f"-I{gen}",

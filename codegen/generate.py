@@ -123,7 +123,8 @@ def render_model(name: str, digest: str, progress: Progress) -> tuple[dict[str, 
             kernel=fv.kernel,
             entry=fv.entry,
         )
-        functions[fv.name] = {**fv.meta, "file": fname, "hash": _sha(fv.kernel + json.dumps(fv.meta, sort_keys=True))}
+        body = files[fname].split("*/\n", 1)[1]  # the file without its header (which holds the model hash)
+        functions[fv.name] = {**fv.meta, "file": fname, "hash": _sha(body + json.dumps(fv.meta, sort_keys=True))}
     manifest = {
         "model": name,
         "doc": model.doc,

@@ -37,8 +37,18 @@ class Port:
             return f"{real} {self.name};"
         return f"{real} {self.name}[{self.size}];"
 
+    def ptr(self, struct: str) -> str:
+        """C expression of a pointer to the first element of this field of ``*struct``."""
+        if self.size == 1:
+            return f"&{struct}->{self.name}"
+        return f"&{struct}->{self.name}" + ("[0][0]" if self.is_matrix else "[0]")
+
     def to_json(self) -> dict:
         return {"name": self.name, "shape": [self.rows, self.cols], "nnz": self.nnz}
+
+    @classmethod
+    def from_json(cls, d: dict) -> Port:
+        return cls(d["name"], d["shape"][0], d["shape"][1], d.get("nnz", d["shape"][0] * d["shape"][1]))
 
 
 def ports(fn: ca.Function) -> tuple[list[Port], list[Port]]:
@@ -46,6 +56,19 @@ def ports(fn: ca.Function) -> tuple[list[Port], list[Port]]:
     ins = [Port(fn.name_in(i), *fn.size_in(i), fn.nnz_in(i)) for i in range(fn.n_in())]
     outs = [Port(fn.name_out(i), *fn.size_out(i), fn.nnz_out(i)) for i in range(fn.n_out())]
     return ins, outs
+
+
+def split_step(ins: list[Port], outs: list[Port], memory: dict[str, str]) -> tuple[list[Port], list[Port], list[Port]]:
+    """A controller's step ports: inputs and outputs without memory, and the memory inputs.
+
+    ``memory`` maps each memory input to the output holding its next value.
+    """
+    nexts = set(memory.values())
+    return (
+        [p for p in ins if p.name not in memory],
+        [p for p in outs if p.name not in nexts],
+        [p for p in ins if p.name in memory],
+    )
 
 
 def row_major(fn: ca.Function) -> ca.Function:

@@ -19,25 +19,8 @@ QEMU_TIMEOUT_S = 300
 
 
 def qemu_cmd(elf: Path) -> list[str]:
-    """QEMU with semihosting and ``-icount shift=0``: one virtual nanosecond per instruction.
-
-    ``sleep=off`` lets virtual time jump over idle (``wfi``) periods instead of waiting them out.
-    """
-    return [
-        require(cortex_m4.QEMU),
-        "-M",
-        cortex_m4.MACHINE,
-        "-nographic",
-        "-monitor",
-        "none",
-        "-serial",
-        "none",
-        "-semihosting",
-        "-icount",
-        "shift=0,sleep=off",
-        "-kernel",
-        str(elf),
-    ]
+    """QEMU mps2-an386 running ``elf`` (see ``cortex_m4.QEMU_ARGS``)."""
+    return [require(cortex_m4.QEMU), *cortex_m4.QEMU_ARGS, "-kernel", str(elf)]
 
 
 def parse_output(text: str) -> dict:

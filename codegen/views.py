@@ -2,32 +2,39 @@
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import casadi as ca
 
 from codegen.emit import MATH_FUNCS, make_kernel
-from codegen.layout import Port, ports, row_major
+from codegen.layout import Port, ports, row_major, split_step
 from models.common.spec import Controller, ModelDef
 
 
 @dataclass(frozen=True)
 class PortView:
-    """A port as the templates see it."""
+    """A port as the templates see it: declaration, pointer, and the controller's values for it."""
 
-    name: str
+    port: Port
     decl: str
-    size: int
-    safe: str = "0.0"
+    safe: str = ""
     init: tuple[str, ...] = ()
 
+    @property
+    def name(self) -> str:
+        return self.port.name
+
+    @property
+    def size(self) -> int:
+        return self.port.size
+
     def ptr(self, struct: str) -> str:
-        """C expression of a pointer to the first element of this field of ``struct``."""
-        return (
-            f"&{struct}->{self.name}"
-            if self.size == 1
-            else f"&{struct}->{self.name}" + ("[0][0]" if "][" in self.decl else "[0]")
-        )
+        return self.port.ptr(struct)
+
+    @property
+    def ptr_in(self) -> str:
+        return self.port.ptr("in")
 
 
 @dataclass(frozen=True)
@@ -51,6 +58,15 @@ class CtrlView:
     arg_ptrs: list[str]
     res_ptrs: list[str]
 
+    @property
+    def check_outs(self) -> list[str]:
+        """Everything the step checks for finiteness after the kernel: outputs, then next memory."""
+        return [p.ptr("out") for p in self.outputs] + [f"next_{m.name}" for m in self.memory]
+
+    @property
+    def check_sizes(self) -> list[int]:
+        return [p.size for p in self.outputs] + [m.size for m in self.memory]
+
 
 @dataclass(frozen=True)
 class Rendered:
@@ -62,9 +78,15 @@ class Rendered:
     meta: dict
 
 
-def _lit(v: float) -> str:
-    text = repr(float(v))
-    return text if ("." in text or "e" in text) else text + ".0"
+def c_real(x: float, macro: str) -> str:
+    """A C expression of ``x`` in the model's precision (``SIXTRACK_LIT(0.5)``, ``NAN``, ``-INFINITY``)."""
+    x = float(x)
+    if math.isnan(x):
+        return "NAN"
+    if math.isinf(x):
+        return "INFINITY" if x > 0 else "-INFINITY"
+    text = repr(x)
+    return f"{macro}_LIT({text if ('.' in text or 'e' in text) else text + '.0'})"
 
 
 def _signature(fn: ca.Function, ins: list[Port], outs: list[Port]) -> str:
@@ -74,32 +96,23 @@ def _signature(fn: ca.Function, ins: list[Port], outs: list[Port]) -> str:
     return f"({', '.join(map(fmt, ins))}) -> ({', '.join(map(fmt, outs))})"
 
 
-def _ctrl_view(ctrl: Controller, c_name: str, ins: list[Port], outs: list[Port], real: str) -> CtrlView:
-    mem_in = set(ctrl.memory)
-    mem_out = {v: k for k, v in ctrl.memory.items()}
-    inputs = [PortView(p.name, p.c_decl(real), p.size) for p in ins if p.name not in mem_in]
-    outputs = [
-        PortView(p.name, p.c_decl(real), p.size, safe=_lit(ctrl.safe_output.get(p.name, 0.0)))
-        for p in outs
-        if p.name not in mem_out
-    ]
+def _ctrl_view(ctrl: Controller, c_name: str, ins: list[Port], outs: list[Port], real: str, macro: str) -> CtrlView:
+    step_in, step_out, mem = split_step(ins, outs, ctrl.memory)
+    next_of = {v: k for k, v in ctrl.memory.items()}
     memory = []
-    for p in ins:
-        if p.name in mem_in:
-            init = ctrl.initial.get(p.name, [0.0] * p.size)
-            if len(init) != p.size:
-                raise ValueError(f"controller '{ctrl.name}': initial '{p.name}' has {len(init)} values, needs {p.size}")
-            memory.append(PortView(p.name, p.c_decl(real), p.size, init=tuple(_lit(v) for v in init)))
-    by_name = {m.name: m for m in memory}
-    arg_ptrs = [
-        by_name[p.name].ptr("mem") if p.name in mem_in else PortView(p.name, p.c_decl(real), p.size).ptr("in")
-        for p in ins
-    ]
-    res_ptrs = [
-        f"next_{mem_out[p.name]}" if p.name in mem_out else PortView(p.name, p.c_decl(real), p.size).ptr("out")
-        for p in outs
-    ]
-    return CtrlView(f"{c_name}", inputs, outputs, memory, arg_ptrs, res_ptrs)
+    for p in mem:
+        init = ctrl.initial.get(p.name, [0.0] * p.size)
+        if len(init) != p.size:
+            raise ValueError(f"controller '{ctrl.name}': initial '{p.name}' has {len(init)} values, needs {p.size}")
+        memory.append(PortView(p, p.c_decl(real), init=tuple(c_real(v, macro) for v in init)))
+    return CtrlView(
+        c_name=c_name,
+        inputs=[PortView(p, p.c_decl(real)) for p in step_in],
+        outputs=[PortView(p, p.c_decl(real), safe=c_real(ctrl.safe_output.get(p.name, 0.0), macro)) for p in step_out],
+        memory=memory,
+        arg_ptrs=[p.ptr("mem") if p.name in ctrl.memory else p.ptr("in") for p in ins],
+        res_ptrs=[f"next_{next_of[p.name]}" if p.name in next_of else p.ptr("out") for p in outs],
+    )
 
 
 def model_views(model: ModelDef, digest: str, tools: dict, progress) -> tuple[dict, list[Rendered]]:
@@ -119,15 +132,15 @@ def model_views(model: ModelDef, digest: str, tools: dict, progress) -> tuple[di
         fv = FnView(
             c_name=c_name,
             signature=_signature(fn, ins, outs),
-            inputs=[PortView(p.name, p.c_decl(real), p.size) for p in ins],
-            outputs=[PortView(p.name, p.c_decl(real), p.size) for p in outs],
+            inputs=[PortView(p, p.c_decl(real)) for p in ins],
+            outputs=[PortView(p, p.c_decl(real)) for p in outs],
             sz_arg=max(1, rm.sz_arg()),
             sz_res=max(1, rm.sz_res()),
             sz_iw=max(1, rm.sz_iw()),
             sz_w=max(1, rm.sz_w()),
         )
         ctrl = controllers.get(fn.name())
-        cv = _ctrl_view(ctrl, c_name, ins, outs, real) if ctrl else None
+        cv = _ctrl_view(ctrl, c_name, ins, outs, real, macro) if ctrl else None
         meta = {
             "c_name": c_name,
             "inputs": [p.to_json() for p in ins],

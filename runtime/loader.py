@@ -31,7 +31,8 @@ def _struct(name: str, ports: list[dict], real: type) -> type[ctypes.Structure]:
     return type(name, (ctypes.Structure,), {"_fields_": fields})
 
 
-def _shape(p: dict) -> tuple[int, ...]:
+def port_shape(p: dict) -> tuple[int, ...]:
+    """The numpy shape of a manifest port: () scalar, (n,) vector, (r, c) matrix."""
     r, c = p["shape"]
     return (r, c) if r > 1 and c > 1 else (() if r * c == 1 else (r * c,))
 
@@ -57,8 +58,10 @@ class Function:
             raise ShapeError(f"{self.name}: missing inputs {missing}, unknown inputs {sorted(extra)}")
         for p in ports:
             arr = np.asarray(values[p["name"]], dtype=float)
-            want = _shape(p)
-            if arr.shape != want and not (arr.size == 1 and want == ()):
+            want = port_shape(p)
+            # Vectors and scalars may come as columns or rows ([[1], [2]], [[1, 2]]); matrices must match.
+            flat_ok = len(want) <= 1 and arr.size == int(np.prod(want)) and np.squeeze(arr).ndim <= 1
+            if arr.shape != want and not flat_ok:
                 raise ShapeError(f"{self.name}: input '{p['name']}' has shape {arr.shape}, expected {want}")
             getattr(struct, p["name"])[:] = arr.ravel().astype(self._dtype).tolist()
 
@@ -67,7 +70,7 @@ class Function:
         out = {}
         for p in ports:
             arr = np.array(getattr(struct, p["name"])[:], dtype=float)
-            out[p["name"]] = arr.reshape(_shape(p)) if _shape(p) else arr[0]
+            out[p["name"]] = arr.reshape(port_shape(p)) if port_shape(p) else arr[0]
         return out
 
     def __call__(self, **values: Any) -> dict[str, np.ndarray]:

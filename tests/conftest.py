@@ -12,7 +12,7 @@ import pytest
 from codegen import paths
 from codegen.build import build_host
 from models import load_model
-from runtime.loader import Library
+from runtime.loader import Library, port_shape
 
 CROSS = shutil.which("arm-none-eabi-gcc") is not None
 QEMU = shutil.which("qemu-system-arm") is not None
@@ -58,8 +58,7 @@ def random_inputs(fn_meta: dict, rng: np.random.Generator) -> dict[str, np.ndarr
     """Inputs of the manifest's shapes, standard normal (scalars positive: they are tolerances)."""
     out = {}
     for p in fn_meta["inputs"]:
-        r, c = p["shape"]
-        shape = (r, c) if r > 1 and c > 1 else ((r * c,) if r * c > 1 else ())
+        shape = port_shape(p)
         out[p["name"]] = np.abs(rng.normal(0.2, 0.1)) + 0.01 if shape == () else rng.normal(size=shape)
     return out
 

@@ -76,6 +76,7 @@ def test_cortex_m4_objects(precision):
     lib = build_cortex_m4("sixtrack", precision)
     syms = nm("arm-none-eabi-nm", lib)
     exported = [s for t, s in syms if t.isupper() and t != "U"]
+    assert "sixtrack_ctrl_step" in exported
     assert all(s.startswith("sixtrack_") for s in exported), [s for s in exported if not s.startswith("sixtrack_")]
     undefined = {s for t, s in syms if t == "U"}
     assert not undefined & FORBIDDEN

@@ -9,6 +9,7 @@ import sys
 import numpy as np
 
 from codegen import paths
+from codegen.targets import STRICT, host
 from tests.conftest import needs_qemu, record
 
 
@@ -51,21 +52,18 @@ def test_host_loop_counts_deadline_misses(tmp_path):
     src = tmp_path / "t.c"
     src.write_text(
         '#include "rg_loop.h"\n#include <stdio.h>\n'
-        "static int tick(void *c, uint32_t k) { (void)c; if (k % 2) { uint32_t t = rg_port_now_us() + 3000;"
+        # odd ticks overrun a 10 ms period by 15 ms; even ticks are instant (robust to scheduler noise)
+        "static int tick(void *c, uint32_t k) { (void)c; if (k % 2) { uint32_t t = rg_port_now_us() + 25000;"
         " while ((int32_t)(t - rg_port_now_us()) > 0) {} } return (int)(k == 5); }\n"
-        "int main(void) { rg_loop l; rg_loop_init(&l, 1000); rg_loop_run(&l, 10, tick, 0);"
+        "int main(void) { rg_loop l; rg_loop_init(&l, 10000); rg_loop_run(&l, 10, tick, 0);"
         ' printf("%u %u %u\\n", l.deadline_misses, l.status_count[0], l.status_count[1]); return 0; }\n'
     )
     rt = paths.runtime_c_dir()
     exe = tmp_path / "t"
     subprocess.run(
         [
-            "gcc",
-            "-std=c99",
-            "-Wall",
-            "-Wextra",
-            "-Werror",
-            "-pedantic",
+            host.CC,
+            *STRICT,
             f"-I{rt}",
             str(src),
             str(rt / "rg_loop.c"),

@@ -19,6 +19,9 @@ def test_wrong_shape_is_a_clear_error(lib_double):
         f()
     with pytest.raises(ShapeError, match=r"expected \(18, 8\)"):
         lib_double.functions["sigma_min_est"](Jt=np.zeros((8, 18)))
+    # A vector given as a column is the same vector; a matrix is never reshaped.
+    col = f(theta=np.arange(12.0).reshape(12, 1))["p"]
+    np.testing.assert_array_equal(col, f(theta=np.arange(12.0))["p"])
 
 
 def test_runtime_never_imports_casadi():

@@ -82,32 +82,17 @@ def test_jacobians_equal_central_differences(sixtrack):
                 assert_close(others, 0 * others, atol=1e-8, what="other legs must not move")
 
 
-def world_points(theta, pos, rpy):
-    fk = load_params_fk()
-    rot = np.array(ca.DM(rot_rpy(ca.DM(rpy))))
-    return (pos + np.array(fk(theta)).reshape(6, 3) @ rot.T).ravel()
-
-
-_FK = {}
-
-
-def load_params_fk():
-    if "fk" not in _FK:
-        from models import load_model
-
-        _FK["fk"] = load_model("sixtrack").function("end_points_body")
-    return _FK["fk"]
-
-
 def test_system_jacobian_equals_finite_difference_of_body_motion(sixtrack):
     """Drive u for a short time with the skid-steer body model (body-frame twist) and difference."""
     jac = sixtrack.function("jac_system")
+    fk = sixtrack.function("end_points_body")
     rng = np.random.default_rng(3)
     h = 1e-6
     for _ in range(20):
         theta = rng.uniform(-1.5, 1.5, 12)
         rpy = rng.uniform(-0.4, 0.4, 3)
         rho = rng.uniform(-0.3, 0.3, 2)
+        rot = np.array(ca.DM(rot_rpy(ca.DM(rpy))))
         J = np.array(jac(theta, rpy, rho))
         for k in range(14):
             u = np.zeros(14)
@@ -116,13 +101,12 @@ def test_system_jacobian_equals_finite_difference_of_body_motion(sixtrack):
             wz = (u[0] * (1 - rho[0]) - u[1] * (1 - rho[1])) / P.B
             dth = u[2:]
 
-            def pts(s, vc=vc, wz=wz, dth=dth, theta=theta, rpy=rpy):
-                rot = np.array(ca.DM(rot_rpy(ca.DM(rpy))))
-                # body-frame twist integrated exactly for a tiny step: translate along x_B, yaw about z_B
+            def pts(s, vc=vc, wz=wz, dth=dth, theta=theta, rot=rot):
+                # the body-frame twist applied for a tiny time s: translate along x_B, yaw about z_B
                 c, si = np.cos(wz * s), np.sin(wz * s)
                 rz = np.array([[c, -si, 0], [si, c, 0], [0, 0, 1]])
                 pos = rot @ np.array([vc * s, 0, 0])
-                body = np.array(load_params_fk()(theta + dth * s)).reshape(6, 3)
+                body = np.array(fk(theta + dth * s)).reshape(6, 3)
                 return (pos + body @ (rot @ rz).T).ravel()
 
             fd = (pts(h) - pts(-h)) / (2 * h)
@@ -133,7 +117,7 @@ def test_zero_slip_is_the_ideal_differential_drive(sixtrack):
     jac = sixtrack.function("jac_system")
     theta = np.random.default_rng(4).uniform(-1, 1, 12)
     J = np.array(jac(theta, [0, 0, 0.7], [0, 0]))
-    pts = np.array(load_params_fk()(theta)).reshape(6, 3)
+    pts = np.array(sixtrack.function("end_points_body")(theta)).reshape(6, 3)
     yaw = 0.7
     fwd = np.array([np.cos(yaw), np.sin(yaw), 0])
     for i in range(6):

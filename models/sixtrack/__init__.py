@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from collections.abc import Callable
+
 import casadi as ca
 import numpy as np
 
@@ -78,7 +80,7 @@ def _controller(p: SixTrackParams) -> Controller:
         memory={"u_prev": "u_prev_next"},
         initial={"u_prev": [0.0] * kin.N_ACTIVE},
         safe_output={"u": 0.0, "rho": 0.0, "sigma_min": 0.0, "eta2": 0.0, "err_norm": 0.0},
-        sample=lambda rng: sample_ctrl_inputs(p, rng),
+        sample=_sampler(p),
     )
 
 
@@ -86,26 +88,27 @@ def _controller(p: SixTrackParams) -> Controller:
 NOMINAL_THETA = np.array([0.35, -0.5, 0.35, -0.5, 0.35, -0.5, 0.35, -0.5, 2.8, 0.5, 2.8, 0.5])
 
 
-def sample_ctrl_inputs(p: SixTrackParams, rng: np.random.Generator) -> dict[str, np.ndarray]:
-    """Controller inputs near a driving pose, desired points a few centimetres off the actual ones."""
-    theta = NOMINAL_THETA + rng.uniform(-0.3, 0.3, 2 * N_LEGS)
-    rpy = rng.uniform(-0.2, 0.2, 3)
-    pos = rng.normal(0.0, 0.5, 3)
-    fk = ca.Function("fk", [THETA], [kin.end_points(p, THETA)])
-    rot = np.array(ca.DM(rot_rpy(ca.DM(rpy))))
-    body = np.array(fk(theta)).reshape(N_LEGS, 3)
-    actual = (pos + body @ rot.T).ravel()
-    return {
-        "pos": pos,
-        "rpy": rpy,
-        "theta": theta,
-        "dtheta_p": rng.uniform(-0.2, 0.2, N_LEGS),
-        "pd": actual + rng.normal(0.0, 0.05, 3 * N_LEGS),
-        "pd_dot": rng.normal(0.0, 0.2, 3 * N_LEGS),
-    }
+def _sampler(p: SixTrackParams) -> Callable[[np.random.Generator], dict[str, np.ndarray]]:
+    """Draws controller inputs near a driving pose, desired points a few centimetres off the actual ones."""
+    theta_sym = ca.SX.sym("theta", 2 * N_LEGS)
+    fk = ca.Function("fk", [theta_sym], [kin.end_points(p, theta_sym)])  # built once, called per draw
 
+    def sample(rng: np.random.Generator) -> dict[str, np.ndarray]:
+        theta = NOMINAL_THETA + rng.uniform(-0.3, 0.3, 2 * N_LEGS)
+        rpy = rng.uniform(-0.2, 0.2, 3)
+        pos = rng.normal(0.0, 0.5, 3)
+        rot = np.array(ca.DM(rot_rpy(ca.DM(rpy))))
+        actual = (pos + np.array(fk(theta)).reshape(N_LEGS, 3) @ rot.T).ravel()
+        return {
+            "pos": pos,
+            "rpy": rpy,
+            "theta": theta,
+            "dtheta_p": rng.uniform(-0.2, 0.2, N_LEGS),
+            "pd": actual + rng.normal(0.0, 0.05, 3 * N_LEGS),
+            "pd_dot": rng.normal(0.0, 0.2, 3 * N_LEGS),
+        }
 
-THETA = ca.SX.sym("theta", 2 * N_LEGS)
+    return sample
 
 
 def load() -> ModelDef:
