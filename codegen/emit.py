@@ -52,7 +52,7 @@ MATH_FUNCS = [
 _COMMENT = re.compile(r"/\*.*?\*/", re.DOTALL)
 _FLOAT_LIT = re.compile(r"(?<![\w.])(\d+\.\d*(?:[eE][+-]?\d+)?|\d+[eE][+-]?\d+|\.\d+(?:[eE][+-]?\d+)?)(?![\w.])")
 _MATH_CALL = re.compile(r"(?<![\w.])(" + "|".join(MATH_FUNCS) + r")\s*\(")
-_KNOWN_CALL_FREE = re.compile(r"(?<![\w.])([a-z_][a-z0-9_]*)\s*\(")
+_ANY_CALL = re.compile(r"(?<![\w.])([a-z_][a-z0-9_]*)\s*\(")
 
 
 class EmitError(RuntimeError):
@@ -154,7 +154,7 @@ def make_kernel(fn: ca.Function, prefix: str, real: str, macro: str) -> Kernel:
 def _check_calls(code: str, name: str, prefix: str, macro: str) -> None:
     """Every call must be to a file-private helper or a precision macro."""
     for seg in _COMMENT.split(code):
-        for m in _KNOWN_CALL_FREE.finditer(seg):
+        for m in _ANY_CALL.finditer(seg):
             callee = m.group(1)
             if callee.startswith(prefix) or callee in ("if", "for", "while", "return", "sizeof", "switch"):
                 continue
