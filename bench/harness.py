@@ -91,7 +91,11 @@ def _sixtrack_inputs(rng: np.random.Generator) -> dict[str, Any]:
         "dtheta_p": rng.normal(0, 0.2, 6),
         "pd": (pos + pts @ rot_rpy(rpy).T).ravel() + rng.normal(0, 0.02, 18),
         "pd_dot": rng.normal(0, 0.1, 18),
-        "u_prev": u_prev,
+        "vel": rot_rpy(rpy) @ np.array([0.9 * u_prev[:2].mean(), 0.0, 0.0]),
+        "omega_z": 0.8 * (u_prev[0] - u_prev[1]) / p.B,
+        "belt": u_prev[:2],
+        "slip_gain": 1.0,
+        "rho_f": rng.uniform(-0.3, 0.3, 2),
     }
 
 

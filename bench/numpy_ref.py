@@ -125,19 +125,35 @@ class SixTrackRef:
         eta2 = self._damping(self.sigma_min_est(jt), float(eps), float(lambda_max))
         return np.linalg.solve(jt.T @ jt + eta2 * np.eye(jt.shape[1]), jt.T)
 
+    def measured_slip(self, rpy: ArrayLike, vel: ArrayLike, omega_z: float, belt: ArrayLike, rho_f: ArrayLike):
+        """Filtered slip ratios from the motion (the law's prediction for belts below ``v_eps``)."""
+        p = self.p
+        fwd = float((rot_rpy(rpy).T @ np.ravel(vel))[0])
+        belt = np.ravel(belt)
+        ground = np.array([fwd + omega_z * p.B / 2, fwd - omega_z * p.B / 2])
+        law = self.slip_ratios(belt)
+        raw = np.array([1 - ground[k] / belt[k] if abs(belt[k]) > p.v_eps else law[k] for k in range(2)])
+        raw = np.clip(raw, -p.rho_max, p.rho_max)
+        return np.ravel(rho_f) + p.slip_alpha * (raw - np.ravel(rho_f))
+
     def ctrl(
         self,
         pos: ArrayLike,
         rpy: ArrayLike,
+        vel: ArrayLike,
+        omega_z: float,
         theta: ArrayLike,
         dtheta_p: ArrayLike,
+        belt: ArrayLike,
         pd: ArrayLike,
         pd_dot: ArrayLike,
-        u_prev: ArrayLike,
+        slip_gain: float,
+        rho_f: ArrayLike,
     ) -> tuple[np.ndarray, np.ndarray, float, float, np.ndarray, np.ndarray]:
-        """One control step: ``(u, rho, sigma_min, eta2, err_norm, u_prev_next)``."""
+        """One control step: ``(u, rho, sigma_min, eta2, err_norm, rho_f_next)``."""
         p = self.p
-        rho = self.slip_ratios(np.asarray(u_prev)[:2])
+        rho_next = self.measured_slip(rpy, vel, float(omega_z), belt, rho_f)
+        rho = float(slip_gain) * rho_next
         rot = rot_rpy(rpy)
         pts, jl = self._legs(theta)
         jac = self._jac(pts, jl, rot, rho)
@@ -147,8 +163,10 @@ class SixTrackRef:
         eta2 = self._damping(sig, p.eps, p.lambda_max)
         rhs = jt.T @ (np.ravel(pd_dot) - d @ np.ravel(dtheta_p) + p.K * err)
         u = np.linalg.solve(jt.T @ jt + eta2 * np.eye(jt.shape[1]), rhs)
+        ratio = max(1.0, np.max(np.abs(u[:2])) / p.v_track_max, np.max(np.abs(u[2:])) / p.flipper_rate_max)
+        u = u / ratio
         err_norm = np.linalg.norm(err.reshape(N_LEGS, 3), axis=1)
-        return u, rho, sig, eta2, err_norm, u.copy()
+        return u, rho, sig, eta2, err_norm, rho_next
 
     def functions(self) -> dict[str, Callable[..., Any]]:
         """Every reference function by its CasADi name (keyword arguments = CasADi input names)."""

@@ -82,8 +82,12 @@ def test_ctrl(model: Any) -> None:
         theta, rpy, _ = _config(rng)
         pos = rng.normal(0, 1, 3)
         pts = numpy_ref.end_points_body(theta).reshape(6, 3)
-        pd = (pos + pts @ numpy_ref.rot_rpy(rpy).T).ravel() + rng.normal(0, 0.05, 18)
-        args = [pos, rpy, theta, rng.normal(0, 0.3, 6), pd, rng.normal(0, 0.2, 18), rng.normal(0, 0.5, 8)]
+        # a few large errors saturate the command; belts below v_eps use the slip law
+        pd = (pos + pts @ numpy_ref.rot_rpy(rpy).T).ravel() + rng.normal(0, rng.choice([0.05, 1.0]), 18)
+        belt = np.where(rng.random(2) < 0.2, 0.01, rng.uniform(-0.6, 0.6, 2))
+        vel, omega_z = rng.normal(0, 0.4, 3), rng.normal(0, 0.3)
+        args = [pos, rpy, vel, omega_z, theta, rng.normal(0, 0.3, 6), belt, pd, rng.normal(0, 0.2, 18)]
+        args += [float(rng.integers(0, 2)), rng.uniform(-0.4, 0.4, 2)]
         _compare(model.function("ctrl"), numpy_ref.ctrl, args)
 
 

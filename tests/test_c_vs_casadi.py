@@ -16,7 +16,7 @@ def draw(sixtrack, name: str, meta: dict, rng: np.random.Generator) -> dict[str,
     if name == "ctrl":
         ctrl = sixtrack.controllers[0]
         x = ctrl.sample(rng)
-        x["u_prev"] = rng.normal(0, 0.5, 8)
+        x["rho_f"] = rng.uniform(-0.4, 0.4, 2)
         return x
     if name in ("sigma_min_est", "dls_pinv"):  # Jacobians of real configurations
         js = sixtrack.function("jac_split")

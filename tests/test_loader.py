@@ -39,16 +39,17 @@ def test_controller_step_updates_memory_and_guards_nan(sixtrack, lib_double):
     x = sixtrack.controllers[0].sample(rng)
     status, out = ctrl.step(**x)
     assert status == 0
-    ref = sixtrack.function("ctrl")(**x, u_prev=np.zeros(8))
+    ref = sixtrack.function("ctrl")(**x, rho_f=np.zeros(2))
     np.testing.assert_allclose(out["u"], np.array(ref["u"]).ravel(), rtol=1e-12, atol=1e-14)
-    np.testing.assert_array_equal(ctrl.memory()["u_prev"], out["u"])
-    before = ctrl.memory()["u_prev"].copy()
+    np.testing.assert_allclose(ctrl.memory()["rho_f"], np.array(ref["rho_f_next"]).ravel(), rtol=1e-12, atol=1e-15)
+    assert np.any(ctrl.memory()["rho_f"] != 0.0)  # the sample's belts slip, so the filter moved
+    before = ctrl.memory()["rho_f"].copy()
     for bad in (np.nan, np.inf, -np.inf):
         y = dict(x, theta=np.where(np.arange(12) == 4, bad, x["theta"]))
         status, out = ctrl.step(**y)
         assert status == 1  # bad input
         assert np.all(out["u"] == 0.0)  # documented safe output: stop the tracks, hold the flippers
-        np.testing.assert_array_equal(ctrl.memory()["u_prev"], before)
+        np.testing.assert_array_equal(ctrl.memory()["rho_f"], before)
 
 
 def test_bad_output_is_caught(lib_double):
@@ -57,10 +58,14 @@ def test_bad_output_is_caught(lib_double):
     x = {
         "pos": np.zeros(3),
         "rpy": np.zeros(3),
+        "vel": np.zeros(3),
+        "omega_z": 0.0,
         "theta": np.zeros(12),
         "dtheta_p": np.zeros(6),
+        "belt": np.zeros(2),
         "pd": np.full(18, 1e300),
         "pd_dot": np.full(18, 1e300),
+        "slip_gain": 1.0,
     }
     status, out = ctrl.step(**x)
     assert status == 2 and np.all(out["u"] == 0.0)

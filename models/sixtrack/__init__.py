@@ -48,16 +48,29 @@ def build(p: SixTrackParams) -> ModelDef:
 
 
 def _controller(p: SixTrackParams) -> Controller:
-    """Control law u~ = J~+ (Pd' - D u_bar + K e) with adaptive damping and slip from the last command."""
+    """Control law u~ = J~+ (Pd' - D u_bar + K e) with adaptive damping and measured slip.
+
+    Inputs are what the robot senses (CoM position and velocity from
+    localisation, attitude and yaw rate from the IMU, joint angles, passive
+    joint rates from the suspension sensors, belt speeds from the track
+    encoders) and the planned end points with their velocities. ``slip_gain``
+    scales the measured slip fed to the Jacobian: 1 compensates slip, 0 is the
+    ideal differential drive. The command is saturated as a whole.
+    """
     pos = ca.SX.sym("pos", 3)
     rpy = ca.SX.sym("rpy", 3)
+    vel = ca.SX.sym("vel", 3)
+    omega_z = ca.SX.sym("omega_z")
     theta = ca.SX.sym("theta", 2 * N_LEGS)
     dtheta_p = ca.SX.sym("dtheta_p", N_LEGS)
+    belt = ca.SX.sym("belt", 2)
     pd = ca.SX.sym("pd", 3 * N_LEGS)
     pd_dot = ca.SX.sym("pd_dot", 3 * N_LEGS)
-    u_prev = ca.SX.sym("u_prev", kin.N_ACTIVE)
+    slip_gain = ca.SX.sym("slip_gain")
+    rho_f = ca.SX.sym("rho_f", 2)
 
-    rho = kin.slip_ratios(p, u_prev[0:2])
+    rho_next = kin.measured_slip(p, rpy, vel, omega_z, belt, rho_f)
+    rho = slip_gain * rho_next
     jt, d = kin.split(kin.jac_system(p, theta, rpy, rho))
     rot = rot_rpy(rpy)
     pts = kin.end_points(p, theta)
@@ -65,20 +78,21 @@ def _controller(p: SixTrackParams) -> Controller:
     err = pd - actual
     sig = kin.sigma_min(p, jt)
     eta2 = kin.damping(sig, p.eps, p.lambda_max)
-    u = kin.dls_solve(jt, eta2, pd_dot - ca.mtimes(d, dtheta_p) + p.K * err)
+    u = kin.saturate(p, kin.dls_solve(jt, eta2, pd_dot - ca.mtimes(d, dtheta_p) + p.K * err))
     err_norm = ca.vertcat(*(ca.norm_2(err[3 * i : 3 * i + 3]) for i in range(N_LEGS)))
+    names_in = ["pos", "rpy", "vel", "omega_z", "theta", "dtheta_p", "belt", "pd", "pd_dot", "slip_gain", "rho_f"]
     f = ca.Function(
         "ctrl",
-        [pos, rpy, theta, dtheta_p, pd, pd_dot, u_prev],
-        [u, rho, sig, eta2, err_norm, u],
-        ["pos", "rpy", "theta", "dtheta_p", "pd", "pd_dot", "u_prev"],
-        ["u", "rho", "sigma_min", "eta2", "err_norm", "u_prev_next"],
+        [pos, rpy, vel, omega_z, theta, dtheta_p, belt, pd, pd_dot, slip_gain, rho_f],
+        [u, rho, sig, eta2, err_norm, rho_next],
+        names_in,
+        ["u", "rho", "sigma_min", "eta2", "err_norm", "rho_f_next"],
     )
     return Controller(
         name="ctrl",
         function=f,
-        memory={"u_prev": "u_prev_next"},
-        initial={"u_prev": [0.0] * kin.N_ACTIVE},
+        memory={"rho_f": "rho_f_next"},
+        initial={"rho_f": [0.0, 0.0]},
         safe_output={"u": 0.0, "rho": 0.0, "sigma_min": 0.0, "eta2": 0.0, "err_norm": 0.0},
         sample=_sampler(p),
     )
@@ -99,13 +113,18 @@ def _sampler(p: SixTrackParams) -> Callable[[np.random.Generator], dict[str, np.
         pos = rng.normal(0.0, 0.5, 3)
         rot = np.array(ca.DM(rot_rpy(ca.DM(rpy))))
         actual = (pos + np.array(fk(theta)).reshape(N_LEGS, 3) @ rot.T).ravel()
+        belt = rng.uniform(-0.6, 0.6, 2)
         return {
             "pos": pos,
             "rpy": rpy,
+            "vel": rot @ np.array([0.9 * belt.mean(), 0.0, 0.0]) + rng.normal(0.0, 0.02, 3),
+            "omega_z": 0.8 * (belt[0] - belt[1]) / p.B + rng.normal(0.0, 0.02),
             "theta": theta,
             "dtheta_p": rng.uniform(-0.2, 0.2, N_LEGS),
+            "belt": belt,
             "pd": actual + rng.normal(0.0, 0.05, 3 * N_LEGS),
             "pd_dot": rng.normal(0.0, 0.2, 3 * N_LEGS),
+            "slip_gain": float(rng.integers(0, 2)),
         }
 
     return sample

@@ -104,3 +104,35 @@ def dls_solve(jt: ca.SX, eta2: ca.SX, rhs: ca.SX) -> ca.SX:
     and the least-squares (Moore-Penrose) solution for eta2 = 0 and full column rank."""
     gram = ca.mtimes(jt.T, jt) + eta2 * ca.SX.eye(jt.shape[1])
     return cholesky_solve(gram, ca.mtimes(jt.T, rhs))
+
+
+def measured_slip(p: SixTrackParams, rpy: Sym, vel: Sym, omega_z: Sym, belt: Sym, rho_f: Sym) -> ca.SX:
+    """Slip ratios ``[rho_r, rho_l]`` measured from the motion, smoothed by a first-order filter.
+
+    Each track's ground speed is the body's forward speed plus or minus the yaw
+    rate times half the gauge; its slip is ``1 - ground / belt``. A belt slower
+    than ``v_eps`` gives no measurement: the slip law's prediction for the belt
+    speeds stands in. The result is clipped to ``rho_max`` and filtered with
+    gain ``slip_alpha`` from the previous estimate ``rho_f``.
+    """
+    fwd = ca.mtimes(rot_rpy(rpy).T, vel)[0]
+    ground = ca.vertcat(fwd + omega_z * p.B / 2, fwd - omega_z * p.B / 2)
+    law = slip_ratios(p, belt)
+    raw = []
+    for k in range(2):
+        meas = 1 - ground[k] / ca.if_else(ca.fabs(belt[k]) > p.v_eps, belt[k], 1)
+        raw.append(ca.fmin(p.rho_max, ca.fmax(-p.rho_max, ca.if_else(ca.fabs(belt[k]) > p.v_eps, meas, law[k]))))
+    return rho_f + p.slip_alpha * (ca.vertcat(*raw) - rho_f)
+
+
+def saturate(p: SixTrackParams, u: ca.SX) -> ca.SX:
+    """Scale the active command as a whole so belt speeds and flipper rates respect their limits.
+
+    Scaling (rather than clipping each entry) keeps the direction of ``u``, so the
+    end points still move towards their targets, only slower: when the flippers
+    need their full rate, the tracks slow down with them.
+    """
+    ratio = ca.fmax(ca.fabs(u[0]), ca.fabs(u[1])) / p.v_track_max
+    for k in range(2, N_ACTIVE):
+        ratio = ca.fmax(ratio, ca.fabs(u[k]) / p.flipper_rate_max)
+    return u / ca.fmax(1, ratio)

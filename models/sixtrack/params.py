@@ -31,11 +31,14 @@ class SixTrackParams:
     slip_n: float
     rho_max: float
     v_eps: float
+    slip_alpha: float
     K: float
     eps: float
     lambda_max: float
     sigma_bisections: int
     sigma_newton: int
+    v_track_max: float
+    flipper_rate_max: float
     body_mass: float
     body_size: tuple[float, float, float]
     cantilever_mass: float
@@ -95,6 +98,9 @@ def load_params(path: Path = PARAMS_FILE) -> SixTrackParams:
             raise ParamError(f"params.toml: [control] {key} must be an integer in 0..{top}, got {v!r}")
         iters[key] = v
     size = _vec(table, "inertia", "body_size_m", 3)
+    alpha = _num(table, "slip", "filter_alpha", positive=True)
+    if alpha > 1.0:
+        raise ParamError(f"params.toml: [slip] filter_alpha must be in (0, 1], got {alpha!r}")
     return SixTrackParams(
         delta=_num(table, g, "delta_rad"),
         T=_num(table, g, "T_m", positive=True),
@@ -108,11 +114,14 @@ def load_params(path: Path = PARAMS_FILE) -> SixTrackParams:
         slip_n=_num(table, "slip", "n", positive=True),
         rho_max=_num(table, "slip", "rho_max", positive=True),
         v_eps=_num(table, "slip", "v_eps_mps", positive=True),
+        slip_alpha=alpha,
         K=_num(table, "control", "K", positive=True),
         eps=_num(table, "control", "eps", positive=True),
         lambda_max=_num(table, "control", "lambda_max", positive=True),
         sigma_bisections=iters["sigma_bisections"],
         sigma_newton=iters["sigma_newton"],
+        v_track_max=_num(table, "limits", "track_speed_max_mps", positive=True),
+        flipper_rate_max=_num(table, "limits", "flipper_rate_max_radps", positive=True),
         body_mass=_num(table, "inertia", "body_mass_kg", positive=True),
         body_size=(size[0], size[1], size[2]),
         cantilever_mass=_num(table, "inertia", "cantilever_mass_kg", positive=True),

@@ -28,6 +28,12 @@ END_INERTIA = 1e-9
 JOINT_LIMIT = 3.2
 JOINT_EFFORT = 1e4
 JOINT_VELOCITY = 100.0
+#: Simulation URDF only: the belt contour of each track as collision cylinders, evenly spaced
+#: from the rear wing wheel (-T/2) to the front one (+T/2). The end cylinders have the wing-wheel
+#: radius r, the inner ones the track wheel radius R; neighbours overlap, so the contour is
+#: unbroken. The simulator drives the belt over this contour (see ``sim.sixtrack.robot``).
+WHEELS_PER_TRACK = 5
+WHEEL_WIDTH = 0.1
 
 
 def fmt(x: float) -> str:
@@ -50,7 +56,21 @@ def box_inertia(mass: float, size: Sequence[float]) -> dict[str, str]:
     }
 
 
-def _context(p: SixTrackParams) -> dict[str, object]:
+def wheel_layout(p: SixTrackParams) -> list[tuple[float, float]]:
+    """(x along the track from the flipper joint, radius) of each simulated wheel, rear to front."""
+    n = WHEELS_PER_TRACK
+    xs = [-p.T / 2 + p.T * k / (n - 1) for k in range(n)]
+    return [(x, p.r if k in (0, n - 1) else p.R) for k, x in enumerate(xs)]
+
+
+def _wheels(p: SixTrackParams) -> list[dict[str, object]]:
+    return [
+        {"k": k, "xyz": fmt_vec((x, 0.0, 0.0)), "radius": fmt(radius), "width": fmt(WHEEL_WIDTH)}
+        for k, (x, radius) in enumerate(wheel_layout(p))
+    ]
+
+
+def _context(p: SixTrackParams, wheels: bool = False) -> dict[str, object]:
     cant_size = (p.L, *CANTILEVER_SECTION)
     track_size = (p.T, TRACK_WIDTH, 2.0 * p.R)
     legs = []
@@ -94,33 +114,37 @@ def _context(p: SixTrackParams) -> dict[str, object]:
             "velocity": fmt(JOINT_VELOCITY),
         },
         "legs": legs,
+        "wheels": _wheels(p) if wheels else [],
     }
 
 
-def render_urdf(p: SixTrackParams | None = None) -> str:
+def render_urdf(p: SixTrackParams | None = None, wheels: bool = False) -> str:
     """URDF text of the six-track robot.
 
     Args:
         p: Parameters; ``params.toml`` beside this module when ``None``.
+        wheels: Give each track the collision contour of its belt wheels (for simulation)
+            instead of a plain box.
 
     Returns:
         The URDF document.
     """
     params = load_params() if p is None else p
-    return render(TEMPLATE, **_context(params))
+    return render(TEMPLATE, **_context(params, wheels))
 
 
-def write_urdf(path: str | Path, p: SixTrackParams | None = None) -> Path:
+def write_urdf(path: str | Path, p: SixTrackParams | None = None, wheels: bool = False) -> Path:
     """Render the URDF and write it to ``path``.
 
     Args:
         path: Destination file; parent folders are created.
         p: Parameters; ``params.toml`` beside this module when ``None``.
+        wheels: See :func:`render_urdf`.
 
     Returns:
         The written path.
     """
     out = Path(path)
     out.parent.mkdir(parents=True, exist_ok=True)
-    out.write_text(render_urdf(p))
+    out.write_text(render_urdf(p, wheels))
     return out

@@ -1,0 +1,1 @@
+"""Six-track robot in PyBullet: robot, terrain-aware planner, controllers and scenarios."""

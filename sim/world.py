@@ -1,0 +1,88 @@
+"""A headless PyBullet world built from a :class:`~sim.terrain.Terrain`, and snapshots of it."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pybullet as pb
+
+from sim.terrain import Terrain
+
+GROUND_FRICTION = 0.9
+
+
+class World:
+    """One DIRECT physics client with the terrain loaded; ``close()`` (or ``with``) releases it."""
+
+    def __init__(self, terrain: Terrain, dt: float, gravity: float = 9.81) -> None:
+        self.client = pb.connect(pb.DIRECT)
+        self.dt = dt
+        self.terrain = terrain
+        cid = self.client
+        pb.setGravity(0, 0, -gravity, physicsClientId=cid)
+        pb.setPhysicsEngineParameter(
+            fixedTimeStep=dt, numSolverIterations=60, enableConeFriction=1, physicsClientId=cid
+        )
+        plane = pb.createCollisionShape(pb.GEOM_PLANE, physicsClientId=cid)
+        self.ground = [pb.createMultiBody(0, plane, basePosition=[0, 0, terrain.floor], physicsClientId=cid)]
+        for prism in terrain.prisms:
+            verts = prism.vertices()
+            col = pb.createCollisionShape(pb.GEOM_MESH, vertices=verts, physicsClientId=cid)
+            vis = pb.createVisualShape(
+                pb.GEOM_MESH,
+                vertices=verts,
+                indices=_hull_indices(len(prism.footprint)),
+                rgbaColor=[0.55, 0.5, 0.45, 1] if prism.kind == "block" else [0.5, 0.55, 0.45, 1],
+                physicsClientId=cid,
+            )
+            self.ground.append(pb.createMultiBody(0, col, vis, physicsClientId=cid))
+        for body in self.ground:
+            pb.changeDynamics(body, -1, lateralFriction=GROUND_FRICTION, physicsClientId=cid)
+
+    def step(self) -> None:
+        pb.stepSimulation(physicsClientId=self.client)
+
+    def snapshot(self, target: np.ndarray, yaw_deg: float, path: Path, size: tuple[int, int] = (480, 320)) -> None:
+        """Render a view of ``target`` with the software renderer (works without a display) to PNG."""
+        import matplotlib.image as mpimg
+
+        view = pb.computeViewMatrixFromYawPitchRoll(
+            cameraTargetPosition=[float(v) for v in target],
+            distance=5.5,
+            yaw=yaw_deg,
+            pitch=-25,
+            roll=0,
+            upAxisIndex=2,
+            physicsClientId=self.client,
+        )
+        proj = pb.computeProjectionMatrixFOV(fov=50, aspect=size[0] / size[1], nearVal=0.1, farVal=60)
+        _, _, rgba, _, _ = pb.getCameraImage(
+            size[0], size[1], view, proj, renderer=pb.ER_TINY_RENDERER, physicsClientId=self.client
+        )
+        img = np.reshape(np.asarray(rgba, dtype=np.uint8), (size[1], size[0], 4))[:, :, :3]
+        path.parent.mkdir(parents=True, exist_ok=True)
+        mpimg.imsave(path, img)
+
+    def close(self) -> None:
+        if self.client >= 0:
+            pb.disconnect(self.client)
+            self.client = -1
+
+    def __enter__(self) -> World:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+
+def _hull_indices(n: int) -> list[int]:
+    """Triangles of a prism with ``n`` top vertices (0..n-1) over ``n`` bottom ones (n..2n-1)."""
+    tri = []
+    for k in range(1, n - 1):
+        tri += [0, k, k + 1]
+        tri += [n, n + k + 1, n + k]
+    for k in range(n):
+        a, b = k, (k + 1) % n
+        tri += [a, n + a, n + b, a, n + b, b]
+    return tri
