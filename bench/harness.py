@@ -96,6 +96,7 @@ def _sixtrack_inputs(rng: np.random.Generator) -> dict[str, Any]:
         "belt": u_prev[:2],
         "slip_gain": 1.0,
         "rho_f": rng.uniform(-0.3, 0.3, 2),
+        "dtheta_f": rng.normal(0, 0.2, 6),
     }
 
 

@@ -149,8 +149,9 @@ class SixTrackRef:
         pd_dot: ArrayLike,
         slip_gain: float,
         rho_f: ArrayLike,
-    ) -> tuple[np.ndarray, np.ndarray, float, float, np.ndarray, np.ndarray]:
-        """One control step: ``(u, rho, sigma_min, eta2, err_norm, rho_f_next)``."""
+        dtheta_f: ArrayLike,
+    ) -> tuple[np.ndarray, np.ndarray, float, float, np.ndarray, np.ndarray, np.ndarray]:
+        """One control step: ``(u, rho, sigma_min, eta2, err_norm, rho_f_next, dtheta_f_next)``."""
         p = self.p
         rho_next = self.measured_slip(rpy, vel, float(omega_z), belt, rho_f)
         rho = float(slip_gain) * rho_next
@@ -161,12 +162,20 @@ class SixTrackRef:
         err = (np.reshape(pd, (N_LEGS, 3)) - (pts @ rot.T + np.ravel(pos))).ravel()
         sig = self.sigma_min_est(jt)
         eta2 = self._damping(sig, p.eps, p.lambda_max)
-        rhs = jt.T @ (np.ravel(pd_dot) - d @ np.ravel(dtheta_p) + p.K * err)
+        dtheta_next = np.ravel(dtheta_f) + p.passive_alpha * (np.ravel(dtheta_p) - np.ravel(dtheta_f))
+        # lateral steering: yaw rate K_lat * v * e_lat about the CoM
+        x_h = np.array([rot[0, 0], rot[1, 0], 0.0]) / max(1e-6, float(np.hypot(rot[0, 0], rot[1, 0])))
+        y_h = np.array([-x_h[1], x_h[0], 0.0])
+        e_lat = float(np.mean(err.reshape(N_LEGS, 3) @ y_h))
+        w = p.K_lat * float(np.ravel(vel) @ x_h) * e_lat
+        rel = pts @ rot.T
+        steer = (w * np.column_stack([-rel[:, 1], rel[:, 0], np.zeros(N_LEGS)])).ravel()
+        rhs = jt.T @ (np.ravel(pd_dot) + steer - d @ dtheta_next + p.K * err)
         u = np.linalg.solve(jt.T @ jt + eta2 * np.eye(jt.shape[1]), rhs)
         ratio = max(1.0, np.max(np.abs(u[:2])) / p.v_track_max, np.max(np.abs(u[2:])) / p.flipper_rate_max)
         u = u / ratio
         err_norm = np.linalg.norm(err.reshape(N_LEGS, 3), axis=1)
-        return u, rho, sig, eta2, err_norm, rho_next
+        return u, rho, sig, eta2, err_norm, rho_next, dtheta_next
 
     def functions(self) -> dict[str, Callable[..., Any]]:
         """Every reference function by its CasADi name (keyword arguments = CasADi input names)."""

@@ -123,6 +123,30 @@ def cmd_bench(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_sim(args: argparse.Namespace) -> int:
+    from sim.sixtrack.campaign import PREFIX, run_campaign
+    from sim.sixtrack.run import CONTROLLERS
+    from sim.sixtrack.scenarios import SCENARIOS
+
+    names: list[str] = []
+    for name in args.scenario:
+        if name == "sixtrack-all":
+            names += list(SCENARIOS)
+        elif name.startswith(PREFIX):
+            names.append(name[len(PREFIX) :])
+        else:
+            known = ", ".join([*(PREFIX + s for s in SCENARIOS), "sixtrack-all"])
+            raise UserError(f"unknown scenario '{name}' (known: {known})")
+    controllers = args.controller or list(CONTROLLERS)
+    results = run_campaign(list(dict.fromkeys(names)), controllers, jobs=args.jobs, snapshots=not args.no_snapshots)
+    failed = [f"{s}/{c}" for s, runs in results.items() for c, m in runs.items() if c == "unified" and not m["crossed"]]
+    print(json.dumps({s: {c: m["crossed"] for c, m in r.items()} for s, r in results.items()}, indent=2))
+    if failed:
+        _say(f"roughgen: the unified controller did not cross: {', '.join(failed)}")
+        return 3
+    return 0
+
+
 def cmd_report(args: argparse.Namespace) -> int:
     from codegen.report import write_report
 
@@ -165,6 +189,11 @@ def parser() -> argparse.ArgumentParser:
     s.add_argument("--vectors", type=int, default=50)
     s = add("bench", cmd_bench, "time generated C vs CasADi vs numpy; writes out/bench.json")
     s.add_argument("--quick", action="store_true", help="fewer repetitions")
+    s = add("sim", cmd_sim, "run closed-loop scenarios in PyBullet (e.g. sixtrack-trench, sixtrack-all)")
+    s.add_argument("scenario", nargs="+")
+    s.add_argument("--controller", action="append", help="repeatable; default: all of them")
+    s.add_argument("--jobs", type=int, default=2, help="parallel runs (default 2)")
+    s.add_argument("--no-snapshots", action="store_true", help="skip the rendered snapshots")
     add("report", cmd_report, "write out/report.md from what is in out/")
     return p
 

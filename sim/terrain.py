@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import itertools
 import math
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -145,6 +145,28 @@ class HeightMap:
             + self.z[i + 1, j + 1] * ti * tj
         )
         return np.where(inside, z, self.floor)
+
+    def closing(self, half_width: float) -> HeightMap:
+        """Morphological closing (max then min filter over a square window): fills gaps narrower than
+        ``2 half_width`` (a trench a track bridges) and leaves steps and slopes where they are."""
+        k = round(half_width / self.res)
+
+        def filt(z: np.ndarray, op: Callable[..., np.ndarray], pad: float) -> np.ndarray:
+            out = z
+            for axis in (0, 1):
+                acc = out.copy()
+                for d in range(1, k + 1):
+                    for shift in (d, -d):
+                        moved = np.roll(out, shift, axis=axis)
+                        edge = [slice(None)] * 2
+                        edge[axis] = slice(0, d) if shift > 0 else slice(-d, None)
+                        moved[tuple(edge)] = pad
+                        acc = op(acc, moved)
+                out = acc
+            return out
+
+        dil = filt(self.z, np.maximum, -np.inf)
+        return HeightMap(self.x0, self.y0, self.res, filt(dil, np.minimum, np.inf), self.floor)
 
     def cone_envelope(self, slope: float, radius: float) -> HeightMap:
         """Upper envelope ``max_q z(q) - slope |p - q|_inf`` over a square window of half-size ``radius``.

@@ -87,7 +87,7 @@ def test_ctrl(model: Any) -> None:
         belt = np.where(rng.random(2) < 0.2, 0.01, rng.uniform(-0.6, 0.6, 2))
         vel, omega_z = rng.normal(0, 0.4, 3), rng.normal(0, 0.3)
         args = [pos, rpy, vel, omega_z, theta, rng.normal(0, 0.3, 6), belt, pd, rng.normal(0, 0.2, 18)]
-        args += [float(rng.integers(0, 2)), rng.uniform(-0.4, 0.4, 2)]
+        args += [float(rng.integers(0, 2)), rng.uniform(-0.4, 0.4, 2), rng.normal(0, 0.2, 6)]
         _compare(model.function("ctrl"), numpy_ref.ctrl, args)
 
 

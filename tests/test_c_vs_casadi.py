@@ -17,6 +17,7 @@ def draw(sixtrack, name: str, meta: dict, rng: np.random.Generator) -> dict[str,
         ctrl = sixtrack.controllers[0]
         x = ctrl.sample(rng)
         x["rho_f"] = rng.uniform(-0.4, 0.4, 2)
+        x["dtheta_f"] = rng.uniform(-0.2, 0.2, 6)
         return x
     if name in ("sigma_min_est", "dls_pinv"):  # Jacobians of real configurations
         js = sixtrack.function("jac_split")

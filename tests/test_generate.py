@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import hashlib
 import os
+import re
 import shutil
 import subprocess
 import sys
@@ -69,7 +70,10 @@ def test_noop_generate_rewrites_nothing_and_is_fast(project):
 
 def test_check_fails_on_stale_tree_and_edit_is_reported(project):
     params = project / "models" / "sixtrack" / "params.toml"
-    params.write_text(params.read_text().replace("K = 0.4 ", "K = 0.5 "))
+    text = params.read_text()
+    edited = re.sub(r"^K = [0-9.]+", "K = 0.77", text, count=1, flags=re.MULTILINE)
+    assert edited != text
+    params.write_text(edited)
     r = roughgen(project, "generate", "--check")
     assert r.returncode == 1 and "stale" in r.stdout
     r = roughgen(project, "generate")

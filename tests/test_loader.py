@@ -39,7 +39,7 @@ def test_controller_step_updates_memory_and_guards_nan(sixtrack, lib_double):
     x = sixtrack.controllers[0].sample(rng)
     status, out = ctrl.step(**x)
     assert status == 0
-    ref = sixtrack.function("ctrl")(**x, rho_f=np.zeros(2))
+    ref = sixtrack.function("ctrl")(**x, rho_f=np.zeros(2), dtheta_f=np.zeros(6))
     np.testing.assert_allclose(out["u"], np.array(ref["u"]).ravel(), rtol=1e-12, atol=1e-14)
     np.testing.assert_allclose(ctrl.memory()["rho_f"], np.array(ref["rho_f_next"]).ravel(), rtol=1e-12, atol=1e-15)
     assert np.any(ctrl.memory()["rho_f"] != 0.0)  # the sample's belts slip, so the filter moved

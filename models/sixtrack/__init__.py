@@ -55,7 +55,12 @@ def _controller(p: SixTrackParams) -> Controller:
     joint rates from the suspension sensors, belt speeds from the track
     encoders) and the planned end points with their velocities. ``slip_gain``
     scales the measured slip fed to the Jacobian: 1 compensates slip, 0 is the
-    ideal differential drive. The command is saturated as a whole.
+    ideal differential drive. The passive rates enter the feed-forward ``D u_bar``
+    low-passed (gain ``passive_alpha`` per tick): the suspension's fast motion is
+    largely caused by the flippers themselves, and feeding it back raw closes a
+    fast loop through the contacts that shakes the machine. A lateral steering
+    term (:func:`kinematics.lateral_steer`) turns the body towards the plan when
+    it is offset sideways. The command is saturated as a whole.
     """
     pos = ca.SX.sym("pos", 3)
     rpy = ca.SX.sym("rpy", 3)
@@ -68,6 +73,7 @@ def _controller(p: SixTrackParams) -> Controller:
     pd_dot = ca.SX.sym("pd_dot", 3 * N_LEGS)
     slip_gain = ca.SX.sym("slip_gain")
     rho_f = ca.SX.sym("rho_f", 2)
+    dtheta_f = ca.SX.sym("dtheta_f", N_LEGS)
 
     rho_next = kin.measured_slip(p, rpy, vel, omega_z, belt, rho_f)
     rho = slip_gain * rho_next
@@ -78,28 +84,30 @@ def _controller(p: SixTrackParams) -> Controller:
     err = pd - actual
     sig = kin.sigma_min(p, jt)
     eta2 = kin.damping(sig, p.eps, p.lambda_max)
-    u = kin.saturate(p, kin.dls_solve(jt, eta2, pd_dot - ca.mtimes(d, dtheta_p) + p.K * err))
+    dtheta_next = dtheta_f + p.passive_alpha * (dtheta_p - dtheta_f)
+    rel = ca.vertcat(*(ca.mtimes(rot, pts[3 * i : 3 * i + 3]) for i in range(N_LEGS)))
+    steer = kin.lateral_steer(p, rpy, vel, err, rel)
+    u = kin.saturate(p, kin.dls_solve(jt, eta2, pd_dot + steer - ca.mtimes(d, dtheta_next) + p.K * err))
     err_norm = ca.vertcat(*(ca.norm_2(err[3 * i : 3 * i + 3]) for i in range(N_LEGS)))
-    names_in = ["pos", "rpy", "vel", "omega_z", "theta", "dtheta_p", "belt", "pd", "pd_dot", "slip_gain", "rho_f"]
     f = ca.Function(
         "ctrl",
-        [pos, rpy, vel, omega_z, theta, dtheta_p, belt, pd, pd_dot, slip_gain, rho_f],
-        [u, rho, sig, eta2, err_norm, rho_next],
-        names_in,
-        ["u", "rho", "sigma_min", "eta2", "err_norm", "rho_f_next"],
+        [pos, rpy, vel, omega_z, theta, dtheta_p, belt, pd, pd_dot, slip_gain, rho_f, dtheta_f],
+        [u, rho, sig, eta2, err_norm, rho_next, dtheta_next],
+        ["pos", "rpy", "vel", "omega_z", "theta", "dtheta_p", "belt", "pd", "pd_dot", "slip_gain", "rho_f", "dtheta_f"],
+        ["u", "rho", "sigma_min", "eta2", "err_norm", "rho_f_next", "dtheta_f_next"],
     )
     return Controller(
         name="ctrl",
         function=f,
-        memory={"rho_f": "rho_f_next"},
-        initial={"rho_f": [0.0, 0.0]},
+        memory={"rho_f": "rho_f_next", "dtheta_f": "dtheta_f_next"},
+        initial={"rho_f": [0.0, 0.0], "dtheta_f": [0.0] * N_LEGS},
         safe_output={"u": 0.0, "rho": 0.0, "sigma_min": 0.0, "eta2": 0.0, "err_norm": 0.0},
         sample=_sampler(p),
     )
 
 
-#: A driving pose: cantilevers pointing forward-down (front, centre) and backward-down (rear).
-NOMINAL_THETA = np.array([0.35, -0.5, 0.35, -0.5, 0.35, -0.5, 0.35, -0.5, 2.8, 0.5, 2.8, 0.5])
+#: A driving pose: cantilevers forward-down (front, centre) and backward-down (rear), all tracks pointing forward.
+NOMINAL_THETA = np.array([0.35, -0.67, 0.35, -0.67, 0.35, -0.55, 0.35, -0.55, 2.79, -2.87, 2.79, -2.87])
 
 
 def _sampler(p: SixTrackParams) -> Callable[[np.random.Generator], dict[str, np.ndarray]]:

@@ -136,3 +136,23 @@ def saturate(p: SixTrackParams, u: ca.SX) -> ca.SX:
     for k in range(2, N_ACTIVE):
         ratio = ca.fmax(ratio, ca.fabs(u[k]) / p.flipper_rate_max)
     return u / ca.fmax(1, ratio)
+
+
+def lateral_steer(p: SixTrackParams, rpy: Sym, vel: Sym, err: Sym, rel: Sym) -> ca.SX:
+    """End-point velocities (18) of the yaw rate that steers a lateral offset back onto the plan.
+
+    A skid-steered body cannot move sideways, and a uniform lateral error of all
+    end points has no yaw component in the least-squares solution, so on its own
+    the law corrects it only while the heading happens to point at the plan. This
+    adds the yaw rate ``K_lat * v * e_lat`` (``v`` the forward speed, ``e_lat`` the
+    mean error along the body's horizontal left axis), a path-following term in the
+    manner of Samson's law, as the end-point velocities it implies about the CoM
+    (``rel`` the end points relative to the CoM, world frame).
+    """
+    rot = rot_rpy(rpy)
+    x_b = rot[:, 0]
+    x_h = ca.vertcat(x_b[0], x_b[1], 0) / ca.fmax(1e-6, ca.sqrt(x_b[0] ** 2 + x_b[1] ** 2))
+    y_h = ca.vertcat(-x_h[1], x_h[0], 0)
+    e_lat = sum(ca.dot(err[3 * i : 3 * i + 3], y_h) for i in range(N_LEGS)) / N_LEGS
+    w = p.K_lat * ca.dot(vel, x_h) * e_lat
+    return ca.vertcat(*(w * ca.vertcat(-rel[3 * i + 1], rel[3 * i], 0) for i in range(N_LEGS)))

@@ -33,10 +33,12 @@ class SixTrackParams:
     v_eps: float
     slip_alpha: float
     K: float
+    K_lat: float
     eps: float
     lambda_max: float
     sigma_bisections: int
     sigma_newton: int
+    passive_alpha: float
     v_track_max: float
     flipper_rate_max: float
     body_mass: float
@@ -99,8 +101,10 @@ def load_params(path: Path = PARAMS_FILE) -> SixTrackParams:
         iters[key] = v
     size = _vec(table, "inertia", "body_size_m", 3)
     alpha = _num(table, "slip", "filter_alpha", positive=True)
-    if alpha > 1.0:
-        raise ParamError(f"params.toml: [slip] filter_alpha must be in (0, 1], got {alpha!r}")
+    passive_alpha = _num(table, "control", "passive_rate_alpha", positive=True)
+    for section, key, value in (("slip", "filter_alpha", alpha), ("control", "passive_rate_alpha", passive_alpha)):
+        if value > 1.0:
+            raise ParamError(f"params.toml: [{section}] {key} must be in (0, 1], got {value!r}")
     return SixTrackParams(
         delta=_num(table, g, "delta_rad"),
         T=_num(table, g, "T_m", positive=True),
@@ -116,10 +120,12 @@ def load_params(path: Path = PARAMS_FILE) -> SixTrackParams:
         v_eps=_num(table, "slip", "v_eps_mps", positive=True),
         slip_alpha=alpha,
         K=_num(table, "control", "K", positive=True),
+        K_lat=_num(table, "control", "K_lat"),
         eps=_num(table, "control", "eps", positive=True),
         lambda_max=_num(table, "control", "lambda_max", positive=True),
         sigma_bisections=iters["sigma_bisections"],
         sigma_newton=iters["sigma_newton"],
+        passive_alpha=passive_alpha,
         v_track_max=_num(table, "limits", "track_speed_max_mps", positive=True),
         flipper_rate_max=_num(table, "limits", "flipper_rate_max_radps", positive=True),
         body_mass=_num(table, "inertia", "body_mass_kg", positive=True),

@@ -44,7 +44,7 @@ class Actuation:
     belt_lag_s: float = 0.1  # first-order lag of the belt speed behind its command
     mu_long: float = 0.9  # friction along the belt
     mu_lat: float = 0.6  # friction across the belt (lateral resistance)
-    slip_reg: float = 0.05  # slip speed at which the friction saturates [m/s]
+    slip_reg: float = 0.03  # slip speed at which the friction saturates [m/s]
 
 
 @dataclass

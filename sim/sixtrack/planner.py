@@ -1,0 +1,280 @@
+"""Desired trajectories of the six end points and the CoM, planned from a height map.
+
+The planner sees the course only as a height map (what a lidar map gives) and a
+2-D route (the waypoints an operator or a GPS survey gives). Along the route:
+
+* the body keeps the drive pose :data:`DRIVE_THETA`: each end point keeps its
+  drive-pose offset in the heading frame, and its height above the ground;
+* "the ground" an end point follows is the height map closed over gaps a track
+  spans (``bridge``), then its cone envelope: the upper envelope of the terrain
+  with slopes no steeper than ``ramp_slope``. On flat ground it is the ground, so
+  the end points ride at their fixed drive-pose height above it; at an obstacle
+  it rises (or falls) along the obstacle's surface, starting before the edge,
+  which is how a track drapes over it;
+* the speed is ``v_flat`` where the envelope under the whole footprint is flat
+  and ``v_obstacle`` within ``slow_margin`` of anything else, limited by the
+  turn rate on curves and smoothed by an acceleration limit.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import casadi as ca
+import numpy as np
+
+from models.sixtrack import kinematics as kin
+from models.sixtrack.params import N_LEGS, SixTrackParams
+from models.sixtrack.urdf import wheel_layout
+from sim.terrain import HeightMap
+
+#: Drive pose: every track points forward, so every controlled end point is a track's leading end
+#: (the end that meets an obstacle first and must be held up over a gap). The front tracks are tilted
+#: nose-up and the rear tracks nose-down by ``DRIVE_TILT``, the centre tracks are flat: the load sits
+#: near the middle of the machine, which keeps skid-steering cheap.
+DRIVE_TILT = 0.12
+
+
+def drive_theta(p: SixTrackParams) -> np.ndarray:
+    """Joint angles of the drive pose (cantilevers 0.35 rad below the horizontal, forward or back)."""
+    th1 = 0.35
+    front = (th1, -DRIVE_TILT - th1 - p.delta)
+    centre = (th1, -th1 - p.delta)
+    rear = (np.pi - th1, DRIVE_TILT - (np.pi - th1) - p.delta)
+    return np.array([*front, *front, *centre, *centre, *rear, *rear])
+
+
+def _fk(p: SixTrackParams) -> ca.Function:
+    th = ca.SX.sym("theta", 2 * N_LEGS)
+    return ca.Function("fk", [th], [kin.end_points(p, th)])
+
+
+def contour_bottom(p: SixTrackParams, theta: np.ndarray) -> float:
+    """Lowest point of all belt contours in the body frame (the ground, for a level body)."""
+    lows = []
+    for i in range(N_LEGS):
+        th1, th2 = theta[2 * i], theta[2 * i + 1]
+        q = th1 + th2 + p.delta
+        mount = np.array(p.mounts[i])
+        joint = mount + np.array([p.L * np.cos(th1), 0.0, -p.L * np.sin(th1)])
+        for x, radius in wheel_layout(p):
+            lows.append(joint[2] - x * np.sin(q) - radius)
+    return float(min(lows))
+
+
+@dataclass(frozen=True)
+class PlanConfig:
+    v_flat: float = 0.5
+    v_obstacle: float = 0.22
+    turn_rate_max: float = 0.25  # [rad/s] for the speed limit on curves
+    accel: float = 0.15  # [m/s^2]
+    ramp_slope: float = 1.0  # steepest envelope slope (45 degrees)
+    ramp_reach: float = 1.0  # [m] how far the envelope looks for an obstacle
+    bridge: float = 0.5  # [m] gaps narrower than twice this are bridged (the track spans them)
+    slow_margin: float = 1.5  # [m] slow down this far before and after anything not flat
+    flat_tol: float = 0.03  # [m] envelope roughness still counted as flat
+    ds: float = 0.02
+
+
+def smooth_route(waypoints: np.ndarray, ds: float, corner: float = 1.0) -> np.ndarray:
+    """A C1 route through the waypoints: straight segments joined by arcs-like quadratic Beziers."""
+    w = np.asarray(waypoints, dtype=float)
+    pts = [w[0]]
+    for k in range(1, len(w) - 1):
+        a, b, c = w[k - 1], w[k], w[k + 1]
+        da = min(corner, np.linalg.norm(b - a) / 2)
+        dc = min(corner, np.linalg.norm(c - b) / 2)
+        p0 = b + (a - b) / np.linalg.norm(a - b) * da
+        p2 = b + (c - b) / np.linalg.norm(c - b) * dc
+        for t in np.linspace(0, 1, 25):
+            pts.append((1 - t) ** 2 * p0 + 2 * (1 - t) * t * b + t**2 * p2)
+    pts.append(w[-1])
+    pts = np.array(pts)
+    seg = np.linalg.norm(np.diff(pts, axis=0), axis=1)
+    keep = np.concatenate([[True], seg > 1e-9])
+    pts = pts[keep]
+    s = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(pts, axis=0), axis=1))])
+    grid = np.arange(0.0, s[-1], ds)
+    return np.column_stack([np.interp(grid, s, pts[:, 0]), np.interp(grid, s, pts[:, 1])])
+
+
+class Plan:
+    """Time-parametrised desired end points ``pd(t)`` (18), their rates, and the desired CoM."""
+
+    def __init__(self, p: SixTrackParams, hmap: HeightMap, waypoints: np.ndarray, cfg: PlanConfig | None = None):
+        self.p = p
+        self.cfg = cfg = cfg or PlanConfig()
+        self.theta = drive_theta(p)
+        self.env = hmap.closing(cfg.bridge).cone_envelope(cfg.ramp_slope, cfg.ramp_reach)
+        self.hmap = hmap
+        ends_b = np.array(_fk(p)(self.theta)).reshape(N_LEGS, 3)
+        self.height = -contour_bottom(p, self.theta)  # CoM above flat ground in the drive pose
+        self.ends_b = ends_b
+        xy = smooth_route(waypoints, cfg.ds)
+        d = np.gradient(xy, axis=0)
+        self.psi = np.unwrap(np.arctan2(d[:, 1], d[:, 0]))
+        self.xy = xy
+        self.s = np.arange(len(xy)) * cfg.ds
+        self.length = float(self.s[-1])
+        self.ends, self.com, self.tilt = self._poses(xy, self.psi, ends_b)
+        end_x, end_y = self.ends[:, :, 0], self.ends[:, :, 1]
+        self.rough = self._roughness(end_x, end_y)
+        self.v = self._speed()
+        dt = cfg.ds / np.maximum(0.5 * (self.v[1:] + self.v[:-1]), 1e-3)
+        self.t = np.concatenate([[0.0], np.cumsum(dt)])
+        self.duration = float(self.t[-1])
+
+    def _poses(self, xy: np.ndarray, psi: np.ndarray, ends_b: np.ndarray) -> tuple[np.ndarray, ...]:
+        """Desired end points (N, 6, 3), CoM (N, 3) and body roll/pitch (N, 2) along the route.
+
+        The body attitude is the plane fitted (least squares) through the envelope
+        heights under the six end points; the end points are the drive pose carried
+        by that attitude, each at its drive-pose clearance over the envelope below
+        it. So on a side step the body rolls and the end points move in with it,
+        as a rigid body must, instead of keeping level-body offsets it cannot reach.
+        """
+        c, s_ = np.cos(psi)[:, None], np.sin(psi)[:, None]
+        ex, ey, ez = ends_b[:, 0][None, :], ends_b[:, 1][None, :], ends_b[:, 2][None, :]
+        z_level = self.env.sample(xy[:, 0:1] + c * ex - s_ * ey, xy[:, 1:2] + s_ * ex + c * ey)
+        fit = np.linalg.pinv(np.column_stack([np.ones(N_LEGS), ends_b[:, 0], ends_b[:, 1]]))
+        coef = z_level @ fit.T  # (N, 3): height, slope along the heading, slope to the left
+        pitch, roll = -np.arctan(coef[:, 1]), np.arctan(coef[:, 2])
+        cp, sp, cr, sr = np.cos(pitch)[:, None], np.sin(pitch)[:, None], np.cos(roll)[:, None], np.sin(roll)[:, None]
+        # R = Rz(psi) Ry(pitch) Rx(roll) applied to the body-frame offsets
+        bx = cp * ex + sp * (sr * ey + cr * ez)
+        by = cr * ey - sr * ez
+        bz = -sp * ex + cp * (sr * ey + cr * ez)
+        end_x = xy[:, 0:1] + c * bx - s_ * by
+        end_y = xy[:, 1:2] + s_ * bx + c * by
+        end_z = self.env.sample(end_x, end_y) + self.height + ez
+        com_z = np.mean(end_z - bz, axis=1)
+        ends = np.stack([end_x, end_y, end_z], axis=2)
+        return ends, np.column_stack([xy, com_z]), np.column_stack([roll, pitch])
+
+    def _roughness(self, end_x: np.ndarray, end_y: np.ndarray) -> np.ndarray:
+        """Per route sample: does the envelope under the footprint depart from flat?"""
+        z = self.env.sample(end_x, end_y)
+        zc = self.env.sample(self.xy[:, 0], self.xy[:, 1])
+        spread = np.max(np.abs(z - zc[:, None]), axis=1)
+        grad = np.abs(np.gradient(zc, self.cfg.ds))
+        return (spread > self.cfg.flat_tol) | (grad > 0.05)
+
+    def _speed(self) -> np.ndarray:
+        cfg = self.cfg
+        n = len(self.s)
+        reach = int(cfg.slow_margin / cfg.ds)
+        rough = np.convolve(self.rough.astype(float), np.ones(2 * reach + 1), mode="same") > 0
+        v = np.where(rough, cfg.v_obstacle, cfg.v_flat)
+        kappa = np.abs(np.gradient(self.psi, cfg.ds))
+        kappa = np.convolve(kappa, np.ones(51) / 51, mode="same")
+        v = np.minimum(v, cfg.turn_rate_max / np.maximum(kappa, 1e-6))
+        v[0] = v[-1] = 0.05
+        for k in range(1, n):  # acceleration limit forwards and backwards
+            v[k] = min(v[k], np.sqrt(v[k - 1] ** 2 + 2 * cfg.accel * cfg.ds))
+        for k in range(n - 2, -1, -1):
+            v[k] = min(v[k], np.sqrt(v[k + 1] ** 2 + 2 * cfg.accel * cfg.ds))
+        return v
+
+    def progress(self, t: float) -> float:
+        """Route abscissa the plan reaches at time ``t``."""
+        return float(np.interp(t, self.t, self.s))
+
+    def at(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """``(pd, pd_dot, com_desired)`` at time ``t`` (held at the end of the route)."""
+        k = int(np.clip(np.searchsorted(self.t, t) - 1, 0, len(self.t) - 2))
+        a = float(np.clip((t - self.t[k]) / (self.t[k + 1] - self.t[k]), 0.0, 1.0))
+        pd = (1 - a) * self.ends[k] + a * self.ends[k + 1]
+        rate = (self.ends[k + 1] - self.ends[k]) / (self.t[k + 1] - self.t[k])
+        if t >= self.duration:
+            rate = np.zeros_like(rate)
+        com = (1 - a) * self.com[k] + a * self.com[k + 1]
+        return pd.ravel(), rate.ravel(), com
+
+    def nearest(self, xy: np.ndarray) -> int:
+        """Index of the route sample nearest to ``xy``."""
+        return int(np.argmin(np.sum((self.xy - xy[None, :2]) ** 2, axis=1)))
+
+
+def leg_height_target(p: SixTrackParams, plan: Plan, s: object, i: int) -> float:
+    """Flipper angle of leg ``i`` that puts its end point at the planned height over the terrain under it.
+
+    The end point's height is ``J_z + (T/2)(a cos q + b sin q)`` for the flipper
+    joint position ``J`` and the body rotation; solving for ``q`` gives two
+    angles, and the one nearer the current flipper angle is taken.
+    """
+    from sim.sixtrack.robot import State
+
+    assert isinstance(s, State)
+    rot = _rot(s.rpy)
+    th1, th2 = s.theta[2 * i], s.theta[2 * i + 1]
+    mount = np.array(p.mounts[i])
+    joint = s.pos + rot @ (mount + np.array([p.L * np.cos(th1), p.lateral_sign(i + 1) * p.D, -p.L * np.sin(th1)]))
+    end_now = s.ends[i]
+    z_target = float(plan.env.sample(end_now[0], end_now[1])) + plan.height + plan.ends_b[i, 2]
+    a, b = rot[2, 0], -rot[2, 2]
+    amp = float(np.hypot(a, b))
+    c = np.clip((z_target - joint[2]) / (p.T / 2) / amp, -1.0, 1.0)
+    phi = float(np.arctan2(b, a))
+    q_now = th1 + th2 + p.delta
+    cands = [phi + np.arccos(c), phi - np.arccos(c)]
+    q = min(cands, key=lambda x: abs((x - q_now + np.pi) % (2 * np.pi) - np.pi))
+    q = q_now + (q - q_now + np.pi) % (2 * np.pi) - np.pi
+    return float(q - th1 - p.delta)
+
+
+def _rot(rpy: np.ndarray) -> np.ndarray:
+    cr, sr = np.cos(rpy[0]), np.sin(rpy[0])
+    cp, sp = np.cos(rpy[1]), np.sin(rpy[1])
+    cy, sy = np.cos(rpy[2]), np.sin(rpy[2])
+    rz = np.array([[cy, -sy, 0], [sy, cy, 0], [0, 0, 1]])
+    ry = np.array([[cp, 0, sp], [0, 1, 0], [-sp, 0, cp]])
+    rx = np.array([[1, 0, 0], [0, cr, -sr], [0, sr, cr]])
+    return rz @ ry @ rx
+
+
+def terrain_class(plan: Plan, s: object, near: float = 0.6, far: float = 2.2) -> str:
+    """What an operator sees ahead of the machine: ``flat``, ``step_up``, ``step_down``, ``gap`` or ``slope``."""
+    from sim.sixtrack.robot import State
+
+    assert isinstance(s, State)
+    yaw = s.rpy[2]
+    d = np.linspace(near, far, 24) + plan.ends_b[0, 0]
+    xs = s.pos[0] + np.cos(yaw) * d
+    ys = s.pos[1] + np.sin(yaw) * d
+    ahead = plan.hmap.sample(xs, ys)
+    here = float(
+        plan.hmap.sample(s.pos[0] + np.cos(yaw) * plan.ends_b[0, 0], s.pos[1] + np.sin(yaw) * plan.ends_b[0, 0])
+    )
+    rise = ahead - here
+    grade = np.abs(np.diff(ahead)) / (d[1] - d[0])
+    if np.max(rise) > 0.12 and np.max(grade) > 1.5:
+        return "step_up"
+    if np.min(rise) < -0.12:
+        dip = int(np.argmin(rise))
+        return "gap" if np.max(rise[dip:]) > -0.05 else "step_down"
+    if abs(s.rpy[1]) > np.radians(8) or np.max(np.abs(rise)) > 0.12:
+        return "slope"
+    return "flat"
+
+
+def _pose(front_q: float, centre_q: float, rear_q: float) -> object:
+    def make(p: SixTrackParams) -> np.ndarray:
+        base = drive_theta(p)
+        th = base.copy()
+        for i in range(N_LEGS):
+            q = front_q if i < 2 else centre_q if i < 4 else rear_q
+            th[2 * i + 1] = q - th[2 * i] - p.delta
+        return th
+
+    return make
+
+
+#: The operator's flipper poses per terrain class: track inclinations (front, centre, rear), negative
+#: nose-up. Up a step the front tracks reach up; down a step they reach down; over a gap all lie flat.
+MANUAL_POSES = {
+    "flat": _pose(-DRIVE_TILT, 0.0, DRIVE_TILT),
+    "step_up": _pose(-0.75, -0.2, 0.0),
+    "step_down": _pose(0.45, 0.0, 0.0),
+    "gap": _pose(0.0, 0.0, 0.0),
+    "slope": _pose(-0.1, 0.0, 0.05),
+}

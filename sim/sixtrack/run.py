@@ -1,0 +1,224 @@
+"""Run a six-track scenario in closed loop and score it.
+
+The loop: every physics step the suspension and belt forces are applied; every
+``1 / RATE_HZ`` s the sensors are read, the controller computes belt speeds and
+flipper rates, and they are applied until the next tick. Scores are measured
+against the plan in space, the same way for every controller: at each tick the
+CoM is projected onto the planned route (monotonically, so a lap cannot jump),
+and the CoM and end-point errors are the distances to the planned CoM and end
+points at that route position.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from models.sixtrack.params import N_LEGS, SixTrackParams, load_params
+from runtime.loader import Library
+from sim.sixtrack.controllers import Decoupled, Manual, Unified
+from sim.sixtrack.planner import Plan
+from sim.sixtrack.robot import SixTrackSim
+from sim.sixtrack.scenarios import SCENARIOS, Scenario
+from sim.world import World
+
+RATE_HZ = 50
+PHYSICS_HZ = 250
+SETTLE_S = 1.0
+SLIP_WINDOW_S = 1.0
+CONTROLLERS = ("unified", "unified-noslip", "decoupled", "manual")
+#: Baseline settings. Cruise speeds were tuned on the circuit: the fastest of 0.25, 0.3, 0.35,
+#: 0.4, 0.45 m/s that crosses every course without tipping (`roughgen sim sixtrack-tune`).
+DECOUPLED_CRUISE = 0.35
+MANUAL_SPEED = 0.3
+MANUAL_DELAY_S = 0.8
+
+
+@dataclass
+class Log:
+    """Per-tick arrays of one run."""
+
+    t: np.ndarray
+    pos: np.ndarray
+    rpy: np.ndarray
+    vel: np.ndarray
+    omega_z: np.ndarray
+    theta: np.ndarray
+    cmd: np.ndarray  # (n, 8): vr, vl, six flipper rates
+    ends: np.ndarray  # (n, 6, 3)
+    ends_des: np.ndarray  # (n, 6, 3) at the projected route position
+    com_des: np.ndarray  # (n, 3)
+    slip: np.ndarray  # (n, 6) slip speeds [m/s]
+    status: np.ndarray
+    compute_s: np.ndarray
+    s_route: np.ndarray
+    inputs: list[dict[str, np.ndarray]]  # controller inputs (unified only), for replay checks
+
+
+def make_controller(name: str, p: SixTrackParams, plan: Plan, lib: Library | None) -> Unified | Decoupled | Manual:
+    if name in ("unified", "unified-noslip"):
+        if lib is None:
+            raise ValueError(f"controller '{name}' needs the compiled library")
+        return Unified(lib, plan, slip_gain=1.0 if name == "unified" else 0.0)
+    if name == "decoupled":
+        return Decoupled(p, plan, DECOUPLED_CRUISE)
+    if name == "manual":
+        return Manual(p, plan, MANUAL_SPEED, MANUAL_DELAY_S)
+    raise ValueError(f"unknown controller '{name}' (known: {', '.join(CONTROLLERS)})")
+
+
+def load_library(precision: str = "double") -> Library:
+    """The generated controller, built for the host if the build is missing or stale."""
+    from codegen import paths
+    from codegen.build import build_host
+
+    lib = build_host("sixtrack", precision)
+    return Library(lib, paths.generated_dir() / "sixtrack" / "manifest.json", precision)
+
+
+def run(
+    scn: Scenario,
+    controller: str,
+    lib: Library | None = None,
+    max_time: float | None = None,
+    progress: Callable[[str], None] | None = None,
+    snapshot_dir: Path | None = None,
+    keep_inputs: bool = False,
+) -> tuple[dict, Log]:
+    """Drive ``scn`` with ``controller``; returns ``(metrics, log)``."""
+    p = load_params()
+    plan = Plan(p, scn.terrain.height_map(), scn.waypoints, scn.plan)
+    dt = 1.0 / PHYSICS_HZ
+    sub = PHYSICS_HZ // RATE_HZ
+    limit = plan.duration + scn.timeout_extra_s if max_time is None else max_time
+    snap_at = [0.1, 0.35, 0.6, 0.85]
+    snaps: list[Path] = []
+    with World(scn.terrain, dt) as world:
+        x0, y0, yaw0 = scn.start
+        z0 = float(scn.terrain.height(np.array(x0), np.array(y0))) + plan.height + 0.03
+        robot = SixTrackSim(world.client, p, (x0, y0, z0), yaw0, plan.theta)
+        ctrl = make_controller(controller, p, plan, lib)
+        for _ in range(int(SETTLE_S * PHYSICS_HZ)):
+            robot.pre_step(dt)
+            world.step()
+        rows: dict[str, list] = {k: [] for k in Log.__dataclass_fields__ if k != "inputs"}
+        inputs: list[dict[str, np.ndarray]] = []
+        s_idx, finished_at, tipped = 0, None, False
+        window = int(len(plan.s) * 0.02)
+        n_ticks = int(limit * RATE_HZ)
+        next_report = 0.1
+        for tick in range(n_ticks):
+            t = tick / RATE_HZ
+            st = robot.state(t)
+            if keep_inputs and isinstance(ctrl, Unified):
+                inputs.append(ctrl.inputs(st))
+            t0 = time.perf_counter()
+            cmd = ctrl.step(st)
+            compute = time.perf_counter() - t0
+            robot.command(cmd.vr, cmd.vl, cmd.flipper_rates)
+            # monotone projection of the CoM on the route
+            lo, hi = max(0, s_idx - window // 4), min(len(plan.s), s_idx + window + 1)
+            s_idx = lo + int(np.argmin(np.sum((plan.xy[lo:hi] - st.pos[None, :2]) ** 2, axis=1)))
+            rows["t"].append(t)
+            rows["pos"].append(st.pos)
+            rows["rpy"].append(st.rpy)
+            rows["vel"].append(st.vel)
+            rows["omega_z"].append(st.omega_body[2])
+            rows["theta"].append(st.theta)
+            rows["cmd"].append(np.concatenate([[cmd.vr, cmd.vl], cmd.flipper_rates]))
+            rows["ends"].append(st.ends)
+            rows["ends_des"].append(plan.ends[s_idx])
+            rows["com_des"].append(plan.com[s_idx])
+            rows["slip"].append(st.slip)
+            rows["status"].append(cmd.status)
+            rows["compute_s"].append(compute)
+            rows["s_route"].append(plan.s[s_idx])
+            frac = plan.s[s_idx] / plan.length
+            if snapshot_dir is not None and snap_at and frac >= snap_at[0]:
+                snap_at.pop(0)
+                path = snapshot_dir / f"snap_{len(snaps)}.png"
+                world.snapshot(st.pos, math.degrees(st.rpy[2]) - 60.0, path)
+                snaps.append(path)
+            if progress is not None and frac >= next_report:
+                progress(f"{scn.name}/{controller}: {100 * frac:3.0f}% of the route, t = {t:5.1f} s")
+                next_report += 0.1
+            if robot.tipped(st):
+                tipped = True
+                break
+            end_dist = float(np.linalg.norm(st.pos[:2] - plan.xy[-1]))
+            if plan.s[s_idx] >= plan.length - 0.5 and end_dist < 0.6:
+                finished_at = t
+                break
+            for _ in range(sub):
+                robot.pre_step(dt)
+                world.step()
+    log = Log(**{k: np.asarray(v) for k, v in rows.items()}, inputs=inputs)
+    return score(log, plan, finished_at, tipped), log
+
+
+def _window_sum(x: np.ndarray, n: int) -> np.ndarray:
+    c = np.cumsum(np.vstack([np.zeros((1, x.shape[1])), x]), axis=0)
+    return c[n:] - c[:-n] if len(x) >= n else c[-1:] - c[:1]
+
+
+def score(log: Log, plan: Plan, finished_at: float | None, tipped: bool) -> dict:
+    """The metrics of one run (see the module docstring for how errors are measured)."""
+    e_leg = np.linalg.norm(log.ends - log.ends_des, axis=2)  # (n, 6)
+    e_com = np.linalg.norm(log.pos - log.com_des, axis=1)
+    dt = 1.0 / RATE_HZ
+    slip_dist = _window_sum(log.slip * dt, int(SLIP_WINDOW_S * RATE_HZ))  # (n', 6) metres per window
+    slip_norm = np.sqrt(np.mean(slip_dist**2, axis=1))
+    yaw = log.rpy[:, 2]
+    fwd = log.vel[:, 0] * np.cos(yaw) + log.vel[:, 1] * np.sin(yaw)
+    k = max(1, int(0.2 * RATE_HZ))  # 0.2 s moving average: speeds, not contact impulses
+    smooth = np.ones(k) / k
+    v_s = np.convolve(fwd, smooth, mode="valid")
+    w_s = np.convolve(log.omega_z, smooth, mode="valid")
+    compute = log.compute_s
+    return {
+        "crossed": bool(finished_at is not None and not tipped),
+        "tipped": bool(tipped),
+        "time_s": float(finished_at if finished_at is not None else log.t[-1]),
+        "plan_time_s": float(plan.duration),
+        "route_m": float(plan.length),
+        "progress_m": float(log.s_route[-1]),
+        "mean_flipper_err_m": float(np.mean(e_leg)),
+        "max_flipper_err_m": {
+            "front": float(np.max(e_leg[:, 0:2])),
+            "middle": float(np.max(e_leg[:, 2:4])),
+            "rear": float(np.max(e_leg[:, 4:6])),
+        },
+        "mean_com_err_m": float(np.mean(e_com)),
+        "max_com_err_m": float(np.max(e_com)),
+        "max_slip_norm_m": float(np.max(slip_norm)),
+        "v_max": float(np.max(np.abs(v_s))),
+        "w_max": float(np.max(np.abs(w_s))),
+        "max_roll_deg": float(np.degrees(np.max(np.abs(log.rpy[:, 0])))),
+        "max_pitch_deg": float(np.degrees(np.max(np.abs(log.rpy[:, 1])))),
+        "ticks": len(log.t),
+        "rate_hz": RATE_HZ,
+        "deadline_misses": int(np.sum(compute > dt)),
+        "compute_us_median": float(np.median(compute) * 1e6),
+        "status_counts": {str(int(s)): int(np.sum(log.status == s)) for s in np.unique(log.status)},
+    }
+
+
+def scenario(name: str) -> Scenario:
+    if name not in SCENARIOS:
+        raise ValueError(f"unknown six-track scenario '{name}' (known: {', '.join(SCENARIOS)})")
+    return SCENARIOS[name]
+
+
+def save(out_dir: Path, metrics: dict, log: Log) -> None:
+    out_dir.mkdir(parents=True, exist_ok=True)
+    (out_dir / "metrics.json").write_text(json.dumps(metrics, indent=2) + "\n")
+    np.savez_compressed(out_dir / "log.npz", **{k: getattr(log, k) for k in Log.__dataclass_fields__ if k != "inputs"})
+
+
+__all__ = ["CONTROLLERS", "N_LEGS", "RATE_HZ", "run", "save", "scenario", "score"]
