@@ -172,8 +172,15 @@ class SixTrackRef:
         steer = (w * np.column_stack([-rel[:, 1], rel[:, 0], np.zeros(N_LEGS)])).ravel()
         rhs = jt.T @ (np.ravel(pd_dot) + steer - d @ dtheta_next + p.K * err)
         u = np.linalg.solve(jt.T @ jt + eta2 * np.eye(jt.shape[1]), rhs)
+        th = np.ravel(theta)
+        q = th[0::2] + th[1::2] + p.delta
+        u[2:] = np.clip(u[2:], p.incl_gain * (p.incl_min - q), p.incl_gain * (p.incl_max - q))
         ratio = max(1.0, np.max(np.abs(u[:2])) / p.v_track_max, np.max(np.abs(u[2:])) / p.flipper_rate_max)
         u = u / ratio
+        fwd = float((rot.T @ np.ravel(vel))[0])
+        ground = np.array([fwd + omega_z * p.B / 2, fwd - omega_z * p.B / 2])
+        over = float(np.max(np.abs(u[:2]) / (np.abs(ground) + p.belt_slip_max)))
+        u[:2] /= max(1.0, 1.0 + float(slip_gain) * (over - 1.0))
         err_norm = np.linalg.norm(err.reshape(N_LEGS, 3), axis=1)
         return u, rho, sig, eta2, err_norm, rho_next, dtheta_next
 

@@ -128,14 +128,20 @@ def cmd_sim(args: argparse.Namespace) -> int:
     from sim.sixtrack.run import CONTROLLERS
     from sim.sixtrack.scenarios import SCENARIOS
 
+    if args.scenario == ["sixtrack-tune"]:
+        from sim.sixtrack.tune import tune
+
+        result = tune(jobs=args.jobs)
+        print(json.dumps(result["chosen_speed"], indent=2))
+        return 0
     names: list[str] = []
     for name in args.scenario:
         if name == "sixtrack-all":
             names += list(SCENARIOS)
-        elif name.startswith(PREFIX):
+        elif name.startswith(PREFIX) and name[len(PREFIX) :] in SCENARIOS:
             names.append(name[len(PREFIX) :])
         else:
-            known = ", ".join([*(PREFIX + s for s in SCENARIOS), "sixtrack-all"])
+            known = ", ".join([*(PREFIX + s for s in SCENARIOS), "sixtrack-all", "sixtrack-tune"])
             raise UserError(f"unknown scenario '{name}' (known: {known})")
     controllers = args.controller or list(CONTROLLERS)
     results = run_campaign(list(dict.fromkeys(names)), controllers, jobs=args.jobs, snapshots=not args.no_snapshots)

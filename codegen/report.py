@@ -55,7 +55,10 @@ def write_report() -> Path:
         lines += [f"### {f.stem}", "", "```json", f.read_text().strip(), "```", ""]
     if not found:
         lines += ["none yet (run `make test`)", ""]
-    lines += ["## Robots", "", "Six-track scenarios, the off-road robot and the biped: not built yet.", ""]
+    from sim.sixtrack.report import section as sixtrack_section
+
+    lines += sixtrack_section(out)
+    lines += ["## Other robots", "", "The off-road robot and the biped: not built yet.", ""]
     path = out / "report.md"
     out.mkdir(parents=True, exist_ok=True)
     path.write_text("\n".join(lines))

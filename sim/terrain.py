@@ -43,7 +43,7 @@ class Prism:
         if np.any(self.height(pts[:, 0], pts[:, 1]) <= self.bottom):
             raise TerrainError(f"{self.kind}: top surface must lie above the bottom z={self.bottom}")
 
-    def height(self, x: np.ndarray, y: np.ndarray) -> np.ndarray:
+    def height(self, x: np.ndarray | float, y: np.ndarray | float) -> np.ndarray:
         a, b, c = self.top
         return a + b * np.asarray(x) + c * np.asarray(y)
 
@@ -202,17 +202,21 @@ def slab_with_holes(
     xs = sorted({x0, x1, *(h[0] for h in holes), *(h[1] for h in holes)})
     ys = sorted({y0, y1, *(h[2] for h in holes), *(h[3] for h in holes)})
     out = []
+    cells = list(itertools.pairwise(ys))
     for xa, xb in itertools.pairwise(xs):
         # merge consecutive y cells of a column that are not holes into one slab
-        start = None
-        for ya, yb in [*itertools.pairwise(ys), (None, None)]:
-            free = ya is not None and not any(
-                h[0] <= (xa + xb) / 2 <= h[1] and h[2] <= (ya + yb) / 2 <= h[3] for h in holes
-            )
-            if free and start is None:
-                start = ya
-            if not free and start is not None:
-                end = ya if ya is not None else y1
-                out.append(block((xa + xb) / 2, (start + end) / 2, xb - xa, end - start, top, floor=top - 1.0))
-                start = None
+        free = [
+            not any(h[0] <= (xa + xb) / 2 <= h[1] and h[2] <= (ya + yb) / 2 <= h[3] for h in holes) for ya, yb in cells
+        ]
+        k = 0
+        while k < len(cells):
+            if not free[k]:
+                k += 1
+                continue
+            j = k
+            while j + 1 < len(cells) and free[j + 1]:
+                j += 1
+            ya, yb = cells[k][0], cells[j][1]
+            out.append(block((xa + xb) / 2, (ya + yb) / 2, xb - xa, yb - ya, top, floor=top - 1.0))
+            k = j + 1
     return out

@@ -54,13 +54,17 @@ def _controller(p: SixTrackParams) -> Controller:
     localisation, attitude and yaw rate from the IMU, joint angles, passive
     joint rates from the suspension sensors, belt speeds from the track
     encoders) and the planned end points with their velocities. ``slip_gain``
-    scales the measured slip fed to the Jacobian: 1 compensates slip, 0 is the
-    ideal differential drive. The passive rates enter the feed-forward ``D u_bar``
-    low-passed (gain ``passive_alpha`` per tick): the suspension's fast motion is
-    largely caused by the flippers themselves, and feeding it back raw closes a
-    fast loop through the contacts that shakes the machine. A lateral steering
-    term (:func:`kinematics.lateral_steer`) turns the body towards the plan when
-    it is offset sideways. The command is saturated as a whole.
+    switches slip compensation: it scales the measured slip fed to the Jacobian
+    (the paper's slip-steering model; 0 gives the ideal differential drive) and
+    blends in a traction limit on the belts (:func:`kinematics.traction_limit`).
+
+    The passive rates enter the feed-forward ``D u_bar`` low-passed (gain
+    ``passive_alpha`` per tick): the suspension's fast motion is largely caused
+    by the flippers themselves, and feeding it back raw closes a fast loop
+    through the contacts that shakes the machine. A lateral steering term
+    (:func:`kinematics.lateral_steer`) turns the body towards the plan when it is
+    offset sideways. The tracks' inclinations are kept in a band
+    (:func:`kinematics.inclination_limits`) and the command is saturated as a whole.
     """
     pos = ca.SX.sym("pos", 3)
     rpy = ca.SX.sym("rpy", 3)
@@ -87,7 +91,9 @@ def _controller(p: SixTrackParams) -> Controller:
     dtheta_next = dtheta_f + p.passive_alpha * (dtheta_p - dtheta_f)
     rel = ca.vertcat(*(ca.mtimes(rot, pts[3 * i : 3 * i + 3]) for i in range(N_LEGS)))
     steer = kin.lateral_steer(p, rpy, vel, err, rel)
-    u = kin.saturate(p, kin.dls_solve(jt, eta2, pd_dot + steer - ca.mtimes(d, dtheta_next) + p.K * err))
+    u = kin.dls_solve(jt, eta2, pd_dot + steer - ca.mtimes(d, dtheta_next) + p.K * err)
+    u = kin.saturate(p, kin.inclination_limits(p, u, theta))
+    u = kin.traction_limit(p, u, kin.track_ground_speeds(p, rpy, vel, omega_z), slip_gain)
     err_norm = ca.vertcat(*(ca.norm_2(err[3 * i : 3 * i + 3]) for i in range(N_LEGS)))
     f = ca.Function(
         "ctrl",

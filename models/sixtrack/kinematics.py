@@ -43,7 +43,7 @@ def leg_jacobians(p: SixTrackParams, theta: ca.SX) -> ca.SX:
     return ca.vertcat(*blocks)
 
 
-def slip_ratios(p: SixTrackParams, v: ca.SX) -> ca.SX:
+def slip_ratios(p: SixTrackParams, v: Sym) -> ca.SX:
     """Slip ratios ``[rho_r, rho_l]`` of the skid-steer law for track speeds ``v = [vr, vl]``.
 
     ``|rho| = min(rho_max, |(vr - vl) / (vr + vl)|^n)``, positive on the faster
@@ -106,6 +106,28 @@ def dls_solve(jt: ca.SX, eta2: ca.SX, rhs: ca.SX) -> ca.SX:
     return cholesky_solve(gram, ca.mtimes(jt.T, rhs))
 
 
+def track_ground_speeds(p: SixTrackParams, rpy: Sym, vel: Sym, omega_z: Sym) -> ca.SX:
+    """Ground speeds ``[right, left]`` of the two track lines: forward speed +- yaw rate * B / 2."""
+    fwd = ca.mtimes(rot_rpy(rpy).T, vel)[0]
+    return ca.vertcat(fwd + omega_z * p.B / 2, fwd - omega_z * p.B / 2)
+
+
+def traction_limit(p: SixTrackParams, u: ca.SX, ground: ca.SX, gain: Sym) -> ca.SX:
+    """Scale both belt speeds (keeping their ratio, so the turn) so that neither belt runs more than
+    ``belt_slip_max`` faster than its track's ground speed; the flipper rates are left alone.
+
+    Friction saturates once the slip exceeds a few centimetres per second, so a
+    belt spinning faster only wears the track and the ground: this keeps the
+    traction and drops the slip. ``gain`` blends it in (1 on, 0 off).
+    """
+    ratio = ca.fmax(
+        ca.fabs(u[0]) / (ca.fabs(ground[0]) + p.belt_slip_max),
+        ca.fabs(u[1]) / (ca.fabs(ground[1]) + p.belt_slip_max),
+    )
+    scale = 1 / ca.fmax(1, 1 + gain * (ratio - 1))
+    return ca.vertcat(u[0] * scale, u[1] * scale, u[2:])
+
+
 def measured_slip(p: SixTrackParams, rpy: Sym, vel: Sym, omega_z: Sym, belt: Sym, rho_f: Sym) -> ca.SX:
     """Slip ratios ``[rho_r, rho_l]`` measured from the motion, smoothed by a first-order filter.
 
@@ -115,8 +137,7 @@ def measured_slip(p: SixTrackParams, rpy: Sym, vel: Sym, omega_z: Sym, belt: Sym
     speeds stands in. The result is clipped to ``rho_max`` and filtered with
     gain ``slip_alpha`` from the previous estimate ``rho_f``.
     """
-    fwd = ca.mtimes(rot_rpy(rpy).T, vel)[0]
-    ground = ca.vertcat(fwd + omega_z * p.B / 2, fwd - omega_z * p.B / 2)
+    ground = track_ground_speeds(p, rpy, vel, omega_z)
     law = slip_ratios(p, belt)
     raw = []
     for k in range(2):
@@ -156,3 +177,21 @@ def lateral_steer(p: SixTrackParams, rpy: Sym, vel: Sym, err: Sym, rel: Sym) -> 
     e_lat = sum(ca.dot(err[3 * i : 3 * i + 3], y_h) for i in range(N_LEGS)) / N_LEGS
     w = p.K_lat * ca.dot(vel, x_h) * e_lat
     return ca.vertcat(*(w * ca.vertcat(-rel[3 * i + 1], rel[3 * i], 0) for i in range(N_LEGS)))
+
+
+def inclination_limits(p: SixTrackParams, u: ca.SX, theta: Sym) -> ca.SX:
+    """Keep every track's inclination ``q = th_i1 + th_i2 + delta`` inside ``[incl_min, incl_max]``.
+
+    A velocity damper: the flipper rate towards a bound is at most ``incl_gain``
+    times the distance left to it, so the track slows down as it approaches the
+    bound and is driven back once past it. Without it the least-squares law can
+    walk a track into a pose (pointing straight down, or backwards) from which
+    its end point's error is no longer in the flipper's reach.
+    """
+    rates = []
+    for i in range(N_LEGS):
+        q = theta[2 * i] + theta[2 * i + 1] + p.delta
+        hi = p.incl_gain * (p.incl_max - q)
+        lo = p.incl_gain * (p.incl_min - q)
+        rates.append(ca.fmin(hi, ca.fmax(lo, u[2 + i])))
+    return ca.vertcat(u[0], u[1], *rates)

@@ -32,6 +32,7 @@ class SixTrackParams:
     rho_max: float
     v_eps: float
     slip_alpha: float
+    belt_slip_max: float
     K: float
     K_lat: float
     eps: float
@@ -41,6 +42,9 @@ class SixTrackParams:
     passive_alpha: float
     v_track_max: float
     flipper_rate_max: float
+    incl_min: float
+    incl_max: float
+    incl_gain: float
     body_mass: float
     body_size: tuple[float, float, float]
     cantilever_mass: float
@@ -100,6 +104,9 @@ def load_params(path: Path = PARAMS_FILE) -> SixTrackParams:
             raise ParamError(f"params.toml: [control] {key} must be an integer in 0..{top}, got {v!r}")
         iters[key] = v
     size = _vec(table, "inertia", "body_size_m", 3)
+    incl = (_num(table, "limits", "track_incl_min_rad"), _num(table, "limits", "track_incl_max_rad"))
+    if not incl[0] < 0.0 < incl[1]:
+        raise ParamError(f"params.toml: [limits] need track_incl_min_rad < 0 < track_incl_max_rad, got {incl}")
     alpha = _num(table, "slip", "filter_alpha", positive=True)
     passive_alpha = _num(table, "control", "passive_rate_alpha", positive=True)
     for section, key, value in (("slip", "filter_alpha", alpha), ("control", "passive_rate_alpha", passive_alpha)):
@@ -119,6 +126,7 @@ def load_params(path: Path = PARAMS_FILE) -> SixTrackParams:
         rho_max=_num(table, "slip", "rho_max", positive=True),
         v_eps=_num(table, "slip", "v_eps_mps", positive=True),
         slip_alpha=alpha,
+        belt_slip_max=_num(table, "slip", "belt_slip_max_mps", positive=True),
         K=_num(table, "control", "K", positive=True),
         K_lat=_num(table, "control", "K_lat"),
         eps=_num(table, "control", "eps", positive=True),
@@ -128,6 +136,9 @@ def load_params(path: Path = PARAMS_FILE) -> SixTrackParams:
         passive_alpha=passive_alpha,
         v_track_max=_num(table, "limits", "track_speed_max_mps", positive=True),
         flipper_rate_max=_num(table, "limits", "flipper_rate_max_radps", positive=True),
+        incl_min=incl[0],
+        incl_max=incl[1],
+        incl_gain=_num(table, "limits", "incl_gain", positive=True),
         body_mass=_num(table, "inertia", "body_mass_kg", positive=True),
         body_size=(size[0], size[1], size[2]),
         cantilever_mass=_num(table, "inertia", "cantilever_mass_kg", positive=True),

@@ -70,16 +70,26 @@ class Decoupled:
     Body: pure pursuit on the route at a constant cruise speed (the route's
     look-ahead point sets the curvature, the skid-steer split turns it into belt
     speeds). Flippers: each one, on its own, servoes its angle to the angle that
-    puts its end point at the planned height above the terrain under it,
-    computed from the current body attitude and cantilever angle (per-leg
-    inverse kinematics), with a proportional law. Neither loop knows the other.
+    puts its end point at the planned height above the terrain a little ahead of
+    it (``flip_lookahead``), computed from the current body attitude and
+    cantilever angle (per-leg inverse kinematics), with a proportional law.
+    Neither loop knows the other.
     """
 
     name = "decoupled"
 
-    def __init__(self, p: SixTrackParams, plan: Plan, cruise: float, lookahead: float = 1.5, k_flip: float = 2.0):
+    def __init__(
+        self,
+        p: SixTrackParams,
+        plan: Plan,
+        cruise: float,
+        lookahead: float = 1.5,
+        k_flip: float = 2.0,
+        flip_lookahead: float = 0.3,
+    ):
         self.p, self.plan = p, plan
         self.cruise, self.lookahead, self.k_flip = cruise, lookahead, k_flip
+        self.flip_lookahead = flip_lookahead
 
     def _track(self, s: State) -> tuple[float, float]:
         plan, p = self.plan, self.p
@@ -100,16 +110,16 @@ class Decoupled:
 
     def step(self, s: State) -> Command:
         vr, vl = self._track(s)
-        targets = flipper_targets(self.p, self.plan, s)
+        targets = flipper_targets(self.p, self.plan, s, self.flip_lookahead)
         rates = self.k_flip * (targets - s.theta[1::2])
         return Command(vr, vl, rates)
 
 
-def flipper_targets(p: SixTrackParams, plan: Plan, s: State) -> np.ndarray:
-    """Per leg: the flipper angle putting the end point at the planned height over the terrain below it."""
+def flipper_targets(p: SixTrackParams, plan: Plan, s: State, lookahead: float) -> np.ndarray:
+    """Per leg: the flipper angle putting the end point at the planned height over the terrain ahead."""
     from sim.sixtrack.planner import leg_height_target
 
-    return np.array([leg_height_target(p, plan, s, i) for i in range(N_LEGS)])
+    return np.array([leg_height_target(p, plan, s, i, lookahead) for i in range(N_LEGS)])
 
 
 class Manual:

@@ -18,6 +18,7 @@ The planner sees the course only as a height map (what a lidar map gives) and a
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import casadi as ca
@@ -64,14 +65,15 @@ def contour_bottom(p: SixTrackParams, theta: np.ndarray) -> float:
 
 @dataclass(frozen=True)
 class PlanConfig:
-    v_flat: float = 0.5
-    v_obstacle: float = 0.22
-    turn_rate_max: float = 0.25  # [rad/s] for the speed limit on curves
+    v_flat: float = 0.6
+    v_obstacle: float = 0.25
+    turn_rate_max: float = 0.2  # [rad/s] for the speed limit on curves
+    corner: float = 2.0  # [m] how far before and after a waypoint the route starts to turn
     accel: float = 0.15  # [m/s^2]
     ramp_slope: float = 1.0  # steepest envelope slope (45 degrees)
     ramp_reach: float = 1.0  # [m] how far the envelope looks for an obstacle
     bridge: float = 0.5  # [m] gaps narrower than twice this are bridged (the track spans them)
-    slow_margin: float = 1.5  # [m] slow down this far before and after anything not flat
+    slow_margin: float = 0.5  # [m] slow down this far before and after anything not flat
     flat_tol: float = 0.03  # [m] envelope roughness still counted as flat
     ds: float = 0.02
 
@@ -89,13 +91,12 @@ def smooth_route(waypoints: np.ndarray, ds: float, corner: float = 1.0) -> np.nd
         for t in np.linspace(0, 1, 25):
             pts.append((1 - t) ** 2 * p0 + 2 * (1 - t) * t * b + t**2 * p2)
     pts.append(w[-1])
-    pts = np.array(pts)
-    seg = np.linalg.norm(np.diff(pts, axis=0), axis=1)
-    keep = np.concatenate([[True], seg > 1e-9])
-    pts = pts[keep]
-    s = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(pts, axis=0), axis=1))])
+    arr = np.array(pts)
+    seg = np.linalg.norm(np.diff(arr, axis=0), axis=1)
+    arr = arr[np.concatenate([[True], seg > 1e-9])]
+    s = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(arr, axis=0), axis=1))])
     grid = np.arange(0.0, s[-1], ds)
-    return np.column_stack([np.interp(grid, s, pts[:, 0]), np.interp(grid, s, pts[:, 1])])
+    return np.column_stack([np.interp(grid, s, arr[:, 0]), np.interp(grid, s, arr[:, 1])])
 
 
 class Plan:
@@ -110,7 +111,7 @@ class Plan:
         ends_b = np.array(_fk(p)(self.theta)).reshape(N_LEGS, 3)
         self.height = -contour_bottom(p, self.theta)  # CoM above flat ground in the drive pose
         self.ends_b = ends_b
-        xy = smooth_route(waypoints, cfg.ds)
+        xy = smooth_route(waypoints, cfg.ds, cfg.corner)
         d = np.gradient(xy, axis=0)
         self.psi = np.unwrap(np.arctan2(d[:, 1], d[:, 0]))
         self.xy = xy
@@ -152,9 +153,10 @@ class Plan:
         return ends, np.column_stack([xy, com_z]), np.column_stack([roll, pitch])
 
     def _roughness(self, end_x: np.ndarray, end_y: np.ndarray) -> np.ndarray:
-        """Per route sample: does the envelope under the footprint depart from flat?"""
-        z = self.env.sample(end_x, end_y)
-        zc = self.env.sample(self.xy[:, 0], self.xy[:, 1])
+        """Per route sample: does the terrain (not the envelope, which hides gaps) under the footprint
+        depart from flat?"""
+        z = self.hmap.sample(end_x, end_y)
+        zc = self.hmap.sample(self.xy[:, 0], self.xy[:, 1])
         spread = np.max(np.abs(z - zc[:, None]), axis=1)
         grad = np.abs(np.gradient(zc, self.cfg.ds))
         return (spread > self.cfg.flat_tol) | (grad > 0.05)
@@ -164,6 +166,8 @@ class Plan:
         n = len(self.s)
         reach = int(cfg.slow_margin / cfg.ds)
         rough = np.convolve(self.rough.astype(float), np.ones(2 * reach + 1), mode="same") > 0
+        #: route samples with nothing but flat ground within ``slow_margin``
+        self.flat = ~rough
         v = np.where(rough, cfg.v_obstacle, cfg.v_flat)
         kappa = np.abs(np.gradient(self.psi, cfg.ds))
         kappa = np.convolve(kappa, np.ones(51) / 51, mode="same")
@@ -195,8 +199,11 @@ class Plan:
         return int(np.argmin(np.sum((self.xy - xy[None, :2]) ** 2, axis=1)))
 
 
-def leg_height_target(p: SixTrackParams, plan: Plan, s: object, i: int) -> float:
-    """Flipper angle of leg ``i`` that puts its end point at the planned height over the terrain under it.
+def leg_height_target(p: SixTrackParams, plan: Plan, s: object, i: int, lookahead: float = 0.0) -> float:
+    """Flipper angle of leg ``i`` putting its end point at the planned height over the terrain ahead of it.
+
+    The terrain height is read ``lookahead`` metres ahead of the end point along
+    the body's heading, so the flipper starts moving before the obstacle.
 
     The end point's height is ``J_z + (T/2)(a cos q + b sin q)`` for the flipper
     joint position ``J`` and the body rotation; solving for ``q`` gives two
@@ -210,7 +217,9 @@ def leg_height_target(p: SixTrackParams, plan: Plan, s: object, i: int) -> float
     mount = np.array(p.mounts[i])
     joint = s.pos + rot @ (mount + np.array([p.L * np.cos(th1), p.lateral_sign(i + 1) * p.D, -p.L * np.sin(th1)]))
     end_now = s.ends[i]
-    z_target = float(plan.env.sample(end_now[0], end_now[1])) + plan.height + plan.ends_b[i, 2]
+    yaw = s.rpy[2]
+    ahead = (end_now[0] + lookahead * np.cos(yaw), end_now[1] + lookahead * np.sin(yaw))
+    z_target = float(plan.env.sample(*ahead)) + plan.height + plan.ends_b[i, 2]
     a, b = rot[2, 0], -rot[2, 2]
     amp = float(np.hypot(a, b))
     c = np.clip((z_target - joint[2]) / (p.T / 2) / amp, -1.0, 1.0)
@@ -257,7 +266,7 @@ def terrain_class(plan: Plan, s: object, near: float = 0.6, far: float = 2.2) ->
     return "flat"
 
 
-def _pose(front_q: float, centre_q: float, rear_q: float) -> object:
+def _pose(front_q: float, centre_q: float, rear_q: float) -> Callable[[SixTrackParams], np.ndarray]:
     def make(p: SixTrackParams) -> np.ndarray:
         base = drive_theta(p)
         th = base.copy()
@@ -273,7 +282,7 @@ def _pose(front_q: float, centre_q: float, rear_q: float) -> object:
 #: nose-up. Up a step the front tracks reach up; down a step they reach down; over a gap all lie flat.
 MANUAL_POSES = {
     "flat": _pose(-DRIVE_TILT, 0.0, DRIVE_TILT),
-    "step_up": _pose(-0.75, -0.2, 0.0),
+    "step_up": _pose(-0.8, -0.6, 0.3),
     "step_down": _pose(0.45, 0.0, 0.0),
     "gap": _pose(0.0, 0.0, 0.0),
     "slope": _pose(-0.1, 0.0, 0.05),

@@ -11,7 +11,7 @@ import matplotlib.pyplot as plt
 import numpy as np
 
 from sim.sixtrack.planner import Plan
-from sim.sixtrack.run import RATE_HZ, SLIP_WINDOW_S, Log, _window_sum
+from sim.sixtrack.run import SLIP_WINDOW_S, Log, slip_norms
 
 PAIRS = (("front", 0, 1), ("middle", 2, 3), ("rear", 4, 5))
 
@@ -63,8 +63,7 @@ def motion(log: Log, title: str, path: Path) -> None:
     """Forward speed, yaw rate and slip norm over time (the paper's Figures 16-17)."""
     yaw = log.rpy[:, 2]
     fwd = log.vel[:, 0] * np.cos(yaw) + log.vel[:, 1] * np.sin(yaw)
-    slip_dist = _window_sum(log.slip / RATE_HZ, int(SLIP_WINDOW_S * RATE_HZ))
-    slip_norm = np.sqrt(np.mean(slip_dist**2, axis=1))
+    slip_norm, skid_norm = slip_norms(log.slip)
     fig, axes = plt.subplots(3, 1, figsize=(8, 6), sharex=True)
     axes[0].plot(log.t, fwd)
     axes[0].plot(log.t, 0.5 * (log.cmd[:, 0] + log.cmd[:, 1]), alpha=0.6, label="belt command (mean)")
@@ -72,8 +71,11 @@ def motion(log: Log, title: str, path: Path) -> None:
     axes[0].legend(fontsize=8)
     axes[1].plot(log.t, log.omega_z)
     axes[1].set_ylabel("yaw rate [rad/s]")
-    axes[2].plot(log.t[len(log.t) - len(slip_norm) :], slip_norm)
-    axes[2].set_ylabel(f"slip norm [m / {SLIP_WINDOW_S:g} s]")
+    t_win = log.t[len(log.t) - len(slip_norm) :]
+    axes[2].plot(t_win, slip_norm, label="slip (along the belts)")
+    axes[2].plot(t_win, skid_norm, alpha=0.7, label="skid (across)")
+    axes[2].legend(fontsize=8)
+    axes[2].set_ylabel(f"[m / {SLIP_WINDOW_S:g} s]")
     axes[2].set_xlabel("t [s]")
     for ax in axes:
         ax.grid(alpha=0.3)

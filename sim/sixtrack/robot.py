@@ -44,7 +44,7 @@ class Actuation:
     belt_lag_s: float = 0.1  # first-order lag of the belt speed behind its command
     mu_long: float = 0.9  # friction along the belt
     mu_lat: float = 0.6  # friction across the belt (lateral resistance)
-    slip_reg: float = 0.03  # slip speed at which the friction saturates [m/s]
+    slip_reg: float = 0.05  # slip speed at which the friction saturates [m/s]
 
 
 @dataclass
@@ -60,7 +60,7 @@ class State:
     dtheta: np.ndarray  # joint rates, same order
     ends: np.ndarray  # (6, 3) true end points, world
     belt: np.ndarray  # (2,) belt speeds [right, left] [m/s]
-    slip: np.ndarray  # (6,) mean slip speed of each track's contacts (0 if airborne) [m/s]
+    slip: np.ndarray  # (6, 2) belt slip over the ground per track, (along, across) the belt [m/s]; 0 if airborne
 
 
 class SixTrackSim:
@@ -103,7 +103,7 @@ class SixTrackSim:
             pb.changeDynamics(self.body, -1, mass=m + extra_mass_kg, physicsClientId=client)
         self.belt = np.zeros(2)  # actual belt speeds (right, left)
         self.belt_cmd = np.zeros(2)
-        self.slip = np.zeros(N_LEGS)
+        self.slip = np.zeros((N_LEGS, 2))
         self.flip_cmd = np.zeros(N_LEGS)
         self.command(0.0, 0.0, np.zeros(N_LEGS))
 
@@ -180,11 +180,12 @@ class SixTrackSim:
         s_long, s_lat = dot(slip, e_long), dot(slip, e_lat)
         # elliptic cone (F_long/mu_long)^2 + (F_lat/mu_lat)^2 <= N^2, saturating smoothly with the slip
         u_long, u_lat = s_long / a.mu_long, s_lat / a.mu_lat
-        k = n_total[:, None] / np.sqrt(u_long**2 + u_lat**2 + (a.slip_reg / a.mu_long) ** 2)
-        force = -k * (a.mu_long * u_long * e_long + a.mu_lat * u_lat * e_lat)
+        gain = n_total[:, None] / np.sqrt(u_long**2 + u_lat**2 + (a.slip_reg / a.mu_long) ** 2)
+        force = -gain * (a.mu_long * u_long * e_long + a.mu_lat * u_lat * e_lat)
         for j, f, q in zip(links, force, pt, strict=True):
             pb.applyExternalForce(self.body, j, f.tolist(), q.tolist(), pb.WORLD_FRAME, physicsClientId=cid)
-        self.slip[idx] = np.hypot(s_long[:, 0], s_lat[:, 0])
+        self.slip[idx, 0] = s_long[:, 0]
+        self.slip[idx, 1] = s_lat[:, 0]
 
     def state(self, t: float) -> State:
         cid = self.client

@@ -32,12 +32,14 @@ RATE_HZ = 50
 PHYSICS_HZ = 250
 SETTLE_S = 1.0
 SLIP_WINDOW_S = 1.0
+CONVERGED_M = 0.05  # error norm under which a run counts as converged
 CONTROLLERS = ("unified", "unified-noslip", "decoupled", "manual")
 #: Baseline settings. Cruise speeds were tuned on the circuit: the fastest of 0.25, 0.3, 0.35,
 #: 0.4, 0.45 m/s that crosses every course without tipping (`roughgen sim sixtrack-tune`).
-DECOUPLED_CRUISE = 0.35
-MANUAL_SPEED = 0.3
+DECOUPLED_CRUISE = 0.5
+MANUAL_SPEED = 0.4
 MANUAL_DELAY_S = 0.8
+BASELINE_SPEED = {"decoupled": DECOUPLED_CRUISE, "manual": MANUAL_SPEED}
 
 
 @dataclass
@@ -54,22 +56,26 @@ class Log:
     ends: np.ndarray  # (n, 6, 3)
     ends_des: np.ndarray  # (n, 6, 3) at the projected route position
     com_des: np.ndarray  # (n, 3)
-    slip: np.ndarray  # (n, 6) slip speeds [m/s]
+    slip: np.ndarray  # (n, 6, 2) belt slip speeds, along and across each belt [m/s]
     status: np.ndarray
     compute_s: np.ndarray
     s_route: np.ndarray
-    inputs: list[dict[str, np.ndarray]]  # controller inputs (unified only), for replay checks
+    route_idx: np.ndarray
+    inputs: list[dict[str, np.ndarray | float]]  # controller inputs (unified only), for replay checks
 
 
-def make_controller(name: str, p: SixTrackParams, plan: Plan, lib: Library | None) -> Unified | Decoupled | Manual:
+def make_controller(
+    name: str, p: SixTrackParams, plan: Plan, lib: Library | None, speed: float | None = None
+) -> Unified | Decoupled | Manual:
+    """The named controller; ``speed`` overrides a baseline's cruise speed (for tuning)."""
     if name in ("unified", "unified-noslip"):
         if lib is None:
             raise ValueError(f"controller '{name}' needs the compiled library")
         return Unified(lib, plan, slip_gain=1.0 if name == "unified" else 0.0)
     if name == "decoupled":
-        return Decoupled(p, plan, DECOUPLED_CRUISE)
+        return Decoupled(p, plan, DECOUPLED_CRUISE if speed is None else speed)
     if name == "manual":
-        return Manual(p, plan, MANUAL_SPEED, MANUAL_DELAY_S)
+        return Manual(p, plan, MANUAL_SPEED if speed is None else speed, MANUAL_DELAY_S)
     raise ValueError(f"unknown controller '{name}' (known: {', '.join(CONTROLLERS)})")
 
 
@@ -90,25 +96,28 @@ def run(
     progress: Callable[[str], None] | None = None,
     snapshot_dir: Path | None = None,
     keep_inputs: bool = False,
+    speed: float | None = None,
 ) -> tuple[dict, Log]:
     """Drive ``scn`` with ``controller``; returns ``(metrics, log)``."""
     p = load_params()
     plan = Plan(p, scn.terrain.height_map(), scn.waypoints, scn.plan)
     dt = 1.0 / PHYSICS_HZ
     sub = PHYSICS_HZ // RATE_HZ
-    limit = plan.duration + scn.timeout_extra_s if max_time is None else max_time
+    # time allowed: the plan's duration, or the route at the baseline's own speed, plus a margin
+    own = plan.length / speed if speed else plan.length / BASELINE_SPEED.get(controller, plan.length / plan.duration)
+    limit = 1.2 * max(plan.duration, own) + scn.timeout_extra_s if max_time is None else max_time
     snap_at = [0.1, 0.35, 0.6, 0.85]
     snaps: list[Path] = []
     with World(scn.terrain, dt) as world:
         x0, y0, yaw0 = scn.start
         z0 = float(scn.terrain.height(np.array(x0), np.array(y0))) + plan.height + 0.03
         robot = SixTrackSim(world.client, p, (x0, y0, z0), yaw0, plan.theta)
-        ctrl = make_controller(controller, p, plan, lib)
+        ctrl = make_controller(controller, p, plan, lib, speed)
         for _ in range(int(SETTLE_S * PHYSICS_HZ)):
             robot.pre_step(dt)
             world.step()
         rows: dict[str, list] = {k: [] for k in Log.__dataclass_fields__ if k != "inputs"}
-        inputs: list[dict[str, np.ndarray]] = []
+        inputs: list[dict[str, np.ndarray | float]] = []
         s_idx, finished_at, tipped = 0, None, False
         window = int(len(plan.s) * 0.02)
         n_ticks = int(limit * RATE_HZ)
@@ -139,6 +148,7 @@ def run(
             rows["status"].append(cmd.status)
             rows["compute_s"].append(compute)
             rows["s_route"].append(plan.s[s_idx])
+            rows["route_idx"].append(s_idx)
             frac = plan.s[s_idx] / plan.length
             if snapshot_dir is not None and snap_at and frac >= snap_at[0]:
                 snap_at.pop(0)
@@ -167,13 +177,24 @@ def _window_sum(x: np.ndarray, n: int) -> np.ndarray:
     return c[n:] - c[:-n] if len(x) >= n else c[-1:] - c[:1]
 
 
+def slip_norms(slip: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Slip norm (along the belts: the slip the ratio rho describes) and skid norm (across them: the
+    sideways scrub every skid-steered turn needs), per 1 s window: the RMS over the six tracks of
+    the distance slipped in the window [m]."""
+    n = int(SLIP_WINDOW_S * RATE_HZ)
+    out = []
+    for k in range(2):
+        dist = _window_sum(np.abs(slip[:, :, k]) / RATE_HZ, n)
+        out.append(np.sqrt(np.mean(dist**2, axis=1)))
+    return out[0], out[1]
+
+
 def score(log: Log, plan: Plan, finished_at: float | None, tipped: bool) -> dict:
     """The metrics of one run (see the module docstring for how errors are measured)."""
     e_leg = np.linalg.norm(log.ends - log.ends_des, axis=2)  # (n, 6)
     e_com = np.linalg.norm(log.pos - log.com_des, axis=1)
     dt = 1.0 / RATE_HZ
-    slip_dist = _window_sum(log.slip * dt, int(SLIP_WINDOW_S * RATE_HZ))  # (n', 6) metres per window
-    slip_norm = np.sqrt(np.mean(slip_dist**2, axis=1))
+    slip_norm, skid_norm = slip_norms(log.slip)
     yaw = log.rpy[:, 2]
     fwd = log.vel[:, 0] * np.cos(yaw) + log.vel[:, 1] * np.sin(yaw)
     k = max(1, int(0.2 * RATE_HZ))  # 0.2 s moving average: speeds, not contact impulses
@@ -181,6 +202,12 @@ def score(log: Log, plan: Plan, finished_at: float | None, tipped: bool) -> dict
     v_s = np.convolve(fwd, smooth, mode="valid")
     w_s = np.convolve(log.omega_z, smooth, mode="valid")
     compute = log.compute_s
+    # convergence: the first tick from which every error norm stays under CONVERGED_M for a second
+    below = (np.max(e_leg, axis=1) < CONVERGED_M) & (e_com < CONVERGED_M)
+    run_len = int(RATE_HZ)
+    conv = next((k for k in range(len(below) - run_len) if below[k : k + run_len].all()), None)
+    flat = plan.flat[log.route_idx] & (np.arange(len(log.t)) >= (conv if conv is not None else len(log.t)))
+    e_flat = e_leg[flat]
     return {
         "crossed": bool(finished_at is not None and not tipped),
         "tipped": bool(tipped),
@@ -197,6 +224,11 @@ def score(log: Log, plan: Plan, finished_at: float | None, tipped: bool) -> dict
         "mean_com_err_m": float(np.mean(e_com)),
         "max_com_err_m": float(np.max(e_com)),
         "max_slip_norm_m": float(np.max(slip_norm)),
+        "max_skid_norm_m": float(np.max(skid_norm)),
+        "converged_s": None if conv is None else float(log.t[conv]),
+        "flat_flipper_err_mean_m": float(np.mean(e_flat)) if e_flat.size else None,
+        "flat_flipper_err_max_m": float(np.max(e_flat)) if e_flat.size else None,
+        "flat_share": float(np.mean(plan.flat[log.route_idx])),
         "v_max": float(np.max(np.abs(v_s))),
         "w_max": float(np.max(np.abs(w_s))),
         "max_roll_deg": float(np.degrees(np.max(np.abs(log.rpy[:, 0])))),

@@ -95,23 +95,34 @@ def short_step() -> Scenario:
     )
 
 
+def _stadium(length: float, radius: float, step: float = 0.25) -> np.ndarray:
+    """Waypoints of a closed stadium lap: east along y = 0, a half circle, west along y = 2 radius, back."""
+    south = [(x, 0.0) for x in np.arange(0.0, length, step)]
+    east = [
+        (length + radius * math.sin(a), radius - radius * math.cos(a)) for a in np.arange(0.0, math.pi, step / radius)
+    ]
+    north = [(x, 2 * radius) for x in np.arange(length, 0.0, -step)]
+    west = [(-radius * math.sin(a), radius + radius * math.cos(a)) for a in np.arange(0.0, math.pi, step / radius)]
+    return np.array([*south, *east, *north, *west, (0.0, 0.0)])
+
+
 def circuit() -> Scenario:
-    """A lap of a 14 m x 8 m field: a short step, a trench and a slope, like the paper's Figure 10."""
-    bounds = (-5.0, 19.0, -5.0, 13.0)
-    hole = (16.0, 18.0, 3.6, 4.4)  # trench on the east side: 0.8 m along the route, 2 m across
+    """A lap of a stadium-shaped field: a short step, a trench and a slope, like the paper's Figure 10."""
+    length, radius = 12.0, 4.0
+    bounds = (-radius - 3.0, length + radius + 3.0, -4.0, 2 * radius + 4.0)
+    hole = (9.0, 9.8, -1.5, 1.5)  # trench across the south straight: 0.8 m along the route, 3 m across
     prisms = [
         *slab_with_holes(bounds, [hole]),
-        block(7.0, 0.0, 1.2, 3.0, 0.2),  # short step on the south side
-        *_slope_hill(5.0, 8.0, 3.0, 0.35, 2.0),  # slope on the north side (driven westwards)
+        block(4.0, 0.0, 1.2, 3.0, 0.3),  # short step on the south straight
+        *_slope_hill(3.5, 2 * radius, 3.0, 0.35, 2.0),  # 30 degree slope up and down on the north straight
     ]
-    wps = np.array([[0.0, 0.0], [14.0, 0.0], [17.0, 2.0], [17.0, 6.0], [14.0, 8.0], [0.0, 8.0], [-3.0, 4.0]])
-    wps = np.vstack([wps, [[0.0, 0.0]]])
     return Scenario(
         name="circuit",
-        doc="a closed lap with a short step, a trench and a slope",
+        doc="a closed stadium lap with a short step, a trench and a slope",
         terrain=Terrain(tuple(prisms), bounds, floor=-0.4),
-        waypoints=wps,
+        waypoints=_stadium(length, radius),
         start=(0.0, 0.0, 0.0),
+        plan=PlanConfig(v_flat=0.7, v_obstacle=0.35, turn_rate_max=0.12, corner=0.1),
         closed=True,
     )
 

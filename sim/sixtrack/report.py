@@ -1,0 +1,123 @@
+"""The six-track part of ``out/report.md``: every scenario's table and the paper's Table 3 beside ours."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+from sim.sixtrack.run import CONTROLLERS
+from sim.sixtrack.scenarios import SCENARIOS
+
+#: The paper's Table 3 (circular field): mean CoM error [m], max slip norm [m], v_max [m/s],
+#: w_max [rad/s], time [s].
+PAPER_TABLE3 = {
+    "manual": (0.194, 0.228, 0.824, 0.723, 197.0),
+    "decoupled": (0.133, 0.186, 0.682, 0.515, 171.0),
+    "unified": (0.115, 0.149, 0.627, 0.491, 155.0),
+}
+#: The paper's margins of its controller over (prior art, manual): CoM error, max slip, time.
+PAPER_MARGINS = {"com": (13.5, 40.7), "slip": (19.9, 34.6), "time": (9.3, 21.3)}
+PAPER_SINGLE_STEP_MEAN_FLIPPER_M = 0.029
+
+
+def _f(v: object, digits: int = 3) -> str:
+    if v is None:
+        return "-"
+    if isinstance(v, bool):
+        return "yes" if v else "no"
+    if isinstance(v, float):
+        return f"{v:.{digits}f}"
+    return str(v)
+
+
+def _less(ours: float, theirs: float) -> float:
+    """How much lower ``ours`` is than ``theirs``, in percent."""
+    return 100.0 * (theirs - ours) / theirs
+
+
+def section(out: Path) -> list[str]:
+    lines = ["## Six-track robot in PyBullet (generated controller at 50 Hz)", ""]
+    runs = {}
+    for name in SCENARIOS:
+        f = out / f"sixtrack-{name}" / "summary.json"
+        if f.is_file():
+            runs[name] = json.loads(f.read_text())
+    if not runs:
+        return [*lines, "not run (`roughgen sim sixtrack-all`)", ""]
+    lines += [
+        "Errors are measured in space against the plan (CoM projected on the route), the same way for every",
+        "controller. Slip norm: RMS over the six tracks of the distance the belts slip along themselves in a",
+        "1 s window (the slip the ratio rho models); skid norm: the same across the belts (the sideways scrub",
+        "of a skid-steered turn).",
+        "",
+        "| scenario | controller | crossed | tipped | time s | mean flipper err m | max err front / middle / rear m "
+        "| mean CoM err m | max slip norm m | max skid norm m | v max m/s | w max rad/s | ticks | deadline misses |",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|",
+    ]
+    for name, by_ctrl in runs.items():
+        for c in CONTROLLERS:
+            m = by_ctrl.get(c)
+            if m is None:
+                continue
+            mx = m["max_flipper_err_m"]
+            lines.append(
+                f"| {name} | {c} | {_f(m['crossed'])} | {_f(m['tipped'])} | {m['time_s']:.1f} | "
+                f"{_f(m['mean_flipper_err_m'])} | {_f(mx['front'])} / {_f(mx['middle'])} / {_f(mx['rear'])} | "
+                f"{_f(m['mean_com_err_m'])} | {_f(m['max_slip_norm_m'])} | {_f(m.get('max_skid_norm_m'))} | "
+                f"{_f(m['v_max'], 2)} | "
+                f"{_f(m['w_max'], 2)} | {m['ticks']} | {m['deadline_misses']} |"
+            )
+    lines.append("")
+    circ = runs.get("circuit", {})
+    if all(c in circ for c in ("unified", "decoupled", "manual")):
+        lines += [
+            "### Circuit: the paper's Table 3 beside ours (same course, same run)",
+            "",
+            "| controller | mean CoM err m (paper / ours) | max slip norm m | v max m/s | w max rad/s | time s |",
+            "|---|---|---|---|---|---|",
+        ]
+        for c in ("manual", "decoupled", "unified"):
+            m, p = circ[c], PAPER_TABLE3[c]
+            ours = (m["mean_com_err_m"], m["max_slip_norm_m"], m["v_max"], m["w_max"], m["time_s"])
+            cells = [f"{a:.3g} / {b:.3g}" for a, b in zip(p, ours, strict=True)]
+            lines.append(f"| {c} | " + " | ".join(cells) + " |")
+        u, d, man = circ["unified"], circ["decoupled"], circ["manual"]
+        lines += [
+            "",
+            "| unified lower than (decoupled, manual) by | paper | ours |",
+            "|---|---|---|",
+        ]
+        for key, label, metric in (
+            ("com", "mean CoM error", "mean_com_err_m"),
+            ("slip", "max slip norm", "max_slip_norm_m"),
+            ("time", "crossing time", "time_s"),
+        ):
+            margin = (_less(u[metric], d[metric]), _less(u[metric], man[metric]))
+            paper = PAPER_MARGINS[key]
+            lines.append(f"| {label} | {paper[0]:.1f} % / {paper[1]:.1f} % | {margin[0]:.1f} % / {margin[1]:.1f} % |")
+        if "unified-noslip" in circ:
+            off = circ["unified-noslip"]
+            lines += [
+                "",
+                f"Slip compensation on vs off (unified vs unified-noslip, circuit): max slip norm "
+                f"{u['max_slip_norm_m']:.3f} vs {off['max_slip_norm_m']:.3f} m "
+                f"({_less(u['max_slip_norm_m'], off['max_slip_norm_m']):.1f} % lower), mean CoM error "
+                f"{u['mean_com_err_m']:.3f} vs {off['mean_com_err_m']:.3f} m.",
+            ]
+        lines.append("")
+    single = runs.get("single-step", {}).get("unified")
+    if single:
+        lines += [
+            f"Single-step, unified: mean flipper error {single['mean_flipper_err_m']:.3f} m "
+            f"(paper {PAPER_SINGLE_STEP_MEAN_FLIPPER_M} m), max roll {single['max_roll_deg']:.1f} deg.",
+            "",
+        ]
+    scurve = runs.get("s-curve", {}).get("unified")
+    if scurve:
+        lines += [
+            f"S-curve, unified: converged (all error norms < 0.05 m for 1 s) at t = {_f(scurve['converged_s'], 1)} s; "
+            f"on flat parts after that, flipper error mean {_f(scurve['flat_flipper_err_mean_m'])} m, "
+            f"max {_f(scurve['flat_flipper_err_max_m'])} m.",
+            "",
+        ]
+    return lines

@@ -1,0 +1,90 @@
+"""The terms the controller adds to the paper's law, each checked on its own through the CasADi function."""
+
+from __future__ import annotations
+
+import casadi as ca
+import numpy as np
+import pytest
+
+from models.sixtrack import kinematics as kin
+from models.sixtrack.params import load_params
+from sim.sixtrack.planner import drive_theta
+
+P = load_params()
+
+
+@pytest.fixture(scope="module")
+def ctrl(sixtrack):
+    return sixtrack.controllers[0].function
+
+
+def _inputs(**over):
+    theta = drive_theta(P)
+    t = ca.SX.sym("t", 12)
+    fk = ca.Function("fk", [t], [kin.end_points(P, t)])
+    pos = np.array([0.0, 0.0, 0.36])
+    actual = (pos + np.array(fk(theta)).reshape(6, 3)).ravel()
+    x = {
+        "pos": pos,
+        "rpy": np.zeros(3),
+        "vel": np.array([0.4, 0.0, 0.0]),
+        "omega_z": 0.0,
+        "theta": theta,
+        "dtheta_p": np.zeros(6),
+        "belt": np.array([0.4, 0.4]),
+        "pd": actual,
+        "pd_dot": np.tile([0.4, 0.0, 0.0], 6),
+        "slip_gain": 1.0,
+        "rho_f": np.zeros(2),
+        "dtheta_f": np.zeros(6),
+    }
+    x.update(over)
+    return x
+
+
+def _u(ctrl, **over) -> np.ndarray:
+    return np.array(ctrl(**_inputs(**over))["u"]).ravel()
+
+
+def test_on_plan_the_command_is_the_feed_forward(ctrl):
+    u = _u(ctrl)
+    np.testing.assert_allclose(u[:2], [0.4, 0.4], atol=1e-9)
+    np.testing.assert_allclose(u[2:], 0.0, atol=1e-9)
+
+
+def test_measured_slip_and_the_law_below_v_eps(ctrl):
+    out = ctrl(**_inputs(vel=np.array([0.3, 0.0, 0.0]), rho_f=np.zeros(2)))
+    # ground 0.3 under belts at 0.4: slip 0.25 on each side, filtered with slip_alpha
+    np.testing.assert_allclose(np.array(out["rho_f_next"]).ravel(), P.slip_alpha * 0.25, rtol=1e-12)
+    belt = np.array([0.01, -0.02])  # both below v_eps: the slip law stands in
+    out = ctrl(**_inputs(belt=belt, vel=np.zeros(3)))
+    law = np.array(kin.slip_ratios(P, belt)).ravel()
+    np.testing.assert_allclose(np.array(out["rho_f_next"]).ravel(), P.slip_alpha * law, rtol=1e-12, atol=1e-15)
+
+
+def test_traction_limit_caps_belts_only_when_compensating(ctrl):
+    stuck = {"vel": np.zeros(3), "pd_dot": np.tile([0.8, 0.0, 0.0], 6)}
+    on = _u(ctrl, **stuck)
+    off = _u(ctrl, slip_gain=0.0, **stuck)
+    assert np.max(np.abs(on[:2])) <= P.belt_slip_max + 1e-9  # ground speed 0: belts at most belt_slip_max
+    assert np.max(np.abs(off[:2])) > 2 * P.belt_slip_max
+
+
+def test_whole_command_saturation(ctrl):
+    u = _u(ctrl, pd_dot=np.tile([5.0, 0.0, 0.0], 6), slip_gain=0.0)
+    assert np.max(np.abs(u[:2])) == pytest.approx(P.v_track_max)
+    assert np.max(np.abs(u[2:])) <= P.flipper_rate_max + 1e-12
+
+
+def test_inclination_damper_pushes_tracks_back_into_the_band(ctrl):
+    theta = drive_theta(P).copy()
+    theta[1] += (P.incl_max + 0.2) - (theta[0] + theta[1] + P.delta)  # leg 1 tipped 0.2 rad past the bound
+    u = _u(ctrl, theta=theta, slip_gain=0.0)
+    assert u[2] < 0.0  # driven back, whatever the least-squares solution wanted
+
+
+def test_lateral_steer_turns_towards_the_plan(ctrl):
+    base = _inputs()
+    pd = base["pd"] + np.tile([0.0, 0.3, 0.0], 6)  # the plan lies 0.3 m to the left
+    u = _u(ctrl, pd=pd)
+    assert u[0] > u[1]  # right belt faster: turn left, towards the plan

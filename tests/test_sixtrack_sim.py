@@ -1,0 +1,199 @@
+"""The six-track closed loop in PyBullet: terrain, planner, belt physics, and an end-to-end run."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pybullet as pb
+import pytest
+
+from models.sixtrack.params import load_params
+from sim.sixtrack import run as runner
+from sim.sixtrack.planner import Plan, drive_theta
+from sim.sixtrack.robot import Actuation, SixTrackSim
+from sim.terrain import Prism, Terrain, TerrainError, block, ramp, slab_with_holes
+from sim.world import World
+from tests.conftest import record
+
+P = load_params()
+
+
+# --- terrain ------------------------------------------------------------------------------------
+
+
+def test_malformed_prisms_are_refused():
+    with pytest.raises(TerrainError, match="convex"):
+        Prism(((0, 0), (1, 1), (1, 0), (0, 1)), (1.0, 0.0, 0.0), 0.0)  # self-crossing
+    with pytest.raises(TerrainError, match="above the bottom"):
+        Prism(((0, 0), (1, 0), (1, 1)), (-1.0, 0.0, 0.0), 0.0)
+    with pytest.raises(TerrainError, match="finite"):
+        Prism(((0, 0), (1, math.nan), (1, 1)), (1.0, 0.0, 0.0), 0.0)
+
+
+def test_height_map_of_blocks_ramps_and_holes():
+    hole = (2.0, 2.8, -1.0, 1.0)
+    terrain = Terrain(
+        (*slab_with_holes((-1.0, 6.0, -2.0, 2.0), [hole]), ramp(4.0, 0.0, 0.0, 1.0, 1.0, 0.0, 0.5)),
+        (-1.0, 6.0, -2.0, 2.0),
+        floor=-0.4,
+    )
+    x = np.array([0.0, 2.4, 2.4, 4.5, 5.5])
+    y = np.array([0.0, 0.0, 1.5, 0.0, 0.0])
+    np.testing.assert_allclose(terrain.height(x, y), [0.0, -0.4, 0.0, 0.25, 0.0], atol=1e-12)
+    hm = terrain.height_map(0.05)
+    closed = hm.closing(0.5)  # the 0.8 m gap is bridged, the ramp is kept
+    assert float(closed.sample(2.4, 0.0)) == pytest.approx(0.0, abs=1e-9)
+    assert float(closed.sample(4.5, 0.0)) == pytest.approx(0.25, abs=0.03)
+    env = hm.cone_envelope(1.0, 1.0)  # the hole becomes a V no deeper than the slope allows
+    assert -0.41 < float(env.sample(2.4, 0.0)) < -0.3
+
+
+# --- planner --------------------------------------------------------------------------------------
+
+
+def test_plan_on_flat_ground_keeps_the_drive_pose_heights():
+    terrain = Terrain((), (-2.0, 12.0, -3.0, 3.0))
+    plan = Plan(P, terrain.height_map(), np.array([[0.0, 0.0], [10.0, 0.0]]))
+    z = plan.ends[len(plan.s) // 2, :, 2]
+    np.testing.assert_allclose(z, plan.height + plan.ends_b[:, 2], atol=1e-9)
+    np.testing.assert_allclose(plan.com[:, 2], plan.height, atol=1e-9)
+    assert plan.v.max() == pytest.approx(plan.cfg.v_flat)
+
+
+def test_plan_rises_before_a_step_and_slows_down_for_it():
+    terrain = Terrain((block(6.0, 0.0, 2.0, 4.0, 0.3),), (-2.0, 12.0, -3.0, 3.0))
+    plan = Plan(P, terrain.height_map(), np.array([[0.0, 0.0], [11.0, 0.0]]))
+    front = plan.ends[:, 0, :]
+    before_edge = (front[:, 0] > 4.8) & (front[:, 0] < 5.0)  # step edge at x = 5
+    assert np.all(front[before_edge, 2] > plan.height + plan.ends_b[0, 2] + 0.05)
+    k_step = int(np.argmin(np.abs(plan.xy[:, 0] - 6.0)))
+    assert plan.v[k_step] == pytest.approx(plan.cfg.v_obstacle)
+    assert plan.tilt[k_step, 1] == pytest.approx(0.0, abs=0.05)  # on top of the step the body is level
+
+
+# --- belt physics -----------------------------------------------------------------------------------
+
+
+def _robot(terrain: Terrain, dt: float = 1.0 / runner.PHYSICS_HZ):
+    world = World(terrain, dt)
+    robot = SixTrackSim(world.client, P, (0.0, 0.0, 0.33), 0.0, drive_theta(P))
+    for _ in range(250):
+        robot.pre_step(dt)
+        world.step()
+    return world, robot
+
+
+def _drive(world: World, robot: SixTrackSim, vr: float, vl: float, seconds: float) -> None:
+    robot.command(vr, vl, np.zeros(6))
+    for _ in range(int(seconds / world.dt)):
+        robot.pre_step(world.dt)
+        world.step()
+
+
+def test_belt_model_holds_still_drives_straight_and_skids_in_turns():
+    world, robot = _robot(Terrain((), (-5, 25, -10, 10)))
+    with world:
+        s0 = robot.state(0.0)
+        _drive(world, robot, 0.0, 0.0, 2.0)
+        s1 = robot.state(2.0)
+        creep = float(np.linalg.norm(s1.pos[:2] - s0.pos[:2]))
+        assert creep < 2e-3, f"the parked robot crept {creep:.4f} m in 2 s"
+        _drive(world, robot, 0.5, 0.5, 4.0)
+        s2 = robot.state(6.0)
+        assert s2.vel[0] == pytest.approx(0.5, abs=0.02)  # no slip when driving straight on flat ground
+        _drive(world, robot, 0.6, 0.2, 4.0)
+        s3 = robot.state(10.0)
+        ideal = (0.6 - 0.2) / P.B
+        yaw_rate = float(s3.omega_body[2])
+        assert 0.1 * ideal < yaw_rate < 0.9 * ideal  # skid steering turns, slower than the ideal drive
+        assert float(np.max(np.abs(s3.slip))) > 0.05  # and the skid shows up as belt slip
+    record("sixtrack_belt_model", {"parked_creep_m": creep, "yaw_rate": yaw_rate, "ideal_yaw_rate": ideal})
+
+
+def test_cone_friction_is_enabled_for_the_world():
+    with World(Terrain((), (-1, 1, -1, 1)), 0.004) as world:
+        params = pb.getPhysicsEngineParameters(physicsClientId=world.client)
+        assert params["enableConeFriction"] == 1
+
+
+def test_belt_friction_force_lies_in_the_elliptic_cone(monkeypatch):
+    """Drive against a wall: the belts slip hard, and each track's force stays within its cone."""
+    a = Actuation()
+    wall = block(2.6, 0.0, 0.4, 6.0, 1.5)
+    world, robot = _robot(Terrain((wall,), (-5, 10, -5, 5)))
+    with world:
+        _drive(world, robot, 0.8, 0.8, 4.0)
+        captured: dict[int, np.ndarray] = {}
+        original = pb.applyExternalForce
+
+        def spy(body, link, force, pos, frame, physicsClientId):
+            captured[link] = np.array(force)
+            return original(body, link, force, pos, frame, physicsClientId=physicsClientId)
+
+        monkeypatch.setattr(pb, "applyExternalForce", spy)
+        robot.pre_step(world.dt)
+        monkeypatch.undo()
+        normal: dict[int, float] = {}
+        for c in pb.getContactPoints(bodyA=robot.body, physicsClientId=world.client):
+            if c[3] in robot.track_of_link and c[9] > 0:
+                normal[c[3]] = normal.get(c[3], 0.0) + c[9]
+        slip = robot.slip.copy()
+    assert captured and set(captured) == set(normal)
+    for link, force in captured.items():
+        assert np.linalg.norm(force) <= max(a.mu_long, a.mu_lat) * normal[link] * (1 + 1e-9)
+    assert float(np.max(slip[:, 0])) > 0.3  # pushing a wall: the belts spin
+
+
+# --- closed loop --------------------------------------------------------------------------------------
+
+
+@pytest.fixture(scope="module")
+def trench_run():
+    lib = runner.load_library()
+    return runner.run(runner.scenario("trench"), "unified", lib, keep_inputs=True)
+
+
+def test_generated_controller_crosses_the_trench(trench_run):
+    metrics, _ = trench_run
+    assert metrics["crossed"] and not metrics["tipped"], metrics
+    assert metrics["deadline_misses"] == 0
+    assert set(metrics["status_counts"]) == {"0"}
+    assert metrics["mean_flipper_err_m"] < 0.05
+    record("sixtrack_trench_e2e", {k: metrics[k] for k in ("time_s", "mean_flipper_err_m", "mean_com_err_m")})
+
+
+def test_loop_commands_equal_the_casadi_controller(trench_run, sixtrack):
+    """Replay the logged sensor inputs through the CasADi function: the C loop's commands are its own."""
+    _, log = trench_run
+    ctrl = sixtrack.controllers[0]
+    f = ctrl.function
+    memory = {k: np.array(v, dtype=float) for k, v in ctrl.initial.items()}
+    worst = 0.0
+    for k, x in enumerate(log.inputs):
+        out = f(**x, **memory)
+        for mem_in, mem_out in ctrl.memory.items():
+            memory[mem_in] = np.array(out[mem_out]).ravel()
+        u = np.array(out["u"]).ravel()
+        worst = max(worst, float(np.max(np.abs(u - log.cmd[k]))))
+    assert len(log.inputs) == len(log.t) > 500
+    assert worst < 1e-12, worst
+    record("sixtrack_loop_vs_casadi", {"ticks": len(log.inputs), "max_abs_diff": worst})
+
+
+def test_unknown_scenario_and_controller_are_named():
+    with pytest.raises(ValueError, match="unknown six-track scenario 'moon'"):
+        runner.scenario("moon")
+    with pytest.raises(ValueError, match="unknown controller 'joystick'"):
+        runner.make_controller("joystick", P, None, None)  # type: ignore[arg-type]
+
+
+def test_cli_names_unknown_scenarios():
+    import subprocess
+    import sys
+
+    r = subprocess.run(
+        [sys.executable, "-m", "codegen.cli", "sim", "sixtrack-moon"], capture_output=True, text=True, check=False
+    )
+    assert r.returncode == 2
+    assert "unknown scenario 'sixtrack-moon'" in r.stderr and "sixtrack-trench" in r.stderr
