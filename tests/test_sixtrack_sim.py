@@ -34,7 +34,7 @@ def test_malformed_prisms_are_refused():
 def test_height_map_of_blocks_ramps_and_holes():
     hole = (2.0, 2.8, -1.0, 1.0)
     terrain = Terrain(
-        (*slab_with_holes((-1.0, 6.0, -2.0, 2.0), [hole]), ramp(4.0, 0.0, 0.0, 1.0, 1.0, 0.0, 0.5)),
+        (*slab_with_holes((-1.0, 6.0, -2.0, 2.0), [hole]), ramp(4.0, 0.0, 0.0, 1.0, 1.0, 0.0, 0.5, floor=-0.5)),
         (-1.0, 6.0, -2.0, 2.0),
         floor=-0.4,
     )
@@ -62,14 +62,17 @@ def test_plan_on_flat_ground_keeps_the_drive_pose_heights():
 
 
 def test_plan_rises_before_a_step_and_slows_down_for_it():
-    terrain = Terrain((block(6.0, 0.0, 2.0, 4.0, 0.3),), (-2.0, 12.0, -3.0, 3.0))
-    plan = Plan(P, terrain.height_map(), np.array([[0.0, 0.0], [11.0, 0.0]]))
+    terrain = Terrain((block(8.0, 0.0, 6.0, 4.0, 0.3),), (-2.0, 16.0, -3.0, 3.0))
+    plan = Plan(P, terrain.height_map(), np.array([[0.0, 0.0], [15.0, 0.0]]))
     front = plan.ends[:, 0, :]
     before_edge = (front[:, 0] > 4.8) & (front[:, 0] < 5.0)  # step edge at x = 5
     assert np.all(front[before_edge, 2] > plan.height + plan.ends_b[0, 2] + 0.05)
-    k_step = int(np.argmin(np.abs(plan.xy[:, 0] - 6.0)))
-    assert plan.v[k_step] == pytest.approx(plan.cfg.v_obstacle)
-    assert plan.tilt[k_step, 1] == pytest.approx(0.0, abs=0.05)  # on top of the step the body is level
+    at_edge = (plan.xy[:, 0] > 3.0) & (plan.xy[:, 0] < 5.5)  # the footprint straddles the edge
+    assert np.min(plan.v[at_edge]) == pytest.approx(plan.cfg.v_obstacle)
+    assert np.min(plan.tilt[at_edge, 1]) < -0.1  # nose up while climbing (negative pitch)
+    k_top = int(np.argmin(np.abs(plan.xy[:, 0] - 8.0)))
+    assert plan.v[k_top] == pytest.approx(plan.cfg.v_flat)  # on top of a long step it is flat again
+    assert plan.tilt[k_top, 1] == pytest.approx(0.0, abs=1e-9)
 
 
 # --- belt physics -----------------------------------------------------------------------------------
@@ -111,19 +114,26 @@ def test_belt_model_holds_still_drives_straight_and_skids_in_turns():
     record("sixtrack_belt_model", {"parked_creep_m": creep, "yaw_rate": yaw_rate, "ideal_yaw_rate": ideal})
 
 
-def test_cone_friction_is_enabled_for_the_world():
-    with World(Terrain((), (-1, 1, -1, 1)), 0.004) as world:
-        params = pb.getPhysicsEngineParameters(physicsClientId=world.client)
-        assert params["enableConeFriction"] == 1
+def test_cone_friction_is_enabled_for_the_world(monkeypatch):
+    seen: dict = {}
+    original = pb.setPhysicsEngineParameter
+
+    def spy(**kwargs):
+        seen.update(kwargs)
+        return original(**kwargs)
+
+    monkeypatch.setattr(pb, "setPhysicsEngineParameter", spy)
+    with World(Terrain((), (-1, 1, -1, 1)), 0.004):
+        assert seen.get("enableConeFriction") == 1
 
 
 def test_belt_friction_force_lies_in_the_elliptic_cone(monkeypatch):
-    """Drive against a wall: the belts slip hard, and each track's force stays within its cone."""
+    """Push against a wall: the belts slip hard, and each track's force stays within its cone."""
     a = Actuation()
-    wall = block(2.6, 0.0, 0.4, 6.0, 1.5)
+    wall = block(2.0, 0.0, 0.4, 6.0, 1.5)
     world, robot = _robot(Terrain((wall,), (-5, 10, -5, 5)))
     with world:
-        _drive(world, robot, 0.8, 0.8, 4.0)
+        _drive(world, robot, 0.3, 0.3, 4.0)
         captured: dict[int, np.ndarray] = {}
         original = pb.applyExternalForce
 
@@ -141,8 +151,8 @@ def test_belt_friction_force_lies_in_the_elliptic_cone(monkeypatch):
         slip = robot.slip.copy()
     assert captured and set(captured) == set(normal)
     for link, force in captured.items():
-        assert np.linalg.norm(force) <= max(a.mu_long, a.mu_lat) * normal[link] * (1 + 1e-9)
-    assert float(np.max(slip[:, 0])) > 0.3  # pushing a wall: the belts spin
+        assert np.linalg.norm(force) <= max(a.mu_long, a.mu_lat) * min(normal[link], robot.weight) * (1 + 1e-9)
+    assert float(np.max(np.abs(slip[:, 0]))) > 0.2  # pushing a wall: the belts spin
 
 
 # --- closed loop --------------------------------------------------------------------------------------

@@ -101,6 +101,11 @@ class SixTrackSim:
         if extra_mass_kg:
             m = pb.getDynamicsInfo(self.body, -1, physicsClientId=client)[0]
             pb.changeDynamics(self.body, -1, mass=m + extra_mass_kg, physicsClientId=client)
+        mass = sum(
+            pb.getDynamicsInfo(self.body, j, physicsClientId=client)[0]
+            for j in range(-1, pb.getNumJoints(self.body, physicsClientId=client))
+        )
+        self.weight = 9.81 * mass
         self.belt = np.zeros(2)  # actual belt speeds (right, left)
         self.belt_cmd = np.zeros(2)
         self.slip = np.zeros((N_LEGS, 2))
@@ -150,7 +155,9 @@ class SixTrackSim:
             return
         links = sorted(patch)
         data = np.array([patch[j] for j in links])
-        n_total = data[:, 0]
+        # an impact can report a normal force many times the machine's weight for one step; the belt
+        # cannot grip with more than the whole weight, so the friction uses at most that
+        n_total = np.minimum(data[:, 0], self.weight)
         pt = data[:, 1:4] / n_total[:, None]
         n = data[:, 4:7] / np.linalg.norm(data[:, 4:7], axis=1, keepdims=True)  # ground -> track
         states = pb.getLinkStates(self.body, links, physicsClientId=cid)
