@@ -113,7 +113,7 @@ def _controller(p: SixTrackParams) -> Controller:
 
 
 #: A driving pose: cantilevers forward-down (front, centre) and backward-down (rear), all tracks pointing forward.
-NOMINAL_THETA = np.array([0.35, -0.67, 0.35, -0.67, 0.35, -0.55, 0.35, -0.55, 2.79, -2.87, 2.79, -2.87])
+NOMINAL_THETA = np.array([0.6, -0.92, 0.6, -0.92, 0.6, -0.8, 0.6, -0.8, 2.54, -2.62, 2.54, -2.62])
 
 
 def _sampler(p: SixTrackParams) -> Callable[[np.random.Generator], dict[str, np.ndarray]]:

@@ -37,8 +37,9 @@ DRIVE_TILT = 0.12
 
 
 def drive_theta(p: SixTrackParams) -> np.ndarray:
-    """Joint angles of the drive pose (cantilevers 0.35 rad below the horizontal, forward or back)."""
-    th1 = 0.35
+    """Joint angles of the drive pose (cantilevers 0.6 rad below the horizontal, forward or back: the
+    body rides high enough to clear a step's edge while the tracks climb it)."""
+    th1 = 0.6
     front = (th1, -DRIVE_TILT - th1 - p.delta)
     centre = (th1, -th1 - p.delta)
     rear = (np.pi - th1, DRIVE_TILT - (np.pi - th1) - p.delta)

@@ -42,7 +42,7 @@ class Actuation:
     track_speed_max: float = 1.0  # belt speed limit [m/s]
     flipper_rate_max: float = 1.0  # [rad/s]
     belt_lag_s: float = 0.1  # first-order lag of the belt speed behind its command
-    mu_long: float = 0.9  # friction along the belt
+    mu_long: float = 1.0  # friction along the belt
     mu_lat: float = 0.6  # friction across the belt (lateral resistance)
     slip_reg: float = 0.05  # slip speed at which the friction saturates [m/s]
 
@@ -138,33 +138,41 @@ class SixTrackSim:
         self._belt_friction()
 
     def _belt_friction(self) -> None:
-        """One friction force per track, at the normal-force-weighted centre of its contact patch."""
+        """A friction force at every contact of the belts, from the belt model (vectorised over contacts).
+
+        Contacts of one track can face different ways (the ground and a step's face),
+        so each keeps its own normal. The slip is taken from the heavy body's motion
+        plus the commanded flipper rate, not from the light track link's own velocity,
+        which an explicit friction force would excite.
+        """
         cid, a = self.client, self.act
         self.slip[:] = 0.0
-        patch: dict[int, list[float]] = {}  # link -> [N, N x, N y, N z, N nx, N ny, N nz]
-        for c in pb.getContactPoints(bodyA=self.body, physicsClientId=cid):
-            f = c[9]
-            if f > 0.0 and c[3] in self.track_of_link:
-                acc = patch.setdefault(c[3], [0.0] * 7)
-                q, m = c[5], c[7]
-                acc[0] += f
-                for k in range(3):
-                    acc[1 + k] += f * q[k]
-                    acc[4 + k] += f * m[k]
-        if not patch:
+        rows = [
+            (self.track_of_link[c[3]], c[3], c[9], *c[5], *c[7])
+            for c in pb.getContactPoints(bodyA=self.body, physicsClientId=cid)
+            if c[9] > 0.0 and c[3] in self.track_of_link
+        ]
+        if not rows:
             return
-        links = sorted(patch)
-        data = np.array([patch[j] for j in links])
-        # an impact can report a normal force many times the machine's weight for one step; the belt
-        # cannot grip with more than the whole weight, so the friction uses at most that
-        n_total = np.minimum(data[:, 0], self.weight)
-        pt = data[:, 1:4] / n_total[:, None]
-        n = data[:, 4:7] / np.linalg.norm(data[:, 4:7], axis=1, keepdims=True)  # ground -> track
+        data = np.array(rows)
+        idx = data[:, 0].astype(int)
+        link_of = data[:, 1].astype(int)
+        n_force = data[:, 2]
+        pt = data[:, 3:6]
+        n = data[:, 6:9] / np.linalg.norm(data[:, 6:9], axis=1, keepdims=True)  # ground -> track
+        # an impact can report a normal force many times the machine's weight for one step; a belt
+        # cannot grip with more than the whole weight, so each track's friction uses at most that
+        per_track = np.bincount(idx, weights=n_force, minlength=N_LEGS)
+        n_force = n_force * np.minimum(1.0, self.weight / np.maximum(per_track, 1e-9))[idx]
+        links = sorted(set(link_of.tolist()))
         states = pb.getLinkStates(self.body, links, physicsClientId=cid)
-        rot = np.array([pb.getMatrixFromQuaternion(ls[1]) for ls in states]).reshape(-1, 3, 3)
-        origin = np.array([ls[4] for ls in states])
+        frame = {
+            j: (np.array(pb.getMatrixFromQuaternion(ls[1])).reshape(3, 3), np.array(ls[4]))
+            for j, ls in zip(links, states, strict=True)
+        }
+        rot = np.array([frame[j][0] for j in link_of])
+        origin = np.array([frame[j][1] for j in link_of])
         x_t, y_t = rot[:, :, 0], rot[:, :, 1]
-        idx = np.array([self.track_of_link[j] for j in links])
         v_belt = np.where(idx % 2 == 0, self.belt[1], self.belt[0])
         base_pos, _ = pb.getBasePositionAndOrientation(self.body, physicsClientId=cid)
         base_v, base_w = (np.array(x) for x in pb.getBaseVelocity(self.body, physicsClientId=cid))
@@ -172,11 +180,9 @@ class SixTrackSim:
         def dot(u: np.ndarray, v: np.ndarray) -> np.ndarray:
             return np.einsum("ij,ij->i", u, v)[:, None]
 
-        m = -n - dot(-n, y_t) * y_t  # outward normal of the belt contour at the patch
+        m = -n - dot(-n, y_t) * y_t  # outward normal of the belt contour at the contact
         m /= np.maximum(np.linalg.norm(m, axis=1, keepdims=True), 1e-9)
         belt_dir = np.cross(y_t, m)  # belt surface motion per unit belt speed
-        # contact velocity from the heavy body's motion and the commanded flipper rate (not the
-        # light track link's own jitter, which an explicit friction force would excite)
         v_pt = base_v + np.cross(base_w, pt - np.array(base_pos))
         v_pt += self.flip_cmd[idx][:, None] * np.cross(y_t, pt - origin)
         slip = v_pt + v_belt[:, None] * belt_dir
@@ -187,12 +193,13 @@ class SixTrackSim:
         s_long, s_lat = dot(slip, e_long), dot(slip, e_lat)
         # elliptic cone (F_long/mu_long)^2 + (F_lat/mu_lat)^2 <= N^2, saturating smoothly with the slip
         u_long, u_lat = s_long / a.mu_long, s_lat / a.mu_lat
-        gain = n_total[:, None] / np.sqrt(u_long**2 + u_lat**2 + (a.slip_reg / a.mu_long) ** 2)
+        gain = n_force[:, None] / np.sqrt(u_long**2 + u_lat**2 + (a.slip_reg / a.mu_long) ** 2)
         force = -gain * (a.mu_long * u_long * e_long + a.mu_lat * u_lat * e_lat)
-        for j, f, q in zip(links, force, pt, strict=True):
-            pb.applyExternalForce(self.body, j, f.tolist(), q.tolist(), pb.WORLD_FRAME, physicsClientId=cid)
-        self.slip[idx, 0] = s_long[:, 0]
-        self.slip[idx, 1] = s_lat[:, 0]
+        for j, f, q in zip(link_of, force, pt, strict=True):
+            pb.applyExternalForce(self.body, int(j), f.tolist(), q.tolist(), pb.WORLD_FRAME, physicsClientId=cid)
+        weight = np.bincount(idx, weights=n_force, minlength=N_LEGS)
+        for k, comp in enumerate((s_long[:, 0], s_lat[:, 0])):
+            self.slip[:, k] = np.bincount(idx, weights=n_force * comp, minlength=N_LEGS) / np.maximum(weight, 1e-9)
 
     def state(self, t: float) -> State:
         cid = self.client

@@ -33,6 +33,7 @@ PHYSICS_HZ = 250
 SETTLE_S = 1.0
 SLIP_WINDOW_S = 1.0
 CONVERGED_M = 0.05  # error norm under which a run counts as converged
+BLOWUP_SPEED = 5.0  # [m/s] a CoM faster than this means the simulation diverged
 CONTROLLERS = ("unified", "unified-noslip", "decoupled", "manual")
 #: Baseline settings. Cruise speeds were tuned on the circuit: the fastest of 0.25, 0.3, 0.35,
 #: 0.4, 0.45 m/s that crosses every course without tipping (`roughgen sim sixtrack-tune`).
@@ -118,7 +119,7 @@ def run(
             world.step()
         rows: dict[str, list] = {k: [] for k in Log.__dataclass_fields__ if k != "inputs"}
         inputs: list[dict[str, np.ndarray | float]] = []
-        s_idx, finished_at, tipped = 0, None, False
+        s_idx, finished_at, tipped, blowup = 0, None, False, False
         window = int(len(plan.s) * 0.02)
         n_ticks = int(limit * RATE_HZ)
         next_report = 0.1
@@ -161,6 +162,9 @@ def run(
             if robot.tipped(st):
                 tipped = True
                 break
+            if not (np.all(np.isfinite(st.pos)) and float(np.linalg.norm(st.vel)) < BLOWUP_SPEED):
+                blowup = tipped = True  # the physics diverged: the run is lost, and says so
+                break
             end_dist = float(np.linalg.norm(st.pos[:2] - plan.xy[-1]))
             if plan.s[s_idx] >= plan.length - 0.5 and end_dist < 0.6:
                 finished_at = t
@@ -169,7 +173,9 @@ def run(
                 robot.pre_step(dt)
                 world.step()
     log = Log(**{k: np.asarray(v) for k, v in rows.items()}, inputs=inputs)
-    return score(log, plan, finished_at, tipped), log
+    metrics = score(log, plan, finished_at, tipped)
+    metrics["physics_blowup"] = blowup
+    return metrics, log
 
 
 def _window_sum(x: np.ndarray, n: int) -> np.ndarray:
