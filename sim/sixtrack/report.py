@@ -105,6 +105,25 @@ def section(out: Path) -> list[str]:
                 f"{u['mean_com_err_m']:.3f} vs {off['mean_com_err_m']:.3f} m.",
             ]
         lines.append("")
+    tune_file = out / "sixtrack-tune.json"
+    if tune_file.is_file():
+        tune = json.loads(tune_file.read_text())
+        lines += [
+            "### Baseline speeds (`roughgen sim sixtrack-tune`: " + tune["rule"] + ")",
+            "",
+            "| speed m/s | " + " | ".join(tune["runs"]) + " |",
+            "|---|" + "---|" * len(tune["runs"]),
+        ]
+        for v in tune["grid"]:
+            cells = []
+            for c in tune["runs"]:
+                by_course = tune["runs"][c].get(f"{v:g}", {})
+                crossed = [k for k, m in by_course.items() if m["crossed"]]
+                cells.append(f"{len(crossed)}/{len(by_course)} courses")
+            lines.append(f"| {v:g} | " + " | ".join(cells) + " |")
+        chosen = ", ".join(f"{c} {v} m/s" for c, v in tune["chosen_speed"].items())
+        used = ", ".join(f"{c} {circ[c].get('speed_mps')} m/s" for c in tune["chosen_speed"] if c in circ)
+        lines += ["", f"Chosen by the tuning: {chosen}; used in the runs above: {used}.", ""]
     single = runs.get("single-step", {}).get("unified")
     if single:
         lines += [

@@ -35,10 +35,12 @@ SLIP_WINDOW_S = 1.0
 CONVERGED_M = 0.05  # error norm under which a run counts as converged
 BLOWUP_SPEED = 5.0  # [m/s] a CoM faster than this means the simulation diverged
 CONTROLLERS = ("unified", "unified-noslip", "decoupled", "manual")
-#: Baseline settings. Cruise speeds were tuned on the circuit: the fastest of 0.25, 0.3, 0.35,
-#: 0.4, 0.45 m/s that crosses every course without tipping (`roughgen sim sixtrack-tune`).
+#: Baseline speeds, from `roughgen sim sixtrack-tune` (every speed of its grid on every course; the
+#: speed crossing the most courses without tipping, the fastest among equals). Both came out at the
+#: top of the grid, 0.5 m/s: the decoupled tracker crossed all five courses at every speed, the
+#: operator four of five at 0.5 m/s.
 DECOUPLED_CRUISE = 0.5
-MANUAL_SPEED = 0.4
+MANUAL_SPEED = 0.5
 MANUAL_DELAY_S = 0.8
 BASELINE_SPEED = {"decoupled": DECOUPLED_CRUISE, "manual": MANUAL_SPEED}
 
@@ -175,6 +177,8 @@ def run(
     log = Log(**{k: np.asarray(v) for k, v in rows.items()}, inputs=inputs)
     metrics = score(log, plan, finished_at, tipped)
     metrics["physics_blowup"] = blowup
+    if controller in BASELINE_SPEED:
+        metrics["speed_mps"] = speed if speed is not None else BASELINE_SPEED[controller]
     return metrics, log
 
 
