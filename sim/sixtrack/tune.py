@@ -17,7 +17,7 @@ from pathlib import Path
 
 from codegen import paths
 
-GRID = (0.25, 0.3, 0.35, 0.4, 0.45, 0.5)
+GRID = (0.25, 0.3, 0.35, 0.4, 0.45, 0.5, 0.6, 0.7)
 BASELINES = ("decoupled", "manual")
 
 
@@ -35,12 +35,14 @@ def choose(table: dict[str, dict[str, dict]]) -> float | None:
     return None if best == 0 else max(v for v, n in score.items() if n == best)
 
 
-def tune(courses: list[str] | None = None, jobs: int = 2, out: Path | None = None) -> dict:
+def tune(
+    courses: list[str] | None = None, jobs: int = 2, out: Path | None = None, grid: tuple[float, ...] = GRID
+) -> dict:
     from sim.sixtrack.scenarios import SCENARIOS
 
     courses = courses or list(SCENARIOS)
-    work = [(course, c, v) for c in BASELINES for v in GRID for course in courses]
-    table: dict[str, dict[str, dict[str, dict]]] = {c: {f"{v:g}": {} for v in GRID} for c in BASELINES}
+    work = [(course, c, v) for c in BASELINES for v in grid for course in courses]
+    table: dict[str, dict[str, dict[str, dict]]] = {c: {f"{v:g}": {} for v in grid} for c in BASELINES}
     with ProcessPoolExecutor(max_workers=jobs) as pool:
         futures = {pool.submit(_one, *w): w for w in work}
         for done, fut in enumerate(as_completed(futures), 1):
@@ -57,7 +59,7 @@ def tune(courses: list[str] | None = None, jobs: int = 2, out: Path | None = Non
             )
     result = {
         "courses": courses,
-        "grid": list(GRID),
+        "grid": list(grid),
         "rule": "most courses crossed without tipping, then the fastest",
         "runs": table,
         "chosen_speed": {c: choose(table[c]) for c in BASELINES},
