@@ -73,6 +73,9 @@ def test_plan_rises_before_a_step_and_slows_down_for_it():
     k_top = int(np.argmin(np.abs(plan.xy[:, 0] - 8.0)))
     assert plan.v[k_top] == pytest.approx(plan.cfg.v_flat)  # on top of a long step it is flat again
     assert plan.tilt[k_top, 1] == pytest.approx(0.0, abs=1e-9)
+    # the step ends at x = 11: with the CoM 1.2 m past it, the rear tracks are still coming down
+    k_down = int(np.argmin(np.abs(plan.xy[:, 0] - 12.2)))
+    assert plan.v[k_down] == pytest.approx(plan.cfg.v_obstacle)
 
 
 # --- belt physics -----------------------------------------------------------------------------------

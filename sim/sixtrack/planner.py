@@ -154,9 +154,19 @@ class Plan:
         return ends, np.column_stack([xy, com_z]), np.column_stack([roll, pitch])
 
     def _roughness(self, end_x: np.ndarray, end_y: np.ndarray) -> np.ndarray:
-        """Per route sample: does the terrain (not the envelope, which hides gaps) under the footprint
-        depart from flat?"""
-        z = self.hmap.sample(end_x, end_y)
+        """Per route sample: does the terrain (not the envelope, which hides gaps) under the machine
+        depart from flat? Sampled at the end points and along both track lines over the whole length
+        of the machine, rear tracks' trailing ends included."""
+        p = self.p
+        half = max(abs(m[0]) for m in p.mounts) + p.L + p.T / 2 + p.r
+        gauge = p.W / 2 + p.D
+        u = np.linspace(-half, half, 13)
+        fx = np.concatenate([u, u, u])[None, :]
+        fy = np.concatenate([np.full(13, -gauge), np.zeros(13), np.full(13, gauge)])[None, :]
+        c, s_ = np.cos(self.psi)[:, None], np.sin(self.psi)[:, None]
+        foot_x = np.hstack([end_x, self.xy[:, 0:1] + c * fx - s_ * fy])
+        foot_y = np.hstack([end_y, self.xy[:, 1:2] + s_ * fx + c * fy])
+        z = self.hmap.sample(foot_x, foot_y)
         zc = self.hmap.sample(self.xy[:, 0], self.xy[:, 1])
         spread = np.max(np.abs(z - zc[:, None]), axis=1)
         grad = np.abs(np.gradient(zc, self.cfg.ds))
