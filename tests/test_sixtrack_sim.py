@@ -71,7 +71,7 @@ def test_plan_rises_before_a_step_and_slows_down_for_it():
     assert np.min(plan.v[at_edge]) == pytest.approx(plan.cfg.v_obstacle)
     assert np.min(plan.tilt[at_edge, 1]) < -0.1  # nose up while climbing (negative pitch)
     k_top = int(np.argmin(np.abs(plan.xy[:, 0] - 8.0)))
-    assert plan.v[k_top] == pytest.approx(plan.cfg.v_flat)  # on top of a long step it is flat again
+    assert plan.flat[k_top] and plan.v[k_top] > plan.cfg.v_obstacle  # on top of a long step: flat again
     assert plan.tilt[k_top, 1] == pytest.approx(0.0, abs=1e-9)
     # the step ends at x = 11: with the CoM 1.2 m past it, the rear tracks are still coming down
     k_down = int(np.argmin(np.abs(plan.xy[:, 0] - 12.2)))

@@ -8,7 +8,6 @@ runtime loader; nothing of it is re-implemented here.
 
 from __future__ import annotations
 
-import time
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -38,7 +37,6 @@ class Unified:
         self.ctrl.reset()
         self.plan = plan
         self.slip_gain = slip_gain
-        self.compute_s: list[float] = []
 
     def inputs(self, s: State) -> dict[str, np.ndarray | float]:
         pd, pd_dot, _ = self.plan.at(s.t)
@@ -57,9 +55,7 @@ class Unified:
 
     def step(self, s: State) -> Command:
         x = self.inputs(s)
-        t0 = time.perf_counter()
         status, out = self.ctrl.step(**x)
-        self.compute_s.append(time.perf_counter() - t0)
         u = out["u"]
         return Command(float(u[0]), float(u[1]), u[2:].copy(), status, out)
 

@@ -48,7 +48,8 @@ def section(out: Path) -> list[str]:
         "Errors are measured in space against the plan (CoM projected on the route), the same way for every",
         "controller. Slip norm: RMS over the six tracks of the distance the belts slip along themselves in a",
         "1 s window (the slip the ratio rho models); skid norm: the same across the belts (the sideways scrub",
-        "of a skid-steered turn).",
+        "of a skid-steered turn). Deadline misses: ticks whose controller call took more CPU time than the",
+        "20 ms period (for the unified controller that is the Python loader's call around the C step).",
         "",
         "| scenario | controller | crossed | tipped | time s | mean flipper err m | max err front / middle / rear m "
         "| mean CoM err m | max slip norm m | max skid norm m | v max m/s | w max rad/s | ticks | deadline misses |",

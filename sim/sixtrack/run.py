@@ -130,9 +130,11 @@ def run(
             st = robot.state(t)
             if keep_inputs and isinstance(ctrl, Unified):
                 inputs.append(ctrl.inputs(st))
-            t0 = time.perf_counter()
+            # CPU time of the controller call (the loader's packing included): what the controller
+            # costs; the host descheduling the simulation is not the controller missing its period
+            t0 = time.thread_time()
             cmd = ctrl.step(st)
-            compute = time.perf_counter() - t0
+            compute = time.thread_time() - t0
             robot.command(cmd.vr, cmd.vl, cmd.flipper_rates)
             # monotone projection of the CoM on the route
             lo, hi = max(0, s_idx - window // 4), min(len(plan.s), s_idx + window + 1)
