@@ -150,23 +150,8 @@ class HeightMap:
         """Morphological closing (max then min filter over a square window): fills gaps narrower than
         ``2 half_width`` (a trench a track bridges) and leaves steps and slopes where they are."""
         k = round(half_width / self.res)
-
-        def filt(z: np.ndarray, op: Callable[..., np.ndarray], pad: float) -> np.ndarray:
-            out = z
-            for axis in (0, 1):
-                acc = out.copy()
-                for d in range(1, k + 1):
-                    for shift in (d, -d):
-                        moved = np.roll(out, shift, axis=axis)
-                        edge = [slice(None)] * 2
-                        edge[axis] = slice(0, d) if shift > 0 else slice(-d, None)
-                        moved[tuple(edge)] = pad
-                        acc = op(acc, moved)
-                out = acc
-            return out
-
-        dil = filt(self.z, np.maximum, -np.inf)
-        return HeightMap(self.x0, self.y0, self.res, filt(dil, np.minimum, np.inf), self.floor)
+        dil = _window_filter(self.z, k, np.maximum, -np.inf)
+        return self._with(_window_filter(dil, k, np.minimum, np.inf))
 
     def cone_envelope(self, slope: float, radius: float) -> HeightMap:
         """Upper envelope ``max_q z(q) - slope |p - q|_inf`` over a square window of half-size ``radius``.
@@ -176,22 +161,30 @@ class HeightMap:
         distance makes the filter separable (two passes of 1-D shifted maxima).
         """
         k = round(radius / self.res)
-        out = self.z
-        for axis in (0, 1):
-            acc = out.copy()
-            for d in range(1, k + 1):
-                drop = slope * d * self.res
-                fwd = np.full_like(out, -np.inf)
-                bwd = np.full_like(out, -np.inf)
-                if axis == 0:
-                    fwd[d:, :] = out[:-d, :]
-                    bwd[:-d, :] = out[d:, :]
-                else:
-                    fwd[:, d:] = out[:, :-d]
-                    bwd[:, :-d] = out[:, d:]
-                acc = np.maximum(acc, np.maximum(fwd, bwd) - drop)
-            out = acc
-        return HeightMap(self.x0, self.y0, self.res, out, self.floor)
+        return self._with(_window_filter(self.z, k, np.maximum, -np.inf, slope * self.res))
+
+    def _with(self, z: np.ndarray) -> HeightMap:
+        return HeightMap(self.x0, self.y0, self.res, z, self.floor)
+
+
+def _window_filter(z: np.ndarray, k: int, op: Callable[..., np.ndarray], pad: float, drop: float = 0.0) -> np.ndarray:
+    """Separable filter over a square window of half-size ``k`` cells, one axis after the other:
+    ``op`` of the neighbours ``d`` cells away, each lowered by ``drop * d`` (cells beyond the map
+    count as ``pad``)."""
+    out = z
+    for axis in (0, 1):
+        acc = out.copy()
+        for d in range(1, k + 1):
+            fwd = np.full_like(out, pad)
+            bwd = np.full_like(out, pad)
+            head = [slice(None)] * 2
+            tail = [slice(None)] * 2
+            head[axis], tail[axis] = slice(d, None), slice(None, -d)
+            fwd[tuple(head)] = out[tuple(tail)]
+            bwd[tuple(tail)] = out[tuple(head)]
+            acc = op(acc, op(fwd, bwd) - drop * d)
+        out = acc
+    return out
 
 
 def slab_with_holes(

@@ -28,10 +28,8 @@ def _say(msg: str) -> None:
 
 def run_one(scenario: str, controller: str, out_root: Path, snapshots: bool = True) -> dict:
     """One run, written atomically to ``out_root/sixtrack-<scenario>/<controller>/``."""
-    from models.sixtrack.params import load_params
     from sim.sixtrack import plots
-    from sim.sixtrack.planner import Plan
-    from sim.sixtrack.run import load_library, run, save
+    from sim.sixtrack.run import load_library, plan_for, run, save
     from sim.sixtrack.run import scenario as get_scenario
 
     scn = get_scenario(scenario)
@@ -41,10 +39,10 @@ def run_one(scenario: str, controller: str, out_root: Path, snapshots: bool = Tr
     tmp.mkdir(parents=True)
     lib = load_library() if controller.startswith("unified") else None
     t0 = time.perf_counter()
-    metrics, log = run(scn, controller, lib, progress=_say, snapshot_dir=tmp if snapshots else None)
+    plan = plan_for(scn)
+    metrics, log = run(scn, controller, lib, progress=_say, snapshot_dir=tmp if snapshots else None, plan=plan)
     metrics["wall_s"] = round(time.perf_counter() - t0, 2)
     save(tmp, metrics, log)
-    plan = Plan(load_params(), scn.terrain.height_map(), scn.waypoints, scn.plan)
     title = f"sixtrack-{scenario}, {controller}"
     plots.error_norms(log, title, tmp / "errors.png")
     plots.trajectory(log, plan, title, tmp / "trajectory.png")

@@ -14,7 +14,7 @@ import numpy as np
 
 from models.sixtrack.params import N_LEGS, SixTrackParams
 from runtime.loader import Library
-from sim.sixtrack.planner import Plan
+from sim.sixtrack.planner import MANUAL_POSES, Plan, leg_height_target, terrain_class
 from sim.sixtrack.robot import State
 
 
@@ -37,6 +37,8 @@ class Unified:
         self.ctrl.reset()
         self.plan = plan
         self.slip_gain = slip_gain
+        #: the inputs of the last step, as the C step received them (for replay checks)
+        self.last_inputs: dict[str, np.ndarray | float] = {}
 
     def inputs(self, s: State) -> dict[str, np.ndarray | float]:
         pd, pd_dot, _ = self.plan.at(s.t)
@@ -54,7 +56,7 @@ class Unified:
         }
 
     def step(self, s: State) -> Command:
-        x = self.inputs(s)
+        x = self.last_inputs = self.inputs(s)
         status, out = self.ctrl.step(**x)
         u = out["u"]
         return Command(float(u[0]), float(u[1]), u[2:].copy(), status, out)
@@ -113,8 +115,6 @@ class Decoupled:
 
 def flipper_targets(p: SixTrackParams, plan: Plan, s: State, lookahead: float) -> np.ndarray:
     """Per leg: the flipper angle putting the end point at the planned height over the terrain ahead."""
-    from sim.sixtrack.planner import leg_height_target
-
     return np.array([leg_height_target(p, plan, s, i, lookahead) for i in range(N_LEGS)])
 
 
@@ -135,16 +135,10 @@ class Manual:
         self.pending: list[tuple[float, str]] = []
         self.mode = "flat"
         self.seen = "flat"
-
-    def _classify(self, s: State) -> str:
-        from sim.sixtrack.planner import terrain_class
-
-        return terrain_class(self.plan, s)
+        self.poses = {name: make(p)[1::2] for name, make in MANUAL_POSES.items()}  # flipper angles
 
     def step(self, s: State) -> Command:
-        from sim.sixtrack.planner import MANUAL_POSES
-
-        cls = self._classify(s)
+        cls = terrain_class(self.plan, s)
         if cls != self.seen:
             self.seen = cls
             self.pending.append((s.t + self.delay, cls))
@@ -160,6 +154,5 @@ class Manual:
         v = self.speed if plan.s[k] < plan.length - 0.3 else 0.0
         if abs(err) > 0.8:
             v = 0.0
-        pose = MANUAL_POSES[self.mode](self.p)
-        rates = self.k_flip * (pose[1::2] - s.theta[1::2])
+        rates = self.k_flip * (self.poses[self.mode] - s.theta[1::2])
         return Command(v + w * self.p.B / 2, v - w * self.p.B / 2, rates)

@@ -24,9 +24,11 @@ from dataclasses import dataclass
 import casadi as ca
 import numpy as np
 
+from bench.numpy_ref import rot_rpy
 from models.sixtrack import kinematics as kin
 from models.sixtrack.params import N_LEGS, SixTrackParams
 from models.sixtrack.urdf import wheel_layout
+from sim.sixtrack.robot import State
 from sim.terrain import HeightMap
 
 #: Drive pose: every track points forward, so every controlled end point is a track's leading end
@@ -190,10 +192,6 @@ class Plan:
             v[k] = min(v[k], np.sqrt(v[k + 1] ** 2 + 2 * cfg.accel * cfg.ds))
         return v
 
-    def progress(self, t: float) -> float:
-        """Route abscissa the plan reaches at time ``t``."""
-        return float(np.interp(t, self.t, self.s))
-
     def at(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """``(pd, pd_dot, com_desired)`` at time ``t`` (held at the end of the route)."""
         k = int(np.clip(np.searchsorted(self.t, t) - 1, 0, len(self.t) - 2))
@@ -210,7 +208,7 @@ class Plan:
         return int(np.argmin(np.sum((self.xy - xy[None, :2]) ** 2, axis=1)))
 
 
-def leg_height_target(p: SixTrackParams, plan: Plan, s: object, i: int, lookahead: float = 0.0) -> float:
+def leg_height_target(p: SixTrackParams, plan: Plan, s: State, i: int, lookahead: float = 0.0) -> float:
     """Flipper angle of leg ``i`` putting its end point at the planned height over the terrain ahead of it.
 
     The terrain height is read ``lookahead`` metres ahead of the end point along
@@ -220,10 +218,7 @@ def leg_height_target(p: SixTrackParams, plan: Plan, s: object, i: int, lookahea
     joint position ``J`` and the body rotation; solving for ``q`` gives two
     angles, and the one nearer the current flipper angle is taken.
     """
-    from sim.sixtrack.robot import State
-
-    assert isinstance(s, State)
-    rot = _rot(s.rpy)
+    rot = rot_rpy(s.rpy)
     th1, th2 = s.theta[2 * i], s.theta[2 * i + 1]
     mount = np.array(p.mounts[i])
     joint = s.pos + rot @ (mount + np.array([p.L * np.cos(th1), p.lateral_sign(i + 1) * p.D, -p.L * np.sin(th1)]))
@@ -242,21 +237,8 @@ def leg_height_target(p: SixTrackParams, plan: Plan, s: object, i: int, lookahea
     return float(q - th1 - p.delta)
 
 
-def _rot(rpy: np.ndarray) -> np.ndarray:
-    cr, sr = np.cos(rpy[0]), np.sin(rpy[0])
-    cp, sp = np.cos(rpy[1]), np.sin(rpy[1])
-    cy, sy = np.cos(rpy[2]), np.sin(rpy[2])
-    rz = np.array([[cy, -sy, 0], [sy, cy, 0], [0, 0, 1]])
-    ry = np.array([[cp, 0, sp], [0, 1, 0], [-sp, 0, cp]])
-    rx = np.array([[1, 0, 0], [0, cr, -sr], [0, sr, cr]])
-    return rz @ ry @ rx
-
-
-def terrain_class(plan: Plan, s: object, near: float = 0.6, far: float = 2.2) -> str:
+def terrain_class(plan: Plan, s: State, near: float = 0.6, far: float = 2.2) -> str:
     """What an operator sees ahead of the machine: ``flat``, ``step_up``, ``step_down``, ``gap`` or ``slope``."""
-    from sim.sixtrack.robot import State
-
-    assert isinstance(s, State)
     yaw = s.rpy[2]
     d = np.linspace(near, far, 24) + plan.ends_b[0, 0]
     xs = s.pos[0] + np.cos(yaw) * d

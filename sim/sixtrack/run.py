@@ -20,7 +20,7 @@ from pathlib import Path
 
 import numpy as np
 
-from models.sixtrack.params import N_LEGS, SixTrackParams, load_params
+from models.sixtrack.params import SixTrackParams, load_params
 from runtime.loader import Library
 from sim.sixtrack.controllers import Decoupled, Manual, Unified
 from sim.sixtrack.planner import Plan
@@ -91,6 +91,11 @@ def load_library(precision: str = "double") -> Library:
     return Library(lib, paths.generated_dir() / "sixtrack" / "manifest.json", precision)
 
 
+def plan_for(scn: Scenario) -> Plan:
+    """The plan of a scenario: its height map, route and plan settings."""
+    return Plan(load_params(), scn.terrain.height_map(), scn.waypoints, scn.plan)
+
+
 def run(
     scn: Scenario,
     controller: str,
@@ -100,10 +105,11 @@ def run(
     snapshot_dir: Path | None = None,
     keep_inputs: bool = False,
     speed: float | None = None,
+    plan: Plan | None = None,
 ) -> tuple[dict, Log]:
-    """Drive ``scn`` with ``controller``; returns ``(metrics, log)``."""
-    p = load_params()
-    plan = Plan(p, scn.terrain.height_map(), scn.waypoints, scn.plan)
+    """Drive ``scn`` with ``controller`` (``plan``: :func:`plan_for` ``(scn)`` if not given)."""
+    plan = plan or plan_for(scn)
+    p = plan.p
     dt = 1.0 / PHYSICS_HZ
     sub = PHYSICS_HZ // RATE_HZ
     # time allowed: the plan's duration, or the route at the baseline's own speed, plus a margin
@@ -128,13 +134,13 @@ def run(
         for tick in range(n_ticks):
             t = tick / RATE_HZ
             st = robot.state(t)
-            if keep_inputs and isinstance(ctrl, Unified):
-                inputs.append(ctrl.inputs(st))
             # CPU time of the controller call (the loader's packing included): what the controller
             # costs; the host descheduling the simulation is not the controller missing its period
             t0 = time.thread_time()
             cmd = ctrl.step(st)
             compute = time.thread_time() - t0
+            if keep_inputs and isinstance(ctrl, Unified):
+                inputs.append(ctrl.last_inputs)
             robot.command(cmd.vr, cmd.vl, cmd.flipper_rates)
             # monotone projection of the CoM on the route
             lo, hi = max(0, s_idx - window // 4), min(len(plan.s), s_idx + window + 1)
@@ -265,4 +271,4 @@ def save(out_dir: Path, metrics: dict, log: Log) -> None:
     np.savez_compressed(out_dir / "log.npz", **{k: getattr(log, k) for k in Log.__dataclass_fields__ if k != "inputs"})
 
 
-__all__ = ["CONTROLLERS", "N_LEGS", "RATE_HZ", "run", "save", "scenario", "score"]
+__all__ = ["CONTROLLERS", "RATE_HZ", "run", "save", "scenario", "score"]

@@ -26,7 +26,6 @@ class Scenario:
     waypoints: np.ndarray
     start: tuple[float, float, float]  # x, y, yaw [rad]
     plan: PlanConfig = field(default_factory=PlanConfig)
-    closed: bool = False  # the route ends where it starts (a lap)
     timeout_extra_s: float = 40.0  # allowed on top of the plan's duration
 
 
@@ -123,7 +122,6 @@ def circuit() -> Scenario:
         waypoints=_stadium(length, radius),
         start=(0.0, 0.0, 0.0),
         plan=PlanConfig(v_flat=0.7, v_obstacle=0.35, turn_rate_max=0.12, corner=0.1),
-        closed=True,
     )
 
 
