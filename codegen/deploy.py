@@ -14,7 +14,7 @@ from codegen.generate import is_stale, read_manifest, tools
 from codegen.layout import Port, split_step
 from codegen.render import render
 from codegen.targets import cortex_m4
-from codegen.views import c_real
+from codegen.views import PortRef, c_real
 
 PORT_FILES = ("port.c", "startup.c", "mps2_an386.ld")
 #: Period of the demo loop on the target: generous, so printing each tick does not miss deadlines.
@@ -43,22 +43,10 @@ def golden_vectors(model: str, n: int, seed: int = 2024) -> tuple[str, list[dict
 
 
 @dataclass(frozen=True)
-class AppPort:
+class AppPort(PortRef):
     """A step port of the demo app: the port and its column offset in a golden row."""
 
-    port: Port
     offset: int = 0
-
-    @property
-    def name(self) -> str:
-        return self.port.name
-
-    @property
-    def size(self) -> int:
-        return self.port.size
-
-    def ptr(self, struct: str) -> str:
-        return self.port.ptr(struct)
 
 
 def _ctrl_context(manifest: dict, ctrl: str) -> dict:

@@ -13,13 +13,10 @@ from models.common.spec import Controller, ModelDef
 
 
 @dataclass(frozen=True)
-class PortView:
-    """A port as the templates see it: declaration, pointer, and the controller's values for it."""
+class PortRef:
+    """A port handed to a template: its name, size and pointer expression, from the port itself."""
 
     port: Port
-    decl: str
-    safe: str = ""
-    init: tuple[str, ...] = ()
 
     @property
     def name(self) -> str:
@@ -31,6 +28,15 @@ class PortView:
 
     def ptr(self, struct: str) -> str:
         return self.port.ptr(struct)
+
+
+@dataclass(frozen=True)
+class PortView(PortRef):
+    """A port as the generator's templates see it: declaration, pointer, the controller's values."""
+
+    decl: str = ""
+    safe: str = ""
+    init: tuple[str, ...] = ()
 
     @property
     def ptr_in(self) -> str:
