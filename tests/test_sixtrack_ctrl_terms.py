@@ -18,12 +18,15 @@ def ctrl(sixtrack):
     return sixtrack.controllers[0].function
 
 
-def _inputs(**over):
-    theta = drive_theta(P)
-    t = ca.SX.sym("t", 12)
-    fk = ca.Function("fk", [t], [kin.end_points(P, t)])
+_T = ca.SX.sym("t", 12)
+FK = ca.Function("fk", [_T], [kin.end_points(P, _T)])
+
+
+def _inputs(theta: np.ndarray | None = None, **over):
+    """On-plan inputs for ``theta`` (the drive pose by default): the plan is where the end points are."""
+    theta = drive_theta(P) if theta is None else theta
     pos = np.array([0.0, 0.0, 0.36])
-    actual = (pos + np.array(fk(theta)).reshape(6, 3)).ravel()
+    actual = (pos + np.array(FK(theta)).reshape(6, 3)).ravel()
     x = {
         "pos": pos,
         "rpy": np.zeros(3),
@@ -79,12 +82,21 @@ def test_whole_command_saturation(ctrl):
 def test_inclination_damper_pushes_tracks_back_into_the_band(ctrl):
     theta = drive_theta(P).copy()
     theta[1] += (P.incl_max + 0.2) - (theta[0] + theta[1] + P.delta)  # leg 1 tipped 0.2 rad past the bound
-    u = _u(ctrl, theta=theta, slip_gain=0.0)
-    assert u[2] < 0.0  # driven back, whatever the least-squares solution wanted
+    # on plan in that pose: the least-squares law alone asks leg 1 for no rate at all
+    u = _u(ctrl, theta=theta, slip_gain=0.0, pd_dot=np.zeros(18), vel=np.zeros(3), belt=np.zeros(2))
+    np.testing.assert_allclose(u[3:], 0.0, atol=1e-9)
+    assert u[2] == pytest.approx(-P.incl_gain * 0.2, rel=1e-9)  # the damper drives it back
 
 
 def test_lateral_steer_turns_towards_the_plan(ctrl):
+    from dataclasses import replace
+
+    from models.sixtrack import build
+
+    no_steer = build(replace(P, K_lat=0.0)).controllers[0].function
     base = _inputs()
-    pd = base["pd"] + np.tile([0.0, 0.3, 0.0], 6)  # the plan lies 0.3 m to the left
-    u = _u(ctrl, pd=pd)
-    assert u[0] > u[1]  # right belt faster: turn left, towards the plan
+    x = dict(base, pd=base["pd"] + np.tile([0.0, 0.3, 0.0], 6))  # the plan lies 0.3 m to the left
+    with_term = np.array(ctrl(**x)["u"]).ravel()
+    without = np.array(no_steer(**x)["u"]).ravel()
+    # the steering term adds a left turn (right belt faster) on top of what the law does alone
+    assert (with_term[0] - with_term[1]) - (without[0] - without[1]) > 0.01
