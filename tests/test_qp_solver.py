@@ -72,7 +72,7 @@ def test_kkt_on_degenerate_problem(solver):
 def test_warm_start_reuses_the_active_set(solver):
     rng = np.random.default_rng(5)
     H, g, A, lo, hi = random_qp(rng)
-    status, x, cold = solver.solve(H, g, A, lo, hi, warm=False)
+    status, _, cold = solver.solve(H, g, A, lo, hi, warm=False)
     assert status == 0
     g2 = g + 1e-3 * rng.normal(size=g.size)  # the next tick: nearly the same problem
     status, x2, warm = solver.solve(H, g2, A, lo, hi, warm=True)
