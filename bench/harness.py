@@ -5,6 +5,12 @@ function is timed through its ``*_step()``). All three backends get the same
 seeded input sets and the same statistic: a sample is the mean time per call
 of a batch sized to last at least ``target_ns`` (to beat timer resolution);
 medians and 99th percentiles are taken over the samples.
+
+For a model with a URDF and generated ``mass_matrix`` + ``bias_forces`` (the biped), a ``pinocchio``
+section compares the two, called one after the other, with Pinocchio's ``crba`` + ``rnea`` on the same
+states, both timed in one native harness with the same statistic and optimisation flags
+(:mod:`bench.pinocchio`); it is skipped, with the reason, when Pinocchio's C++ SDK is missing or the
+harness does not build.
 """
 
 from __future__ import annotations
@@ -25,6 +31,7 @@ from typing import Any
 
 import numpy as np
 
+from bench import pinocchio as pin_bench
 from codegen import paths
 from codegen.build import precision_flags, require, run
 from codegen.render import render
@@ -278,9 +285,16 @@ def run_bench(quick: bool = False, progress: Progress = print, models: list[str]
     todo = rows(models)
     if not todo:
         raise BenchError("nothing to benchmark: no generated models (run `roughgen generate`)")
-    progress(f"bench ({mode}): compiling {len(todo)} C harnesses")
+    from codegen.generate import read_manifest
+
+    manifests = {m: read_manifest(m) for m in sorted({r.model for r in todo})}
+    pin_models = [m for m in manifests if pin_bench.urdf_of(m) is not None]
+    also = f" and the Pinocchio harness ({', '.join(pin_models)})" if pin_models else ""
+    progress(f"bench ({mode}): compiling {len(todo)} C harnesses{also}")
     with concurrent.futures.ThreadPoolExecutor(max_workers=os.cpu_count() or 1) as pool:
+        pin_jobs = [pool.submit(pin_bench.build, m, manifests[m]) for m in pin_models]  # the slow one first
         exes = list(pool.map(build_harness, todo))
+        pin_built = [job.result() for job in pin_jobs]
     result: dict[str, Any] = {}
     batches: dict[str, dict[str, int]] = {}
     loaded: dict[str, tuple[Any, dict[str, Callable[..., Any]]]] = {}
@@ -312,6 +326,21 @@ def run_bench(quick: bool = False, progress: Progress = print, models: list[str]
         }
         np_txt = f"{np_med / 1000:.2f} us" if np_med is not None else "-"
         progress(f"bench: {row.key:<26} C {c_med / 1000:8.3f} us   CasADi {ca_med / 1000:8.2f} us   numpy {np_txt}")
+    pinocchio: dict[str, Any] = {}
+    for m, built in zip(pin_models, pin_built, strict=True):
+        if isinstance(built, pin_bench.Skip):
+            pinocchio[m] = {"skipped": built.reason}
+        else:
+            try:
+                pinocchio[m] = pin_bench.run(built, c_samples, target_ns)
+            except pin_bench.HarnessError as exc:
+                pinocchio[m] = {"skipped": str(exc)}
+        progress(f"bench: {m} vs Pinocchio: {pin_bench.summary(pinocchio[m])}")
+    if pinocchio:
+        result["pinocchio"] = pinocchio
+    from bench.wbc import run_wbc_bench
+
+    result["wbc_tick"] = run_wbc_bench(mode, progress)
     result["_meta"] = {
         "mode": mode,
         "samples": {"c": c_samples, "casadi": py_samples, "numpy": py_samples},
@@ -333,6 +362,8 @@ def run_bench(quick: bool = False, progress: Progress = print, models: list[str]
         },
         "machine": f"{platform.system()} {platform.machine()}",
     }
+    if pin_models:
+        result["_meta"]["pinocchio"] = pin_bench.meta([b for b in pin_built if isinstance(b, pin_bench.Built)])
     out = paths.out_dir() / "bench.json"
     out.parent.mkdir(parents=True, exist_ok=True)
     out.write_text(json.dumps(result, indent=2, sort_keys=True) + "\n")
