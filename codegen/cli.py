@@ -157,6 +157,8 @@ def cmd_bench(args: argparse.Namespace) -> int:
 def cmd_sim(args: argparse.Namespace) -> int:
     if all(n.startswith("rover-") for n in args.scenario):
         return _sim_rover(args)
+    if all(n.startswith("biped-") for n in args.scenario):
+        return _sim_biped(args)
     from sim.sixtrack.campaign import PREFIX, run_campaign
     from sim.sixtrack.run import CONTROLLERS
     from sim.sixtrack.scenarios import SCENARIOS
@@ -167,10 +169,11 @@ def cmd_sim(args: argparse.Namespace) -> int:
         result = tune(jobs=args.jobs)
         print(json.dumps(result["chosen_speed"], indent=2))
         return 0
+    from sim.biped.campaign import NAMES as BIPED
     from sim.rover.scenarios import NAMES as ROVER
 
-    also = ("sixtrack-tune", *(f"rover-{s}" for s in ROVER), "rover-all")
-    names = _scenarios(args.scenario, PREFIX, list(SCENARIOS), also, "; rover and six-track runs go in separate calls")
+    also = ("sixtrack-tune", *(f"rover-{s}" for s in ROVER), "rover-all", *(f"biped-{s}" for s in BIPED), "biped-all")
+    names = _scenarios(args.scenario, PREFIX, list(SCENARIOS), also, "; each robot's runs go in a separate call")
     controllers = args.controller or list(CONTROLLERS)
     results = run_campaign(names, controllers, jobs=args.jobs, snapshots=not args.no_snapshots)
     failed = [f"{s}/{c}" for s, runs in results.items() for c, m in runs.items() if c == "unified" and not m["crossed"]]
@@ -212,6 +215,19 @@ def _sim_rover(args: argparse.Namespace) -> int:
     rolled = [f"{s}/{v}" for s, r in results.items() for v, m in r.items() if v != "nolimit" and m.get("rollover")]
     if rolled:
         _say(f"roughgen: rolled over with the LLT limiter on: {', '.join(rolled)}")
+        return 3
+    return 0
+
+
+def _sim_biped(args: argparse.Namespace) -> int:
+    from sim.biped.campaign import NAMES, PREFIX, run_campaign
+
+    names = _scenarios(args.scenario, PREFIX, list(NAMES))
+    results = run_campaign(names, jobs=args.jobs)
+    print(json.dumps({n: {"fell": m["fell"], "steps": m["steps_completed"]} for n, m in results.items()}, indent=2))
+    fell = [n for n, m in results.items() if m["fell"] and n != "push-max"]
+    if fell:
+        _say(f"roughgen: the biped fell in: {', '.join(fell)}")
         return 3
     return 0
 

@@ -27,10 +27,10 @@ def tools() -> dict[str, str]:
 
 
 def model_sources(name: str) -> list[Path]:
-    """Files a model is built from: its package folder and the shared ``models/common``."""
+    """Files a model is built from: its package folder, the shared ``models/common`` and the shared C."""
     base = paths.root() / "models"
     files: list[Path] = []
-    for folder in (base / name, base / "common"):
+    for folder in (base / name, base / "common", paths.root() / "runtime" / "c" / "shared"):
         files += [p for p in folder.rglob("*") if p.is_file() and "__pycache__" not in p.parts]
     return sorted(files)
 
@@ -125,6 +125,10 @@ def render_model(name: str, digest: str, progress: Progress) -> tuple[dict[str, 
         )
         body = files[fname].split("*/\n", 1)[1]  # the file without its header (which holds the model hash)
         functions[fv.name] = {**fv.meta, "file": fname, "hash": _sha(body + json.dumps(fv.meta, sort_keys=True))}
+    for fname, text in model.c_files.items():
+        if fname in files:
+            raise ValueError(f"model '{name}': hand-written {fname} would overwrite a generated file")
+        files[fname] = text
     manifest = {
         "model": name,
         "doc": model.doc,

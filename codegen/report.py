@@ -43,7 +43,7 @@ def write_report() -> Path:
     if bench:
         lines += ["| function | C | C p99 | CasADi | numpy | vs numpy | vs CasADi |", "|---|---|---|---|---|---|---|"]
         for k, v in sorted(bench.items()):
-            if k.startswith("_"):
+            if k.startswith("_") or k in ("pinocchio", "wbc_tick"):
                 continue
             lines.append(
                 f"| {k} | {_fmt(v['c_ns_median'])} | {_fmt(v['c_ns_p99'])} | {_fmt(v['casadi_ns_median'])} | "
@@ -51,6 +51,12 @@ def write_report() -> Path:
                 f"{_fmt(v.get('speedup_vs_casadi'))} |"
             )
         lines.append("")
+        from bench.pinocchio import markdown as pinocchio_markdown
+
+        lines += pinocchio_markdown(bench)
+        from bench.wbc import markdown as wbc_markdown
+
+        lines += wbc_markdown(bench)
     else:
         lines += ["not run (`roughgen bench`)", ""]
     checks = out / "checks"
@@ -60,18 +66,13 @@ def write_report() -> Path:
         lines += [f"### {f.stem}", "", "```json", f.read_text().strip(), "```", ""]
     if not found:
         lines += ["none yet (run `make test`)", ""]
+    from sim.biped.report import section as biped_section
     from sim.rover.report import section as rover_section
     from sim.sixtrack.report import section as sixtrack_section
 
     lines += sixtrack_section(out)
     lines += rover_section(out)
-    lines += [
-        "## Biped",
-        "",
-        "Floating-base dynamics from any URDF (`roughgen generate --urdf`) are built and checked against",
-        "Pinocchio (`rbd_*` checks above); the biped itself, its planner and whole-body QP are not built yet.",
-        "",
-    ]
+    lines += biped_section(out)
     path = out / "report.md"
     out.mkdir(parents=True, exist_ok=True)
     path.write_text("\n".join(lines))

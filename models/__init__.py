@@ -18,6 +18,7 @@ URDF_PREFIX = "urdf:"
 REGISTRY: dict[str, str] = {
     "sixtrack": "models.sixtrack",
     "rover": "models.rover",
+    "biped": "models.biped",
 }
 
 

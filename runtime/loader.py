@@ -134,3 +134,10 @@ class Library:
             n: Controller(self._lib, self.functions[m["function"]], m, real)
             for n, m in self.manifest["controllers"].items()
         }
+
+    def symbol(self, name: str) -> Any:
+        """A C function of the library by name (hand-written C shipped with the model, for instance)."""
+        try:
+            return getattr(self._lib, name)
+        except AttributeError:
+            raise LoadError(f"the library has no symbol '{name}'") from None

@@ -67,7 +67,8 @@ def test_host_objects_strict_and_prefixed(tmp_path, name, precision):
             continue
         syms = nm("nm", obj)
         exported = [s for t, s in syms if t.isupper() and t != "U"]
-        assert exported and all(s.startswith(f"{name}_") for s in exported), exported
+        prefix = "rg_" if src.stem.startswith("rg_") else f"{name}_"  # shared runtime C keeps its own prefix
+        assert exported and all(s.startswith(prefix) for s in exported), exported
         undefined = {s for t, s in syms if t == "U"}
         assert not undefined & FORBIDDEN, undefined & FORBIDDEN
 

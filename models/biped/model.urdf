@@ -90,22 +90,22 @@
     <axis xyz="1 0 0"/>
     <limit lower="-0.5" upper="0.5" effort="60" velocity="10"/>
   </joint>
-  <link name="l_sole_0"/>
+  <link name="l_sole_0"><inertial><origin xyz="0 0 0"/><mass value="0.001"/><inertia ixx="1e-8" ixy="0" ixz="0" iyy="1e-8" iyz="0" izz="1e-8"/></inertial></link>
   <joint name="l_sole_0_fixed" type="fixed">
     <parent link="l_foot"/><child link="l_sole_0"/>
     <origin xyz="0.14 0.06 -0.075" rpy="0 0 0"/>
   </joint>
-  <link name="l_sole_1"/>
+  <link name="l_sole_1"><inertial><origin xyz="0 0 0"/><mass value="0.001"/><inertia ixx="1e-8" ixy="0" ixz="0" iyy="1e-8" iyz="0" izz="1e-8"/></inertial></link>
   <joint name="l_sole_1_fixed" type="fixed">
     <parent link="l_foot"/><child link="l_sole_1"/>
     <origin xyz="0.14 -0.06 -0.075" rpy="0 0 0"/>
   </joint>
-  <link name="l_sole_2"/>
+  <link name="l_sole_2"><inertial><origin xyz="0 0 0"/><mass value="0.001"/><inertia ixx="1e-8" ixy="0" ixz="0" iyy="1e-8" iyz="0" izz="1e-8"/></inertial></link>
   <joint name="l_sole_2_fixed" type="fixed">
     <parent link="l_foot"/><child link="l_sole_2"/>
     <origin xyz="-0.08 0.06 -0.075" rpy="0 0 0"/>
   </joint>
-  <link name="l_sole_3"/>
+  <link name="l_sole_3"><inertial><origin xyz="0 0 0"/><mass value="0.001"/><inertia ixx="1e-8" ixy="0" ixz="0" iyy="1e-8" iyz="0" izz="1e-8"/></inertial></link>
   <joint name="l_sole_3_fixed" type="fixed">
     <parent link="l_foot"/><child link="l_sole_3"/>
     <origin xyz="-0.08 -0.06 -0.075" rpy="0 0 0"/>
@@ -182,22 +182,22 @@
     <axis xyz="1 0 0"/>
     <limit lower="-0.5" upper="0.5" effort="60" velocity="10"/>
   </joint>
-  <link name="r_sole_0"/>
+  <link name="r_sole_0"><inertial><origin xyz="0 0 0"/><mass value="0.001"/><inertia ixx="1e-8" ixy="0" ixz="0" iyy="1e-8" iyz="0" izz="1e-8"/></inertial></link>
   <joint name="r_sole_0_fixed" type="fixed">
     <parent link="r_foot"/><child link="r_sole_0"/>
     <origin xyz="0.14 0.06 -0.075" rpy="0 0 0"/>
   </joint>
-  <link name="r_sole_1"/>
+  <link name="r_sole_1"><inertial><origin xyz="0 0 0"/><mass value="0.001"/><inertia ixx="1e-8" ixy="0" ixz="0" iyy="1e-8" iyz="0" izz="1e-8"/></inertial></link>
   <joint name="r_sole_1_fixed" type="fixed">
     <parent link="r_foot"/><child link="r_sole_1"/>
     <origin xyz="0.14 -0.06 -0.075" rpy="0 0 0"/>
   </joint>
-  <link name="r_sole_2"/>
+  <link name="r_sole_2"><inertial><origin xyz="0 0 0"/><mass value="0.001"/><inertia ixx="1e-8" ixy="0" ixz="0" iyy="1e-8" iyz="0" izz="1e-8"/></inertial></link>
   <joint name="r_sole_2_fixed" type="fixed">
     <parent link="r_foot"/><child link="r_sole_2"/>
     <origin xyz="-0.08 0.06 -0.075" rpy="0 0 0"/>
   </joint>
-  <link name="r_sole_3"/>
+  <link name="r_sole_3"><inertial><origin xyz="0 0 0"/><mass value="0.001"/><inertia ixx="1e-8" ixy="0" ixz="0" iyy="1e-8" iyz="0" izz="1e-8"/></inertial></link>
   <joint name="r_sole_3_fixed" type="fixed">
     <parent link="r_foot"/><child link="r_sole_3"/>
     <origin xyz="-0.08 -0.06 -0.075" rpy="0 0 0"/>

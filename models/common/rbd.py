@@ -148,6 +148,40 @@ class FloatingBase:
         accel = ca.vertcat(ca.mtimes(rot, acc[link]), ca.mtimes(rot, alpha[link]))
         return twist, accel
 
+    def motions(
+        self, q: ca.SX, v: ca.SX, links: list[str]
+    ) -> tuple[dict[str, tuple[Sym, Sym, Sym, Sym]], tuple[Sym, Sym, Sym]]:
+        """One kinematics pass for many frames and the CoM.
+
+        Returns per link ``(position, rotation, J v, Jdot v)`` (as :meth:`frame_motion`) and for the CoM
+        ``(com, J_com v, Jdot_com v)``, all in world axes.
+        """
+        place = self.placements(q)
+        w, vel, alpha, acc, _ = self._kinematics(q, v, ca.SX.zeros(self.nv), 0.0)
+        frames: dict[str, tuple[Sym, Sym, Sym, Sym]] = {}
+        for link in links:
+            p, r = place[link]
+            frames[link] = (
+                p,
+                r,
+                ca.vertcat(ca.mtimes(r, vel[link]), ca.mtimes(r, w[link])),
+                ca.vertcat(ca.mtimes(r, acc[link]), ca.mtimes(r, alpha[link])),
+            )
+        total = sum(self.tree.inertials[k].mass for k in self.tree.links)
+        c_sum: Sym = ca.DM.zeros(3)
+        v_sum: Sym = ca.DM.zeros(3)
+        a_sum: Sym = ca.DM.zeros(3)
+        for link, (p, r) in place.items():
+            ine = self.tree.inertials[link]
+            if ine.mass <= 0:
+                continue
+            c = ca.DM(ine.com)
+            c_sum = c_sum + ine.mass * (p + ca.mtimes(r, c))
+            v_sum = v_sum + ine.mass * ca.mtimes(r, vel[link] + ca.cross(w[link], c))
+            a_link = acc[link] + ca.cross(alpha[link], c) + ca.cross(w[link], ca.cross(w[link], c))
+            a_sum = a_sum + ine.mass * ca.mtimes(r, a_link)
+        return frames, (c_sum / total, v_sum / total, a_sum / total)
+
     def frame_jacobian(self, q: ca.SX, link: str) -> ca.SX:
         """6 x nv Jacobian of ``link``'s frame (linear over angular, world-aligned axes)."""
         v = ca.SX.sym("v", self.nv)

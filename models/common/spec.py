@@ -44,6 +44,9 @@ class ModelDef:
     #: Realistic inputs per function name (controllers: step inputs and memory), for the checks that
     #: compare the generated C with CasADi; functions without one get standard normal inputs.
     samplers: dict[str, Sampler] = field(default_factory=dict)
+    #: Hand-written C shipped with the generated code (file name -> text), compiled with it: for work
+    #: CasADi cannot express, such as a QP solve around a generated function.
+    c_files: dict[str, str] = field(default_factory=dict)
 
     def all_functions(self) -> list[ca.Function]:
         """Plain functions followed by each controller's function."""

@@ -1,6 +1,6 @@
 """A URDF tree for symbolic dynamics: links with inertials, joints with their placements and axes.
 
-Meshes, visuals, collisions and limits other than effort are ignored. Problems (malformed XML, a
+Meshes, visuals, collisions and velocity limits are ignored. Problems (malformed XML, a
 missing parent or child, a cycle, two roots, an unknown joint type, a bad number) raise one
 :class:`URDFError` that names the element.
 """
@@ -41,6 +41,8 @@ class Joint:
     rpy: np.ndarray
     axis: np.ndarray
     effort: float | None = None
+    lower: float | None = None  # position limits (revolute and prismatic joints)
+    upper: float | None = None
 
     @property
     def moves(self) -> bool:
@@ -147,12 +149,16 @@ def parse(source: str | Path) -> Tree:
                 raise URDFError(f"{where} axis: zero vector")
             axis = axis / norm
         limit = el.find("limit")
-        effort = (
-            float(_floats(limit.get("effort"), 1, f"{where} limit effort")[0])
-            if limit is not None and limit.get("effort")
-            else None
-        )
-        joints.append(Joint(name, kind, parent, child, xyz, rpy, axis, effort))  # type: ignore[arg-type]
+        def bound(key: str) -> float | None:
+            if limit is None or not limit.get(key):
+                return None
+            return float(_floats(limit.get(key), 1, f"{where} limit {key}")[0])
+
+        effort = bound("effort")
+        lower, upper = (bound("lower"), bound("upper")) if kind in ("revolute", "prismatic") else (None, None)
+        if lower is not None and upper is not None and lower > upper:
+            raise URDFError(f"{where} limit: lower {lower} above upper {upper}")
+        joints.append(Joint(name, kind, parent, child, xyz, rpy, axis, effort, lower, upper))  # type: ignore[arg-type]
     roots = [n for n in links if n not in seen_child]
     if len(roots) != 1:
         raise URDFError(

@@ -1,0 +1,290 @@
+/* rg_qp.c: dense dual active-set QP solver (see rg_qp.h). */
+#include "rg_qp.h"
+
+#include <math.h>
+
+#ifdef ROUGHGEN_SINGLE
+#define QP_SQRT(x) sqrtf(x)
+#define QP_FABS(x) fabsf(x)
+#define QP_PRIMAL_TOL 1e-5f
+#define QP_DUAL_TOL 1e-7f
+#define QP_PIVOT_TOL 1e-6f
+#else
+#define QP_SQRT(x) sqrt(x)
+#define QP_FABS(x) fabs(x)
+#define QP_PRIMAL_TOL 1e-10
+#define QP_DUAL_TOL 1e-14
+#define QP_PIVOT_TOL 1e-12
+#endif
+
+#define N_ RG_QP_MAX_N
+#define EQ 2      /* sgn of an active equality (row sign +1, multiplier free) */
+#define IGNORED 3 /* state of a zero row (checked once, then left out) */
+
+static int finite(rg_qp_real x) { return x == x && x - x == 0; }
+
+static rg_qp_real dot(const rg_qp_real *a, const rg_qp_real *b, int n) {
+  rg_qp_real s = 0;
+  int k;
+  for (k = 0; k < n; ++k) s += a[k] * b[k];
+  return s;
+}
+
+static rg_qp_real row_sign(signed char sgn) { return sgn == -1 ? (rg_qp_real)-1 : (rg_qp_real)1; }
+
+/* Gram entry of active rows a and b: (s_a m_a) . (s_b m_b). */
+static rg_qp_real gram(const rg_qp_work *w, int a, int b) {
+  return row_sign(w->sgn[a]) * row_sign(w->sgn[b]) * dot(&w->M[w->act[a] * N_], &w->M[w->act[b] * N_], w->n);
+}
+
+/* Solve (F D F') y = rhs in place (k active rows). */
+static void gram_solve(const rg_qp_work *w, rg_qp_real *y) {
+  int i, k, na = w->n_act;
+  for (i = 0; i < na; ++i)
+    for (k = 0; k < i; ++k) y[i] -= w->F[i * N_ + k] * y[k];
+  for (i = 0; i < na; ++i) y[i] /= w->D[i];
+  for (i = na - 1; i >= 0; --i)
+    for (k = i + 1; k < na; ++k) y[i] -= w->F[k * N_ + i] * y[k];
+}
+
+/* Append row i with sign sgn to the active set. Returns 0, or 1 if the row depends on the active
+ * rows (then w->tmp holds the coefficients c with s m_i = sum c_k r_k and nothing is appended). */
+static int add_row(rg_qp_work *w, int i, signed char sgn) {
+  int k, p, na = w->n_act;
+  rg_qp_real s = row_sign(sgn), d = dot(&w->M[i * N_], &w->M[i * N_], w->n);
+  rg_qp_real *z = w->tmp;
+  for (k = 0; k < na; ++k) z[k] = s * row_sign(w->sgn[k]) * dot(&w->M[w->act[k] * N_], &w->M[i * N_], w->n);
+  for (k = 0; k < na; ++k)
+    for (p = 0; p < k; ++p) z[k] -= w->F[k * N_ + p] * z[p];
+  for (k = 0; k < na; ++k) d -= z[k] * z[k] / w->D[k];
+  if (d <= QP_PIVOT_TOL || na >= w->n) {
+    for (k = 0; k < na; ++k) z[k] /= w->D[k];
+    for (k = na - 1; k >= 0; --k)
+      for (p = k + 1; p < na; ++p) z[k] -= w->F[p * N_ + k] * z[p];
+    return 1;
+  }
+  for (k = 0; k < na; ++k) w->F[na * N_ + k] = z[k] / w->D[k];
+  w->D[na] = d;
+  w->act[na] = i;
+  w->sgn[na] = sgn;
+  w->lam[na] = 0;
+  w->state[i] = sgn == EQ ? (signed char)EQ : sgn;
+  w->n_act = na + 1;
+  return 0;
+}
+
+/* Remove the active row at position j and refactor the rows after it. */
+static void remove_row(rg_qp_work *w, int j) {
+  int i, k, p, na = w->n_act - 1;
+  w->state[w->act[j]] = 0;
+  for (i = j; i < na; ++i) {
+    w->act[i] = w->act[i + 1];
+    w->sgn[i] = w->sgn[i + 1];
+    w->lam[i] = w->lam[i + 1];
+    for (k = 0; k < j; ++k) w->F[i * N_ + k] = w->F[(i + 1) * N_ + k];
+  }
+  w->n_act = na;
+  for (i = j; i < na; ++i) {
+    for (k = j; k < i; ++k) {
+      rg_qp_real g = gram(w, i, k);
+      for (p = 0; p < k; ++p) g -= w->F[i * N_ + p] * w->D[p] * w->F[k * N_ + p];
+      w->F[i * N_ + k] = g / w->D[k];
+    }
+    {
+      rg_qp_real d = gram(w, i, i);
+      for (p = 0; p < i; ++p) d -= w->F[i * N_ + p] * w->F[i * N_ + p] * w->D[p];
+      w->D[i] = d > QP_PIVOT_TOL ? d : QP_PIVOT_TOL;
+    }
+  }
+}
+
+/* Add row i; if it depends on the active rows, move the multipliers along the dual's unbounded
+ * direction until an inequality's multiplier reaches zero, drop that one and retry. */
+static int add_or_exchange(rg_qp_work *w, int i, signed char sgn) {
+  rg_qp_real t_new = 0;
+  while (add_row(w, i, sgn)) {
+    int k, j = -1;
+    rg_qp_real t = 0;
+    for (k = 0; k < w->n_act; ++k) {
+      if (w->sgn[k] != EQ && w->tmp[k] > QP_DUAL_TOL) {
+        rg_qp_real r = w->lam[k] / w->tmp[k];
+        if (j < 0 || r < t) t = r, j = k;
+      }
+    }
+    if (j < 0) return RG_QP_INFEASIBLE;
+    for (k = 0; k < w->n_act; ++k) w->lam[k] -= t * w->tmp[k];
+    t_new += t;
+    remove_row(w, j);
+  }
+  w->lam[w->n_act - 1] = t_new; /* the new row enters with the multiplier it gained */
+  return RG_QP_OK;
+}
+
+static int setup(rg_qp_work *w, const rg_qp_real *H, const rg_qp_real *g, const rg_qp_real *A, const rg_qp_real *lo,
+                 const rg_qp_real *hi) {
+  int i, j, k, n = w->n;
+  for (i = 0; i < n; ++i) {
+    for (j = 0; j <= i; ++j) {
+      rg_qp_real s = H[i * n + j];
+      if (!finite(s)) return RG_QP_NOT_FINITE;
+      for (k = 0; k < j; ++k) s -= w->L[i * N_ + k] * w->L[j * N_ + k];
+      if (i == j) {
+        if (!(s > 0)) return RG_QP_NOT_CONVEX;
+        w->L[i * N_ + i] = QP_SQRT(s);
+      } else {
+        w->L[i * N_ + j] = s / w->L[j * N_ + j];
+      }
+    }
+  }
+  for (i = 0; i < n; ++i) { /* v = L^-1 g */
+    rg_qp_real s = g[i];
+    if (!finite(s)) return RG_QP_NOT_FINITE;
+    for (k = 0; k < i; ++k) s -= w->L[i * N_ + k] * w->v[k];
+    w->v[i] = s / w->L[i * N_ + i];
+  }
+  for (i = 0; i < w->m; ++i) {
+    rg_qp_real *mi = &w->M[i * N_], nrm, mv;
+    for (j = 0; j < n; ++j) {
+      rg_qp_real s = A[i * n + j];
+      if (!finite(s)) return RG_QP_NOT_FINITE;
+      for (k = 0; k < j; ++k) s -= w->L[j * N_ + k] * mi[k];
+      mi[j] = s / w->L[j * N_ + j];
+    }
+    if (lo[i] != lo[i] || hi[i] != hi[i] || lo[i] > hi[i]) return lo[i] > hi[i] ? RG_QP_INFEASIBLE : RG_QP_NOT_FINITE;
+    nrm = QP_SQRT(dot(mi, mi, n));
+    w->state[i] = 0;
+    if (!(nrm > QP_PIVOT_TOL)) { /* 0 in [lo, hi] or nothing can satisfy it */
+      if (lo[i] > QP_PRIMAL_TOL || hi[i] < -QP_PRIMAL_TOL) return RG_QP_INFEASIBLE;
+      w->state[i] = IGNORED;
+      continue;
+    }
+    mv = dot(mi, w->v, n);
+    for (j = 0; j < n; ++j) mi[j] /= nrm;
+    w->dlo[i] = lo[i] <= -RG_QP_INF ? (rg_qp_real)-RG_QP_INF : (lo[i] + mv) / nrm;
+    w->dhi[i] = hi[i] >= RG_QP_INF ? (rg_qp_real)RG_QP_INF : (hi[i] + mv) / nrm;
+  }
+  return RG_QP_OK;
+}
+
+static int is_eq(const rg_qp_work *w, int i) { return w->dlo[i] == w->dhi[i]; }
+
+static int cold_start(rg_qp_work *w) {
+  int i;
+  w->n_act = 0;
+  for (i = 0; i < w->m; ++i) {
+    if (w->state[i] == 0 && is_eq(w, i)) (void)add_row(w, i, EQ);
+  }
+  return RG_QP_OK;
+}
+
+unsigned long rg_qp_work_size(void) { return (unsigned long)sizeof(rg_qp_work); }
+int rg_qp_iterations(const rg_qp_work *w) { return w->iterations; }
+int rg_qp_warm_used(const rg_qp_work *w) { return w->warm_used; }
+
+void rg_qp_reset(rg_qp_work *w) {
+  w->n_act = 0;
+  w->iterations = 0;
+  w->warm_used = 0;
+}
+
+int rg_qp_solve(rg_qp_work *w, int n, int m, const rg_qp_real *H, const rg_qp_real *g, const rg_qp_real *A,
+                const rg_qp_real *lo, const rg_qp_real *hi, int warm, int max_iter, rg_qp_real *x) {
+  int i, k, it, status, prev_n = warm ? w->n_act : 0;
+  int prev_act[N_];
+  signed char prev_sgn[N_];
+  if (n < 1 || n > RG_QP_MAX_N || m < 0 || m > RG_QP_MAX_M) return RG_QP_BAD_SIZE;
+  if (warm && (w->n != n || w->m != m)) prev_n = 0;
+  for (k = 0; k < prev_n; ++k) prev_act[k] = w->act[k], prev_sgn[k] = w->sgn[k];
+  w->n = n;
+  w->m = m;
+  w->n_act = 0;
+  w->iterations = 0;
+  w->warm_used = 0;
+  status = setup(w, H, g, A, lo, hi);
+  if (status != RG_QP_OK) return status;
+  if (max_iter <= 0) max_iter = 4 * (n + m);
+
+  if (prev_n > 0) { /* warm start: the previous active set if it is dual feasible here */
+    int ok = 1;
+    for (k = 0; k < prev_n && ok; ++k) {
+      int r = prev_act[k];
+      signed char s = prev_sgn[k];
+      if (w->state[r] != 0 || (s == EQ) != is_eq(w, r)) continue;
+      if (s != EQ && ((s == 1 && w->dhi[r] >= RG_QP_INF) || (s == -1 && w->dlo[r] <= -RG_QP_INF))) continue;
+      (void)add_row(w, r, s);
+    }
+    for (k = 0; k < w->n_act; ++k) {
+      int r = w->act[k];
+      w->lam_star[k] = w->sgn[k] == -1 ? w->dlo[r] : -w->dhi[r];
+    }
+    gram_solve(w, w->lam_star);
+    for (k = 0; k < w->n_act; ++k) {
+      if (w->sgn[k] != EQ && w->lam_star[k] < 0) ok = 0;
+    }
+    if (ok) {
+      for (k = 0; k < w->n_act; ++k) w->lam[k] = w->lam_star[k];
+      w->warm_used = 1;
+    } else {
+      for (k = 0; k < w->n_act; ++k) w->state[w->act[k]] = 0;
+      cold_start(w);
+    }
+  } else {
+    cold_start(w);
+  }
+
+  for (it = 0; it < max_iter; ++it) {
+    int j = -1, worst = -1;
+    rg_qp_real alpha = 1, viol = QP_PRIMAL_TOL;
+    signed char wsgn = 0;
+    w->iterations = it + 1;
+    for (k = 0; k < w->n_act; ++k) { /* lam* = -G^-1 b */
+      int r = w->act[k];
+      w->lam_star[k] = w->sgn[k] == -1 ? w->dlo[r] : -w->dhi[r];
+    }
+    gram_solve(w, w->lam_star);
+    for (k = 0; k < w->n_act; ++k) {
+      if (w->sgn[k] != EQ && w->lam_star[k] < -QP_DUAL_TOL) {
+        rg_qp_real a = w->lam[k] / (w->lam[k] - w->lam_star[k]);
+        if (j < 0 || a < alpha) alpha = a, j = k;
+      }
+    }
+    if (j >= 0) { /* step towards lam* until a multiplier reaches zero; drop it */
+      for (k = 0; k < w->n_act; ++k) w->lam[k] += alpha * (w->lam_star[k] - w->lam[k]);
+      remove_row(w, j);
+      continue;
+    }
+    for (k = 0; k < w->n_act; ++k) w->lam[k] = w->sgn[k] == EQ || w->lam_star[k] > 0 ? w->lam_star[k] : 0;
+    for (i = 0; i < n; ++i) w->u[i] = 0;
+    for (k = 0; k < w->n_act; ++k) {
+      const rg_qp_real *mr = &w->M[w->act[k] * N_];
+      rg_qp_real c = w->lam[k] * row_sign(w->sgn[k]);
+      for (i = 0; i < n; ++i) w->u[i] -= c * mr[i];
+    }
+    for (i = 0; i < m; ++i) { /* the most violated inactive row */
+      rg_qp_real mu;
+      if (w->state[i] != 0) continue;
+      mu = dot(&w->M[i * N_], w->u, n);
+      if (mu - w->dhi[i] > viol) viol = mu - w->dhi[i], worst = i, wsgn = is_eq(w, i) ? (signed char)EQ : 1;
+      if (w->dlo[i] - mu > viol) viol = w->dlo[i] - mu, worst = i, wsgn = is_eq(w, i) ? (signed char)EQ : -1;
+    }
+    if (worst < 0) { /* optimal: x = L'^-1 (u - v) */
+      for (i = n - 1; i >= 0; --i) {
+        rg_qp_real s = w->u[i] - w->v[i];
+        for (k = i + 1; k < n; ++k) s -= w->L[k * N_ + i] * x[k];
+        x[i] = s / w->L[i * N_ + i];
+      }
+      for (i = 0; i < n; ++i)
+        if (!finite(x[i])) return RG_QP_NOT_FINITE;
+      return RG_QP_OK;
+    }
+    if (wsgn == EQ && w->dlo[worst] - dot(&w->M[worst * N_], w->u, n) > 0) {
+      /* an equality violated from below enters as a lower bound row with a free multiplier: flip */
+      for (i = 0; i < n; ++i) w->M[worst * N_ + i] = -w->M[worst * N_ + i];
+      w->dlo[worst] = -w->dlo[worst];
+      w->dhi[worst] = w->dlo[worst];
+    }
+    status = add_or_exchange(w, worst, wsgn);
+    if (status != RG_QP_OK) return status;
+  }
+  return RG_QP_MAX_ITER;
+}

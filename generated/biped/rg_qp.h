@@ -1,0 +1,69 @@
+/* rg_qp.h: a dense dual active-set QP solver for small embedded problems.
+ *
+ *   minimise  1/2 x'Hx + g'x   subject to  lo <= A x <= hi
+ *
+ * H (n x n, symmetric positive definite, only its lower triangle is read) and
+ * A (m x n) are dense and row-major. A row with lo == hi is an equality; an
+ * infinite bound (beyond +-RG_QP_INF) is absent. The problem is turned into a
+ * least-distance problem (u = L'x + L^-1 g with H = LL') and its dual is solved
+ * by adding the most violated constraint and dropping blocking multipliers,
+ * keeping an LDL' factor of the active rows' Gram matrix up to date.
+ *
+ * Warm start: the active set of the previous solve is kept in the workspace and
+ * tried first (rg_qp_solve with warm != 0); if it is not dual feasible for the
+ * new data, the solve starts again from the equalities alone.
+ *
+ * C99, no allocation, no I/O. Precision follows ROUGHGEN_SINGLE like the
+ * generated code. The workspace is large: give it static storage. */
+#ifndef RG_QP_H
+#define RG_QP_H
+
+#ifdef ROUGHGEN_SINGLE
+typedef float rg_qp_real;
+#else
+typedef double rg_qp_real;
+#endif
+
+#define RG_QP_MAX_N 64  /* variables */
+#define RG_QP_MAX_M 96  /* constraint rows */
+#define RG_QP_INF 1e20
+
+/* Status codes. */
+#define RG_QP_OK 0
+#define RG_QP_INFEASIBLE 1 /* the constraints cannot all hold */
+#define RG_QP_MAX_ITER 2   /* iteration limit reached */
+#define RG_QP_NOT_CONVEX 3 /* H is not positive definite */
+#define RG_QP_BAD_SIZE 4   /* n or m beyond the compiled limits */
+#define RG_QP_NOT_FINITE 5 /* data or result not finite */
+
+typedef struct {
+  rg_qp_real L[RG_QP_MAX_N * RG_QP_MAX_N];  /* H = L L' */
+  rg_qp_real M[RG_QP_MAX_M * RG_QP_MAX_N];  /* rows (L^-1 a_i)', normalised */
+  rg_qp_real dlo[RG_QP_MAX_M], dhi[RG_QP_MAX_M];
+  rg_qp_real v[RG_QP_MAX_N], u[RG_QP_MAX_N];
+  rg_qp_real F[RG_QP_MAX_N * RG_QP_MAX_N];  /* unit lower factor of the active Gram matrix */
+  rg_qp_real D[RG_QP_MAX_N];
+  rg_qp_real lam[RG_QP_MAX_N], lam_star[RG_QP_MAX_N], tmp[RG_QP_MAX_N], tmp2[RG_QP_MAX_N];
+  int act[RG_QP_MAX_N];       /* active rows, in order of addition */
+  signed char sgn[RG_QP_MAX_N]; /* +1: upper bound active, -1: lower bound, 0: equality */
+  signed char state[RG_QP_MAX_M];
+  int n_act, n, m;
+  int iterations; /* of the last solve */
+  int warm_used;  /* 1 if the last solve kept its warm start */
+} rg_qp_work;
+
+/* Size of the workspace in bytes (for callers that cannot see the struct). */
+unsigned long rg_qp_work_size(void);
+/* Iterations of the last solve and whether it kept its warm start. */
+int rg_qp_iterations(const rg_qp_work *w);
+int rg_qp_warm_used(const rg_qp_work *w);
+
+/* Forget any warm start. */
+void rg_qp_reset(rg_qp_work *w);
+
+/* Solve; x (n) receives the solution. Returns a status code; x is written only
+ * when the status is RG_QP_OK. max_iter <= 0 chooses 4 (n + m). */
+int rg_qp_solve(rg_qp_work *w, int n, int m, const rg_qp_real *H, const rg_qp_real *g, const rg_qp_real *A,
+                const rg_qp_real *lo, const rg_qp_real *hi, int warm, int max_iter, rg_qp_real *x);
+
+#endif /* RG_QP_H */

@@ -1,0 +1,111 @@
+"""The biped: URDF dynamics (as any URDF model) plus the whole-body QP's data, generated together."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from models.biped.ik import IK, IKParams
+from models.biped.wbc import FEET, N_REF, WBC, WBCParams, ref_slices
+from models.common.params import fraction, num, read_toml
+from models.common.spec import Inputs, ModelDef
+from models.common.urdf import parse
+from models.common.urdf_model import URDF_FILE, build, read_frames
+
+NAME = "biped"
+HERE = Path(__file__).resolve().parent
+PARAMS_FILE = HERE / "params.toml"
+SHARED_C = HERE.parents[1] / "runtime" / "c" / "shared"
+
+GAINS = ("com_z_kp", "com_z_kd", "torso_kp", "torso_kd", "swing_kp", "swing_kd", "stance_kd")
+WEIGHTS = ("com", "torso", "swing", "stance", "cop", "weight_share", "qdd", "rho", "torque_rate")
+
+
+def load_ik_params(path: Path = PARAMS_FILE) -> IKParams:
+    t = read_toml(path)
+    return IKParams(
+        gain=num(t, "ik", "gain", positive=True),
+        weights={k: num(t, "ik", k, positive=True) for k in ("com", "torso", "feet", "reg")},
+        servo={k: num(t, "servo", k, positive=True) for k in ("kp", "kd")},
+    )
+
+
+def load_params(path: Path = PARAMS_FILE) -> WBCParams:
+    t = read_toml(path)
+    return WBCParams(
+        mu=num(t, "contact", "mu", positive=True),
+        z_com=num(t, "dcm", "z_com", positive=True),
+        k_dcm=num(t, "dcm", "k_dcm", positive=True),
+        gains={k: num(t, "gains", k, positive=True) for k in GAINS},
+        weights={k: num(t, "weights", k, positive=True) for k in WEIGHTS},
+        decay=fraction(t, "fallback", "decay"),
+        damping=num(t, "fallback", "damping", positive=True),
+    )
+
+
+def standing_q() -> np.ndarray:
+    """A standing pose with bent knees (the sampler's centre and the simulation's start)."""
+    q = np.zeros(19)
+    q[2], q[6] = 0.93, 1.0
+    for leg in (0, 6):  # hip yaw, roll, pitch, knee, ankle pitch, roll
+        q[7 + leg + 2], q[7 + leg + 3], q[7 + leg + 4] = -0.35, 0.7, -0.35
+    return q
+
+
+def _wbc_sample(rng: np.random.Generator) -> Inputs:
+    q = standing_q()
+    q[7:] += rng.normal(scale=0.1, size=12)
+    q[3:7] += rng.normal(scale=0.05, size=4)
+    q[3:7] /= np.linalg.norm(q[3:7])
+    ref = np.zeros(N_REF)
+    s = ref_slices()
+    ref[s["com"]] = [0.0, 0.0, 0.95]
+    ref[s["contact"]] = rng.integers(0, 2, size=2) if rng.random() < 0.5 else [1, 1]
+    ref[s["share"]] = rng.uniform()
+    for k, foot in enumerate(FEET):
+        ref[s[f"{foot}_foot"]][0:3] = [0.0, 0.1 - 0.2 * k, 0.075 + rng.uniform(0, 0.05)]
+    return {"q": q, "v": rng.normal(scale=0.3, size=18), "ref": ref, "tau_prev": rng.normal(scale=20, size=12)}
+
+
+def _c_files(wbc: WBC) -> dict[str, str]:
+    """The control tick's C (``c/``), the shared solver, and the constants they need from ``params.toml``."""
+    p = wbc.p
+    tau_max = ", ".join(f"BIPED_LIT({float(t)!r})" for t in wbc.tau_max)
+    params_h = (
+        "/* biped_wbc_params.h: written by roughgen from models/biped/params.toml and model.urdf. */\n"
+        '#ifndef BIPED_WBC_PARAMS_H\n#define BIPED_WBC_PARAMS_H\n\n#include "biped_real.h"\n\n'
+        f"#define BIPED_WBC_DECAY BIPED_LIT({p.decay!r})\n"
+        f"#define BIPED_WBC_DAMPING BIPED_LIT({p.damping!r})\n"
+        f"static const biped_real biped_wbc_tau_max[{wbc.nj}] = {{{tau_max}}};\n\n#endif\n"
+    )
+    files = {f.name: f.read_text() for f in sorted((HERE / "c").glob("*.[ch]"))}
+    files.update({f.name: f.read_text() for f in sorted(SHARED_C.glob("rg_qp.[ch]"))})
+    files["biped_wbc_params.h"] = params_h
+    return files
+
+
+def _ik_sample(rng: np.random.Generator) -> Inputs:
+    w = _wbc_sample(rng)
+    return {"q_d": w["q"], "ref": w["ref"]}
+
+
+def _integrate_sample(rng: np.random.Generator) -> Inputs:
+    w = _wbc_sample(rng)
+    return {"q": w["q"], "v": w["v"]}
+
+
+def load() -> ModelDef:
+    tree = parse(HERE / URDF_FILE)
+    base = build(NAME, tree, read_frames(HERE, tree))
+    controller = WBC(tree, load_params())
+    wbc = controller.function()
+    ik = IK(tree, load_ik_params()).functions()
+    return ModelDef(
+        name=NAME,
+        functions=[*base.functions, wbc, *ik],
+        controllers=[],
+        doc=base.doc + "; the whole-body QP's data (wbc_qp), the IK QP's (ik_qp), integrate, joint_servo",
+        samplers={**base.samplers, "wbc_qp": _wbc_sample, "ik_qp": _ik_sample, "integrate": _integrate_sample},
+        c_files=_c_files(controller),
+    )

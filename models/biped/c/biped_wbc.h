@@ -1,0 +1,44 @@
+/* biped_wbc.h: the biped's control ticks: the whole-body QP (generated data
+ * biped_wbc_qp, the embedded solver rg_qp, joint torques) and the IK QP
+ * (biped_ik_qp, rg_qp, biped_integrate).
+ *
+ * On a failed solve (or non-finite data) the tick returns BIPED_WBC_FALLBACK
+ * and writes the documented safe torques: the previous torques times the
+ * decay of params.toml minus a joint damping term, within the torque limits.
+ * C99, no allocation, no I/O; the solver's warm start lives in static storage,
+ * so one controller per program. */
+#ifndef BIPED_WBC_H
+#define BIPED_WBC_H
+
+#include "biped.h"
+
+#define BIPED_WBC_NX 50   /* dv (18) and rho (32) */
+#define BIPED_WBC_NJ 12
+#define BIPED_WBC_FALLBACK 4 /* the QP failed: fallback torques written */
+
+typedef struct {
+  biped_real tau[BIPED_WBC_NJ];  /* joint torques to apply */
+  biped_real x[BIPED_WBC_NX];    /* the solution (zeros after a fallback) */
+  biped_real state[8];           /* CoM (3), CoM velocity (3), DCM (2) as the controller saw them */
+  int qp_status;                 /* rg_qp status (0 ok) */
+  int qp_iterations;
+} biped_wbc_out;
+
+typedef struct {
+  biped_real q_d[19]; /* the planned configuration after this tick */
+  biped_real v_d[18]; /* the planned velocities of this tick */
+  int qp_status;
+  int qp_iterations;
+} biped_ik_out;
+
+/* One tick. in->tau_prev must hold the torques applied at the previous tick. */
+int biped_wbc_step(const biped_wbc_qp_in *in, biped_wbc_out *out);
+/* Forget the solvers' warm starts (at a new run). */
+void biped_wbc_reset(void);
+
+/* One IK tick from the planned configuration in->q_d: the IK QP's velocities (within the joint
+ * limits over the tick) and the configuration they lead to. On a failed solve: BIPED_WBC_FALLBACK,
+ * zero velocities and the configuration held. */
+int biped_ik_step(const biped_ik_qp_in *in, biped_ik_out *out);
+
+#endif /* BIPED_WBC_H */

@@ -1,0 +1,1 @@
+"""Biped walking: DCM footstep planner for a constant-height CoM."""

@@ -1,0 +1,449 @@
+"""DCM walking planner for a biped whose CoM stays at a constant height.
+
+Frames and points
+    World x forward, y left, z up; the robot walks along +x from its start pose.
+    A foot's position is the centre of its sole on the ground (z = 0 when standing
+    on flat ground); the caller adds the ankle offset.
+
+Footholds (stride convention)
+    ``stride`` is the step length: the forward distance from the stance foot to the
+    point where the swing foot lands. The right foot swings first. Steps
+    ``1 .. steps-1`` each land ``stride`` ahead of the other foot; the last step is a
+    closing step that lands beside the other foot, so the robot stops with its feet
+    side by side. Footholds sit at ``y = y_mid ± foot_y`` about the midpoint of the
+    start feet. With the default gait the right foot lands at x = 0.3, 0.9, 1.2 and
+    the left at 0.6, 1.2: the body travels ``(steps - 1) * stride`` = 1.2 m, and the
+    swing foot moves ``stride`` in the first and last step and ``2 * stride`` in between.
+
+Timeline
+    ``t_start`` of double support (DS) in which the VRP moves from the middle of the
+    feet onto the left foot; then per step a single support (SS) of
+    ``(1 - ds_fraction) * period`` followed, except after the last step, by a DS of
+    ``ds_fraction * period``; then ``t_end`` of DS in which the VRP returns to the
+    middle of the final feet and the CoM comes to rest. ``duration`` is the sum
+    (8.26 s for the default gait). Contact intervals are half-open: a swing foot is
+    off the ground on ``[lift_off, touch_down)``.
+
+DCM (Englsberger's 3-D convention)
+    ``xi = x + xd / omega`` with ``omega = sqrt(g / z_com)``; the VRP is
+    ``r = xi - xi_d / omega``, so ``xi_d = omega (xi - r)`` and ``xdd = omega^2 (x - r)``.
+    The VRP is held ``z_com`` above the ground, so its ground projection (eCMP = ZMP
+    for a constant height) is ``vrp - [0, 0, z_com]``.
+
+    VRP waypoints are the footholds lifted by ``z_com``. The DCM is first planned for
+    a VRP that jumps from foot to foot at the middle of each DS (and onto the final
+    rest point ``min(1/omega, t_end/2)`` after the last touch-down); its values are
+    found by backward recursion from that rest point (the middle of the last two
+    footholds). Within SS the DCM is that exponential, with the VRP fixed on the
+    stance foot. Each DS replaces the jump by a quintic in the DCM that matches the
+    DCM and its first two derivatives at both ends, so the VRP moves continuously
+    and with continuous velocity from one foot to the next. The initial DS is a
+    quintic from rest; the final DS is a sextic whose extra coefficient makes the
+    CoM, not only the DCM, arrive at the rest point with zero velocity.
+
+CoM
+    On every segment the DCM has the form ``P(tau) + A exp(omega tau)`` with ``P`` a
+    polynomial, so ``xd = omega (xi - x)`` has the closed-form solution
+    ``x = Q(tau) + A exp(omega tau) / 2 + B exp(-omega tau)`` with
+    ``Q = sum_k (-1/omega)^k P^(k)``. The CoM is evaluated from it exactly (no
+    numerical integration), which keeps CoM, DCM and VRP mutually consistent to
+    round-off. The ground is flat, at the height of the start feet.
+
+Feet and weight share
+    A swing foot moves on a min-jerk (quintic) path in x, y and z between its two
+    footholds, plus a lift ``step_height * 64 s^3 (1-s)^3`` (``s`` the swing phase)
+    that peaks at mid-swing; position, velocity and acceleration are continuous and
+    zero velocity / acceleration hold at lift-off and touch-down. ``support_share``,
+    the weight share of the left foot, is 1 / 0 in left / right SS and follows a
+    min-jerk ramp in time through each DS (0.5 at rest). It is a schedule, not the
+    projection of the VRP: right after the start and near the end the VRP swings
+    briefly past the middle (the CoM must be pushed before it moves), while the
+    share ramps monotonically.
+"""
+
+from __future__ import annotations
+
+import bisect
+import math
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import numpy.typing as npt
+
+Vec = npt.NDArray[np.float64]
+FootState = tuple[Vec, Vec, Vec]
+
+GRAVITY = 9.81
+FOOT_LENGTH = 0.22
+FOOT_WIDTH = 0.12
+
+
+@dataclass(frozen=True)
+class Gait:
+    """Walking parameters (lengths in m, times in s); see the module docstring for the conventions.
+
+    ``steps`` swing phases; ``stride`` step length (stance foot to landing point);
+    ``period`` one SS plus one DS; ``ds_fraction`` the DS share of it; ``foot_y``
+    lateral offset of each foothold from the walking line; ``z_com`` CoM height above
+    the ground; ``step_height`` swing apex; ``t_start`` / ``t_end`` the initial and
+    final DS.
+    """
+
+    steps: int = 5
+    stride: float = 0.30
+    period: float = 1.2
+    ds_fraction: float = 0.2
+    foot_y: float = 0.10
+    z_com: float = 0.95
+    step_height: float = 0.06
+    t_start: float = 1.0
+    t_end: float = 1.5
+
+    def __post_init__(self) -> None:
+        if isinstance(self.steps, bool) or not isinstance(self.steps, int | np.integer) or self.steps < 1:
+            raise ValueError(f"Gait.steps must be an integer >= 1, got {self.steps!r}")
+        positive = {
+            "period": self.period,
+            "z_com": self.z_com,
+            "foot_y": self.foot_y,
+            "t_start": self.t_start,
+            "t_end": self.t_end,
+        }
+        for name, value in positive.items():
+            if not (math.isfinite(value) and value > 0.0):
+                raise ValueError(f"Gait.{name} must be a finite value > 0, got {value!r}")
+        if not (0.0 < self.ds_fraction < 1.0):
+            raise ValueError(f"Gait.ds_fraction must lie strictly between 0 and 1, got {self.ds_fraction!r}")
+        if not math.isfinite(self.stride):
+            raise ValueError(f"Gait.stride must be finite, got {self.stride!r}")
+        if not (math.isfinite(self.step_height) and self.step_height >= 0.0):
+            raise ValueError(f"Gait.step_height must be a finite value >= 0, got {self.step_height!r}")
+
+    @property
+    def t_ss(self) -> float:
+        """Single-support time of one step [s]."""
+        return (1.0 - self.ds_fraction) * self.period
+
+    @property
+    def t_ds(self) -> float:
+        """Double-support time between two steps [s]."""
+        return self.ds_fraction * self.period
+
+    @property
+    def omega(self) -> float:
+        """Natural frequency of the linear inverted pendulum [1/s]."""
+        return math.sqrt(GRAVITY / self.z_com)
+
+
+@dataclass(frozen=True)
+class Ref:
+    """Planned references at one instant.
+
+    Vectors are world-frame 3-vectors. ``vrp`` sits ``z_com`` above the ground (subtract
+    ``[0, 0, z_com]`` for the eCMP / ZMP). ``feet`` maps ``"l"`` / ``"r"`` to the sole
+    centre's (position, velocity, acceleration); ``contact`` is (left, right);
+    ``support_share`` the left foot's weight share; ``phase`` is ``"ds"``, ``"ss-l"``
+    (left stance) or ``"ss-r"``; ``step_index`` the number of touch-downs so far.
+    """
+
+    com: Vec
+    com_vel: Vec
+    com_acc: Vec
+    dcm: Vec
+    dcm_vel: Vec
+    vrp: Vec
+    feet: dict[str, FootState]
+    contact: tuple[bool, bool]
+    support_share: float
+    phase: str
+    step_index: int
+
+
+def _poly_row(tau: float, order: int, n: int) -> Vec:
+    """Row mapping polynomial coefficients (low to high) to the ``order``-th derivative at ``tau``."""
+    row = np.zeros(n)
+    for k in range(order, n):
+        row[k] = math.perm(k, order) * tau ** (k - order)
+    return row
+
+
+def _diff_matrix(n: int) -> Vec:
+    """Matrix taking polynomial coefficients to those of the derivative."""
+    d = np.zeros((n, n))
+    for k in range(1, n):
+        d[k - 1, k] = k
+    return d
+
+
+def _com_matrix(n: int, omega: float) -> Vec:
+    """Matrix taking the DCM polynomial ``P`` to the CoM particular solution ``Q``."""
+    d = _diff_matrix(n)
+    out = np.zeros((n, n))
+    term = np.eye(n)
+    for k in range(n):
+        out += (-1.0 / omega) ** k * term
+        term = term @ d
+    return out
+
+
+class _Segment:
+    """One piece of the plan: DCM ``P(tau) + A e^{omega tau}`` and the matching CoM."""
+
+    __slots__ = ("coef", "grow", "n", "omega", "phase", "share", "shrink", "t0", "t1")
+
+    def __init__(
+        self, t0: float, t1: float, p: Vec, a: Vec, x0: Vec, omega: float, phase: str, share: tuple[float, float]
+    ) -> None:
+        n = p.shape[0]
+        d = _diff_matrix(n)
+        w = omega
+        q = _com_matrix(n, w) @ p
+        b = x0 - q[0] - 0.5 * a
+        self.t0, self.t1, self.omega, self.phase, self.share, self.n = t0, t1, w, phase, share, n
+        self.coef = np.hstack([q, d @ q, d @ d @ q, p, d @ p, p - (d @ p) / w])
+        self.grow = np.concatenate([0.5 * a, 0.5 * w * a, 0.5 * w * w * a, a, w * a, np.zeros(3)])
+        self.shrink = np.concatenate([b, -w * b, w * w * b, np.zeros(9)])
+
+    def eval(self, t: float) -> tuple[Vec, Vec, Vec, Vec, Vec, Vec]:
+        """(com, com_vel, com_acc, dcm, dcm_vel, vrp) at time ``t``."""
+        tau = t - self.t0
+        powers = tau ** np.arange(self.n)
+        v = powers @ self.coef + math.exp(self.omega * tau) * self.grow + math.exp(-self.omega * tau) * self.shrink
+        return v[0:3], v[3:6], v[6:9], v[9:12], v[12:15], v[15:18]
+
+    def end_com(self) -> Vec:
+        return self.eval(self.t1)[0]
+
+    def support_share(self, t: float) -> float:
+        """Left-foot weight share: constant in SS, a min-jerk ramp between the end values in DS."""
+        s0, s1 = self.share
+        return s0 + (s1 - s0) * _min_jerk((t - self.t0) / (self.t1 - self.t0))[0]
+
+
+def _fit(rows: list[Vec], rhs: list[Vec]) -> Vec:
+    """Polynomial coefficients (n x 3) from n linear conditions."""
+    return np.linalg.solve(np.array(rows), np.array(rhs))
+
+
+@dataclass(frozen=True)
+class _Swing:
+    foot: str
+    t0: float
+    t1: float
+    start: Vec
+    end: Vec
+
+
+def _min_jerk(s: float) -> tuple[float, float, float]:
+    return (
+        s**3 * (10.0 - 15.0 * s + 6.0 * s * s),
+        30.0 * s * s * (1.0 - s) ** 2,
+        60.0 * s * (1.0 - s) * (1.0 - 2.0 * s),
+    )
+
+
+def _bump(s: float) -> tuple[float, float, float]:
+    """Unit-apex lift profile ``64 s^3 (1-s)^3``, flat to second order at both ends."""
+    u, du = s * (1.0 - s), 1.0 - 2.0 * s
+    return 64.0 * u**3, 192.0 * u * u * du, 192.0 * (2.0 * u * du * du - 2.0 * u * u)
+
+
+class Plan:
+    """DCM, VRP, CoM and foot references for one straight walk; query with :meth:`at`.
+
+    Public attributes: ``gait``, ``omega``, ``duration``, ``start`` (start sole centres),
+    ``footholds`` (``(foot, position)`` per step), ``waypoints`` (VRP points: start
+    middle, the stance feet, final middle), ``lift_off`` / ``touch_down`` times per
+    step, and ``boundaries`` (segment start times and ``duration``).
+    """
+
+    def __init__(
+        self,
+        gait: Gait,
+        start_left: npt.ArrayLike = (0.0, 0.1, 0.0),
+        start_right: npt.ArrayLike = (0.0, -0.1, 0.0),
+    ) -> None:
+        self.gait = gait
+        self.omega = w = gait.omega
+        lift = np.array([0.0, 0.0, gait.z_com])
+        self.start: dict[str, Vec] = {
+            "l": np.array(start_left, dtype=float).reshape(3),
+            "r": np.array(start_right, dtype=float).reshape(3),
+        }
+        mid = 0.5 * (self.start["l"] + self.start["r"])
+        n = gait.steps
+
+        self.footholds: list[tuple[str, Vec]] = []
+        for k in range(1, n + 1):
+            foot = "r" if k % 2 else "l"
+            side = 1.0 if foot == "l" else -1.0
+            x = mid[0] + gait.stride * min(k, n - 1)
+            self.footholds.append((foot, np.array([x, mid[1] + side * gait.foot_y, mid[2]])))
+        final_mid = 0.5 * (self.footholds[-1][1] + (self.footholds[-2][1] if n > 1 else self.start["l"]))
+
+        stance = [self.start["l"]] + [p for _, p in self.footholds[:-1]]
+        stance_foot = ["l"] + [f for f, _ in self.footholds[:-1]]
+        self.waypoints: list[Vec] = [mid + lift] + [p + lift for p in stance] + [final_mid + lift]
+        r = self.waypoints
+
+        t_ss, t_ds, period = gait.t_ss, gait.t_ds, gait.period
+        lift_off = [gait.t_start + k * period for k in range(n)]
+        touch_down = [t + t_ss for t in lift_off]
+        self.duration = touch_down[-1] + gait.t_end
+        self.lift_off, self.touch_down = lift_off, touch_down
+
+        switch = [t + 0.5 * t_ds for t in touch_down[:-1]] + [touch_down[-1] + min(1.0 / w, 0.5 * gait.t_end)]
+        xi_switch = [r[n + 1]] * n
+        for k in range(n - 1, 0, -1):
+            xi_switch[k - 1] = r[k + 1] + math.exp(-w * (switch[k] - switch[k - 1])) * (xi_switch[k] - r[k + 1])
+
+        def xi_ss(k: int, t: float) -> Vec:
+            return r[k + 1] + math.exp(w * (t - switch[k])) * (xi_switch[k] - r[k + 1])
+
+        def ss_state(k: int, t: float) -> list[Vec]:
+            e = xi_ss(k, t) - r[k + 1]
+            return [e + r[k + 1], w * e, w * w * e]
+
+        segments: list[_Segment] = []
+        x0 = mid + lift
+        rows = [_poly_row(0.0, d, 6) for d in range(3)] + [_poly_row(gait.t_start, d, 6) for d in range(3)]
+        p = _fit(rows, [x0, np.zeros(3), np.zeros(3), *ss_state(0, lift_off[0])])
+        share = [1.0 if f == "l" else 0.0 for f in stance_foot]
+        segments.append(_Segment(0.0, lift_off[0], p, np.zeros(3), x0, w, "ds", (0.5, share[0])))
+        for k in range(n):
+            x0 = segments[-1].end_com()
+            xi0 = xi_ss(k, lift_off[k])
+            phase = "ss-l" if stance_foot[k] == "l" else "ss-r"
+            held = (share[k], share[k])
+            segments.append(_Segment(lift_off[k], touch_down[k], r[k + 1][None, :], xi0 - r[k + 1], x0, w, phase, held))
+            x0 = segments[-1].end_com()
+            if k < n - 1:
+                rows = [_poly_row(0.0, d, 6) for d in range(3)] + [_poly_row(t_ds, d, 6) for d in range(3)]
+                p = _fit(rows, [*ss_state(k, touch_down[k]), *ss_state(k + 1, lift_off[k + 1])])
+                ramp = (share[k], share[k + 1])
+                segments.append(_Segment(touch_down[k], lift_off[k + 1], p, np.zeros(3), x0, w, "ds", ramp))
+        t_f = gait.t_end
+        decay = math.exp(-w * t_f)
+        com_row = (_poly_row(t_f, 0, 7) - decay * _poly_row(0.0, 0, 7)) @ _com_matrix(7, w)
+        rows = [_poly_row(0.0, d, 7) for d in range(3)] + [_poly_row(t_f, d, 7) for d in range(3)] + [com_row]
+        rest = r[n + 1]
+        p = _fit(rows, [*ss_state(n - 1, touch_down[-1]), rest, np.zeros(3), np.zeros(3), rest - decay * x0])
+        segments.append(_Segment(touch_down[-1], self.duration, p, np.zeros(3), x0, w, "ds", (share[-1], 0.5)))
+        self._segments = segments
+        self._starts = [s.t0 for s in segments]
+        self.boundaries: list[float] = [*self._starts, self.duration]
+
+        self._swings: dict[str, list[_Swing]] = {"l": [], "r": []}
+        last = dict(self.start)
+        for k, (foot, pos) in enumerate(self.footholds):
+            self._swings[foot].append(_Swing(foot, lift_off[k], touch_down[k], last[foot], pos))
+            last[foot] = pos
+        self._swing_starts = {f: [s.t0 for s in sw] for f, sw in self._swings.items()}
+
+    def _foot(self, foot: str, t: float) -> tuple[FootState, bool]:
+        """Foot state at ``t`` and whether the foot is in contact."""
+        zero = np.zeros(3)
+        i = bisect.bisect_right(self._swing_starts[foot], t) - 1
+        if i < 0:
+            return (self.start[foot].copy(), zero, zero.copy()), True
+        sw = self._swings[foot][i]
+        if t >= sw.t1:
+            return (sw.end.copy(), zero, zero.copy()), True
+        span = sw.t1 - sw.t0
+        s = (t - sw.t0) / span
+        h, dh, ddh = _min_jerk(s)
+        b, db, ddb = _bump(s)
+        delta = sw.end - sw.start
+        up = np.array([0.0, 0.0, self.gait.step_height])
+        pos = sw.start + h * delta + b * up
+        vel = (dh * delta + db * up) / span
+        acc = (ddh * delta + ddb * up) / span**2
+        return (pos, vel, acc), False
+
+    def at(self, t: float) -> Ref:
+        """References at time ``t`` [s]; before 0 and after :attr:`duration` the rest state."""
+        t = float(t)
+        zero = np.zeros(3)
+        if t <= 0.0 or t >= self.duration:
+            point = self.waypoints[0] if t <= 0.0 else self.waypoints[-1]
+            com, com_vel, com_acc = point.copy(), zero, zero.copy()
+            dcm, dcm_vel, vrp = point.copy(), zero.copy(), point.copy()
+            phase, share = "ds", 0.5
+        else:
+            seg = self._segments[bisect.bisect_right(self._starts, t) - 1]
+            com, com_vel, com_acc, dcm, dcm_vel, vrp = seg.eval(t)
+            phase, share = seg.phase, seg.support_share(t)
+        left, left_contact = self._foot("l", t)
+        right, right_contact = self._foot("r", t)
+        return Ref(
+            com=com,
+            com_vel=com_vel,
+            com_acc=com_acc,
+            dcm=dcm,
+            dcm_vel=dcm_vel,
+            vrp=vrp,
+            feet={"l": left, "r": right},
+            contact=(left_contact, right_contact),
+            support_share=share,
+            phase=phase,
+            step_index=bisect.bisect_right(self.touch_down, t),
+        )
+
+    def sample(self, dt: float = 1e-3) -> tuple[Vec, list[Ref]]:
+        """Times ``0, dt, ..`` up to :attr:`duration` and the references there."""
+        times = np.arange(0.0, self.duration + 0.5 * dt, dt)
+        return times, [self.at(t) for t in times]
+
+
+def plot(plan: Plan, path: str | Path, dt: float = 0.01) -> Path:
+    """PNG of the planned CoM, DCM and ground VRP (x(t), y(t), top view with footholds)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    from matplotlib.patches import Rectangle
+
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    times, refs = plan.sample(dt)
+    ground = np.array([0.0, 0.0, plan.gait.z_com])
+    series = {
+        "CoM": np.array([r.com for r in refs]),
+        "DCM": np.array([r.dcm for r in refs]),
+        "VRP (ground)": np.array([r.vrp - ground for r in refs]),
+    }
+    styles = {"CoM": "k-", "DCM": "b--", "VRP (ground)": "r-"}
+    fig = plt.figure(figsize=(10, 10))
+    grid = fig.add_gridspec(3, 1, height_ratios=(1.0, 1.0, 1.1))
+    ax_x, ax_y, ax_top = (fig.add_subplot(grid[i]) for i in range(3))
+    for name, data in series.items():
+        ax_x.plot(times, data[:, 0], styles[name], lw=1.2, label=name)
+        ax_y.plot(times, data[:, 1], styles[name], lw=1.2, label=name)
+        ax_top.plot(data[:, 0], data[:, 1], styles[name], lw=1.2, label=name)
+    for ax, label in ((ax_x, "x [m]"), (ax_y, "y [m]")):
+        for t in plan.touch_down:
+            ax.axvline(t, color="0.8", lw=0.6)
+        ax.set_ylabel(label)
+        ax.grid(alpha=0.3)
+    ax_x.legend(loc="upper left", fontsize=8)
+    ax_y.set_xlabel("t [s]")
+    feet = [("l", plan.start["l"]), ("r", plan.start["r"]), *plan.footholds]
+    for i, (foot, pos) in enumerate(feet):
+        colour = "tab:green" if foot == "l" else "tab:orange"
+        corner = (pos[0] - 0.5 * FOOT_LENGTH, pos[1] - 0.5 * FOOT_WIDTH)
+        ax_top.add_patch(Rectangle(corner, FOOT_LENGTH, FOOT_WIDTH, fill=False, ec=colour, lw=1.0))
+        ax_top.annotate(
+            "0" if i < 2 else str(i - 1), (pos[0], pos[1]), ha="center", va="center", fontsize=7, color=colour
+        )
+    ax_top.set_aspect("equal")
+    ax_top.set_xlabel("x [m]")
+    ax_top.set_ylabel("y [m]")
+    ax_top.grid(alpha=0.3)
+    ax_top.legend(loc="upper center", ncol=3, fontsize=8)
+    g = plan.gait
+    fig.suptitle(f"DCM plan: {g.steps} steps, stride {g.stride} m, period {g.period} s, z_com {g.z_com} m")
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path

@@ -1,0 +1,106 @@
+"""The biped walks in PyBullet under the generated controller, and each logged QP solve is right.
+
+One short walk (two steps, 3.6 s simulated) through ``biped_wbc_step`` (generated QP data, the
+embedded solver, torques; the IK QP and the servo law). On logged ticks the QP data are rebuilt by
+CasADi and solved again by DAQP: the C solution must satisfy the constraints (base dynamics, cone,
+torque limits; joint limits for the IK) and equal DAQP's within the solver tolerances, and the
+torques and the planned configurations must follow from the solutions.
+"""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+from models import load_model
+from sim.biped.control import WBCController
+from sim.biped.run import Scenario, run
+from tests.conftest import ROOT
+
+daqp = pytest.importorskip("daqp")
+
+T_MAX = 3.6  # initial double support (1 s) and two steps of 1.2 s, plus the landing
+
+
+@pytest.fixture(scope="module")
+def walk():
+    ctl = WBCController()
+    metrics, log = run(Scenario("walk"), ctl, t_max=T_MAX)
+    return metrics, log
+
+
+def test_walks_two_steps_without_falling(walk):
+    metrics, _ = walk
+    out = ROOT / "out" / "checks"
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "biped_walk_short.json").write_text(json.dumps(metrics, indent=2, sort_keys=True) + "\n")
+    assert not metrics["fell"]
+    assert metrics["steps_completed"] >= 2
+    assert metrics["qp_fail_ticks"] == 0
+    assert metrics["max_dcm_err_m"] < 0.05
+
+
+def test_logged_qp_solutions_are_feasible_and_equal_daqp(walk):
+    _, log = walk
+    wbc = load_model("biped").function("wbc_qp")
+    ticks = np.linspace(10, len(log.t) - 1, 40).astype(int)
+    worst = {"x": 0.0, "dyn": 0.0, "cone": 0.0, "tau_lim": 0.0, "tau": 0.0}
+    for k in ticks:
+        d = {n: np.asarray(v) for n, v in wbc(**log.inputs[k]).items()}
+        H, g, A, lo, hi = d["H"], d["g"].ravel(), d["A"], d["lo"].ravel(), d["hi"].ravel()
+        x = log.x[k]
+        sense = np.where(lo == hi, 5, 0).astype(np.int32)
+        ref, _, flag, _ = daqp.solve(H, g, A, np.minimum(hi, 1e30), np.maximum(lo, -1e30), sense)
+        assert flag == 1, f"DAQP failed on tick {k}"
+        ax = A @ x
+        worst["x"] = max(worst["x"], np.max(np.abs(x - ref)) / max(1.0, np.max(np.abs(ref))))
+        worst["dyn"] = max(worst["dyn"], np.max(np.abs(ax[:6] - lo[:6])))
+        worst["cone"] = max(worst["cone"], max(0.0, -np.min(x[18:])))
+        worst["tau_lim"] = max(worst["tau_lim"], max(0.0, np.max(ax[6:18] - hi[6:18]), np.max(lo[6:18] - ax[6:18])))
+        tau = d["T"] @ x + d["t0"].ravel()
+        worst["tau"] = max(worst["tau"], np.max(np.abs(tau - log.tau[k])))
+    (ROOT / "out" / "checks" / "biped_qp_vs_daqp.json").write_text(json.dumps(worst, indent=2) + "\n")
+    assert worst["x"] < 1e-6
+    assert worst["dyn"] < 1e-8
+    assert worst["cone"] < 1e-9
+    assert worst["tau_lim"] < 1e-8
+    assert worst["tau"] < 1e-9
+
+
+def test_logged_ik_solutions_respect_limits_and_equal_daqp(walk):
+    _, log = walk
+    model = load_model("biped")
+    ik, integrate = model.function("ik_qp"), model.function("integrate")
+    worst = {"v": 0.0, "limits": 0.0, "integrate": 0.0}
+    ticks = np.linspace(10, len(log.t) - 2, 30).astype(int)
+    for k in ticks:
+        q_d, v_d = log.ik[k]
+        d = {n: np.asarray(x) for n, x in ik(q_d=q_d, ref=log.inputs[k]["ref"]).items()}
+        ref, _, flag, _ = daqp.solve(d["H"], d["g"].ravel(), d["A"], d["hi"].ravel(), d["lo"].ravel())
+        assert flag == 1
+        worst["v"] = max(worst["v"], np.max(np.abs(v_d - ref)) / max(1.0, np.max(np.abs(ref))))
+        ax = d["A"] @ v_d
+        worst["limits"] = max(worst["limits"], np.max(ax - d["hi"].ravel()), np.max(d["lo"].ravel() - ax), 0.0)
+        nxt = np.ravel(integrate(q=q_d, v=v_d))
+        worst["integrate"] = max(worst["integrate"], np.max(np.abs(nxt - log.ik[k + 1][0])))
+    (ROOT / "out" / "checks" / "biped_ik_vs_daqp.json").write_text(json.dumps(worst, indent=2) + "\n")
+    assert worst["v"] < 1e-6
+    assert worst["limits"] < 1e-9
+    assert worst["integrate"] < 1e-12
+
+
+def test_failed_solve_gives_the_damped_fallback():
+    """Non-finite data: status 4, the previous torques decayed and damped, within the limits."""
+    ctl = WBCController()
+    q = np.zeros(19)
+    q[6] = 1.0
+    q[2] = np.nan
+    ctl.tau = np.full(12, 10.0)
+    v = np.zeros(18)
+    v[6:] = 1.0
+    tick = ctl.step(q, v, np.zeros(34))
+    assert tick.status == ctl.FALLBACK and tick.qp_status != 0
+    np.testing.assert_allclose(tick.tau, 0.9 * 10.0 - 2.0 * 1.0)
+    assert np.all(tick.x == 0)
