@@ -83,7 +83,7 @@ def test_logged_ik_solutions_respect_limits_and_equal_daqp(walk):
         worst["v"] = max(worst["v"], np.max(np.abs(v_d - ref)) / max(1.0, np.max(np.abs(ref))))
         ax = d["A"] @ v_d
         worst["limits"] = max(worst["limits"], np.max(ax - d["hi"].ravel()), np.max(d["lo"].ravel() - ax), 0.0)
-        nxt = np.ravel(integrate(q=q_d, v=v_d))
+        nxt = np.ravel(integrate(q=q_d, v=v_d)["q_next"])
         worst["integrate"] = max(worst["integrate"], np.max(np.abs(nxt - log.ik[k + 1][0])))
     (ROOT / "out" / "checks" / "biped_ik_vs_daqp.json").write_text(json.dumps(worst, indent=2) + "\n")
     assert worst["v"] < 1e-6
