@@ -15,6 +15,7 @@ from codegen.layout import Port, split_step
 from codegen.render import render
 from codegen.targets import cortex_m4
 from codegen.views import PortRef, c_real
+from models.common.spec import TargetTick
 
 PORT_FILES = ("port.c", "startup.c", "mps2_an386.ld")
 #: Period of the demo loop on the target: generous, so printing each tick does not miss deadlines.
@@ -30,14 +31,19 @@ def golden_vectors(model: str, n: int, seed: int = 2024) -> tuple[str, list[dict
     from models import load_model
 
     mdef = load_model(model)
-    sample = mdef.controllers[0].sample if mdef.controllers else None
+    if mdef.controllers:
+        sample, name = mdef.controllers[0].sample, mdef.controllers[0].name
+    elif mdef.target_tick is not None:
+        sample, name = mdef.target_tick.sample, ""
+    else:
+        sample = None
     if sample is None:
-        raise DeployError(f"model '{model}' has no controller with an input sampler")
+        raise DeployError(f"model '{model}' has no controller (or target tick) with an input sampler")
     rng = np.random.default_rng(seed)
     vecs = [{k: np.array(v, dtype=float) for k, v in sample(rng).items()} for _ in range(n)]
     if n > 3:
         vecs[3][next(iter(vecs[3]))].flat[0] = np.nan
-    return mdef.controllers[0].name, vecs
+    return name, vecs
 
 
 @dataclass(frozen=True)
@@ -53,13 +59,44 @@ def _ctrl_context(manifest: dict, ctrl: str) -> dict:
     ins = [Port.from_json(p) for p in fn["inputs"]]
     outs = [Port.from_json(p) for p in fn["outputs"]]
     step_in, step_out, _ = split_step(ins, outs, meta["memory"])
+    c_name = fn["c_name"]
+    return _app_context(
+        step_in,
+        step_out,
+        decl=f"static {c_name}_mem mem_;",
+        in_type=f"{c_name}_step_in",
+        out_type=f"{c_name}_step_out",
+        call=f"{c_name}_step(&mem_, &in, &out)",
+        init=f"{c_name}_init(&mem_);",
+        what=f"{c_name}_step()",
+        header="",
+    )
+
+
+def _tick_context(tick: TargetTick) -> dict:
+    """The app context of a hand-written tick (its ports are plain vectors)."""
+    ins = [Port(n, size, 1, size) for n, size in tick.inputs]
+    outs = [Port(n, size, 1, size) for n, size in tick.outputs]
+    return _app_context(
+        ins,
+        outs,
+        decl="",
+        in_type=tick.in_type,
+        out_type=tick.out_type,
+        call=tick.call,
+        init=tick.init,
+        what=tick.call,
+        header=tick.header,
+    )
+
+
+def _app_context(step_in: list[Port], step_out: list[Port], **code: str) -> dict:
     offsets = np.cumsum([0] + [p.size for p in step_in])
-    inputs = [AppPort(p, int(o)) for p, o in zip(step_in, offsets, strict=False)]
     return {
-        "c_name": fn["c_name"],
-        "inputs": inputs,
+        "inputs": [AppPort(p, int(o)) for p, o in zip(step_in, offsets, strict=False)],
         "outputs": [AppPort(p) for p in step_out],
         "width": int(offsets[-1]),
+        **code,
     }
 
 
@@ -71,7 +108,14 @@ def deploy(model: str, out: str | Path, precision: str = "single", n_vectors: in
     manifest = read_manifest(model)
     assert manifest is not None
     ctrl, vecs = golden_vectors(model, n_vectors)
-    c = _ctrl_context(manifest, ctrl)
+    if ctrl:
+        c = _ctrl_context(manifest, ctrl)
+    else:
+        from models import load_model
+
+        tick = load_model(model).target_tick
+        assert tick is not None
+        c = _tick_context(tick)
     macro = model.upper()
     rows = [[c_real(v, macro) for p in c["inputs"] for v in np.ravel(vec[p.name])] for vec in vecs]
     out = Path(out)

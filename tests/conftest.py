@@ -59,6 +59,10 @@ def model(name: str) -> ModelDef:
     return load_model(name)
 
 
+#: The models whose target app runs a hand-written tick instead (``ModelDef.target_tick``).
+TICKED = [m for m in MODELS if not _has_controller(m) and model(m).target_tick is not None]
+
+
 @functools.cache
 def library(name: str, precision: str = "double") -> Library:
     """The model's generated C, built for the host."""

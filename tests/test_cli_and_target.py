@@ -11,7 +11,7 @@ import pytest
 
 from codegen import paths
 from codegen.targets import STRICT, host
-from tests.conftest import CONTROLLED, needs_qemu, record
+from tests.conftest import CONTROLLED, TICKED, needs_qemu, record
 
 
 def cli(*args: str) -> subprocess.CompletedProcess:
@@ -88,3 +88,21 @@ def test_run_target_single_matches_host_double(name):
     assert report["status_mismatches"] == 0 and report["statuses_target"]["bad_input"] == 1
     assert report["flash_bytes"] > 0 and report["ram_bytes"] > 0 and report["instr_per_step"] > 1000
     record("run_target" if name == "sixtrack" else f"run_target_{name}", report)
+
+
+#: Single vs double for a QP-solving tick: the solver's active set and conditioning set the bound.
+TICK_BOUND = 5e-2
+
+
+@needs_qemu
+@pytest.mark.parametrize("name", TICKED)
+def test_run_target_tick_single_within_bound(name):
+    """A hand-written tick (the biped's WBC: assembly, solve, torques) on the target against host double;
+    the NaN vector takes the fallback (status 4) on both."""
+    r = cli("run-target", name, "--vectors", "20")
+    assert r.returncode == 0, r.stderr
+    report = json.loads((paths.out_dir() / "deploy" / name / "report.json").read_text())
+    assert report["max_rel_err"] <= TICK_BOUND
+    assert report["status_mismatches"] == 0 and report["statuses_target"]["ok"] == 19
+    assert report["flash_bytes"] > 0 and report["ram_bytes"] > 0 and report["instr_per_step"] > 1000
+    record(f"run_target_{name}", report)

@@ -9,7 +9,7 @@ import numpy as np
 from models.biped.ik import IK, IKParams
 from models.biped.wbc import FEET, N_REF, WBC, WBCParams, ref_slices
 from models.common.params import fraction, num, read_toml
-from models.common.spec import Inputs, ModelDef
+from models.common.spec import Inputs, ModelDef, TargetTick
 from models.common.urdf import parse
 from models.common.urdf_model import URDF_FILE, build, read_frames
 
@@ -61,7 +61,7 @@ def _wbc_sample(rng: np.random.Generator) -> Inputs:
     ref = np.zeros(N_REF)
     s = ref_slices()
     ref[s["com"]] = [0.0, 0.0, 0.95]
-    ref[s["contact"]] = rng.integers(0, 2, size=2) if rng.random() < 0.5 else [1, 1]
+    ref[s["contact"]] = [(1, 1), (1, 0), (0, 1)][rng.integers(0, 3)]  # walking: never both feet off
     ref[s["share"]] = rng.uniform()
     for k, foot in enumerate(FEET):
         ref[s[f"{foot}_foot"]][0:3] = [0.0, 0.1 - 0.2 * k, 0.075 + rng.uniform(0, 0.05)]
@@ -108,4 +108,14 @@ def load() -> ModelDef:
         doc=base.doc + "; the whole-body QP's data (wbc_qp), the IK QP's (ik_qp), integrate, joint_servo",
         samplers={**base.samplers, "wbc_qp": _wbc_sample, "ik_qp": _ik_sample, "integrate": _integrate_sample},
         c_files=_c_files(controller),
+        target_tick=TargetTick(
+            in_type="biped_wbc_qp_in",
+            out_type="biped_wbc_out",
+            call="biped_wbc_step(&in, &out)",
+            init="biped_wbc_reset();",
+            inputs=[("q", 19), ("v", 18), ("ref", N_REF), ("tau_prev", 12)],
+            outputs=[("tau", 12)],
+            sample=_wbc_sample,
+            header="biped_wbc.h",
+        ),
     )

@@ -20,6 +20,7 @@ import casadi as ca
 import numpy as np
 
 from models.biped.wbc import FEET, N_REF, _rot_error, ref_slices
+from models.common.linalg import Sym
 from models.common.rbd import FloatingBase, quat_matrix
 from models.common.urdf import Tree
 
@@ -52,13 +53,14 @@ class IK:
         r = {k: ref[s] for k, s in ref_slices().items()}
         frames, (com, com_vel, _) = fb.motions(q, v, ["torso", *(f"{f}_foot" for f in FEET)])
 
-        def jac(twist: ca.SX) -> ca.SX:
+        def jac(twist: Sym) -> ca.SX:
             return ca.substitute(ca.jacobian(twist, v), v, ca.DM.zeros(nv))
 
         k, w = p.gain, p.weights
-        rows, rhs = [], []
+        rows: list[Sym] = []
+        rhs: list[Sym] = []
 
-        def task(weight: float, a: ca.SX, b: ca.SX) -> None:
+        def task(weight: float, a: Sym, b: Sym) -> None:
             rows.append(np.sqrt(weight) * a)
             rhs.append(np.sqrt(weight) * b)
 

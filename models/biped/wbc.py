@@ -175,7 +175,13 @@ class WBC:
         # regularisation and torque rate
         task(w["qdd"], ca.horzcat(ca.SX.eye(nv), ca.SX.zeros(nv, self.n_rho)), ca.SX.zeros(nv))
         select_rho = ca.horzcat(ca.SX.zeros(self.n_rho, nv), ca.SX.eye(self.n_rho))
-        task(w["rho"] * FORCE_UNIT**2, select_rho, ca.SX.zeros(self.n_rho))
+        per_foot = CORNERS * EDGES
+        # a foot off the ground has its rho held at zero by the bounds: a unit weight there changes no
+        # solution but keeps the Hessian well conditioned (single precision needs it)
+        for k in range(len(FEET)):
+            weight = w["rho"] * FORCE_UNIT**2 * r["contact"][k] + (1 - r["contact"][k])
+            rows = select_rho[k * per_foot : (k + 1) * per_foot, :]
+            task(weight, rows, ca.SX.zeros(per_foot))
         task(w["torque_rate"], t_mat, tau_prev - t0)
 
         a_all, b_all = ca.vertcat(*cost_a), ca.vertcat(*cost_b)
@@ -184,7 +190,6 @@ class WBC:
 
         # constraints: base dynamics, torque limits, cone coefficients (zero off contact)
         big = 1e20
-        per_foot = CORNERS * EDGES
         rho_hi = ca.vertcat(*(ca.if_else(r["contact"][k] > 0.5, big, 0.0) * ca.DM.ones(per_foot) for k in range(2)))
         a_con = ca.vertcat(dyn[0:6, :], t_mat, select_rho)
         lo = ca.vertcat(-bias[0:6], -self.tau_max - t0, ca.DM.zeros(self.n_rho))

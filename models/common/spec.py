@@ -34,6 +34,26 @@ class Controller:
 
 
 @dataclass(frozen=True)
+class TargetTick:
+    """A hand-written C tick (shipped in ``ModelDef.c_files``) that the target app runs per golden vector.
+
+    ``call`` is a C expression returning the status, over ``in`` (of ``in_type``) and ``out`` (of
+    ``out_type``); ``inputs`` are fields of ``in`` filled from each golden row in order and
+    ``outputs`` fields of ``out`` printed per tick (name, size). ``init`` runs once before the loop.
+    Statuses above 3 are the tick's own (the loop counts them as unknown codes).
+    """
+
+    in_type: str
+    out_type: str
+    call: str
+    init: str
+    inputs: list[tuple[str, int]]
+    outputs: list[tuple[str, int]]
+    sample: Sampler
+    header: str = ""  # the tick's own header, included by the app after the model's
+
+
+@dataclass(frozen=True)
 class ModelDef:
     """A model: its name (the C prefix), functions and controllers."""
 
@@ -47,6 +67,8 @@ class ModelDef:
     #: Hand-written C shipped with the generated code (file name -> text), compiled with it: for work
     #: CasADi cannot express, such as a QP solve around a generated function.
     c_files: dict[str, str] = field(default_factory=dict)
+    #: For a model without a controller: the tick the Cortex-M4 app runs (``roughgen run-target``).
+    target_tick: TargetTick | None = None
 
     def all_functions(self) -> list[ca.Function]:
         """Plain functions followed by each controller's function."""

@@ -103,6 +103,12 @@ def _inertial(link: ET.Element, name: str) -> Inertial:
     return Inertial(mass, xyz, rot @ inertia @ rot.T)
 
 
+def _limit(limit: ET.Element | None, key: str, where: str) -> float | None:
+    if limit is None or not limit.get(key):
+        return None
+    return float(_floats(limit.get(key), 1, f"{where} limit {key}")[0])
+
+
 def parse(source: str | Path) -> Tree:
     """Parse a URDF file (a path) or URDF text."""
     text = Path(source).read_text() if isinstance(source, Path) else source
@@ -149,13 +155,11 @@ def parse(source: str | Path) -> Tree:
                 raise URDFError(f"{where} axis: zero vector")
             axis = axis / norm
         limit = el.find("limit")
-        def bound(key: str) -> float | None:
-            if limit is None or not limit.get(key):
-                return None
-            return float(_floats(limit.get(key), 1, f"{where} limit {key}")[0])
-
-        effort = bound("effort")
-        lower, upper = (bound("lower"), bound("upper")) if kind in ("revolute", "prismatic") else (None, None)
+        effort = _limit(limit, "effort", where)
+        if kind in ("revolute", "prismatic"):
+            lower, upper = _limit(limit, "lower", where), _limit(limit, "upper", where)
+        else:
+            lower, upper = None, None
         if lower is not None and upper is not None and lower > upper:
             raise URDFError(f"{where} limit: lower {lower} above upper {upper}")
         joints.append(Joint(name, kind, parent, child, xyz, rpy, axis, effort, lower, upper))  # type: ignore[arg-type]

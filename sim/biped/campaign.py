@@ -11,6 +11,7 @@ import time
 from dataclasses import replace
 from functools import partial
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -71,7 +72,8 @@ def run_one(name: str, _variant: str, out_root: Path) -> dict:
             metrics = {**metrics, "max_push_n": lo, "first_fall_n": hi, "trials": trials}
         else:
             metrics, log = run(scenarios()[name], ctl, tmp)
-        np.savez_compressed(tmp / "log.npz", **log.arrays())
+        arrays: dict[str, Any] = log.arrays()
+        np.savez_compressed(tmp / "log.npz", **arrays)
         metrics["wall_s"] = round(time.perf_counter() - t0, 2)
         (tmp / "metrics.json").write_text(json.dumps(metrics, indent=2, sort_keys=True) + "\n")
         figures(tmp, metrics, log.arrays())
