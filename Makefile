@@ -34,9 +34,11 @@ demo: env toolchain
 	$(BIN)/roughgen build --target cortex-m4 --precision single
 	$(BIN)/roughgen run-target sixtrack --vectors 20
 	$(BIN)/roughgen run-target rover --vectors 20
+	$(BIN)/roughgen run-target biped --vectors 20
 	$(BIN)/roughgen bench --quick
 	$(BIN)/roughgen sim sixtrack-all
 	$(BIN)/roughgen sim rover-all
+	$(BIN)/roughgen sim biped-all
 	$(BIN)/roughgen report
 
 test: env toolchain

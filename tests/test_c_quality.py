@@ -83,7 +83,8 @@ def test_cortex_m4_objects(name, precision):
     manifest = json.loads((paths.generated_dir() / name / "manifest.json").read_text())
     for step in (c["c_step"] for c in manifest["controllers"].values()):
         assert step in exported
-    assert all(s.startswith(f"{name}_") for s in exported), [s for s in exported if not s.startswith(f"{name}_")]
+    own = (f"{name}_", "rg_")  # the model's functions and the shared runtime C shipped with them
+    assert all(s.startswith(own) for s in exported), [s for s in exported if not s.startswith(own)]
     undefined = {s for t, s in syms if t == "U"}
     assert not undefined & FORBIDDEN
     if precision == "single":  # real single precision: no soft-double helpers, no double libm

@@ -28,7 +28,7 @@ def snapshot(folder: Path) -> dict[str, str]:
 @pytest.fixture
 def project(tmp_path: Path) -> Path:
     """A copy of the project's sources and generated tree, to edit freely."""
-    for d in ("models", "codegen", "generated"):
+    for d in ("models", "codegen", "generated", "runtime"):
         shutil.copytree(ROOT / d, tmp_path / d, ignore=shutil.ignore_patterns("__pycache__", ".staging-*"))
     return tmp_path
 

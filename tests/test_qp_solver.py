@@ -82,6 +82,24 @@ def test_warm_start_reuses_the_active_set(solver):
     np.testing.assert_allclose(x2, reference(H, g2, A, lo, hi), atol=tol)
 
 
+def test_fixed_variables_are_eliminated(solver):
+    """Rows with one non-zero and equal bounds (a foot's forces held at zero) fix their variable; the
+    rest is solved as before, and the warm start survives a change of which variables are fixed."""
+    rng = np.random.default_rng(7)
+    H, g, A, lo, hi = random_qp(rng, n=30, m_eq=2, m_in=10)
+    tol = 1e-9 if solver.precision == "double" else 2e-4
+    for trial in range(3):
+        idx = rng.choice(30, 8, replace=False)
+        fix = np.zeros((8, 30))
+        fix[np.arange(8), idx] = rng.uniform(0.5, 2, 8)
+        val = rng.normal(size=8) * 0.05
+        A2, lo2, hi2 = np.vstack([A, fix]), np.concatenate([lo, val]), np.concatenate([hi, val])
+        status, x, _ = solver.solve(H, g, A2, lo2, hi2, warm=trial > 0)
+        assert status == 0
+        np.testing.assert_allclose(x[idx] * fix[np.arange(8), idx], val, atol=tol)
+        np.testing.assert_allclose(x, reference(H, g, A2, lo2, hi2), atol=tol)
+
+
 def test_statuses(solver):
     rng = np.random.default_rng(3)
     H, g, A, lo, hi = random_qp(rng, n=10, m_eq=1, m_in=5)

@@ -9,6 +9,10 @@
  * by adding the most violated constraint and dropping blocking multipliers,
  * keeping an LDL' factor of the active rows' Gram matrix up to date.
  *
+ * Fixed variables (a row with one non-zero coefficient and equal bounds, such
+ * as the contact forces of a foot in the air) are eliminated first, so the
+ * solve works on the free variables and the remaining rows only.
+ *
  * Warm start: the active set of the previous solve is kept in the workspace and
  * tried first (rg_qp_solve with warm != 0); if it is not dual feasible for the
  * new data, the solve starts again from the equalities alone.
@@ -24,8 +28,12 @@ typedef float rg_qp_real;
 typedef double rg_qp_real;
 #endif
 
-#define RG_QP_MAX_N 64  /* variables */
-#define RG_QP_MAX_M 96  /* constraint rows */
+#ifndef RG_QP_MAX_N
+#define RG_QP_MAX_N 64 /* variables (a build may lower it for a smaller workspace) */
+#endif
+#ifndef RG_QP_MAX_M
+#define RG_QP_MAX_M 96 /* constraint rows */
+#endif
 #define RG_QP_INF 1e20
 
 /* Status codes. */
@@ -48,6 +56,12 @@ typedef struct {
   signed char sgn[RG_QP_MAX_N]; /* +1: upper bound active, -1: lower bound, 0: equality */
   signed char state[RG_QP_MAX_M];
   int n_act, n, m;
+  /* elimination of fixed variables, and the last active set by original row */
+  rg_qp_real Hr[RG_QP_MAX_N * RG_QP_MAX_N], Ar[RG_QP_MAX_M * RG_QP_MAX_N];
+  rg_qp_real gr[RG_QP_MAX_N], lor[RG_QP_MAX_M], hir[RG_QP_MAX_M], xr[RG_QP_MAX_N], xfix[RG_QP_MAX_N];
+  int free_idx[RG_QP_MAX_N], red_row[RG_QP_MAX_M], orig_row[RG_QP_MAX_M], act_orig[RG_QP_MAX_N];
+  signed char fixed[RG_QP_MAX_N], sgn_orig[RG_QP_MAX_N];
+  int n_act_orig, n_orig, m_orig;
   int iterations; /* of the last solve */
   int warm_used;  /* 1 if the last solve kept its warm start */
 } rg_qp_work;

@@ -183,18 +183,16 @@ int rg_qp_warm_used(const rg_qp_work *w) { return w->warm_used; }
 
 void rg_qp_reset(rg_qp_work *w) {
   w->n_act = 0;
+  w->n_act_orig = 0;
   w->iterations = 0;
   w->warm_used = 0;
 }
 
-int rg_qp_solve(rg_qp_work *w, int n, int m, const rg_qp_real *H, const rg_qp_real *g, const rg_qp_real *A,
-                const rg_qp_real *lo, const rg_qp_real *hi, int warm, int max_iter, rg_qp_real *x) {
-  int i, k, it, status, prev_n = warm ? w->n_act : 0;
-  int prev_act[N_];
-  signed char prev_sgn[N_];
-  if (n < 1 || n > RG_QP_MAX_N || m < 0 || m > RG_QP_MAX_M) return RG_QP_BAD_SIZE;
-  if (warm && (w->n != n || w->m != m)) prev_n = 0;
-  for (k = 0; k < prev_n; ++k) prev_act[k] = w->act[k], prev_sgn[k] = w->sgn[k];
+/* The dual active-set solve on contiguous data (n x n, m x n), from the given warm active set. */
+static int solve_core(rg_qp_work *w, int n, int m, const rg_qp_real *H, const rg_qp_real *g, const rg_qp_real *A,
+                      const rg_qp_real *lo, const rg_qp_real *hi, const int *prev_act, const signed char *prev_sgn,
+                      int prev_n, int max_iter, rg_qp_real *x) {
+  int i, k, it, status;
   w->n = n;
   w->m = m;
   w->n_act = 0;
@@ -287,4 +285,78 @@ int rg_qp_solve(rg_qp_work *w, int n, int m, const rg_qp_real *H, const rg_qp_re
     if (status != RG_QP_OK) return status;
   }
   return RG_QP_MAX_ITER;
+}
+
+/* H(i, j) from the lower triangle of the n x n row-major H. */
+static rg_qp_real lower(const rg_qp_real *H, int n, int i, int j) { return i >= j ? H[i * n + j] : H[j * n + i]; }
+
+int rg_qp_solve(rg_qp_work *w, int n, int m, const rg_qp_real *H, const rg_qp_real *g, const rg_qp_real *A,
+                const rg_qp_real *lo, const rg_qp_real *hi, int warm, int max_iter, rg_qp_real *x) {
+  int i, j, k, a, nf = 0, mr = 0, prev_n = 0, status;
+  int prev_act[N_];
+  signed char prev_sgn[N_];
+  if (n < 1 || n > RG_QP_MAX_N || m < 0 || m > RG_QP_MAX_M) return RG_QP_BAD_SIZE;
+  if (warm && w->n_orig == n && w->m_orig == m) prev_n = w->n_act_orig;
+  for (j = 0; j < n; ++j) w->fixed[j] = 0;
+  for (i = 0; i < m; ++i) { /* a row with one non-zero and equal finite bounds fixes its variable */
+    int nz = 0, col = -1;
+    w->red_row[i] = 0;
+    if (lo[i] == hi[i] && finite(lo[i])) {
+      for (j = 0; j < n && nz < 2; ++j)
+        if (A[i * n + j] != 0) ++nz, col = j;
+    }
+    if (nz == 1 && !w->fixed[col] && finite(A[i * n + col])) {
+      w->fixed[col] = 1;
+      w->xfix[col] = lo[i] / A[i * n + col];
+      w->red_row[i] = -1;
+    }
+  }
+  for (j = 0; j < n; ++j)
+    if (!w->fixed[j]) w->free_idx[nf++] = j;
+  for (i = 0; i < m; ++i)
+    if (w->red_row[i] == 0) w->red_row[i] = mr, w->orig_row[mr++] = i;
+  w->n_orig = n;
+  w->m_orig = m;
+  w->n_act_orig = 0;
+  for (a = 0; a < nf; ++a) { /* the free variables' problem, the fixed ones' terms moved to g and the bounds */
+    int fa = w->free_idx[a];
+    rg_qp_real s = g[fa];
+    for (j = 0; j < n; ++j)
+      if (w->fixed[j]) s += lower(H, n, fa, j) * w->xfix[j];
+    w->gr[a] = s;
+    for (k = 0; k <= a; ++k) w->Hr[a * nf + k] = lower(H, n, fa, w->free_idx[k]);
+  }
+  for (k = 0; k < mr; ++k) {
+    int r = w->orig_row[k];
+    rg_qp_real shift = 0;
+    for (j = 0; j < n; ++j)
+      if (w->fixed[j]) shift += A[r * n + j] * w->xfix[j];
+    for (a = 0; a < nf; ++a) w->Ar[k * nf + a] = A[r * n + w->free_idx[a]];
+    w->lor[k] = lo[r] <= -RG_QP_INF ? lo[r] : lo[r] - shift;
+    w->hir[k] = hi[r] >= RG_QP_INF ? hi[r] : hi[r] - shift;
+  }
+  if (nf == 0) { /* everything fixed: the other rows must hold as they are */
+    for (k = 0; k < mr; ++k)
+      if (w->lor[k] > QP_PRIMAL_TOL || w->hir[k] < -QP_PRIMAL_TOL) return RG_QP_INFEASIBLE;
+    for (j = 0; j < n; ++j) x[j] = w->xfix[j];
+    w->iterations = 0;
+    w->warm_used = 0;
+    return RG_QP_OK;
+  }
+  {
+    int kept = 0; /* the previous active set, in this problem's row numbering */
+    for (k = 0; k < prev_n; ++k) {
+      int r = w->red_row[w->act_orig[k]];
+      if (r >= 0) prev_act[kept] = r, prev_sgn[kept] = w->sgn_orig[k], ++kept;
+    }
+    prev_n = kept;
+  }
+  status = solve_core(w, nf, mr, w->Hr, w->gr, w->Ar, w->lor, w->hir, prev_act, prev_sgn, prev_n, max_iter, w->xr);
+  for (k = 0; k < w->n_act; ++k) w->act_orig[k] = w->orig_row[w->act[k]], w->sgn_orig[k] = w->sgn[k];
+  w->n_act_orig = status == RG_QP_OK ? w->n_act : 0;
+  if (status != RG_QP_OK) return status;
+  for (a = 0; a < nf; ++a) x[w->free_idx[a]] = w->xr[a];
+  for (j = 0; j < n; ++j)
+    if (w->fixed[j]) x[j] = w->xfix[j];
+  return RG_QP_OK;
 }
