@@ -143,6 +143,8 @@ def compare_solvers(inputs: list[dict], progress, n_ticks: int = 300) -> dict[st
         c0 = time.perf_counter_ns()
         ref, _, flag, _ = daqp.solve(H, g, A, np.minimum(hi, 1e30), np.maximum(lo, -1e30), sense)
         times["daqp"].append((time.perf_counter_ns() - c0) / 1e3)
+        if flag != 1:
+            raise RuntimeError(f"DAQP failed (exit flag {flag}) on a logged WBC QP")
         c0 = time.perf_counter_ns()
         status, x, _ = ours.solve(H, g, A, lo, hi)
         times["rg_qp"].append((time.perf_counter_ns() - c0) / 1e3)
@@ -166,8 +168,7 @@ def compare_solvers(inputs: list[dict], progress, n_ticks: int = 300) -> dict[st
         res = solver.solve()
         times["osqp"].append((time.perf_counter_ns() - c0) / 1e3)
         err["osqp"].append(float(np.max(np.abs(T @ res.x + t0 - tau_ref))) if res.x is not None else np.inf)
-        del flag
-    out = {
+    out: dict[str, Any] = {
         k: {
             "us_median": float(np.median(v)),
             "us_p99": float(np.percentile(v, 99)),
