@@ -148,12 +148,15 @@ def compare_force_position(root: Path) -> None:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
+    from sim.biped.run import SETTLE_S
+
     fig, ax = plt.subplots(2, 1, figsize=(10, 6), sharex=True)
     for name, style in (("walk", "-"), ("walk-position", "--")):
         a = np.load(root / f"{PREFIX}{name}" / "log.npz")
-        ax[0].plot(a["t"], a["foot_fz"].sum(axis=1), style, lw=0.8, label=name)
-        ax[1].plot(a["t"], a["cop"][:, 1], style, lw=0.8, label=name)
-    ax[0].set(ylabel="total vertical force [N]")
+        keep = a["t"] >= SETTLE_S  # after the drop onto the soles at t = 0
+        ax[0].plot(a["t"][keep], a["foot_fz"][keep].sum(axis=1), style, lw=0.8, label=name)
+        ax[1].plot(a["t"][keep], a["cop"][keep, 1], style, lw=0.8, label=name)
+    ax[0].set(ylabel="total vertical force [N]", title=f"force vs position control (from t = {SETTLE_S} s)")
     ax[1].set(ylabel="CoP y [m]", xlabel="t [s]")
     ax[0].legend()
     fig.tight_layout()
