@@ -34,7 +34,7 @@ typedef double rg_qp_real;
 #ifndef RG_QP_MAX_M
 #define RG_QP_MAX_M 96 /* constraint rows */
 #endif
-#define RG_QP_INF 1e20
+#define RG_QP_INF ((rg_qp_real)1e20) /* a bound at or beyond this is absent */
 
 /* Status codes. */
 #define RG_QP_OK 0
