@@ -16,7 +16,8 @@ from codegen.generate import read_manifest
 from codegen.render import render
 from codegen.targets import STRICT, host
 
-SANITIZE = ["-fsanitize=address,undefined", "-fno-sanitize-recover=all", "-g", "-O1"]
+#: -O0: sanitizers see every access as written, and the large generated kernels compile four times faster.
+SANITIZE = ["-fsanitize=address,undefined", "-fno-sanitize-recover=all", "-g", "-O0"]
 
 
 def build_fuzzer(model: str, out_dir: Path, iterations: int, seed: int = 1, precision: str = "double") -> Path:

@@ -11,7 +11,7 @@ import pytest
 from codegen import paths
 from codegen.build import build_cortex_m4, model_c_files, run
 from codegen.fuzz import build_fuzzer, run_fuzzer
-from codegen.targets import cortex_m4, host
+from codegen.targets import STRICT, cortex_m4, host
 from tests.conftest import MODELS, needs_cross
 
 FORBIDDEN = {"malloc", "calloc", "realloc", "free", "printf", "fprintf", "puts", "fopen", "sprintf", "snprintf"}
@@ -36,6 +36,8 @@ DOUBLE_LIBM = {
     "cosh",
 }
 RUNTIME = [paths.runtime_c_dir() / "rg_loop.c"]
+#: The symbol checks need no optimisation; the -O2 strict build is the host library every other test loads.
+STRICT_O0 = [*STRICT, "-O0", "-fPIC"]
 
 
 def nm(tool: str, obj) -> list[tuple[str, str]]:
@@ -52,7 +54,7 @@ def test_host_objects_strict_and_prefixed(tmp_path, name, precision):
         run(
             [
                 host.CC,
-                *host.CFLAGS,
+                *STRICT_O0,
                 *single,
                 f"-I{src.parent}",
                 f"-I{paths.runtime_c_dir()}",
