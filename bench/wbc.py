@@ -16,7 +16,7 @@ from typing import Any
 import numpy as np
 
 from codegen import paths
-from codegen.build import model_c_files, require, run
+from codegen.build import build_host, require, run
 from codegen.targets import STRICT, host
 
 HERE = Path(__file__).resolve().parent
@@ -45,10 +45,11 @@ def run_wbc_bench(mode: str, progress) -> dict[str, Any]:
     inputs = record_inputs(WALK_S[mode], work / "inputs.bin")
     n = len(inputs)
     exe = work / "wbc_tick"
-    srcs = model_c_files("biped")
+    lib = build_host("biped", "double")  # the library the loop loads (cached): the same code, the same flags
     flags = [*STRICT, *host.OPT]
-    cmd = [require(host.CC), *flags, f"-I{srcs[0].parent}", str(HERE / "wbc_tick.c"), *map(str, srcs)]
-    run([*cmd, "-o", str(exe), "-lm"])
+    gen = paths.generated_dir() / "biped"
+    cmd = [require(host.CC), *flags, f"-I{gen}", str(HERE / "wbc_tick.c"), f"-L{lib.parent}", "-lbiped"]
+    run([*cmd, f"-Wl,-rpath,{lib.parent}", "-o", str(exe), "-lm"])
     proc = subprocess.run([str(exe), str(work / "inputs.bin"), str(PASSES[mode])], capture_output=True, text=True)
     if proc.returncode != 0:
         return {"skipped": f"harness failed: {proc.stderr.strip()}"}
@@ -64,7 +65,7 @@ def run_wbc_bench(mode: str, progress) -> dict[str, Any]:
         "iterations_median": float(np.median(its)),
         "iterations_max": int(its.max()),
         "failed_ticks": bool(data["failed"]),
-        "flags": " ".join(flags),
+        "flags": " ".join([*host.CFLAGS]),
     }
     progress(
         f"bench: biped WBC tick {out['tick_ns_median'] / 1000:.1f} us median, {out['tick_ns_p99'] / 1000:.1f} us p99 "

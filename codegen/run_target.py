@@ -6,6 +6,7 @@ import json
 import re
 import struct
 import subprocess
+from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
 import numpy as np
@@ -101,8 +102,11 @@ def run_target(model: str, vectors: int = 50, precision: str = "single", progres
     outdir = paths.out_dir() / "deploy" / model
     progress(f"deploying {model} ({vectors} golden vectors) to {outdir / 'project'}")
     project = deploy(model, outdir / "project", precision=precision, n_vectors=vectors)
-    progress("cross-compiling with arm-none-eabi-gcc")
-    run(["make", "-s", "-j2", "-C", str(project), f"PRECISION={precision}", "app.elf"])
+    progress("cross-compiling with arm-none-eabi-gcc (and the host double build beside it)")
+    with ThreadPoolExecutor(max_workers=1) as pool:  # the two builds share nothing but the sources
+        host_build = pool.submit(host_app, project)
+        run(["make", "-s", "-j2", "-C", str(project), f"PRECISION={precision}", "app.elf"])
+        host_exe = host_build.result()
     elf = project / "app.elf"
     progress("running under qemu-system-arm -M mps2-an386 -icount shift=0")
     proc = subprocess.run(
@@ -112,7 +116,7 @@ def run_target(model: str, vectors: int = 50, precision: str = "single", progres
         raise BuildError(f"QEMU run failed (exit {proc.returncode}): {proc.stderr.strip()[:200]}")
     target = parse_output(proc.stdout + proc.stderr)  # QEMU writes semihosting output to stderr
     progress("running the host double build of the same program")
-    ref_proc = subprocess.run([str(host_app(project))], capture_output=True, text=True, timeout=60, check=True)
+    ref_proc = subprocess.run([str(host_exe)], capture_output=True, text=True, timeout=60, check=True)
     ref = parse_output(ref_proc.stdout)
     s = target["summary"]
     insn_per_cycle = s["calib_insns"] / s["calib_cycles"]

@@ -48,7 +48,7 @@ def test_logged_qp_solutions_are_feasible_and_equal_daqp(walk):
     ticks = np.linspace(10, len(log.t) - 1, 40).astype(int)
     worst = {"x": 0.0, "dyn": 0.0, "cone": 0.0, "tau_lim": 0.0, "tau": 0.0}
     for k in ticks:
-        d = {n: np.asarray(v) for n, v in wbc(**log.inputs[k]).items()}
+        d = {n: v.full() for n, v in wbc(**log.inputs[k]).items()}
         H, g, A, lo, hi = d["H"], d["g"].ravel(), d["A"], d["lo"].ravel(), d["hi"].ravel()
         x = log.x[k]
         sense = np.where(lo == hi, 5, 0).astype(np.int32)
@@ -77,13 +77,13 @@ def test_logged_ik_solutions_respect_limits_and_equal_daqp(walk):
     ticks = np.linspace(10, len(log.t) - 2, 30).astype(int)
     for k in ticks:
         q_d, v_d = log.ik[k]
-        d = {n: np.asarray(x) for n, x in ik(q_d=q_d, ref=log.inputs[k]["ref"]).items()}
+        d = {n: x.full() for n, x in ik(q_d=q_d, ref=log.inputs[k]["ref"]).items()}
         ref, _, flag, _ = daqp.solve(d["H"], d["g"].ravel(), d["A"], d["hi"].ravel(), d["lo"].ravel())
         assert flag == 1
         worst["v"] = max(worst["v"], np.max(np.abs(v_d - ref)) / max(1.0, np.max(np.abs(ref))))
         ax = d["A"] @ v_d
         worst["limits"] = max(worst["limits"], np.max(ax - d["hi"].ravel()), np.max(d["lo"].ravel() - ax), 0.0)
-        nxt = np.ravel(integrate(q=q_d, v=v_d)["q_next"])
+        nxt = integrate(q=q_d, v=v_d)["q_next"].full().ravel()
         worst["integrate"] = max(worst["integrate"], np.max(np.abs(nxt - log.ik[k + 1][0])))
     (ROOT / "out" / "checks" / "biped_ik_vs_daqp.json").write_text(json.dumps(worst, indent=2) + "\n")
     assert worst["v"] < 1e-6
