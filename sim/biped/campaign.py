@@ -1,9 +1,8 @@
 """Biped scenarios: ``roughgen sim biped-<name>`` writes ``out/biped-<name>/`` (metrics, log, figures).
 
 ``push-max`` bisects the push force (along +x on the torso for 0.1 s at t = 1.5 s) between one that the
-walk recovers from and one that makes it fall; a trial walks until 3 s after the push (it must not
-fall and must land every step due by then), and the whole walk is then run at the largest recovered
-force, which must finish all five steps for ``max_push_n`` to be reported.
+walk recovers from and one that makes it fall. Every trial is the whole walk: a push can be survived
+for seconds and still end in a fall two steps later (232 N did), so recovered means all five steps.
 """
 
 from __future__ import annotations
@@ -24,7 +23,6 @@ PREFIX = "biped-"
 PUSH_MAX = "push-max"
 PUSH_BRACKET = (30.0, 400.0)  # N: recovered (the push scenario), and beyond any plausible recovery
 PUSH_ROUNDS = 6
-TRIAL_AFTER_PUSH_S = 3.0  # a bisection trial ends this long after the push (two more touch-downs)
 
 
 def scenarios() -> dict:
@@ -40,13 +38,6 @@ def scenarios() -> dict:
 
 
 NAMES = ("walk", "walk-position", "mass-plus-2kg", "com-offset", "push", PUSH_MAX)
-
-
-def _steps_due(t_end: float) -> int:
-    """Steps of the default walk whose landing check (0.1 s after touch-down) falls before ``t_end``."""
-    from sim.biped.dcm import Gait, Plan
-
-    return sum(td + 0.1 < t_end for td in Plan(Gait()).touch_down)
 
 
 def _walked(m: dict) -> bool:
@@ -65,21 +56,24 @@ def run_one(name: str, _variant: str, out_root: Path) -> dict:
             base = scenarios()["push"]
             lo, hi = PUSH_BRACKET
             trials = []
-            for _ in range(PUSH_ROUNDS):  # each trial walks until TRIAL_AFTER_PUSH_S after the push
+            best = None
+            for _ in range(PUSH_ROUNDS):  # every trial is the whole walk (a fall ends it early)
                 f = 0.5 * (lo + hi)
-                m, _ = run(replace(base, name=PUSH_MAX, push_n=f), ctl, tmp, t_max=base.push_t + TRIAL_AFTER_PUSH_S)
-                ok = not m["fell"] and m["steps_completed"] == _steps_due(base.push_t + TRIAL_AFTER_PUSH_S)
+                m, log = run(replace(base, name=PUSH_MAX, push_n=f), ctl, tmp)
                 trials.append({"push_n": f, "fell": m["fell"], "steps_completed": m["steps_completed"]})
-                say(f"biped push-max: {f:.0f} N {'recovered' if ok else 'fell'}")
-                lo, hi = (f, hi) if ok else (lo, f)
-            # the whole walk at the largest recovered push: it must finish every step
-            metrics, log = run(replace(base, name=PUSH_MAX, push_n=lo), ctl, tmp)
+                say(f"biped push-max: {f:.0f} N {'recovered' if _walked(m) else 'fell'}")
+                if _walked(m):
+                    lo, best = f, (m, log)
+                else:
+                    hi = f
+            if best is None:  # nothing above the bracket's low end: run that one for the record
+                best = run(replace(base, name=PUSH_MAX, push_n=lo), ctl, tmp)
+            metrics, log = best
             metrics = {
                 **metrics,
                 "max_push_n": lo if _walked(metrics) else None,
                 "first_fall_n": hi,
                 "trials": trials,
-                "trial_length_s": base.push_t + TRIAL_AFTER_PUSH_S,
             }
         else:
             metrics, log = run(scenarios()[name], ctl, tmp)
