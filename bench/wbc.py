@@ -37,7 +37,7 @@ def record_inputs(t_max: float, dest: Path) -> list[dict]:
 
 
 def run_wbc_bench(mode: str, progress) -> dict[str, Any]:
-    if "biped" not in [p.name for p in paths.generated_dir().iterdir()]:
+    if not (paths.generated_dir() / "biped" / "manifest.json").is_file():
         return {"skipped": "the biped is not generated"}
     work = paths.build_dir() / "bench" / "wbc"
     work.mkdir(parents=True, exist_ok=True)

@@ -25,9 +25,9 @@ int biped_wbc_step(const biped_wbc_qp_in *in, biped_wbc_out *out) {
     out->qp_iterations = rg_qp_iterations(&work);
     if (out->qp_status == RG_QP_OK) {
       for (i = 0; i < BIPED_WBC_NJ; ++i) {
-        biped_real t = qp.t0[i], lim = qp.hi[6 + i] + qp.t0[i];
+        biped_real t = qp.t0[i];
         for (k = 0; k < BIPED_WBC_NX; ++k) t += qp.T[i][k] * out->x[k];
-        out->tau[i] = clamp(t, lim);
+        out->tau[i] = clamp(t, biped_wbc_tau_max[i]);
       }
       return BIPED_OK;
     }

@@ -19,7 +19,7 @@ from dataclasses import dataclass
 import casadi as ca
 import numpy as np
 
-from models.biped.wbc import FEET, N_REF, _rot_error, ref_slices
+from models.biped.wbc import FEET, N_REF, ref_slices, rot_error
 from models.common.linalg import Sym
 from models.common.rbd import FloatingBase, quat_matrix
 from models.common.urdf import Tree
@@ -66,11 +66,11 @@ class IK:
 
         task(w["com"], jac(com_vel), r["com_vel"] + k * (r["com"] - com))
         _, rot_t, tw_t, _ = frames["torso"]
-        task(w["torso"], jac(tw_t)[3:6, :], -k * _rot_error(rot_t))
+        task(w["torso"], jac(tw_t)[3:6, :], -k * rot_error(rot_t))
         for foot in FEET:
             pos, rot, tw, _ = frames[f"{foot}_foot"]
             fr = r[f"{foot}_foot"]
-            task(w["feet"], jac(tw), ca.vertcat(fr[3:6] + k * (fr[0:3] - pos), -k * _rot_error(rot)))
+            task(w["feet"], jac(tw), ca.vertcat(fr[3:6] + k * (fr[0:3] - pos), -k * rot_error(rot)))
         task(w["reg"], ca.SX.eye(nv), ca.SX.zeros(nv))
         a_all, b_all = ca.vertcat(*rows), ca.vertcat(*rhs)
         select = ca.horzcat(ca.DM.zeros(nj, 6), ca.DM.eye(nj))

@@ -76,7 +76,7 @@ def cone_edges(mu: float) -> np.ndarray:
     return np.column_stack([e / np.linalg.norm(e) for e in edges])
 
 
-def _rot_error(r: Sym) -> Sym:
+def rot_error(r: Sym) -> Sym:
     """Small-angle rotation vector of ``r`` against the identity (world axes)."""
     return 0.5 * ca.vertcat(r[2, 1] - r[1, 2], r[0, 2] - r[2, 0], r[1, 0] - r[0, 1])
 
@@ -142,7 +142,7 @@ class WBC:
         # torso upright
         _, rot_t, tw_t, ac_t = frames["torso"]
         j_t = jac(tw_t)[3:6, :]
-        acc_t = -g["torso_kp"] * _rot_error(rot_t) - g["torso_kd"] * tw_t[3:6]
+        acc_t = -g["torso_kp"] * rot_error(rot_t) - g["torso_kd"] * tw_t[3:6]
         task(w["torso"], ca.horzcat(j_t, ca.repmat(zeros_rho, 3, 1)), acc_t - ac_t[3:6])
         # feet: swing PD or stance hold, by contact flag
         for k, foot in enumerate(FEET):
@@ -150,7 +150,7 @@ class WBC:
             fr = r[f"{foot}_foot"]
             contact = r["contact"][k]
             swing_lin = fr[6:9] + g["swing_kp"] * (fr[0:3] - pos) + g["swing_kd"] * (fr[3:6] - tw[0:3])
-            swing_ang = -g["swing_kp"] * _rot_error(rot) - g["swing_kd"] * tw[3:6]
+            swing_ang = -g["swing_kp"] * rot_error(rot) - g["swing_kd"] * tw[3:6]
             target = contact * (-g["stance_kd"] * tw) + (1 - contact) * ca.vertcat(swing_lin, swing_ang)
             weight = contact * w["stance"] + (1 - contact) * w["swing"]
             task(weight, ca.horzcat(jac(tw), ca.repmat(zeros_rho, 6, 1)), target - ac)

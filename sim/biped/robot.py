@@ -120,12 +120,12 @@ class Biped:
         for f in self.feet:
             total = np.zeros(3)
             moment = np.zeros(2)
+            fz = 0.0
             for c in pb.getContactPoints(bodyA=self.body, linkIndexA=f, physicsClientId=self.c):
                 # the normal (on the ground, towards the foot) and the two friction directions
-                force = c[9] * np.array(c[7]) + c[10] * np.array(c[11]) + c[12] * np.array(c[13])
-                total += force
+                total += c[9] * np.array(c[7]) + c[10] * np.array(c[11]) + c[12] * np.array(c[13])
                 moment += c[9] * np.array(c[6][0:2])
-            fz = sum(c[9] for c in pb.getContactPoints(bodyA=self.body, linkIndexA=f, physicsClientId=self.c))
+                fz += c[9]
             cop = moment / fz if fz > 1e-6 else np.full(2, np.nan)
             out.append(FootContact(total, cop))
         return out
@@ -135,9 +135,6 @@ class Biped:
         return np.array(
             [pb.getLinkState(self.body, f, computeForwardKinematics=True, physicsClientId=self.c)[4] for f in self.feet]
         )
-
-    def foot_lowest_z(self) -> list[float]:
-        return [pb.getAABB(self.body, f, physicsClientId=self.c)[0][2] for f in self.feet]
 
 
 def perturbed_urdf(dest: Path, extra_mass: float = 0.0, com_ahead: float = 0.0, urdf: Path = URDF) -> Path:

@@ -70,14 +70,14 @@ class Log:
 
 
 def start_pose(frame_pose) -> np.ndarray:
-    """The standing pose with the soles on z = 0."""
+    """The standing pose with the soles on z = 0 (``frame_pose``: the library's function)."""
     q0 = standing_q()
-    p = np.asarray(frame_pose(q0)[0])
+    p = frame_pose(q=q0)["p"]
     q0[2] -= p[3:, 2].min()
     return q0
 
 
-def reference(ref, z_ground: float) -> np.ndarray:
+def reference(ref) -> np.ndarray:
     """The packed reference vector of :mod:`models.biped.wbc` from a planner sample."""
     s = ref_slices()
     out = np.zeros(sum(n for _, n in REF_LAYOUT))
@@ -88,7 +88,7 @@ def reference(ref, z_ground: float) -> np.ndarray:
     out[s["dcm_vel"]] = ref.dcm_vel[0:2]
     for foot in ("l", "r"):
         pos, vel, acc = ref.feet[foot]
-        out[s[f"{foot}_foot"]] = np.concatenate([pos + ANKLE_FROM_SOLE + [0, 0, z_ground], vel, acc])
+        out[s[f"{foot}_foot"]] = np.concatenate([pos + ANKLE_FROM_SOLE, vel, acc])
     out[s["contact"]] = [float(c) for c in ref.contact]
     out[s["share"]] = ref.support_share
     return out
@@ -136,15 +136,11 @@ def run(
     sc: Scenario, controller: WBCController, out_dir: Path | None = None, t_max: float | None = None
 ) -> tuple[dict, Log]:
     """Simulate ``sc``; returns its metrics and the log."""
-    from models import load_model
-
-    model = load_model("biped")
-    frame_pose = model.function("frame_pose")
+    frame_pose = controller.lib.functions["frame_pose"]  # the generated C: no symbolic model to build per run
     q0 = start_pose(frame_pose)
     gait = replace(sc.gait, z_com=load_params().z_com)  # the controller's pendulum and the plan's agree
-    feet = np.asarray(frame_pose(q0)[0])[1:3] - ANKLE_FROM_SOLE
+    feet = frame_pose(q=q0)["p"][1:3] - ANKLE_FROM_SOLE
     plan = Plan(gait, start_left=feet[0], start_right=feet[1])
-    z_ground = 0.0
     urdf = URDF
     if sc.extra_mass or sc.com_ahead:
         urdf = perturbed_urdf((out_dir or Path("out")) / f".{sc.name}.urdf", sc.extra_mass, sc.com_ahead)
@@ -166,7 +162,7 @@ def run(
             t = k * DT
             q, v = robot.state()
             r = plan.at(t)
-            ref = reference(r, z_ground)
+            ref = reference(r)
             tick = controller.step(q, v, ref)
             log.tick_us.append(tick.wall_us)
             log.x.append(tick.x)
@@ -198,7 +194,7 @@ def run(
             log.status.append(tick.status)
             log.iterations.append(tick.qp_iterations)
             pb.stepSimulation(physicsClientId=client)
-            if q[2] < FALL_HEIGHT + z_ground:
+            if q[2] < FALL_HEIGHT:
                 fell = True
                 break
     finally:
