@@ -10,7 +10,8 @@ import pytest
 
 from models.sixtrack.params import load_params
 from sim.sixtrack import run as runner
-from sim.sixtrack.planner import Plan, drive_theta
+from sim.sixtrack.controllers import belts
+from sim.sixtrack.planner import Plan, PlanConfig, drive_theta, smooth_route
 from sim.sixtrack.robot import Actuation, SixTrackSim
 from sim.terrain import Prism, Terrain, TerrainError, block, ramp, slab_with_holes
 from sim.world import World
@@ -76,6 +77,55 @@ def test_plan_rises_before_a_step_and_slows_down_for_it():
     # the step ends at x = 11: with the CoM 1.2 m past it, the rear tracks are still coming down
     k_down = int(np.argmin(np.abs(plan.xy[:, 0] - 12.2)))
     assert plan.v[k_down] == pytest.approx(plan.cfg.v_obstacle)
+
+
+def _heading(xy: np.ndarray) -> np.ndarray:
+    d = np.gradient(xy, axis=0)
+    return np.unwrap(np.arctan2(d[:, 1], d[:, 0]))
+
+
+def test_route_heading_has_no_kinks_and_keeps_its_ends():
+    """Closely spaced waypoints (a polygon round a circle) and Bezier corners give a heading with steps
+    at every vertex; the low-pass along the route leaves a curvature that changes gradually, and the
+    route still starts and ends at the first and last waypoints."""
+    ds = 0.02
+    a = np.linspace(0.0, np.pi, 14)  # 13 chords of 0.97 m round a 4 m half circle
+    way = np.column_stack([4.0 * np.sin(a), 4.0 - 4.0 * np.cos(a)])
+    way = np.vstack([[-3.0, 0.0], way, [-3.0, 8.0]])
+    raw, smooth = smooth_route(way, ds, corner=0.1), smooth_route(way, ds, corner=0.1, smooth=0.4)
+    jump = {
+        name: float(np.max(np.abs(np.diff(np.gradient(_heading(r), ds))))) / ds
+        for name, r in [("raw", raw), ("smooth", smooth)]
+    }
+    assert jump["raw"] > 10 * jump["smooth"], jump
+    kappa = np.abs(np.gradient(_heading(smooth), ds))
+    assert np.max(kappa) < 1.0 / 3.5  # no sharper than the 4 m circle by much
+    np.testing.assert_allclose(smooth[0], way[0], atol=1e-9)
+    assert np.linalg.norm(smooth[-1] - way[-1]) < ds
+
+
+def test_plan_speed_leaves_the_outer_belt_a_margin_on_curves():
+    terrain = Terrain((), (-6.0, 16.0, -6.0, 14.0))
+    a = np.linspace(0.0, np.pi, 40)
+    way = np.vstack([[[-4.0, 0.0]], np.column_stack([4.0 * np.sin(a) + 8.0, 4.0 - 4.0 * np.cos(a)]), [[-4.0, 8.0]]])
+    cfg = PlanConfig(v_flat=0.8, turn_rate_max=10.0, belt_use=0.9)
+    plan = Plan(P, terrain.height_map(), way, cfg)
+    kappa = np.abs(np.gradient(plan.psi, cfg.ds))
+    outer = plan.v * (1 + kappa * P.B / 2)
+    assert np.max(outer) <= cfg.belt_use * P.v_track_max * 1.02  # the curvature is smoothed for the limit
+    assert np.max(plan.v) == pytest.approx(cfg.belt_use * P.v_track_max)  # v_flat above it: the cap binds
+
+
+def test_baseline_belts_keep_the_turn_when_scaled_to_the_limit():
+    vr, vl = belts(P, 0.7, 0.3)
+    assert max(abs(vr), abs(vl)) == pytest.approx(P.v_track_max)
+    assert (vr - vl) / (vr + vl) == pytest.approx(0.3 * P.B / 2 / 0.7)  # same curvature as asked
+    assert belts(P, 0.3, 0.1) == pytest.approx((0.3 + 0.1 * P.B / 2, 0.3 - 0.1 * P.B / 2))
+
+
+def test_the_simulated_machine_has_the_models_limits():
+    act = Actuation.for_model(P)
+    assert (act.track_speed_max, act.flipper_rate_max) == (P.v_track_max, P.flipper_rate_max)
 
 
 # --- belt physics -----------------------------------------------------------------------------------

@@ -104,13 +104,22 @@ class Decoupled:
             v = 0.0
         kappa = 2.0 * ly / d2
         w = float(np.clip(v * kappa, -0.4, 0.4)) if v > 0 else float(np.clip(1.2 * np.arctan2(ly, lx), -0.4, 0.4))
-        return v + w * p.B / 2, v - w * p.B / 2
+        return belts(p, v, w)
 
     def step(self, s: State) -> Command:
         vr, vl = self._track(s)
         targets = flipper_targets(self.p, self.plan, s, self.flip_lookahead)
         rates = self.k_flip * (targets - s.theta[1::2])
         return Command(vr, vl, rates)
+
+
+def belts(p: SixTrackParams, v: float, w: float) -> tuple[float, float]:
+    """Belt speeds ``(vr, vl)`` for forward speed ``v`` and yaw rate ``w``, scaled together to the belt
+    speed limit when one would exceed it (so the turn's curvature is kept: the machine clips each
+    belt on its own, which would straighten the turn)."""
+    vr, vl = v + w * p.B / 2, v - w * p.B / 2
+    scale = max(1.0, abs(vr) / p.v_track_max, abs(vl) / p.v_track_max)
+    return vr / scale, vl / scale
 
 
 def flipper_targets(p: SixTrackParams, plan: Plan, s: State, lookahead: float) -> np.ndarray:
@@ -155,4 +164,4 @@ class Manual:
         if abs(err) > 0.8:
             v = 0.0
         rates = self.k_flip * (self.poses[self.mode] - s.theta[1::2])
-        return Command(v + w * self.p.B / 2, v - w * self.p.B / 2, rates)
+        return Command(*belts(self.p, v, w), rates)

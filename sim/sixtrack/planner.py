@@ -12,8 +12,9 @@ The planner sees the course only as a height map (what a lidar map gives) and a
   it rises (or falls) along the obstacle's surface, starting before the edge,
   which is how a track drapes over it;
 * the speed is ``v_flat`` where the envelope under the whole footprint is flat
-  and ``v_obstacle`` within ``slow_margin`` of anything else, limited by the
-  turn rate on curves and smoothed by an acceleration limit.
+  and ``v_obstacle`` within ``slow_margin`` of anything else, limited on curves
+  by the turn rate and by the outer belt's speed limit, and smoothed by an
+  acceleration limit.
 """
 
 from __future__ import annotations
@@ -23,6 +24,7 @@ from dataclasses import dataclass
 
 import casadi as ca
 import numpy as np
+from scipy.ndimage import gaussian_filter1d
 
 from bench.numpy_ref import rot_rpy
 from models.sixtrack import kinematics as kin
@@ -71,7 +73,9 @@ class PlanConfig:
     v_flat: float = 0.6
     v_obstacle: float = 0.25
     turn_rate_max: float = 0.2  # [rad/s] for the speed limit on curves
+    belt_use: float = 0.85  # share of the belt speed limit the plan may ask of the outer belt on curves
     corner: float = 2.0  # [m] how far before and after a waypoint the route starts to turn
+    route_smooth: float = 0.4  # [m] length of the low-pass along the route (heading without kinks)
     accel: float = 0.15  # [m/s^2]
     ramp_slope: float = 1.0  # steepest envelope slope (45 degrees)
     ramp_reach: float = 1.0  # [m] how far the envelope looks for an obstacle
@@ -81,8 +85,11 @@ class PlanConfig:
     ds: float = 0.02
 
 
-def smooth_route(waypoints: np.ndarray, ds: float, corner: float = 1.0) -> np.ndarray:
-    """A C1 route through the waypoints: straight segments joined by arcs-like quadratic Beziers."""
+def smooth_route(waypoints: np.ndarray, ds: float, corner: float = 1.0, smooth: float = 0.0) -> np.ndarray:
+    """A route through the waypoints sampled every ``ds``: straight segments joined by quadratic
+    Beziers ``corner`` long on each side of a waypoint, then low-passed along its length (a Gaussian
+    of ``smooth`` metres), so that the heading has no kinks where the Beziers meet the segments or
+    where closely spaced waypoints meet each other."""
     w = np.asarray(waypoints, dtype=float)
     pts = [w[0]]
     for k in range(1, len(w) - 1):
@@ -91,12 +98,29 @@ def smooth_route(waypoints: np.ndarray, ds: float, corner: float = 1.0) -> np.nd
         dc = min(corner, np.linalg.norm(c - b) / 2)
         p0 = b + (a - b) / np.linalg.norm(a - b) * da
         p2 = b + (c - b) / np.linalg.norm(c - b) * dc
-        for t in np.linspace(0, 1, 25):
+        for t in np.linspace(0, 1, max(25, int(np.ceil(4 * (da + dc) / ds)))):
             pts.append((1 - t) ** 2 * p0 + 2 * (1 - t) * t * b + t**2 * p2)
     pts.append(w[-1])
-    arr = np.array(pts)
-    seg = np.linalg.norm(np.diff(arr, axis=0), axis=1)
-    arr = arr[np.concatenate([[True], seg > 1e-9])]
+    route = _resample(np.array(pts), ds)
+    if smooth > 0 and len(route) > 2:
+        # the ends are extended along their own directions first, so the low-pass keeps them in place
+        pad = int(np.ceil(4 * smooth / ds))
+        steps = np.arange(1, pad + 1)[:, None] * ds
+        head = route[0] - steps[::-1] * _unit(route[1] - route[0])
+        tail = route[-1] + steps * _unit(route[-1] - route[-2])
+        padded = gaussian_filter1d(np.vstack([head, route, tail]), smooth / ds, axis=0, mode="nearest")
+        route = _resample(padded[pad:-pad], ds)
+    return route
+
+
+def _unit(v: np.ndarray) -> np.ndarray:
+    return v / np.linalg.norm(v)
+
+
+def _resample(points: np.ndarray, ds: float) -> np.ndarray:
+    """``points`` (a polyline) resampled every ``ds`` along its length."""
+    seg = np.linalg.norm(np.diff(points, axis=0), axis=1)
+    arr = points[np.concatenate([[True], seg > 1e-9])]
     s = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(arr, axis=0), axis=1))])
     grid = np.arange(0.0, s[-1], ds)
     return np.column_stack([np.interp(grid, s, arr[:, 0]), np.interp(grid, s, arr[:, 1])])
@@ -114,7 +138,7 @@ class Plan:
         ends_b = np.array(_fk(p)(self.theta)).reshape(N_LEGS, 3)
         self.height = -contour_bottom(p, self.theta)  # CoM above flat ground in the drive pose
         self.ends_b = ends_b
-        xy = smooth_route(waypoints, cfg.ds, cfg.corner)
+        xy = smooth_route(waypoints, cfg.ds, cfg.corner, cfg.route_smooth)
         d = np.gradient(xy, axis=0)
         self.psi = np.unwrap(np.arctan2(d[:, 1], d[:, 0]))
         self.xy = xy
@@ -185,6 +209,8 @@ class Plan:
         kappa = np.abs(np.gradient(self.psi, cfg.ds))
         kappa = np.convolve(kappa, np.ones(51) / 51, mode="same")
         v = np.minimum(v, cfg.turn_rate_max / np.maximum(kappa, 1e-6))
+        # the outer belt runs at v (1 + kappa B / 2): leave the rest of its limit to the feedback
+        v = np.minimum(v, cfg.belt_use * self.p.v_track_max / (1 + kappa * self.p.B / 2))
         v[0] = v[-1] = 0.05
         for k in range(1, n):  # acceleration limit forwards and backwards
             v[k] = min(v[k], np.sqrt(v[k - 1] ** 2 + 2 * cfg.accel * cfg.ds))

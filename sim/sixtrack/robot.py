@@ -32,9 +32,22 @@ from models.sixtrack.params import N_LEGS, SixTrackParams
 from models.sixtrack.urdf import write_urdf
 
 
+def _cross(u: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """Row-wise cross product of (n, 3) arrays (or one of them a 3-vector); ``np.cross`` costs several
+    times more on the few rows of one physics step."""
+    u0, u1, u2 = u[..., 0], u[..., 1], u[..., 2]
+    v0, v1, v2 = v[..., 0], v[..., 1], v[..., 2]
+    return np.stack(np.broadcast_arrays(u1 * v2 - u2 * v1, u2 * v0 - u0 * v2, u0 * v1 - u1 * v0), axis=-1)
+
+
 @dataclass(frozen=True)
 class Actuation:
-    """Motor, belt and suspension constants of the simulated machine."""
+    """Motor, belt and suspension constants of the simulated machine.
+
+    The belt speed and flipper rate limits default to the model's own (``[limits]`` in
+    ``params.toml``, see :meth:`for_model`): every controller drives the same motors, and the
+    generated controller plans within the limits the machine really has.
+    """
 
     spring_nm_per_rad: float = 6000.0
     damper_nms_per_rad: float = 500.0
@@ -45,6 +58,11 @@ class Actuation:
     mu_long: float = 1.0  # friction along the belt
     mu_lat: float = 0.6  # friction across the belt (lateral resistance)
     slip_reg: float = 0.05  # slip speed at which the friction saturates [m/s]
+
+    @classmethod
+    def for_model(cls, p: SixTrackParams) -> Actuation:
+        """The machine with the model's belt speed and flipper rate limits."""
+        return cls(track_speed_max=p.v_track_max, flipper_rate_max=p.flipper_rate_max)
 
 
 @dataclass
@@ -78,7 +96,7 @@ class SixTrackSim:
     ) -> None:
         self.client = client
         self.p = p
-        self.act = act or Actuation()
+        self.act = act or Actuation.for_model(p)
         with tempfile.TemporaryDirectory() as tmp:
             urdf = write_urdf(Path(tmp) / "sixtrack_sim.urdf", p, wheels=True)
             quat = pb.getQuaternionFromEuler([0, 0, yaw])
@@ -182,14 +200,14 @@ class SixTrackSim:
 
         m = -n - dot(-n, y_t) * y_t  # outward normal of the belt contour at the contact
         m /= np.maximum(np.linalg.norm(m, axis=1, keepdims=True), 1e-9)
-        belt_dir = np.cross(y_t, m)  # belt surface motion per unit belt speed
-        v_pt = base_v + np.cross(base_w, pt - np.array(base_pos))
-        v_pt += self.flip_cmd[idx][:, None] * np.cross(y_t, pt - origin)
+        belt_dir = _cross(y_t, m)  # belt surface motion per unit belt speed
+        v_pt = base_v + _cross(base_w, pt - np.array(base_pos))
+        v_pt += self.flip_cmd[idx][:, None] * _cross(y_t, pt - origin)
         slip = v_pt + v_belt[:, None] * belt_dir
         slip -= dot(slip, n) * n
         e_long = x_t - dot(x_t, n) * n
         e_long /= np.maximum(np.linalg.norm(e_long, axis=1, keepdims=True), 1e-9)
-        e_lat = np.cross(n, e_long)
+        e_lat = _cross(n, e_long)
         s_long, s_lat = dot(slip, e_long), dot(slip, e_lat)
         # elliptic cone (F_long/mu_long)^2 + (F_lat/mu_lat)^2 <= N^2, saturating smoothly with the slip
         u_long, u_lat = s_long / a.mu_long, s_lat / a.mu_lat

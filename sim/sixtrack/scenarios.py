@@ -50,6 +50,9 @@ def s_curve() -> Scenario:
         terrain=Terrain(tuple(prisms), (-4.0, 36.0, -6.0, 11.0)),
         waypoints=np.array([[0.0, 0.0], [14.5, 0.0], [20.0, 5.0], [33.0, 5.0]]),
         start=(0.0, -2.0, math.radians(30.0)),
+        # the bend is driven slowly: in a skid-steered turn the tracks scrub sideways, and the faster
+        # the turn the further the machine runs wide of the route before its heading catches up
+        plan=PlanConfig(turn_rate_max=0.08),
     )
 
 

@@ -17,7 +17,7 @@ from pathlib import Path
 
 from codegen import paths
 
-GRID = (0.25, 0.3, 0.35, 0.4, 0.45, 0.5, 0.6, 0.7)
+GRID = (0.25, 0.3, 0.35, 0.4, 0.45, 0.5, 0.6, 0.7, 0.75, 0.8)
 BASELINES = ("decoupled", "manual")
 
 
