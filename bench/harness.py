@@ -34,8 +34,9 @@ import numpy as np
 from bench import pinocchio as pin_bench
 from codegen import paths
 from codegen.build import precision_flags, require, run
+from codegen.objcache import compile_many
 from codegen.render import render
-from codegen.targets import STRICT, host
+from codegen.targets import host
 from runtime.loader import port_shape
 
 Progress = Callable[[str], None]
@@ -43,7 +44,9 @@ Sampler = Callable[[np.random.Generator], dict[str, Any]]
 
 #: The same compiler and optimisation as the host library the loader opens (strict warnings on).
 CC = host.CC
-CFLAGS = [*STRICT, *host.OPT]
+#: The host library's flags: the function is timed as the loader runs it (and its object is shared with
+#: the library's through the object cache).
+CFLAGS = host.CFLAGS
 SEED = 20240611
 N_SETS = 16
 #: (C samples, Python samples, target ns per sample) per mode.
@@ -208,14 +211,18 @@ def build_harness(row: Row, precision: str = "double") -> Path:
     if not harness.is_file() or harness.read_text() != text:
         harness.write_text(text)
     exe = folder / "bench"
-    cmd = [require(CC), *CFLAGS, *precision_flags(precision), f"-I{gen}", str(harness), str(src), "-o", str(exe), "-lm"]
-    h = hashlib.sha256(" ".join(cmd).encode())
+    cc = require(CC)
+    flags = [*CFLAGS, *precision_flags(precision), f"-I{gen}"]
+    objs = [folder / "harness.o", folder / "function.o"]
+    link = [cc, *map(str, objs), "-o", str(exe), "-lm"]
+    h = hashlib.sha256(" ".join([cc, *flags, *link]).encode())
     for f in [harness, src, *sorted(gen.glob("*.h"))]:
         h.update(f.read_bytes())
     stamp = folder / "bench.stamp"
     if exe.is_file() and stamp.is_file() and stamp.read_text() == h.hexdigest():
         return exe
-    run(cmd)
+    compile_many(cc, flags, [(harness, objs[0]), (src, objs[1])])
+    run(link)
     stamp.write_text(h.hexdigest())
     return exe
 

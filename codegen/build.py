@@ -10,6 +10,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING
 
 from codegen import paths
+from codegen.objcache import compile_many
 from codegen.targets import cortex_m4, host
 
 if TYPE_CHECKING:
@@ -69,43 +70,48 @@ def _mark(out: Path, stamp: str) -> None:
 
 
 def build_host(model: str, precision: str = "double", extra: list[str] | None = None, out: Path | None = None) -> Path:
-    """``build/host/<precision>/lib<model>.so`` (rebuilt only when sources or flags change)."""
+    """``build/host/<precision>/lib<model>.so`` (rebuilt only when sources or flags change).
+
+    Each source is compiled on its own, in parallel and through the object cache
+    (:mod:`codegen.objcache`), then the objects are linked.
+    """
     srcs = model_c_files(model)
     out = out or paths.build_dir() / "host" / precision / f"lib{model}.so"
+    cc = require(host.CC)
     flags = [*host.CFLAGS, *precision_flags(precision), *(extra or []), f"-I{srcs[0].parent}"]
-
-    def cmd(dest: Path) -> list[str]:
-        return [require(host.CC), *flags, *map(str, srcs), "-o", str(dest), *host.LDFLAGS]
-
-    stamp = _stamp(srcs + sorted(srcs[0].parent.glob("*.h")), cmd(out))
+    stamp = _stamp(srcs + sorted(srcs[0].parent.glob("*.h")), [cc, *flags, *host.LDFLAGS])
     if _fresh(out, stamp):
         return out
     out.parent.mkdir(parents=True, exist_ok=True)
-    # a name of this process's own: two processes building at once each rename a whole file
-    tmp = out.with_name(f"{out.name}.{os.getpid()}.tmp")
-    run(cmd(tmp))
-    tmp.replace(out)
+    objdir = out.with_name(f"{out.stem}.objects.{os.getpid()}")
+    try:
+        objs = [objdir / (src.stem + ".o") for src in srcs]
+        compile_many(cc, flags, list(zip(srcs, objs, strict=True)))
+        # a name of this process's own: two processes building at once each rename a whole file
+        tmp = out.with_name(f"{out.name}.{os.getpid()}.tmp")
+        run([cc, *map(str, objs), "-o", str(tmp), *host.LDFLAGS])
+        tmp.replace(out)
+    finally:
+        shutil.rmtree(objdir, ignore_errors=True)
     _mark(out, stamp)
     return out
 
 
 def build_cortex_m4(model: str, precision: str = "single") -> Path:
-    """``build/cortex-m4/<precision>/lib<model>.a``: one object per function, archived."""
+    """``build/cortex-m4/<precision>/lib<model>.a``: one object per function (compiled in parallel, through
+    the object cache), archived."""
     srcs = model_c_files(model)
     cc = require(cortex_m4.CC)
     ar = require("arm-none-eabi-ar")
     outdir = paths.build_dir() / "cortex-m4" / precision / model
     lib = outdir.parent / f"lib{model}.a"
-    base = [cc, *cortex_m4.CFLAGS, *precision_flags(precision), f"-I{srcs[0].parent}"]
-    stamp = _stamp(srcs + sorted(srcs[0].parent.glob("*.h")), base)
+    flags = [*cortex_m4.CFLAGS, *precision_flags(precision), f"-I{srcs[0].parent}"]
+    stamp = _stamp(srcs + sorted(srcs[0].parent.glob("*.h")), [cc, *flags])
     if _fresh(lib, stamp):
         return lib
     outdir.mkdir(parents=True, exist_ok=True)
-    objs = []
-    for src in srcs:
-        obj = outdir / (src.stem + ".o")
-        run([*base, "-c", str(src), "-o", str(obj)])
-        objs.append(obj)
+    objs = [outdir / (src.stem + ".o") for src in srcs]
+    compile_many(cc, flags, list(zip(srcs, objs, strict=True)))
     lib.unlink(missing_ok=True)
     run([ar, "rcs", str(lib), *map(str, objs)])
     _mark(lib, stamp)

@@ -12,8 +12,9 @@ from pathlib import Path
 import numpy as np
 
 from codegen import paths
-from codegen.build import BuildError, require, run
+from codegen.build import BuildError, precision_flags, require, run
 from codegen.deploy import deploy
+from codegen.objcache import compile_many
 from codegen.targets import cortex_m4, host
 
 QEMU_TIMEOUT_S = 300
@@ -42,29 +43,39 @@ def parse_output(text: str) -> dict:
 
 
 def host_app(project: Path) -> Path:
-    """Build the deploy folder's app natively in double precision with the host port."""
+    """Build the deploy folder's app natively in double precision with the host port.
+
+    The flags are the host library's (``-fPIC`` included), so the generated sources come from the
+    object cache when the host library was built from the same code.
+    """
     srcs = [
         *sorted((project / "generated").glob("*.c")),
         project / "runtime" / "rg_loop.c",
         paths.runtime_c_dir() / "host" / "port.c",
         project / "app" / "main.c",
     ]
-    exe = project / "build-host" / "app"
-    exe.parent.mkdir(exist_ok=True)
-    run(
-        [
-            require(host.CC),
-            *[f for f in host.CFLAGS if f != "-fPIC"],
-            f"-I{project / 'generated'}",
-            f"-I{project / 'runtime'}",
-            f"-I{project / 'app'}",
-            *map(str, srcs),
-            "-o",
-            str(exe),
-            "-lm",
-        ]
-    )
+    cc = require(host.CC)
+    flags = [*host.CFLAGS, *(f"-I{project / d}" for d in ("generated", "runtime", "app"))]
+    objdir = project / "build-host"
+    objs = [objdir / f"{src.parent.name}_{src.stem}.o" for src in srcs]
+    compile_many(cc, flags, list(zip(srcs, objs, strict=True)))
+    exe = objdir / "app"
+    run([cc, *map(str, objs), "-o", str(exe), "-lm"])
     return exe
+
+
+def seed_cross_objects(project: Path, precision: str) -> int:
+    """Put the generated sources' objects where the project's Makefile builds them, compiled with its
+    exact flags (or taken from the object cache), so ``make`` compiles only the runtime, port and app.
+    Returns how many came from the cache."""
+    cc = require(cortex_m4.CC)
+    flags = [
+        *cortex_m4.CFLAGS,
+        *(f"-I{project / d}" for d in ("generated", "runtime", "app")),
+        *precision_flags(precision),
+    ]
+    srcs = sorted((project / "generated").glob("*.c"))
+    return compile_many(cc, flags, [(src, project / "build" / "generated" / f"{src.stem}.o") for src in srcs])
 
 
 def _size(elf: Path) -> tuple[int, int]:
@@ -105,6 +116,7 @@ def run_target(model: str, vectors: int = 50, precision: str = "single", progres
     progress("cross-compiling with arm-none-eabi-gcc (and the host double build beside it)")
     with ThreadPoolExecutor(max_workers=1) as pool:  # the two builds share nothing but the sources
         host_build = pool.submit(host_app, project)
+        seed_cross_objects(project, precision)
         run(["make", "-s", "-j2", "-C", str(project), f"PRECISION={precision}", "app.elf"])
         host_exe = host_build.result()
     elf = project / "app.elf"

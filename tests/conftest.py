@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import functools
 import json
+import os
 import shutil
 from pathlib import Path
 
@@ -15,6 +16,9 @@ from codegen.build import host_library
 from models import REGISTRY, load_model
 from models.common.spec import ModelDef
 from runtime.loader import Library, port_shape
+
+# copies of the project made by tests share the checkout's object cache (it is keyed by content)
+os.environ.setdefault("ROUGHGEN_OBJ_CACHE", str(paths.build_dir() / "objects"))
 
 CROSS = shutil.which("arm-none-eabi-gcc") is not None
 QEMU = shutil.which("qemu-system-arm") is not None

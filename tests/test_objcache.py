@@ -1,0 +1,66 @@
+"""The object cache: keyed by what the compiler reads, never by where the files are."""
+
+from __future__ import annotations
+
+import shutil
+from pathlib import Path
+
+import pytest
+
+from codegen import objcache
+from codegen.build import BuildError
+from codegen.targets import host
+
+FLAGS = [*host.CFLAGS]
+
+
+def _project(root: Path, value: str = "2.0") -> Path:
+    (root / "inc").mkdir(parents=True)
+    (root / "inc" / "k.h").write_text(f"#define K {value}\n")
+    (root / "f.h").write_text('#include "k.h"\ndouble f(double x);\n')
+    (root / "f.c").write_text('#include "f.h"\ndouble f(double x) { return K * x; }\n')
+    return root
+
+
+@pytest.fixture
+def cache(tmp_path, monkeypatch) -> Path:
+    path = tmp_path / "cache"
+    monkeypatch.setenv("ROUGHGEN_OBJ_CACHE", str(path))
+    return path
+
+
+def test_the_key_follows_the_contents_not_the_paths(tmp_path):
+    a, b = _project(tmp_path / "a"), _project(tmp_path / "b")
+    key_a = objcache.key(host.CC, [*FLAGS, f"-I{a / 'inc'}"], a / "f.c")
+    assert key_a is not None
+    assert objcache.key(host.CC, [*FLAGS, f"-I{b / 'inc'}"], b / "f.c") == key_a
+    c = _project(tmp_path / "c", value="3.0")  # a header two includes deep differs
+    assert objcache.key(host.CC, [*FLAGS, f"-I{c / 'inc'}"], c / "f.c") != key_a
+    assert objcache.key(host.CC, [*FLAGS, "-DX", f"-I{a / 'inc'}"], a / "f.c") != key_a
+    (b / "f.c").write_text((b / "f.c").read_text() + "\n")
+    assert objcache.key(host.CC, [*FLAGS, f"-I{b / 'inc'}"], b / "f.c") != key_a
+
+
+def test_a_quoted_include_found_nowhere_makes_the_source_uncacheable(tmp_path):
+    a = _project(tmp_path / "a")
+    assert objcache.key(host.CC, FLAGS, a / "f.c") is None  # k.h is only reachable through -I inc
+
+
+def test_a_second_compile_is_a_cache_hit_with_the_same_object(tmp_path, cache):
+    a, b = _project(tmp_path / "a"), _project(tmp_path / "b")
+    jobs_a = [(a / "f.c", a / "out" / "f.o")]
+    assert objcache.compile_many(host.CC, [*FLAGS, f"-I{a / 'inc'}"], jobs_a) == 0
+    assert objcache.compile_many(host.CC, [*FLAGS, f"-I{b / 'inc'}"], [(b / "f.c", b / "f.o")]) == 1
+    assert (b / "f.o").read_bytes() == (a / "out" / "f.o").read_bytes()
+    assert not list(cache.rglob("*.tmp")) and not list(tmp_path.rglob("*.tmp"))
+    shutil.rmtree(cache)  # a cache that went away is rebuilt, not an error
+    assert objcache.compile_many(host.CC, [*FLAGS, f"-I{a / 'inc'}"], jobs_a) == 0
+
+
+def test_a_failing_compile_leaves_nothing_behind(tmp_path, cache):
+    a = _project(tmp_path / "a")
+    (a / "f.c").write_text("int f( {\n")
+    with pytest.raises(BuildError, match="gcc failed"):
+        objcache.compile_many(host.CC, FLAGS, [(a / "f.c", a / "f.o")])
+    assert not (a / "f.o").exists() and not list(a.glob("*.tmp"))
+    assert not cache.exists() or not list(cache.rglob("*.o"))
