@@ -296,10 +296,11 @@ def run_bench(quick: bool = False, progress: Progress = print, models: list[str]
 
     manifests = {m: read_manifest(m) for m in sorted({r.model for r in todo})}
     pin_models = [m for m in manifests if pin_bench.urdf_of(m) is not None]
-    also = f" and the Pinocchio harness ({', '.join(pin_models)})" if pin_models else ""
+    also = f" and the Pinocchio harness ({', '.join(pin_models)})" if pin_models and not quick else ""
     progress(f"bench ({mode}): compiling {len(todo)} C harnesses{also}")
     with concurrent.futures.ThreadPoolExecutor(max_workers=os.cpu_count() or 1) as pool:
-        pin_jobs = [pool.submit(pin_bench.build, m, manifests[m]) for m in pin_models]  # the slow one first
+        # the slow one first; --quick uses a harness built earlier but compiles none
+        pin_jobs = [pool.submit(pin_bench.build, m, manifests[m], not quick) for m in pin_models]
         exes = list(pool.map(build_harness, todo))
         pin_built = [job.result() for job in pin_jobs]
     result: dict[str, Any] = {}

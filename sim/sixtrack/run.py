@@ -36,10 +36,10 @@ CONVERGED_M = 0.05  # error norm under which a run counts as converged
 BLOWUP_SPEED = 5.0  # [m/s] a CoM faster than this means the simulation diverged
 CONTROLLERS = ("unified", "unified-noslip", "decoupled", "manual")
 #: Baseline speeds, from `roughgen sim sixtrack-tune` (every speed of its grid on every course; the
-#: speed crossing the most courses without tipping, the fastest among equals). The decoupled tracker
-#: crossed all five courses at every speed of the grid, so it runs at the grid's top, 0.7 m/s; the
-#: operator crossed four of five at 0.5 m/s and fewer faster.
-DECOUPLED_CRUISE = 0.7
+#: speed crossing the most courses without tipping, the fastest among equals). The grid runs up to the
+#: belt speed limit, 0.8 m/s. The decoupled tracker crossed all five courses at every speed up to
+#: 0.75 m/s and lost the circuit at 0.8; the operator crossed four of five at 0.5 m/s and fewer faster.
+DECOUPLED_CRUISE = 0.75
 MANUAL_SPEED = 0.5
 MANUAL_DELAY_S = 0.8
 BASELINE_SPEED = {"decoupled": DECOUPLED_CRUISE, "manual": MANUAL_SPEED}
