@@ -8,6 +8,7 @@ from pathlib import Path
 from sim.campaign import cell as _f
 from sim.sixtrack.run import CONTROLLERS
 from sim.sixtrack.scenarios import SCENARIOS
+from sim.sixtrack.tune import RESULT
 
 #: The paper's Table 3 (circular field): mean CoM error [m], max slip norm [m], v_max [m/s],
 #: w_max [rad/s], time [s].
@@ -97,11 +98,13 @@ def section(out: Path) -> list[str]:
                 f"{u['mean_com_err_m']:.3f} vs {off['mean_com_err_m']:.3f} m.",
             ]
         lines.append("")
-    tune_file = out / "sixtrack-tune.json"
+    tune_file = RESULT
     if tune_file.is_file():
         tune = json.loads(tune_file.read_text())
         lines += [
-            "### Baseline speeds (`roughgen sim sixtrack-tune`: " + tune["rule"] + ")",
+            "### Baseline speeds (`roughgen sim sixtrack-tune`, kept in `sim/sixtrack/tune.json`: "
+            + tune["rule"]
+            + ")",
             "",
             "| speed m/s | " + " | ".join(tune["runs"]) + " |",
             "|---|" + "---|" * len(tune["runs"]),

@@ -26,6 +26,7 @@ from sim.sixtrack.controllers import Decoupled, Manual, Unified
 from sim.sixtrack.planner import Plan
 from sim.sixtrack.robot import SixTrackSim
 from sim.sixtrack.scenarios import SCENARIOS, Scenario
+from sim.sixtrack.tune import chosen_speeds
 from sim.world import World
 
 RATE_HZ = 50
@@ -35,14 +36,11 @@ SLIP_WINDOW_S = 1.0
 CONVERGED_M = 0.05  # error norm under which a run counts as converged
 BLOWUP_SPEED = 5.0  # [m/s] a CoM faster than this means the simulation diverged
 CONTROLLERS = ("unified", "unified-noslip", "decoupled", "manual")
-#: Baseline speeds, from `roughgen sim sixtrack-tune` (every speed of its grid on every course; the
-#: speed crossing the most courses without tipping, the fastest among equals). The grid runs up to the
-#: belt speed limit, 0.8 m/s. The decoupled tracker crossed all five courses at every speed up to
-#: 0.75 m/s and lost the circuit at 0.8; the operator crossed four of five at 0.5 m/s and fewer faster.
-DECOUPLED_CRUISE = 0.75
-MANUAL_SPEED = 0.5
+#: Baseline speeds: those `roughgen sim sixtrack-tune` chose (every speed of its grid, up to the belt
+#: speed limit, on every course; the speed crossing the most courses without tipping, the fastest
+#: among equals), read from its result ``sim/sixtrack/tune.json``.
+BASELINE_SPEED = chosen_speeds()
 MANUAL_DELAY_S = 0.8
-BASELINE_SPEED = {"decoupled": DECOUPLED_CRUISE, "manual": MANUAL_SPEED}
 
 
 @dataclass
@@ -76,9 +74,9 @@ def make_controller(
             raise ValueError(f"controller '{name}' needs the compiled library")
         return Unified(lib, plan, slip_gain=1.0 if name == "unified" else 0.0)
     if name == "decoupled":
-        return Decoupled(p, plan, DECOUPLED_CRUISE if speed is None else speed)
+        return Decoupled(p, plan, BASELINE_SPEED["decoupled"] if speed is None else speed)
     if name == "manual":
-        return Manual(p, plan, MANUAL_SPEED if speed is None else speed, MANUAL_DELAY_S)
+        return Manual(p, plan, BASELINE_SPEED["manual"] if speed is None else speed, MANUAL_DELAY_S)
     raise ValueError(f"unknown controller '{name}' (known: {', '.join(CONTROLLERS)})")
 
 

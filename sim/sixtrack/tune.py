@@ -4,8 +4,9 @@ A baseline drives at one speed everywhere (that is what makes it a baseline),
 so its speed is its main setting. ``roughgen sim sixtrack-tune`` drives both
 baselines at every speed of :data:`GRID` on every course and picks, per
 baseline, the speed that crosses the most courses without tipping, the
-fastest among equals. The table goes to ``out/sixtrack-tune.json``; the chosen
-speeds are the constants in :mod:`sim.sixtrack.run`.
+fastest among equals. The table goes to :data:`RESULT` (``sim/sixtrack/tune.json``,
+kept with the code: :mod:`sim.sixtrack.run` drives the baselines at its chosen
+speeds, and the report prints its table).
 """
 
 from __future__ import annotations
@@ -15,8 +16,8 @@ import sys
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from pathlib import Path
 
-from codegen import paths
-
+#: The tune's result, read by the runs and the report; rewritten by ``roughgen sim sixtrack-tune``.
+RESULT = Path(__file__).resolve().parent / "tune.json"
 GRID = (0.25, 0.3, 0.35, 0.4, 0.45, 0.5, 0.6, 0.7, 0.75, 0.8)
 BASELINES = ("decoupled", "manual")
 
@@ -64,7 +65,21 @@ def tune(
         "runs": table,
         "chosen_speed": {c: choose(table[c]) for c in BASELINES},
     }
-    path = out or paths.out_dir() / "sixtrack-tune.json"
+    path = out or RESULT
     path.parent.mkdir(parents=True, exist_ok=True)
-    path.write_text(json.dumps(result, indent=2) + "\n")
+    tmp = path.with_name(path.name + ".tmp")
+    tmp.write_text(json.dumps(result, indent=2) + "\n")
+    tmp.replace(path)
     return result
+
+
+def chosen_speeds(path: Path = RESULT) -> dict[str, float]:
+    """The baseline speeds of the last tune, by baseline; a clear error if there is none."""
+    try:
+        chosen = json.loads(path.read_text())["chosen_speed"]
+    except (OSError, ValueError, KeyError) as exc:
+        raise RuntimeError(f"{path}: no baseline tune result ({exc}); run `roughgen sim sixtrack-tune`") from exc
+    missing = [c for c in BASELINES if not isinstance(chosen.get(c), (int, float))]
+    if missing:
+        raise RuntimeError(f"{path}: no speed chosen for {', '.join(missing)}; run `roughgen sim sixtrack-tune`")
+    return {c: float(chosen[c]) for c in BASELINES}
