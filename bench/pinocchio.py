@@ -465,13 +465,15 @@ def markdown(bench: dict[str, Any]) -> list[str]:
         return []
     info = bench.get("_meta", {}).get("pinocchio", {})
     flags = " ".join(info.get("cflags", CFLAGS)), " ".join(info.get("cxxflags", CXXFLAGS))
-    lines = [
-        "### Generated C vs Pinocchio (mass_matrix + bias_forces vs crba + rnea, ns per state, same run)",
-        "",
-        f"Both native, on the same {info.get('n_states', N_STATES)} seeded states; generated C `{flags[0]}`, "
-        f"Pinocchio {info.get('sdk', {}).get('version', '')} instantiated in the harness with `{flags[1]}`. "
-        "ratio = generated / Pinocchio (below 1: generated is faster).",
-        "",
+    lines = ["### Generated C vs Pinocchio (mass_matrix + bias_forces vs crba + rnea, ns per state, same run)", ""]
+    if any("skipped" not in row for row in section.values()):
+        lines += [
+            f"Both native, on the same {info.get('n_states', N_STATES)} seeded states; generated C `{flags[0]}`, "
+            f"Pinocchio {info.get('sdk', {}).get('version', '')} instantiated in the harness with `{flags[1]}`. "
+            "ratio = generated / Pinocchio (below 1: generated is faster).",
+            "",
+        ]
+    lines += [
         "| model | generated | generated p99 | Pinocchio | Pinocchio p99 | ratio | max rel diff |",
         "|---|---|---|---|---|---|---|",
     ]
