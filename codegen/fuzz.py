@@ -1,7 +1,11 @@
 """Sanitizer fuzzing of a generated model: every function, thousands of hostile inputs.
 
 Reusable by every model: the harness is rendered from the manifest, so a new
-model plugs in with no code of its own.
+model plugs in with no code of its own. A model's hand-written target tick (the
+biped's whole-body QP tick: assembly, embedded solver, fallback) is driven too,
+with three kinds of input in turn: hostile draws, inputs from the tick's own
+sampler (so the solver really iterates, warm-started from the previous tick),
+and such inputs with a few entries made hostile.
 """
 
 from __future__ import annotations
@@ -10,11 +14,18 @@ import os
 import subprocess
 from pathlib import Path
 
+import numpy as np
+
 from codegen import paths
 from codegen.build import require, run
 from codegen.generate import read_manifest
 from codegen.render import render
 from codegen.targets import STRICT, host
+from models import load_model
+from models.common.spec import TargetTick
+
+#: Sampled inputs of the target tick embedded in the harness.
+TICK_ROWS = 16
 
 #: -O0: sanitizers see every access as written, and the large generated kernels compile four times faster.
 SANITIZE = ["-fsanitize=address,undefined", "-fno-sanitize-recover=all", "-g", "-O0"]
@@ -27,6 +38,7 @@ def build_fuzzer(model: str, out_dir: Path, iterations: int, seed: int = 1, prec
         raise RuntimeError(f"model '{model}' is not generated")
     out_dir.mkdir(parents=True, exist_ok=True)
     src = out_dir / "fuzz.c"
+    tick = load_model(model).target_tick
     src.write_text(
         render(
             "host/fuzz.c.jinja",
@@ -35,6 +47,8 @@ def build_fuzzer(model: str, out_dir: Path, iterations: int, seed: int = 1, prec
             iterations=iterations,
             functions=[m["c_name"] for m in manifest["functions"].values()],
             controllers=[m["c_step"][: -len("_step")] for m in manifest["controllers"].values()],
+            tick=tick,
+            tick_rows=_tick_rows(tick, seed) if tick is not None else [],
         )
     )
     gen = paths.generated_dir() / model
@@ -55,6 +69,24 @@ def build_fuzzer(model: str, out_dir: Path, iterations: int, seed: int = 1, prec
         ]
     )
     return exe
+
+
+def _tick_rows(tick: TargetTick, seed: int, n: int = TICK_ROWS) -> list[str]:
+    """``n`` inputs from the tick's sampler, each flattened in the order of ``tick.inputs``, as C literals."""
+    rng = np.random.default_rng(seed)
+    rows = []
+    for _ in range(n):
+        x = tick.sample(rng)
+        flat = np.concatenate([np.ravel(np.asarray(x[name], dtype=float)) for name, _ in tick.inputs])
+        rows.append(", ".join(f"{v:.17g}" for v in flat))
+    return rows
+
+
+def calls_per_iteration(model: str) -> int:
+    """Calls the harness makes per iteration: every function, every controller step, the target tick."""
+    manifest = read_manifest(model) or {"functions": {}, "controllers": {}}
+    tick = load_model(model).target_tick
+    return len(manifest["functions"]) + len(manifest["controllers"]) + (tick is not None)
 
 
 def run_fuzzer(exe: Path) -> subprocess.CompletedProcess:

@@ -10,9 +10,9 @@ import pytest
 
 from codegen import paths
 from codegen.build import build_cortex_m4, model_c_files, run
-from codegen.fuzz import build_fuzzer, run_fuzzer
+from codegen.fuzz import build_fuzzer, calls_per_iteration, run_fuzzer
 from codegen.targets import STRICT, cortex_m4, host
-from tests.conftest import MODELS, needs_cross
+from tests.conftest import MODELS, model, needs_cross
 
 FORBIDDEN = {"malloc", "calloc", "realloc", "free", "printf", "fprintf", "puts", "fopen", "sprintf", "snprintf"}
 DOUBLE_LIBM = {
@@ -121,6 +121,8 @@ def test_sanitizer_fuzz(tmp_path, name, precision):
     proc = run_fuzzer(exe)
     assert proc.returncode == 0, proc.stderr[-2000:]
     assert "runtime error" not in proc.stderr and "AddressSanitizer" not in proc.stderr
-    manifest = json.loads((paths.generated_dir() / name / "manifest.json").read_text())
-    calls = len(manifest["functions"]) + len(manifest["controllers"])  # every function and every step, per iteration
+    calls = calls_per_iteration(name)  # every function, every step and the target tick, per iteration
     assert f"calls={iterations * calls}" in proc.stdout
+    if model(name).target_tick is not None:  # the tick both solved (sampled inputs) and fell back (hostile ones)
+        ok, other = (int(v) for v in re.search(r"tick_ok=(\d+) tick_other=(\d+)", proc.stdout).groups())
+        assert ok > 0 and other > 0, proc.stdout
