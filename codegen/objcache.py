@@ -18,11 +18,12 @@ toolchain's own, covered by the compiler's identity.
 
 The cache is ``$ROUGHGEN_OBJ_CACHE`` if set, else ``build/objects``. Entries are
 written to a private name and renamed, so concurrent builds never see half an
-object.
+object; a cache that cannot be written is skipped, never an error.
 """
 
 from __future__ import annotations
 
+import contextlib
 import hashlib
 import os
 import re
@@ -110,10 +111,14 @@ def compile_one(cc: str, flags: Sequence[str], src: Path, out: Path) -> bool:
         return True
     run([cc, *flags, "-c", str(src), "-o", str(tmp)])
     if entry is not None:
-        entry.parent.mkdir(parents=True, exist_ok=True)
         staged = entry.with_name(f"{entry.name}.{os.getpid()}.{id(out)}.tmp")
-        shutil.copyfile(tmp, staged)
-        staged.replace(entry)
+        try:
+            entry.parent.mkdir(parents=True, exist_ok=True)
+            shutil.copyfile(tmp, staged)
+            staged.replace(entry)
+        except OSError:  # a cache that cannot be written (read-only, full) only costs the next build time
+            with contextlib.suppress(OSError):
+                staged.unlink(missing_ok=True)
     tmp.replace(out)
     return False
 

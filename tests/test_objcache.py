@@ -64,3 +64,12 @@ def test_a_failing_compile_leaves_nothing_behind(tmp_path, cache):
         objcache.compile_many(host.CC, FLAGS, [(a / "f.c", a / "f.o")])
     assert not (a / "f.o").exists() and not list(a.glob("*.tmp"))
     assert not cache.exists() or not list(cache.rglob("*.o"))
+
+
+def test_a_cache_that_cannot_be_written_is_skipped(tmp_path, monkeypatch):
+    a = _project(tmp_path / "a")
+    blocker = tmp_path / "not-a-dir"
+    blocker.write_text("")  # the cache path is a file: nothing can be created under it
+    monkeypatch.setenv("ROUGHGEN_OBJ_CACHE", str(blocker))
+    assert objcache.compile_many(host.CC, [*FLAGS, f"-I{a / 'inc'}"], [(a / "f.c", a / "f.o")]) == 0
+    assert (a / "f.o").stat().st_size > 0
