@@ -77,7 +77,7 @@ class PlanConfig:
     corner: float = 2.0  # [m] how far before and after a waypoint the route starts to turn
     route_smooth: float = 0.4  # [m] length of the low-pass along the route (heading without kinks)
     accel: float = 0.15  # [m/s^2]
-    ramp_slope: float = 1.0  # steepest envelope slope (45 degrees)
+    ramp_slope: float = 0.6  # steepest envelope slope (31 degrees: a track meets a step edge already lifted)
     ramp_reach: float = 1.0  # [m] how far the envelope looks for an obstacle
     bridge: float = 0.5  # [m] gaps narrower than twice this are bridged (the track spans them)
     slow_margin: float = 0.5  # [m] slow down this far before and after anything not flat
