@@ -254,16 +254,16 @@ class NotBuiltError(RuntimeError):
     """A build step is out of date and compiling was not allowed."""
 
 
-def _step(cmd: list[str], inputs: list[Path], out: Path, compile: bool = True) -> None:
+def _step(cmd: list[str], inputs: list[Path], out: Path, may_compile: bool = True) -> None:
     """Run ``cmd`` (which writes ``out``) unless ``out`` is there from the same command and inputs;
-    with ``compile`` False an out-of-date step raises :class:`NotBuiltError` instead."""
+    with ``may_compile`` False an out-of-date step raises :class:`NotBuiltError` instead."""
     h = hashlib.sha256("\0".join(cmd).encode())
     for f in inputs:
         h.update(f.read_bytes())
     stamp = out.with_name(out.name + ".stamp")
     if out.is_file() and stamp.is_file() and stamp.read_text() == h.hexdigest():
         return
-    if not compile:
+    if not may_compile:
         raise NotBuiltError(out.name)
     proc = subprocess.run(cmd, capture_output=True, text=True)
     if proc.returncode != 0:
@@ -318,10 +318,10 @@ def commands(model: str, sdk: SDK, mass: dict, bias: dict, folder: Path) -> dict
     return cmds
 
 
-def build(model: str, manifest: dict | None, compile: bool = True) -> Built | Skip:
+def build(model: str, manifest: dict | None, may_compile: bool = True) -> Built | Skip:
     """Compile and link ``build/bench/pinocchio/<model>/bench`` (each step redone only when its inputs change).
 
-    With ``compile`` False nothing is compiled: a harness already built from the same inputs is used,
+    With ``may_compile`` False nothing is compiled: a harness already built from the same inputs is used,
     otherwise the row is skipped (the harness takes a minute and a half to compile).
     """
     found = applicable(model, manifest)
@@ -346,11 +346,11 @@ def build(model: str, manifest: dict | None, compile: bool = True) -> Built | Sk
         joints = joint_names(urdf)
         cmds = commands(model, sdk, mass, bias, folder)
         for name, meta in (("mass_matrix", mass), ("bias_forces", bias)):
-            _step(cmds[f"{name}.o"], [gen / meta["file"], *sorted(gen.glob("*.h"))], folder / f"{name}.o", compile)
+            _step(cmds[f"{name}.o"], [gen / meta["file"], *sorted(gen.glob("*.h"))], folder / f"{name}.o", may_compile)
         headers = [sdk.prefix / "include/pinocchio/config.hpp"]
-        _step(cmds["harness.o"], [SOURCE, *headers], folder / "harness.o", compile)
+        _step(cmds["harness.o"], [SOURCE, *headers], folder / "harness.o", may_compile)
         objects = [folder / o for o in ("harness.o", "mass_matrix.o", "bias_forces.o")]
-        _step(cmds["bench"], [*objects, sdk.libdir / "libpinocchio_default.so"], folder / "bench", compile)
+        _step(cmds["bench"], [*objects, sdk.libdir / "libpinocchio_default.so"], folder / "bench", may_compile)
     except NotBuiltError:
         return Skip("the Pinocchio harness is not built (`roughgen bench --quick` compiles none): run `roughgen bench`")
     except URDFError as exc:

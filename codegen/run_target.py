@@ -55,7 +55,7 @@ def host_app(project: Path) -> Path:
         project / "app" / "main.c",
     ]
     cc = require(host.CC)
-    flags = [*host.CFLAGS, *(f"-I{project / d}" for d in ("generated", "runtime", "app"))]
+    flags = [*host.CFLAGS, *_includes(project)]
     objdir = project / "build-host"
     objs = [objdir / f"{src.parent.name}_{src.stem}.o" for src in srcs]
     compile_many(cc, flags, list(zip(srcs, objs, strict=True)))
@@ -64,16 +64,22 @@ def host_app(project: Path) -> Path:
     return exe
 
 
+def _includes(project: Path) -> list[str]:
+    """The deploy folder's include path, as its Makefile gives it."""
+    return [f"-I{project / d}" for d in ("generated", "runtime", "app")]
+
+
+def cross_flags(project: Path, precision: str) -> list[str]:
+    """The flags the deploy folder's Makefile compiles its sources with (``Makefile.jinja``)."""
+    return [*cortex_m4.CFLAGS, *_includes(project), *precision_flags(precision)]
+
+
 def seed_cross_objects(project: Path, precision: str) -> int:
     """Put the generated sources' objects where the project's Makefile builds them, compiled with its
     exact flags (or taken from the object cache), so ``make`` compiles only the runtime, port and app.
     Returns how many came from the cache."""
     cc = require(cortex_m4.CC)
-    flags = [
-        *cortex_m4.CFLAGS,
-        *(f"-I{project / d}" for d in ("generated", "runtime", "app")),
-        *precision_flags(precision),
-    ]
+    flags = cross_flags(project, precision)
     srcs = sorted((project / "generated").glob("*.c"))
     return compile_many(cc, flags, [(src, project / "build" / "generated" / f"{src.stem}.o") for src in srcs])
 

@@ -80,11 +80,11 @@ def test_without_compiling_a_missing_harness_is_skipped_with_the_way_to_build_it
     if isinstance(pb.find_sdk(), pb.Skip) or isinstance(pb.applicable(MODEL, read_manifest(MODEL)), pb.Skip):
         pytest.skip("needs the Pinocchio C++ SDK and the generated biped")
     monkeypatch.setattr(pb.paths, "build_dir", lambda: tmp_path)  # nothing built here
-    row = pb.build(MODEL, read_manifest(MODEL), compile=False)
+    row = pb.build(MODEL, read_manifest(MODEL), may_compile=False)
     assert isinstance(row, pb.Skip) and "roughgen bench" in row.reason, row
     assert not list(tmp_path.rglob("*.o"))
 
 
 def test_without_compiling_a_built_harness_is_used(built: pb.Built) -> None:
-    again = pb.build(MODEL, read_manifest(MODEL), compile=False)
+    again = pb.build(MODEL, read_manifest(MODEL), may_compile=False)
     assert isinstance(again, pb.Built) and again.exe == built.exe

@@ -106,3 +106,23 @@ def test_run_target_tick_single_within_bound(name):
     assert report["status_mismatches"] == 0 and report["statuses_target"]["ok"] == 19
     assert report["flash_bytes"] > 0 and report["ram_bytes"] > 0 and report["instr_per_step"] > 1000
     record(f"run_target_{name}", report)
+
+
+@pytest.mark.parametrize("precision", ["single", "double"])
+def test_seeded_cross_objects_have_the_makefiles_flags(tmp_path, precision):
+    """run-target puts the generated objects where the deploy Makefile builds them; they must be compiled
+    with exactly the Makefile's flags, or make would link objects it did not mean to build."""
+    import shlex
+
+    from codegen.deploy import deploy
+    from codegen.run_target import cross_flags
+
+    project = deploy("rover", tmp_path / "project", precision=precision, n_vectors=4)
+    obj = "build/generated/rover_llt.o"
+    dry = subprocess.run(
+        ["make", "-n", "-C", str(project), f"PRECISION={precision}", obj], capture_output=True, text=True, check=True
+    ).stdout
+    line = next(ln for ln in dry.splitlines() if ln.endswith(f"-o {obj}"))
+    words = shlex.split(line)
+    made = [w if not w.startswith("-I") else f"-I{project / w[2:]}" for w in words[1 : words.index("-c")]]
+    assert sorted(made) == sorted(cross_flags(project, precision))

@@ -7,7 +7,7 @@ import json
 import pytest
 
 from sim.sixtrack import tune
-from sim.sixtrack.run import BASELINE_SPEED
+from sim.sixtrack.run import baseline_speed
 
 
 def _table(crossed: dict[float, list[bool]]) -> dict[str, dict]:
@@ -22,7 +22,8 @@ def test_the_rule_is_most_courses_then_the_fastest():
 
 def test_the_runs_use_the_kept_result_and_it_follows_the_rule():
     result = json.loads(tune.RESULT.read_text())
-    assert {c: result["chosen_speed"][c] for c in tune.BASELINES} == BASELINE_SPEED
+    assert {c: baseline_speed(c) for c in tune.BASELINES} == {c: result["chosen_speed"][c] for c in tune.BASELINES}
+    assert baseline_speed("decoupled", 0.3) == 0.3 and baseline_speed("unified") is None
     for c in tune.BASELINES:
         assert tune.choose(result["runs"][c]) == result["chosen_speed"][c]
         assert set(result["runs"][c]) == {f"{v:g}" for v in result["grid"]}

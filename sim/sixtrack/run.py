@@ -26,7 +26,7 @@ from sim.sixtrack.controllers import Decoupled, Manual, Unified
 from sim.sixtrack.planner import Plan
 from sim.sixtrack.robot import SixTrackSim
 from sim.sixtrack.scenarios import SCENARIOS, Scenario
-from sim.sixtrack.tune import chosen_speeds
+from sim.sixtrack.tune import BASELINES, chosen_speeds
 from sim.world import World
 
 RATE_HZ = 50
@@ -36,11 +36,16 @@ SLIP_WINDOW_S = 1.0
 CONVERGED_M = 0.05  # error norm under which a run counts as converged
 BLOWUP_SPEED = 5.0  # [m/s] a CoM faster than this means the simulation diverged
 CONTROLLERS = ("unified", "unified-noslip", "decoupled", "manual")
-#: Baseline speeds: those `roughgen sim sixtrack-tune` chose (every speed of its grid, up to the belt
-#: speed limit, on every course; the speed crossing the most courses without tipping, the fastest
-#: among equals), read from its result ``sim/sixtrack/tune.json``.
-BASELINE_SPEED = chosen_speeds()
 MANUAL_DELAY_S = 0.8
+
+
+def baseline_speed(controller: str, speed: float | None = None) -> float | None:
+    """A baseline's cruise speed: ``speed`` if given, else the one `roughgen sim sixtrack-tune` chose
+    (read from ``sim/sixtrack/tune.json`` when needed, so the tune itself runs without one);
+    ``None`` for the unified controllers."""
+    if controller not in BASELINES:
+        return None
+    return speed if speed is not None else chosen_speeds()[controller]
 
 
 @dataclass
@@ -74,9 +79,9 @@ def make_controller(
             raise ValueError(f"controller '{name}' needs the compiled library")
         return Unified(lib, plan, slip_gain=1.0 if name == "unified" else 0.0)
     if name == "decoupled":
-        return Decoupled(p, plan, BASELINE_SPEED["decoupled"] if speed is None else speed)
+        return Decoupled(p, plan, baseline_speed(name, speed))
     if name == "manual":
-        return Manual(p, plan, BASELINE_SPEED["manual"] if speed is None else speed, MANUAL_DELAY_S)
+        return Manual(p, plan, baseline_speed(name, speed), MANUAL_DELAY_S)
     raise ValueError(f"unknown controller '{name}' (known: {', '.join(CONTROLLERS)})")
 
 
@@ -109,7 +114,8 @@ def run(
     dt = 1.0 / PHYSICS_HZ
     sub = PHYSICS_HZ // RATE_HZ
     # time allowed: the plan's duration, or the route at the baseline's own speed, plus a margin
-    own = plan.length / speed if speed else plan.length / BASELINE_SPEED.get(controller, plan.length / plan.duration)
+    speed = baseline_speed(controller, speed)
+    own = plan.length / speed if speed else plan.duration
     limit = 1.2 * max(plan.duration, own) + scn.timeout_extra_s if max_time is None else max_time
     snap_at = [0.1, 0.35, 0.6, 0.85]
     snaps: list[Path] = []
@@ -181,8 +187,8 @@ def run(
     log = Log(**{k: np.asarray(v) for k, v in rows.items()}, inputs=inputs)
     metrics = score(log, plan, finished_at, tipped)
     metrics["physics_blowup"] = blowup
-    if controller in BASELINE_SPEED:
-        metrics["speed_mps"] = speed if speed is not None else BASELINE_SPEED[controller]
+    if speed is not None:
+        metrics["speed_mps"] = speed
     return metrics, log
 
 
