@@ -22,7 +22,7 @@ from codegen.generate import read_manifest
 from codegen.render import render
 from codegen.targets import STRICT, host
 from models import load_model
-from models.common.spec import TargetTick
+from models.common.spec import ModelDef, TargetTick
 
 #: Sampled inputs of the target tick embedded in the harness.
 TICK_ROWS = 16
@@ -31,14 +31,22 @@ TICK_ROWS = 16
 SANITIZE = ["-fsanitize=address,undefined", "-fno-sanitize-recover=all", "-g", "-O0"]
 
 
-def build_fuzzer(model: str, out_dir: Path, iterations: int, seed: int = 1, precision: str = "double") -> Path:
-    """Render the harness for ``model`` and compile it with ASan and UBSan."""
+def build_fuzzer(
+    model: str,
+    out_dir: Path,
+    iterations: int,
+    seed: int = 1,
+    precision: str = "double",
+    mdef: ModelDef | None = None,
+) -> Path:
+    """Render the harness for ``model`` and compile it with ASan and UBSan (``mdef``: the model, if the
+    caller has it built already; it is needed for the target tick's sampler)."""
     manifest = read_manifest(model)
     if manifest is None:
         raise RuntimeError(f"model '{model}' is not generated")
     out_dir.mkdir(parents=True, exist_ok=True)
     src = out_dir / "fuzz.c"
-    tick = load_model(model).target_tick
+    tick = (mdef or load_model(model)).target_tick
     src.write_text(
         render(
             "host/fuzz.c.jinja",
@@ -82,11 +90,10 @@ def _tick_rows(tick: TargetTick, seed: int, n: int = TICK_ROWS) -> list[str]:
     return rows
 
 
-def calls_per_iteration(model: str) -> int:
+def calls_per_iteration(model: str, mdef: ModelDef) -> int:
     """Calls the harness makes per iteration: every function, every controller step, the target tick."""
     manifest = read_manifest(model) or {"functions": {}, "controllers": {}}
-    tick = load_model(model).target_tick
-    return len(manifest["functions"]) + len(manifest["controllers"]) + (tick is not None)
+    return len(manifest["functions"]) + len(manifest["controllers"]) + (mdef.target_tick is not None)
 
 
 def run_fuzzer(exe: Path) -> subprocess.CompletedProcess:

@@ -117,11 +117,11 @@ def test_runtime_port_compiles_for_cortex_m4(tmp_path):
 @pytest.mark.parametrize("name", MODELS)
 def test_sanitizer_fuzz(tmp_path, name, precision):
     iterations = 1000
-    exe = build_fuzzer(name, tmp_path, iterations=iterations, seed=42, precision=precision)
+    exe = build_fuzzer(name, tmp_path, iterations=iterations, seed=42, precision=precision, mdef=model(name))
     proc = run_fuzzer(exe)
     assert proc.returncode == 0, proc.stderr[-2000:]
     assert "runtime error" not in proc.stderr and "AddressSanitizer" not in proc.stderr
-    calls = calls_per_iteration(name)  # every function, every step and the target tick, per iteration
+    calls = calls_per_iteration(name, model(name))  # every function, every step and the target tick, per iteration
     assert f"calls={iterations * calls}" in proc.stdout
     if model(name).target_tick is not None:  # the tick both solved (sampled inputs) and fell back (hostile ones)
         ok, other = (int(v) for v in re.search(r"tick_ok=(\d+) tick_other=(\d+)", proc.stdout).groups())
