@@ -116,6 +116,74 @@ def test_plan_speed_leaves_the_outer_belt_a_margin_on_curves():
     assert np.max(plan.v) == pytest.approx(cfg.belt_use * P.v_track_max)  # v_flat above it: the cap binds
 
 
+def test_plan_turns_the_heading_in_by_the_sideslip_on_curves():
+    """On an arc of radius R the body's planned heading leads the tangent by icr_ahead / R (the end
+    points turn in with it), while the CoM stays on the route; on the straights it is the tangent."""
+    terrain = Terrain((), (-6.0, 16.0, -6.0, 14.0))
+    a = np.linspace(0.0, np.pi, 60)
+    way = np.vstack([[[-4.0, 0.0]], np.column_stack([6.0 * np.sin(a) + 4.0, 6.0 - 6.0 * np.cos(a)]), [[-4.0, 12.0]]])
+    plans = {x: Plan(P, terrain.height_map(), way, PlanConfig(icr_ahead=x)) for x in (0.0, 0.3)}
+    still, lead = plans[0.0], plans[0.3]
+    np.testing.assert_allclose(lead.com[:, :2], still.com[:, :2])
+    np.testing.assert_allclose(still.heading, still.psi)
+    on_arc = np.abs(np.gradient(still.psi, still.cfg.ds) - 1 / 6.0) < 0.01
+    on_arc &= np.roll(on_arc, -int(0.3 / still.cfg.ds))  # and still on it 0.3 m further
+    assert on_arc.sum() > 500
+    np.testing.assert_allclose((lead.heading - lead.psi)[on_arc], 0.3 / 6.0, rtol=0.05)
+    straight = np.abs(np.gradient(still.psi, still.cfg.ds)) < 1e-6
+    straight &= np.roll(straight, -int(0.3 / still.cfg.ds))
+    assert straight.sum() > 200
+    np.testing.assert_allclose(lead.heading[straight], lead.psi[straight], atol=1e-6)
+    # the end points are the drive pose about the CoM, turned by the heading: left of the route on a left turn
+    k = int(np.flatnonzero(on_arc)[len(np.flatnonzero(on_arc)) // 2])
+    front, rear = 0, 4
+    left = np.array([-np.sin(still.psi[k]), np.cos(still.psi[k])])
+    shift = (lead.ends[k, :, :2] - still.ends[k, :, :2]) @ left
+    assert shift[front] > 0.02 and shift[rear] < -0.02
+
+
+def test_icr_offset_and_settling_are_measured_from_the_log():
+    """The metrics' ICR fit recovers a known offset from a log whose sideways speed is -x * yaw rate,
+    and the flat-part figures count only from the first second with every flipper error under 0.02 m."""
+    n, x_icr = 400, 0.23
+    t = np.arange(n) / runner.RATE_HZ
+    yaw = 0.1 * t
+    w = np.full(n, 0.1)
+    fwd, side = 0.5, -x_icr * 0.1
+    vel = np.column_stack([fwd * np.cos(yaw) - side * np.sin(yaw), fwd * np.sin(yaw) + side * np.cos(yaw), np.zeros(n)])
+    err = np.where(t < 2.0, 0.04, 0.01)  # converged (< 0.05 m) from the start, settled (< 0.02 m) at t = 2 s
+    ends_des = np.zeros((n, 6, 3))
+    ends = ends_des.copy()
+    ends[:, :, 2] = err[:, None]
+    zeros = np.zeros(n)
+    log = runner.Log(
+        t=t,
+        pos=np.zeros((n, 3)),
+        rpy=np.column_stack([zeros, zeros, yaw]),
+        vel=vel,
+        omega_z=w,
+        theta=np.zeros((n, 12)),
+        cmd=np.zeros((n, 8)),
+        ends=ends,
+        ends_des=ends_des,
+        com_des=np.zeros((n, 3)),
+        slip=np.zeros((n, 6, 2)),
+        status=np.zeros(n, dtype=int),
+        compute_s=np.zeros(n),
+        s_route=zeros,
+        route_idx=np.zeros(n, dtype=int),
+        inputs=[],
+    )
+    assert runner.icr_ahead(log) == pytest.approx(x_icr)
+    plan = Plan(P, Terrain((), (-6.0, 16.0, -6.0, 6.0)).height_map(), np.array([[0.0, 0.0], [10.0, 0.0]]))
+    m = runner.score(log, plan, finished_at=None, tipped=False)
+    assert m["settled_s"] == pytest.approx(2.0)
+    assert m["converged_s"] == 0.0
+    assert m["flat_flipper_err_max_m"] == pytest.approx(0.01)
+    log.omega_z[:] = 0.0
+    assert runner.icr_ahead(log) is None  # no turn: nothing to fit
+
+
 def test_baseline_belts_keep_the_turn_when_scaled_to_the_limit():
     vr, vl = belts(P, 0.7, 0.3)
     assert max(abs(vr), abs(vl)) == pytest.approx(P.v_track_max)

@@ -14,7 +14,15 @@ The planner sees the course only as a height map (what a lidar map gives) and a
 * the speed is ``v_flat`` where the envelope under the whole footprint is flat
   and ``v_obstacle`` within ``slow_margin`` of anything else, limited on curves
   by the turn rate and by the outer belt's speed limit, and smoothed by an
-  acceleration limit.
+  acceleration limit;
+* on curves the body's heading leads the route's tangent by the angle a
+  skid-steered machine turns with: its instantaneous centre of rotation (the
+  body point with no sideways speed) sits ``icr_ahead`` in front of the CoM, so
+  the CoM slides outward of its heading, and a body held on the tangent either
+  drifts off the route or fights the slide with a standing heading error. The
+  CoM still follows the route; the heading (and the end points with it) is
+  the route's tangent ``icr_ahead`` further on, turned in by about
+  ``icr_ahead * kappa``.
 """
 
 from __future__ import annotations
@@ -83,6 +91,10 @@ class PlanConfig:
     slow_margin: float = 0.5  # [m] slow down this far before and after anything not flat
     flat_tol: float = 0.03  # [m] envelope roughness still counted as flat
     ds: float = 0.02
+    #: [m] how far ahead of the CoM the machine turns about. Identified from the simulated machine's
+    #: turns: the least squares fit of the body's sideways speed to ``-icr_ahead * yaw rate`` over the
+    #: level turning ticks of a run (each run's own figure is in its metrics as ``icr_ahead_m``)
+    icr_ahead: float = 0.16
 
 
 def smooth_route(waypoints: np.ndarray, ds: float, corner: float = 1.0, smooth: float = 0.0) -> np.ndarray:
@@ -144,7 +156,9 @@ class Plan:
         self.xy = xy
         self.s = np.arange(len(xy)) * cfg.ds
         self.length = float(self.s[-1])
-        self.ends, self.com, self.tilt = self._poses(xy, self.psi, ends_b)
+        #: body heading: the route's tangent where the ICR is (the ICR point moves along its heading)
+        self.heading = np.interp(self.s + cfg.icr_ahead, self.s, self.psi)
+        self.ends, self.com, self.tilt = self._poses(xy, self.heading, ends_b)
         end_x, end_y = self.ends[:, :, 0], self.ends[:, :, 1]
         self.rough = self._roughness(end_x, end_y)
         self.v = self._speed()

@@ -6,6 +6,7 @@ import json
 from pathlib import Path
 
 from sim.campaign import cell as _f
+from sim.sixtrack.planner import PlanConfig
 from sim.sixtrack.run import CONTROLLERS
 from sim.sixtrack.scenarios import SCENARIOS
 from sim.sixtrack.tune import RESULT
@@ -129,9 +130,20 @@ def section(out: Path) -> list[str]:
     scurve = runs.get("s-curve", {}).get("unified")
     if scurve:
         lines += [
-            f"S-curve, unified: converged (all error norms < 0.05 m for 1 s) at t = {_f(scurve['converged_s'], 1)} s; "
+            f"S-curve, unified: converged (all error norms < 0.05 m for 1 s) at t = {_f(scurve['converged_s'], 1)} s, "
+            f"settled (all flipper errors < 0.02 m for 1 s) at t = {_f(scurve.get('settled_s'), 1)} s; "
             f"on flat parts after that, flipper error mean {_f(scurve['flat_flipper_err_mean_m'])} m, "
             f"max {_f(scurve['flat_flipper_err_max_m'])} m.",
+            "",
+        ]
+    icr = {name: by_ctrl["unified"].get("icr_ahead_m") for name, by_ctrl in runs.items() if "unified" in by_ctrl}
+    icr = {name: x for name, x in icr.items() if x is not None}
+    if icr:
+        measured = ", ".join(f"{name} {x:.2f} m" for name, x in icr.items())
+        lines += [
+            f"Skid-steer sideslip: the plan turns the heading in as if the machine turned about a point "
+            f"{PlanConfig().icr_ahead:g} m ahead of its CoM (`PlanConfig.icr_ahead`); fitted from the unified "
+            f"runs' level turns: {measured}.",
             "",
         ]
     return lines

@@ -34,6 +34,7 @@ PHYSICS_HZ = 250
 SETTLE_S = 1.0
 SLIP_WINDOW_S = 1.0
 CONVERGED_M = 0.05  # error norm under which a run counts as converged
+SETTLED_M = 0.02  # flipper error bound on flat ground: the flat-part figures count once a run has settled within it
 BLOWUP_SPEED = 5.0  # [m/s] a CoM faster than this means the simulation diverged
 CONTROLLERS = ("unified", "unified-noslip", "decoupled", "manual")
 MANUAL_DELAY_S = 0.8
@@ -209,6 +210,27 @@ def slip_norms(slip: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return out[0], out[1]
 
 
+def _first_second_under(below: np.ndarray) -> int | None:
+    """The first tick from which ``below`` holds for a whole second, or ``None``."""
+    n = int(RATE_HZ)
+    held = np.convolve(below.astype(int), np.ones(n, dtype=int), mode="valid") == n
+    return int(np.argmax(held)) if held.any() else None
+
+
+def icr_ahead(log: Log, min_ticks: int = 50) -> float | None:
+    """How far ahead of the CoM the machine turned about [m]: the least squares fit of the body's
+    sideways speed to ``-x * yaw rate`` over the level, moving, turning ticks (the plan assumes
+    ``PlanConfig.icr_ahead``); ``None`` with fewer than ``min_ticks`` such ticks."""
+    yaw = log.rpy[:, 2]
+    vx = log.vel[:, 0] * np.cos(yaw) + log.vel[:, 1] * np.sin(yaw)
+    vy = -log.vel[:, 0] * np.sin(yaw) + log.vel[:, 1] * np.cos(yaw)
+    w = log.omega_z
+    use = np.all(np.abs(log.rpy[:, :2]) < 0.03, axis=1) & (np.abs(w) > 0.03) & (vx > 0.1)
+    if int(np.sum(use)) < min_ticks:
+        return None
+    return float(-np.sum(vy[use] * w[use]) / np.sum(w[use] ** 2))
+
+
 def score(log: Log, plan: Plan, finished_at: float | None, tipped: bool) -> dict:
     """The metrics of one run (see the module docstring for how errors are measured)."""
     e_leg = np.linalg.norm(log.ends - log.ends_des, axis=2)  # (n, 6)
@@ -222,11 +244,12 @@ def score(log: Log, plan: Plan, finished_at: float | None, tipped: bool) -> dict
     v_s = np.convolve(fwd, smooth, mode="valid")
     w_s = np.convolve(log.omega_z, smooth, mode="valid")
     compute = log.compute_s
-    # convergence: the first tick from which every error norm stays under CONVERGED_M for a second
-    below = (np.max(e_leg, axis=1) < CONVERGED_M) & (e_com < CONVERGED_M)
-    run_len = int(RATE_HZ)
-    conv = next((k for k in range(len(below) - run_len) if below[k : k + run_len].all()), None)
-    flat = plan.flat[log.route_idx] & (np.arange(len(log.t)) >= (conv if conv is not None else len(log.t)))
+    # convergence: the first tick from which every error norm stays under CONVERGED_M for a second;
+    # settling: the same for the flipper errors under SETTLED_M, the bound they are held to on flat
+    # ground, so that the flat-part figures describe tracking, not the tail of the initial approach
+    conv = _first_second_under((np.max(e_leg, axis=1) < CONVERGED_M) & (e_com < CONVERGED_M))
+    settled = _first_second_under(np.max(e_leg, axis=1) < SETTLED_M)
+    flat = plan.flat[log.route_idx] & (np.arange(len(log.t)) >= (settled if settled is not None else len(log.t)))
     e_flat = e_leg[flat]
     return {
         "crossed": bool(finished_at is not None and not tipped),
@@ -246,9 +269,11 @@ def score(log: Log, plan: Plan, finished_at: float | None, tipped: bool) -> dict
         "max_slip_norm_m": float(np.max(slip_norm)),
         "max_skid_norm_m": float(np.max(skid_norm)),
         "converged_s": None if conv is None else float(log.t[conv]),
+        "settled_s": None if settled is None else float(log.t[settled]),
         "flat_flipper_err_mean_m": float(np.mean(e_flat)) if e_flat.size else None,
         "flat_flipper_err_max_m": float(np.max(e_flat)) if e_flat.size else None,
         "flat_share": float(np.mean(plan.flat[log.route_idx])),
+        "icr_ahead_m": icr_ahead(log),
         "v_max": float(np.max(np.abs(v_s))),
         "w_max": float(np.max(np.abs(w_s))),
         "max_roll_deg": float(np.degrees(np.max(np.abs(log.rpy[:, 0])))),
