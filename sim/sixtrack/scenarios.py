@@ -124,7 +124,10 @@ def circuit() -> Scenario:
         terrain=Terrain(tuple(prisms), bounds, floor=-0.4),
         waypoints=_stadium(length, radius),
         start=(0.0, 0.0, 0.0),
-        plan=PlanConfig(v_flat=0.7, v_obstacle=0.42, turn_rate_max=0.12, corner=0.1),
+        # obstacle speed: the trade of lap time against slip, measured on this lap (unified, v_obstacle ->
+        # time, max slip norm): 0.42 -> 104.9 s, 0.087 m; 0.5 -> 97.5 s, 0.093 m; 0.55 -> 94.1 s, 0.099 m;
+        # 0.6 -> 91.2 s, 0.107 m; 0.7 -> 87.7 s, 0.120 m. The turn rate: at 0.14 rad/s the CoM error doubles
+        plan=PlanConfig(v_flat=0.7, v_obstacle=0.55, turn_rate_max=0.12, corner=0.1),
     )
 
 
