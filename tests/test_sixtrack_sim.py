@@ -142,6 +142,20 @@ def test_plan_turns_the_heading_in_by_the_sideslip_on_curves():
     assert shift[front] > 0.02 and shift[rear] < -0.02
 
 
+def test_scores_interpolate_the_plan_between_route_samples():
+    """The CoM's foot on the route falls between samples: the plan is scored there, not at the nearest
+    sample (which would add up to half a sample spacing of error along the route)."""
+    plan = Plan(P, Terrain((), (-6.0, 16.0, -6.0, 6.0)).height_map(), np.array([[0.0, 0.0], [10.0, 0.0]]))
+    ds = plan.cfg.ds
+    for frac in (0.0, 0.3, 0.5, 0.99):
+        x = 5.0 + frac * ds
+        k = plan.nearest(np.array([x, 0.1]))
+        j, a = runner._between(plan, k, np.array([x, 0.1, 0.4]))
+        assert plan.s[j] + a * ds == pytest.approx(x - plan.xy[0, 0], abs=1e-9)
+    j, a = runner._between(plan, len(plan.s) - 1, np.array([20.0, 0.0, 0.4]))  # past the end: the last sample
+    assert (j, a) == (len(plan.s) - 2, 1.0)
+
+
 def test_icr_offset_and_settling_are_measured_from_the_log():
     """The metrics' ICR fit recovers a known offset from a log whose sideways speed is -x * yaw rate,
     and the flat-part figures count only from the first second with every flipper error under 0.02 m."""

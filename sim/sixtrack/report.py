@@ -123,7 +123,7 @@ def section(out: Path) -> list[str]:
     single = runs.get("single-step", {}).get("unified")
     if single:
         lines += [
-            f"Single-step, unified: mean flipper error {single['mean_flipper_err_m']:.3f} m "
+            f"Single-step, unified: mean flipper error {single['mean_flipper_err_m']:.4f} m "
             f"(paper {PAPER_SINGLE_STEP_MEAN_FLIPPER_M} m), max roll {single['max_roll_deg']:.1f} deg.",
             "",
         ]
@@ -133,7 +133,7 @@ def section(out: Path) -> list[str]:
             f"S-curve, unified: converged (all error norms < 0.05 m for 1 s) at t = {_f(scurve['converged_s'], 1)} s, "
             f"settled (all flipper errors < 0.02 m for 1 s) at t = {_f(scurve.get('settled_s'), 1)} s; "
             f"on flat parts after that, flipper error mean {_f(scurve['flat_flipper_err_mean_m'])} m, "
-            f"max {_f(scurve['flat_flipper_err_max_m'])} m.",
+            f"max {_f(scurve['flat_flipper_err_max_m'], 4)} m (bound 0.02 m).",
             "",
         ]
     icr = {name: by_ctrl["unified"].get("icr_ahead_m") for name, by_ctrl in runs.items() if "unified" in by_ctrl}

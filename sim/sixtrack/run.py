@@ -61,7 +61,7 @@ class Log:
     theta: np.ndarray
     cmd: np.ndarray  # (n, 8): vr, vl, six flipper rates
     ends: np.ndarray  # (n, 6, 3)
-    ends_des: np.ndarray  # (n, 6, 3) at the projected route position
+    ends_des: np.ndarray  # (n, 6, 3) at the projected route position (interpolated between samples)
     com_des: np.ndarray  # (n, 3)
     slip: np.ndarray  # (n, 6, 2) belt slip speeds, along and across each belt [m/s]
     status: np.ndarray
@@ -156,12 +156,13 @@ def run(
             rows["theta"].append(st.theta)
             rows["cmd"].append(np.concatenate([[cmd.vr, cmd.vl], cmd.flipper_rates]))
             rows["ends"].append(st.ends)
-            rows["ends_des"].append(plan.ends[s_idx])
-            rows["com_des"].append(plan.com[s_idx])
+            k, a = _between(plan, s_idx, st.pos)
+            rows["ends_des"].append((1 - a) * plan.ends[k] + a * plan.ends[k + 1])
+            rows["com_des"].append((1 - a) * plan.com[k] + a * plan.com[k + 1])
             rows["slip"].append(st.slip)
             rows["status"].append(cmd.status)
             rows["compute_s"].append(compute)
-            rows["s_route"].append(plan.s[s_idx])
+            rows["s_route"].append(plan.s[k] + a * (plan.s[k + 1] - plan.s[k]))
             rows["route_idx"].append(s_idx)
             frac = plan.s[s_idx] / plan.length
             if snapshot_dir is not None and snap_at and frac >= snap_at[0]:
@@ -191,6 +192,19 @@ def run(
     if speed is not None:
         metrics["speed_mps"] = speed
     return metrics, log
+
+
+def _between(plan: Plan, k: int, pos: np.ndarray) -> tuple[int, float]:
+    """The CoM's foot on the route near sample ``k``: ``(j, a)`` with the foot at ``(1 - a)`` of
+    sample ``j`` and ``a`` of sample ``j + 1``. Scoring against the nearest sample alone would add up
+    to half a sample spacing of error along the route to every end point."""
+    for j in (k, k - 1):
+        if 0 <= j < len(plan.s) - 1:
+            seg = plan.xy[j + 1] - plan.xy[j]
+            a = float(np.dot(pos[:2] - plan.xy[j], seg) / np.dot(seg, seg))
+            if 0.0 <= a <= 1.0:
+                return j, a
+    return min(k, len(plan.s) - 2), float(k == len(plan.s) - 1)
 
 
 def _window_sum(x: np.ndarray, n: int) -> np.ndarray:

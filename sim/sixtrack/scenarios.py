@@ -50,9 +50,11 @@ def s_curve() -> Scenario:
         terrain=Terrain(tuple(prisms), (-4.0, 36.0, -6.0, 11.0)),
         waypoints=np.array([[0.0, 0.0], [14.5, 0.0], [20.0, 5.0], [33.0, 5.0]]),
         start=(0.0, -2.0, math.radians(30.0)),
-        # the bend is driven slowly: in a skid-steered turn the tracks scrub sideways, and the faster
-        # the turn the further the machine runs wide of the route before its heading catches up
-        plan=PlanConfig(turn_rate_max=0.08),
+        # the bends are driven slowly and eased in: they start 3 m before each waypoint (so the first
+        # begins on the hill's top, not on its way down) and the route is low-passed over 1 m. Measured
+        # flat-part maximum (unified) for (corner, low-pass): (2, 0.4) 0.022 m, (3, 0.4) 0.021 m,
+        # (3, 1) 0.020 m, (3.5, 1) 0.019 m: the inner front cantilever's deflection in the turn sets it
+        plan=PlanConfig(turn_rate_max=0.08, corner=3.0, route_smooth=1.0),
     )
 
 
