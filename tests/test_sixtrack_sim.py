@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import math
 
 import numpy as np
@@ -342,3 +343,52 @@ def test_cli_names_unknown_scenarios():
     )
     assert r.returncode == 2
     assert "unknown scenario 'sixtrack-moon'" in r.stderr and "sixtrack-trench" in r.stderr
+
+
+def test_report_section_puts_the_paper_margins_beside_the_runs(tmp_path):
+    """The report's six-track section: the margins over both baselines come from the circuit's runs,
+    slip compensation on vs off, and the S-curve's settling and the fitted ICR beside the plan's."""
+    from sim.sixtrack import report
+
+    def metrics(com: float, slip: float, time_s: float, **extra: object) -> dict:
+        base = {
+            "crossed": True,
+            "tipped": False,
+            "time_s": time_s,
+            "mean_flipper_err_m": 0.02,
+            "max_flipper_err_m": {"front": 0.1, "middle": 0.1, "rear": 0.1},
+            "mean_com_err_m": com,
+            "max_slip_norm_m": slip,
+            "max_skid_norm_m": 0.05,
+            "v_max": 0.7,
+            "w_max": 0.2,
+            "ticks": 100,
+            "deadline_misses": 0,
+            "max_roll_deg": 3.0,
+            "converged_s": 11.0,
+            "settled_s": 20.0,
+            "flat_flipper_err_mean_m": 0.006,
+            "flat_flipper_err_max_m": 0.0197,
+            "icr_ahead_m": None,
+        }
+        return base | extra
+
+    runs = {
+        "circuit": {
+            "unified": metrics(0.05, 0.08, 90.0, icr_ahead_m=0.18, plan_icr_ahead_m=0.16),
+            "unified-noslip": metrics(0.06, 0.10, 90.0),
+            "decoupled": metrics(0.10, 0.16, 100.0, speed_mps=0.75),
+            "manual": metrics(0.20, 0.32, 120.0, speed_mps=0.5),
+        },
+        "s-curve": {"unified": metrics(0.05, 0.1, 100.0)},
+    }
+    for name, by_ctrl in runs.items():
+        (tmp_path / f"sixtrack-{name}").mkdir()
+        (tmp_path / f"sixtrack-{name}" / "summary.json").write_text(json.dumps(by_ctrl))
+    text = "\n".join(report.section(tmp_path))
+    assert "| mean CoM error | 13.5 % / 40.7 % | 50.0 % / 75.0 % |" in text
+    assert "| max slip norm | 19.9 % / 34.6 % | 50.0 % / 75.0 % |" in text
+    assert "| crossing time | 9.3 % / 21.3 % | 10.0 % / 25.0 % |" in text
+    assert "max slip norm 0.080 vs 0.100 m (20.0 % lower)" in text
+    assert "settled (all flipper errors < 0.02 m for 1 s) at t = 20.0 s" in text and "max 0.0197 m" in text
+    assert "circuit 0.18 m (plan 0.16 m)" in text and "s-curve" not in text.split("Skid-steer")[1]

@@ -7,7 +7,7 @@ from pathlib import Path
 
 from sim.campaign import cell as _f
 from sim.sixtrack.planner import PlanConfig
-from sim.sixtrack.run import CONTROLLERS
+from sim.sixtrack.run import CONTROLLERS, CONVERGED_M, SETTLED_M
 from sim.sixtrack.scenarios import SCENARIOS
 from sim.sixtrack.tune import RESULT
 
@@ -130,20 +130,23 @@ def section(out: Path) -> list[str]:
     scurve = runs.get("s-curve", {}).get("unified")
     if scurve:
         lines += [
-            f"S-curve, unified: converged (all error norms < 0.05 m for 1 s) at t = {_f(scurve['converged_s'], 1)} s, "
-            f"settled (all flipper errors < 0.02 m for 1 s) at t = {_f(scurve.get('settled_s'), 1)} s; "
-            f"on flat parts after that, flipper error mean {_f(scurve['flat_flipper_err_mean_m'])} m, "
-            f"max {_f(scurve['flat_flipper_err_max_m'], 4)} m (bound 0.02 m).",
+            f"S-curve, unified: converged (all error norms < {CONVERGED_M:g} m for 1 s) at t = "
+            f"{_f(scurve['converged_s'], 1)} s, settled (all flipper errors < {SETTLED_M:g} m for 1 s) at t = "
+            f"{_f(scurve.get('settled_s'), 1)} s; on flat parts after that, flipper error mean "
+            f"{_f(scurve['flat_flipper_err_mean_m'])} m, max {_f(scurve['flat_flipper_err_max_m'], 4)} m "
+            f"(bound {SETTLED_M:g} m).",
             "",
         ]
-    icr = {name: by_ctrl["unified"].get("icr_ahead_m") for name, by_ctrl in runs.items() if "unified" in by_ctrl}
-    icr = {name: x for name, x in icr.items() if x is not None}
-    if icr:
-        measured = ", ".join(f"{name} {x:.2f} m" for name, x in icr.items())
+    unified = {name: by_ctrl["unified"] for name, by_ctrl in runs.items() if "unified" in by_ctrl}
+    fitted = {name: m for name, m in unified.items() if m.get("icr_ahead_m") is not None}
+    if fitted:
+        measured = ", ".join(
+            f"{name} {m['icr_ahead_m']:.2f} m (plan {m.get('plan_icr_ahead_m', PlanConfig().icr_ahead):g} m)"
+            for name, m in fitted.items()
+        )
         lines += [
-            f"Skid-steer sideslip: the plan turns the heading in as if the machine turned about a point "
-            f"{PlanConfig().icr_ahead:g} m ahead of its CoM (`PlanConfig.icr_ahead`); fitted from the unified "
-            f"runs' level turns: {measured}.",
+            "Skid-steer sideslip: the plan turns the heading in as if the machine turned about a point ahead of "
+            f"its CoM (`PlanConfig.icr_ahead`); that point fitted from the unified runs' level turns: {measured}.",
             "",
         ]
     return lines

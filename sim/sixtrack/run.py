@@ -288,6 +288,7 @@ def score(log: Log, plan: Plan, finished_at: float | None, tipped: bool) -> dict
         "flat_flipper_err_max_m": float(np.max(e_flat)) if e_flat.size else None,
         "flat_share": float(np.mean(plan.flat[log.route_idx])),
         "icr_ahead_m": icr_ahead(log),
+        "plan_icr_ahead_m": float(plan.cfg.icr_ahead),
         "v_max": float(np.max(np.abs(v_s))),
         "w_max": float(np.max(np.abs(w_s))),
         "max_roll_deg": float(np.degrees(np.max(np.abs(log.rpy[:, 0])))),
