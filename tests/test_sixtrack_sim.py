@@ -151,9 +151,9 @@ def test_scores_interpolate_the_plan_between_route_samples():
     for frac in (0.0, 0.3, 0.5, 0.99):
         x = 5.0 + frac * ds
         k = plan.nearest(np.array([x, 0.1]))
-        j, a = runner._between(plan, k, np.array([x, 0.1, 0.4]))
+        j, a = plan.foot(k, np.array([x, 0.1, 0.4]))
         assert plan.s[j] + a * ds == pytest.approx(x - plan.xy[0, 0], abs=1e-9)
-    j, a = runner._between(plan, len(plan.s) - 1, np.array([20.0, 0.0, 0.4]))  # past the end: the last sample
+    j, a = plan.foot(len(plan.s) - 1, np.array([20.0, 0.0, 0.4]))  # past the end: the last sample
     assert (j, a) == (len(plan.s) - 2, 1.0)
 
 

@@ -247,6 +247,18 @@ class Plan:
         """Index of the route sample nearest to ``xy``."""
         return int(np.argmin(np.sum((self.xy - xy[None, :2]) ** 2, axis=1)))
 
+    def foot(self, k: int, xy: np.ndarray) -> tuple[int, float]:
+        """The foot of ``xy`` on the route next to sample ``k`` (the sample nearest to it): ``(j, a)``,
+        the point ``a`` of the way from sample ``j`` to ``j + 1``; sample ``k`` itself where ``xy`` lies
+        beyond both neighbouring segments (outside a corner, past an end)."""
+        for j in (k, k - 1):
+            if 0 <= j < len(self.s) - 1:
+                seg = self.xy[j + 1] - self.xy[j]
+                a = float(np.dot(xy[:2] - self.xy[j], seg) / np.dot(seg, seg))
+                if 0.0 <= a <= 1.0:
+                    return j, a
+        return min(k, len(self.s) - 2), float(k == len(self.s) - 1)
+
 
 def leg_height_target(p: SixTrackParams, plan: Plan, s: State, i: int, lookahead: float = 0.0) -> float:
     """Flipper angle of leg ``i`` putting its end point at the planned height over the terrain ahead of it.

@@ -6,7 +6,6 @@ import json
 from pathlib import Path
 
 from sim.campaign import cell as _f
-from sim.sixtrack.planner import PlanConfig
 from sim.sixtrack.run import CONTROLLERS, CONVERGED_M, SETTLED_M
 from sim.sixtrack.scenarios import SCENARIOS
 from sim.sixtrack.tune import RESULT
@@ -141,8 +140,7 @@ def section(out: Path) -> list[str]:
     fitted = {name: m for name, m in unified.items() if m.get("icr_ahead_m") is not None}
     if fitted:
         measured = ", ".join(
-            f"{name} {m['icr_ahead_m']:.2f} m (plan {m.get('plan_icr_ahead_m', PlanConfig().icr_ahead):g} m)"
-            for name, m in fitted.items()
+            f"{name} {m['icr_ahead_m']:.2f} m (plan {_f(m.get('plan_icr_ahead_m'), 2)} m)" for name, m in fitted.items()
         )
         lines += [
             "Skid-steer sideslip: the plan turns the heading in as if the machine turned about a point ahead of "

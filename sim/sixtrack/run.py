@@ -156,7 +156,9 @@ def run(
             rows["theta"].append(st.theta)
             rows["cmd"].append(np.concatenate([[cmd.vr, cmd.vl], cmd.flipper_rates]))
             rows["ends"].append(st.ends)
-            k, a = _between(plan, s_idx, st.pos)
+            # scored at the CoM's foot between samples: the nearest sample alone would add up to half
+            # a sample spacing of error along the route to every end point
+            k, a = plan.foot(s_idx, st.pos)
             rows["ends_des"].append((1 - a) * plan.ends[k] + a * plan.ends[k + 1])
             rows["com_des"].append((1 - a) * plan.com[k] + a * plan.com[k + 1])
             rows["slip"].append(st.slip)
@@ -194,19 +196,6 @@ def run(
     return metrics, log
 
 
-def _between(plan: Plan, k: int, pos: np.ndarray) -> tuple[int, float]:
-    """The CoM's foot on the route near sample ``k``: ``(j, a)`` with the foot at ``(1 - a)`` of
-    sample ``j`` and ``a`` of sample ``j + 1``. Scoring against the nearest sample alone would add up
-    to half a sample spacing of error along the route to every end point."""
-    for j in (k, k - 1):
-        if 0 <= j < len(plan.s) - 1:
-            seg = plan.xy[j + 1] - plan.xy[j]
-            a = float(np.dot(pos[:2] - plan.xy[j], seg) / np.dot(seg, seg))
-            if 0.0 <= a <= 1.0:
-                return j, a
-    return min(k, len(plan.s) - 2), float(k == len(plan.s) - 1)
-
-
 def _window_sum(x: np.ndarray, n: int) -> np.ndarray:
     c = np.cumsum(np.vstack([np.zeros((1, x.shape[1])), x]), axis=0)
     return c[n:] - c[:-n] if len(x) >= n else c[-1:] - c[:1]
@@ -231,13 +220,17 @@ def _first_second_under(below: np.ndarray) -> int | None:
     return int(np.argmax(held)) if held.any() else None
 
 
+def planar_velocity(log: Log) -> tuple[np.ndarray, np.ndarray]:
+    """The CoM's horizontal velocity in the heading frame: forward and sideways (to the left) [m/s]."""
+    c, s = np.cos(log.rpy[:, 2]), np.sin(log.rpy[:, 2])
+    return log.vel[:, 0] * c + log.vel[:, 1] * s, -log.vel[:, 0] * s + log.vel[:, 1] * c
+
+
 def icr_ahead(log: Log, min_ticks: int = 50) -> float | None:
     """How far ahead of the CoM the machine turned about [m]: the least squares fit of the body's
     sideways speed to ``-x * yaw rate`` over the level, moving, turning ticks (the plan assumes
     ``PlanConfig.icr_ahead``); ``None`` with fewer than ``min_ticks`` such ticks."""
-    yaw = log.rpy[:, 2]
-    vx = log.vel[:, 0] * np.cos(yaw) + log.vel[:, 1] * np.sin(yaw)
-    vy = -log.vel[:, 0] * np.sin(yaw) + log.vel[:, 1] * np.cos(yaw)
+    vx, vy = planar_velocity(log)
     w = log.omega_z
     use = np.all(np.abs(log.rpy[:, :2]) < 0.03, axis=1) & (np.abs(w) > 0.03) & (vx > 0.1)
     if int(np.sum(use)) < min_ticks:
@@ -251,8 +244,7 @@ def score(log: Log, plan: Plan, finished_at: float | None, tipped: bool) -> dict
     e_com = np.linalg.norm(log.pos - log.com_des, axis=1)
     dt = 1.0 / RATE_HZ
     slip_norm, skid_norm = slip_norms(log.slip)
-    yaw = log.rpy[:, 2]
-    fwd = log.vel[:, 0] * np.cos(yaw) + log.vel[:, 1] * np.sin(yaw)
+    fwd, _ = planar_velocity(log)
     k = max(1, int(0.2 * RATE_HZ))  # 0.2 s moving average: speeds, not contact impulses
     smooth = np.ones(k) / k
     v_s = np.convolve(fwd, smooth, mode="valid")

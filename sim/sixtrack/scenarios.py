@@ -51,9 +51,9 @@ def s_curve() -> Scenario:
         waypoints=np.array([[0.0, 0.0], [14.5, 0.0], [20.0, 5.0], [33.0, 5.0]]),
         start=(0.0, -2.0, math.radians(30.0)),
         # the bends are driven slowly and eased in: they start 3 m before each waypoint (so the first
-        # begins on the hill's top, not on its way down) and the route is low-passed over 1 m. Measured
-        # flat-part maximum (unified) for (corner, low-pass): (2, 0.4) 0.022 m, (3, 0.4) 0.021 m,
-        # (3, 1) 0.020 m, (3.5, 1) 0.019 m: the inner front cantilever's deflection in the turn sets it
+        # begins on the hill's top, not on its way down) and the route is low-passed over 1 m. Gentler
+        # bends lower the flat-part error only a little: the inner front cantilever's deflection in the
+        # turn, which no flipper can take out, sets most of it
         plan=PlanConfig(turn_rate_max=0.08, corner=3.0, route_smooth=1.0),
     )
 
@@ -126,9 +126,9 @@ def circuit() -> Scenario:
         terrain=Terrain(tuple(prisms), bounds, floor=-0.4),
         waypoints=_stadium(length, radius),
         start=(0.0, 0.0, 0.0),
-        # obstacle speed: the trade of lap time against slip, measured on this lap (unified, v_obstacle ->
-        # time, max slip norm): 0.42 -> 104.9 s, 0.087 m; 0.5 -> 97.5 s, 0.093 m; 0.55 -> 94.1 s, 0.099 m;
-        # 0.6 -> 91.2 s, 0.107 m; 0.7 -> 87.7 s, 0.120 m. The turn rate: at 0.14 rad/s the CoM error doubles
+        # obstacle speed: a trade of lap time against slip (faster crossings slip more; near the cruise
+        # speed the slip margin over the decoupled tracker is lost). Turning faster than 0.12 rad/s costs
+        # the CoM tracking: the outer belt is already near its limit
         plan=PlanConfig(v_flat=0.7, v_obstacle=0.55, turn_rate_max=0.12, corner=0.1),
     )
 
