@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import shlex
 import subprocess
 import sys
 
@@ -10,6 +11,8 @@ import numpy as np
 import pytest
 
 from codegen import paths
+from codegen.deploy import deploy
+from codegen.run_target import cross_flags
 from codegen.targets import STRICT, host
 from tests.conftest import CONTROLLED, TICKED, needs_qemu, record
 
@@ -112,11 +115,6 @@ def test_run_target_tick_single_within_bound(name):
 def test_seeded_cross_objects_have_the_makefiles_flags(tmp_path, precision):
     """run-target puts the generated objects where the deploy Makefile builds them; they must be compiled
     with exactly the Makefile's flags, or make would link objects it did not mean to build."""
-    import shlex
-
-    from codegen.deploy import deploy
-    from codegen.run_target import cross_flags
-
     project = deploy("rover", tmp_path / "project", precision=precision, n_vectors=4)
     obj = "build/generated/rover_llt.o"
     dry = subprocess.run(
