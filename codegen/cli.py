@@ -167,7 +167,8 @@ def cmd_sim(args: argparse.Namespace) -> int:
         from sim.sixtrack.tune import tune
 
         result = tune(jobs=args.jobs)
-        print(json.dumps(result["chosen_speed"], indent=2))
+        chosen = {"speed": result["chosen_speed"], "decoupled_lookahead": result.get("lookahead", {}).get("chosen")}
+        print(json.dumps(chosen, indent=2))
         return 0
     from sim.biped.campaign import NAMES as BIPED
     from sim.rover.scenarios import NAMES as ROVER

@@ -377,7 +377,7 @@ def test_report_section_puts_the_paper_margins_beside_the_runs(tmp_path):
         "circuit": {
             "unified": metrics(0.05, 0.08, 90.0, icr_ahead_m=0.18, plan_icr_ahead_m=0.16),
             "unified-noslip": metrics(0.06, 0.10, 90.0),
-            "decoupled": metrics(0.10, 0.16, 100.0, speed_mps=0.75),
+            "decoupled": metrics(0.10, 0.16, 100.0, speed_mps=0.75, lookahead_m=0.65),
             "manual": metrics(0.20, 0.32, 120.0, speed_mps=0.5),
         },
         "s-curve": {"unified": metrics(0.05, 0.1, 100.0)},
@@ -391,4 +391,5 @@ def test_report_section_puts_the_paper_margins_beside_the_runs(tmp_path):
     assert "| crossing time | 9.3 % / 21.3 % | 10.0 % / 25.0 % |" in text
     assert "max slip norm 0.080 vs 0.100 m (20.0 % lower)" in text
     assert "settled (all flipper errors < 0.02 m for 1 s) at t = 20.0 s" in text and "max 0.0197 m" in text
+    assert "used in the runs above: decoupled 0.75 m/s, manual 0.5 m/s, decoupled look-ahead 0.65 m." in text
     assert "circuit 0.18 m (plan 0.16 m)" in text and "s-curve" not in text.split("Skid-steer")[1]

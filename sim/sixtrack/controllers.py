@@ -66,10 +66,11 @@ class Decoupled:
     """Prior art: a 2-D path tracker on the body plus independent flipper position controllers.
 
     Body: pure pursuit on the route at a constant cruise speed (the route's
-    look-ahead point sets the curvature, the skid-steer split turns it into belt
-    speeds). Flippers: each one, on its own, servoes its angle to the angle that
-    puts its end point at the planned height above the terrain a little ahead of
-    it (``flip_lookahead``), computed from the current body attitude and
+    point ``lookahead`` ahead sets the curvature, the skid-steer split turns it
+    into belt speeds; both settings come from the tune, :mod:`sim.sixtrack.tune`).
+    Flippers: each one, on its own, servoes its angle to the angle that puts
+    its end point at the planned height above the terrain a little ahead of it
+    (``flip_lookahead``), computed from the current body attitude and
     cantilever angle (per-leg inverse kinematics), with a proportional law.
     Neither loop knows the other.
     """
@@ -81,7 +82,7 @@ class Decoupled:
         p: SixTrackParams,
         plan: Plan,
         cruise: float,
-        lookahead: float = 1.5,
+        lookahead: float,
         k_flip: float = 2.0,
         flip_lookahead: float = 0.3,
     ):

@@ -102,9 +102,7 @@ def section(out: Path) -> list[str]:
     if tune_file.is_file():
         tune = json.loads(tune_file.read_text())
         lines += [
-            "### Baseline speeds (`roughgen sim sixtrack-tune`, kept in `sim/sixtrack/tune.json`: "
-            + tune["rule"]
-            + ")",
+            "### Baseline tune (`roughgen sim sixtrack-tune`, kept in `sim/sixtrack/tune.json`: " + tune["rule"] + ")",
             "",
             "| speed m/s | " + " | ".join(tune["runs"]) + " |",
             "|---|" + "---|" * len(tune["runs"]),
@@ -118,6 +116,24 @@ def section(out: Path) -> list[str]:
             lines.append(f"| {v:g} | " + " | ".join(cells) + " |")
         chosen = ", ".join(f"{c} {v} m/s" for c, v in tune["chosen_speed"].items())
         used = ", ".join(f"{c} {circ[c].get('speed_mps')} m/s" for c in tune["chosen_speed"] if c in circ)
+        la = tune.get("lookahead")
+        if la:
+            lines += [
+                "",
+                f"Then the decoupled tracker's pure-pursuit look-ahead, at {la['speed']:g} m/s ({la['rule']}):",
+                "",
+                "| look-ahead m | courses crossed | mean CoM err m over the courses | circuit mean CoM err m |",
+                "|---|---|---|---|",
+            ]
+            for x in la["grid"]:
+                by_course = la["runs"][f"{x:g}"]
+                crossed = sum(m["crossed"] for m in by_course.values())
+                mean = sum(m["mean_com_err_m"] for m in by_course.values()) / len(by_course)
+                circuit = by_course.get("circuit", {}).get("mean_com_err_m")
+                lines.append(f"| {x:g} | {crossed}/{len(by_course)} | {mean:.3f} | {_f(circuit)} |")
+            chosen += f", decoupled look-ahead {la['chosen']} m"
+            if "decoupled" in circ:
+                used += f", decoupled look-ahead {circ['decoupled'].get('lookahead_m')} m"
         lines += ["", f"Chosen by the tuning: {chosen}; used in the runs above: {used}.", ""]
     single = runs.get("single-step", {}).get("unified")
     if single:

@@ -26,7 +26,7 @@ from sim.sixtrack.controllers import Decoupled, Manual, Unified
 from sim.sixtrack.planner import Plan
 from sim.sixtrack.robot import SixTrackSim
 from sim.sixtrack.scenarios import SCENARIOS, Scenario
-from sim.sixtrack.tune import BASELINES, chosen_speeds
+from sim.sixtrack.tune import BASELINES, chosen_lookahead, chosen_speeds
 from sim.world import World
 
 RATE_HZ = 50
@@ -47,6 +47,14 @@ def baseline_speed(controller: str, speed: float | None = None) -> float | None:
     if controller not in BASELINES:
         return None
     return speed if speed is not None else chosen_speeds()[controller]
+
+
+def tracker_lookahead(controller: str, lookahead: float | None = None) -> float | None:
+    """The decoupled tracker's pure-pursuit look-ahead: ``lookahead`` if given, else the tune's choice;
+    ``None`` for the other controllers."""
+    if controller != "decoupled":
+        return None
+    return lookahead if lookahead is not None else chosen_lookahead()
 
 
 @dataclass
@@ -72,15 +80,21 @@ class Log:
 
 
 def make_controller(
-    name: str, p: SixTrackParams, plan: Plan, lib: Library | None, speed: float | None = None
+    name: str,
+    p: SixTrackParams,
+    plan: Plan,
+    lib: Library | None,
+    speed: float | None = None,
+    lookahead: float | None = None,
 ) -> Unified | Decoupled | Manual:
-    """The named controller; ``speed`` overrides a baseline's cruise speed (for tuning)."""
+    """The named controller; ``speed`` and ``lookahead`` override a baseline's tuned cruise speed and
+    the decoupled tracker's tuned look-ahead (for tuning)."""
     if name in ("unified", "unified-noslip"):
         if lib is None:
             raise ValueError(f"controller '{name}' needs the compiled library")
         return Unified(lib, plan, slip_gain=1.0 if name == "unified" else 0.0)
     if name == "decoupled":
-        return Decoupled(p, plan, baseline_speed(name, speed))
+        return Decoupled(p, plan, baseline_speed(name, speed), tracker_lookahead(name, lookahead))
     if name == "manual":
         return Manual(p, plan, baseline_speed(name, speed), MANUAL_DELAY_S)
     raise ValueError(f"unknown controller '{name}' (known: {', '.join(CONTROLLERS)})")
@@ -108,6 +122,7 @@ def run(
     keep_inputs: bool = False,
     speed: float | None = None,
     plan: Plan | None = None,
+    lookahead: float | None = None,
 ) -> tuple[dict, Log]:
     """Drive ``scn`` with ``controller`` (``plan``: :func:`plan_for` ``(scn)`` if not given)."""
     plan = plan or plan_for(scn)
@@ -124,7 +139,7 @@ def run(
         x0, y0, yaw0 = scn.start
         z0 = float(scn.terrain.height(np.array(x0), np.array(y0))) + plan.height + 0.03
         robot = SixTrackSim(world.client, p, (x0, y0, z0), yaw0, plan.theta)
-        ctrl = make_controller(controller, p, plan, lib, speed)
+        ctrl = make_controller(controller, p, plan, lib, speed, lookahead)
         for _ in range(int(SETTLE_S * PHYSICS_HZ)):
             robot.pre_step(dt)
             world.step()
@@ -193,6 +208,8 @@ def run(
     metrics["physics_blowup"] = blowup
     if speed is not None:
         metrics["speed_mps"] = speed
+    if isinstance(ctrl, Decoupled):
+        metrics["lookahead_m"] = ctrl.lookahead
     return metrics, log
 
 

@@ -1,12 +1,23 @@
-"""Tune the baselines' speeds honestly, on the same courses the controllers are compared on.
+"""Tune the baselines honestly, on the same courses the controllers are compared on.
 
 A baseline drives at one speed everywhere (that is what makes it a baseline),
-so its speed is its main setting. ``roughgen sim sixtrack-tune`` drives both
-baselines at every speed of :data:`GRID` on every course and picks, per
-baseline, the speed that crosses the most courses without tipping, the
-fastest among equals. The table goes to :data:`RESULT` (``sim/sixtrack/tune.json``,
-kept with the code: :mod:`sim.sixtrack.run` drives the baselines at its chosen
-speeds, and the report prints its table).
+so its speed is its main setting. ``roughgen sim sixtrack-tune`` works in two
+stages:
+
+1. speed: both baselines at every speed of :data:`GRID` on every course (the
+   decoupled tracker at its starting look-ahead :data:`LOOKAHEAD_START`); per
+   baseline, the speed that crosses the most courses without tipping, the
+   fastest among equals;
+2. look-ahead: the decoupled tracker's pure pursuit at that speed, at every
+   look-ahead of :data:`LOOKAHEAD_GRID` on every course; the look-ahead that
+   crosses the most courses, then the lowest mean CoM error over the courses.
+   A long look-ahead cuts corners (on a circle of radius R pure pursuit settles
+   about ``R - sqrt(R^2 - l^2)`` inside), a short one overshoots on the way
+   back to the route; its path tracking is what the tracker is for.
+
+The tables go to :data:`RESULT` (``sim/sixtrack/tune.json``, kept with the
+code: :mod:`sim.sixtrack.run` drives the baselines with its choices, and the
+report prints its tables).
 """
 
 from __future__ import annotations
@@ -20,12 +31,17 @@ from pathlib import Path
 RESULT = Path(__file__).resolve().parent / "tune.json"
 GRID = (0.25, 0.3, 0.35, 0.4, 0.45, 0.5, 0.6, 0.7, 0.75, 0.8)
 BASELINES = ("decoupled", "manual")
+#: [m] the decoupled tracker's pure-pursuit look-ahead: where its speed tune starts, and the grid of
+#: its second stage
+LOOKAHEAD_START = 1.5
+LOOKAHEAD_GRID = (0.5, 0.65, 0.8, 1.0, 1.2, 1.5)
+KEPT = ("crossed", "tipped", "time_s", "mean_com_err_m", "max_slip_norm_m")
 
 
-def _one(course: str, controller: str, speed: float) -> dict:
+def _one(course: str, controller: str, speed: float, lookahead: float | None) -> dict:
     from sim.sixtrack.run import run, scenario
 
-    metrics, _ = run(scenario(course), controller, speed=speed)
+    metrics, _ = run(scenario(course), controller, speed=speed, lookahead=lookahead)
     return metrics
 
 
@@ -36,35 +52,69 @@ def choose(table: dict[str, dict[str, dict]]) -> float | None:
     return None if best == 0 else max(v for v, n in score.items() if n == best)
 
 
-def tune(
-    courses: list[str] | None = None, jobs: int = 2, out: Path | None = None, grid: tuple[float, ...] = GRID
-) -> dict:
-    from sim.sixtrack.scenarios import SCENARIOS
+def choose_lookahead(table: dict[str, dict[str, dict]]) -> float | None:
+    """The look-ahead crossing the most courses, the lowest mean CoM error over the courses among
+    equals; ``None`` if none crosses any."""
+    crossed = {float(la): sum(m["crossed"] for m in by_course.values()) for la, by_course in table.items()}
+    best = max(crossed.values(), default=0)
+    if best == 0:
+        return None
+    err = {float(la): sum(m["mean_com_err_m"] for m in bc.values()) / len(bc) for la, bc in table.items()}
+    return min((la for la, n in crossed.items() if n == best), key=lambda la: err[la])
 
-    courses = courses or list(SCENARIOS)
-    work = [(course, c, v) for c in BASELINES for v in grid for course in courses]
-    table: dict[str, dict[str, dict[str, dict]]] = {c: {f"{v:g}": {} for v in grid} for c in BASELINES}
+
+def _sweep(work: list[tuple[str, str, float, float | None]], jobs: int, stage: str) -> dict[tuple, dict]:
+    """Every ``(course, controller, speed, lookahead)`` of ``work``, in parallel, with progress."""
+    done: dict[tuple, dict] = {}
     with ProcessPoolExecutor(max_workers=jobs) as pool:
         futures = {pool.submit(_one, *w): w for w in work}
-        for done, fut in enumerate(as_completed(futures), 1):
-            course, controller, speed = futures[fut]
-            m = fut.result()
-            table[controller][f"{speed:g}"][course] = {
-                k: m[k] for k in ("crossed", "tipped", "time_s", "mean_com_err_m", "max_slip_norm_m")
-            }
+        for fut in as_completed(futures):
+            w = course, controller, speed, lookahead = futures[fut]
+            m = done[w] = {k: fut.result()[k] for k in KEPT}
+            setting = f"{speed:g} m/s" + ("" if lookahead is None else f", look-ahead {lookahead:g} m")
             print(
-                f"[{done}/{len(work)}] {controller} at {speed:g} m/s on {course}: "
+                f"[{stage} {len(done)}/{len(work)}] {controller} at {setting} on {course}: "
                 f"{'crossed' if m['crossed'] else 'did not cross'} ({m['time_s']:.1f} s)",
                 file=sys.stderr,
                 flush=True,
             )
-    result = {
+    return done
+
+
+def tune(
+    courses: list[str] | None = None,
+    jobs: int = 2,
+    out: Path | None = None,
+    grid: tuple[float, ...] = GRID,
+    lookahead_grid: tuple[float, ...] = LOOKAHEAD_GRID,
+) -> dict:
+    from sim.sixtrack.scenarios import SCENARIOS
+
+    courses = courses or list(SCENARIOS)
+    start = {"decoupled": LOOKAHEAD_START, "manual": None}
+    work = [(course, c, v, start[c]) for c in BASELINES for v in grid for course in courses]
+    runs = _sweep(work, jobs, "speed")
+    table = {c: {f"{v:g}": {k: runs[(k, c, v, start[c])] for k in courses} for v in grid} for c in BASELINES}
+    chosen = {c: choose(table[c]) for c in BASELINES}
+    result: dict = {
         "courses": courses,
         "grid": list(grid),
         "rule": "most courses crossed without tipping, then the fastest",
         "runs": table,
-        "chosen_speed": {c: choose(table[c]) for c in BASELINES},
+        "chosen_speed": chosen,
     }
+    v = chosen["decoupled"]
+    if v is not None:
+        todo = [(k, "decoupled", v, la) for la in lookahead_grid for k in courses]
+        runs.update(_sweep([w for w in todo if w not in runs], jobs, "look-ahead"))  # the start's runs are done
+        by_la = {f"{la:g}": {k: runs[(k, "decoupled", v, la)] for k in courses} for la in lookahead_grid}
+        result["lookahead"] = {
+            "speed": v,
+            "grid": list(lookahead_grid),
+            "rule": "most courses crossed without tipping, then the lowest mean CoM error over the courses",
+            "runs": by_la,
+            "chosen": choose_lookahead(by_la),
+        }
     path = out or RESULT
     path.parent.mkdir(parents=True, exist_ok=True)
     tmp = path.with_name(path.name + ".tmp")
@@ -83,3 +133,14 @@ def chosen_speeds(path: Path = RESULT) -> dict[str, float]:
     if missing:
         raise RuntimeError(f"{path}: no speed chosen for {', '.join(missing)}; run `roughgen sim sixtrack-tune`")
     return {c: float(chosen[c]) for c in BASELINES}
+
+
+def chosen_lookahead(path: Path = RESULT) -> float:
+    """The decoupled tracker's look-ahead of the last tune; a clear error if there is none."""
+    try:
+        chosen = json.loads(path.read_text())["lookahead"]["chosen"]
+    except (OSError, ValueError, KeyError, TypeError) as exc:
+        raise RuntimeError(f"{path}: no look-ahead tune result ({exc}); run `roughgen sim sixtrack-tune`") from exc
+    if not isinstance(chosen, (int, float)):
+        raise RuntimeError(f"{path}: no look-ahead chosen for the decoupled tracker; run `roughgen sim sixtrack-tune`")
+    return float(chosen)
