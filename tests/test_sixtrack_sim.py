@@ -327,6 +327,15 @@ def test_loop_commands_equal_the_casadi_controller(trench_run, sixtrack):
     record("sixtrack_loop_vs_casadi", {"ticks": len(log.inputs), "max_abs_diff": worst})
 
 
+def test_the_manual_operator_does_not_hang_on_a_short_steps_edge():
+    """The short step (1.2 m) is shorter than the machine: the operator sees the drop beyond it while
+    the centre tracks are still at its near edge. With the tail pushed up they get over it (the step
+    spans x = 5.0 to 6.2 m); with the rear tracks flat the machine stopped with its CoM at 4.8 m."""
+    metrics, log = runner.run(runner.scenario("short-step"), "manual", speed=0.5, max_time=20.0)
+    assert not metrics["tipped"]
+    assert log.pos[-1, 0] > 6.5, metrics["progress_m"]
+
+
 def test_unknown_scenario_and_controller_are_named():
     with pytest.raises(ValueError, match="unknown six-track scenario 'moon'"):
         runner.scenario("moon")

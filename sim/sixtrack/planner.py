@@ -324,11 +324,14 @@ def _pose(front_q: float, centre_q: float, rear_q: float) -> Callable[[SixTrackP
 
 
 #: The operator's flipper poses per terrain class: track inclinations (front, centre, rear), negative
-#: nose-up. Up a step the front tracks reach up; down a step they reach down; over a gap all lie flat.
+#: nose-up. Up a step the front tracks reach up; over a gap all lie flat. Down a step the front tracks
+#: reach down and the rear tracks push the tail up: with the rear tracks flat, a machine whose front
+#: has passed the top of a step shorter than itself hangs its centre tracks on the step's edge and
+#: spins its belts there (the operator sees the drop beyond the step before the centre is over it).
 MANUAL_POSES = {
     "flat": _pose(-DRIVE_TILT, 0.0, DRIVE_TILT),
     "step_up": _pose(-0.8, -0.6, 0.3),
-    "step_down": _pose(0.45, 0.0, 0.0),
+    "step_down": _pose(0.45, 0.0, 0.35),
     "gap": _pose(0.0, 0.0, 0.0),
     "slope": _pose(-0.1, 0.0, 0.05),
 }
