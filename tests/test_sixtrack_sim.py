@@ -354,10 +354,40 @@ def test_cli_names_unknown_scenarios():
     assert "unknown scenario 'sixtrack-moon'" in r.stderr and "sixtrack-trench" in r.stderr
 
 
-def test_report_section_puts_the_paper_margins_beside_the_runs(tmp_path):
+def test_report_section_puts_the_paper_margins_beside_the_runs(tmp_path, monkeypatch):
     """The report's six-track section: the margins over both baselines come from the circuit's runs,
-    slip compensation on vs off, and the S-curve's settling and the fitted ICR beside the plan's."""
+    slip compensation on vs off, the tune's tables and choices beside the values the runs used, and
+    the S-curve's settling and the fitted ICR beside the plan's."""
     from sim.sixtrack import report
+
+    def course(crossed: bool, com: float) -> dict:
+        return {"crossed": crossed, "mean_com_err_m": com}
+
+    tune_file = tmp_path / "tune.json"
+    tune_file.write_text(
+        json.dumps(
+            {
+                "grid": [0.5, 0.75],
+                "rule": "speed rule",
+                "runs": {
+                    "decoupled": {"0.5": {"circuit": course(True, 0.2)}, "0.75": {"circuit": course(True, 0.3)}},
+                    "manual": {"0.5": {"circuit": course(True, 0.3)}, "0.75": {"circuit": course(False, 0.9)}},
+                },
+                "chosen_speed": {"decoupled": 0.75, "manual": 0.5},
+                "lookahead": {
+                    "speed": 0.75,
+                    "grid": [0.65, 1.5],
+                    "rule": "look-ahead rule",
+                    "runs": {
+                        "0.65": {"circuit": course(True, 0.1), "trench": course(True, 0.02)},
+                        "1.5": {"circuit": course(True, 0.3), "trench": course(False, 0.5)},
+                    },
+                    "chosen": 0.65,
+                },
+            }
+        )
+    )
+    monkeypatch.setattr(report, "RESULT", tune_file)
 
     def metrics(com: float, slip: float, time_s: float, **extra: object) -> dict:
         base = {
@@ -400,5 +430,11 @@ def test_report_section_puts_the_paper_margins_beside_the_runs(tmp_path):
     assert "| crossing time | 9.3 % / 21.3 % | 10.0 % / 25.0 % |" in text
     assert "max slip norm 0.080 vs 0.100 m (20.0 % lower)" in text
     assert "settled (all flipper errors < 0.02 m for 1 s) at t = 20.0 s" in text and "max 0.0197 m" in text
-    assert "used in the runs above: decoupled 0.75 m/s, manual 0.5 m/s, decoupled look-ahead 0.65 m." in text
+    assert "| 0.75 | 1/1 courses | 0/1 courses |" in text
+    assert "look-ahead, at 0.75 m/s (look-ahead rule):" in text
+    assert "| 0.65 | 2/2 | 0.060 | 0.100 |" in text and "| 1.5 | 1/2 | 0.400 | 0.300 |" in text
+    assert (
+        "Chosen by the tuning: decoupled 0.75 m/s, manual 0.5 m/s, decoupled look-ahead 0.65 m; "
+        "used in the runs above: decoupled 0.75 m/s, manual 0.5 m/s, decoupled look-ahead 0.65 m." in text
+    )
     assert "circuit 0.18 m (plan 0.16 m)" in text and "s-curve" not in text.split("Skid-steer")[1]

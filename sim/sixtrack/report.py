@@ -8,7 +8,7 @@ from pathlib import Path
 from sim.campaign import cell as _f
 from sim.sixtrack.run import CONTROLLERS, CONVERGED_M, SETTLED_M
 from sim.sixtrack.scenarios import SCENARIOS
-from sim.sixtrack.tune import RESULT
+from sim.sixtrack.tune import RESULT, crossings, mean_com_err
 
 #: The paper's Table 3 (circular field): mean CoM error [m], max slip norm [m], v_max [m/s],
 #: w_max [rad/s], time [s].
@@ -111,8 +111,7 @@ def section(out: Path) -> list[str]:
             cells = []
             for c in tune["runs"]:
                 by_course = tune["runs"][c].get(f"{v:g}", {})
-                crossed = [k for k, m in by_course.items() if m["crossed"]]
-                cells.append(f"{len(crossed)}/{len(by_course)} courses")
+                cells.append(f"{crossings(by_course)}/{len(by_course)} courses")
             lines.append(f"| {v:g} | " + " | ".join(cells) + " |")
         chosen = ", ".join(f"{c} {v} m/s" for c, v in tune["chosen_speed"].items())
         used = ", ".join(f"{c} {circ[c].get('speed_mps')} m/s" for c in tune["chosen_speed"] if c in circ)
@@ -127,10 +126,9 @@ def section(out: Path) -> list[str]:
             ]
             for x in la["grid"]:
                 by_course = la["runs"][f"{x:g}"]
-                crossed = sum(m["crossed"] for m in by_course.values())
-                mean = sum(m["mean_com_err_m"] for m in by_course.values()) / len(by_course)
-                circuit = by_course.get("circuit", {}).get("mean_com_err_m")
-                lines.append(f"| {x:g} | {crossed}/{len(by_course)} | {mean:.3f} | {_f(circuit)} |")
+                crossed = f"{crossings(by_course)}/{len(by_course)}"
+                circuit = _f(by_course.get("circuit", {}).get("mean_com_err_m"))
+                lines.append(f"| {x:g} | {crossed} | {mean_com_err(by_course):.3f} | {circuit} |")
             chosen += f", decoupled look-ahead {la['chosen']} m"
             if "decoupled" in circ:
                 used += f", decoupled look-ahead {circ['decoupled'].get('lookahead_m')} m"

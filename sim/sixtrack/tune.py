@@ -45,9 +45,19 @@ def _one(course: str, controller: str, speed: float, lookahead: float | None) ->
     return metrics
 
 
+def crossings(by_course: dict[str, dict]) -> int:
+    """How many courses one setting crossed without tipping."""
+    return sum(bool(m["crossed"]) for m in by_course.values())
+
+
+def mean_com_err(by_course: dict[str, dict]) -> float:
+    """One setting's mean CoM error, averaged over its courses [m] (what the look-ahead rule ranks)."""
+    return sum(m["mean_com_err_m"] for m in by_course.values()) / len(by_course)
+
+
 def choose(table: dict[str, dict[str, dict]]) -> float | None:
     """The speed crossing the most courses (the fastest among equals); ``None`` if none crosses any."""
-    score = {float(v): sum(m["crossed"] for m in by_course.values()) for v, by_course in table.items()}
+    score = {float(v): crossings(by_course) for v, by_course in table.items()}
     best = max(score.values(), default=0)
     return None if best == 0 else max(v for v, n in score.items() if n == best)
 
@@ -55,12 +65,11 @@ def choose(table: dict[str, dict[str, dict]]) -> float | None:
 def choose_lookahead(table: dict[str, dict[str, dict]]) -> float | None:
     """The look-ahead crossing the most courses, the lowest mean CoM error over the courses among
     equals; ``None`` if none crosses any."""
-    crossed = {float(la): sum(m["crossed"] for m in by_course.values()) for la, by_course in table.items()}
-    best = max(crossed.values(), default=0)
+    score = {float(la): crossings(by_course) for la, by_course in table.items()}
+    best = max(score.values(), default=0)
     if best == 0:
         return None
-    err = {float(la): sum(m["mean_com_err_m"] for m in bc.values()) / len(bc) for la, bc in table.items()}
-    return min((la for la, n in crossed.items() if n == best), key=lambda la: err[la])
+    return min((la for la, n in score.items() if n == best), key=lambda la: mean_com_err(table[f"{la:g}"]))
 
 
 def _sweep(work: list[tuple[str, str, float, float | None]], jobs: int, stage: str) -> dict[tuple, dict]:
@@ -70,7 +79,8 @@ def _sweep(work: list[tuple[str, str, float, float | None]], jobs: int, stage: s
         futures = {pool.submit(_one, *w): w for w in work}
         for fut in as_completed(futures):
             w = course, controller, speed, lookahead = futures[fut]
-            m = done[w] = {k: fut.result()[k] for k in KEPT}
+            metrics = fut.result()
+            m = done[w] = {k: metrics[k] for k in KEPT}
             setting = f"{speed:g} m/s" + ("" if lookahead is None else f", look-ahead {lookahead:g} m")
             print(
                 f"[{stage} {len(done)}/{len(work)}] {controller} at {setting} on {course}: "
