@@ -183,6 +183,7 @@ def test_icr_offset_and_settling_are_measured_from_the_log():
         ends_des=ends_des,
         com_des=np.zeros((n, 3)),
         slip=np.zeros((n, 6, 2)),
+        load=np.zeros((n, 6)),
         status=np.zeros(n, dtype=int),
         compute_s=np.zeros(n),
         s_route=zeros,
@@ -197,6 +198,19 @@ def test_icr_offset_and_settling_are_measured_from_the_log():
     assert m["flat_flipper_err_max_m"] == pytest.approx(0.01)
     log.omega_z[:] = 0.0
     assert runner.icr_ahead(log) is None  # no turn: nothing to fit
+
+
+def test_load_share_is_each_pairs_part_of_the_ground_force_while_touching():
+    load = np.array(
+        [
+            [100.0, 100.0, 0.0, 0.0, 100.0, 100.0],  # front and rear: half each
+            [0.0, 0.0, 300.0, 100.0, 0.0, 0.0],  # centre only
+            [0.0] * 6,  # airborne: not counted
+        ]
+    )
+    share = runner.load_share(load)
+    assert share == pytest.approx({"front": 0.25, "middle": 0.5, "rear": 0.25})
+    assert runner.load_share(np.zeros((3, 6))) == {"front": 0.0, "middle": 0.0, "rear": 0.0}
 
 
 def test_baseline_belts_keep_the_turn_when_scaled_to_the_limit():
@@ -238,6 +252,15 @@ def test_belt_model_holds_still_drives_straight_and_skids_in_turns():
         s1 = robot.state(2.0)
         creep = float(np.linalg.norm(s1.pos[:2] - s0.pos[:2]))
         assert creep < 2e-3, f"the parked robot crept {creep:.4f} m in 2 s"
+        # parked, the ground carries the whole weight; in the drive pose the tilted front and rear
+        # tracks reach lower than the flat centre ones, so the machine stands on those four
+        weight = 9.81 * sum(
+            pb.getDynamicsInfo(robot.body, j, physicsClientId=world.client)[0]
+            for j in range(-1, pb.getNumJoints(robot.body, physicsClientId=world.client))
+        )
+        assert float(np.sum(s1.load)) == pytest.approx(weight, rel=0.01)
+        assert float(np.sum(s1.load[2:4])) < 0.05 * weight
+        assert min(s1.load[[0, 1, 4, 5]]) > 0.15 * weight
         _drive(world, robot, 0.5, 0.5, 4.0)
         s2 = robot.state(6.0)
         assert s2.vel[0] == pytest.approx(0.5, abs=0.02)  # no slip when driving straight on flat ground

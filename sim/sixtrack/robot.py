@@ -81,6 +81,7 @@ class State:
     ends: np.ndarray  # (6, 3) true end points, world
     belt: np.ndarray  # (2,) belt speeds [right, left] [m/s]
     slip: np.ndarray  # (6, 2) belt slip over the ground per track, (along, across) the belt [m/s]; 0 if airborne
+    load: np.ndarray  # (6,) normal force of the ground on each track [N]; 0 if airborne
 
 
 class SixTrackSim:
@@ -129,6 +130,7 @@ class SixTrackSim:
         self.belt = np.zeros(2)  # actual belt speeds (right, left)
         self.belt_cmd = np.zeros(2)
         self.slip = np.zeros((N_LEGS, 2))
+        self.load = np.zeros(N_LEGS)
         self.flip_cmd = np.zeros(N_LEGS)
         self.command(0.0, 0.0, np.zeros(N_LEGS))
 
@@ -167,6 +169,7 @@ class SixTrackSim:
         """
         cid, a = self.client, self.act
         self.slip[:] = 0.0
+        self.load[:] = 0.0
         rows = [
             (self.track_of_link[c[3]], c[3], c[9], *c[5], *c[7])
             for c in pb.getContactPoints(bodyA=self.body, physicsClientId=cid)
@@ -218,6 +221,7 @@ class SixTrackSim:
         for j, f, q in zip(link_of, force, pt, strict=True):
             pb.applyExternalForce(self.body, int(j), f.tolist(), q.tolist(), pb.WORLD_FRAME, physicsClientId=cid)
         weight = np.bincount(idx, weights=n_force, minlength=N_LEGS)
+        self.load[:] = weight
         for k, comp in enumerate((s_long[:, 0], s_lat[:, 0])):
             self.slip[:, k] = np.bincount(idx, weights=n_force * comp, minlength=N_LEGS) / np.maximum(weight, 1e-9)
 
@@ -240,6 +244,7 @@ class SixTrackSim:
             ends=ends,
             belt=self.belt.copy(),
             slip=self.slip.copy(),
+            load=self.load.copy(),
         )
 
     def tipped(self, s: State) -> bool:

@@ -72,6 +72,7 @@ class Log:
     ends_des: np.ndarray  # (n, 6, 3) at the projected route position (interpolated between samples)
     com_des: np.ndarray  # (n, 3)
     slip: np.ndarray  # (n, 6, 2) belt slip speeds, along and across each belt [m/s]
+    load: np.ndarray  # (n, 6) normal force of the ground on each track [N]
     status: np.ndarray
     compute_s: np.ndarray
     s_route: np.ndarray
@@ -177,6 +178,7 @@ def run(
             rows["ends_des"].append((1 - a) * plan.ends[k] + a * plan.ends[k + 1])
             rows["com_des"].append((1 - a) * plan.com[k] + a * plan.com[k + 1])
             rows["slip"].append(st.slip)
+            rows["load"].append(st.load)
             rows["status"].append(cmd.status)
             rows["compute_s"].append(compute)
             rows["s_route"].append(plan.s[k] + a * (plan.s[k + 1] - plan.s[k]))
@@ -228,6 +230,17 @@ def slip_norms(slip: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         dist = _window_sum(np.abs(slip[:, :, k]) / RATE_HZ, n)
         out.append(np.sqrt(np.mean(dist**2, axis=1)))
     return out[0], out[1]
+
+
+def load_share(load: np.ndarray) -> dict[str, float]:
+    """Share of the ground's normal force carried by each pair of tracks (front, middle, rear), the
+    mean over the ticks on which any track touches: which tracks the machine stands and turns on."""
+    total = np.sum(load, axis=1)
+    on = total > 0.0
+    if not on.any():
+        return {"front": 0.0, "middle": 0.0, "rear": 0.0}
+    pair = np.add.reduceat(load[on], [0, 2, 4], axis=1) / total[on, None]
+    return dict(zip(("front", "middle", "rear"), (float(x) for x in np.mean(pair, axis=0)), strict=True))
 
 
 def _first_second_under(below: np.ndarray) -> int | None:
@@ -290,6 +303,7 @@ def score(log: Log, plan: Plan, finished_at: float | None, tipped: bool) -> dict
         "mean_com_err_m": float(np.mean(e_com)),
         "max_com_err_m": float(np.max(e_com)),
         "max_slip_norm_m": float(np.max(slip_norm)),
+        "load_share": load_share(log.load),
         "max_skid_norm_m": float(np.max(skid_norm)),
         "converged_s": None if conv is None else float(log.t[conv]),
         "settled_s": None if settled is None else float(log.t[settled]),
