@@ -111,8 +111,8 @@ def smooth_route(waypoints: np.ndarray, ds: float, corner: float = 1.0, smooth: 
     pts = [w[0]]
     for k in range(1, len(w) - 1):
         a, b, c = w[k - 1], w[k], w[k + 1]
-        da = min(corner, np.linalg.norm(b - a) / 2)
-        dc = min(corner, np.linalg.norm(c - b) / 2)
+        da = min(corner, float(np.linalg.norm(b - a)) / 2)
+        dc = min(corner, float(np.linalg.norm(c - b)) / 2)
         p0 = b + (a - b) / np.linalg.norm(a - b) * da
         p2 = b + (c - b) / np.linalg.norm(c - b) * dc
         for t in np.linspace(0, 1, max(25, int(np.ceil(4 * (da + dc) / ds)))):

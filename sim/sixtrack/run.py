@@ -94,10 +94,11 @@ def make_controller(
         if lib is None:
             raise ValueError(f"controller '{name}' needs the compiled library")
         return Unified(lib, plan, slip_gain=1.0 if name == "unified" else 0.0)
-    if name == "decoupled":
-        return Decoupled(p, plan, baseline_speed(name, speed), tracker_lookahead(name, lookahead))
-    if name == "manual":
-        return Manual(p, plan, baseline_speed(name, speed), MANUAL_DELAY_S)
+    cruise, reach = baseline_speed(name, speed), tracker_lookahead(name, lookahead)
+    if name == "decoupled" and cruise is not None and reach is not None:
+        return Decoupled(p, plan, cruise, reach)
+    if name == "manual" and cruise is not None:
+        return Manual(p, plan, cruise, MANUAL_DELAY_S)
     raise ValueError(f"unknown controller '{name}' (known: {', '.join(CONTROLLERS)})")
 
 
