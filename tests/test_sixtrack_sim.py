@@ -437,7 +437,14 @@ def test_report_section_puts_the_paper_margins_beside_the_runs(tmp_path, monkeyp
 
     runs = {
         "circuit": {
-            "unified": metrics(0.05, 0.08, 90.0, icr_ahead_m=0.18, plan_icr_ahead_m=0.16),
+            "unified": metrics(
+                0.05,
+                0.08,
+                90.0,
+                icr_ahead_m=0.18,
+                plan_icr_ahead_m=0.16,
+                load_share={"front": 0.4, "middle": 0.1, "rear": 0.5},
+            ),
             "unified-noslip": metrics(0.06, 0.10, 90.0),
             "decoupled": metrics(0.10, 0.16, 100.0, speed_mps=0.75, lookahead_m=0.65),
             "manual": metrics(0.20, 0.32, 120.0, speed_mps=0.5),
@@ -452,6 +459,7 @@ def test_report_section_puts_the_paper_margins_beside_the_runs(tmp_path, monkeyp
     assert "| max slip norm | 19.9 % / 34.6 % | 50.0 % / 75.0 % |" in text
     assert "| crossing time | 9.3 % / 21.3 % | 10.0 % / 25.0 % |" in text
     assert "max slip norm 0.080 vs 0.100 m (20.0 % lower)" in text
+    assert "front / middle / rear tracks): unified 0.40 / 0.10 / 0.50." in text  # the others have no shares
     assert "settled (all flipper errors < 0.02 m for 1 s) at t = 20.0 s" in text and "max 0.0197 m" in text
     assert "| 0.75 | 1/1 courses | 0/1 courses |" in text
     assert "look-ahead, at 0.75 m/s (look-ahead rule):" in text

@@ -97,6 +97,14 @@ def section(out: Path) -> list[str]:
                 f"({_less(u['max_slip_norm_m'], off['max_slip_norm_m']):.1f} % lower), mean CoM error "
                 f"{u['mean_com_err_m']:.3f} vs {off['mean_com_err_m']:.3f} m.",
             ]
+        shares = [(c, circ[c]["load_share"]) for c in ("unified", "decoupled", "manual") if "load_share" in circ[c]]
+        if shares:
+            stands = "; ".join(f"{c} {ls['front']:.2f} / {ls['middle']:.2f} / {ls['rear']:.2f}" for c, ls in shares)
+            lines += [
+                "",
+                "What the machine stands on over the lap (mean share of the ground's normal force on the "
+                f"front / middle / rear tracks): {stands}.",
+            ]
         lines.append("")
     tune_file = RESULT
     if tune_file.is_file():
