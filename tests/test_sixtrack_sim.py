@@ -254,10 +254,7 @@ def test_belt_model_holds_still_drives_straight_and_skids_in_turns():
         assert creep < 2e-3, f"the parked robot crept {creep:.4f} m in 2 s"
         # parked, the ground carries the whole weight; in the drive pose the tilted front and rear
         # tracks reach lower than the flat centre ones, so the machine stands on those four
-        weight = 9.81 * sum(
-            pb.getDynamicsInfo(robot.body, j, physicsClientId=world.client)[0]
-            for j in range(-1, pb.getNumJoints(robot.body, physicsClientId=world.client))
-        )
+        weight = robot.weight
         assert float(np.sum(s1.load)) == pytest.approx(weight, rel=0.01)
         assert float(np.sum(s1.load[2:4])) < 0.05 * weight
         assert min(s1.load[[0, 1, 4, 5]]) > 0.15 * weight

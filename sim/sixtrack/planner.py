@@ -46,10 +46,8 @@ from sim.terrain import HeightMap
 #: nose-up and the rear tracks nose-down by ``DRIVE_TILT``, the centre tracks are flat. A tilted track
 #: reaches about 2 cm lower than a flat one on the same joint, so on flat ground the machine stands on
 #: its front and rear tracks with the centre ones just clear, and in a turn it rocks onto one diagonal
-#: pair (inner front, outer rear). Turns then scrub at the machine's ends, far from the turning
-#: centre, so the belts slip hard in them (on the circuit's 4 m bends the outer belt runs on average
-#: 0.12 m/s faster than its ground, the inner one 0.08 m/s slower). Each run's metrics give the
-#: ``load_share``.
+#: pair (inner front, outer rear). Turns then scrub on tracks far from the turning centre, so the
+#: belts slip hard in them. Each run's metrics give the ``load_share``.
 DRIVE_TILT = 0.12
 
 

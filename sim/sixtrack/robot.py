@@ -220,10 +220,9 @@ class SixTrackSim:
         force = -gain * (a.mu_long * u_long * e_long + a.mu_lat * u_lat * e_lat)
         for j, f, q in zip(link_of, force, pt, strict=True):
             pb.applyExternalForce(self.body, int(j), f.tolist(), q.tolist(), pb.WORLD_FRAME, physicsClientId=cid)
-        weight = np.bincount(idx, weights=n_force, minlength=N_LEGS)
-        self.load[:] = weight
+        self.load[:] = np.bincount(idx, weights=n_force, minlength=N_LEGS)
         for k, comp in enumerate((s_long[:, 0], s_lat[:, 0])):
-            self.slip[:, k] = np.bincount(idx, weights=n_force * comp, minlength=N_LEGS) / np.maximum(weight, 1e-9)
+            self.slip[:, k] = np.bincount(idx, weights=n_force * comp, minlength=N_LEGS) / np.maximum(self.load, 1e-9)
 
     def state(self, t: float) -> State:
         cid = self.client

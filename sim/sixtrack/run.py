@@ -94,12 +94,15 @@ def make_controller(
         if lib is None:
             raise ValueError(f"controller '{name}' needs the compiled library")
         return Unified(lib, plan, slip_gain=1.0 if name == "unified" else 0.0)
-    cruise, reach = baseline_speed(name, speed), tracker_lookahead(name, lookahead)
-    if name == "decoupled" and cruise is not None and reach is not None:
-        return Decoupled(p, plan, cruise, reach)
-    if name == "manual" and cruise is not None:
+    if name not in BASELINES:
+        raise ValueError(f"unknown controller '{name}' (known: {', '.join(CONTROLLERS)})")
+    cruise = baseline_speed(name, speed)
+    assert cruise is not None  # a baseline always has one: the given speed, or the tune's
+    if name == "manual":
         return Manual(p, plan, cruise, MANUAL_DELAY_S)
-    raise ValueError(f"unknown controller '{name}' (known: {', '.join(CONTROLLERS)})")
+    reach = tracker_lookahead(name, lookahead)
+    assert reach is not None  # likewise for the decoupled tracker's look-ahead
+    return Decoupled(p, plan, cruise, reach)
 
 
 def load_library(precision: str = "double") -> Library:

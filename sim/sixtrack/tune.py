@@ -55,21 +55,24 @@ def mean_com_err(by_course: dict[str, dict]) -> float:
     return sum(m["mean_com_err_m"] for m in by_course.values()) / len(by_course)
 
 
+def _most_crossed(table: dict[str, dict[str, dict]]) -> list[float]:
+    """The settings of ``table`` that cross the most courses; none if no setting crosses any."""
+    score = {float(x): crossings(by_course) for x, by_course in table.items()}
+    best = max(score.values(), default=0)
+    return [x for x, n in score.items() if n == best] if best > 0 else []
+
+
 def choose(table: dict[str, dict[str, dict]]) -> float | None:
     """The speed crossing the most courses (the fastest among equals); ``None`` if none crosses any."""
-    score = {float(v): crossings(by_course) for v, by_course in table.items()}
-    best = max(score.values(), default=0)
-    return None if best == 0 else max(v for v, n in score.items() if n == best)
+    top = _most_crossed(table)
+    return max(top) if top else None
 
 
 def choose_lookahead(table: dict[str, dict[str, dict]]) -> float | None:
     """The look-ahead crossing the most courses, the lowest mean CoM error over the courses among
     equals; ``None`` if none crosses any."""
-    score = {float(la): crossings(by_course) for la, by_course in table.items()}
-    best = max(score.values(), default=0)
-    if best == 0:
-        return None
-    return min((la for la, n in score.items() if n == best), key=lambda la: mean_com_err(table[f"{la:g}"]))
+    top = _most_crossed(table)
+    return min(top, key=lambda la: mean_com_err(table[f"{la:g}"])) if top else None
 
 
 def _sweep(work: list[tuple[str, str, float, float | None]], jobs: int, stage: str) -> dict[tuple, dict]:
