@@ -8,11 +8,12 @@ import math
 import numpy as np
 import pybullet as pb
 import pytest
+from scipy.spatial.transform import Rotation
 
 from models.sixtrack.params import load_params
 from sim.sixtrack import run as runner
 from sim.sixtrack.controllers import belts
-from sim.sixtrack.planner import Plan, PlanConfig, drive_theta, smooth_route
+from sim.sixtrack.planner import Plan, PlanConfig, drive_theta, smooth_route, turn_theta
 from sim.sixtrack.robot import Actuation, SixTrackSim
 from sim.terrain import Prism, Terrain, TerrainError, block, ramp, slab_with_holes
 from sim.world import World
@@ -220,6 +221,87 @@ def test_baseline_belts_keep_the_turn_when_scaled_to_the_limit():
     assert belts(P, 0.3, 0.1) == pytest.approx((0.3 + 0.1 * P.B / 2, 0.3 - 0.1 * P.B / 2))
 
 
+def test_plan_takes_the_turn_pose_in_bends_on_flat_ground_only():
+    """With ``turn_tilt`` the centre tracks tilt nose-up round a flat bend (eased in and out over
+    ``turn_blend``), never near an obstacle, and the heading lead follows the pose's turning centre;
+    without it the plan is the drive pose everywhere."""
+    radius = 4.0
+    terrain = Terrain((block(3.0, 0.0, 1.0, 3.0, 0.2),), (-4.0, 14.0, -4.0, 12.0))  # a step on the straight
+    a = np.linspace(0.0, np.pi, 60)
+    arc = np.column_stack([8.0 + radius * np.sin(a), radius - radius * np.cos(a)])
+    way = np.vstack([[[-2.0, 0.0]], arc, [[-2.0, 2 * radius]]])
+    cfg = PlanConfig(turn_tilt=0.2, corner=0.1)
+    plan = Plan(P, terrain.height_map(), way, cfg)
+    plain = Plan(P, terrain.height_map(), way, PlanConfig(corner=0.1))
+    kappa = np.abs(np.gradient(plan.psi, cfg.ds))
+    on_arc = np.abs(kappa - 1 / radius) < 0.01
+    inner = on_arc & np.roll(on_arc, int(cfg.turn_blend / cfg.ds)) & np.roll(on_arc, -int(cfg.turn_blend / cfg.ds))
+    assert inner.sum() > 300
+    np.testing.assert_allclose(plan.centre_tilt[inner], cfg.turn_tilt)
+    assert np.all(plan.centre_tilt[~plan.flat] == 0.0)  # the step is crossed in the drive pose
+    straight = kappa < 1e-6
+    straight &= np.roll(straight, int(2 * cfg.turn_blend / cfg.ds)) & np.roll(
+        straight, -int(2 * cfg.turn_blend / cfg.ds)
+    )
+    assert straight.sum() > 200 and np.all(plan.centre_tilt[straight] == 0.0)
+    assert np.max(np.abs(np.gradient(plan.centre_tilt, cfg.ds))) <= cfg.turn_tilt / cfg.turn_blend * 1.01
+    # in the pose the centre tracks' leading ends rise, and their trailing ends carry the body higher
+    k = int(np.flatnonzero(inner)[inner.sum() // 2])
+    lift = plan.clearance[k] - plain.clearance[k]
+    assert lift[2] > 0.08 and lift[3] > 0.08 and 0.005 < lift[0] < 0.05
+    np.testing.assert_allclose(plan.heading[inner] - plan.psi[inner], cfg.turn_icr_ahead / radius, rtol=0.05)
+    # off (the default): the drive pose's clearances everywhere
+    assert np.all(plain.centre_tilt == 0.0)
+    np.testing.assert_allclose(
+        plain.clearance, np.broadcast_to(plain.height + plain.ends_b[:, 2], plain.clearance.shape)
+    )
+
+
+def test_plan_pitches_the_body_as_the_machine_rests_on_a_steps_edge():
+    """Across a step's edge the planned pitch is the one the simulated machine settles at when parked
+    there (PyBullet, belts still): nose-up with its rear tracks below the step, level once on top."""
+    terrain = Terrain((block(6.4, 0.0, 6.0, 3.0, 0.3),), (-2.0, 12.0, -3.0, 3.0))  # near face at x = 3.4
+    plan = Plan(P, terrain.height_map(), np.array([[0.0, 0.0], [10.0, 0.0]]))
+    dt = 1.0 / runner.PHYSICS_HZ
+    figures = {}
+    for x in (3.2, 3.9, 4.1):
+        k = int(np.argmin(np.abs(plan.xy[:, 0] - x)))
+        with World(terrain, dt) as world:
+            robot = SixTrackSim(world.client, P, (x, 0.0, 0.3 + plan.height + 0.05), 0.0, drive_theta(P))
+            _drive(world, robot, 0.0, 0.0, 2.0)
+            figures[str(x)] = {"plan_pitch": float(plan.tilt[k, 1]), "parked_pitch": float(robot.state(0.0).rpy[1])}
+    record("sixtrack_resting_pitch", figures)
+    for f in figures.values():
+        assert f["plan_pitch"] == pytest.approx(f["parked_pitch"], abs=0.03)
+    assert figures["3.2"]["plan_pitch"] < -0.15
+
+
+def test_plan_slows_down_where_the_flippers_could_not_keep_up():
+    """With ``flipper_use`` the planned end points never move over the body faster than that share of
+    the flippers' rate limit allows; without it they do at a short step, and only there is it slower."""
+    terrain = Terrain((block(4.0, 0.0, 1.2, 3.0, 0.3),), (-2.0, 12.0, -3.0, 3.0))
+    way = np.array([[0.0, 0.0], [10.0, 0.0]])
+    fast = Plan(P, terrain.height_map(), way, PlanConfig(v_obstacle=0.65, flipper_use=0.0))
+    held = Plan(P, terrain.height_map(), way, PlanConfig(v_obstacle=0.65, flipper_use=0.5))
+    reach = P.flipper_rate_max * P.T / 2  # end point speed over the body at the full flipper rate
+
+    def share(plan: Plan) -> np.ndarray:
+        """Per sample, the share of the flippers' rate the plan asks for (finite differences)."""
+        body = []
+        for k in range(len(plan.s)):  # end points in the body frame: R(heading, pitch, roll)^T (p - com)
+            rot = Rotation.from_euler("ZYX", [plan.heading[k], plan.tilt[k, 1], plan.tilt[k, 0]]).as_matrix()
+            body.append((plan.ends[k] - plan.com[k]) @ rot)
+        speed = np.linalg.norm(np.diff(np.array(body), axis=0), axis=2) / np.diff(plan.t)[:, None]
+        return np.max(speed, axis=1) / reach
+
+    assert np.max(share(fast)) > 0.6
+    assert np.max(share(held)) < 0.55
+    assert held.duration > fast.duration
+    far = (held.xy[:, 0] < 0.5) | (held.xy[:, 0] > 7.5)  # flat and away from the step
+    far[:30] = far[-30:] = False
+    np.testing.assert_allclose(held.v[far], fast.v[far])
+
+
 def test_the_simulated_machine_has_the_models_limits():
     act = Actuation.for_model(P)
     assert (act.track_speed_max, act.flipper_rate_max) == (P.v_track_max, P.flipper_rate_max)
@@ -268,6 +350,36 @@ def test_belt_model_holds_still_drives_straight_and_skids_in_turns():
         assert 0.1 * ideal < yaw_rate < 0.9 * ideal  # skid steering turns, slower than the ideal drive
         assert float(np.max(np.abs(s3.slip))) > 0.05  # and the skid shows up as belt slip
     record("sixtrack_belt_model", {"parked_creep_m": creep, "yaw_rate": yaw_rate, "ideal_yaw_rate": ideal})
+
+
+def test_in_the_turn_pose_the_machine_stands_and_turns_on_its_centre_tracks():
+    """The pose the plan takes in bends: parked, the centre tracks carry the machine; under the same
+    belt command it turns faster than in the drive pose and its belts slip less."""
+    figures = {}
+    for name, theta in (("drive", drive_theta(P)), ("turn", turn_theta(P, np.array([0.2]))[0])):
+        dt = 1.0 / runner.PHYSICS_HZ
+        world = World(Terrain((), (-5, 25, -10, 10)), dt)
+        robot = SixTrackSim(world.client, P, (0.0, 0.0, 0.36), 0.0, theta)
+        with world:
+            _drive(world, robot, 0.0, 0.0, 1.0)
+            parked = robot.state(1.0)
+            _drive(world, robot, 0.6, 0.2, 4.0)
+            slip, yaw_rate = [], []
+            for _ in range(100):  # two seconds of the turn
+                _drive(world, robot, 0.6, 0.2, 0.02)
+                st = robot.state(0.0)
+                slip.append(st.slip[:, 0])
+                yaw_rate.append(st.omega_body[2])
+            figures[name] = {
+                "centre_load_share": float(np.sum(parked.load[2:4]) / robot.weight),
+                "yaw_rate": float(np.mean(yaw_rate)),
+                "slip_rms_mps": float(np.sqrt(np.mean(np.square(slip)))),
+            }
+    drive, turn = figures["drive"], figures["turn"]
+    assert drive["centre_load_share"] < 0.05 and turn["centre_load_share"] > 0.8
+    assert turn["yaw_rate"] > 1.4 * drive["yaw_rate"]
+    assert turn["slip_rms_mps"] < 0.9 * drive["slip_rms_mps"]
+    record("sixtrack_turn_pose", figures)
 
 
 def test_cone_friction_is_enabled_for_the_world(monkeypatch):

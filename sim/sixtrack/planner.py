@@ -11,10 +11,17 @@ The planner sees the course only as a height map (what a lidar map gives) and a
   the end points ride at their fixed drive-pose height above it; at an obstacle
   it rises (or falls) along the obstacle's surface, starting before the edge,
   which is how a track drapes over it;
+* with a turn pose (``turn_tilt``), in turns on flat ground the centre tracks
+  tilt nose-up, so the machine turns on them rather than on its front and rear
+  tracks, and the heading lead below uses the pose's own ``turn_icr_ahead``;
+* the body rolls with the plane through the ground under the end points and
+  pitches as the machine rests on the ground: the lowest pose with every
+  wheel on or above it (:meth:`Plan._attitude`);
 * the speed is ``v_flat`` where the envelope under the whole footprint is flat
   and ``v_obstacle`` within ``slow_margin`` of anything else, limited on curves
-  by the turn rate and by the outer belt's speed limit, and smoothed by an
-  acceleration limit;
+  by the turn rate and by the outer belt's speed limit, and wherever the end
+  points move over the body by the flippers' rate limit (``flipper_use``), and
+  smoothed by an acceleration limit;
 * on curves the body's heading leads the route's tangent by the angle a
   skid-steered machine turns with: its instantaneous centre of rotation (the
   body point with no sideways speed) sits ``icr_ahead`` in front of the CoM, so
@@ -47,7 +54,8 @@ from sim.terrain import HeightMap
 #: reaches about 2 cm lower than a flat one on the same joint, so on flat ground the machine stands on
 #: its front and rear tracks with the centre ones just clear, and in a turn it rocks onto one diagonal
 #: pair (inner front, outer rear). Turns then scrub on tracks far from the turning centre, so the
-#: belts slip hard in them. Each run's metrics give the ``load_share``.
+#: belts slip hard in them. Each run's metrics give the ``load_share``. Hence the turn pose
+#: (:attr:`PlanConfig.turn_tilt`).
 DRIVE_TILT = 0.12
 
 
@@ -61,22 +69,53 @@ def drive_theta(p: SixTrackParams) -> np.ndarray:
     return np.array([*front, *front, *centre, *centre, *rear, *rear])
 
 
+def turn_theta(p: SixTrackParams, tilt: np.ndarray) -> np.ndarray:
+    """The drive pose with the centre tracks tilted nose-up by ``tilt`` (one pose per value: (N, 12))."""
+    th = np.tile(drive_theta(p), (len(tilt), 1))
+    for i in (2, 3):
+        th[:, 2 * i + 1] = -np.asarray(tilt) - th[:, 2 * i] - p.delta
+    return th
+
+
 def _fk(p: SixTrackParams) -> ca.Function:
     th = ca.SX.sym("theta", 2 * N_LEGS)
     return ca.Function("fk", [th], [kin.end_points(p, th)])
 
 
-def contour_bottom(p: SixTrackParams, theta: np.ndarray) -> float:
-    """Lowest point of all belt contours in the body frame (the ground, for a level body)."""
-    lows = []
+def end_points_b(p: SixTrackParams, theta: np.ndarray) -> np.ndarray:
+    """End points in the body frame, (N, 6, 3), of the poses ``theta`` (N, 12)."""
+    pts = np.array(_fk(p).map(len(theta))(theta.T))  # (18, N)
+    return pts.T.reshape(len(theta), N_LEGS, 3)
+
+
+def wheel_bottoms(p: SixTrackParams, theta: np.ndarray) -> np.ndarray:
+    """Lowest point of every wheel of every belt contour in the body frame (the points a level body
+    stands on), for a pose (12,) or for each of N poses (N, 12): (..., 6 * wheels, 3)."""
+    theta = np.asarray(theta, dtype=float)
+    pts = []
     for i in range(N_LEGS):
-        th1, th2 = theta[2 * i], theta[2 * i + 1]
+        th1, th2 = theta[..., 2 * i], theta[..., 2 * i + 1]
         q = th1 + th2 + p.delta
-        mount = np.array(p.mounts[i])
-        joint = mount + np.array([p.L * np.cos(th1), 0.0, -p.L * np.sin(th1)])
+        mx, my, mz = p.mounts[i]
+        jx, jz = mx + p.L * np.cos(th1), mz - p.L * np.sin(th1)
         for x, radius in wheel_layout(p):
-            lows.append(joint[2] - x * np.sin(q) - radius)
-    return float(min(lows))
+            pts.append(np.stack(np.broadcast_arrays(jx + x * np.cos(q), my, jz - x * np.sin(q) - radius), axis=-1))
+    return np.stack(pts, axis=-2)
+
+
+def contour_bottom(p: SixTrackParams, theta: np.ndarray) -> np.ndarray:
+    """Lowest point of all belt contours in the body frame (the ground, for a level body), for a pose
+    (12,) or for each of N poses (N, 12)."""
+    return np.min(wheel_bottoms(p, theta)[..., 2], axis=-1)
+
+
+def _tilted(pitch: np.ndarray, roll: np.ndarray, e: np.ndarray) -> np.ndarray:
+    """Body-frame offsets ``e`` (N, M, 3) turned by Ry(pitch) Rx(roll) (per sample: (N,))."""
+    cp, sp, cr, sr = (f(a)[:, None] for a in (pitch, roll) for f in (np.cos, np.sin))
+    ex, ey, ez = e[..., 0], e[..., 1], e[..., 2]
+    return np.stack(
+        [cp * ex + sp * (sr * ey + cr * ez), cr * ey - sr * ez, -sp * ex + cp * (sr * ey + cr * ez)], axis=-1
+    )
 
 
 @dataclass(frozen=True)
@@ -93,6 +132,18 @@ class PlanConfig:
     bridge: float = 0.5  # [m] gaps narrower than twice this are bridged (the track spans them)
     slow_margin: float = 0.5  # [m] slow down this far before and after anything not flat
     flat_tol: float = 0.03  # [m] envelope roughness still counted as flat
+    #: [rad] turn pose (0: none): in a turn on flat ground the centre tracks tilt nose-up by this much.
+    #: Their trailing ends, about 0.15 m behind the CoM, then reach below the front and rear tracks, so
+    #: the machine turns on its centre tracks, next to its turning centre, instead of scrubbing on its
+    #: front and rear ones. It balances on them like a see-saw, so its end points rock more
+    turn_tilt: float = 0.0
+    turn_kappa: float = 0.1  # [1/m] route curvature from which the whole tilt is used (less: a share)
+    turn_blend: float = 1.0  # [m] the tilt is eased in and out over this length of route
+    turn_icr_ahead: float = -0.09  # [m] icr_ahead in the turn pose (it turns about the centre tracks)
+    #: share of the flippers' rate limit the plan may ask of them (the speed is lowered where the end
+    #: points would move over the body faster; 0: no such limit)
+    flipper_use: float = 0.5
+    rest_smooth: float = 0.2  # [m] length of the low-pass on the resting pitch along the route
     ds: float = 0.02
     #: [m] how far ahead of the CoM the machine turns about. Identified from the simulated machine's
     #: turns: the least squares fit of the body's sideways speed to ``-icr_ahead * yaw rate`` over the
@@ -150,9 +201,9 @@ class Plan:
         self.theta = drive_theta(p)
         self.env = hmap.closing(cfg.bridge).cone_envelope(cfg.ramp_slope, cfg.ramp_reach)
         self.hmap = hmap
-        ends_b = np.array(_fk(p)(self.theta)).reshape(N_LEGS, 3)
-        self.height = -contour_bottom(p, self.theta)  # CoM above flat ground in the drive pose
-        self.ends_b = ends_b
+        ends_b = end_points_b(p, self.theta[None, :])[0]
+        self.height = float(-contour_bottom(p, self.theta))  # CoM above flat ground in the drive pose
+        self.ends_b = ends_b  # end points in the body frame, drive pose
         xy = smooth_route(waypoints, cfg.ds, cfg.corner, cfg.route_smooth)
         d = np.gradient(xy, axis=0)
         self.psi = np.unwrap(np.arctan2(d[:, 1], d[:, 0]))
@@ -161,40 +212,91 @@ class Plan:
         self.length = float(self.s[-1])
         #: body heading: the route's tangent where the ICR is (the ICR point moves along its heading)
         self.heading = np.interp(self.s + cfg.icr_ahead, self.s, self.psi)
-        self.ends, self.com, self.tilt = self._poses(xy, self.heading, ends_b)
-        end_x, end_y = self.ends[:, :, 0], self.ends[:, :, 1]
-        self.rough = self._roughness(end_x, end_y)
+        self.wheels_b = wheel_bottoms(p, self.theta)  # what the drive pose stands on, body frame
+        attitude = self._attitude(xy, self.heading)
+        ends, _ = self._poses(xy, self.heading, attitude, ends_b[None], np.array([self.height]))
+        self.rough = self._roughness(ends[:, :, 0], ends[:, :, 1])
         self.v = self._speed()
+        #: per route sample: the centre tracks' nose-up tilt (the turn pose), and each end point's
+        #: planned height over the envelope below it (what a flipper position controller holds)
+        share = self._turn_share() if cfg.turn_tilt > 0.0 else np.zeros(len(self.s))
+        self.centre_tilt = cfg.turn_tilt * share
+        icr = (1.0 - share) * cfg.icr_ahead + share * cfg.turn_icr_ahead
+        self.heading = np.interp(self.s + icr, self.s, self.psi)
+        theta = turn_theta(p, self.centre_tilt)
+        pose_b, height = end_points_b(p, theta), -contour_bottom(p, theta)
+        self.clearance = height[:, None] + pose_b[:, :, 2]
+        #: body (roll, pitch) per route sample
+        self.tilt = self._attitude(xy, self.heading) if share.any() else attitude
+        self.ends, self.com = self._poses(xy, self.heading, self.tilt, pose_b, height)
+        if cfg.flipper_use > 0.0:
+            self.v = self._accel_limit(np.minimum(self.v, self._flipper_speed_limit()))
         dt = cfg.ds / np.maximum(0.5 * (self.v[1:] + self.v[:-1]), 1e-3)
         self.t = np.concatenate([[0.0], np.cumsum(dt)])
         self.duration = float(self.t[-1])
 
-    def _poses(self, xy: np.ndarray, psi: np.ndarray, ends_b: np.ndarray) -> tuple[np.ndarray, ...]:
-        """Desired end points (N, 6, 3), CoM (N, 3) and body roll/pitch (N, 2) along the route.
+    def _attitude(self, xy: np.ndarray, psi: np.ndarray) -> np.ndarray:
+        """Body (roll, pitch) along the route (N, 2), for the body heading ``psi``.
 
-        The body attitude is the plane fitted (least squares) through the envelope
-        heights under the six end points; the end points are the drive pose carried
-        by that attitude, each at its drive-pose clearance over the envelope below
-        it. So on a side step the body rolls and the end points move in with it,
-        as a rigid body must, instead of keeping level-body offsets it cannot reach.
+        Roll is the plane fitted (least squares) through the envelope heights under
+        the six end points of the drive pose. Pitch is the machine's resting pitch:
+        the one giving the lowest CoM with every wheel of every track on or above
+        the envelope (searched on a grid of 0.01 rad about the fitted plane's, then
+        smoothed over ``rest_smooth``). On a slope the two agree; across a short step
+        the plane through the end points is nearly level while the machine rests
+        nose-up on its centre tracks on top and its rear tracks below, and the
+        flippers would have to make up the difference.
         """
         c, s_ = np.cos(psi)[:, None], np.sin(psi)[:, None]
-        ex, ey, ez = ends_b[:, 0][None, :], ends_b[:, 1][None, :], ends_b[:, 2][None, :]
-        z_level = self.env.sample(xy[:, 0:1] + c * ex - s_ * ey, xy[:, 1:2] + s_ * ex + c * ey)
-        fit = np.linalg.pinv(np.column_stack([np.ones(N_LEGS), ends_b[:, 0], ends_b[:, 1]]))
+        fx, fy = self.ends_b[None, :, 0], self.ends_b[None, :, 1]
+        z_level = self.env.sample(xy[:, 0:1] + c * fx - s_ * fy, xy[:, 1:2] + s_ * fx + c * fy)
+        fit = np.linalg.pinv(np.column_stack([np.ones(N_LEGS), self.ends_b[:, 0], self.ends_b[:, 1]]))
         coef = z_level @ fit.T  # (N, 3): height, slope along the heading, slope to the left
         pitch, roll = -np.arctan(coef[:, 1]), np.arctan(coef[:, 2])
-        cp, sp, cr, sr = np.cos(pitch)[:, None], np.sin(pitch)[:, None], np.cos(roll)[:, None], np.sin(roll)[:, None]
-        # R = Rz(psi) Ry(pitch) Rx(roll) applied to the body-frame offsets
-        bx = cp * ex + sp * (sr * ey + cr * ez)
-        by = cr * ey - sr * ez
-        bz = -sp * ex + cp * (sr * ey + cr * ez)
-        end_x = xy[:, 0:1] + c * bx - s_ * by
-        end_y = xy[:, 1:2] + s_ * bx + c * by
-        end_z = self.env.sample(end_x, end_y) + self.height + ez
-        com_z = np.mean(end_z - bz, axis=1)
-        ends = np.stack([end_x, end_y, end_z], axis=2)
-        return ends, np.column_stack([xy, com_z]), np.column_stack([roll, pitch])
+        wheels = np.broadcast_to(self.wheels_b, (len(xy), *self.wheels_b.shape))
+
+        def under(k: np.ndarray, tilt: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+            """Envelope under the wheels and the wheels' heights over the CoM at samples ``k``."""
+            w = _tilted(tilt, roll[k], wheels[k])
+            return self.env.sample(
+                xy[k, 0:1] + c[k] * w[..., 0] - s_[k] * w[..., 1], xy[k, 1:2] + s_[k] * w[..., 0] + c[k] * w[..., 1]
+            ), w[..., 2]
+
+        every = np.arange(len(xy))
+        ground, _ = under(every, np.zeros(len(xy)))
+        k = every[np.ptp(ground, axis=1) > 1e-6]  # on level ground the machine rests level
+        rest = np.where(np.ptp(ground, axis=1) > 1e-6, pitch, 0.0)
+        best = np.full(len(k), np.inf)
+        for step in np.arange(-0.4, 0.4 + 1e-9, 0.01):
+            env, wz = under(k, pitch[k] + step)
+            com_z = np.max(env - wz, axis=1)  # the CoM as low as the wheels let it go
+            lower = com_z < best - 1e-9
+            best[lower], rest[k[lower]] = com_z[lower], pitch[k[lower]] + step
+        n = max(1, round(self.cfg.rest_smooth / self.cfg.ds))
+        kernel = np.exp(-0.5 * (np.arange(-2 * n, 2 * n + 1) / n) ** 2)
+        rest = np.convolve(np.pad(rest, 2 * n, mode="edge"), kernel / kernel.sum(), mode="valid")
+        return np.column_stack([roll, rest])
+
+    def _poses(
+        self, xy: np.ndarray, psi: np.ndarray, tilt: np.ndarray, ends_b: np.ndarray, height: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """Desired end points (N, 6, 3) and CoM (N, 3) along the route, for the body heading ``psi``,
+        attitude ``tilt`` (N, 2: roll, pitch), the pose's body-frame end points ``ends_b`` and CoM
+        height over flat ground ``height`` at each sample ((N, 6, 3) and (N,), or one pose for all:
+        (1, 6, 3) and (1,)).
+
+        The end points are the pose carried by the attitude, each at its clearance
+        over the envelope below it. So on a side step the body rolls and the end
+        points move in with it, as a rigid body must, instead of keeping level-body
+        offsets it cannot reach.
+        """
+        c, s_ = np.cos(psi)[:, None], np.sin(psi)[:, None]
+        b = _tilted(tilt[:, 1], tilt[:, 0], np.broadcast_to(ends_b, (len(xy), N_LEGS, 3)))
+        end_x = xy[:, 0:1] + c * b[..., 0] - s_ * b[..., 1]
+        end_y = xy[:, 1:2] + s_ * b[..., 0] + c * b[..., 1]
+        end_z = self.env.sample(end_x, end_y) + height[:, None] + ends_b[..., 2]
+        com_z = np.mean(end_z - b[..., 2], axis=1)
+        return np.stack([end_x, end_y, end_z], axis=2), np.column_stack([xy, com_z])
 
     def _roughness(self, end_x: np.ndarray, end_y: np.ndarray) -> np.ndarray:
         """Per route sample: does the terrain (not the envelope, which hides gaps) under the machine
@@ -215,9 +317,20 @@ class Plan:
         grad = np.abs(np.gradient(zc, self.cfg.ds))
         return (spread > self.cfg.flat_tol) | (grad > 0.05)
 
+    def _turn_share(self) -> np.ndarray:
+        """Per route sample, how much of the turn pose to take (0..1): the route's curvature over
+        ``turn_kappa`` (capped at 1) where the ground under the machine is flat, eased over
+        ``turn_blend``; so the tilt is gone before the machine reaches anything not flat."""
+        cfg = self.cfg
+        box = np.ones(max(1, round(cfg.turn_blend / cfg.ds)))
+        box /= box.size
+        kappa = np.convolve(np.abs(np.gradient(self.psi, cfg.ds)), box, mode="same")
+        flat_around = np.convolve((~self.flat).astype(float), box, mode="same") == 0.0
+        share = np.clip(kappa / cfg.turn_kappa, 0.0, 1.0) * flat_around
+        return np.convolve(share, box, mode="same")
+
     def _speed(self) -> np.ndarray:
         cfg = self.cfg
-        n = len(self.s)
         reach = int(cfg.slow_margin / cfg.ds)
         rough = np.convolve(self.rough.astype(float), np.ones(2 * reach + 1), mode="same") > 0
         #: route samples with nothing but flat ground within ``slow_margin``
@@ -228,12 +341,35 @@ class Plan:
         v = np.minimum(v, cfg.turn_rate_max / np.maximum(kappa, 1e-6))
         # the outer belt runs at v (1 + kappa B / 2): leave the rest of its limit to the feedback
         v = np.minimum(v, cfg.belt_use * self.p.v_track_max / (1 + kappa * self.p.B / 2))
+        return self._accel_limit(v)
+
+    def _accel_limit(self, v: np.ndarray) -> np.ndarray:
+        """``v`` lowered where needed to keep the acceleration within ``accel``, from rest and to rest
+        at the ends of the route."""
+        step = 2 * self.cfg.accel * self.cfg.ds
+        v = v.copy()
         v[0] = v[-1] = 0.05
-        for k in range(1, n):  # acceleration limit forwards and backwards
-            v[k] = min(v[k], np.sqrt(v[k - 1] ** 2 + 2 * cfg.accel * cfg.ds))
-        for k in range(n - 2, -1, -1):
-            v[k] = min(v[k], np.sqrt(v[k + 1] ** 2 + 2 * cfg.accel * cfg.ds))
+        for k in range(1, len(v)):  # forwards and backwards
+            v[k] = min(v[k], np.sqrt(v[k - 1] ** 2 + step))
+        for k in range(len(v) - 2, -1, -1):
+            v[k] = min(v[k], np.sqrt(v[k + 1] ** 2 + step))
         return v
+
+    def _flipper_speed_limit(self) -> np.ndarray:
+        """Per route sample, the speed at which the planned end points move over the body no faster
+        than ``flipper_use`` of what the flippers can give (an end point turns about its flipper
+        joint at ``T / 2``), so that the rest of their rate limit is left to the feedback."""
+        roll, pitch = self.tilt[:, 0], self.tilt[:, 1]
+        c, s_ = np.cos(self.heading)[:, None], np.sin(self.heading)[:, None]
+        dx, dy, dz = np.moveaxis(self.ends - self.com[:, None, :], -1, 0)
+        x, y = c * dx + s_ * dy, -s_ * dx + c * dy  # the body frame: Rx(-roll) Ry(-pitch) Rz(-heading)
+        cp, sp, cr, sr = (f(a)[:, None] for a in (pitch, roll) for f in (np.cos, np.sin))
+        x, z = cp * x - sp * dz, sp * x + cp * dz
+        y, z = cr * y + sr * z, -sr * y + cr * z
+        step = np.max(np.linalg.norm(np.diff(np.stack([x, y, z], axis=-1), axis=0), axis=2), axis=1) / self.cfg.ds
+        per_metre = np.maximum(np.append(step, 0.0), np.insert(step, 0, 0.0))  # the steps on either side
+        reach = self.cfg.flipper_use * self.p.flipper_rate_max * self.p.T / 2
+        return reach / np.maximum(per_metre, 1e-6)
 
     def at(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """``(pd, pd_dot, com_desired)`` at time ``t`` (held at the end of the route)."""
@@ -280,7 +416,7 @@ def leg_height_target(p: SixTrackParams, plan: Plan, s: State, i: int, lookahead
     end_now = s.ends[i]
     yaw = s.rpy[2]
     ahead = (end_now[0] + lookahead * np.cos(yaw), end_now[1] + lookahead * np.sin(yaw))
-    z_target = float(plan.env.sample(*ahead)) + plan.height + plan.ends_b[i, 2]
+    z_target = float(plan.env.sample(*ahead)) + plan.clearance[plan.nearest(s.pos), i]
     a, b = rot[2, 0], -rot[2, 2]
     amp = float(np.hypot(a, b))
     c = np.clip((z_target - joint[2]) / (p.T / 2) / amp, -1.0, 1.0)
