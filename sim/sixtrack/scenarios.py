@@ -126,10 +126,13 @@ def circuit() -> Scenario:
         terrain=Terrain(tuple(prisms), bounds, floor=-0.4),
         waypoints=_stadium(length, radius),
         start=(0.0, 0.0, 0.0),
-        # obstacle speed: a trade of lap time against slip (faster crossings slip more; near the cruise
-        # speed the slip margin over the decoupled tracker is lost). Turning faster than 0.12 rad/s costs
-        # the CoM tracking: the outer belt is already near its limit
-        plan=PlanConfig(v_flat=0.7, v_obstacle=0.55, turn_rate_max=0.12, corner=0.1),
+        # the bends in the turn pose: in the drive pose the machine scrubs round them on its front and
+        # rear tracks, and turning faster than 0.12 rad/s costs the CoM tracking. No obstacle speed of
+        # its own: with the flipper rate limit setting the speed over the step, trench and slope,
+        # crossing them slower did not slip less
+        plan=PlanConfig(
+            v_flat=0.75, v_obstacle=0.75, turn_rate_max=0.25, belt_use=0.95, accel=0.3, corner=0.1, turn_tilt=0.2
+        ),
     )
 
 
