@@ -143,7 +143,7 @@ class PlanConfig:
     #: share of the flippers' rate limit the plan may ask of them (the speed is lowered where the end
     #: points would move over the body faster; 0: no such limit)
     flipper_use: float = 0.5
-    rest_smooth: float = 0.2  # [m] length of the low-pass on the resting pitch along the route
+    rest_smooth: float = 0.2  # [m] low-pass on the resting pitch along the route (a Gaussian this wide)
     ds: float = 0.02
     #: [m] how far ahead of the CoM the machine turns about. Identified from the simulated machine's
     #: turns: the least squares fit of the body's sideways speed to ``-icr_ahead * yaw rate`` over the
@@ -262,10 +262,10 @@ class Plan:
                 xy[k, 0:1] + c[k] * w[..., 0] - s_[k] * w[..., 1], xy[k, 1:2] + s_[k] * w[..., 0] + c[k] * w[..., 1]
             ), w[..., 2]
 
-        every = np.arange(len(xy))
-        ground, _ = under(every, np.zeros(len(xy)))
-        k = every[np.ptp(ground, axis=1) > 1e-6]  # on level ground the machine rests level
-        rest = np.where(np.ptp(ground, axis=1) > 1e-6, pitch, 0.0)
+        ground, _ = under(np.arange(len(xy)), np.zeros(len(xy)))
+        uneven = np.ptp(ground, axis=1) > 1e-6  # on level ground the machine rests level
+        k = np.flatnonzero(uneven)
+        rest = np.where(uneven, pitch, 0.0)
         best = np.full(len(k), np.inf)
         for step in np.arange(-0.4, 0.4 + 1e-9, 0.01):
             env, wz = under(k, pitch[k] + step)
