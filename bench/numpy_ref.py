@@ -9,7 +9,6 @@ one output is returned as an array (a float for a scalar), several as a tuple.
 
 from __future__ import annotations
 
-import math
 from collections.abc import Callable
 from typing import Any
 
@@ -25,18 +24,20 @@ _LEGS = np.arange(N_LEGS)
 
 
 def rot_rpy(rpy: ArrayLike) -> np.ndarray:
-    """Body-to-world rotation ``Rz(yaw) Ry(pitch) Rx(roll)``."""
-    roll, pitch, yaw = np.asarray(rpy, dtype=float).ravel().tolist()
-    cr, sr = math.cos(roll), math.sin(roll)
-    cp, sp = math.cos(pitch), math.sin(pitch)
-    cy, sy = math.cos(yaw), math.sin(yaw)
-    return np.array(
-        [
-            [cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr],
-            [sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr],
-            [-sp, cp * sr, cp * cr],
-        ]
+    """Body-to-world rotation ``Rz(yaw) Ry(pitch) Rx(roll)``: (3, 3) for one ``rpy``, (N, 3, 3) for the
+    rows of an (N, 3) array."""
+    a = np.asarray(rpy, dtype=float)
+    if not (a.ndim == 2 and a.shape[1] == 3):
+        a = a.ravel()
+    cr, sr = np.cos(a[..., 0]), np.sin(a[..., 0])
+    cp, sp = np.cos(a[..., 1]), np.sin(a[..., 1])
+    cy, sy = np.cos(a[..., 2]), np.sin(a[..., 2])
+    rows = (
+        (cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr),
+        (sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr),
+        (-sp, cp * sr, cp * cr),
     )
+    return np.stack([np.stack(r, axis=-1) for r in rows], axis=-2)
 
 
 def _sign(x: float) -> float:

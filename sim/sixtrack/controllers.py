@@ -125,7 +125,8 @@ def belts(p: SixTrackParams, v: float, w: float) -> tuple[float, float]:
 
 def flipper_targets(p: SixTrackParams, plan: Plan, s: State, lookahead: float) -> np.ndarray:
     """Per leg: the flipper angle putting the end point at the planned height over the terrain ahead."""
-    return np.array([leg_height_target(p, plan, s, i, lookahead) for i in range(N_LEGS)])
+    k = plan.nearest(s.pos)
+    return np.array([leg_height_target(p, plan, s, i, k, lookahead) for i in range(N_LEGS)])
 
 
 class Manual:

@@ -72,8 +72,7 @@ def drive_theta(p: SixTrackParams) -> np.ndarray:
 def turn_theta(p: SixTrackParams, tilt: np.ndarray) -> np.ndarray:
     """The drive pose with the centre tracks tilted nose-up by ``tilt`` (one pose per value: (N, 12))."""
     th = np.tile(drive_theta(p), (len(tilt), 1))
-    for i in (2, 3):
-        th[:, 2 * i + 1] = -np.asarray(tilt) - th[:, 2 * i] - p.delta
+    th[:, [5, 7]] -= np.asarray(tilt)[:, None]  # the centre legs' flipper joints
     return th
 
 
@@ -109,13 +108,9 @@ def contour_bottom(p: SixTrackParams, theta: np.ndarray) -> np.ndarray:
     return np.min(wheel_bottoms(p, theta)[..., 2], axis=-1)
 
 
-def _tilted(pitch: np.ndarray, roll: np.ndarray, e: np.ndarray) -> np.ndarray:
-    """Body-frame offsets ``e`` (N, M, 3) turned by Ry(pitch) Rx(roll) (per sample: (N,))."""
-    cp, sp, cr, sr = (f(a)[:, None] for a in (pitch, roll) for f in (np.cos, np.sin))
-    ex, ey, ez = e[..., 0], e[..., 1], e[..., 2]
-    return np.stack(
-        [cp * ex + sp * (sr * ey + cr * ez), cr * ey - sr * ez, -sp * ex + cp * (sr * ey + cr * ez)], axis=-1
-    )
+def _turned(rpy: np.ndarray, e: np.ndarray) -> np.ndarray:
+    """Body-frame offsets ``e`` (N, M, 3) in the world frame, for the body attitudes ``rpy`` (N, 3)."""
+    return np.einsum("nij,nmj->nmi", rot_rpy(rpy), e)
 
 
 @dataclass(frozen=True)
@@ -248,7 +243,7 @@ class Plan:
         flippers would have to make up the difference.
         """
         c, s_ = np.cos(psi)[:, None], np.sin(psi)[:, None]
-        fx, fy = self.ends_b[None, :, 0], self.ends_b[None, :, 1]
+        fx, fy = self.ends_b[None, :, 0], self.ends_b[None, :, 1]  # the fit's points, level body
         z_level = self.env.sample(xy[:, 0:1] + c * fx - s_ * fy, xy[:, 1:2] + s_ * fx + c * fy)
         fit = np.linalg.pinv(np.column_stack([np.ones(N_LEGS), self.ends_b[:, 0], self.ends_b[:, 1]]))
         coef = z_level @ fit.T  # (N, 3): height, slope along the heading, slope to the left
@@ -257,10 +252,8 @@ class Plan:
 
         def under(k: np.ndarray, tilt: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
             """Envelope under the wheels and the wheels' heights over the CoM at samples ``k``."""
-            w = _tilted(tilt, roll[k], wheels[k])
-            return self.env.sample(
-                xy[k, 0:1] + c[k] * w[..., 0] - s_[k] * w[..., 1], xy[k, 1:2] + s_[k] * w[..., 0] + c[k] * w[..., 1]
-            ), w[..., 2]
+            w = _turned(np.column_stack([roll[k], tilt, psi[k]]), wheels[k])
+            return self.env.sample(xy[k, 0:1] + w[..., 0], xy[k, 1:2] + w[..., 1]), w[..., 2]
 
         ground, _ = under(np.arange(len(xy)), np.zeros(len(xy)))
         uneven = np.ptp(ground, axis=1) > 1e-6  # on level ground the machine rests level
@@ -272,9 +265,7 @@ class Plan:
             com_z = np.max(env - wz, axis=1)  # the CoM as low as the wheels let it go
             lower = com_z < best - 1e-9
             best[lower], rest[k[lower]] = com_z[lower], pitch[k[lower]] + step
-        n = max(1, round(self.cfg.rest_smooth / self.cfg.ds))
-        kernel = np.exp(-0.5 * (np.arange(-2 * n, 2 * n + 1) / n) ** 2)
-        rest = np.convolve(np.pad(rest, 2 * n, mode="edge"), kernel / kernel.sum(), mode="valid")
+        rest = gaussian_filter1d(rest, self.cfg.rest_smooth / self.cfg.ds, mode="nearest", truncate=2.0)
         return np.column_stack([roll, rest])
 
     def _poses(
@@ -290,10 +281,8 @@ class Plan:
         points move in with it, as a rigid body must, instead of keeping level-body
         offsets it cannot reach.
         """
-        c, s_ = np.cos(psi)[:, None], np.sin(psi)[:, None]
-        b = _tilted(tilt[:, 1], tilt[:, 0], np.broadcast_to(ends_b, (len(xy), N_LEGS, 3)))
-        end_x = xy[:, 0:1] + c * b[..., 0] - s_ * b[..., 1]
-        end_y = xy[:, 1:2] + s_ * b[..., 0] + c * b[..., 1]
+        b = _turned(np.column_stack([tilt, psi]), np.broadcast_to(ends_b, (len(xy), N_LEGS, 3)))
+        end_x, end_y = xy[:, 0:1] + b[..., 0], xy[:, 1:2] + b[..., 1]
         end_z = self.env.sample(end_x, end_y) + height[:, None] + ends_b[..., 2]
         com_z = np.mean(end_z - b[..., 2], axis=1)
         return np.stack([end_x, end_y, end_z], axis=2), np.column_stack([xy, com_z])
@@ -359,14 +348,9 @@ class Plan:
         """Per route sample, the speed at which the planned end points move over the body no faster
         than ``flipper_use`` of what the flippers can give (an end point turns about its flipper
         joint at ``T / 2``), so that the rest of their rate limit is left to the feedback."""
-        roll, pitch = self.tilt[:, 0], self.tilt[:, 1]
-        c, s_ = np.cos(self.heading)[:, None], np.sin(self.heading)[:, None]
-        dx, dy, dz = np.moveaxis(self.ends - self.com[:, None, :], -1, 0)
-        x, y = c * dx + s_ * dy, -s_ * dx + c * dy  # the body frame: Rx(-roll) Ry(-pitch) Rz(-heading)
-        cp, sp, cr, sr = (f(a)[:, None] for a in (pitch, roll) for f in (np.cos, np.sin))
-        x, z = cp * x - sp * dz, sp * x + cp * dz
-        y, z = cr * y + sr * z, -sr * y + cr * z
-        step = np.max(np.linalg.norm(np.diff(np.stack([x, y, z], axis=-1), axis=0), axis=2), axis=1) / self.cfg.ds
+        rot = rot_rpy(np.column_stack([self.tilt, self.heading]))
+        body = np.einsum("nji,nmj->nmi", rot, self.ends - self.com[:, None, :])  # R^T (end - com)
+        step = np.max(np.linalg.norm(np.diff(body, axis=0), axis=2), axis=1) / self.cfg.ds
         per_metre = np.maximum(np.append(step, 0.0), np.insert(step, 0, 0.0))  # the steps on either side
         reach = self.cfg.flipper_use * self.p.flipper_rate_max * self.p.T / 2
         return reach / np.maximum(per_metre, 1e-6)
@@ -399,8 +383,9 @@ class Plan:
         return min(k, len(self.s) - 2), float(k == len(self.s) - 1)
 
 
-def leg_height_target(p: SixTrackParams, plan: Plan, s: State, i: int, lookahead: float = 0.0) -> float:
-    """Flipper angle of leg ``i`` putting its end point at the planned height over the terrain ahead of it.
+def leg_height_target(p: SixTrackParams, plan: Plan, s: State, i: int, k: int, lookahead: float = 0.0) -> float:
+    """Flipper angle of leg ``i`` putting its end point at the planned height over the terrain ahead of it
+    (the height planned at route sample ``k``, the machine's).
 
     The terrain height is read ``lookahead`` metres ahead of the end point along
     the body's heading, so the flipper starts moving before the obstacle.
@@ -416,7 +401,7 @@ def leg_height_target(p: SixTrackParams, plan: Plan, s: State, i: int, lookahead
     end_now = s.ends[i]
     yaw = s.rpy[2]
     ahead = (end_now[0] + lookahead * np.cos(yaw), end_now[1] + lookahead * np.sin(yaw))
-    z_target = float(plan.env.sample(*ahead)) + plan.clearance[plan.nearest(s.pos), i]
+    z_target = float(plan.env.sample(*ahead)) + plan.clearance[k, i]
     a, b = rot[2, 0], -rot[2, 2]
     amp = float(np.hypot(a, b))
     c = np.clip((z_target - joint[2]) / (p.T / 2) / amp, -1.0, 1.0)
