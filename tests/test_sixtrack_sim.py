@@ -230,9 +230,9 @@ def test_plan_takes_the_turn_pose_in_bends_on_flat_ground_only():
     a = np.linspace(0.0, np.pi, 60)
     arc = np.column_stack([8.0 + radius * np.sin(a), radius - radius * np.cos(a)])
     way = np.vstack([[[-2.0, 0.0]], arc, [[-2.0, 2 * radius]]])
-    cfg = PlanConfig(turn_tilt=0.2, corner=0.1)
+    cfg = PlanConfig(turn_tilt=0.2, corner=0.1, climb_tilt=0.0)  # the turn pose alone
     plan = Plan(P, terrain.height_map(), way, cfg)
-    plain = Plan(P, terrain.height_map(), way, PlanConfig(corner=0.1))
+    plain = Plan(P, terrain.height_map(), way, PlanConfig(corner=0.1, climb_tilt=0.0))
     kappa = np.abs(np.gradient(plan.psi, cfg.ds))
     on_arc = np.abs(kappa - 1 / radius) < 0.01
     inner = on_arc & np.roll(on_arc, int(cfg.turn_blend / cfg.ds)) & np.roll(on_arc, -int(cfg.turn_blend / cfg.ds))
@@ -250,7 +250,7 @@ def test_plan_takes_the_turn_pose_in_bends_on_flat_ground_only():
     lift = plan.clearance[k] - plain.clearance[k]
     assert lift[2] > 0.08 and lift[3] > 0.08 and 0.005 < lift[0] < 0.05
     np.testing.assert_allclose(plan.heading[inner] - plan.psi[inner], cfg.turn_icr_ahead / radius, rtol=0.05)
-    # off (the default): the drive pose's clearances everywhere
+    # off (the default): the drive pose's clearances everywhere (with the climb pose off too)
     assert np.all(plain.centre_tilt == 0.0)
     np.testing.assert_allclose(
         plain.clearance, np.broadcast_to(plain.height + plain.ends_b[:, 2], plain.clearance.shape)

@@ -14,6 +14,9 @@ The planner sees the course only as a height map (what a lidar map gives) and a
 * with a turn pose (``turn_tilt``), in turns on flat ground the centre tracks
   tilt nose-up, so the machine turns on them rather than on its front and rear
   tracks, and the heading lead below uses the pose's own ``turn_icr_ahead``;
+* with a climb pose (``climb_tilt``), while a step face lies under the rear half
+  of the machine the centre tracks tilt nose-down, so the rear tracks keep a
+  share of the weight and the traction to climb the edge;
 * the body rolls with the plane through the ground under the end points and
   pitches as the machine rests on the ground: the lowest pose with every
   wheel on or above it (:meth:`Plan._attitude`);
@@ -108,6 +111,13 @@ def contour_bottom(p: SixTrackParams, theta: np.ndarray) -> np.ndarray:
     return np.min(wheel_bottoms(p, theta)[..., 2], axis=-1)
 
 
+def _level_points(xy: np.ndarray, psi: np.ndarray, fx: np.ndarray | float, fy: np.ndarray | float) -> np.ndarray:
+    """World (x, y) of the points ``(fx, fy)`` of a level body at ``xy`` heading ``psi`` (N samples;
+    ``fx``, ``fy`` broadcast against (N, 1)): (2, N, M)."""
+    c, s_ = np.cos(psi)[:, None], np.sin(psi)[:, None]
+    return np.stack(np.broadcast_arrays(xy[:, 0:1] + c * fx - s_ * fy, xy[:, 1:2] + s_ * fx + c * fy))
+
+
 def _turned(rpy: np.ndarray, e: np.ndarray) -> np.ndarray:
     """Body-frame offsets ``e`` (N, M, 3) in the world frame, for the body attitudes ``rpy`` (N, 3)."""
     return np.einsum("nij,nmj->nmi", rot_rpy(rpy), e)
@@ -135,6 +145,15 @@ class PlanConfig:
     turn_kappa: float = 0.1  # [1/m] route curvature from which the whole tilt is used (less: a share)
     turn_blend: float = 1.0  # [m] the tilt is eased in and out over this length of route
     turn_icr_ahead: float = -0.09  # [m] icr_ahead in the turn pose (it turns about the centre tracks)
+    #: [rad] climb pose (0: none): while a step face lies under the rear half of the machine, the centre
+    #: tracks tilt nose-down by this much. In the drive pose the centre tracks carry the machine once
+    #: they are on the step, and the rear tracks meet its edge nearly unloaded, without the traction to
+    #: climb it: the machine stalls and the centre belts spin. Nose-down, the centre tracks' trailing
+    #: ends rise, the rear tracks keep their share of the weight, and they climb under it
+    climb_tilt: float = 0.25
+    climb_height: float = 0.1  # [m] rise of the ground from the rear to the centre tracks for the whole tilt
+    climb_face: float = 1.5  # steepest ground gradient still counted as a slope, not a step face
+    climb_smooth: float = 0.2  # [m] low-pass on the climb pose along the route (a Gaussian this wide)
     #: share of the flippers' rate limit the plan may ask of them (the speed is lowered where the end
     #: points would move over the body faster; 0: no such limit)
     flipper_use: float = 0.5
@@ -212,10 +231,12 @@ class Plan:
         ends, _ = self._poses(xy, self.heading, attitude, ends_b[None], np.array([self.height]))
         self.rough = self._roughness(ends[:, :, 0], ends[:, :, 1])
         self.v = self._speed()
-        #: per route sample: the centre tracks' nose-up tilt (the turn pose), and each end point's
-        #: planned height over the envelope below it (what a flipper position controller holds)
+        #: per route sample: the centre tracks' nose-up tilt (positive in the turn pose, negative in the
+        #: climb pose), and each end point's planned height over the envelope below it (what a flipper
+        #: position controller holds)
         share = self._turn_share() if cfg.turn_tilt > 0.0 else np.zeros(len(self.s))
-        self.centre_tilt = cfg.turn_tilt * share
+        climb = self._climb_share() if cfg.climb_tilt > 0.0 else np.zeros(len(self.s))
+        self.centre_tilt = cfg.turn_tilt * share - cfg.climb_tilt * climb
         icr = (1.0 - share) * cfg.icr_ahead + share * cfg.turn_icr_ahead
         self.heading = np.interp(self.s + icr, self.s, self.psi)
         theta = turn_theta(p, self.centre_tilt)
@@ -242,9 +263,8 @@ class Plan:
         nose-up on its centre tracks on top and its rear tracks below, and the
         flippers would have to make up the difference.
         """
-        c, s_ = np.cos(psi)[:, None], np.sin(psi)[:, None]
-        fx, fy = self.ends_b[None, :, 0], self.ends_b[None, :, 1]  # the fit's points, level body
-        z_level = self.env.sample(xy[:, 0:1] + c * fx - s_ * fy, xy[:, 1:2] + s_ * fx + c * fy)
+        # the fit's points: the end points of a level body
+        z_level = self.env.sample(*_level_points(xy, psi, self.ends_b[None, :, 0], self.ends_b[None, :, 1]))
         fit = np.linalg.pinv(np.column_stack([np.ones(N_LEGS), self.ends_b[:, 0], self.ends_b[:, 1]]))
         coef = z_level @ fit.T  # (N, 3): height, slope along the heading, slope to the left
         pitch, roll = -np.arctan(coef[:, 1]), np.arctan(coef[:, 2])
@@ -297,14 +317,34 @@ class Plan:
         u = np.linspace(-half, half, 13)
         fx = np.concatenate([u, u, u])[None, :]
         fy = np.concatenate([np.full(13, -gauge), np.zeros(13), np.full(13, gauge)])[None, :]
-        c, s_ = np.cos(self.psi)[:, None], np.sin(self.psi)[:, None]
-        foot_x = np.hstack([end_x, self.xy[:, 0:1] + c * fx - s_ * fy])
-        foot_y = np.hstack([end_y, self.xy[:, 1:2] + s_ * fx + c * fy])
+        lines_x, lines_y = _level_points(self.xy, self.psi, fx, fy)
+        foot_x, foot_y = np.hstack([end_x, lines_x]), np.hstack([end_y, lines_y])
         z = self.hmap.sample(foot_x, foot_y)
         zc = self.hmap.sample(self.xy[:, 0], self.xy[:, 1])
         spread = np.max(np.abs(z - zc[:, None]), axis=1)
         grad = np.abs(np.gradient(zc, self.cfg.ds))
         return (spread > self.cfg.flat_tol) | (grad > 0.05)
+
+    def _climb_share(self) -> np.ndarray:
+        """Per route sample, how much of the climb pose to take (0..1): the rise of the envelope from
+        under the rear tracks to under the centre tracks (over ``climb_height``, capped at 1), where the
+        ground between the rear tracks' trailing ends and the centre tracks' leading ends has a step
+        face (steeper than ``climb_face``) under both track lines, smoothed over ``climb_smooth``. A
+        slope the tracks drive up needs no such help, nor a step under one side only: the tracks of
+        the other side stay on the ground and keep their load."""
+        cfg, res = self.cfg, self.hmap.res
+        wheels = self.wheels_b.reshape(N_LEGS, -1, 3)
+        rear_x, centre_x = float(np.min(wheels[4:, :, 0])), float(np.max(wheels[2:4, :, 0]))
+        mid_rear, mid_centre = float(np.mean(wheels[4:, :, 0])), float(np.mean(wheels[2:4, :, 0]))
+        rise, face = np.zeros(len(self.s)), np.ones(len(self.s), dtype=bool)
+        u = np.arange(rear_x, centre_x + res / 2, res)[None, :]
+        for y in (float(wheels[2, 0, 1]), float(wheels[3, 0, 1])):  # the left and right track lines
+            up = self.env.sample(*_level_points(self.xy, self.psi, np.array([[mid_rear, mid_centre]]), y))
+            rise += 0.5 * (up[:, 1] - up[:, 0])
+            ground = self.hmap.sample(*_level_points(self.xy, self.psi, u, y))
+            face &= np.max(np.diff(ground, axis=1), axis=1) > cfg.climb_face * res
+        share = np.clip(rise / cfg.climb_height, 0.0, 1.0) * face
+        return gaussian_filter1d(share, cfg.climb_smooth / cfg.ds, mode="nearest", truncate=2.0)
 
     def _turn_share(self) -> np.ndarray:
         """Per route sample, how much of the turn pose to take (0..1): the route's curvature over
