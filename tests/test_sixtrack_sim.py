@@ -13,7 +13,7 @@ from scipy.spatial.transform import Rotation
 from models.sixtrack.params import load_params
 from sim.sixtrack import run as runner
 from sim.sixtrack.controllers import belts
-from sim.sixtrack.planner import Plan, PlanConfig, drive_theta, smooth_route, turn_theta
+from sim.sixtrack.planner import Plan, PlanConfig, drive_theta, smooth_route, turn_theta, wheel_bottoms
 from sim.sixtrack.robot import Actuation, SixTrackSim
 from sim.terrain import Prism, Terrain, TerrainError, block, ramp, slab_with_holes
 from sim.world import World
@@ -255,6 +255,86 @@ def test_plan_takes_the_turn_pose_in_bends_on_flat_ground_only():
     np.testing.assert_allclose(
         plain.clearance, np.broadcast_to(plain.height + plain.ends_b[:, 2], plain.clearance.shape)
     )
+
+
+def test_plan_takes_the_climb_pose_while_a_step_face_is_under_the_rear_half():
+    """The centre tracks tilt nose-down (``climb_tilt``) while the ground rises across a step face from
+    under the rear tracks to under the centre tracks, on both track lines; never on a slope, nor at a
+    step under one side only, nor on the way down, nor once the machine is on top."""
+    way = np.array([[0.0, 0.0], [12.0, 0.0]])
+    face = 5.0
+    step = Plan(P, Terrain((block(face + 1.0, 0.0, 2.0, 3.0, 0.3),), (-2.0, 14.0, -3.0, 3.0)).height_map(), way)
+    cfg = step.cfg
+    wheels = wheel_bottoms(P, drive_theta(P)).reshape(6, -1, 3)
+    rear_end, rear_mid = float(np.min(wheels[4:, :, 0])), float(np.mean(wheels[4:, :, 0]))
+    centre_end, centre_mid = float(np.max(wheels[2:4, :, 0])), float(np.mean(wheels[2:4, :, 0]))
+    x = step.xy[:, 0]
+    # whole tilt: the centre tracks' middles on top, the rear tracks' middles a climb height's worth of
+    # envelope (at ramp_slope) below it, and the smoothing's reach away from either end of that
+    on = (x > face - centre_mid + 2 * cfg.climb_smooth) & (
+        x < face - cfg.climb_height / cfg.ramp_slope - rear_mid - 2 * cfg.climb_smooth
+    )
+    assert on.sum() >= 5
+    np.testing.assert_allclose(step.centre_tilt[on], -cfg.climb_tilt)
+    # none while the face is ahead of the centre tracks or behind the rear ones (the smoothing's reach
+    # and the height map's cell aside), which leaves out the whole of the way down the far side at x = 7
+    reach = 2 * cfg.climb_smooth + step.hmap.res
+    off = (x < face - centre_end - reach) | (x > face - rear_end + reach)
+    assert np.all(step.centre_tilt[off] == 0.0)
+    assert np.all(step.centre_tilt <= 0.0)
+    # in the pose the centre tracks' leading ends come down towards the ground
+    k = int(np.flatnonzero(on)[on.sum() // 2])
+    drop = step.clearance[0, 2:4] - step.clearance[k, 2:4]
+    assert np.all(drop > 0.5 * P.T / 2 * np.sin(cfg.climb_tilt))
+    for prisms in (
+        (  # a 30 degree slope up onto a plateau
+            ramp(4.0, 0.0, 0.0, 0.35 / math.tan(math.radians(30.0)), 3.0, 0.0, 0.35, floor=-0.5),
+            block(4.0 + 0.35 / math.tan(math.radians(30.0)) + 3.0, 0.0, 6.0, 3.0, 0.35),
+        ),
+        (block(face + 1.0, 0.75, 2.0, 1.5, 0.3),),  # a step under the left tracks only
+        (),  # flat ground
+    ):
+        plan = Plan(P, Terrain(prisms, (-2.0, 14.0, -3.0, 3.0)).height_map(), way)
+        assert np.all(plan.centre_tilt == 0.0)
+    off_cfg = Plan(
+        P,
+        Terrain((block(face + 1.0, 0.0, 2.0, 3.0, 0.3),), (-2.0, 14.0, -3.0, 3.0)).height_map(),
+        way,
+        PlanConfig(climb_tilt=0.0),
+    )
+    assert np.all(off_cfg.centre_tilt == 0.0)
+
+
+def test_in_the_climb_pose_the_rear_tracks_keep_a_share_of_the_weight():
+    """Parked with its centre tracks on a step and its rear tracks below it, in the drive pose the
+    machine rests on its centre tracks; with them nose-down, the rear tracks carry more of it."""
+    terrain = Terrain((block(6.4, 0.0, 6.0, 3.0, 0.3),), (-2.0, 12.0, -3.0, 3.0))  # near face at x = 3.4
+    height = Plan(P, terrain.height_map(), np.array([[0.0, 0.0], [10.0, 0.0]])).height
+    dt = 1.0 / runner.PHYSICS_HZ
+    figures: dict[str, dict[str, float]] = {}
+    for name, theta in (("drive", drive_theta(P)), ("climb", turn_theta(P, np.array([-0.25]))[0])):
+        for x in (3.5, 3.7):
+            with World(terrain, dt) as world:
+                robot = SixTrackSim(world.client, P, (x, 0.0, 0.3 + height + 0.08), 0.0, theta)
+                _drive(world, robot, 0.0, 0.0, 2.0)
+                load = []
+                for _ in range(50):
+                    _drive(world, robot, 0.0, 0.0, 0.02)
+                    load.append(robot.load.copy())
+                state = robot.state(0.0)
+            share = np.add.reduceat(np.mean(load, axis=0), [0, 2, 4]) / robot.weight
+            assert state.pos[0] + rear_lead_x() < 3.4 < state.pos[0]  # rear tracks below, centre on top
+            figures[f"{name}_{x}"] = {"centre_share": float(share[1]), "rear_share": float(share[2])}
+    record("sixtrack_climb_pose", figures)
+    for x in (3.5, 3.7):
+        drive, climb = figures[f"drive_{x}"], figures[f"climb_{x}"]
+        assert drive["rear_share"] < 0.12 < 0.15 < climb["rear_share"]
+        assert climb["rear_share"] > 2.0 * drive["rear_share"]
+
+
+def rear_lead_x() -> float:
+    """Body-frame x of the rear tracks' leading ends in the drive pose."""
+    return float(np.max(wheel_bottoms(P, drive_theta(P)).reshape(6, -1, 3)[4:, :, 0]))
 
 
 def test_plan_pitches_the_body_as_the_machine_rests_on_a_steps_edge():
