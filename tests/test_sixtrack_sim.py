@@ -639,7 +639,9 @@ def test_report_section_puts_the_paper_margins_beside_the_runs(tmp_path, monkeyp
             "decoupled": metrics(0.10, 0.16, 100.0, speed_mps=0.75, lookahead_m=0.65),
             "manual": metrics(0.20, 0.32, 120.0, speed_mps=0.5),
         },
-        "s-curve": {"unified": metrics(0.05, 0.1, 100.0)},
+        "s-curve": {"unified": metrics(0.05, 0.1, 100.0), "unified-noslip": metrics(0.05, 0.125, 100.0)},
+        "single-step": {"unified": metrics(0.02, 0.05, 50.0), "unified-noslip": metrics(0.02, 0.04, 50.0)},
+        "trench": {"unified": metrics(0.01, 0.02, 30.0)},  # no ``unified-noslip`` run: left out
     }
     for name, by_ctrl in runs.items():
         (tmp_path / f"sixtrack-{name}").mkdir()
@@ -649,6 +651,10 @@ def test_report_section_puts_the_paper_margins_beside_the_runs(tmp_path, monkeyp
     assert "| max slip norm | 19.9 % / 34.6 % | 50.0 % / 75.0 % |" in text
     assert "| crossing time | 9.3 % / 21.3 % | 10.0 % / 25.0 % |" in text
     assert "max slip norm 0.080 vs 0.100 m (20.0 % lower)" in text
+    assert (
+        "every course (max slip norm, on vs off): s-curve 0.100 vs 0.125 m (20.0 % lower); "
+        "single-step 0.050 vs 0.040 m (25.0 % higher); circuit 0.080 vs 0.100 m (20.0 % lower)." in text
+    )
     assert "front / middle / rear tracks): unified 0.40 / 0.10 / 0.50." in text  # the others have no shares
     assert "settled (all flipper errors < 0.02 m for 1 s) at t = 20.0 s" in text and "max 0.0197 m" in text
     assert "| 0.75 | 1/1 courses | 0/1 courses |" in text

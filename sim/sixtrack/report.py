@@ -27,6 +27,10 @@ def _less(ours: float, theirs: float) -> float:
     return 100.0 * (theirs - ours) / theirs
 
 
+def _lower_or_higher(percent: float) -> str:
+    return f"{abs(percent):.1f} % {'lower' if percent >= 0 else 'higher'}"
+
+
 def section(out: Path) -> list[str]:
     lines = ["## Six-track robot in PyBullet (generated controller at 50 Hz)", ""]
     runs = {}
@@ -97,6 +101,16 @@ def section(out: Path) -> list[str]:
                 f"({_less(u['max_slip_norm_m'], off['max_slip_norm_m']):.1f} % lower), mean CoM error "
                 f"{u['mean_com_err_m']:.3f} vs {off['mean_com_err_m']:.3f} m.",
             ]
+        pairs = [
+            (n, r["unified"], r["unified-noslip"]) for n, r in runs.items() if {"unified", "unified-noslip"} <= r.keys()
+        ]
+        if pairs:
+            each = "; ".join(
+                f"{n} {a['max_slip_norm_m']:.3f} vs {b['max_slip_norm_m']:.3f} m "
+                f"({_lower_or_higher(_less(a['max_slip_norm_m'], b['max_slip_norm_m']))})"
+                for n, a, b in pairs
+            )
+            lines += ["", f"The same on every course (max slip norm, on vs off): {each}."]
         shares = [(c, circ[c]["load_share"]) for c in ("unified", "decoupled", "manual") if "load_share" in circ[c]]
         if shares:
             stands = "; ".join(f"{c} {ls['front']:.2f} / {ls['middle']:.2f} / {ls['rear']:.2f}" for c, ls in shares)
