@@ -223,8 +223,8 @@ def test_baseline_belts_keep_the_turn_when_scaled_to_the_limit():
 
 def test_plan_takes_the_turn_pose_in_bends_on_flat_ground_only():
     """With ``turn_tilt`` the centre tracks tilt nose-up round a flat bend (eased in and out over
-    ``turn_blend``), never near an obstacle, and the heading lead follows the pose's turning centre;
-    without it the plan is the drive pose everywhere."""
+    ``turn_blend``), never with a track over an obstacle, and the heading lead follows the pose's
+    turning centre; without it the plan is the drive pose everywhere."""
     radius = 4.0
     terrain = Terrain((block(3.0, 0.0, 1.0, 3.0, 0.2),), (-4.0, 14.0, -4.0, 12.0))  # a step on the straight
     a = np.linspace(0.0, np.pi, 60)
@@ -238,7 +238,7 @@ def test_plan_takes_the_turn_pose_in_bends_on_flat_ground_only():
     inner = on_arc & np.roll(on_arc, int(cfg.turn_blend / cfg.ds)) & np.roll(on_arc, -int(cfg.turn_blend / cfg.ds))
     assert inner.sum() > 300
     np.testing.assert_allclose(plan.centre_tilt[inner], cfg.turn_tilt)
-    assert np.all(plan.centre_tilt[~plan.flat] == 0.0)  # the step is crossed in the drive pose
+    assert np.all(plan.centre_tilt[plan.rough] == 0.0)  # the step is crossed in the drive pose
     straight = kappa < 1e-6
     straight &= np.roll(straight, int(2 * cfg.turn_blend / cfg.ds)) & np.roll(
         straight, -int(2 * cfg.turn_blend / cfg.ds)
@@ -250,6 +250,12 @@ def test_plan_takes_the_turn_pose_in_bends_on_flat_ground_only():
     lift = plan.clearance[k] - plain.clearance[k]
     assert lift[2] > 0.08 and lift[3] > 0.08 and 0.005 < lift[0] < 0.05
     np.testing.assert_allclose(plan.heading[inner] - plan.psi[inner], cfg.turn_icr_ahead / radius, rtol=0.05)
+    # a bend right after an obstacle (the circuit's east bend, after its trench) is taken in the pose
+    # as soon as the last track has left the obstacle, inside the slow margin around it
+    circuit = runner.plan_for(runner.scenario("circuit"))
+    margin = ~circuit.flat & ~circuit.rough
+    assert np.max(circuit.centre_tilt[margin]) > 0.25 * circuit.cfg.turn_tilt
+    assert np.max(circuit.centre_tilt[circuit.rough]) <= 0.0  # over obstacles: the drive or climb pose
     # off (the default): the drive pose's clearances everywhere (with the climb pose off too)
     assert np.all(plain.centre_tilt == 0.0)
     np.testing.assert_allclose(

@@ -348,13 +348,16 @@ class Plan:
 
     def _turn_share(self) -> np.ndarray:
         """Per route sample, how much of the turn pose to take (0..1): the route's curvature over
-        ``turn_kappa`` (capped at 1) where the ground under the machine is flat, eased over
-        ``turn_blend``; so the tilt is gone before the machine reaches anything not flat."""
+        ``turn_kappa`` (capped at 1) where the ground under the whole machine is flat for half a
+        ``turn_blend`` either way, eased over ``turn_blend``; so the tilt is gone before any track
+        reaches anything not flat, and back as soon as the last one has left it (within the slow
+        margin: a bend right after an obstacle is taken in the pose, not scrubbed round in the
+        drive pose)."""
         cfg = self.cfg
         box = np.ones(max(1, round(cfg.turn_blend / cfg.ds)))
         box /= box.size
         kappa = np.convolve(np.abs(np.gradient(self.psi, cfg.ds)), box, mode="same")
-        flat_around = np.convolve((~self.flat).astype(float), box, mode="same") == 0.0
+        flat_around = np.convolve(self.rough.astype(float), box, mode="same") == 0.0
         share = np.clip(kappa / cfg.turn_kappa, 0.0, 1.0) * flat_around
         return np.convolve(share, box, mode="same")
 
