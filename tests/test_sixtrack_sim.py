@@ -656,10 +656,10 @@ def test_report_section_puts_the_paper_margins_beside_the_runs(tmp_path, monkeyp
     assert "| mean CoM error | 13.5 % / 40.7 % | 50.0 % / 75.0 % |" in text
     assert "| max slip norm | 19.9 % / 34.6 % | 50.0 % / 75.0 % |" in text
     assert "| crossing time | 9.3 % / 21.3 % | 10.0 % / 25.0 % |" in text
-    assert "max slip norm 0.080 vs 0.100 m (20.0 % lower)" in text
+    assert "max slip norm 0.0800 vs 0.1000 m (20.0 % lower)" in text
     assert (
-        "every course (max slip norm, on vs off): s-curve 0.100 vs 0.125 m (20.0 % lower); "
-        "single-step 0.050 vs 0.040 m (25.0 % higher); circuit 0.080 vs 0.100 m (20.0 % lower)." in text
+        "every course (max slip norm, on vs off): s-curve 0.1000 vs 0.1250 m (20.0 % lower); "
+        "single-step 0.0500 vs 0.0400 m (25.0 % higher); circuit 0.0800 vs 0.1000 m (20.0 % lower)." in text
     )
     assert "front / middle / rear tracks): unified 0.40 / 0.10 / 0.50." in text  # the others have no shares
     assert "settled (all flipper errors < 0.02 m for 1 s) at t = 20.0 s" in text and "max 0.0197 m" in text

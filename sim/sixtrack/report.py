@@ -28,6 +28,7 @@ def _less(ours: float, theirs: float) -> float:
 
 
 def _lower_or_higher(percent: float) -> str:
+    """A percentage from :func:`_less` in words: "20.0 % lower" or "3.8 % higher"."""
     return f"{abs(percent):.1f} % {'lower' if percent >= 0 else 'higher'}"
 
 
@@ -97,8 +98,8 @@ def section(out: Path) -> list[str]:
             lines += [
                 "",
                 f"Slip compensation on vs off (unified vs unified-noslip, circuit): max slip norm "
-                f"{u['max_slip_norm_m']:.3f} vs {off['max_slip_norm_m']:.3f} m "
-                f"({_less(u['max_slip_norm_m'], off['max_slip_norm_m']):.1f} % lower), mean CoM error "
+                f"{u['max_slip_norm_m']:.4f} vs {off['max_slip_norm_m']:.4f} m "
+                f"({_lower_or_higher(_less(u['max_slip_norm_m'], off['max_slip_norm_m']))}), mean CoM error "
                 f"{u['mean_com_err_m']:.3f} vs {off['mean_com_err_m']:.3f} m.",
             ]
         pairs = [
@@ -106,7 +107,7 @@ def section(out: Path) -> list[str]:
         ]
         if pairs:
             each = "; ".join(
-                f"{n} {a['max_slip_norm_m']:.3f} vs {b['max_slip_norm_m']:.3f} m "
+                f"{n} {a['max_slip_norm_m']:.4f} vs {b['max_slip_norm_m']:.4f} m "
                 f"({_lower_or_higher(_less(a['max_slip_norm_m'], b['max_slip_norm_m']))})"
                 for n, a, b in pairs
             )
