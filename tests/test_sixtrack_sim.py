@@ -13,7 +13,7 @@ from scipy.spatial.transform import Rotation
 from models.sixtrack.params import load_params
 from sim.sixtrack import run as runner
 from sim.sixtrack.controllers import belts
-from sim.sixtrack.planner import Plan, PlanConfig, drive_theta, smooth_route, turn_theta, wheel_bottoms
+from sim.sixtrack.planner import Plan, PlanConfig, centre_tilted_theta, drive_theta, smooth_route, wheel_bottoms
 from sim.sixtrack.robot import Actuation, SixTrackSim
 from sim.terrain import Prism, Terrain, TerrainError, block, ramp, slab_with_holes
 from sim.world import World
@@ -263,17 +263,24 @@ def test_plan_takes_the_turn_pose_in_bends_on_flat_ground_only():
     )
 
 
+def _track_x(legs: slice) -> tuple[float, float, float]:
+    """Body-frame x of the rearmost wheel, the mean of the wheels and the foremost wheel of the tracks
+    ``legs`` (4:6 rear, 2:4 centre) in the drive pose."""
+    x = wheel_bottoms(P, drive_theta(P)).reshape(6, -1, 3)[legs, :, 0]
+    return float(np.min(x)), float(np.mean(x)), float(np.max(x))
+
+
 def test_plan_takes_the_climb_pose_while_a_step_face_is_under_the_rear_half():
     """The centre tracks tilt nose-down (``climb_tilt``) while the ground rises across a step face from
     under the rear tracks to under the centre tracks, on both track lines; never on a slope, nor at a
     step under one side only, nor on the way down, nor once the machine is on top."""
     way = np.array([[0.0, 0.0], [12.0, 0.0]])
     face = 5.0
-    step = Plan(P, Terrain((block(face + 1.0, 0.0, 2.0, 3.0, 0.3),), (-2.0, 14.0, -3.0, 3.0)).height_map(), way)
+    hmap = Terrain((block(face + 1.0, 0.0, 2.0, 3.0, 0.3),), (-2.0, 14.0, -3.0, 3.0)).height_map()
+    step = Plan(P, hmap, way)
     cfg = step.cfg
-    wheels = wheel_bottoms(P, drive_theta(P)).reshape(6, -1, 3)
-    rear_end, rear_mid = float(np.min(wheels[4:, :, 0])), float(np.mean(wheels[4:, :, 0]))
-    centre_end, centre_mid = float(np.max(wheels[2:4, :, 0])), float(np.mean(wheels[2:4, :, 0]))
+    rear_end, rear_mid, _ = _track_x(slice(4, 6))
+    _, centre_mid, centre_end = _track_x(slice(2, 4))
     x = step.xy[:, 0]
     # whole tilt: the centre tracks' middles on top, the rear tracks' middles a climb height's worth of
     # envelope (at ramp_slope) below it, and the smoothing's reach away from either end of that
@@ -302,13 +309,7 @@ def test_plan_takes_the_climb_pose_while_a_step_face_is_under_the_rear_half():
     ):
         plan = Plan(P, Terrain(prisms, (-2.0, 14.0, -3.0, 3.0)).height_map(), way)
         assert np.all(plan.centre_tilt == 0.0)
-    off_cfg = Plan(
-        P,
-        Terrain((block(face + 1.0, 0.0, 2.0, 3.0, 0.3),), (-2.0, 14.0, -3.0, 3.0)).height_map(),
-        way,
-        PlanConfig(climb_tilt=0.0),
-    )
-    assert np.all(off_cfg.centre_tilt == 0.0)
+    assert np.all(Plan(P, hmap, way, PlanConfig(climb_tilt=0.0)).centre_tilt == 0.0)
 
 
 def test_in_the_climb_pose_the_rear_tracks_keep_a_share_of_the_weight():
@@ -318,7 +319,9 @@ def test_in_the_climb_pose_the_rear_tracks_keep_a_share_of_the_weight():
     height = Plan(P, terrain.height_map(), np.array([[0.0, 0.0], [10.0, 0.0]])).height
     dt = 1.0 / runner.PHYSICS_HZ
     figures: dict[str, dict[str, float]] = {}
-    for name, theta in (("drive", drive_theta(P)), ("climb", turn_theta(P, np.array([-0.25]))[0])):
+    climb_pose = centre_tilted_theta(P, np.array([-PlanConfig().climb_tilt]))[0]
+    _, _, rear_lead = _track_x(slice(4, 6))
+    for name, theta in (("drive", drive_theta(P)), ("climb", climb_pose)):
         for x in (3.5, 3.7):
             with World(terrain, dt) as world:
                 robot = SixTrackSim(world.client, P, (x, 0.0, 0.3 + height + 0.08), 0.0, theta)
@@ -329,18 +332,13 @@ def test_in_the_climb_pose_the_rear_tracks_keep_a_share_of_the_weight():
                     load.append(robot.load.copy())
                 state = robot.state(0.0)
             share = np.add.reduceat(np.mean(load, axis=0), [0, 2, 4]) / robot.weight
-            assert state.pos[0] + rear_lead_x() < 3.4 < state.pos[0]  # rear tracks below, centre on top
+            assert state.pos[0] + rear_lead < 3.4 < state.pos[0]  # rear tracks below, centre on top
             figures[f"{name}_{x}"] = {"centre_share": float(share[1]), "rear_share": float(share[2])}
     record("sixtrack_climb_pose", figures)
     for x in (3.5, 3.7):
         drive, climb = figures[f"drive_{x}"], figures[f"climb_{x}"]
         assert drive["rear_share"] < 0.12 < 0.15 < climb["rear_share"]
         assert climb["rear_share"] > 2.0 * drive["rear_share"]
-
-
-def rear_lead_x() -> float:
-    """Body-frame x of the rear tracks' leading ends in the drive pose."""
-    return float(np.max(wheel_bottoms(P, drive_theta(P)).reshape(6, -1, 3)[4:, :, 0]))
 
 
 def test_plan_pitches_the_body_as_the_machine_rests_on_a_steps_edge():
@@ -442,7 +440,7 @@ def test_in_the_turn_pose_the_machine_stands_and_turns_on_its_centre_tracks():
     """The pose the plan takes in bends: parked, the centre tracks carry the machine; under the same
     belt command it turns faster than in the drive pose and its belts slip less."""
     figures = {}
-    for name, theta in (("drive", drive_theta(P)), ("turn", turn_theta(P, np.array([0.2]))[0])):
+    for name, theta in (("drive", drive_theta(P)), ("turn", centre_tilted_theta(P, np.array([0.2]))[0])):
         dt = 1.0 / runner.PHYSICS_HZ
         world = World(Terrain((), (-5, 25, -10, 10)), dt)
         robot = SixTrackSim(world.client, P, (0.0, 0.0, 0.36), 0.0, theta)
@@ -658,7 +656,7 @@ def test_report_section_puts_the_paper_margins_beside_the_runs(tmp_path, monkeyp
     assert "| crossing time | 9.3 % / 21.3 % | 10.0 % / 25.0 % |" in text
     assert "max slip norm 0.0800 vs 0.1000 m (20.0 % lower)" in text
     assert (
-        "every course (max slip norm, on vs off): s-curve 0.1000 vs 0.1250 m (20.0 % lower); "
+        "every course (unified vs unified-noslip, max slip norm): s-curve 0.1000 vs 0.1250 m (20.0 % lower); "
         "single-step 0.0500 vs 0.0400 m (25.0 % higher); circuit 0.0800 vs 0.1000 m (20.0 % lower)." in text
     )
     assert "front / middle / rear tracks): unified 0.40 / 0.10 / 0.50." in text  # the others have no shares

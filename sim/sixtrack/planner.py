@@ -72,8 +72,9 @@ def drive_theta(p: SixTrackParams) -> np.ndarray:
     return np.array([*front, *front, *centre, *centre, *rear, *rear])
 
 
-def turn_theta(p: SixTrackParams, tilt: np.ndarray) -> np.ndarray:
-    """The drive pose with the centre tracks tilted nose-up by ``tilt`` (one pose per value: (N, 12))."""
+def centre_tilted_theta(p: SixTrackParams, tilt: np.ndarray) -> np.ndarray:
+    """The drive pose with the centre tracks tilted nose-up by ``tilt`` (one pose per value: (N, 12)):
+    positive in the turn pose, negative (nose-down) in the climb pose."""
     th = np.tile(drive_theta(p), (len(tilt), 1))
     th[:, [5, 7]] -= np.asarray(tilt)[:, None]  # the centre legs' flipper joints
     return th
@@ -239,7 +240,7 @@ class Plan:
         self.centre_tilt = cfg.turn_tilt * share - cfg.climb_tilt * climb
         icr = (1.0 - share) * cfg.icr_ahead + share * cfg.turn_icr_ahead
         self.heading = np.interp(self.s + icr, self.s, self.psi)
-        theta = turn_theta(p, self.centre_tilt)
+        theta = centre_tilted_theta(p, self.centre_tilt)
         pose_b, height = end_points_b(p, theta), -contour_bottom(p, theta)
         self.clearance = height[:, None] + pose_b[:, :, 2]
         #: body (roll, pitch) per route sample

@@ -102,16 +102,6 @@ def section(out: Path) -> list[str]:
                 f"({_lower_or_higher(_less(u['max_slip_norm_m'], off['max_slip_norm_m']))}), mean CoM error "
                 f"{u['mean_com_err_m']:.3f} vs {off['mean_com_err_m']:.3f} m.",
             ]
-        pairs = [
-            (n, r["unified"], r["unified-noslip"]) for n, r in runs.items() if {"unified", "unified-noslip"} <= r.keys()
-        ]
-        if pairs:
-            each = "; ".join(
-                f"{n} {a['max_slip_norm_m']:.4f} vs {b['max_slip_norm_m']:.4f} m "
-                f"({_lower_or_higher(_less(a['max_slip_norm_m'], b['max_slip_norm_m']))})"
-                for n, a, b in pairs
-            )
-            lines += ["", f"The same on every course (max slip norm, on vs off): {each}."]
         shares = [(c, circ[c]["load_share"]) for c in ("unified", "decoupled", "manual") if "load_share" in circ[c]]
         if shares:
             stands = "; ".join(f"{c} {ls['front']:.2f} / {ls['middle']:.2f} / {ls['rear']:.2f}" for c, ls in shares)
@@ -121,6 +111,16 @@ def section(out: Path) -> list[str]:
                 f"front / middle / rear tracks): {stands}.",
             ]
         lines.append("")
+    pairs = [
+        (n, r["unified"], r["unified-noslip"]) for n, r in runs.items() if {"unified", "unified-noslip"} <= r.keys()
+    ]
+    if pairs:
+        each = "; ".join(
+            f"{n} {a['max_slip_norm_m']:.4f} vs {b['max_slip_norm_m']:.4f} m "
+            f"({_lower_or_higher(_less(a['max_slip_norm_m'], b['max_slip_norm_m']))})"
+            for n, a, b in pairs
+        )
+        lines += [f"Slip compensation on vs off, every course (unified vs unified-noslip, max slip norm): {each}.", ""]
     tune_file = RESULT
     if tune_file.is_file():
         tune = json.loads(tune_file.read_text())
