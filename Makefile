@@ -5,7 +5,7 @@ BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed-$(shell sha256sum pyproject.toml | cut -c1-12)
 CROSS_PKGS := gcc-arm-none-eabi libnewlib-arm-none-eabi qemu-system-arm
 
-.PHONY: demo test generate build deploy bench lint format test-update toolchain env clean
+.PHONY: demo test generate build build-host build-m4 deploy bench lint format test-update toolchain env clean
 
 env: $(STAMP)
 
@@ -30,8 +30,7 @@ toolchain:
 
 demo: env toolchain
 	$(BIN)/roughgen generate
-	$(BIN)/roughgen build --target host --precision double
-	$(BIN)/roughgen build --target cortex-m4 --precision single
+	@$(MAKE) --no-print-directory -j2 build-host build-m4
 	$(BIN)/roughgen run-target sixtrack --vectors 20
 	$(BIN)/roughgen run-target rover --vectors 20
 	$(BIN)/roughgen run-target biped --vectors 20
@@ -47,8 +46,14 @@ test: env toolchain
 generate: env
 	$(BIN)/roughgen generate
 
+# the two targets side by side: each build's longest source (the biped's QP) leaves a core idle at its end
 build: env
+	@$(MAKE) --no-print-directory -j2 build-host build-m4
+
+build-host: env
 	$(BIN)/roughgen build --target host --precision double
+
+build-m4: env
 	$(BIN)/roughgen build --target cortex-m4 --precision single
 
 deploy: env

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import ctypes
 import json
+import math
 from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
@@ -60,10 +61,9 @@ class Function:
             arr = np.asarray(values[p["name"]], dtype=float)
             want = port_shape(p)
             # Vectors and scalars may come as columns or rows ([[1], [2]], [[1, 2]]); matrices must match.
-            flat_ok = len(want) <= 1 and arr.size == int(np.prod(want)) and np.squeeze(arr).ndim <= 1
-            if arr.shape != want and not flat_ok:
+            if arr.shape != want and not (len(want) <= 1 and arr.size == math.prod(want) and np.squeeze(arr).ndim <= 1):
                 raise ShapeError(f"{self.name}: input '{p['name']}' has shape {arr.shape}, expected {want}")
-            getattr(struct, p["name"])[:] = arr.ravel().astype(self._dtype).tolist()
+            getattr(struct, p["name"])[:] = arr.ravel().astype(self._dtype, copy=False).tolist()
 
     @staticmethod
     def unpack(struct: ctypes.Structure, ports: list[dict]) -> dict[str, np.ndarray]:

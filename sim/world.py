@@ -6,10 +6,29 @@ from pathlib import Path
 
 import numpy as np
 import pybullet as pb
+from numpy.typing import ArrayLike
 
 from sim.terrain import Terrain
 
 GROUND_FRICTION = 0.9
+
+
+def cross(u: ArrayLike, v: ArrayLike) -> np.ndarray:
+    """Cross product of 3-vectors, or row-wise of (n, 3) arrays (either side may be one 3-vector).
+
+    The same products and differences as ``np.cross``, so the same bits, without its axis handling,
+    which costs tens of microseconds a call: the per-contact force models call it every physics step.
+    """
+    u, v = np.asarray(u, dtype=float), np.asarray(v, dtype=float)
+    if u.ndim == 1 and v.ndim == 1:  # in Python floats: the same double arithmetic, a fraction of the calls
+        a0, a1, a2 = u.tolist()
+        b0, b1, b2 = v.tolist()
+        return np.array([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0])
+    out = np.empty(u.shape if u.ndim >= v.ndim else v.shape)
+    out[..., 0] = u[..., 1] * v[..., 2] - u[..., 2] * v[..., 1]
+    out[..., 1] = u[..., 2] * v[..., 0] - u[..., 0] * v[..., 2]
+    out[..., 2] = u[..., 0] * v[..., 1] - u[..., 1] * v[..., 0]
+    return out
 
 
 class World:

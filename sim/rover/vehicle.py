@@ -27,6 +27,7 @@ import pybullet as pb
 
 from models.common.params import num, read_toml
 from models.rover.params import PARAMS_FILE, G, RoverParams
+from sim.world import cross
 
 #: Wheel order: front left, front right, rear left, rear right.
 WHEELS = ("fl", "fr", "rl", "rr")
@@ -319,8 +320,8 @@ class Rover:
                 heading = rot @ np.array([np.cos(a), np.sin(a), 0.0])
             fwd = heading - normal * (heading @ normal)
             fwd /= np.linalg.norm(fwd)
-            lat = np.cross(normal, fwd)
-            v_pt = planar + np.cross([0.0, 0.0, omega[2]], point - com)
+            lat = cross(normal, fwd)
+            v_pt = planar + cross([0.0, 0.0, omega[2]], point - com)
             v_lon, v_lat = float(v_pt @ fwd), float(v_pt @ lat)
             surf = self.ground.at(point[0], point[1])
             ref = max(abs(v_lon), sp.v_reg)
@@ -354,8 +355,8 @@ class Rover:
         rear = com - p.b * fwd
         front = com + p.a * fwd
         wz = float(omega[2])
-        v_rear = vel + np.cross([0, 0, wz], rear - com)
-        v_front = vel + np.cross([0, 0, wz], front - com)
+        v_rear = vel + cross([0, 0, wz], rear - com)
+        v_front = vel + cross([0, 0, wz], front - com)
         a_r = float(np.arctan2(v_rear @ left, v_rear @ fwd))
         a_f = float(np.arctan2(v_front @ left, v_front @ fwd)) - self.delta
         acc = (vel - self._prev_vel) / self.dt

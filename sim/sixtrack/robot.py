@@ -30,16 +30,7 @@ import pybullet as pb
 
 from models.sixtrack.params import N_LEGS, SixTrackParams
 from models.sixtrack.urdf import write_urdf
-
-
-def _cross(u: np.ndarray, v: np.ndarray) -> np.ndarray:
-    """Row-wise cross product of (n, 3) arrays (or one of them a 3-vector); ``np.cross`` costs several
-    times more on the few rows of one physics step."""
-    out = np.empty(np.broadcast_shapes(u.shape, v.shape))
-    out[..., 0] = u[..., 1] * v[..., 2] - u[..., 2] * v[..., 1]
-    out[..., 1] = u[..., 2] * v[..., 0] - u[..., 0] * v[..., 2]
-    out[..., 2] = u[..., 0] * v[..., 1] - u[..., 1] * v[..., 0]
-    return out
+from sim.world import cross
 
 
 @dataclass(frozen=True)
@@ -205,14 +196,14 @@ class SixTrackSim:
 
         m = -n - dot(-n, y_t) * y_t  # outward normal of the belt contour at the contact
         m /= np.maximum(np.linalg.norm(m, axis=1, keepdims=True), 1e-9)
-        belt_dir = _cross(y_t, m)  # belt surface motion per unit belt speed
-        v_pt = base_v + _cross(base_w, pt - np.array(base_pos))
-        v_pt += self.flip_cmd[idx][:, None] * _cross(y_t, pt - origin)
+        belt_dir = cross(y_t, m)  # belt surface motion per unit belt speed
+        v_pt = base_v + cross(base_w, pt - np.array(base_pos))
+        v_pt += self.flip_cmd[idx][:, None] * cross(y_t, pt - origin)
         slip = v_pt + v_belt[:, None] * belt_dir
         slip -= dot(slip, n) * n
         e_long = x_t - dot(x_t, n) * n
         e_long /= np.maximum(np.linalg.norm(e_long, axis=1, keepdims=True), 1e-9)
-        e_lat = _cross(n, e_long)
+        e_lat = cross(n, e_long)
         s_long, s_lat = dot(slip, e_long), dot(slip, e_lat)
         # elliptic cone (F_long/mu_long)^2 + (F_lat/mu_lat)^2 <= N^2, saturating smoothly with the slip
         u_long, u_lat = s_long / a.mu_long, s_lat / a.mu_lat
