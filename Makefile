@@ -28,6 +28,9 @@ toolchain:
 	  echo "note: arm-none-eabi-gcc or qemu-system-arm missing and not root: Cortex-M4 and QEMU tests will be skipped"; \
 	fi
 
+# when make began (read once, before any prerequisite is made): the report gives the demo's duration
+STARTED := $(shell date +%s)
+
 demo: env toolchain
 	$(BIN)/roughgen generate
 	@$(MAKE) --no-print-directory -j2 build-host build-m4
@@ -38,7 +41,7 @@ demo: env toolchain
 	$(BIN)/roughgen sim sixtrack-all
 	$(BIN)/roughgen sim rover-all
 	$(BIN)/roughgen sim biped-all
-	$(BIN)/roughgen report
+	$(BIN)/roughgen report --started $(STARTED)
 
 test: env toolchain
 	$(BIN)/pytest -q

@@ -234,9 +234,13 @@ def _sim_biped(args: argparse.Namespace) -> int:
 
 
 def cmd_report(args: argparse.Namespace) -> int:
+    import time
+
     from codegen.report import write_report
 
-    print(write_report())
+    if args.started is not None and not 0.0 <= time.time() - args.started < 7 * 86400:
+        raise UserError(f"--started {args.started:.0f}: not a time (seconds since the epoch) in the past week")
+    print(write_report(args.started))
     return 0
 
 
@@ -283,7 +287,8 @@ def parser() -> argparse.ArgumentParser:
     s.add_argument("--controller", action="append", help="controller (rover: variant); repeatable; default: all")
     s.add_argument("--jobs", type=int, default=2, help="parallel runs (default 2)")
     s.add_argument("--no-snapshots", action="store_true", help="skip the rendered snapshots")
-    add("report", cmd_report, "write out/report.md from what is in out/")
+    s = add("report", cmd_report, "write out/report.md from what is in out/")
+    s.add_argument("--started", type=float, help="when the demo began (seconds since the epoch): its duration")
     return p
 
 

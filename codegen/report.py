@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import json
+import os
+import time
 from pathlib import Path
 
 from codegen import paths
@@ -18,9 +20,20 @@ def _fmt(v: object) -> str:
     return str(v)
 
 
-def write_report() -> Path:
+def duration_line(seconds: float, cores: int | None) -> str:
+    """What the demo took, for the report's head: ``seconds`` from the start of ``make demo``."""
+    m, s = divmod(round(seconds), 60)
+    on = f" on {cores} cores" if cores else ""
+    return f"This `make demo` took {m} min {s:02d} s{on}, from its start to this report, set-up included."
+
+
+def write_report(started: float | None = None) -> Path:
+    """``out/report.md``; ``started`` (seconds since the epoch): when ``make demo`` began, for its duration."""
     out = paths.out_dir()
-    lines = ["# roughgen report", "", "Figures measured by `make demo` / `make test` on this machine.", ""]
+    lines = ["# roughgen report", "", "Figures measured by `make demo` / `make test` on this machine."]
+    if started is not None:
+        lines += ["", duration_line(time.time() - started, os.cpu_count())]
+    lines.append("")
     from models import REGISTRY
 
     lines += ["## Cortex-M4F (QEMU mps2-an386) single precision vs host double", ""]

@@ -45,11 +45,20 @@ def test_errors_are_one_line():
         ["eval", "sixtrack", "nope", "--inputs", "{}"],
         ["eval", "sixtrack", "end_points_body", "--inputs", '{"theta": [1, 2]}', "--backend", "c"],
         ["generate", "nomodel"],
+        ["report", "--started", "12"],  # 1970: not when a demo began; nothing is written
     ):
         r = cli(*args)
         assert r.returncode != 0
         lines = r.stderr.strip().splitlines()
         assert len(lines) == 1 and lines[0].startswith("roughgen: error:"), r.stderr
+
+
+def test_report_head_gives_the_demo_duration():
+    from codegen.report import duration_line
+
+    line = duration_line(9 * 60 + 43.4, 2)
+    assert "took 9 min 43 s on 2 cores" in line and "set-up included" in line
+    assert "took 0 min 05 s," in duration_line(5.0, None)
 
 
 def test_host_loop_counts_deadline_misses(tmp_path):
