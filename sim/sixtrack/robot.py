@@ -33,6 +33,12 @@ from models.sixtrack.urdf import write_urdf
 from sim.world import cross
 
 
+def _row_norms(x: np.ndarray) -> np.ndarray:
+    """``np.linalg.norm(x, axis=1, keepdims=True)`` by the same arithmetic, without its argument handling
+    (three calls per physics step)."""
+    return np.sqrt(np.add.reduce(x * x, axis=1, keepdims=True))
+
+
 @dataclass(frozen=True)
 class Actuation:
     """Motor, belt and suspension constants of the simulated machine.
@@ -173,7 +179,7 @@ class SixTrackSim:
         link_of = data[:, 1].astype(int)
         n_force = data[:, 2]
         pt = data[:, 3:6]
-        n = data[:, 6:9] / np.linalg.norm(data[:, 6:9], axis=1, keepdims=True)  # ground -> track
+        n = data[:, 6:9] / _row_norms(data[:, 6:9])  # ground -> track
         # an impact can report a normal force many times the machine's weight for one step; a belt
         # cannot grip with more than the whole weight, so each track's friction uses at most that
         per_track = np.bincount(idx, weights=n_force, minlength=N_LEGS)
@@ -195,14 +201,14 @@ class SixTrackSim:
             return np.einsum("ij,ij->i", u, v)[:, None]
 
         m = -n - dot(-n, y_t) * y_t  # outward normal of the belt contour at the contact
-        m /= np.maximum(np.linalg.norm(m, axis=1, keepdims=True), 1e-9)
+        m /= np.maximum(_row_norms(m), 1e-9)
         belt_dir = cross(y_t, m)  # belt surface motion per unit belt speed
         v_pt = base_v + cross(base_w, pt - np.array(base_pos))
         v_pt += self.flip_cmd[idx][:, None] * cross(y_t, pt - origin)
         slip = v_pt + v_belt[:, None] * belt_dir
         slip -= dot(slip, n) * n
         e_long = x_t - dot(x_t, n) * n
-        e_long /= np.maximum(np.linalg.norm(e_long, axis=1, keepdims=True), 1e-9)
+        e_long /= np.maximum(_row_norms(e_long), 1e-9)
         e_lat = cross(n, e_long)
         s_long, s_lat = dot(slip, e_long), dot(slip, e_lat)
         # elliptic cone (F_long/mu_long)^2 + (F_lat/mu_lat)^2 <= N^2, saturating smoothly with the slip
