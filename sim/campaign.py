@@ -41,8 +41,19 @@ def atomic_dir(final: Path) -> Iterator[Path]:
     tmp.rename(final)
 
 
-def run_pairs(fn: Callable[[str, str], dict], pairs: list[tuple[str, str]], jobs: int) -> dict[str, dict[str, dict]]:
-    """``fn(scenario, variant)`` for every pair, in ``jobs`` processes; results by scenario and variant."""
+def run_pairs(
+    fn: Callable[[str, str], dict],
+    pairs: list[tuple[str, str]],
+    jobs: int,
+    cost: Callable[[str, str], float] | None = None,
+) -> dict[str, dict[str, dict]]:
+    """``fn(scenario, variant)`` for every pair, in ``jobs`` processes; results by scenario and variant.
+
+    With ``cost`` (a guess at a run's length), the longest runs start first, so that no long one is
+    left to run alone at the end while the other workers idle.
+    """
+    if cost is not None:
+        pairs = sorted(pairs, key=lambda sv: -cost(*sv))
     results: dict[str, dict[str, dict]] = {}
     if jobs <= 1:
         for s, v in pairs:

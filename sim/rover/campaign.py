@@ -72,7 +72,8 @@ def run_campaign(scenarios: list[str], variants: list[str], jobs: int = 2, out_r
     root = out_root or paths.out_dir()
     pairs = [(s, v) for s in scenarios for v in variants]
     say(f"rover: {len(pairs)} runs on {jobs} worker(s)")
-    results = run_pairs(partial(run_one, out_root=root), pairs, jobs)
+    # a traverse run drives several paths: about twice as long as a circle run
+    results = run_pairs(partial(run_one, out_root=root), pairs, jobs, cost=lambda s, _v: float(s == TRAVERSE))
     for s in scenarios:
         folder = root / f"{PREFIX}{s}"
         merge_summary(folder, results.get(s, {}))

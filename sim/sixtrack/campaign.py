@@ -14,6 +14,8 @@ import time
 from functools import partial
 from pathlib import Path
 
+import numpy as np
+
 from codegen import paths
 from sim.campaign import atomic_dir, merge_summary, run_pairs
 from sim.campaign import say as _say
@@ -50,6 +52,10 @@ def run_one(scenario: str, controller: str, out_root: Path, snapshots: bool = Tr
     return metrics
 
 
+def _route_length(waypoints: np.ndarray) -> float:
+    return float(np.sum(np.linalg.norm(np.diff(waypoints, axis=0), axis=1)))
+
+
 def run_campaign(
     scenarios: list[str], controllers: list[str], jobs: int = 2, snapshots: bool = True, out_root: Path | None = None
 ) -> dict[str, dict[str, dict]]:
@@ -67,7 +73,8 @@ def run_campaign(
     root = out_root or paths.out_dir()
     pairs = [(s, c) for s in scenarios for c in controllers]
     _say(f"sixtrack: {len(pairs)} runs on {jobs} worker(s)")
-    results = run_pairs(partial(run_one, out_root=root, snapshots=snapshots), pairs, jobs)
+    length = {s: _route_length(get_scenario(s).waypoints) for s in scenarios}  # a run's length goes with it
+    results = run_pairs(partial(run_one, out_root=root, snapshots=snapshots), pairs, jobs, cost=lambda s, _c: length[s])
     for s in scenarios:
         merge_summary(root / f"{PREFIX}{s}", results.get(s, {}))
     return {s: results.get(s, {}) for s in scenarios}
