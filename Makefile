@@ -33,7 +33,7 @@ STARTED := $(shell date +%s)
 
 demo: env toolchain
 	$(BIN)/roughgen generate
-	@$(MAKE) --no-print-directory -j2 build-host build-m4
+	@$(MAKE) --no-print-directory build
 	$(BIN)/roughgen run-target sixtrack --vectors 20
 	$(BIN)/roughgen run-target rover --vectors 20
 	$(BIN)/roughgen run-target biped --vectors 20

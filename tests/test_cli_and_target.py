@@ -53,12 +53,19 @@ def test_errors_are_one_line():
         assert len(lines) == 1 and lines[0].startswith("roughgen: error:"), r.stderr
 
 
-def test_report_head_gives_the_demo_duration():
-    from codegen.report import duration_line
+def test_report_head_gives_the_demo_duration(tmp_path, monkeypatch):
+    import time
 
-    line = duration_line(9 * 60 + 43.4, 2)
+    from codegen import report
+
+    line = report.duration_line(9 * 60 + 43.4, 2)
     assert "took 9 min 43 s on 2 cores" in line and "set-up included" in line
-    assert "took 0 min 05 s," in duration_line(5.0, None)
+    assert "took 0 min 05 s," in report.duration_line(5.0, None)
+    # the whole report, on an out/ where nothing has run: the line when make passes its start, none without
+    monkeypatch.setattr(paths, "out_dir", lambda: tmp_path)
+    head = report.write_report(time.time() - 65.0).read_text().splitlines()[:6]
+    assert any(line.startswith("This `make demo` took 1 min 0") for line in head), head
+    assert "make demo` took" not in report.write_report().read_text()
 
 
 def test_host_loop_counts_deadline_misses(tmp_path):
