@@ -38,9 +38,7 @@ demo: env toolchain
 	$(BIN)/roughgen run-target rover --vectors 20
 	$(BIN)/roughgen run-target biped --vectors 20
 	$(BIN)/roughgen bench --quick
-	$(BIN)/roughgen sim sixtrack-all
-	$(BIN)/roughgen sim rover-all
-	$(BIN)/roughgen sim biped-all
+	$(BIN)/roughgen sim all
 	$(BIN)/roughgen report --started $(STARTED)
 
 test: env toolchain

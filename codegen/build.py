@@ -6,11 +6,13 @@ import hashlib
 import os
 import shutil
 import subprocess
+from collections.abc import Callable
+from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING
 
 from codegen import paths
-from codegen.objcache import compile_many
+from codegen.objcache import compile_each
 from codegen.targets import cortex_m4, host
 
 if TYPE_CHECKING:
@@ -69,37 +71,36 @@ def _mark(out: Path, stamp: str) -> None:
     out.with_name(out.name + ".stamp").write_text(stamp)
 
 
-def build_host(model: str, precision: str = "double", extra: list[str] | None = None, out: Path | None = None) -> Path:
-    """``build/host/<precision>/lib<model>.so`` (rebuilt only when sources or flags change).
+@dataclass
+class _Pending:
+    """One library to build: its file, the stamp that says it is fresh, its compiles and its link."""
 
-    Each source is compiled on its own, in parallel and through the object cache
-    (:mod:`codegen.objcache`), then the objects are linked.
-    """
+    out: Path
+    stamp: str
+    compiles: list[tuple[str, list[str], Path, Path]]
+    link: Callable[[], None]
+    scratch: Path | None = None  # removed once built or failed
+
+
+def _host(model: str, precision: str, extra: list[str] | None, out: Path | None) -> _Pending:
     srcs = model_c_files(model)
     out = out or paths.build_dir() / "host" / precision / f"lib{model}.so"
     cc = require(host.CC)
     flags = [*host.CFLAGS, *precision_flags(precision), *(extra or []), f"-I{srcs[0].parent}"]
     stamp = _stamp(srcs + sorted(srcs[0].parent.glob("*.h")), [cc, *flags, *host.LDFLAGS])
-    if _fresh(out, stamp):
-        return out
-    out.parent.mkdir(parents=True, exist_ok=True)
     objdir = out.with_name(f"{out.stem}.objects.{os.getpid()}")
-    try:
-        objs = [objdir / (src.stem + ".o") for src in srcs]
-        compile_many(cc, flags, list(zip(srcs, objs, strict=True)))
+    objs = [objdir / (src.stem + ".o") for src in srcs]
+
+    def link() -> None:
         # a name of this process's own: two processes building at once each rename a whole file
         tmp = out.with_name(f"{out.name}.{os.getpid()}.tmp")
         run([cc, *map(str, objs), "-o", str(tmp), *host.LDFLAGS])
         tmp.replace(out)
-    finally:
-        shutil.rmtree(objdir, ignore_errors=True)
-    _mark(out, stamp)
-    return out
+
+    return _Pending(out, stamp, [(cc, flags, s, o) for s, o in zip(srcs, objs, strict=True)], link, objdir)
 
 
-def build_cortex_m4(model: str, precision: str = "single") -> Path:
-    """``build/cortex-m4/<precision>/lib<model>.a``: one object per function (compiled in parallel, through
-    the object cache), archived."""
+def _cortex_m4(model: str, precision: str) -> _Pending:
     srcs = model_c_files(model)
     cc = require(cortex_m4.CC)
     ar = require("arm-none-eabi-ar")
@@ -107,22 +108,60 @@ def build_cortex_m4(model: str, precision: str = "single") -> Path:
     lib = outdir.parent / f"lib{model}.a"
     flags = [*cortex_m4.CFLAGS, *precision_flags(precision), f"-I{srcs[0].parent}"]
     stamp = _stamp(srcs + sorted(srcs[0].parent.glob("*.h")), [cc, *flags])
-    if _fresh(lib, stamp):
-        return lib
-    outdir.mkdir(parents=True, exist_ok=True)
     objs = [outdir / (src.stem + ".o") for src in srcs]
-    compile_many(cc, flags, list(zip(srcs, objs, strict=True)))
-    lib.unlink(missing_ok=True)
-    run([ar, "rcs", str(lib), *map(str, objs)])
-    _mark(lib, stamp)
-    return lib
+
+    def link() -> None:
+        lib.unlink(missing_ok=True)
+        run([ar, "rcs", str(lib), *map(str, objs)])
+
+    return _Pending(lib, stamp, [(cc, flags, s, o) for s, o in zip(srcs, objs, strict=True)], link)
+
+
+def _build(pending: list[_Pending]) -> list[Path]:
+    """Every stale library of ``pending``: all their sources in one parallel compile (longest first,
+    through the object cache), then each link."""
+    todo = [p for p in pending if not _fresh(p.out, p.stamp)]
+    try:
+        for p in todo:
+            p.out.parent.mkdir(parents=True, exist_ok=True)
+        compile_each([c for p in todo for c in p.compiles])
+        for p in todo:
+            p.link()
+            _mark(p.out, p.stamp)
+    finally:
+        for p in todo:
+            if p.scratch is not None:
+                shutil.rmtree(p.scratch, ignore_errors=True)
+    return [p.out for p in pending]
+
+
+def build_host(model: str, precision: str = "double", extra: list[str] | None = None, out: Path | None = None) -> Path:
+    """``build/host/<precision>/lib<model>.so`` (rebuilt only when sources or flags change).
+
+    Each source is compiled on its own, in parallel and through the object cache
+    (:mod:`codegen.objcache`), then the objects are linked.
+    """
+    return _build([_host(model, precision, extra, out)])[0]
+
+
+def build_cortex_m4(model: str, precision: str = "single") -> Path:
+    """``build/cortex-m4/<precision>/lib<model>.a``: one object per function (compiled in parallel, through
+    the object cache), archived."""
+    return _build([_cortex_m4(model, precision)])[0]
 
 
 def build(model: str, target: str = "host", precision: str = "double") -> Path:
+    return build_models([model], target, precision)[0]
+
+
+def build_models(models: list[str], target: str = "host", precision: str = "double") -> list[Path]:
+    """Each model's library for ``target``. The stale models' sources are compiled together, longest
+    first, so the biped's long QP source starts at once instead of after the other models."""
+    precision_flags(precision)  # an unknown precision fails before anything is compiled
     if target == "host":
-        return build_host(model, precision)
+        return _build([_host(m, precision, None, None) for m in models])
     if target == "cortex-m4":
-        return build_cortex_m4(model, precision)
+        return _build([_cortex_m4(m, precision) for m in models])
     raise BuildError(f"unknown target '{target}' (choose from {', '.join(TARGETS)})")
 
 

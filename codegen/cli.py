@@ -8,6 +8,7 @@ import sys
 import time
 from collections.abc import Callable
 from pathlib import Path
+from typing import Any
 
 
 class UserError(Exception):
@@ -109,11 +110,12 @@ def _add_urdf_model(args: argparse.Namespace) -> str:
 
 
 def cmd_build(args: argparse.Namespace) -> int:
-    from codegen.build import build
+    from codegen.build import build_models
 
-    for name in _models(args.model):
-        _say(f"building {name} for {args.target} ({args.precision})")
-        print(build(name, args.target, args.precision))
+    names = _models(args.model)
+    _say(f"building {', '.join(names)} for {args.target} ({args.precision})")
+    for out in build_models(names, args.target, args.precision):
+        print(out)
     return 0
 
 
@@ -154,15 +156,15 @@ def cmd_bench(args: argparse.Namespace) -> int:
     return 0
 
 
-def cmd_sim(args: argparse.Namespace) -> int:
-    if all(n.startswith("rover-") for n in args.scenario):
-        return _sim_rover(args)
-    if all(n.startswith("biped-") for n in args.scenario):
-        return _sim_biped(args)
-    from sim.sixtrack.campaign import PREFIX, run_campaign
-    from sim.sixtrack.run import CONTROLLERS
-    from sim.sixtrack.scenarios import SCENARIOS
+#: Robots whose scenarios ``roughgen sim`` runs, by the prefix of their scenario names.
+ROBOTS = ("sixtrack", "rover", "biped")
 
+
+def cmd_sim(args: argparse.Namespace) -> int:
+    from sim.campaign import run_campaigns
+
+    if "sixtrack-tune" in args.scenario and len(args.scenario) > 1:
+        raise UserError("sixtrack-tune runs on its own (it re-tunes the baselines the other runs use)")
     if args.scenario == ["sixtrack-tune"]:
         from sim.sixtrack.tune import tune
 
@@ -170,67 +172,103 @@ def cmd_sim(args: argparse.Namespace) -> int:
         chosen = {"speed": result["chosen_speed"], "decoupled_lookahead": result.get("lookahead", {}).get("chosen")}
         print(json.dumps(chosen, indent=2))
         return 0
+    known = _sim_scenarios()
+    requested = [n for arg in args.scenario for n in (known if arg == "all" else [arg])]
+    by_robot: dict[str, list[str]] = {}
+    for name in requested:
+        robot = name.split("-", 1)[0]
+        if robot not in known:
+            listed = ", ".join(n for r in ROBOTS for n in (*known[r], f"{r}-all"))
+            raise UserError(f"unknown scenario '{name}' (known: {listed}, sixtrack-tune, all)")
+        by_robot.setdefault(robot, []).append(name)
+    if args.controller and len(by_robot) > 1:
+        raise UserError("--controller names one robot's controllers: give only that robot's scenarios")
+    checked = {robot: _scenarios(names, f"{robot}-", known[robot]) for robot, names in by_robot.items()}
+    plans = [_SIM[robot](names, args) for robot, names in checked.items()]  # each builds its library
+    results = run_campaigns([c for c, _ in plans], jobs=args.jobs)
+    failed = []
+    for (c, verdict), r in zip(plans, results, strict=True):
+        shown, bad = verdict(r)
+        print(json.dumps(shown if len(plans) == 1 else {c.robot: shown}, indent=2))
+        failed += bad
+    for msg in failed:
+        _say(f"roughgen: {msg}")
+    return 3 if failed else 0
+
+
+def _sim_scenarios() -> dict[str, list[str]]:
+    """Every robot's scenario names, ``<robot>-<name>``, in the order ``<robot>-all`` runs them."""
     from sim.biped.campaign import NAMES as BIPED
     from sim.rover.scenarios import NAMES as ROVER
+    from sim.sixtrack.scenarios import SCENARIOS
 
-    also = ("sixtrack-tune", *(f"rover-{s}" for s in ROVER), "rover-all", *(f"biped-{s}" for s in BIPED), "biped-all")
-    names = _scenarios(args.scenario, PREFIX, list(SCENARIOS), also, "; each robot's runs go in a separate call")
-    controllers = args.controller or list(CONTROLLERS)
-    results = run_campaign(names, controllers, jobs=args.jobs, snapshots=not args.no_snapshots)
-    failed = [f"{s}/{c}" for s, runs in results.items() for c, m in runs.items() if c == "unified" and not m["crossed"]]
-    print(json.dumps({s: {c: m["crossed"] for c, m in r.items()} for s, r in results.items()}, indent=2))
-    if failed:
-        _say(f"roughgen: the unified controller did not cross: {', '.join(failed)}")
-        return 3
-    return 0
+    return {r: [f"{r}-{n}" for n in names] for r, names in zip(ROBOTS, (SCENARIOS, ROVER, BIPED), strict=True)}
 
 
-def _scenarios(
-    requested: list[str], prefix: str, known: list[str], also: tuple[str, ...] = (), hint: str = ""
-) -> list[str]:
+def _scenarios(requested: list[str], prefix: str, known: list[str]) -> list[str]:
     """``<prefix><name>`` and ``<prefix>all`` to scenario names, in order, once each."""
     names: list[str] = []
     for name in requested:
         if name == f"{prefix}all":
-            names += known
-        elif name.startswith(prefix) and name[len(prefix) :] in known:
+            names += [k[len(prefix) :] for k in known]
+        elif name in known:
             names.append(name[len(prefix) :])
         else:
-            listed = ", ".join([*(prefix + s for s in known), f"{prefix}all", *also])
-            raise UserError(f"unknown scenario '{name}' (known: {listed}{hint})")
+            raise UserError(f"unknown scenario '{name}' (known: {', '.join([*known, f'{prefix}all'])})")
     return list(dict.fromkeys(names))
 
 
-def _sim_rover(args: argparse.Namespace) -> int:
-    from sim.rover.campaign import PREFIX, run_campaign
-    from sim.rover.run import VARIANTS
-    from sim.rover.scenarios import NAMES
+Verdict = Callable[[Any], tuple[dict, list[str]]]
 
-    names = _scenarios(args.scenario, PREFIX, NAMES)
+
+def _sim_sixtrack(names: list[str], args: argparse.Namespace) -> tuple[Any, Verdict]:
+    from sim.sixtrack.campaign import campaign
+    from sim.sixtrack.run import CONTROLLERS
+
+    def verdict(results: dict[str, dict[str, dict]]) -> tuple[dict, list[str]]:
+        shown = {s: {c: m["crossed"] for c, m in r.items()} for s, r in results.items()}
+        failed = [f"{s}/{c}" for s, r in results.items() for c, m in r.items() if c == "unified" and not m["crossed"]]
+        return shown, [f"the unified controller did not cross: {', '.join(failed)}"] if failed else []
+
+    return campaign(names, args.controller or list(CONTROLLERS), snapshots=not args.no_snapshots), verdict
+
+
+def _sim_rover(names: list[str], args: argparse.Namespace) -> tuple[Any, Verdict]:
+    from sim.rover.campaign import campaign
+    from sim.rover.run import VARIANTS
+
     variants = args.controller or list(VARIANTS)
     for v in variants:
         if v not in VARIANTS:
             raise UserError(f"unknown rover variant '{v}' (known: {', '.join(VARIANTS)})")
-    results = run_campaign(names, variants, jobs=args.jobs)
-    print(json.dumps({s: {v: m["crossed"] for v, m in r.items()} for s, r in results.items()}, indent=2))
-    rolled = [f"{s}/{v}" for s, r in results.items() for v, m in r.items() if v != "nolimit" and m.get("rollover")]
-    if rolled:
-        _say(f"roughgen: rolled over with the LLT limiter on: {', '.join(rolled)}")
-        return 3
-    return 0
+
+    def verdict(results: dict[str, dict[str, dict]]) -> tuple[dict, list[str]]:
+        shown = {s: {v: m["crossed"] for v, m in r.items()} for s, r in results.items()}
+        rolled = [f"{s}/{v}" for s, r in results.items() for v, m in r.items() if v != "nolimit" and m.get("rollover")]
+        return shown, [f"rolled over with the LLT limiter on: {', '.join(rolled)}"] if rolled else []
+
+    return campaign(names, variants), verdict
 
 
-def _sim_biped(args: argparse.Namespace) -> int:
-    from sim.biped.campaign import NAMES, PREFIX, run_campaign
+def _sim_biped(names: list[str], args: argparse.Namespace) -> tuple[Any, Verdict]:
+    from sim.biped.campaign import campaign
 
-    names = _scenarios(args.scenario, PREFIX, list(NAMES))
-    results = run_campaign(names, jobs=args.jobs)
-    print(json.dumps({n: {"fell": m["fell"], "steps": m["steps_completed"]} for n, m in results.items()}, indent=2))
-    fell = [n for n, m in results.items() if m["fell"] and n != "push-max"]
-    if fell:
-        _say(f"roughgen: the biped fell in: {', '.join(fell)}")
-        return 3
-    return 0
+    if args.controller:
+        raise UserError("the biped has one controller: --controller does not apply")
+
+    def verdict(results: dict[str, dict]) -> tuple[dict, list[str]]:
+        shown = {n: {"fell": m["fell"], "steps": m["steps_completed"]} for n, m in results.items()}
+        fell = [n for n, m in results.items() if m["fell"] and n != "push-max"]
+        return shown, [f"the biped fell in: {', '.join(fell)}"] if fell else []
+
+    return campaign(names), verdict
+
+
+_SIM: dict[str, Callable[[list[str], argparse.Namespace], tuple[Any, Verdict]]] = {
+    "sixtrack": _sim_sixtrack,
+    "rover": _sim_rover,
+    "biped": _sim_biped,
+}
 
 
 def cmd_report(args: argparse.Namespace) -> int:

@@ -124,11 +124,17 @@ def compile_one(cc: str, flags: Sequence[str], src: Path, out: Path) -> bool:
 
 
 def compile_many(cc: str, flags: Sequence[str], jobs: Sequence[tuple[Path, Path]]) -> int:
-    """Compile every ``(src, out)`` in parallel (one job per core); returns how many came from the cache.
+    """Compile every ``(src, out)`` with ``cc flags`` in parallel; see :func:`compile_each`."""
+    return compile_each([(cc, flags, src, out) for src, out in jobs])
+
+
+def compile_each(jobs: Sequence[tuple[str, Sequence[str], Path, Path]]) -> int:
+    """Compile every ``(cc, flags, src, out)`` in parallel (one job per core); returns how many came
+    from the cache.
 
     The longest sources start first, so one slow file does not finish alone at the end.
     """
-    order = sorted(jobs, key=lambda j: -j[0].stat().st_size)
+    order = sorted(jobs, key=lambda j: -j[2].stat().st_size)
     with ThreadPoolExecutor(max_workers=max(1, min(len(order), os.cpu_count() or 1))) as pool:
-        hits = list(pool.map(lambda j: compile_one(cc, flags, j[0], j[1]), order))
+        hits = list(pool.map(lambda j: compile_one(*j), order))
     return sum(hits)

@@ -8,7 +8,9 @@ import sys
 from collections.abc import Callable, Iterator
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from contextlib import contextmanager
+from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 
 def cell(v: object, digits: int = 3) -> str:
@@ -41,30 +43,49 @@ def atomic_dir(final: Path) -> Iterator[Path]:
     tmp.rename(final)
 
 
-def run_pairs(
-    fn: Callable[[str, str], dict],
-    pairs: list[tuple[str, str]],
-    jobs: int,
-    cost: Callable[[str, str], float] | None = None,
-) -> dict[str, dict[str, dict]]:
-    """``fn(scenario, variant)`` for every pair, in ``jobs`` processes; results by scenario and variant.
+@dataclass
+class Campaign:
+    """One robot's runs: ``fn(scenario, variant)`` for every pair, then ``finish`` on their results.
 
-    With ``cost`` (a guess at a run's length), the longest runs start first, so that no long one is
-    left to run alone at the end while the other workers idle.
+    ``cost`` guesses at a run's length in the robot's own terms (only the order matters);
+    ``finish`` gets the results by scenario and variant (summaries, figures over several runs) and
+    its return value is the campaign's.
     """
-    if cost is not None:
-        pairs = sorted(pairs, key=lambda sv: -cost(*sv))
-    results: dict[str, dict[str, dict]] = {}
+
+    robot: str
+    fn: Callable[[str, str], dict]
+    pairs: list[tuple[str, str]]
+    cost: Callable[[str, str], float] | None = None
+    finish: Callable[[dict[str, dict[str, dict]]], Any] | None = None
+
+
+def _longest_first(c: Campaign) -> list[tuple[str, str]]:
+    cost = c.cost
+    return c.pairs if cost is None else sorted(c.pairs, key=lambda sv: -cost(*sv))
+
+
+def run_campaigns(campaigns: list[Campaign], jobs: int) -> list[Any]:
+    """Every campaign's runs in one pool of ``jobs`` processes; each campaign's result, in order.
+
+    The runs are handed out campaign by campaign in the order given, each campaign's longest runs
+    first, so no long run is left alone at the end while a worker idles, and a worker done with one
+    robot's runs starts the next robot's instead of waiting for the other workers. Put the robot
+    with the shortest runs last.
+    """
+    order = [(k, s, v) for k, c in enumerate(campaigns) for s, v in _longest_first(c)]
+    counts = ", ".join(f"{len(c.pairs)} {c.robot}".rstrip() for c in campaigns)
+    say(f"sim: {counts} run(s) on {jobs} worker(s)")
+    results: list[dict[str, dict[str, dict]]] = [{} for _ in campaigns]
     if jobs <= 1:
-        for s, v in pairs:
-            results.setdefault(s, {})[v] = fn(s, v)
-        return results
-    with ProcessPoolExecutor(max_workers=jobs) as pool:
-        futures = {pool.submit(fn, s, v): (s, v) for s, v in pairs}
-        for fut in as_completed(futures):
-            s, v = futures[fut]
-            results.setdefault(s, {})[v] = fut.result()
-    return results
+        for k, s, v in order:
+            results[k].setdefault(s, {})[v] = campaigns[k].fn(s, v)
+    else:
+        with ProcessPoolExecutor(max_workers=jobs) as pool:  # hands the runs out in submission order
+            futures = {pool.submit(campaigns[k].fn, s, v): (k, s, v) for k, s, v in order}
+            for fut in as_completed(futures):
+                k, s, v = futures[fut]
+                results[k].setdefault(s, {})[v] = fut.result()
+    return [c.finish(r) if c.finish else r for c, r in zip(campaigns, results, strict=True)]
 
 
 def merge_summary(folder: Path, runs: dict[str, dict]) -> dict[str, dict]:

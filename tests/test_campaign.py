@@ -2,14 +2,20 @@
 
 from __future__ import annotations
 
+from functools import partial
+
 import numpy as np
 
-from sim.campaign import run_pairs
+from sim.campaign import Campaign, run_campaigns
 from sim.world import cross
 
 
 def _echo(scenario: str, variant: str) -> dict:
     return {"run": f"{scenario}/{variant}"}
+
+
+def _tagged(tag: str, scenario: str, variant: str) -> dict:
+    return {"run": f"{tag}:{scenario}/{variant}"}
 
 
 def test_longest_runs_start_first_and_results_keep_their_keys():
@@ -21,14 +27,58 @@ def test_longest_runs_start_first_and_results_keep_their_keys():
 
     pairs = [("a", "x"), ("a", "y"), ("b", "x"), ("c", "x")]
     length = {"a": 1.0, "b": 3.0, "c": 2.0}
-    results = run_pairs(fn, pairs, jobs=1, cost=lambda s, _v: length[s])
+    (results,) = run_campaigns([Campaign("r", fn, pairs, cost=lambda s, _v: length[s])], jobs=1)
     assert calls == ["b/x", "c/x", "a/x", "a/y"]  # by cost, and in the given order among equals
     assert results == {
         "a": {"x": {"run": "a/x"}, "y": {"run": "a/y"}},
         "b": {"x": {"run": "b/x"}},
         "c": {"x": {"run": "c/x"}},
     }
-    assert run_pairs(_echo, pairs, jobs=2, cost=lambda s, _v: length[s]) == results  # in worker processes
+    in_workers = run_campaigns([Campaign("r", _echo, pairs, cost=lambda s, _v: length[s])], jobs=2)
+    assert in_workers == [results]
+
+
+def test_several_robots_share_one_pool_and_each_finishes_with_its_own_runs():
+    """The campaigns' runs go out in the order given, each campaign's longest first; each ``finish``
+    sees only its own campaign's results, and the results come back in the campaigns' order."""
+    calls: list[str] = []
+
+    def fn(tag: str):
+        def run(s: str, v: str) -> dict:
+            calls.append(f"{tag}:{s}/{v}")
+            return _tagged(tag, s, v)
+
+        return run
+
+    first = Campaign("first", fn("1"), [("a", "x"), ("b", "x")], cost=lambda s, _v: float(s == "b"))
+    second = Campaign("second", fn("2"), [("a", "x"), ("a", "y")], finish=lambda r: sorted(r["a"]))
+    assert run_campaigns([first, second], jobs=1) == [
+        {"a": {"x": {"run": "1:a/x"}}, "b": {"x": {"run": "1:b/x"}}},
+        ["x", "y"],
+    ]
+    assert calls == ["1:b/x", "1:a/x", "2:a/x", "2:a/y"]
+    parallel = [
+        Campaign("first", partial(_tagged, "1"), first.pairs, cost=first.cost),
+        Campaign("second", partial(_tagged, "2"), second.pairs, finish=second.finish),
+    ]
+    assert run_campaigns(parallel, jobs=2) == run_campaigns([first, second], jobs=1)
+
+
+def test_sim_takes_several_robots_in_one_call_and_names_what_it_cannot_run(capsys):
+    """Unknown names and options that fit only one robot fail before any run starts."""
+    from codegen.cli import main
+
+    assert main(["sim", "rover-moon", "biped-walk"]) == 2
+    assert "unknown scenario 'rover-moon' (known: rover-circles4" in capsys.readouterr().err
+    assert main(["sim", "moon"]) == 2
+    err = capsys.readouterr().err
+    assert "sixtrack-circuit" in err and "rover-traverse" in err and "biped-push-max" in err and ", all)" in err
+    assert main(["sim", "all", "--controller", "unified"]) == 2
+    assert "--controller names one robot's controllers" in capsys.readouterr().err
+    assert main(["sim", "sixtrack-tune", "rover-all"]) == 2
+    assert "sixtrack-tune runs on its own" in capsys.readouterr().err
+    assert main(["sim", "biped-walk", "--controller", "wbc"]) == 2
+    assert "--controller does not apply" in capsys.readouterr().err
 
 
 def test_cross_gives_np_cross_bit_for_bit():

@@ -17,7 +17,7 @@ from typing import Any
 import numpy as np
 
 from codegen import paths
-from sim.campaign import atomic_dir, merge_summary, run_pairs, say
+from sim.campaign import Campaign, atomic_dir, merge_summary, run_campaigns, say
 
 PREFIX = "biped-"
 PUSH_MAX = "push-max"
@@ -90,7 +90,9 @@ def run_one(name: str, _variant: str, out_root: Path) -> dict:
     return metrics
 
 
-def run_campaign(names: list[str], jobs: int = 2, out_root: Path | None = None) -> dict[str, dict]:
+def campaign(names: list[str], out_root: Path | None = None) -> Campaign:
+    """The named scenarios, checked and with the library built, ready for :func:`run_campaigns`; its
+    result is the metrics by scenario (and the force against position comparison when both walks ran)."""
     from codegen.build import host_library
 
     for n in names:
@@ -98,13 +100,27 @@ def run_campaign(names: list[str], jobs: int = 2, out_root: Path | None = None) 
             raise ValueError(f"unknown biped scenario '{n}' (known: {', '.join(NAMES)})")
     host_library("biped")  # build once, before the workers start
     root = out_root or paths.out_dir()
-    say(f"biped: {len(names)} runs on {jobs} worker(s)")
-    results = run_pairs(partial(run_one, out_root=root), [(n, "wbc") for n in names], jobs)
-    flat = {n: results[n]["wbc"] for n in names}
-    merge_summary(root / "biped", flat)
-    if "walk" in flat and "walk-position" in flat:
-        compare_force_position(root)
-    return flat
+
+    def finish(results: dict[str, dict[str, dict]]) -> dict[str, dict]:
+        flat = {n: results[n]["wbc"] for n in names}
+        merge_summary(root / "biped", flat)
+        if "walk" in flat and "walk-position" in flat:
+            compare_force_position(root)
+        return flat
+
+    # push-max walks up to seven times, every other scenario once
+    return Campaign(
+        "biped",
+        partial(run_one, out_root=root),
+        [(n, "wbc") for n in names],
+        cost=lambda n, _v: float(n == PUSH_MAX),
+        finish=finish,
+    )
+
+
+def run_campaign(names: list[str], jobs: int = 2, out_root: Path | None = None) -> dict[str, dict]:
+    result: dict[str, dict] = run_campaigns([campaign(names, out_root)], jobs)[0]
+    return result
 
 
 def figures(folder: Path, m: dict, a: dict[str, np.ndarray]) -> None:

@@ -17,7 +17,7 @@ from typing import Any
 import numpy as np
 
 from codegen import paths
-from sim.campaign import atomic_dir, merge_summary, run_pairs, say
+from sim.campaign import Campaign, atomic_dir, merge_summary, run_campaigns, say
 
 PREFIX = "rover-"
 
@@ -58,7 +58,9 @@ def run_one(scenario: str, variant: str, out_root: Path) -> dict:
     return metrics
 
 
-def run_campaign(scenarios: list[str], variants: list[str], jobs: int = 2, out_root: Path | None = None) -> dict:
+def campaign(scenarios: list[str], variants: list[str], out_root: Path | None = None) -> Campaign:
+    """Every (scenario, variant) pair, checked and with the library built, ready for :func:`run_campaigns`;
+    its result is the metrics by scenario and variant, and each circle scenario gets its figure."""
     from sim.rover.run import VARIANTS, load_library
     from sim.rover.scenarios import NAMES, TRAVERSE
 
@@ -70,16 +72,27 @@ def run_campaign(scenarios: list[str], variants: list[str], jobs: int = 2, out_r
             raise ValueError(f"unknown variant '{v}' (known: {', '.join(VARIANTS)})")
     load_library()  # build once, before the workers start
     root = out_root or paths.out_dir()
-    pairs = [(s, v) for s in scenarios for v in variants]
-    say(f"rover: {len(pairs)} runs on {jobs} worker(s)")
-    # a traverse run drives several paths: about twice as long as a circle run
-    results = run_pairs(partial(run_one, out_root=root), pairs, jobs, cost=lambda s, _v: float(s == TRAVERSE))
-    for s in scenarios:
-        folder = root / f"{PREFIX}{s}"
-        merge_summary(folder, results.get(s, {}))
-        if s != TRAVERSE:  # traverse runs draw their own figure
-            figures(folder, s)
-    return {s: results.get(s, {}) for s in scenarios}
+
+    def finish(results: dict[str, dict[str, dict]]) -> dict[str, dict[str, dict]]:
+        for s in scenarios:
+            folder = root / f"{PREFIX}{s}"
+            merge_summary(folder, results.get(s, {}))
+            if s != TRAVERSE:  # traverse runs draw their own figure
+                figures(folder, s)
+        return {s: results.get(s, {}) for s in scenarios}
+
+    return Campaign(
+        "rover",
+        partial(run_one, out_root=root),
+        [(s, v) for s in scenarios for v in variants],
+        cost=lambda s, _v: float(s == TRAVERSE),  # a traverse run drives several paths: about twice a circle run
+        finish=finish,
+    )
+
+
+def run_campaign(scenarios: list[str], variants: list[str], jobs: int = 2, out_root: Path | None = None) -> dict:
+    result: dict = run_campaigns([campaign(scenarios, variants, out_root)], jobs)[0]
+    return result
 
 
 def figures(folder: Path, scenario: str) -> None:

@@ -17,7 +17,7 @@ from pathlib import Path
 import numpy as np
 
 from codegen import paths
-from sim.campaign import atomic_dir, merge_summary, run_pairs
+from sim.campaign import Campaign, atomic_dir, merge_summary, run_campaigns
 from sim.campaign import say as _say
 
 PREFIX = "sixtrack-"
@@ -56,10 +56,11 @@ def _route_length(waypoints: np.ndarray) -> float:
     return float(np.sum(np.linalg.norm(np.diff(waypoints, axis=0), axis=1)))
 
 
-def run_campaign(
-    scenarios: list[str], controllers: list[str], jobs: int = 2, snapshots: bool = True, out_root: Path | None = None
-) -> dict[str, dict[str, dict]]:
-    """All (scenario, controller) pairs; returns metrics by scenario and controller."""
+def campaign(
+    scenarios: list[str], controllers: list[str], snapshots: bool = True, out_root: Path | None = None
+) -> Campaign:
+    """All (scenario, controller) pairs, checked and with the library built, ready for :func:`run_campaigns`;
+    its result is the metrics by scenario and controller."""
     from sim.sixtrack.run import CONTROLLERS, load_library
     from sim.sixtrack.run import scenario as get_scenario
 
@@ -71,10 +72,25 @@ def run_campaign(
     if any(c.startswith("unified") for c in controllers):
         load_library()  # build once, before the workers start
     root = out_root or paths.out_dir()
-    pairs = [(s, c) for s in scenarios for c in controllers]
-    _say(f"sixtrack: {len(pairs)} runs on {jobs} worker(s)")
     length = {s: _route_length(get_scenario(s).waypoints) for s in scenarios}  # a run's length goes with it
-    results = run_pairs(partial(run_one, out_root=root, snapshots=snapshots), pairs, jobs, cost=lambda s, _c: length[s])
-    for s in scenarios:
-        merge_summary(root / f"{PREFIX}{s}", results.get(s, {}))
-    return {s: results.get(s, {}) for s in scenarios}
+
+    def finish(results: dict[str, dict[str, dict]]) -> dict[str, dict[str, dict]]:
+        for s in scenarios:
+            merge_summary(root / f"{PREFIX}{s}", results.get(s, {}))
+        return {s: results.get(s, {}) for s in scenarios}
+
+    return Campaign(
+        "sixtrack",
+        partial(run_one, out_root=root, snapshots=snapshots),
+        [(s, c) for s in scenarios for c in controllers],
+        cost=lambda s, _c: length[s],
+        finish=finish,
+    )
+
+
+def run_campaign(
+    scenarios: list[str], controllers: list[str], jobs: int = 2, snapshots: bool = True, out_root: Path | None = None
+) -> dict[str, dict[str, dict]]:
+    """All (scenario, controller) pairs; returns metrics by scenario and controller."""
+    result: dict[str, dict[str, dict]] = run_campaigns([campaign(scenarios, controllers, snapshots, out_root)], jobs)[0]
+    return result
