@@ -172,18 +172,9 @@ def cmd_sim(args: argparse.Namespace) -> int:
         chosen = {"speed": result["chosen_speed"], "decoupled_lookahead": result.get("lookahead", {}).get("chosen")}
         print(json.dumps(chosen, indent=2))
         return 0
-    known = _sim_scenarios()
-    requested = [n for arg in args.scenario for n in (known if arg == "all" else [arg])]
-    by_robot: dict[str, list[str]] = {}
-    for name in requested:
-        robot = name.split("-", 1)[0]
-        if robot not in known:
-            listed = ", ".join(n for r in ROBOTS for n in (*known[r], f"{r}-all"))
-            raise UserError(f"unknown scenario '{name}' (known: {listed}, sixtrack-tune, all)")
-        by_robot.setdefault(robot, []).append(name)
-    if args.controller and len(by_robot) > 1:
+    checked = sim_scenarios(args.scenario)
+    if args.controller and len(checked) > 1:
         raise UserError("--controller names one robot's controllers: give only that robot's scenarios")
-    checked = {robot: _scenarios(names, f"{robot}-", known[robot]) for robot, names in by_robot.items()}
     plans = [_SIM[robot](names, args) for robot, names in checked.items()]  # each builds its library
     results = run_campaigns([c for c, _ in plans], jobs=args.jobs)
     failed = []
@@ -196,13 +187,22 @@ def cmd_sim(args: argparse.Namespace) -> int:
     return 3 if failed else 0
 
 
-def _sim_scenarios() -> dict[str, list[str]]:
-    """Every robot's scenario names, ``<robot>-<name>``, in the order ``<robot>-all`` runs them."""
+def sim_scenarios(requested: list[str]) -> dict[str, list[str]]:
+    """``roughgen sim``'s names to each robot's scenarios (``all``: every robot's), robots in the
+    order first named, scenarios in order and once each; an unknown name is a :class:`UserError`."""
     from sim.biped.campaign import NAMES as BIPED
     from sim.rover.scenarios import NAMES as ROVER
     from sim.sixtrack.scenarios import SCENARIOS
 
-    return {r: [f"{r}-{n}" for n in names] for r, names in zip(ROBOTS, (SCENARIOS, ROVER, BIPED), strict=True)}
+    known = {r: [f"{r}-{n}" for n in names] for r, names in zip(ROBOTS, (SCENARIOS, ROVER, BIPED), strict=True)}
+    by_robot: dict[str, list[str]] = {}
+    for name in (n for arg in requested for n in ([f"{r}-all" for r in ROBOTS] if arg == "all" else [arg])):
+        robot = name.split("-", 1)[0]
+        if robot not in known:
+            listed = ", ".join(n for r in ROBOTS for n in (*known[r], f"{r}-all"))
+            raise UserError(f"unknown scenario '{name}' (known: {listed}, sixtrack-tune, all)")
+        by_robot.setdefault(robot, []).append(name)
+    return {robot: _scenarios(names, f"{robot}-", known[robot]) for robot, names in by_robot.items()}
 
 
 def _scenarios(requested: list[str], prefix: str, known: list[str]) -> list[str]:

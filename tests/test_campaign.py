@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 from functools import partial
 
 import numpy as np
@@ -64,6 +65,21 @@ def test_several_robots_share_one_pool_and_each_finishes_with_its_own_runs():
     assert run_campaigns(parallel, jobs=2) == run_campaigns([first, second], jobs=1)
 
 
+def test_sim_names_go_to_their_robots_in_order_once_each():
+    from codegen.cli import sim_scenarios
+    from sim.biped.campaign import NAMES as BIPED
+    from sim.rover.scenarios import NAMES as ROVER
+    from sim.sixtrack.scenarios import SCENARIOS
+
+    every = {"sixtrack": list(SCENARIOS), "rover": list(ROVER), "biped": list(BIPED)}
+    assert sim_scenarios(["all"]) == every
+    assert list(sim_scenarios(["all"])) == ["sixtrack", "rover", "biped"]
+    assert sim_scenarios(["biped-push", "sixtrack-trench", "biped-all", "sixtrack-trench"]) == {
+        "biped": ["push", *(n for n in BIPED if n != "push")],
+        "sixtrack": ["trench"],
+    }
+
+
 def test_sim_takes_several_robots_in_one_call_and_names_what_it_cannot_run(capsys):
     """Unknown names and options that fit only one robot fail before any run starts."""
     from codegen.cli import main
@@ -94,3 +110,28 @@ def test_cross_gives_np_cross_bit_for_bit():
         ):
             assert np.array_equal(cross(a, b), np.cross(a, b))
     assert cross([0, 0, 2], [1, 2, 3]).dtype == np.float64
+
+
+def test_sim_reports_each_robot_and_fails_if_any_robot_failed(capsys, monkeypatch):
+    """The verdicts of a call over several robots: one JSON object per robot, exit status 3 if any failed."""
+    from codegen import cli
+
+    def fake(robot: str, bad: bool):
+        def plan(names: list[str], _args) -> tuple[Campaign, cli.Verdict]:
+            def verdict(results: dict) -> tuple[dict, list[str]]:
+                shown = {s: sorted(r) for s, r in results.items()}
+                return shown, [f"{robot} failed"] if bad else []
+
+            return Campaign(robot, _echo, [(n, "v") for n in names]), verdict
+
+        return plan
+
+    monkeypatch.setattr(cli, "_SIM", {"sixtrack": fake("sixtrack", False), "rover": fake("rover", True)})
+    assert cli.main(["sim", "sixtrack-trench", "rover-circles4", "--jobs", "1"]) == 3
+    out = capsys.readouterr()
+    shown = [json.loads(block) for block in out.out.replace("}\n{", "}\n\0{").split("\0")]
+    assert shown == [{"sixtrack": {"trench": ["v"]}}, {"rover": {"circles4": ["v"]}}]
+    assert "roughgen: rover failed" in out.err and "sixtrack failed" not in out.err
+    monkeypatch.setattr(cli, "_SIM", {"sixtrack": fake("sixtrack", False)})
+    assert cli.main(["sim", "sixtrack-trench", "--jobs", "1"]) == 0
+    assert json.loads(capsys.readouterr().out) == {"trench": ["v"]}  # one robot: its own object, as before

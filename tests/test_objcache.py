@@ -73,3 +73,43 @@ def test_a_cache_that_cannot_be_written_is_skipped(tmp_path, monkeypatch):
     monkeypatch.setenv("ROUGHGEN_OBJ_CACHE", str(blocker))
     assert objcache.compile_many(host.CC, [*FLAGS, f"-I{a / 'inc'}"], [(a / "f.c", a / "f.o")]) == 0
     assert (a / "f.o").stat().st_size > 0
+
+
+def test_one_pool_compiles_the_longest_source_first_whatever_its_flags(tmp_path, cache, monkeypatch):
+    a, b = _project(tmp_path / "a"), _project(tmp_path / "b")
+    (b / "f.c").write_text((b / "f.c").read_text() + "/* a longer source */\n" * 20)
+    started: list[Path] = []
+    compile_one = objcache.compile_one
+    monkeypatch.setattr(
+        objcache, "compile_one", lambda cc, fl, src, out: started.append(src) or compile_one(cc, fl, src, out)
+    )
+    monkeypatch.setattr(objcache.os, "cpu_count", lambda: 1)  # one worker: the start order is the queue's
+    jobs = [
+        (host.CC, [*FLAGS, f"-I{a / 'inc'}"], a / "f.c", a / "f.o"),
+        (host.CC, [*FLAGS, "-DX", f"-I{b / 'inc'}"], b / "f.c", b / "f.o"),
+    ]
+    assert objcache.compile_each(jobs) == 0
+    assert started == [b / "f.c", a / "f.c"]
+    assert (a / "f.o").stat().st_size > 0 and (b / "f.o").stat().st_size > 0
+
+
+def test_a_build_of_several_models_compiles_their_sources_together(monkeypatch, tmp_path):
+    """``roughgen build`` hands every stale model's sources to one compile, so the longest of all starts
+    first; a failed compile leaves no scratch folder behind."""
+    from codegen import build, paths
+
+    monkeypatch.setattr(paths, "build_dir", lambda: tmp_path / "build")
+    seen: list[list[Path]] = []
+
+    def refuse(jobs):
+        seen.append([src for _cc, _fl, src, _out in jobs])
+        raise BuildError("stop here")
+
+    monkeypatch.setattr(build, "compile_each", refuse)
+    with pytest.raises(BuildError, match="stop here"):
+        build.build_models(["rover", "sixtrack"], "host", "double")
+    assert len(seen) == 1
+    assert sorted(seen[0]) == sorted([*build.model_c_files("rover"), *build.model_c_files("sixtrack")])
+    assert not list((tmp_path / "build").rglob("*.objects.*"))
+    with pytest.raises(BuildError, match="unknown target 'gpu'"):
+        build.build_models(["rover"], "gpu", "double")
