@@ -4,16 +4,21 @@ VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed-$(shell sha256sum pyproject.toml | cut -c1-12)
 CROSS_PKGS := gcc-arm-none-eabi libnewlib-arm-none-eabi qemu-system-arm
+UV_VERSION := 0.13.15
 
 .PHONY: demo test generate build build-host build-m4 deploy bench lint format test-update toolchain env clean
 
 env: $(STAMP)
 
+# uv installs the same packages as pip in a third of the time (parallel downloads, unpacking and
+# byte-compiling); where it cannot be installed, pip does the work
 $(STAMP): pyproject.toml
 	@test -x $(BIN)/python || $(PY) -m venv $(VENV)
 	@echo "installing Python dependencies into $(VENV) ..."
-	@$(BIN)/pip install -q --upgrade pip
-	@$(BIN)/pip install -q -e '.[dev]'
+	@{ $(BIN)/pip install -q uv==$(UV_VERSION) >/dev/null 2>&1 \
+	    && $(BIN)/uv pip install -q --python $(BIN)/python --compile-bytecode -e '.[dev]'; } \
+	  || { echo "uv $(UV_VERSION) could not install them: installing with pip (slower)"; \
+	       $(BIN)/pip install -q --upgrade pip && $(BIN)/pip install -q -e '.[dev]'; }
 	@rm -f $(VENV)/.installed-*
 	@touch $@
 
