@@ -46,8 +46,11 @@ demo: env toolchain
 	$(BIN)/roughgen sim all
 	$(BIN)/roughgen report --started $(STARTED)
 
+# the libraries most tests load are built first, on every core, so that the test workers do not each
+# compile them; then the suite runs in one worker per core, each test file on one worker
 test: env toolchain
-	$(BIN)/pytest -q
+	@$(MAKE) --no-print-directory -j2 build-host $(if $(shell command -v arm-none-eabi-gcc),build-m4)
+	$(BIN)/pytest -q -n auto --dist loadfile
 
 generate: env
 	$(BIN)/roughgen generate

@@ -68,7 +68,9 @@ def _fresh(out: Path, stamp: str) -> bool:
 
 
 def _mark(out: Path, stamp: str) -> None:
-    out.with_name(out.name + ".stamp").write_text(stamp)
+    tmp = out.with_name(f"{out.name}.stamp.{os.getpid()}.tmp")  # a reader sees the old stamp or the new one
+    tmp.write_text(stamp)
+    tmp.replace(out.with_name(out.name + ".stamp"))
 
 
 @dataclass
@@ -110,9 +112,11 @@ def _cortex_m4(model: str, precision: str) -> _Pending:
     stamp = _stamp(srcs + sorted(srcs[0].parent.glob("*.h")), [cc, *flags])
     objs = [outdir / (src.stem + ".o") for src in srcs]
 
-    def link() -> None:
-        lib.unlink(missing_ok=True)
-        run([ar, "rcs", str(lib), *map(str, objs)])
+    def link() -> None:  # archived under a name of this process's own, then renamed: never half a library
+        tmp = lib.with_name(f"{lib.name}.{os.getpid()}.tmp")
+        tmp.unlink(missing_ok=True)
+        run([ar, "rcs", str(tmp), *map(str, objs)])
+        tmp.replace(lib)
 
     return _Pending(lib, stamp, [(cc, flags, s, o) for s, o in zip(srcs, objs, strict=True)], link)
 
