@@ -87,8 +87,12 @@ class _Pending:
 def _host(model: str, precision: str, extra: list[str] | None, out: Path | None) -> _Pending:
     srcs = model_c_files(model)
     out = out or paths.build_dir() / "host" / precision / f"lib{model}.so"
+    return _shared(srcs, out, [*precision_flags(precision), *(extra or [])])
+
+
+def _shared(srcs: list[Path], out: Path, extra: list[str]) -> _Pending:
     cc = require(host.CC)
-    flags = [*host.CFLAGS, *precision_flags(precision), *(extra or []), f"-I{srcs[0].parent}"]
+    flags = [*host.CFLAGS, *extra, f"-I{srcs[0].parent}"]
     stamp = _stamp(srcs + sorted(srcs[0].parent.glob("*.h")), [cc, *flags, *host.LDFLAGS])
     objdir = out.with_name(f"{out.stem}.objects.{os.getpid()}")
     objs = [objdir / (src.stem + ".o") for src in srcs]
@@ -146,6 +150,12 @@ def build_host(model: str, precision: str = "double", extra: list[str] | None = 
     (:mod:`codegen.objcache`), then the objects are linked.
     """
     return _build([_host(model, precision, extra, out)])[0]
+
+
+def build_shared(srcs: list[Path], out: Path) -> Path:
+    """A host shared library of hand-written C sources (the simulations' kernels) at ``out``, with the
+    generated libraries' flags, rebuilt only when a source, a header beside them or a flag changes."""
+    return _build([_shared(srcs, out, [])])[0]
 
 
 def build_cortex_m4(model: str, precision: str = "single") -> Path:

@@ -15,7 +15,7 @@ from codegen.layout import Port, split_step
 from codegen.render import render
 from codegen.targets import cortex_m4
 from codegen.views import PortRef, c_real
-from models.common.spec import TargetTick
+from models.common.spec import ModelDef, TargetTick
 
 PORT_FILES = ("port.c", "startup.c", "mps2_an386.ld")
 #: Period of the demo loop on the target: generous, so printing each tick does not miss deadlines.
@@ -26,11 +26,8 @@ class DeployError(RuntimeError):
     """The model is not generated, stale, or has no controller to run."""
 
 
-def golden_vectors(model: str, n: int, seed: int = 2024) -> tuple[str, list[dict[str, np.ndarray]]]:
+def golden_vectors(mdef: ModelDef, n: int, seed: int = 2024) -> tuple[str, list[dict[str, np.ndarray]]]:
     """``n`` seeded input sets for the model's first controller; tick 3 carries a NaN (guard check)."""
-    from models import load_model
-
-    mdef = load_model(model)
     if mdef.controllers:
         sample, name = mdef.controllers[0].sample, mdef.controllers[0].name
     elif mdef.target_tick is not None:
@@ -38,7 +35,7 @@ def golden_vectors(model: str, n: int, seed: int = 2024) -> tuple[str, list[dict
     else:
         sample = None
     if sample is None:
-        raise DeployError(f"model '{model}' has no controller (or target tick) with an input sampler")
+        raise DeployError(f"model '{mdef.name}' has no controller (or target tick) with an input sampler")
     rng = np.random.default_rng(seed)
     vecs = [{k: np.array(v, dtype=float) for k, v in sample(rng).items()} for _ in range(n)]
     if n > 3:
@@ -107,13 +104,14 @@ def deploy(model: str, out: str | Path, precision: str = "single", n_vectors: in
         raise DeployError(f"generated/{model} is not up to date ({why}): run `roughgen generate {model}`")
     manifest = read_manifest(model)
     assert manifest is not None
-    ctrl, vecs = golden_vectors(model, n_vectors)
+    from models import load_model
+
+    mdef = load_model(model)  # built once: building the biped's takes seconds
+    ctrl, vecs = golden_vectors(mdef, n_vectors)
     if ctrl:
         c = _ctrl_context(manifest, ctrl)
     else:
-        from models import load_model
-
-        tick = load_model(model).target_tick
+        tick = mdef.target_tick
         assert tick is not None
         c = _tick_context(tick)
     macro = model.upper()

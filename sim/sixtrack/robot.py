@@ -12,6 +12,10 @@ friction cone ``(F_long / mu_long)^2 + (F_lat / mu_lat)^2 <= N^2`` with a
 regularised Coulomb law (``|F| -> mu N`` once the slip exceeds ``slip_reg``).
 The normal force ``N`` is PyBullet's contact force. So the tracks get
 traction wherever they touch, skid when they turn, and the slip is an output.
+:func:`belt_forces` states the model in numpy; the simulation runs it compiled
+(``belt.c``, the same operations in the same order, so the same bits), since it
+runs at every physics step and numpy's per-call cost on a few dozen contacts
+was a third of a run's time.
 
 Suspension. The cantilever joints carry no motor: a spring and a damper act on
 them every physics step, so they deflect under load; their angles and rates
@@ -20,8 +24,11 @@ are what the controller receives as the passive joint state.
 
 from __future__ import annotations
 
+import ctypes
+import functools
 import math
 import tempfile
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -31,6 +38,8 @@ import pybullet as pb
 from models.sixtrack.params import N_LEGS, SixTrackParams
 from models.sixtrack.urdf import write_urdf
 from sim.world import cross
+
+HERE = Path(__file__).resolve().parent
 
 
 def _row_norms(x: np.ndarray) -> np.ndarray:
@@ -79,6 +88,107 @@ class State:
     belt: np.ndarray  # (2,) belt speeds [right, left] [m/s]
     slip: np.ndarray  # (6, 2) belt slip over the ground per track, (along, across) the belt [m/s]; 0 if airborne
     load: np.ndarray  # (6,) normal force of the ground on each track [N]; 0 if airborne
+
+
+@dataclass
+class Contacts:
+    """The belts' contacts of one physics step: track (0..5), normal force [N], point and contact normal
+    (ground to track, any length) in the world, and the track link's rotation (3 x 3, row-major, as
+    9 numbers) and origin."""
+
+    track: np.ndarray  # (n,) intc
+    n_force: np.ndarray  # (n,)
+    pt: np.ndarray  # (n, 3)
+    normal: np.ndarray  # (n, 3)
+    rot: np.ndarray  # (n, 9)
+    origin: np.ndarray  # (n, 3)
+
+
+BeltModel = Callable[
+    [Contacts, np.ndarray, np.ndarray, np.ndarray, Actuation, float], tuple[np.ndarray, np.ndarray, np.ndarray]
+]
+
+
+def belt_forces(
+    c: Contacts, body: np.ndarray, belt: np.ndarray, flip_rate: np.ndarray, a: Actuation, weight: float
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The belt model over the contacts (vectorised): per contact its friction force, per track its
+    normal load and load-weighted slip (along, across the belt).
+
+    ``body`` is the body's position, velocity and angular velocity (3 x 3, world), ``belt`` the
+    belt speeds (right, left), ``flip_rate`` the flipper rate commands. This is the model's
+    specification; the simulation runs the same arithmetic compiled (``belt.c``, :func:`belt_kernel`).
+    """
+    idx = c.track
+    n = c.normal / _row_norms(c.normal)  # ground -> track
+    # an impact can report a normal force many times the machine's weight for one step; a belt
+    # cannot grip with more than the whole weight, so each track's friction uses at most that
+    per_track = np.bincount(idx, weights=c.n_force, minlength=N_LEGS)
+    n_force = c.n_force * np.minimum(1.0, weight / np.maximum(per_track, 1e-9))[idx]
+    rot = c.rot.reshape(-1, 3, 3)
+    x_t, y_t = rot[:, :, 0], rot[:, :, 1]
+    v_belt = np.where(idx % 2 == 0, belt[1], belt[0])
+    base_pos, base_v, base_w = body
+
+    def dot(u: np.ndarray, v: np.ndarray) -> np.ndarray:
+        return np.einsum("ij,ij->i", u, v)[:, None]
+
+    m = -n - dot(-n, y_t) * y_t  # outward normal of the belt contour at the contact
+    m /= np.maximum(_row_norms(m), 1e-9)
+    belt_dir = cross(y_t, m)  # belt surface motion per unit belt speed
+    v_pt = base_v + cross(base_w, c.pt - base_pos)
+    v_pt += flip_rate[idx][:, None] * cross(y_t, c.pt - c.origin)
+    slip = v_pt + v_belt[:, None] * belt_dir
+    slip -= dot(slip, n) * n
+    e_long = x_t - dot(x_t, n) * n
+    e_long /= np.maximum(_row_norms(e_long), 1e-9)
+    e_lat = cross(n, e_long)
+    s_long, s_lat = dot(slip, e_long), dot(slip, e_lat)
+    # elliptic cone (F_long/mu_long)^2 + (F_lat/mu_lat)^2 <= N^2, saturating smoothly with the slip
+    u_long, u_lat = s_long / a.mu_long, s_lat / a.mu_lat
+    gain = n_force[:, None] / np.sqrt(u_long**2 + u_lat**2 + (a.slip_reg / a.mu_long) ** 2)
+    force = -gain * (a.mu_long * u_long * e_long + a.mu_lat * u_lat * e_lat)
+    load = np.bincount(idx, weights=n_force, minlength=N_LEGS)
+    den = np.maximum(load, 1e-9)
+    track_slip = np.stack(
+        [np.bincount(idx, weights=n_force * comp, minlength=N_LEGS) / den for comp in (s_long[:, 0], s_lat[:, 0])],
+        axis=1,
+    )
+    return force, load, track_slip
+
+
+@functools.cache
+def belt_kernel() -> BeltModel:
+    """:func:`belt_forces` compiled from ``belt.c`` (built into ``build/sim/`` once, loaded once per process)."""
+    from codegen import paths
+    from codegen.build import build_shared
+
+    lib = ctypes.CDLL(str(build_shared([HERE / "belt.c"], paths.build_dir() / "sim" / "libsixtrack_belt.so")))
+    fn = lib.sixtrack_belt_forces
+    fn.restype = None
+    fn.argtypes = [ctypes.c_int, *[ctypes.c_void_p] * 15]
+
+    def run(
+        c: Contacts, body: np.ndarray, belt: np.ndarray, flip_rate: np.ndarray, a: Actuation, weight: float
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        n = len(c.track)
+        ins = [np.ascontiguousarray(x, dtype=float) for x in (c.n_force, c.pt, c.normal, c.rot, c.origin)]
+        for x, cols in zip(ins, (None, 3, 3, 9, 3), strict=True):
+            if x.shape != ((n,) if cols is None else (n, cols)):
+                raise ValueError(f"belt kernel: contact array of shape {x.shape} for {n} contacts")
+        body = np.ascontiguousarray(body, dtype=float).reshape(3, 3)
+        belt = np.ascontiguousarray(belt, dtype=float).reshape(2)
+        flip_rate = np.ascontiguousarray(flip_rate, dtype=float).reshape(N_LEGS)
+        track = np.ascontiguousarray(c.track, dtype=np.intc)
+        if n and not (int(track.min()) >= 0 and int(track.max()) < N_LEGS):
+            raise ValueError(f"belt kernel: track index outside 0..{N_LEGS - 1}")
+        par = np.array([weight, a.mu_long, a.mu_lat, (a.slip_reg / a.mu_long) ** 2])
+        force, load, slip = np.empty((n, 3)), np.empty(N_LEGS), np.empty((N_LEGS, 2))
+        arrays = [track, *ins, body[0], body[1], body[2], belt, flip_rate, par, force, load, slip]
+        fn(n, *(x.ctypes.data for x in arrays))
+        return force, load, slip
+
+    return run
 
 
 class SixTrackSim:
@@ -157,69 +267,44 @@ class SixTrackSim:
         self._belt_friction()
 
     def _belt_friction(self) -> None:
-        """A friction force at every contact of the belts, from the belt model (vectorised over contacts).
+        """A friction force at every contact of the belts, from the belt model (see :func:`belt_forces`).
 
         Contacts of one track can face different ways (the ground and a step's face),
         so each keeps its own normal. The slip is taken from the heavy body's motion
         plus the commanded flipper rate, not from the light track link's own velocity,
         which an explicit friction force would excite.
         """
-        cid, a = self.client, self.act
-        self.slip[:] = 0.0
-        self.load[:] = 0.0
+        cid = self.client
         rows = [
             (self.track_of_link[c[3]], c[3], c[9], *c[5], *c[7])
             for c in pb.getContactPoints(bodyA=self.body, physicsClientId=cid)
             if c[9] > 0.0 and c[3] in self.track_of_link
         ]
         if not rows:
+            self.slip[:] = 0.0
+            self.load[:] = 0.0
             return
         data = np.array(rows)
-        idx = data[:, 0].astype(int)
         link_of = data[:, 1].astype(int)
-        n_force = data[:, 2]
-        pt = data[:, 3:6]
-        n = data[:, 6:9] / _row_norms(data[:, 6:9])  # ground -> track
-        # an impact can report a normal force many times the machine's weight for one step; a belt
-        # cannot grip with more than the whole weight, so each track's friction uses at most that
-        per_track = np.bincount(idx, weights=n_force, minlength=N_LEGS)
-        n_force = n_force * np.minimum(1.0, self.weight / np.maximum(per_track, 1e-9))[idx]
         links = sorted(set(link_of.tolist()))
         states = pb.getLinkStates(self.body, links, physicsClientId=cid)
-        frame = {
-            j: (np.array(pb.getMatrixFromQuaternion(ls[1])).reshape(3, 3), np.array(ls[4]))
-            for j, ls in zip(links, states, strict=True)
-        }
-        rot = np.array([frame[j][0] for j in link_of])
-        origin = np.array([frame[j][1] for j in link_of])
-        x_t, y_t = rot[:, :, 0], rot[:, :, 1]
-        v_belt = np.where(idx % 2 == 0, self.belt[1], self.belt[0])
+        frame = {j: (pb.getMatrixFromQuaternion(ls[1]), ls[4]) for j, ls in zip(links, states, strict=True)}
+        contacts = Contacts(
+            track=data[:, 0].astype(np.intc),
+            n_force=data[:, 2].copy(),
+            pt=data[:, 3:6].copy(),
+            normal=data[:, 6:9].copy(),
+            rot=np.array([frame[j][0] for j in link_of]),
+            origin=np.array([frame[j][1] for j in link_of]),
+        )
         base_pos, _ = pb.getBasePositionAndOrientation(self.body, physicsClientId=cid)
-        base_v, base_w = (np.array(x) for x in pb.getBaseVelocity(self.body, physicsClientId=cid))
-
-        def dot(u: np.ndarray, v: np.ndarray) -> np.ndarray:
-            return np.einsum("ij,ij->i", u, v)[:, None]
-
-        m = -n - dot(-n, y_t) * y_t  # outward normal of the belt contour at the contact
-        m /= np.maximum(_row_norms(m), 1e-9)
-        belt_dir = cross(y_t, m)  # belt surface motion per unit belt speed
-        v_pt = base_v + cross(base_w, pt - np.array(base_pos))
-        v_pt += self.flip_cmd[idx][:, None] * cross(y_t, pt - origin)
-        slip = v_pt + v_belt[:, None] * belt_dir
-        slip -= dot(slip, n) * n
-        e_long = x_t - dot(x_t, n) * n
-        e_long /= np.maximum(_row_norms(e_long), 1e-9)
-        e_lat = cross(n, e_long)
-        s_long, s_lat = dot(slip, e_long), dot(slip, e_lat)
-        # elliptic cone (F_long/mu_long)^2 + (F_lat/mu_lat)^2 <= N^2, saturating smoothly with the slip
-        u_long, u_lat = s_long / a.mu_long, s_lat / a.mu_lat
-        gain = n_force[:, None] / np.sqrt(u_long**2 + u_lat**2 + (a.slip_reg / a.mu_long) ** 2)
-        force = -gain * (a.mu_long * u_long * e_long + a.mu_lat * u_lat * e_lat)
-        for j, f, q in zip(link_of, force, pt, strict=True):
-            pb.applyExternalForce(self.body, int(j), f.tolist(), q.tolist(), pb.WORLD_FRAME, physicsClientId=cid)
-        self.load[:] = np.bincount(idx, weights=n_force, minlength=N_LEGS)
-        for k, comp in enumerate((s_long[:, 0], s_lat[:, 0])):
-            self.slip[:, k] = np.bincount(idx, weights=n_force * comp, minlength=N_LEGS) / np.maximum(self.load, 1e-9)
+        base_v, base_w = pb.getBaseVelocity(self.body, physicsClientId=cid)
+        body = np.array([base_pos, base_v, base_w], dtype=float)
+        force, self.load[:], self.slip[:] = belt_kernel()(
+            contacts, body, self.belt, self.flip_cmd, self.act, self.weight
+        )
+        for j, f, q in zip(link_of.tolist(), force.tolist(), contacts.pt.tolist(), strict=True):
+            pb.applyExternalForce(self.body, j, f, q, pb.WORLD_FRAME, physicsClientId=cid)
 
     def state(self, t: float) -> State:
         cid = self.client
