@@ -674,26 +674,31 @@ def test_report_section_puts_the_paper_margins_beside_the_runs(tmp_path, monkeyp
 def test_the_compiled_belt_model_gives_the_numpy_models_bits():
     """``belt.c`` is the numpy belt model's arithmetic in the same order: forces, loads and slips equal
     bit for bit on random contacts (several per track, tracks without any, loads above the weight)."""
-    from sim.sixtrack.robot import Contacts, belt_forces, belt_kernel
+    from sim.sixtrack.robot import ROW_WIDTH, belt_forces, belt_kernel
 
     rng = np.random.default_rng(11)
     act, kernel = Actuation.for_model(P), belt_kernel()
     for n in (1, 2, 5, 13, 30):
         for _ in range(40):
-            rot = np.array([pb.getMatrixFromQuaternion(q / np.linalg.norm(q)) for q in rng.normal(size=(n, 4))])
-            c = Contacts(
-                track=rng.integers(0, 6, size=n).astype(np.intc),
-                n_force=rng.uniform(0, 3000, size=n),
-                pt=rng.normal(size=(n, 3)),
-                normal=rng.normal(size=(n, 3)) * rng.uniform(0.5, 2.0),
-                rot=rot,
-                origin=rng.normal(size=(n, 3)),
+            rot = [pb.getMatrixFromQuaternion(q / np.linalg.norm(q)) for q in rng.normal(size=(n, 4))]
+            rows = np.column_stack(
+                [
+                    rng.integers(0, 6, size=n),
+                    rng.uniform(0, 3000, size=n),
+                    rng.normal(size=(n, 3)),
+                    rng.normal(size=(n, 3)) * rng.uniform(0.5, 2.0),
+                    np.array(rot),
+                    rng.normal(size=(n, 3)),
+                ]
             )
-            args = (c, rng.normal(size=(3, 3)), rng.normal(size=2), rng.normal(size=6), act, 1500.0)
+            assert rows.shape == (n, ROW_WIDTH)
+            args = (rows, rng.normal(size=(3, 3)), rng.normal(size=2), rng.normal(size=6), act, 1500.0)
             for ours, spec in zip(kernel(*args), belt_forces(*args), strict=True):
                 assert np.array_equal(ours, spec)
-    bad = Contacts(
-        np.array([6], dtype=np.intc), np.ones(1), np.zeros((1, 3)), np.ones((1, 3)), rot[:1], np.zeros((1, 3))
-    )
+    rows[0, 0] = 6.0
     with pytest.raises(ValueError, match="track index outside"):
-        kernel(bad, np.zeros((3, 3)), np.zeros(2), np.zeros(6), act, 1500.0)
+        kernel(rows, np.zeros((3, 3)), np.zeros(2), np.zeros(6), act, 1500.0)
+    with pytest.raises(ValueError, match="not \\(n, 20\\)"):
+        kernel(rows[:, :19], np.zeros((3, 3)), np.zeros(2), np.zeros(6), act, 1500.0)
+    with pytest.raises(ValueError, match="not 21"):
+        kernel(rows, np.zeros((3, 3)), np.zeros(2), np.zeros(5), act, 1500.0)

@@ -7,15 +7,17 @@
  * add.reduce); per-track sums add the contacts in order (numpy's bincount). Compiled with -std=c99,
  * which keeps GCC from contracting a*b+c into a fused multiply-add.
  *
- * Per contact k (n of them): track[k] in 0..5, normal force nf[k], point pt[3k..], contact normal
- * nrm[3k..] (ground to track, any length), the track link's rotation rot[9k..] (row-major) and
- * origin org[3k..]. Body: position, velocity and angular velocity (world). Belts: speeds
- * {right, left}; flipper rate commands per track. par = {weight, mu_long, mu_lat, (slip_reg/mu_long)^2}.
- * Out: force[3k..] per contact; per track the normal load and the load-weighted slip {along, across}.
+ * rows: one contact per row of 20 numbers (ROW in robot.py): track (0..5), normal force, point,
+ * contact normal (ground to track, any length), the track link's rotation (row-major) and origin.
+ * state: the body's position, velocity and angular velocity (world), the belt speeds {right, left},
+ * the flipper rate commands per track, then {weight, mu_long, mu_lat, (slip_reg/mu_long)^2}.
+ * out: the force per contact (3n), then per track its normal load (6) and its load-weighted slip
+ * {along, across} (12). Returns 0, or -1 (out untouched) if a track index is outside 0..5.
  */
 #include <math.h>
 
 #define N_TRACKS 6
+#define ROW 20
 
 /* einsum's order with a strided operand */
 static double dot3_seq(const double *u, const double *v) { return ((0.0 + u[0] * v[0]) + u[1] * v[1]) + u[2] * v[2]; }
@@ -33,32 +35,36 @@ static void cross3(const double *u, const double *v, double *out) {
 
 static double at_least(double x, double lo) { return x > lo ? x : lo; }
 
-void sixtrack_belt_forces(int n, const int *track, const double *nf, const double *pt, const double *nrm,
-                          const double *rot, const double *org, const double *base_pos, const double *base_v,
-                          const double *base_w, const double *belt, const double *flip_rate, const double *par,
-                          double *force, double *load, double *slip) {
-    const double weight = par[0], mu_long = par[1], mu_lat = par[2], reg2 = par[3];
+int sixtrack_belt_forces(int n, const double *rows, const double *state, double *out) {
+    const double *base_pos = state, *base_v = state + 3, *base_w = state + 6, *belt = state + 9;
+    const double *flip_rate = state + 11;
+    const double weight = state[17], mu_long = state[18], mu_lat = state[19], reg2 = state[20];
+    double *force = out, *load = out + 3 * n, *slip = out + 3 * n + N_TRACKS;
     double per_track[N_TRACKS] = {0.0};
     double acc_long[N_TRACKS] = {0.0}, acc_lat[N_TRACKS] = {0.0};
     int k, i;
     for (k = 0; k < n; ++k) {
-        per_track[track[k]] += nf[k];
+        const double t = rows[ROW * k];
+        if (!(t >= 0.0 && t < N_TRACKS)) {
+            return -1;
+        }
+        per_track[(int)t] += rows[ROW * k + 1];
     }
     for (i = 0; i < N_TRACKS; ++i) {
         load[i] = 0.0;
     }
     for (k = 0; k < n; ++k) {
-        const int t = track[k];
-        const double *r = rot + 9 * k, *p = pt + 3 * k;
+        const double *row = rows + ROW * k, *p = row + 2, *nrm = row + 5, *r = row + 8, *org = row + 17;
+        const int t = (int)row[0];
         const double x_t[3] = {r[0], r[3], r[6]}, y_t[3] = {r[1], r[4], r[7]};
-        const double nn = norm3(nrm + 3 * k);
-        const double nv[3] = {nrm[3 * k] / nn, nrm[3 * k + 1] / nn, nrm[3 * k + 2] / nn};
+        const double nn = norm3(nrm);
+        const double nv[3] = {nrm[0] / nn, nrm[1] / nn, nrm[2] / nn};
         const double neg[3] = {-nv[0], -nv[1], -nv[2]};
         double cap = weight / at_least(per_track[t], 1e-9), f_n, m[3], d, len, belt_dir[3], rel[3], w_x_r[3];
         double v_pt[3], arm[3], y_x_arm[3], s[3], e_long[3], e_lat[3], s_long, s_lat, u_long, u_lat, gain;
         const double v_belt = (t % 2 == 0) ? belt[1] : belt[0];
         cap = cap < 1.0 ? cap : 1.0;
-        f_n = nf[k] * cap;
+        f_n = row[1] * cap;
         /* outward normal of the belt contour at the contact, and the belt surface's direction */
         d = dot3_seq(neg, y_t); /* y_t: a column of the rotation */
         for (i = 0; i < 3; ++i) {
@@ -72,7 +78,7 @@ void sixtrack_belt_forces(int n, const int *track, const double *nf, const doubl
         /* the contact point's velocity from the body's motion and the commanded flipper rate */
         for (i = 0; i < 3; ++i) {
             rel[i] = p[i] - base_pos[i];
-            arm[i] = p[i] - org[3 * k + i];
+            arm[i] = p[i] - org[i];
         }
         cross3(base_w, rel, w_x_r);
         cross3(y_t, arm, y_x_arm);
@@ -112,4 +118,5 @@ void sixtrack_belt_forces(int n, const int *track, const double *nf, const doubl
         slip[2 * i] = acc_long[i] / den;
         slip[2 * i + 1] = acc_lat[i] / den;
     }
+    return 0;
 }

@@ -90,42 +90,42 @@ class State:
     load: np.ndarray  # (6,) normal force of the ground on each track [N]; 0 if airborne
 
 
-@dataclass
-class Contacts:
-    """The belts' contacts of one physics step: track (0..5), normal force [N], point and contact normal
-    (ground to track, any length) in the world, and the track link's rotation (3 x 3, row-major, as
-    9 numbers) and origin."""
-
-    track: np.ndarray  # (n,) intc
-    n_force: np.ndarray  # (n,)
-    pt: np.ndarray  # (n, 3)
-    normal: np.ndarray  # (n, 3)
-    rot: np.ndarray  # (n, 9)
-    origin: np.ndarray  # (n, 3)
-
+#: Columns of a contact row: track (0..5), normal force [N], point and contact normal (ground to
+#: track, any length) in the world, the track link's rotation (3 x 3 row-major) and origin.
+ROW: dict[str, int | slice] = {
+    "track": 0,
+    "n_force": 1,
+    "pt": slice(2, 5),
+    "normal": slice(5, 8),
+    "rot": slice(8, 17),
+    "origin": slice(17, 20),
+}
+ROW_WIDTH = 20
 
 BeltModel = Callable[
-    [Contacts, np.ndarray, np.ndarray, np.ndarray, Actuation, float], tuple[np.ndarray, np.ndarray, np.ndarray]
+    [np.ndarray, np.ndarray, np.ndarray, np.ndarray, Actuation, float], tuple[np.ndarray, np.ndarray, np.ndarray]
 ]
 
 
 def belt_forces(
-    c: Contacts, body: np.ndarray, belt: np.ndarray, flip_rate: np.ndarray, a: Actuation, weight: float
+    rows: np.ndarray, body: np.ndarray, belt: np.ndarray, flip_rate: np.ndarray, a: Actuation, weight: float
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """The belt model over the contacts (vectorised): per contact its friction force, per track its
     normal load and load-weighted slip (along, across the belt).
 
-    ``body`` is the body's position, velocity and angular velocity (3 x 3, world), ``belt`` the
-    belt speeds (right, left), ``flip_rate`` the flipper rate commands. This is the model's
-    specification; the simulation runs the same arithmetic compiled (``belt.c``, :func:`belt_kernel`).
+    ``rows`` holds one contact per row (columns: :data:`ROW`), ``body`` the body's position, velocity
+    and angular velocity (3 x 3, world), ``belt`` the belt speeds (right, left), ``flip_rate`` the
+    flipper rate commands. This is the model's specification; the simulation runs the same
+    arithmetic compiled (``belt.c``, :func:`belt_kernel`).
     """
-    idx = c.track
-    n = c.normal / _row_norms(c.normal)  # ground -> track
+    idx = rows[:, ROW["track"]].astype(int)
+    pt = rows[:, ROW["pt"]]
+    n = rows[:, ROW["normal"]] / _row_norms(rows[:, ROW["normal"]])  # ground -> track
     # an impact can report a normal force many times the machine's weight for one step; a belt
     # cannot grip with more than the whole weight, so each track's friction uses at most that
-    per_track = np.bincount(idx, weights=c.n_force, minlength=N_LEGS)
-    n_force = c.n_force * np.minimum(1.0, weight / np.maximum(per_track, 1e-9))[idx]
-    rot = c.rot.reshape(-1, 3, 3)
+    per_track = np.bincount(idx, weights=rows[:, ROW["n_force"]], minlength=N_LEGS)
+    n_force = rows[:, ROW["n_force"]] * np.minimum(1.0, weight / np.maximum(per_track, 1e-9))[idx]
+    rot = rows[:, ROW["rot"]].reshape(-1, 3, 3)
     x_t, y_t = rot[:, :, 0], rot[:, :, 1]
     v_belt = np.where(idx % 2 == 0, belt[1], belt[0])
     base_pos, base_v, base_w = body
@@ -136,8 +136,8 @@ def belt_forces(
     m = -n - dot(-n, y_t) * y_t  # outward normal of the belt contour at the contact
     m /= np.maximum(_row_norms(m), 1e-9)
     belt_dir = cross(y_t, m)  # belt surface motion per unit belt speed
-    v_pt = base_v + cross(base_w, c.pt - base_pos)
-    v_pt += flip_rate[idx][:, None] * cross(y_t, c.pt - c.origin)
+    v_pt = base_v + cross(base_w, pt - base_pos)
+    v_pt += flip_rate[idx][:, None] * cross(y_t, pt - rows[:, ROW["origin"]])
     slip = v_pt + v_belt[:, None] * belt_dir
     slip -= dot(slip, n) * n
     e_long = x_t - dot(x_t, n) * n
@@ -165,28 +165,31 @@ def belt_kernel() -> BeltModel:
 
     lib = ctypes.CDLL(str(build_shared([HERE / "belt.c"], paths.build_dir() / "sim" / "libsixtrack_belt.so")))
     fn = lib.sixtrack_belt_forces
-    fn.restype = None
-    fn.argtypes = [ctypes.c_int, *[ctypes.c_void_p] * 15]
+    fn.restype = ctypes.c_int
+    fn.argtypes = [ctypes.c_int, ctypes.c_void_p, ctypes.c_void_p, ctypes.c_void_p]
 
     def run(
-        c: Contacts, body: np.ndarray, belt: np.ndarray, flip_rate: np.ndarray, a: Actuation, weight: float
+        rows: np.ndarray, body: np.ndarray, belt: np.ndarray, flip_rate: np.ndarray, a: Actuation, weight: float
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        n = len(c.track)
-        ins = [np.ascontiguousarray(x, dtype=float) for x in (c.n_force, c.pt, c.normal, c.rot, c.origin)]
-        for x, cols in zip(ins, (None, 3, 3, 9, 3), strict=True):
-            if x.shape != ((n,) if cols is None else (n, cols)):
-                raise ValueError(f"belt kernel: contact array of shape {x.shape} for {n} contacts")
-        body = np.ascontiguousarray(body, dtype=float).reshape(3, 3)
-        belt = np.ascontiguousarray(belt, dtype=float).reshape(2)
-        flip_rate = np.ascontiguousarray(flip_rate, dtype=float).reshape(N_LEGS)
-        track = np.ascontiguousarray(c.track, dtype=np.intc)
-        if n and not (int(track.min()) >= 0 and int(track.max()) < N_LEGS):
+        rows = np.ascontiguousarray(rows, dtype=float)
+        n = rows.shape[0]
+        if rows.ndim != 2 or rows.shape[1] != ROW_WIDTH:
+            raise ValueError(f"belt kernel: contact rows of shape {rows.shape}, not (n, {ROW_WIDTH})")
+        state = np.concatenate(
+            [
+                np.ravel(body),
+                np.ravel(belt),
+                np.ravel(flip_rate),
+                [weight, a.mu_long, a.mu_lat, (a.slip_reg / a.mu_long) ** 2],
+            ],
+            dtype=float,
+        )
+        if state.shape != (21,):
+            raise ValueError(f"belt kernel: {state.size} numbers of body, belt and flipper state, not 21")
+        out = np.empty(3 * n + 3 * N_LEGS)
+        if fn(n, rows.ctypes.data, state.ctypes.data, out.ctypes.data) != 0:
             raise ValueError(f"belt kernel: track index outside 0..{N_LEGS - 1}")
-        par = np.array([weight, a.mu_long, a.mu_lat, (a.slip_reg / a.mu_long) ** 2])
-        force, load, slip = np.empty((n, 3)), np.empty(N_LEGS), np.empty((N_LEGS, 2))
-        arrays = [track, *ins, body[0], body[1], body[2], belt, flip_rate, par, force, load, slip]
-        fn(n, *(x.ctypes.data for x in arrays))
-        return force, load, slip
+        return out[: 3 * n].reshape(n, 3), out[3 * n : 3 * n + N_LEGS], out[3 * n + N_LEGS :].reshape(N_LEGS, 2)
 
     return run
 
@@ -275,36 +278,26 @@ class SixTrackSim:
         which an explicit friction force would excite.
         """
         cid = self.client
-        rows = [
-            (self.track_of_link[c[3]], c[3], c[9], *c[5], *c[7])
+        contacts = [
+            (t, c)
             for c in pb.getContactPoints(bodyA=self.body, physicsClientId=cid)
-            if c[9] > 0.0 and c[3] in self.track_of_link
+            if c[9] > 0.0 and (t := self.track_of_link.get(c[3])) is not None
         ]
-        if not rows:
+        if not contacts:
             self.slip[:] = 0.0
             self.load[:] = 0.0
             return
-        data = np.array(rows)
-        link_of = data[:, 1].astype(int)
-        links = sorted(set(link_of.tolist()))
-        states = pb.getLinkStates(self.body, links, physicsClientId=cid)
-        frame = {j: (pb.getMatrixFromQuaternion(ls[1]), ls[4]) for j, ls in zip(links, states, strict=True)}
-        contacts = Contacts(
-            track=data[:, 0].astype(np.intc),
-            n_force=data[:, 2].copy(),
-            pt=data[:, 3:6].copy(),
-            normal=data[:, 6:9].copy(),
-            rot=np.array([frame[j][0] for j in link_of]),
-            origin=np.array([frame[j][1] for j in link_of]),
-        )
+        frames = [
+            (*pb.getMatrixFromQuaternion(ls[1]), *ls[4])
+            for ls in pb.getLinkStates(self.body, self.flip, physicsClientId=cid)
+        ]
+        rows = np.array([(t, c[9], *c[5], *c[7], *frames[t]) for t, c in contacts])
         base_pos, _ = pb.getBasePositionAndOrientation(self.body, physicsClientId=cid)
         base_v, base_w = pb.getBaseVelocity(self.body, physicsClientId=cid)
-        body = np.array([base_pos, base_v, base_w], dtype=float)
-        force, self.load[:], self.slip[:] = belt_kernel()(
-            contacts, body, self.belt, self.flip_cmd, self.act, self.weight
-        )
-        for j, f, q in zip(link_of.tolist(), force.tolist(), contacts.pt.tolist(), strict=True):
-            pb.applyExternalForce(self.body, j, f, q, pb.WORLD_FRAME, physicsClientId=cid)
+        body = np.array([base_pos, base_v, base_w])
+        force, self.load[:], self.slip[:] = belt_kernel()(rows, body, self.belt, self.flip_cmd, self.act, self.weight)
+        for (t, c), f in zip(contacts, force.tolist(), strict=True):
+            pb.applyExternalForce(self.body, self.flip[t], f, c[5], pb.WORLD_FRAME, physicsClientId=cid)
 
     def state(self, t: float) -> State:
         cid = self.client
