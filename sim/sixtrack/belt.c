@@ -35,6 +35,19 @@ static void cross3(const double *u, const double *v, double *out) {
 
 static double at_least(double x, double lo) { return x > lo ? x : lo; }
 
+/* out = (u - d v) / max(|u - d v|, 1e-9): u without its part along v (d = u.v), as a unit vector */
+static void unit_rejection(const double *u, double d, const double *v, double *out) {
+    double len;
+    int i;
+    for (i = 0; i < 3; ++i) {
+        out[i] = u[i] - d * v[i];
+    }
+    len = at_least(norm3(out), 1e-9);
+    for (i = 0; i < 3; ++i) {
+        out[i] /= len;
+    }
+}
+
 int sixtrack_belt_forces(int n, const double *rows, const double *state, double *out) {
     const double *base_pos = state, *base_v = state + 3, *base_w = state + 6, *belt = state + 9;
     const double *flip_rate = state + 11;
@@ -60,20 +73,13 @@ int sixtrack_belt_forces(int n, const double *rows, const double *state, double 
         const double nn = norm3(nrm);
         const double nv[3] = {nrm[0] / nn, nrm[1] / nn, nrm[2] / nn};
         const double neg[3] = {-nv[0], -nv[1], -nv[2]};
-        double cap = weight / at_least(per_track[t], 1e-9), f_n, m[3], d, len, belt_dir[3], rel[3], w_x_r[3];
+        double cap = weight / at_least(per_track[t], 1e-9), f_n, m[3], d, belt_dir[3], rel[3], w_x_r[3];
         double v_pt[3], arm[3], y_x_arm[3], s[3], e_long[3], e_lat[3], s_long, s_lat, u_long, u_lat, gain;
         const double v_belt = (t % 2 == 0) ? belt[1] : belt[0];
         cap = cap < 1.0 ? cap : 1.0;
         f_n = row[1] * cap;
         /* outward normal of the belt contour at the contact, and the belt surface's direction */
-        d = dot3_seq(neg, y_t); /* y_t: a column of the rotation */
-        for (i = 0; i < 3; ++i) {
-            m[i] = neg[i] - d * y_t[i];
-        }
-        len = at_least(norm3(m), 1e-9);
-        for (i = 0; i < 3; ++i) {
-            m[i] /= len;
-        }
+        unit_rejection(neg, dot3_seq(neg, y_t), y_t, m); /* y_t: a column of the rotation */
         cross3(y_t, m, belt_dir);
         /* the contact point's velocity from the body's motion and the commanded flipper rate */
         for (i = 0; i < 3; ++i) {
@@ -91,14 +97,7 @@ int sixtrack_belt_forces(int n, const double *rows, const double *state, double 
         for (i = 0; i < 3; ++i) {
             s[i] -= d * nv[i];
         }
-        d = dot3_seq(x_t, nv);
-        for (i = 0; i < 3; ++i) {
-            e_long[i] = x_t[i] - d * nv[i];
-        }
-        len = at_least(norm3(e_long), 1e-9);
-        for (i = 0; i < 3; ++i) {
-            e_long[i] /= len;
-        }
+        unit_rejection(x_t, dot3_seq(x_t, nv), nv, e_long);
         cross3(nv, e_long, e_lat);
         s_long = dot3_pair(s, e_long);
         s_lat = dot3_pair(s, e_lat);
