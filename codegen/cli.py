@@ -320,7 +320,7 @@ def parser() -> argparse.ArgumentParser:
     s.add_argument("--vectors", type=int, default=50)
     s = add("bench", cmd_bench, "time generated C vs CasADi vs numpy; writes out/bench.json")
     s.add_argument("--quick", action="store_true", help="fewer repetitions; Pinocchio only if its harness is built")
-    s = add("sim", cmd_sim, "run closed-loop scenarios in PyBullet (e.g. sixtrack-trench, sixtrack-all, rover-all)")
+    s = add("sim", cmd_sim, "run closed-loop scenarios in PyBullet (sixtrack-trench, rover-all, all, ...)")
     s.add_argument("scenario", nargs="+")
     s.add_argument("--controller", action="append", help="controller (rover: variant); repeatable; default: all")
     s.add_argument("--jobs", type=int, default=2, help="parallel runs (default 2)")
