@@ -55,11 +55,16 @@ def run(cmd: list[str], cwd: Path | None = None) -> None:
         raise BuildError(f"{Path(cmd[0]).name} failed: {first[0] if first else 'no output'}\n{proc.stderr}")
 
 
-def _stamp(inputs: list[Path], cmd: list[str]) -> str:
+def _stamp(srcs: list[Path], cmd: list[str]) -> str:
+    """What a library is built from: the command, the sources and the headers beside them."""
     h = hashlib.sha256(" ".join(cmd).encode())
-    for p in inputs:
+    for p in [*srcs, *sorted(srcs[0].parent.glob("*.h"))]:
         h.update(p.read_bytes())
     return h.hexdigest()
+
+
+def _jobs(cc: str, flags: list[str], srcs: list[Path], objs: list[Path]) -> list[tuple[str, list[str], Path, Path]]:
+    return [(cc, flags, s, o) for s, o in zip(srcs, objs, strict=True)]
 
 
 def _fresh(out: Path, stamp: str) -> bool:
@@ -93,7 +98,7 @@ def _host(model: str, precision: str, extra: list[str] | None, out: Path | None)
 def _shared(srcs: list[Path], out: Path, extra: list[str]) -> _Pending:
     cc = require(host.CC)
     flags = [*host.CFLAGS, *extra, f"-I{srcs[0].parent}"]
-    stamp = _stamp(srcs + sorted(srcs[0].parent.glob("*.h")), [cc, *flags, *host.LDFLAGS])
+    stamp = _stamp(srcs, [cc, *flags, *host.LDFLAGS])
     objdir = out.with_name(f"{out.stem}.objects.{os.getpid()}")
     objs = [objdir / (src.stem + ".o") for src in srcs]
 
@@ -103,7 +108,7 @@ def _shared(srcs: list[Path], out: Path, extra: list[str]) -> _Pending:
         run([cc, *map(str, objs), "-o", str(tmp), *host.LDFLAGS])
         tmp.replace(out)
 
-    return _Pending(out, stamp, [(cc, flags, s, o) for s, o in zip(srcs, objs, strict=True)], link, objdir)
+    return _Pending(out, stamp, _jobs(cc, flags, srcs, objs), link, objdir)
 
 
 def _cortex_m4(model: str, precision: str) -> _Pending:
@@ -113,7 +118,7 @@ def _cortex_m4(model: str, precision: str) -> _Pending:
     outdir = paths.build_dir() / "cortex-m4" / precision / model
     lib = outdir.parent / f"lib{model}.a"
     flags = [*cortex_m4.CFLAGS, *precision_flags(precision), f"-I{srcs[0].parent}"]
-    stamp = _stamp(srcs + sorted(srcs[0].parent.glob("*.h")), [cc, *flags])
+    stamp = _stamp(srcs, [cc, *flags])
     objs = [outdir / (src.stem + ".o") for src in srcs]
 
     def link() -> None:  # archived under a name of this process's own, then renamed: never half a library
@@ -122,7 +127,7 @@ def _cortex_m4(model: str, precision: str) -> _Pending:
         run([ar, "rcs", str(tmp), *map(str, objs)])
         tmp.replace(lib)
 
-    return _Pending(lib, stamp, [(cc, flags, s, o) for s, o in zip(srcs, objs, strict=True)], link)
+    return _Pending(lib, stamp, _jobs(cc, flags, srcs, objs), link)
 
 
 def _build(pending: list[_Pending]) -> list[Path]:

@@ -8,7 +8,10 @@ import sys
 import time
 from collections.abc import Callable
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
+
+if TYPE_CHECKING:
+    from sim.campaign import Campaign
 
 
 class UserError(Exception):
@@ -221,7 +224,7 @@ def _scenarios(requested: list[str], prefix: str, known: list[str]) -> list[str]
 Verdict = Callable[[Any], tuple[dict, list[str]]]
 
 
-def _sim_sixtrack(names: list[str], args: argparse.Namespace) -> tuple[Any, Verdict]:
+def _sim_sixtrack(names: list[str], args: argparse.Namespace) -> tuple[Campaign, Verdict]:
     from sim.sixtrack.campaign import campaign
     from sim.sixtrack.run import CONTROLLERS
 
@@ -233,24 +236,19 @@ def _sim_sixtrack(names: list[str], args: argparse.Namespace) -> tuple[Any, Verd
     return campaign(names, args.controller or list(CONTROLLERS), snapshots=not args.no_snapshots), verdict
 
 
-def _sim_rover(names: list[str], args: argparse.Namespace) -> tuple[Any, Verdict]:
+def _sim_rover(names: list[str], args: argparse.Namespace) -> tuple[Campaign, Verdict]:
     from sim.rover.campaign import campaign
     from sim.rover.run import VARIANTS
-
-    variants = args.controller or list(VARIANTS)
-    for v in variants:
-        if v not in VARIANTS:
-            raise UserError(f"unknown rover variant '{v}' (known: {', '.join(VARIANTS)})")
 
     def verdict(results: dict[str, dict[str, dict]]) -> tuple[dict, list[str]]:
         shown = {s: {v: m["crossed"] for v, m in r.items()} for s, r in results.items()}
         rolled = [f"{s}/{v}" for s, r in results.items() for v, m in r.items() if v != "nolimit" and m.get("rollover")]
         return shown, [f"rolled over with the LLT limiter on: {', '.join(rolled)}"] if rolled else []
 
-    return campaign(names, variants), verdict
+    return campaign(names, args.controller or list(VARIANTS)), verdict
 
 
-def _sim_biped(names: list[str], args: argparse.Namespace) -> tuple[Any, Verdict]:
+def _sim_biped(names: list[str], args: argparse.Namespace) -> tuple[Campaign, Verdict]:
     from sim.biped.campaign import campaign
 
     if args.controller:
@@ -264,7 +262,7 @@ def _sim_biped(names: list[str], args: argparse.Namespace) -> tuple[Any, Verdict
     return campaign(names), verdict
 
 
-_SIM: dict[str, Callable[[list[str], argparse.Namespace], tuple[Any, Verdict]]] = {
+_SIM: dict[str, Callable[[list[str], argparse.Namespace], tuple[Campaign, Verdict]]] = {
     "sixtrack": _sim_sixtrack,
     "rover": _sim_rover,
     "biped": _sim_biped,

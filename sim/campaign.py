@@ -73,7 +73,7 @@ def run_campaigns(campaigns: list[Campaign], jobs: int) -> list[Any]:
     with the shortest runs last.
     """
     order = [(k, s, v) for k, c in enumerate(campaigns) for s, v in _longest_first(c)]
-    counts = ", ".join(f"{len(c.pairs)} {c.robot}".rstrip() for c in campaigns)
+    counts = ", ".join(f"{len(c.pairs)} {c.robot}" for c in campaigns)
     say(f"sim: {counts} run(s) on {jobs} worker(s)")
     results: list[dict[str, dict[str, dict]]] = [{} for _ in campaigns]
     if jobs <= 1:

@@ -95,6 +95,11 @@ def test_sim_takes_several_robots_in_one_call_and_names_what_it_cannot_run(capsy
     assert "sixtrack-tune runs on its own" in capsys.readouterr().err
     assert main(["sim", "biped-walk", "--controller", "wbc"]) == 2
     assert "--controller does not apply" in capsys.readouterr().err
+    # each robot's campaign names the controllers it knows, before it builds anything
+    assert main(["sim", "rover-circles4", "--controller", "joystick"]) == 1
+    assert "unknown variant 'joystick' (known: adaptive" in capsys.readouterr().err
+    assert main(["sim", "sixtrack-trench", "--controller", "joystick"]) == 1
+    assert "unknown controller 'joystick' (known: unified" in capsys.readouterr().err
 
 
 def test_cross_gives_np_cross_bit_for_bit():

@@ -17,7 +17,7 @@ from typing import Any
 import numpy as np
 
 from codegen import paths
-from sim.campaign import Campaign, atomic_dir, merge_summary, run_campaigns, say
+from sim.campaign import Campaign, atomic_dir, merge_summary, say
 
 PREFIX = "biped-"
 PUSH_MAX = "push-max"
@@ -116,11 +116,6 @@ def campaign(names: list[str], out_root: Path | None = None) -> Campaign:
         cost=lambda n, _v: float(n == PUSH_MAX),
         finish=finish,
     )
-
-
-def run_campaign(names: list[str], jobs: int = 2, out_root: Path | None = None) -> dict[str, dict]:
-    result: dict[str, dict] = run_campaigns([campaign(names, out_root)], jobs)[0]
-    return result
 
 
 def figures(folder: Path, m: dict, a: dict[str, np.ndarray]) -> None:

@@ -17,7 +17,7 @@ from typing import Any
 import numpy as np
 
 from codegen import paths
-from sim.campaign import Campaign, atomic_dir, merge_summary, run_campaigns, say
+from sim.campaign import Campaign, atomic_dir, merge_summary, say
 
 PREFIX = "rover-"
 
@@ -88,11 +88,6 @@ def campaign(scenarios: list[str], variants: list[str], out_root: Path | None = 
         cost=lambda s, _v: float(s == TRAVERSE),  # a traverse run drives several paths: about twice a circle run
         finish=finish,
     )
-
-
-def run_campaign(scenarios: list[str], variants: list[str], jobs: int = 2, out_root: Path | None = None) -> dict:
-    result: dict = run_campaigns([campaign(scenarios, variants, out_root)], jobs)[0]
-    return result
 
 
 def figures(folder: Path, scenario: str) -> None:

@@ -17,7 +17,7 @@ from pathlib import Path
 import numpy as np
 
 from codegen import paths
-from sim.campaign import Campaign, atomic_dir, merge_summary, run_campaigns
+from sim.campaign import Campaign, atomic_dir, merge_summary
 from sim.campaign import say as _say
 
 PREFIX = "sixtrack-"
@@ -86,11 +86,3 @@ def campaign(
         cost=lambda s, _c: length[s],
         finish=finish,
     )
-
-
-def run_campaign(
-    scenarios: list[str], controllers: list[str], jobs: int = 2, snapshots: bool = True, out_root: Path | None = None
-) -> dict[str, dict[str, dict]]:
-    """All (scenario, controller) pairs; returns metrics by scenario and controller."""
-    result: dict[str, dict[str, dict]] = run_campaigns([campaign(scenarios, controllers, snapshots, out_root)], jobs)[0]
-    return result
