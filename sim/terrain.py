@@ -210,6 +210,7 @@ def slab_with_holes(
             while j + 1 < len(cells) and free[j + 1]:
                 j += 1
             ya, yb = cells[k][0], cells[j][1]
-            out.append(block((xa + xb) / 2, (ya + yb) / 2, xb - xa, yb - ya, top, floor=top - 1.0))
+            slab = block((xa + xb) / 2, (ya + yb) / 2, xb - xa, yb - ya, top, floor=top - 1.0)
+            out.append(Prism(slab.footprint, slab.top, slab.bottom, "ground"))
             k = j + 1
     return out

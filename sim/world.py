@@ -11,6 +11,21 @@ from numpy.typing import ArrayLike
 from sim.terrain import Terrain
 
 GROUND_FRICTION = 0.9
+#: rendered colours of the terrain's prisms by kind: raised ground (a slab with holes cut in it) pale,
+#: so the obstacles on it stand out
+PRISM_COLOUR = {
+    "ground": [0.72, 0.72, 0.68, 1],
+    "block": [0.55, 0.45, 0.35, 1],
+    "ramp": [0.45, 0.55, 0.40, 1],
+}
+#: the software renderer's light: fixed in the world, from high up and off the vertical, so faces
+#: that meet at an edge (a step's top and its face) shade differently
+LIGHT = {
+    "lightDirection": [-1.0, -2.0, 4.0],
+    "lightAmbientCoeff": 0.55,
+    "lightDiffuseCoeff": 0.55,
+    "lightSpecularCoeff": 0.05,
+}
 
 
 def cross(u: ArrayLike, v: ArrayLike) -> np.ndarray:
@@ -52,7 +67,7 @@ class World:
                 pb.GEOM_MESH,
                 vertices=verts,
                 indices=_hull_indices(len(prism.footprint)),
-                rgbaColor=[0.55, 0.5, 0.45, 1] if prism.kind == "block" else [0.5, 0.55, 0.45, 1],
+                rgbaColor=PRISM_COLOUR.get(prism.kind, PRISM_COLOUR["block"]),
                 physicsClientId=cid,
             )
             self.ground.append(pb.createMultiBody(0, col, vis, physicsClientId=cid))
@@ -77,7 +92,7 @@ class World:
         )
         proj = pb.computeProjectionMatrixFOV(fov=50, aspect=size[0] / size[1], nearVal=0.1, farVal=60)
         _, _, rgba, _, _ = pb.getCameraImage(
-            size[0], size[1], view, proj, renderer=pb.ER_TINY_RENDERER, physicsClientId=self.client
+            size[0], size[1], view, proj, renderer=pb.ER_TINY_RENDERER, physicsClientId=self.client, **LIGHT
         )
         img = np.reshape(np.asarray(rgba, dtype=np.uint8), (size[1], size[0], 4))[:, :, :3]
         path.parent.mkdir(parents=True, exist_ok=True)

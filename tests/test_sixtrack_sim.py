@@ -81,6 +81,29 @@ def test_plan_rises_before_a_step_and_slows_down_for_it():
     assert plan.v[k_down] == pytest.approx(plan.cfg.v_obstacle)
 
 
+def test_snapshots_are_taken_on_the_obstacles():
+    """One frame after the start, the others inside the stretches that are not flat, shared by length."""
+    terrain = Terrain((block(5.0, 0.0, 1.0, 4.0, 0.2), block(16.0, 0.0, 4.0, 4.0, 0.2)), (-2.0, 24.0, -3.0, 3.0))
+    plan = Plan(P, terrain.height_map(), np.array([[0.0, 0.0], [22.0, 0.0]]))
+    points = runner.snapshot_points(plan, frames=6)
+    assert len(points) == 6 and points == sorted(points)
+    assert points[0] == pytest.approx(0.03 * plan.length)
+    k = np.searchsorted(plan.s, points[1:])
+    assert not np.any(plan.flat[k]), "every obstacle frame lies where the ground is not flat"
+    # two stretches: the short step's, and the long step's up and down edges with its flat top between
+    near_first = [s for s in points[1:] if s < 10.0]
+    assert 1 <= len(near_first) < 5
+    flat_only = Plan(P, Terrain((), (-2.0, 12.0, -3.0, 3.0)).height_map(), np.array([[0.0, 0.0], [10.0, 0.0]]))
+    np.testing.assert_allclose(np.diff(runner.snapshot_points(flat_only, frames=4)), flat_only.length / 4)
+
+
+def test_snapshot_strip_needs_one_label_per_frame(tmp_path):
+    from sim.sixtrack import plots
+
+    with pytest.raises(ValueError, match="2 snapshots but 1 labels"):
+        plots.snapshot_strip([tmp_path / "a.png", tmp_path / "b.png"], tmp_path / "strip.png", ["only one"])
+
+
 def _heading(xy: np.ndarray) -> np.ndarray:
     d = np.gradient(xy, axis=0)
     return np.unwrap(np.arctan2(d[:, 1], d[:, 0]))

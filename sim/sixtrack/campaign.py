@@ -42,7 +42,9 @@ def run_one(scenario: str, controller: str, out_root: Path, snapshots: bool = Tr
         plots.trajectory(log, plan, title, tmp / "trajectory.png")
         plots.motion(log, title, tmp / "motion.png")
         if snapshots:
-            plots.snapshot_strip(sorted(tmp.glob("snap_*.png")), tmp / "snapshots.png")
+            shots = metrics.get("snapshots", [])
+            labels = [f"t = {f['t_s']:.1f} s, {f['s_m']:.1f} m along" for f in shots]
+            plots.snapshot_strip([tmp / f["file"] for f in shots], tmp / "snapshots.png", labels)
     verdict = "crossed" if metrics["crossed"] else ("TIPPED" if metrics["tipped"] else "did not cross")
     _say(
         f"{scenario}/{controller}: {verdict} in {metrics['time_s']:.1f} s, mean flipper error "

@@ -85,14 +85,18 @@ def motion(log: Log, title: str, path: Path) -> None:
     plt.close(fig)
 
 
-def snapshot_strip(paths: list[Path], out: Path) -> None:
-    """The rendered snapshots side by side."""
-    imgs = [plt.imread(p) for p in paths if p.is_file()]
-    if not imgs:
+def snapshot_strip(paths: list[Path], out: Path, labels: list[str] | None = None) -> None:
+    """The rendered snapshots side by side, each under its label (``labels``: one per path)."""
+    labels = labels if labels is not None else [""] * len(paths)
+    if len(labels) != len(paths):
+        raise ValueError(f"snapshot_strip: {len(paths)} snapshots but {len(labels)} labels")
+    shots = [(plt.imread(p), label) for p, label in zip(paths, labels, strict=True) if p.is_file()]
+    if not shots:
         return
-    fig, axes = plt.subplots(1, len(imgs), figsize=(3.2 * len(imgs), 2.4))
-    for ax, img in zip(np.atleast_1d(axes), imgs, strict=True):
+    fig, axes = plt.subplots(1, len(shots), figsize=(3.2 * len(shots), 2.6))
+    for ax, (img, label) in zip(np.atleast_1d(axes), shots, strict=True):
         ax.imshow(img)
+        ax.set_title(label, fontsize=8)
         ax.axis("off")
     fig.tight_layout()
     fig.savefig(out, dpi=110)

@@ -138,8 +138,8 @@ def run(
     speed = baseline_speed(controller, speed)
     own = plan.length / speed if speed else plan.duration
     limit = 1.2 * max(plan.duration, own) + scn.timeout_extra_s if max_time is None else max_time
-    snap_at = [0.1, 0.35, 0.6, 0.85]
-    snaps: list[Path] = []
+    snap_at = snapshot_points(plan)
+    snaps: list[dict] = []
     with World(scn.terrain, dt) as world:
         x0, y0, yaw0 = scn.start
         z0 = float(scn.terrain.height(np.array(x0), np.array(y0))) + plan.height + 0.03
@@ -188,11 +188,11 @@ def run(
             rows["s_route"].append(plan.s[k] + a * (plan.s[k + 1] - plan.s[k]))
             rows["route_idx"].append(s_idx)
             frac = plan.s[s_idx] / plan.length
-            if snapshot_dir is not None and snap_at and frac >= snap_at[0]:
+            if snapshot_dir is not None and snap_at and plan.s[s_idx] >= snap_at[0]:
                 snap_at.pop(0)
-                path = snapshot_dir / f"snap_{len(snaps)}.png"
+                path = snapshot_dir / f"snap_{len(snaps):02d}.png"
                 world.snapshot(st.pos, math.degrees(st.rpy[2]) - 60.0, path)
-                snaps.append(path)
+                snaps.append({"file": path.name, "t_s": round(t, 2), "s_m": round(float(rows["s_route"][-1]), 2)})
             if progress is not None and frac >= next_report:
                 progress(f"{scn.name}/{controller}: {100 * frac:3.0f}% of the route, t = {t:5.1f} s")
                 next_report += 0.1
@@ -212,6 +212,8 @@ def run(
     log = Log(**{k: np.asarray(v) for k, v in rows.items()}, inputs=inputs)
     metrics = score(log, plan, finished_at, tipped)
     metrics["physics_blowup"] = blowup
+    if snapshot_dir is not None:
+        metrics["snapshots"] = snaps
     if speed is not None:
         metrics["speed_mps"] = speed
     if isinstance(ctrl, Decoupled):
@@ -270,6 +272,29 @@ def icr_ahead(log: Log, min_ticks: int = 50) -> float | None:
     if int(np.sum(use)) < min_ticks:
         return None
     return float(-np.sum(vy[use] * w[use]) / np.sum(w[use] ** 2))
+
+
+def snapshot_points(plan: Plan, frames: int = 6) -> list[float]:
+    """Route positions [m] at which to render the machine: shortly after the start, then
+    ``frames - 1`` along the stretches of the route that are not flat ground (where the obstacles
+    are), shared among them by length (at least one each, spread evenly inside each; with more
+    stretches than that, every stretch's middle, thinned out evenly). A route with nothing but flat
+    ground gets its frames spread evenly along it."""
+    rough = ~np.asarray(plan.flat, dtype=bool)
+    edges = np.flatnonzero(np.diff(np.concatenate([[0], rough.astype(np.int8), [0]])))
+    spans = [(float(plan.s[a]), float(plan.s[b - 1])) for a, b in zip(edges[0::2], edges[1::2], strict=True)]
+    if not spans:
+        return [float(x) for x in plan.length * (np.arange(frames) + 0.5) / frames]
+    share = (frames - 1) * np.array([s1 - s0 for s0, s1 in spans]) / max(sum(s1 - s0 for s0, s1 in spans), 1e-9)
+    count = np.maximum(1, np.floor(share)).astype(int)
+    for k in np.argsort(count - share):  # largest remainders first
+        if count.sum() >= frames - 1:
+            break
+        count[k] += 1
+    points = [s0 + (s1 - s0) * (j + 0.5) / n for (s0, s1), n in zip(spans, count, strict=True) for j in range(n)]
+    if len(points) > frames - 1:
+        points = [points[int(k)] for k in np.round(np.linspace(0, len(points) - 1, frames - 1))]
+    return [0.03 * plan.length, *(float(x) for x in points)]
 
 
 def score(log: Log, plan: Plan, finished_at: float | None, tipped: bool) -> dict:
