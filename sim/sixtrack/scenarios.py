@@ -50,11 +50,14 @@ def s_curve() -> Scenario:
         terrain=Terrain(tuple(prisms), (-4.0, 36.0, -6.0, 11.0)),
         waypoints=np.array([[0.0, 0.0], [14.5, 0.0], [20.0, 5.0], [33.0, 5.0]]),
         start=(0.0, -2.0, math.radians(30.0)),
-        # the bends are driven slowly and eased in: they start 3 m before each waypoint (so the first
-        # begins on the hill's top, not on its way down) and the route is low-passed over 1 m. Gentler
-        # bends lower the flat-part error only a little: the inner front cantilever's deflection in the
-        # turn, which no flipper can take out, sets most of it
-        plan=PlanConfig(turn_rate_max=0.08, corner=3.0, route_smooth=1.0),
+        # the bends are driven slowly and eased in: they start up to 4 m before each waypoint (so the
+        # first begins on the hill's top, not on its way down; the two waypoints after the hill are
+        # 7.4 m apart, so there the bends meet in an S) and the route is low-passed over 2 m. In a bend
+        # the machine stands on two diagonal tracks (the scrub of the front and rear tracks twists it),
+        # and the loaded front cantilever's deflection, which its flipper can take out only in part,
+        # sets the flat-part error. Bends this gentle keep its maximum under the 0.02 m bound with a
+        # margin that a few millimetres of start offset do not use up (with 3 m and 1 m they did)
+        plan=PlanConfig(turn_rate_max=0.08, corner=4.0, route_smooth=2.0),
     )
 
 
