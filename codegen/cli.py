@@ -168,6 +168,19 @@ def cmd_sim(args: argparse.Namespace) -> int:
 
     if "sixtrack-tune" in args.scenario and len(args.scenario) > 1:
         raise UserError("sixtrack-tune runs on its own (it re-tunes the baselines the other runs use)")
+    if "sixtrack-spread" in args.scenario and len(args.scenario) > 1:
+        raise UserError("sixtrack-spread runs on its own (it reruns the runs behind the claims at other start poses)")
+    if args.scenario == ["sixtrack-spread"]:
+        if args.controller:
+            raise UserError("sixtrack-spread runs its own controllers: --controller does not apply")
+        from codegen import paths
+        from sim.sixtrack.report import spread_lines
+        from sim.sixtrack.spread import campaign as spread
+
+        (summary,) = run_campaigns([spread()], jobs=args.jobs)
+        print("\n".join(spread_lines(paths.out_dir())))
+        crossed = all(m["crossed"] for r in summary["runs"].values() for m in r.get("unified", {}).values())
+        return 0 if crossed else 3
     if args.scenario == ["sixtrack-tune"]:
         from sim.sixtrack.tune import tune
 
@@ -203,7 +216,7 @@ def sim_scenarios(requested: list[str]) -> dict[str, list[str]]:
         robot = name.split("-", 1)[0]
         if robot not in known:
             listed = ", ".join(n for r in ROBOTS for n in (*known[r], f"{r}-all"))
-            raise UserError(f"unknown scenario '{name}' (known: {listed}, sixtrack-tune, all)")
+            raise UserError(f"unknown scenario '{name}' (known: {listed}, sixtrack-tune, sixtrack-spread, all)")
         by_robot.setdefault(robot, []).append(name)
     return {robot: _scenarios(names, f"{robot}-", known[robot]) for robot, names in by_robot.items()}
 
@@ -318,7 +331,9 @@ def parser() -> argparse.ArgumentParser:
     s.add_argument("--vectors", type=int, default=50)
     s = add("bench", cmd_bench, "time generated C vs CasADi vs numpy; writes out/bench.json")
     s.add_argument("--quick", action="store_true", help="fewer repetitions; Pinocchio only if its harness is built")
-    s = add("sim", cmd_sim, "run closed-loop scenarios in PyBullet (sixtrack-trench, rover-all, all, ...)")
+    s = add(
+        "sim", cmd_sim, "run closed-loop scenarios in PyBullet (sixtrack-trench, rover-all, all, sixtrack-spread, ...)"
+    )
     s.add_argument("scenario", nargs="+")
     s.add_argument("--controller", action="append", help="controller (rover: variant); repeatable; default: all")
     s.add_argument("--jobs", type=int, default=2, help="parallel runs (default 2)")

@@ -677,6 +677,12 @@ def test_report_section_puts_the_paper_margins_beside_the_runs(tmp_path, monkeyp
     assert "| mean CoM error | 13.5 % / 40.7 % | 50.0 % / 75.0 % |" in text
     assert "| max slip norm | 19.9 % / 34.6 % | 50.0 % / 75.0 % |" in text
     assert "| crossing time | 9.3 % / 21.3 % | 10.0 % / 25.0 % |" in text
+    from sim.sixtrack.report import lap_time_bound_s
+
+    bound = lap_time_bound_s(runner.plan_for(runner.scenario("circuit")))
+    decoupled_s = runs["circuit"]["decoupled"]["time_s"]
+    assert f"lap this route in under {bound:.1f} s" in text and f"took {decoupled_s:.1f} s" in text
+    assert f"more than {100 * (decoupled_s - bound) / decoupled_s:.1f} % faster than it" in text
     assert "max slip norm 0.0800 vs 0.1000 m (20.0 % lower)" in text
     assert (
         "every course (unified vs unified-noslip, max slip norm): s-curve 0.1000 vs 0.1250 m (20.0 % lower); "

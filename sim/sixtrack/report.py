@@ -5,9 +5,14 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
+import numpy as np
+
 from sim.campaign import cell as _f
-from sim.sixtrack.run import CONTROLLERS, CONVERGED_M, SETTLED_M
+from sim.sixtrack.planner import Plan
+from sim.sixtrack.run import CONTROLLERS, CONVERGED_M, SETTLED_M, plan_for
 from sim.sixtrack.scenarios import SCENARIOS
+from sim.sixtrack.spread import FOLDER as SPREAD_FOLDER
+from sim.sixtrack.spread import fingerprint
 from sim.sixtrack.tune import RESULT, crossings, mean_com_err
 
 #: The paper's Table 3 (circular field): mean CoM error [m], max slip norm [m], v_max [m/s],
@@ -20,6 +25,15 @@ PAPER_TABLE3 = {
 #: The paper's margins of its controller over (prior art, manual): CoM error, max slip, time.
 PAPER_MARGINS = {"com": (13.5, 40.7), "slip": (19.9, 34.6), "time": (9.3, 21.3)}
 PAPER_SINGLE_STEP_MEAN_FLIPPER_M = 0.029
+
+
+def lap_time_bound_s(plan: Plan) -> float:
+    """The least time to drive ``plan``'s route with both belts within the belt speed limit [s]: the
+    centre moves at most ``v_max / (1 + kappa B / 2)`` where the route's curvature is ``kappa``
+    (starting from rest and accelerating are left out, so it is a lower bound)."""
+    kappa = np.abs(np.gradient(plan.psi, plan.s))
+    v = plan.p.v_track_max / (1.0 + kappa * plan.p.B / 2.0)
+    return float(np.sum(np.diff(plan.s) / (0.5 * (v[1:] + v[:-1]))))
 
 
 def _less(ours: float, theirs: float) -> float:
@@ -93,6 +107,14 @@ def section(out: Path) -> list[str]:
             margin = (_less(u[metric], d[metric]), _less(u[metric], man[metric]))
             paper = PAPER_MARGINS[key]
             lines.append(f"| {label} | {paper[0]:.1f} % / {paper[1]:.1f} % | {margin[0]:.1f} % / {margin[1]:.1f} % |")
+        bound = lap_time_bound_s(plan_for(SCENARIOS["circuit"]))
+        lines += [
+            "",
+            f"No controller can lap this route in under {bound:.1f} s: both belts must stay within the belt speed "
+            "limit, and in a bend the outer one runs at v (1 + kappa B / 2) (the route's length over that speed "
+            f"profile, from rest and acceleration aside). The decoupled tracker took {d['time_s']:.1f} s, so no "
+            f"controller can be more than {_less(bound, d['time_s']):.1f} % faster than it.",
+        ]
         if "unified-noslip" in circ:
             off = circ["unified-noslip"]
             lines += [
@@ -121,6 +143,7 @@ def section(out: Path) -> list[str]:
             for n, a, b in pairs
         )
         lines += [f"Slip compensation on vs off, every course (unified vs unified-noslip, max slip norm): {each}.", ""]
+    lines += spread_lines(out)
     tune_file = RESULT
     if tune_file.is_file():
         tune = json.loads(tune_file.read_text())
@@ -184,4 +207,108 @@ def section(out: Path) -> list[str]:
             f"its CoM (`PlanConfig.icr_ahead`); that point fitted from the unified runs' level turns: {measured}.",
             "",
         ]
+    return lines
+
+
+def spread_claims(runs: dict, offset: str) -> dict[str, float | None]:
+    """The figures the claims rest on, for one start offset of the spread's runs (None: not run):
+    the unified controller's margins over (decoupled, manual) on the circuit in percent, how much
+    lower its max slip norm is with slip compensation than without on each course, whether it crossed every course
+    without tipping (1 or 0), and the s-curve's and the single step's flipper errors [m]."""
+    circ = {c: r.get(offset) for c, r in runs.get("circuit", {}).items()}
+    u, d, man = (circ.get(c) for c in ("unified", "decoupled", "manual"))
+    out: dict[str, float | None] = {}
+    for key, metric in (("com", "mean_com_err_m"), ("slip", "max_slip_norm_m"), ("time", "time_s")):
+        out[f"{key}_vs_decoupled"] = _less(u[metric], d[metric]) if u and d else None
+        out[f"{key}_vs_manual"] = _less(u[metric], man[metric]) if u and man else None
+    for course in ("circuit", "s-curve", "single-step"):
+        on, off = (runs.get(course, {}).get(c, {}).get(offset) for c in ("unified", "unified-noslip"))
+        key = f"slip_comp_{course.replace('-', '_')}"
+        out[key] = _less(on["max_slip_norm_m"], off["max_slip_norm_m"]) if on and off else None
+    unified = [r["unified"][offset] for r in runs.values() if offset in r.get("unified", {})]
+    out["unified_crossed"] = float(all(m["crossed"] and not m["tipped"] for m in unified)) if unified else None
+    scurve = runs.get("s-curve", {}).get("unified", {}).get(offset)
+    out["s_curve_flat_max_m"] = scurve["flat_flipper_err_max_m"] if scurve else None
+    single = runs.get("single-step", {}).get("unified", {}).get(offset)
+    out["single_step_mean_m"] = single["mean_flipper_err_m"] if single else None
+    return out
+
+
+def _holds(key: str, value: float | None) -> bool | None:
+    """Whether one claim holds at one offset (None: not run)."""
+    if value is None:
+        return None
+    if key == "s_curve_flat_max_m":
+        return value <= SETTLED_M
+    if key == "single_step_mean_m":
+        return value <= PAPER_SINGLE_STEP_MEAN_FLIPPER_M
+    if key.startswith("slip_comp_"):
+        return value > 0.0
+    if key == "unified_crossed":
+        return value == 1.0
+    claim, _, baseline = key.partition("_vs_")
+    return value >= PAPER_MARGINS[claim][0 if baseline == "decoupled" else 1]
+
+
+def spread_lines(out: Path) -> list[str]:
+    """The report's table of the claims over the start offsets of ``roughgen sim sixtrack-spread``."""
+    title = "### Spread over start offsets (`roughgen sim sixtrack-spread`)"
+    f = out / SPREAD_FOLDER / "summary.json"
+    if not f.is_file():
+        return [title, "", "Not measured: run `roughgen sim sixtrack-spread` (not part of `make demo`).", ""]
+    spread = json.loads(f.read_text())
+    if spread.get("fingerprint") != fingerprint():
+        return [
+            title,
+            "",
+            "Measured for code other than this (the fingerprint of the simulation, controller and model sources "
+            "differs): run `roughgen sim sixtrack-spread` again.",
+            "",
+        ]
+    offsets = [f"{mm:+g}" for mm in spread["offsets_mm"]]
+    rows = {o: spread_claims(spread["runs"], o) for o in offsets}
+    lines = [
+        title,
+        "",
+        "The runs behind the claims again, with the start pose moved along its heading by a few millimetres. "
+        "Margins in percent (unified lower or shorter than decoupled / manual; the paper's margins are the "
+        f"bounds); slip compensation: how much lower the max slip norm is with it than without (circuit / "
+        f"s-curve / single step); "
+        f"s-curve: flat-part max flipper error (bound {SETTLED_M:g} m); single step: mean flipper error "
+        f"(bound {PAPER_SINGLE_STEP_MEAN_FLIPPER_M} m).",
+        "",
+        "| start offset mm | CoM err % | max slip norm % | time % | slip compensation % | s-curve flat max m "
+        "| single-step mean m |",
+        "|---|---|---|---|---|---|---|",
+    ]
+
+    def pair(r: dict, key: str) -> str:
+        return f"{_f(r[f'{key}_vs_decoupled'], 1)} / {_f(r[f'{key}_vs_manual'], 1)}"
+
+    comps = ("slip_comp_circuit", "slip_comp_s_curve", "slip_comp_single_step")
+
+    def comp(r: dict) -> str:
+        return " / ".join(_f(r[k], 1) for k in comps)
+
+    for o, r in rows.items():
+        lines.append(
+            f"| {o} | {pair(r, 'com')} | {pair(r, 'slip')} | {pair(r, 'time')} | {comp(r)} | "
+            f"{_f(r['s_curve_flat_max_m'], 4)} | {_f(r['single_step_mean_m'], 4)} |"
+        )
+
+    def held(*keys: str) -> str:
+        counts = []
+        for key in keys:
+            verdicts = [_holds(key, r[key]) for r in rows.values()]
+            counts.append(f"{sum(v is True for v in verdicts)}/{sum(v is not None for v in verdicts)}")
+        return " / ".join(counts)
+
+    lines += [
+        f"| held at | {held('com_vs_decoupled', 'com_vs_manual')} | {held('slip_vs_decoupled', 'slip_vs_manual')} | "
+        f"{held('time_vs_decoupled', 'time_vs_manual')} | {held(*comps)} | {held('s_curve_flat_max_m')} | "
+        f"{held('single_step_mean_m')} |",
+        "",
+        f"The unified controller crossed every course without tipping at {held('unified_crossed')} offsets.",
+        "",
+    ]
     return lines

@@ -1,0 +1,128 @@
+"""How far the six-track figures that the claims rest on move when the start pose moves a little.
+
+The simulation is deterministic, but a run is sensitive to where it starts: a track meets a step's
+edge a tick earlier or later, and every contact after that differs. A margin that holds at one start
+pose and not at the next few is not shown. ``roughgen sim sixtrack-spread`` reruns the runs behind
+the claims (the circuit for every controller, the s-curve and the single step with slip
+compensation on and off) with the start pose moved along its heading by each of :data:`OFFSETS_MM`, and writes
+their figures to ``out/sixtrack-spread/summary.json``, with a fingerprint of the code the runs
+depend on. The report prints the spread only while that fingerprint matches the code.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import hashlib
+import itertools
+import json
+import math
+from pathlib import Path
+
+from codegen import paths
+from sim.campaign import Campaign, atomic_dir
+from sim.campaign import say as _say
+
+#: [mm] start pose offsets along the start heading (0: the demo's run)
+OFFSETS_MM = (-4.0, -2.0, 0.0, 2.0, 4.0)
+#: the runs behind the claims: scenario -> controllers
+RUNS = {
+    "circuit": ("unified", "unified-noslip", "decoupled", "manual"),
+    "s-curve": ("unified", "unified-noslip"),
+    "single-step": ("unified", "unified-noslip"),
+}
+KEPT = (
+    "crossed",
+    "tipped",
+    "time_s",
+    "mean_flipper_err_m",
+    "mean_com_err_m",
+    "max_slip_norm_m",
+    "flat_flipper_err_max_m",
+)
+FOLDER = "sixtrack-spread"
+#: what the runs depend on, for the fingerprint (paths under the project root; folders: every file
+#: in them). The report's and the plots' code is left out: it does not change a run
+SOURCES = ("sim/sixtrack", "sim/world.py", "sim/terrain.py", "models/sixtrack", "generated/sixtrack", "runtime")
+NOT_SOURCES = ("sim/sixtrack/report.py", "sim/sixtrack/plots.py")
+
+
+def fingerprint(root: Path | None = None) -> str:
+    """SHA-256 over the paths and contents of :data:`SOURCES` (and the pinned versions in
+    ``pyproject.toml``), in sorted order."""
+    root = root or paths.root()
+    files: list[Path] = []
+    for rel in SOURCES:
+        p = root / rel
+        files += sorted(f for f in p.rglob("*") if f.is_file()) if p.is_dir() else [p]
+    files.append(root / "pyproject.toml")
+    skip = {root / rel for rel in NOT_SOURCES}
+    h = hashlib.sha256()
+    for f in sorted(set(files) - skip):
+        if "__pycache__" in f.parts or not f.is_file():
+            continue
+        h.update(f.relative_to(root).as_posix().encode() + b"\0" + hashlib.sha256(f.read_bytes()).digest())
+    return h.hexdigest()
+
+
+def variant(controller: str, offset_mm: float) -> str:
+    """The campaign's name for a controller at a start offset: ``unified@+2``."""
+    return f"{controller}@{offset_mm:+g}"
+
+
+def _parse(name: str) -> tuple[str, float]:
+    controller, _, mm = name.partition("@")
+    return controller, float(mm)
+
+
+def run_one(scenario: str, name: str) -> dict:
+    """One run of ``scenario`` with ``name``'s controller, its start moved by ``name``'s offset: the
+    kept figures."""
+    from sim.sixtrack.run import load_library, run
+    from sim.sixtrack.run import scenario as get_scenario
+
+    controller, mm = _parse(name)
+    scn = get_scenario(scenario)
+    x, y, yaw = scn.start
+    d = mm / 1000.0
+    scn = dataclasses.replace(scn, start=(x + d * math.cos(yaw), y + d * math.sin(yaw), yaw))
+    lib = load_library() if controller.startswith("unified") else None
+    metrics, _ = run(scn, controller, lib)
+    kept = {k: metrics[k] for k in KEPT}
+    _say(
+        f"spread {scenario}/{name}: {'crossed' if kept['crossed'] else 'did not cross'} in "
+        f"{kept['time_s']:.1f} s, mean CoM error {kept['mean_com_err_m']:.4f} m, max slip norm "
+        f"{kept['max_slip_norm_m']:.4f} m"
+    )
+    return kept
+
+
+def campaign(offsets: tuple[float, ...] = OFFSETS_MM, out_root: Path | None = None) -> Campaign:
+    """Every run of :data:`RUNS` at every offset; its result (also written to
+    ``out/sixtrack-spread/summary.json``) is the figures by scenario, controller and offset."""
+    from sim.sixtrack.run import load_library
+    from sim.sixtrack.scenarios import SCENARIOS
+
+    if not offsets or any(not math.isfinite(mm) or abs(mm) > 100.0 for mm in offsets):
+        raise ValueError(f"start offsets must be a few finite millimetres (at most 100), got {offsets!r}")
+    load_library()  # build once, before the workers start
+    root = out_root or paths.out_dir()
+    # longest routes first (the circuit's runs), as in the demo's campaign
+    length = {s: float(sum(math.dist(a, b) for a, b in itertools.pairwise(SCENARIOS[s].waypoints))) for s in RUNS}
+
+    def finish(results: dict[str, dict[str, dict]]) -> dict:
+        runs = {
+            s: {c: {f"{mm:+g}": results[s][variant(c, mm)] for mm in offsets} for c in ctrls}
+            for s, ctrls in RUNS.items()
+        }
+        summary = {"fingerprint": fingerprint(), "offsets_mm": list(offsets), "runs": runs}
+        with atomic_dir(root / FOLDER) as tmp:
+            (tmp / "summary.json").write_text(json.dumps(summary, indent=2, sort_keys=True) + "\n")
+        return summary
+
+    return Campaign(
+        "sixtrack",
+        fn=run_one,
+        pairs=[(s, variant(c, mm)) for s, ctrls in RUNS.items() for c in ctrls for mm in offsets],
+        cost=lambda s, _v: length[s],
+        finish=finish,
+    )

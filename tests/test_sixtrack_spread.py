@@ -1,0 +1,161 @@
+"""The spread over start offsets: its runs, its fingerprint, and the report's table of the claims."""
+
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+
+import pytest
+
+from sim.sixtrack import report, spread
+
+
+def _metrics(com: float, slip: float, time_s: float, flip: float = 0.02, flat: float | None = None) -> dict:
+    return {
+        "crossed": True,
+        "tipped": False,
+        "time_s": time_s,
+        "mean_flipper_err_m": flip,
+        "mean_com_err_m": com,
+        "max_slip_norm_m": slip,
+        "flat_flipper_err_max_m": flat,
+    }
+
+
+def _summary(fp: str) -> dict:
+    """Two offsets: at -2 every claim holds but the single step's slip compensation (no change); at +2
+    the circuit's slip compensation and the s-curve bound fail."""
+    circuit = {
+        "unified": {"-2": _metrics(0.030, 0.058, 60.0), "+2": _metrics(0.030, 0.060, 60.0)},
+        "unified-noslip": {"-2": _metrics(0.031, 0.060, 60.0), "+2": _metrics(0.031, 0.059, 60.0)},
+        "decoupled": {"-2": _metrics(0.040, 0.090, 70.0), "+2": _metrics(0.040, 0.090, 70.0)},
+        "manual": {"-2": _metrics(0.140, 0.100, 100.0), "+2": _metrics(0.140, 0.100, 100.0)},
+    }
+    return {
+        "fingerprint": fp,
+        "offsets_mm": [-2.0, 2.0],
+        "runs": {
+            "circuit": circuit,
+            "s-curve": {
+                "unified": {"-2": _metrics(0.1, 0.1, 100.0, flat=0.017), "+2": _metrics(0.1, 0.1, 100.0, flat=0.021)},
+                "unified-noslip": {"-2": _metrics(0.1, 0.15, 100.0), "+2": _metrics(0.1, 0.125, 100.0)},
+            },
+            "single-step": {
+                "unified": {"-2": _metrics(0.06, 0.03, 50.0, 0.028), "+2": _metrics(0.06, 0.03, 50.0, 0.0285)},
+                "unified-noslip": {"-2": _metrics(0.06, 0.03, 50.0), "+2": _metrics(0.06, 0.04, 50.0)},
+            },
+        },
+    }
+
+
+def _write(out: Path, summary: dict) -> None:
+    (out / spread.FOLDER).mkdir(parents=True)
+    (out / spread.FOLDER / "summary.json").write_text(json.dumps(summary))
+
+
+def test_the_claims_are_counted_offset_by_offset(tmp_path, monkeypatch):
+    monkeypatch.setattr(report, "fingerprint", lambda: "abc")
+    _write(tmp_path, _summary("abc"))
+    claims = report.spread_claims(_summary("abc")["runs"], "-2")
+    assert claims["com_vs_decoupled"] == pytest.approx(25.0)
+    assert claims["time_vs_manual"] == pytest.approx(40.0)
+    assert claims["slip_comp_circuit"] == pytest.approx(100 * (0.060 - 0.058) / 0.060)
+    assert claims["slip_comp_s_curve"] == pytest.approx(100 * (0.15 - 0.1) / 0.15)
+    assert report.spread_claims(_summary("abc")["runs"], "+2")["slip_comp_circuit"] < 0
+    text = "\n".join(report.spread_lines(tmp_path))
+    rows = [line for line in text.splitlines() if line.startswith("| ")]
+    assert rows[1] == "| -2 | 25.0 / 78.6 | 35.6 / 42.0 | 14.3 / 40.0 | 3.3 / 33.3 / 0.0 | 0.0170 | 0.0280 |"
+    assert rows[2] == "| +2 | 25.0 / 78.6 | 33.3 / 40.0 | 14.3 / 40.0 | -1.7 / 20.0 / 25.0 | 0.0210 | 0.0285 |"
+    # the margins held at both offsets; slip compensation: circuit 1/2, s-curve 2/2, single step 1/2
+    assert rows[-1] == "| held at | 2/2 / 2/2 | 2/2 / 2/2 | 2/2 / 2/2 | 1/2 / 2/2 / 1/2 | 1/2 | 2/2 |"
+    assert "crossed every course without tipping at 2/2 offsets" in text
+
+
+def test_a_spread_of_other_code_or_none_is_not_shown(tmp_path, monkeypatch):
+    monkeypatch.setattr(report, "fingerprint", lambda: "abc")
+    assert "Not measured: run `roughgen sim sixtrack-spread`" in "\n".join(report.spread_lines(tmp_path))
+    _write(tmp_path, _summary("old"))
+    text = "\n".join(report.spread_lines(tmp_path))
+    assert "Measured for code other than this" in text and "| held at |" not in text
+
+
+def test_the_fingerprint_follows_the_runs_sources_only(tmp_path):
+    for rel in (*spread.SOURCES, *spread.NOT_SOURCES):
+        p = tmp_path / rel
+        if p.suffix:
+            p.parent.mkdir(parents=True, exist_ok=True)
+            p.write_text("x")
+        else:
+            p.mkdir(parents=True, exist_ok=True)
+            (p / "a.py").write_text("x")
+    (tmp_path / "pyproject.toml").write_text("pins")
+    first = spread.fingerprint(tmp_path)
+    (tmp_path / "sim/sixtrack/report.py").write_text("a new table")
+    assert spread.fingerprint(tmp_path) == first  # the report's code does not change a run
+    (tmp_path / "models/sixtrack/a.py").write_text("y")
+    assert spread.fingerprint(tmp_path) != first
+    (tmp_path / "models/sixtrack/a.py").write_text("x")
+    assert spread.fingerprint(tmp_path) == first
+    (tmp_path / "pyproject.toml").write_text("other pins")
+    assert spread.fingerprint(tmp_path) != first
+
+
+def test_the_campaign_covers_every_claims_run_at_every_offset(monkeypatch):
+    monkeypatch.setattr("sim.sixtrack.run.load_library", lambda: None)
+    c = spread.campaign(offsets=(-1.0, 3.0))
+    expected = {(s, spread.variant(ctrl, mm)) for s, ctrls in spread.RUNS.items() for ctrl in ctrls for mm in (-1, 3)}
+    assert set(c.pairs) == expected and len(c.pairs) == len(expected)
+    assert spread.variant("unified-noslip", -1.0) == "unified-noslip@-1"
+    assert spread._parse("unified-noslip@-1") == ("unified-noslip", -1.0)
+    assert max(c.pairs, key=lambda sv: c.cost(*sv))[0] == "circuit"  # the longest route first
+    for bad in ((), (math.nan,), (500.0,)):
+        with pytest.raises(ValueError, match="start offsets must be a few finite millimetres"):
+            spread.campaign(offsets=bad)
+
+
+def test_a_run_starts_where_its_offset_puts_it(monkeypatch):
+    seen = {}
+
+    def fake_run(scn, controller, lib):
+        seen["start"], seen["controller"] = scn.start, controller
+        return _metrics(0.1, 0.1, 10.0) | {"extra": 1}, None
+
+    monkeypatch.setattr("sim.sixtrack.run.run", fake_run)
+    kept = spread.run_one("s-curve", "decoupled@+4")
+    x, y, yaw = seen["start"]
+    x0, y0, yaw0 = report.SCENARIOS["s-curve"].start
+    assert seen["controller"] == "decoupled" and yaw == yaw0
+    assert (x - x0, y - y0) == pytest.approx((0.004 * math.cos(yaw0), 0.004 * math.sin(yaw0)))
+    assert set(kept) == set(spread.KEPT)
+
+
+def test_the_spread_runs_on_its_own(capsys):
+    from codegen.cli import main
+
+    assert main(["sim", "sixtrack-spread", "sixtrack-trench"]) == 2
+    assert "sixtrack-spread runs on its own" in capsys.readouterr().err
+    assert main(["sim", "sixtrack-spread", "--controller", "unified"]) == 2
+    assert "--controller does not apply" in capsys.readouterr().err
+
+
+def test_the_lap_time_bound_is_the_route_at_the_belt_limit():
+    """Straight: length over the belt limit; on a circle of radius R the outer belt's 1 + B / 2R."""
+    import numpy as np
+
+    from models.sixtrack.params import load_params
+    from sim.sixtrack.planner import Plan
+    from sim.terrain import Terrain
+
+    p = load_params()
+    flat = Terrain((), (-8.0, 30.0, -8.0, 8.0)).height_map()
+    straight = Plan(p, flat, np.array([[0.0, 0.0], [20.0, 0.0]]))
+    assert report.lap_time_bound_s(straight) == pytest.approx(straight.length / p.v_track_max, rel=1e-6)
+    r = 5.0
+    a = np.linspace(0.0, np.pi, 200)
+    arc = Plan(p, flat, np.column_stack([r * np.sin(a), r - r * np.cos(a)]))
+    inner = slice(len(arc.s) // 4, 3 * len(arc.s) // 4)  # away from the ends, where the route is eased
+    kappa = np.abs(np.gradient(arc.psi, arc.s))[inner]
+    assert np.median(kappa) == pytest.approx(1 / r, rel=0.02)
+    expected = arc.length * (1 + p.B / (2 * r)) / p.v_track_max
+    assert report.lap_time_bound_s(arc) == pytest.approx(expected, rel=0.02)
