@@ -80,6 +80,7 @@ def section(out: Path) -> list[str]:
                 f"{_f(m['w_max'], 2)} | {m['ticks']} | {m['deadline_misses']} |"
             )
     lines.append("")
+    lines += figure_lines(out, list(runs))
     circ = runs.get("circuit", {})
     if all(c in circ for c in ("unified", "decoupled", "manual")):
         lines += [
@@ -122,7 +123,8 @@ def section(out: Path) -> list[str]:
                 f"Slip compensation on vs off (unified vs unified-noslip, circuit): max slip norm "
                 f"{u['max_slip_norm_m']:.4f} vs {off['max_slip_norm_m']:.4f} m "
                 f"({_lower_or_higher(_less(u['max_slip_norm_m'], off['max_slip_norm_m']))}), mean CoM error "
-                f"{u['mean_com_err_m']:.3f} vs {off['mean_com_err_m']:.3f} m.",
+                f"{u['mean_com_err_m']:.3f} vs {off['mean_com_err_m']:.3f} m (whether a difference this size holds "
+                "at other start poses: the spread below).",
             ]
         shares = [(c, circ[c]["load_share"]) for c in ("unified", "decoupled", "manual") if "load_share" in circ[c]]
         if shares:
@@ -207,6 +209,41 @@ def section(out: Path) -> list[str]:
             f"its CoM (`PlanConfig.icr_ahead`); that point fitted from the unified runs' level turns: {measured}.",
             "",
         ]
+    return lines
+
+
+#: the paper's figures that each course's plots answer: error norms, then snapshots
+PAPER_FIGURES = {
+    "s-curve": ("7", "6"),
+    "single-step": ("9", "8"),
+    "trench": ("13", "12"),
+    "short-step": ("15", "14"),
+    "circuit": (None, "10"),
+}
+
+
+def figure_lines(out: Path, scenarios: list[str]) -> list[str]:
+    """The unified controller's error norms and snapshots per course, embedded (paths relative to
+    ``out``, where the report is written), with the paper's figures they correspond to; every run's
+    own plots are listed."""
+    lines = [
+        "### Figures (unified controller)",
+        "",
+        "Every run has, in `out/sixtrack-<scenario>/<controller>/`: `errors.png` (error norms per flipper pair and "
+        "of the CoM over time), `trajectory.png` (top view against the plan), `motion.png` (speed, yaw rate, slip "
+        "norm over time, the quantities of the paper's Figure 17) and `snapshots.png` (rendered frames on the "
+        "obstacles).",
+        "",
+    ]
+    for name in scenarios:
+        errors, snaps = (out / f"sixtrack-{name}" / "unified" / f for f in ("errors.png", "snapshots.png"))
+        fig_err, fig_snap = PAPER_FIGURES.get(name, (None, None))
+        if errors.is_file():
+            like = f" (compare the paper's Figure {fig_err})" if fig_err else ""
+            lines += [f"{name}, error norms{like}:", "", f"![{name} error norms]({errors.relative_to(out)})", ""]
+        if snaps.is_file():
+            like = f" (compare the paper's Figure {fig_snap})" if fig_snap else ""
+            lines += [f"{name}, snapshots{like}:", "", f"![{name} snapshots]({snaps.relative_to(out)})", ""]
     return lines
 
 

@@ -1,4 +1,4 @@
-"""The spread over start offsets: its runs, its fingerprint, and the report's table of the claims."""
+"""The six-track report: the spread over start offsets (runs, fingerprint, table), the lap bound, the figures."""
 
 from __future__ import annotations
 
@@ -159,3 +159,12 @@ def test_the_lap_time_bound_is_the_route_at_the_belt_limit():
     assert np.median(kappa) == pytest.approx(1 / r, rel=0.02)
     expected = arc.length * (1 + p.B / (2 * r)) / p.v_track_max
     assert report.lap_time_bound_s(arc) == pytest.approx(expected, rel=0.02)
+
+
+def test_the_report_embeds_the_unified_runs_figures_that_exist(tmp_path):
+    (tmp_path / "sixtrack-trench" / "unified").mkdir(parents=True)
+    (tmp_path / "sixtrack-trench" / "unified" / "errors.png").write_bytes(b"png")
+    text = "\n".join(report.figure_lines(tmp_path, ["trench", "circuit"]))
+    assert "trench, error norms (compare the paper's Figure 13):" in text
+    assert "![trench error norms](sixtrack-trench/unified/errors.png)" in text
+    assert "snapshots](" not in text and "circuit" not in text.split("obstacles).")[1]
