@@ -54,7 +54,7 @@ def run_one(scenario: str, controller: str, out_root: Path, snapshots: bool = Tr
     return metrics
 
 
-def _route_length(waypoints: np.ndarray) -> float:
+def route_length(waypoints: np.ndarray) -> float:
     return float(np.sum(np.linalg.norm(np.diff(waypoints, axis=0), axis=1)))
 
 
@@ -74,7 +74,7 @@ def campaign(
     if any(c.startswith("unified") for c in controllers):
         load_library()  # build once, before the workers start
     root = out_root or paths.out_dir()
-    length = {s: _route_length(get_scenario(s).waypoints) for s in scenarios}  # a run's length goes with it
+    length = {s: route_length(get_scenario(s).waypoints) for s in scenarios}  # a run's length goes with it
 
     def finish(results: dict[str, dict[str, dict]]) -> dict[str, dict[str, dict]]:
         for s in scenarios:

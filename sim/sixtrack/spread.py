@@ -13,7 +13,6 @@ from __future__ import annotations
 
 import dataclasses
 import hashlib
-import itertools
 import json
 import math
 from pathlib import Path
@@ -42,7 +41,15 @@ KEPT = (
 FOLDER = "sixtrack-spread"
 #: what the runs depend on, for the fingerprint (paths under the project root; folders: every file
 #: in them). The report's and the plots' code is left out: it does not change a run
-SOURCES = ("sim/sixtrack", "sim/world.py", "sim/terrain.py", "models/sixtrack", "generated/sixtrack", "runtime")
+SOURCES = (
+    "sim/sixtrack",
+    "sim/world.py",
+    "sim/terrain.py",
+    "models/sixtrack",
+    "generated/sixtrack",
+    "runtime",
+    "codegen/build.py",  # the compiler flags
+)
 NOT_SOURCES = ("sim/sixtrack/report.py", "sim/sixtrack/plots.py")
 
 
@@ -99,6 +106,7 @@ def run_one(scenario: str, name: str) -> dict:
 def campaign(offsets: tuple[float, ...] = OFFSETS_MM, out_root: Path | None = None) -> Campaign:
     """Every run of :data:`RUNS` at every offset; its result (also written to
     ``out/sixtrack-spread/summary.json``) is the figures by scenario, controller and offset."""
+    from sim.sixtrack.campaign import route_length
     from sim.sixtrack.run import load_library
     from sim.sixtrack.scenarios import SCENARIOS
 
@@ -106,15 +114,15 @@ def campaign(offsets: tuple[float, ...] = OFFSETS_MM, out_root: Path | None = No
         raise ValueError(f"start offsets must be a few finite millimetres (at most 100), got {offsets!r}")
     load_library()  # build once, before the workers start
     root = out_root or paths.out_dir()
-    # longest routes first (the circuit's runs), as in the demo's campaign
-    length = {s: float(sum(math.dist(a, b) for a, b in itertools.pairwise(SCENARIOS[s].waypoints))) for s in RUNS}
+    code = fingerprint()  # of the code the runs start with
+    length = {s: route_length(SCENARIOS[s].waypoints) for s in RUNS}  # longest first, as in the demo's campaign
 
     def finish(results: dict[str, dict[str, dict]]) -> dict:
         runs = {
             s: {c: {f"{mm:+g}": results[s][variant(c, mm)] for mm in offsets} for c in ctrls}
             for s, ctrls in RUNS.items()
         }
-        summary = {"fingerprint": fingerprint(), "offsets_mm": list(offsets), "runs": runs}
+        summary = {"fingerprint": code, "offsets_mm": list(offsets), "runs": runs}
         with atomic_dir(root / FOLDER) as tmp:
             (tmp / "summary.json").write_text(json.dumps(summary, indent=2, sort_keys=True) + "\n")
         return summary
