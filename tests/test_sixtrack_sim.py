@@ -93,6 +93,10 @@ def test_snapshots_are_taken_on_the_obstacles():
     # two stretches: the short step's, and the long step's up and down edges with its flat top between
     near_first = [s for s in points[1:] if s < 10.0]
     assert 1 <= len(near_first) < 5
+    # a step right after the start of a long route: its frame comes before the one at 3 % of the route
+    step_first = Terrain((block(0.6, 0.0, 0.4, 4.0, 0.1),), (-3.0, 62.0, -3.0, 3.0))
+    early = runner.snapshot_points(Plan(P, step_first.height_map(), np.array([[0.0, 0.0], [60.0, 0.0]])), frames=6)
+    assert early == sorted(early) and early[0] < 0.03 * 60.0 < early[-1]
     flat_only = Plan(P, Terrain((), (-2.0, 12.0, -3.0, 3.0)).height_map(), np.array([[0.0, 0.0], [10.0, 0.0]]))
     np.testing.assert_allclose(np.diff(runner.snapshot_points(flat_only, frames=4)), flat_only.length / 4)
 

@@ -294,7 +294,7 @@ def snapshot_points(plan: Plan, frames: int = 6) -> list[float]:
     points = [s0 + (s1 - s0) * (j + 0.5) / n for (s0, s1), n in zip(spans, count, strict=True) for j in range(n)]
     if len(points) > frames - 1:
         points = [points[int(k)] for k in np.round(np.linspace(0, len(points) - 1, frames - 1))]
-    return [0.03 * plan.length, *(float(x) for x in points)]
+    return sorted([0.03 * plan.length, *(float(x) for x in points)])  # an obstacle may come first
 
 
 def score(log: Log, plan: Plan, finished_at: float | None, tipped: bool) -> dict:
