@@ -168,3 +168,17 @@ def test_the_report_embeds_the_unified_runs_figures_that_exist(tmp_path):
     assert "trench, error norms (compare the paper's Figure 13):" in text
     assert "![trench error norms](sixtrack-trench/unified/errors.png)" in text
     assert "snapshots](" not in text and "circuit" not in text.split("obstacles).")[1]
+
+
+def test_a_baseline_faster_than_the_lap_bound_is_said_to_cut_the_bends(tmp_path):
+    bound = report.lap_time_bound_s(report.plan_for(report.SCENARIOS["circuit"]))
+    runs = {c: _metrics(0.05, 0.08, bound + 10.0) for c in ("unified", "manual")} | {
+        "decoupled": _metrics(0.1, 0.1, bound - 1.0)
+    }
+    for m in runs.values():
+        m.update(max_flipper_err_m={"front": 0.1, "middle": 0.1, "rear": 0.1}, v_max=0.8, w_max=0.2, ticks=1)
+        m.update(deadline_misses=0, max_skid_norm_m=0.05)
+    (tmp_path / "sixtrack-circuit").mkdir()
+    (tmp_path / "sixtrack-circuit" / "summary.json").write_text(json.dumps(runs))
+    text = "\n".join(report.section(tmp_path))
+    assert f"took {bound - 1.0:.1f} s, under the bound: it cut the route's bends short." in text

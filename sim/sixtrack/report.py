@@ -109,12 +109,16 @@ def section(out: Path) -> list[str]:
             paper = PAPER_MARGINS[key]
             lines.append(f"| {label} | {paper[0]:.1f} % / {paper[1]:.1f} % | {margin[0]:.1f} % / {margin[1]:.1f} % |")
         bound = lap_time_bound_s(plan_for(SCENARIOS["circuit"]))
+        room = (
+            f"so no controller can be more than {_less(bound, d['time_s']):.1f} % faster than it"
+            if d["time_s"] >= bound
+            else "under the bound: it cut the route's bends short"
+        )
         lines += [
             "",
             f"No controller can lap this route in under {bound:.1f} s: both belts must stay within the belt speed "
             "limit, and in a bend the outer one runs at v (1 + kappa B / 2) (the route's length over that speed "
-            f"profile, from rest and acceleration aside). The decoupled tracker took {d['time_s']:.1f} s, so no "
-            f"controller can be more than {_less(bound, d['time_s']):.1f} % faster than it.",
+            f"profile, from rest and acceleration aside). The decoupled tracker took {d['time_s']:.1f} s, {room}.",
         ]
         if "unified-noslip" in circ:
             off = circ["unified-noslip"]
