@@ -69,10 +69,18 @@ def _rect(cx: float, cy: float, length: float, width: float, yaw: float) -> tupl
 
 
 def block(
-    cx: float, cy: float, length: float, width: float, height: float, yaw: float = 0.0, floor: float = 0.0
+    cx: float,
+    cy: float,
+    length: float,
+    width: float,
+    height: float,
+    yaw: float = 0.0,
+    floor: float = 0.0,
+    kind: str = "block",
 ) -> Prism:
-    """A flat-topped box centred at (cx, cy), ``length`` along ``yaw``, top at ``height``."""
-    return Prism(_rect(cx, cy, length, width, yaw), (height, 0.0, 0.0), floor, "block")
+    """A flat-topped box centred at (cx, cy), ``length`` along ``yaw``, top at ``height`` (``kind``:
+    "ground" for raised ground the obstacles stand on, which is rendered apart from them)."""
+    return Prism(_rect(cx, cy, length, width, yaw), (height, 0.0, 0.0), floor, kind)
 
 
 def ramp(
@@ -210,7 +218,6 @@ def slab_with_holes(
             while j + 1 < len(cells) and free[j + 1]:
                 j += 1
             ya, yb = cells[k][0], cells[j][1]
-            slab = block((xa + xb) / 2, (ya + yb) / 2, xb - xa, yb - ya, top, floor=top - 1.0)
-            out.append(Prism(slab.footprint, slab.top, slab.bottom, "ground"))
+            out.append(block((xa + xb) / 2, (ya + yb) / 2, xb - xa, yb - ya, top, floor=top - 1.0, kind="ground"))
             k = j + 1
     return out

@@ -72,6 +72,12 @@ def drive_theta(p: SixTrackParams) -> np.ndarray:
     return np.array([*front, *front, *centre, *centre, *rear, *rear])
 
 
+def belt_limited_speed(p: SixTrackParams, kappa: np.ndarray, share: float = 1.0) -> np.ndarray:
+    """The fastest the centre may move on a route of curvature ``kappa`` [1/m] with the outer belt,
+    which runs at ``v (1 + kappa B / 2)``, at ``share`` of the belt speed limit [m/s]."""
+    return share * p.v_track_max / (1 + kappa * p.B / 2)
+
+
 def centre_tilted_theta(p: SixTrackParams, tilt: np.ndarray) -> np.ndarray:
     """The drive pose with the centre tracks tilted nose-up by ``tilt`` (one pose per value: (N, 12)):
     positive in the turn pose, negative (nose-down) in the climb pose."""
@@ -372,8 +378,8 @@ class Plan:
         kappa = np.abs(np.gradient(self.psi, cfg.ds))
         kappa = np.convolve(kappa, np.ones(51) / 51, mode="same")
         v = np.minimum(v, cfg.turn_rate_max / np.maximum(kappa, 1e-6))
-        # the outer belt runs at v (1 + kappa B / 2): leave the rest of its limit to the feedback
-        v = np.minimum(v, cfg.belt_use * self.p.v_track_max / (1 + kappa * self.p.B / 2))
+        # leave the rest of the outer belt's limit to the feedback
+        v = np.minimum(v, belt_limited_speed(self.p, kappa, cfg.belt_use))
         return self._accel_limit(v)
 
     def _accel_limit(self, v: np.ndarray) -> np.ndarray:

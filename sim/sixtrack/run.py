@@ -138,7 +138,7 @@ def run(
     speed = baseline_speed(controller, speed)
     own = plan.length / speed if speed else plan.duration
     limit = 1.2 * max(plan.duration, own) + scn.timeout_extra_s if max_time is None else max_time
-    snap_at = snapshot_points(plan)
+    snap_at = snapshot_points(plan) if snapshot_dir is not None else []  # route positions still to render
     snaps: list[dict] = []
     with World(scn.terrain, dt) as world:
         x0, y0, yaw0 = scn.start
