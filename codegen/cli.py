@@ -166,28 +166,14 @@ ROBOTS = ("sixtrack", "rover", "biped")
 def cmd_sim(args: argparse.Namespace) -> int:
     from sim.campaign import run_campaigns
 
-    if "sixtrack-tune" in args.scenario and len(args.scenario) > 1:
-        raise UserError("sixtrack-tune runs on its own (it re-tunes the baselines the other runs use)")
-    if "sixtrack-spread" in args.scenario and len(args.scenario) > 1:
-        raise UserError("sixtrack-spread runs on its own (it reruns the runs behind the claims at other start poses)")
-    if args.scenario == ["sixtrack-spread"]:
+    alone = [name for name in args.scenario if name in _ALONE]
+    if alone:
+        why, fn = _ALONE[alone[0]]
+        if len(args.scenario) > 1:
+            raise UserError(f"{alone[0]} runs on its own ({why})")
         if args.controller:
-            raise UserError("sixtrack-spread runs its own controllers: --controller does not apply")
-        from codegen import paths
-        from sim.sixtrack.report import spread_lines
-        from sim.sixtrack.spread import campaign as spread
-
-        (summary,) = run_campaigns([spread()], jobs=args.jobs)
-        print("\n".join(spread_lines(paths.out_dir())))
-        crossed = all(m["crossed"] for r in summary["runs"].values() for m in r.get("unified", {}).values())
-        return 0 if crossed else 3
-    if args.scenario == ["sixtrack-tune"]:
-        from sim.sixtrack.tune import tune
-
-        result = tune(jobs=args.jobs)
-        chosen = {"speed": result["chosen_speed"], "decoupled_lookahead": result.get("lookahead", {}).get("chosen")}
-        print(json.dumps(chosen, indent=2))
-        return 0
+            raise UserError(f"{alone[0]} runs its own controllers: --controller does not apply")
+        return fn(args)
     checked = sim_scenarios(args.scenario)
     if args.controller and len(checked) > 1:
         raise UserError("--controller names one robot's controllers: give only that robot's scenarios")
@@ -203,6 +189,34 @@ def cmd_sim(args: argparse.Namespace) -> int:
     return 3 if failed else 0
 
 
+def _tune(args: argparse.Namespace) -> int:
+    from sim.sixtrack.tune import tune
+
+    result = tune(jobs=args.jobs)
+    chosen = {"speed": result["chosen_speed"], "decoupled_lookahead": result.get("lookahead", {}).get("chosen")}
+    print(json.dumps(chosen, indent=2))
+    return 0
+
+
+def _spread(args: argparse.Namespace) -> int:
+    from codegen import paths
+    from sim.campaign import run_campaigns
+    from sim.sixtrack.report import spread_lines
+    from sim.sixtrack.spread import campaign
+
+    (summary,) = run_campaigns([campaign()], jobs=args.jobs)
+    print("\n".join(spread_lines(paths.out_dir())))
+    crossed = all(m["crossed"] for r in summary["runs"].values() for m in r.get("unified", {}).values())
+    return 0 if crossed else 3
+
+
+#: ``roughgen sim`` names that run alone: why, and what runs
+_ALONE: dict[str, tuple[str, Callable[[argparse.Namespace], int]]] = {
+    "sixtrack-tune": ("it re-tunes the baselines the other runs use", _tune),
+    "sixtrack-spread": ("it reruns the runs behind the claims at other start poses", _spread),
+}
+
+
 def sim_scenarios(requested: list[str]) -> dict[str, list[str]]:
     """``roughgen sim``'s names to each robot's scenarios (``all``: every robot's), robots in the
     order first named, scenarios in order and once each; an unknown name is a :class:`UserError`."""
@@ -216,7 +230,7 @@ def sim_scenarios(requested: list[str]) -> dict[str, list[str]]:
         robot = name.split("-", 1)[0]
         if robot not in known:
             listed = ", ".join(n for r in ROBOTS for n in (*known[r], f"{r}-all"))
-            raise UserError(f"unknown scenario '{name}' (known: {listed}, sixtrack-tune, sixtrack-spread, all)")
+            raise UserError(f"unknown scenario '{name}' (known: {listed}, {', '.join(_ALONE)}, all)")
         by_robot.setdefault(robot, []).append(name)
     return {robot: _scenarios(names, f"{robot}-", known[robot]) for robot, names in by_robot.items()}
 

@@ -93,6 +93,8 @@ def test_sim_takes_several_robots_in_one_call_and_names_what_it_cannot_run(capsy
     assert "--controller names one robot's controllers" in capsys.readouterr().err
     assert main(["sim", "sixtrack-tune", "rover-all"]) == 2
     assert "sixtrack-tune runs on its own" in capsys.readouterr().err
+    assert main(["sim", "sixtrack-tune", "--controller", "unified"]) == 2
+    assert "sixtrack-tune runs its own controllers" in capsys.readouterr().err
     assert main(["sim", "biped-walk", "--controller", "wbc"]) == 2
     assert "--controller does not apply" in capsys.readouterr().err
     # each robot's campaign names the controllers it knows, before it builds anything

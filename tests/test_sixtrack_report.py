@@ -23,6 +23,10 @@ def _metrics(com: float, slip: float, time_s: float, flip: float = 0.02, flat: f
     }
 
 
+def tipped(m: dict) -> dict:
+    return m | {"crossed": False, "tipped": True}
+
+
 def _summary(fp: str) -> dict:
     """Two offsets: at -2 every claim holds but the single step's slip compensation (no change); at +2
     the circuit's slip compensation and the s-curve bound fail."""
@@ -42,7 +46,7 @@ def _summary(fp: str) -> dict:
                 "unified-noslip": {"-2": _metrics(0.1, 0.15, 100.0), "+2": _metrics(0.1, 0.125, 100.0)},
             },
             "single-step": {
-                "unified": {"-2": _metrics(0.06, 0.03, 50.0, 0.028), "+2": _metrics(0.06, 0.03, 50.0, 0.0285)},
+                "unified": {"-2": _metrics(0.06, 0.03, 50.0, 0.028), "+2": tipped(_metrics(0.06, 0.03, 50.0, 0.0285))},
                 "unified-noslip": {"-2": _metrics(0.06, 0.03, 50.0), "+2": _metrics(0.06, 0.04, 50.0)},
             },
         },
@@ -61,7 +65,7 @@ def test_the_claims_are_counted_offset_by_offset(tmp_path, monkeypatch):
     assert claims["com_vs_decoupled"] == pytest.approx(25.0)
     assert claims["time_vs_manual"] == pytest.approx(40.0)
     assert claims["slip_comp_circuit"] == pytest.approx(100 * (0.060 - 0.058) / 0.060)
-    assert claims["slip_comp_s_curve"] == pytest.approx(100 * (0.15 - 0.1) / 0.15)
+    assert claims["slip_comp_s-curve"] == pytest.approx(100 * (0.15 - 0.1) / 0.15)
     assert report.spread_claims(_summary("abc")["runs"], "+2")["slip_comp_circuit"] < 0
     text = "\n".join(report.spread_lines(tmp_path))
     rows = [line for line in text.splitlines() if line.startswith("| ")]
@@ -69,7 +73,7 @@ def test_the_claims_are_counted_offset_by_offset(tmp_path, monkeypatch):
     assert rows[2] == "| +2 | 25.0 / 78.6 | 33.3 / 40.0 | 14.3 / 40.0 | -1.7 / 20.0 / 25.0 | 0.0210 | 0.0285 |"
     # the margins held at both offsets; slip compensation: circuit 1/2, s-curve 2/2, single step 1/2
     assert rows[-1] == "| held at | 2/2 / 2/2 | 2/2 / 2/2 | 2/2 / 2/2 | 1/2 / 2/2 / 1/2 | 1/2 | 2/2 |"
-    assert "crossed every course without tipping at 2/2 offsets" in text
+    assert "crossed every course without tipping at 1/2 offsets" in text  # the single step tipped at +2
 
 
 def test_a_spread_of_other_code_or_none_is_not_shown(tmp_path, monkeypatch):
@@ -112,6 +116,21 @@ def test_the_campaign_covers_every_claims_run_at_every_offset(monkeypatch):
     for bad in ((), (math.nan,), (500.0,)):
         with pytest.raises(ValueError, match="start offsets must be a few finite millimetres"):
             spread.campaign(offsets=bad)
+
+
+def test_the_campaign_writes_its_runs_by_course_controller_and_offset(tmp_path, monkeypatch):
+    monkeypatch.setattr("sim.sixtrack.run.load_library", lambda: None)
+    monkeypatch.setattr(spread, "fingerprint", lambda: "code")
+    c = spread.campaign(offsets=(-1.0, 3.0), out_root=tmp_path)
+    results: dict[str, dict] = {}
+    for s, v in c.pairs:
+        results.setdefault(s, {})[v] = {"run": f"{s}/{v}"}
+    assert c.finish is not None
+    summary = c.finish(results)
+    assert json.loads((tmp_path / spread.FOLDER / "summary.json").read_text()) == summary
+    assert summary["fingerprint"] == "code" and summary["offsets_mm"] == [-1.0, 3.0]
+    assert summary["runs"]["circuit"]["manual"]["+3"] == {"run": "circuit/manual@+3"}
+    assert set(summary["runs"]["s-curve"]) == {"unified", "unified-noslip"}
 
 
 def test_a_run_starts_where_its_offset_puts_it(monkeypatch):

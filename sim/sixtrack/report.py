@@ -8,7 +8,7 @@ from pathlib import Path
 import numpy as np
 
 from sim.campaign import cell as _f
-from sim.sixtrack.planner import Plan
+from sim.sixtrack.planner import Plan, belt_limited_speed
 from sim.sixtrack.run import CONTROLLERS, CONVERGED_M, SETTLED_M, plan_for
 from sim.sixtrack.scenarios import SCENARIOS
 from sim.sixtrack.spread import FOLDER as SPREAD_FOLDER
@@ -31,8 +31,7 @@ def lap_time_bound_s(plan: Plan) -> float:
     """The least time to drive ``plan``'s route with both belts within the belt speed limit [s]: the
     centre moves at most ``v_max / (1 + kappa B / 2)`` where the route's curvature is ``kappa``
     (starting from rest and accelerating are left out, so it is a lower bound)."""
-    kappa = np.abs(np.gradient(plan.psi, plan.s))
-    v = plan.p.v_track_max / (1.0 + kappa * plan.p.B / 2.0)
+    v = belt_limited_speed(plan.p, np.abs(np.gradient(plan.psi, plan.s)))
     return float(np.sum(np.diff(plan.s) / (0.5 * (v[1:] + v[:-1]))))
 
 
@@ -94,20 +93,19 @@ def section(out: Path) -> list[str]:
             ours = (m["mean_com_err_m"], m["max_slip_norm_m"], m["v_max"], m["w_max"], m["time_s"])
             cells = [f"{a:.3g} / {b:.3g}" for a, b in zip(p, ours, strict=True)]
             lines.append(f"| {c} | " + " | ".join(cells) + " |")
-        u, d, man = circ["unified"], circ["decoupled"], circ["manual"]
+        u, d = circ["unified"], circ["decoupled"]
         lines += [
             "",
             "| unified lower than (decoupled, manual) by | paper | ours |",
             "|---|---|---|",
         ]
-        for key, label, metric in (
-            ("com", "mean CoM error", "mean_com_err_m"),
-            ("slip", "max slip norm", "max_slip_norm_m"),
-            ("time", "crossing time", "time_s"),
-        ):
-            margin = (_less(u[metric], d[metric]), _less(u[metric], man[metric]))
+        margin = claims(runs)
+        for key, label in (("com", "mean CoM error"), ("slip", "max slip norm"), ("time", "crossing time")):
             paper = PAPER_MARGINS[key]
-            lines.append(f"| {label} | {paper[0]:.1f} % / {paper[1]:.1f} % | {margin[0]:.1f} % / {margin[1]:.1f} % |")
+            lines.append(
+                f"| {label} | {paper[0]:.1f} % / {paper[1]:.1f} % | "
+                f"{margin[f'{key}_vs_decoupled']:.1f} % / {margin[f'{key}_vs_manual']:.1f} % |"
+            )
         bound = lap_time_bound_s(plan_for(SCENARIOS["circuit"]))
         room = (
             f"so no controller can be more than {_less(bound, d['time_s']):.1f} % faster than it"
@@ -139,14 +137,13 @@ def section(out: Path) -> list[str]:
                 f"front / middle / rear tracks): {stands}.",
             ]
         lines.append("")
-    pairs = [
-        (n, r["unified"], r["unified-noslip"]) for n, r in runs.items() if {"unified", "unified-noslip"} <= r.keys()
-    ]
-    if pairs:
+    every = claims(runs)
+    comp = {n: pct for n in runs if (pct := every[f"slip_comp_{n}"]) is not None}
+    if comp:
         each = "; ".join(
-            f"{n} {a['max_slip_norm_m']:.4f} vs {b['max_slip_norm_m']:.4f} m "
-            f"({_lower_or_higher(_less(a['max_slip_norm_m'], b['max_slip_norm_m']))})"
-            for n, a, b in pairs
+            f"{n} {runs[n]['unified']['max_slip_norm_m']:.4f} vs {runs[n]['unified-noslip']['max_slip_norm_m']:.4f} m "
+            f"({_lower_or_higher(pct)})"
+            for n, pct in comp.items()
         )
         lines += [f"Slip compensation on vs off, every course (unified vs unified-noslip, max slip norm): {each}.", ""]
     lines += spread_lines(out)
@@ -251,28 +248,32 @@ def figure_lines(out: Path, scenarios: list[str]) -> list[str]:
     return lines
 
 
-def spread_claims(runs: dict, offset: str) -> dict[str, float | None]:
-    """The figures the claims rest on, for one start offset of the spread's runs (None: not run):
-    the unified controller's margins over (decoupled, manual) on the circuit in percent, how much
-    lower its max slip norm is with slip compensation than without on each course, whether it crossed every course
-    without tipping (1 or 0), and the s-curve's and the single step's flipper errors [m]."""
-    circ = {c: r.get(offset) for c, r in runs.get("circuit", {}).items()}
+def claims(runs: dict[str, dict[str, dict]]) -> dict[str, float | None]:
+    """The figures the claims rest on, from one set of runs (course -> controller -> metrics; None
+    where a run is missing): the unified controller's margins over (decoupled, manual) on the
+    circuit in percent (``<com|slip|time>_vs_<baseline>``), how much lower its max slip norm is with
+    slip compensation than without on each course (``slip_comp_<course>``), whether it crossed every
+    course without tipping (1 or 0), and the s-curve's and the single step's flipper errors [m]."""
+    circ = runs.get("circuit", {})
     u, d, man = (circ.get(c) for c in ("unified", "decoupled", "manual"))
     out: dict[str, float | None] = {}
     for key, metric in (("com", "mean_com_err_m"), ("slip", "max_slip_norm_m"), ("time", "time_s")):
         out[f"{key}_vs_decoupled"] = _less(u[metric], d[metric]) if u and d else None
         out[f"{key}_vs_manual"] = _less(u[metric], man[metric]) if u and man else None
-    for course in ("circuit", "s-curve", "single-step"):
-        on, off = (runs.get(course, {}).get(c, {}).get(offset) for c in ("unified", "unified-noslip"))
-        key = f"slip_comp_{course.replace('-', '_')}"
-        out[key] = _less(on["max_slip_norm_m"], off["max_slip_norm_m"]) if on and off else None
-    unified = [r["unified"][offset] for r in runs.values() if offset in r.get("unified", {})]
+    for course, by_ctrl in runs.items():
+        on, off = by_ctrl.get("unified"), by_ctrl.get("unified-noslip")
+        out[f"slip_comp_{course}"] = _less(on["max_slip_norm_m"], off["max_slip_norm_m"]) if on and off else None
+    unified = [r["unified"] for r in runs.values() if "unified" in r]
     out["unified_crossed"] = float(all(m["crossed"] and not m["tipped"] for m in unified)) if unified else None
-    scurve = runs.get("s-curve", {}).get("unified", {}).get(offset)
+    scurve, single = (runs.get(c, {}).get("unified") for c in ("s-curve", "single-step"))
     out["s_curve_flat_max_m"] = scurve["flat_flipper_err_max_m"] if scurve else None
-    single = runs.get("single-step", {}).get("unified", {}).get(offset)
     out["single_step_mean_m"] = single["mean_flipper_err_m"] if single else None
     return out
+
+
+def spread_claims(runs: dict[str, dict[str, dict[str, dict]]], offset: str) -> dict[str, float | None]:
+    """:func:`claims` of the spread's runs (course -> controller -> offset -> metrics) at one offset."""
+    return claims({s: {c: by[offset] for c, by in r.items() if offset in by} for s, r in runs.items()})
 
 
 def _holds(key: str, value: float | None) -> bool | None:
@@ -313,8 +314,8 @@ def spread_lines(out: Path) -> list[str]:
         "",
         "The runs behind the claims again, with the start pose moved along its heading by a few millimetres. "
         "Margins in percent (unified lower or shorter than decoupled / manual; the paper's margins are the "
-        f"bounds); slip compensation: how much lower the max slip norm is with it than without (circuit / "
-        f"s-curve / single step); "
+        "bounds); slip compensation: how much lower the max slip norm is with it than without (circuit / "
+        "s-curve / single step); "
         f"s-curve: flat-part max flipper error (bound {SETTLED_M:g} m); single step: mean flipper error "
         f"(bound {PAPER_SINGLE_STEP_MEAN_FLIPPER_M} m).",
         "",
@@ -326,10 +327,10 @@ def spread_lines(out: Path) -> list[str]:
     def pair(r: dict, key: str) -> str:
         return f"{_f(r[f'{key}_vs_decoupled'], 1)} / {_f(r[f'{key}_vs_manual'], 1)}"
 
-    comps = ("slip_comp_circuit", "slip_comp_s_curve", "slip_comp_single_step")
+    comps = ("slip_comp_circuit", "slip_comp_s-curve", "slip_comp_single-step")
 
     def comp(r: dict) -> str:
-        return " / ".join(_f(r[k], 1) for k in comps)
+        return " / ".join(_f(r.get(k), 1) for k in comps)
 
     for o, r in rows.items():
         lines.append(
@@ -340,7 +341,7 @@ def spread_lines(out: Path) -> list[str]:
     def held(*keys: str) -> str:
         counts = []
         for key in keys:
-            verdicts = [_holds(key, r[key]) for r in rows.values()]
+            verdicts = [_holds(key, r.get(key)) for r in rows.values()]
             counts.append(f"{sum(v is True for v in verdicts)}/{sum(v is not None for v in verdicts)}")
         return " / ".join(counts)
 

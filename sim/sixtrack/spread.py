@@ -4,9 +4,10 @@ The simulation is deterministic, but a run is sensitive to where it starts: a tr
 edge a tick earlier or later, and every contact after that differs. A margin that holds at one start
 pose and not at the next few is not shown. ``roughgen sim sixtrack-spread`` reruns the runs behind
 the claims (the circuit for every controller, the s-curve and the single step with slip
-compensation on and off) with the start pose moved along its heading by each of :data:`OFFSETS_MM`, and writes
-their figures to ``out/sixtrack-spread/summary.json``, with a fingerprint of the code the runs
-depend on. The report prints the spread only while that fingerprint matches the code.
+compensation on and off) with the start pose moved along its heading by each of
+:data:`OFFSETS_MM`, and writes their figures to ``out/sixtrack-spread/summary.json``, with a
+fingerprint of the code the runs depend on. The report prints the spread only while that
+fingerprint matches the code.
 """
 
 from __future__ import annotations
