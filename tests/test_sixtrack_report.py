@@ -74,6 +74,19 @@ def test_the_claims_are_counted_offset_by_offset(tmp_path, monkeypatch):
     # the margins held at both offsets; slip compensation: circuit 1/2, s-curve 2/2, single step 1/2
     assert rows[-1] == "| held at | 2/2 / 2/2 | 2/2 / 2/2 | 2/2 / 2/2 | 1/2 / 2/2 / 1/2 | 1/2 | 2/2 |"
     assert "crossed every course without tipping at 1/2 offsets" in text  # the single step tipped at +2
+    assert "worst slip window" not in text  # a summary without the windows says nothing of them
+
+
+def test_the_spread_counts_where_the_circuits_worst_slip_was_the_flippers(tmp_path, monkeypatch):
+    monkeypatch.setattr(report, "fingerprint", lambda: "abc")
+    summary = _summary("abc")
+    circuit = summary["runs"]["circuit"]
+    for ctrl, scrubs in (("unified", (0.04, 0.02)), ("unified-noslip", (0.01, 0.02))):
+        for offset, scrub in zip(("-2", "+2"), scrubs, strict=True):
+            circuit[ctrl][offset]["worst_slip_window"] = {"t_end_s": 48.4, "slip_norm_m": 0.06, "scrub_norm_m": scrub}
+    _write(tmp_path, summary)
+    text = "\n".join(report.spread_lines(tmp_path))
+    assert "mostly the flippers' scrub at 1/2 offsets for unified and 0/2 offsets for unified-noslip." in text
 
 
 def test_a_spread_of_other_code_or_none_is_not_shown(tmp_path, monkeypatch):
@@ -138,7 +151,8 @@ def test_a_run_starts_where_its_offset_puts_it(monkeypatch):
 
     def fake_run(scn, controller, lib):
         seen["start"], seen["controller"] = scn.start, controller
-        return _metrics(0.1, 0.1, 10.0) | {"extra": 1}, None
+        window = {"t_end_s": 1.0, "slip_norm_m": 0.1, "scrub_norm_m": 0.0}
+        return _metrics(0.1, 0.1, 10.0) | {"worst_slip_window": window, "extra": 1}, None
 
     monkeypatch.setattr("sim.sixtrack.run.run", fake_run)
     kept = spread.run_one("s-curve", "decoupled@+4")
@@ -201,3 +215,24 @@ def test_a_baseline_faster_than_the_lap_bound_is_said_to_cut_the_bends(tmp_path)
     (tmp_path / "sixtrack-circuit" / "summary.json").write_text(json.dumps(runs))
     text = "\n".join(report.section(tmp_path))
     assert f"took {bound - 1.0:.1f} s, under the bound: it cut the route's bends short." in text
+
+
+def test_the_worst_slip_windows_say_whether_the_flippers_or_the_belts_slipped():
+    """One row per course with both runs' worst windows; the cause column follows the scrub's share
+    (at least half the slip: the flippers'); a course without windows (older metrics) has no row."""
+
+    def win(t: float, slip: float, scrub: float) -> dict:
+        return {"worst_slip_window": {"t_end_s": t, "slip_norm_m": slip, "scrub_norm_m": scrub}}
+
+    runs = {
+        "circuit": {"unified": win(48.4, 0.058, 0.107), "unified-noslip": win(48.4, 0.058, 0.028)},
+        "s-curve": {"unified": win(1.9, 0.127, 0.005), "unified-noslip": win(5.2, 0.191, 0.008)},
+        "single-step": {"unified": {}, "unified-noslip": win(12.1, 0.039, 0.013)},
+    }
+    lines = report.scrub_lines(runs)
+    rows = [x for x in lines if x.startswith("| ") and not x.startswith("| course")]
+    assert rows == [
+        "| circuit | 48.4 / 48.4 | 0.0580 / 0.0580 | 0.1070 / 0.0280 | flippers / belts |",
+        "| s-curve | 1.9 / 5.2 | 0.1270 / 0.1910 | 0.0050 / 0.0080 | belts / belts |",
+    ]
+    assert report.scrub_lines({"single-step": runs["single-step"]}) == []

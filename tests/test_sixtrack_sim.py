@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import math
+from types import SimpleNamespace
 
 import numpy as np
 import pybullet as pb
@@ -211,6 +212,7 @@ def test_icr_offset_and_settling_are_measured_from_the_log():
         ends_des=ends_des,
         com_des=np.zeros((n, 3)),
         slip=np.zeros((n, 6, 2)),
+        scrub=np.zeros((n, 6)),
         load=np.zeros((n, 6)),
         status=np.zeros(n, dtype=int),
         compute_s=np.zeros(n),
@@ -226,6 +228,23 @@ def test_icr_offset_and_settling_are_measured_from_the_log():
     assert m["flat_flipper_err_max_m"] == pytest.approx(0.01)
     log.omega_z[:] = 0.0
     assert runner.icr_ahead(log) is None  # no turn: nothing to fit
+
+
+def test_the_worst_slip_window_reports_the_flipper_scrub_in_it():
+    """The window of the max slip norm, found among windows with more slip but less scrub elsewhere:
+    its end time, slip norm and scrub norm, each the RMS over the six tracks of a 1 s distance."""
+    rate = runner.RATE_HZ
+    n = 10 * rate
+    t = np.arange(n) / rate
+    log = SimpleNamespace(t=t, slip=np.zeros((n, 6, 2)), scrub=np.zeros((n, 6)))
+    log.slip[rate : 2 * rate, 0:2, 0] = 0.1  # 1-2 s: two front tracks slip at 0.1 m/s, no scrub
+    log.slip[5 * rate : 6 * rate, 4:6, 0] = [0.3, -0.3]  # 5-6 s: the rear tracks, opposite ways ...
+    log.scrub[5 * rate : 6 * rate, 4:6] = [0.2, -0.2]  # ... two thirds of it from their flippers
+    log.slip[:, :, 1] = 1.0  # slip across the belts is the skid norm's, not this one's
+    w = runner.worst_slip_window(log)
+    assert w["t_end_s"] == pytest.approx(6.0 - 1.0 / rate)
+    assert w["slip_norm_m"] == pytest.approx(np.sqrt(2 * 0.3**2 / 6))
+    assert w["scrub_norm_m"] == pytest.approx(np.sqrt(2 * 0.2**2 / 6))
 
 
 def test_load_share_is_each_pairs_part_of_the_ground_force_while_touching():
@@ -728,6 +747,11 @@ def test_the_compiled_belt_model_gives_the_numpy_models_bits():
             args = (rows, rng.normal(size=(3, 3)), rng.normal(size=2), rng.normal(size=6), act, 1500.0)
             for ours, spec in zip(kernel(*args), belt_forces(*args), strict=True):
                 assert np.array_equal(ours, spec)
+    # body and belts still: all the slip along the belts is the flippers' scrub
+    still = (rows, np.zeros((3, 3)), np.zeros(2), rng.normal(size=6), act, 1500.0)
+    _, _, slip, scrub = kernel(*still)
+    assert np.any(scrub != 0.0) and np.allclose(slip[:, 0], scrub, rtol=0.0, atol=1e-12)
+    assert not np.any(kernel(*still[:3], np.zeros(6), act, 1500.0)[3])
     rows[0, 0] = 6.0
     with pytest.raises(ValueError, match="track index outside"):
         kernel(rows, np.zeros((3, 3)), np.zeros(2), np.zeros(6), act, 1500.0)

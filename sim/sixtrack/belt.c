@@ -11,8 +11,9 @@
  * contact normal (ground to track, any length), the track link's rotation (row-major) and origin.
  * state: the body's position, velocity and angular velocity (world), the belt speeds {right, left},
  * the flipper rate commands per track, then {weight, mu_long, mu_lat, (slip_reg/mu_long)^2}.
- * out: the force per contact (3n), then per track its normal load (6) and its load-weighted slip
- * {along, across} (12). Returns 0, or -1 (out untouched) if a track index is outside 0..5.
+ * out: the force per contact (3n), then per track its normal load (6), its load-weighted slip
+ * {along, across} (12) and its load-weighted scrub along the belt, the slip's part from the flipper's
+ * own rotation (6). Returns 0, or -1 (out untouched) if a track index is outside 0..5.
  */
 #include <math.h>
 
@@ -52,9 +53,9 @@ int sixtrack_belt_forces(int n, const double *rows, const double *state, double 
     const double *base_pos = state, *base_v = state + 3, *base_w = state + 6, *belt = state + 9;
     const double *flip_rate = state + 11;
     const double weight = state[17], mu_long = state[18], mu_lat = state[19], reg2 = state[20];
-    double *force = out, *load = out + 3 * n, *slip = out + 3 * n + N_TRACKS;
+    double *force = out, *load = out + 3 * n, *slip = out + 3 * n + N_TRACKS, *scrub = out + 3 * n + 3 * N_TRACKS;
     double per_track[N_TRACKS] = {0.0};
-    double acc_long[N_TRACKS] = {0.0}, acc_lat[N_TRACKS] = {0.0};
+    double acc_long[N_TRACKS] = {0.0}, acc_lat[N_TRACKS] = {0.0}, acc_scrub[N_TRACKS] = {0.0};
     int k, i;
     for (k = 0; k < n; ++k) {
         const double t = rows[ROW * k];
@@ -74,7 +75,7 @@ int sixtrack_belt_forces(int n, const double *rows, const double *state, double 
         const double nv[3] = {nrm[0] / nn, nrm[1] / nn, nrm[2] / nn};
         const double neg[3] = {-nv[0], -nv[1], -nv[2]};
         double cap = weight / at_least(per_track[t], 1e-9), f_n, m[3], d, belt_dir[3], rel[3], w_x_r[3];
-        double v_pt[3], arm[3], y_x_arm[3], s[3], e_long[3], e_lat[3], s_long, s_lat, u_long, u_lat, gain;
+        double v_pt[3], arm[3], y_x_arm[3], v_flip[3], s[3], e_long[3], e_lat[3], s_long, s_lat, u_long, u_lat, gain;
         const double v_belt = (t % 2 == 0) ? belt[1] : belt[0];
         cap = cap < 1.0 ? cap : 1.0;
         f_n = row[1] * cap;
@@ -89,8 +90,9 @@ int sixtrack_belt_forces(int n, const double *rows, const double *state, double 
         cross3(base_w, rel, w_x_r);
         cross3(y_t, arm, y_x_arm);
         for (i = 0; i < 3; ++i) {
+            v_flip[i] = flip_rate[t] * y_x_arm[i];
             v_pt[i] = base_v[i] + w_x_r[i];
-            v_pt[i] += flip_rate[t] * y_x_arm[i];
+            v_pt[i] += v_flip[i];
             s[i] = v_pt[i] + v_belt * belt_dir[i];
         }
         d = dot3_pair(s, nv);
@@ -111,11 +113,13 @@ int sixtrack_belt_forces(int n, const double *rows, const double *state, double 
         load[t] += f_n;
         acc_long[t] += f_n * s_long;
         acc_lat[t] += f_n * s_lat;
+        acc_scrub[t] += f_n * dot3_pair(v_flip, e_long);
     }
     for (i = 0; i < N_TRACKS; ++i) {
         const double den = at_least(load[i], 1e-9);
         slip[2 * i] = acc_long[i] / den;
         slip[2 * i + 1] = acc_lat[i] / den;
+        scrub[i] = acc_scrub[i] / den;
     }
     return 0;
 }

@@ -11,7 +11,7 @@ import matplotlib.pyplot as plt
 import numpy as np
 
 from sim.sixtrack.planner import Plan
-from sim.sixtrack.run import SLIP_WINDOW_S, Log, slip_norms
+from sim.sixtrack.run import SLIP_WINDOW_S, Log, slip_norms, window_norm
 
 PAIRS = (("front", 0, 1), ("middle", 2, 3), ("rear", 4, 5))
 
@@ -60,7 +60,7 @@ def trajectory(log: Log, plan: Plan, title: str, path: Path) -> None:
 
 
 def motion(log: Log, title: str, path: Path) -> None:
-    """Forward speed, yaw rate and slip norm over time (the paper's Figures 16-17)."""
+    """Forward speed, yaw rate, and slip, skid and flipper scrub norms over time (the paper's Figures 16-17)."""
     yaw = log.rpy[:, 2]
     fwd = log.vel[:, 0] * np.cos(yaw) + log.vel[:, 1] * np.sin(yaw)
     slip_norm, skid_norm = slip_norms(log.slip)
@@ -74,6 +74,7 @@ def motion(log: Log, title: str, path: Path) -> None:
     t_win = log.t[len(log.t) - len(slip_norm) :]
     axes[2].plot(t_win, slip_norm, label="slip (along the belts)")
     axes[2].plot(t_win, skid_norm, alpha=0.7, label="skid (across)")
+    axes[2].plot(t_win, window_norm(log.scrub), alpha=0.7, label="flipper scrub (along, from their rotation)")
     axes[2].legend(fontsize=8)
     axes[2].set_ylabel(f"[m / {SLIP_WINDOW_S:g} s]")
     axes[2].set_xlabel("t [s]")

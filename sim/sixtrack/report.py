@@ -146,6 +146,7 @@ def section(out: Path) -> list[str]:
             for n, pct in comp.items()
         )
         lines += [f"Slip compensation on vs off, every course (unified vs unified-noslip, max slip norm): {each}.", ""]
+        lines += scrub_lines({n: runs[n] for n in comp})
     lines += spread_lines(out)
     tune_file = RESULT
     if tune_file.is_file():
@@ -211,6 +212,42 @@ def section(out: Path) -> list[str]:
             "",
         ]
     return lines
+
+
+def slip_cause(window: dict[str, float]) -> str:
+    """What slipped in a worst slip window: ``flippers`` where their scrub is at least half the slip."""
+    return "flippers" if window["scrub_norm_m"] >= 0.5 * window["slip_norm_m"] else "belts"
+
+
+def scrub_lines(runs: dict[str, dict[str, dict]]) -> list[str]:
+    """Where each course's worst slip comes from, with compensation on and off: the flipper scrub in
+    the run's worst slip window against the slip there. The compensation acts on the belt speeds,
+    one per side, shared by the side's three tracks; a flipper rotating about its joint while its
+    track bears on the ground drags that contact along the belt, which no belt speed takes out."""
+    cells = []
+    for name, by_ctrl in runs.items():
+        on, off = (by_ctrl[c].get("worst_slip_window") for c in ("unified", "unified-noslip"))
+        if on is None or off is None:
+            continue
+        cause = " / ".join(slip_cause(w) for w in (on, off))
+        cells.append(
+            f"| {name} | {on['t_end_s']:.1f} / {off['t_end_s']:.1f} | {on['slip_norm_m']:.4f} / "
+            f"{off['slip_norm_m']:.4f} | {on['scrub_norm_m']:.4f} / {off['scrub_norm_m']:.4f} | {cause} |"
+        )
+    if not cells:
+        return []
+    return [
+        "Where the worst slip comes from (unified / unified-noslip). The slip norm's window is the 1 s in which it "
+        "peaks; the scrub is the same norm of the slip the flippers' own rotation causes, moving a loaded contact "
+        "about the flipper joint. The compensation sets the belt speeds, one per side for three tracks, so it "
+        "can lower the belts' slip but not the flippers' scrub. The last column: flippers where the scrub is at "
+        "least half the slip, belts otherwise.",
+        "",
+        "| course | window ends at s | slip norm m | flipper scrub m | mostly |",
+        "|---|---|---|---|---|",
+        *cells,
+        "",
+    ]
 
 
 #: the paper's figures that each course's plots answer: error norms, then snapshots
@@ -353,4 +390,16 @@ def spread_lines(out: Path) -> list[str]:
         f"The unified controller crossed every course without tipping at {held('unified_crossed')} offsets.",
         "",
     ]
+    circuit = spread["runs"].get("circuit", {})
+    causes = {
+        c: [slip_cause(w) for m in circuit.get(c, {}).values() if (w := m.get("worst_slip_window"))]
+        for c in ("unified", "unified-noslip")
+    }
+    if all(causes.values()):
+        lines += [
+            "The circuit's worst slip window was mostly the flippers' scrub at "
+            + " and ".join(f"{v.count('flippers')}/{len(v)} offsets for {c}" for c, v in causes.items())
+            + ".",
+            "",
+        ]
     return lines

@@ -87,6 +87,7 @@ class State:
     ends: np.ndarray  # (6, 3) true end points, world
     belt: np.ndarray  # (2,) belt speeds [right, left] [m/s]
     slip: np.ndarray  # (6, 2) belt slip over the ground per track, (along, across) the belt [m/s]; 0 if airborne
+    scrub: np.ndarray  # (6,) the part of the slip along the belt from the flipper's own rotation [m/s]
     load: np.ndarray  # (6,) normal force of the ground on each track [N]; 0 if airborne
 
 
@@ -103,15 +104,17 @@ ROW: dict[str, int | slice] = {
 ROW_WIDTH = 20
 
 BeltModel = Callable[
-    [np.ndarray, np.ndarray, np.ndarray, np.ndarray, Actuation, float], tuple[np.ndarray, np.ndarray, np.ndarray]
+    [np.ndarray, np.ndarray, np.ndarray, np.ndarray, Actuation, float],
+    tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray],
 ]
 
 
 def belt_forces(
     rows: np.ndarray, body: np.ndarray, belt: np.ndarray, flip_rate: np.ndarray, a: Actuation, weight: float
-) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """The belt model over the contacts (vectorised): per contact its friction force, per track its
-    normal load and load-weighted slip (along, across the belt).
+    normal load, load-weighted slip (along, across the belt) and load-weighted scrub: the part of the
+    slip along the belt that the flipper's own rotation causes, moving the contact about the joint.
 
     ``rows`` holds one contact per row (columns: :data:`ROW`), ``body`` the body's position, velocity
     and angular velocity (3 x 3, world), ``belt`` the belt speeds (right, left), ``flip_rate`` the
@@ -137,7 +140,8 @@ def belt_forces(
     m /= np.maximum(_row_norms(m), 1e-9)
     belt_dir = cross(y_t, m)  # belt surface motion per unit belt speed
     v_pt = base_v + cross(base_w, pt - base_pos)
-    v_pt += flip_rate[idx][:, None] * cross(y_t, pt - rows[:, ROW["origin"]])
+    v_flip = flip_rate[idx][:, None] * cross(y_t, pt - rows[:, ROW["origin"]])
+    v_pt += v_flip
     slip = v_pt + v_belt[:, None] * belt_dir
     slip -= dot(slip, n) * n
     e_long = x_t - dot(x_t, n) * n
@@ -154,7 +158,8 @@ def belt_forces(
         [np.bincount(idx, weights=n_force * comp, minlength=N_LEGS) / den for comp in (s_long[:, 0], s_lat[:, 0])],
         axis=1,
     )
-    return force, load, track_slip
+    scrub = np.bincount(idx, weights=n_force * dot(v_flip, e_long)[:, 0], minlength=N_LEGS) / den
+    return force, load, track_slip, scrub
 
 
 @functools.cache
@@ -170,7 +175,7 @@ def belt_kernel() -> BeltModel:
 
     def run(
         rows: np.ndarray, body: np.ndarray, belt: np.ndarray, flip_rate: np.ndarray, a: Actuation, weight: float
-    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         rows = np.ascontiguousarray(rows, dtype=float)
         n = rows.shape[0]
         if rows.ndim != 2 or rows.shape[1] != ROW_WIDTH:
@@ -186,10 +191,16 @@ def belt_kernel() -> BeltModel:
         )
         if state.shape != (21,):
             raise ValueError(f"belt kernel: {state.size} numbers of body, belt and flipper state, not 21")
-        out = np.empty(3 * n + 3 * N_LEGS)
+        out = np.empty(3 * n + 4 * N_LEGS)
         if fn(n, rows.ctypes.data, state.ctypes.data, out.ctypes.data) != 0:
             raise ValueError(f"belt kernel: track index outside 0..{N_LEGS - 1}")
-        return out[: 3 * n].reshape(n, 3), out[3 * n : 3 * n + N_LEGS], out[3 * n + N_LEGS :].reshape(N_LEGS, 2)
+        tracks = out[3 * n :]
+        return (
+            out[: 3 * n].reshape(n, 3),
+            tracks[:N_LEGS],
+            tracks[N_LEGS : 3 * N_LEGS].reshape(N_LEGS, 2),
+            tracks[3 * N_LEGS :],
+        )
 
     return run
 
@@ -240,6 +251,7 @@ class SixTrackSim:
         self.belt = np.zeros(2)  # actual belt speeds (right, left)
         self.belt_cmd = np.zeros(2)
         self.slip = np.zeros((N_LEGS, 2))
+        self.scrub = np.zeros(N_LEGS)
         self.load = np.zeros(N_LEGS)
         self.flip_cmd = np.zeros(N_LEGS)
         self.command(0.0, 0.0, np.zeros(N_LEGS))
@@ -285,6 +297,7 @@ class SixTrackSim:
         ]
         if not contacts:
             self.slip[:] = 0.0
+            self.scrub[:] = 0.0
             self.load[:] = 0.0
             return
         frames = [
@@ -295,7 +308,10 @@ class SixTrackSim:
         base_pos, _ = pb.getBasePositionAndOrientation(self.body, physicsClientId=cid)
         base_v, base_w = pb.getBaseVelocity(self.body, physicsClientId=cid)
         body = np.array([base_pos, base_v, base_w])
-        force, self.load[:], self.slip[:] = belt_kernel()(rows, body, self.belt, self.flip_cmd, self.act, self.weight)
+        kernel = belt_kernel()
+        force, self.load[:], self.slip[:], self.scrub[:] = kernel(
+            rows, body, self.belt, self.flip_cmd, self.act, self.weight
+        )
         for (t, c), f in zip(contacts, force.tolist(), strict=True):
             pb.applyExternalForce(self.body, self.flip[t], f, c[5], pb.WORLD_FRAME, physicsClientId=cid)
 
@@ -318,6 +334,7 @@ class SixTrackSim:
             ends=ends,
             belt=self.belt.copy(),
             slip=self.slip.copy(),
+            scrub=self.scrub.copy(),
             load=self.load.copy(),
         )
 

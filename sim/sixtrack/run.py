@@ -72,6 +72,7 @@ class Log:
     ends_des: np.ndarray  # (n, 6, 3) at the projected route position (interpolated between samples)
     com_des: np.ndarray  # (n, 3)
     slip: np.ndarray  # (n, 6, 2) belt slip speeds, along and across each belt [m/s]
+    scrub: np.ndarray  # (n, 6) the part of the slip along each belt from its flipper's rotation [m/s]
     load: np.ndarray  # (n, 6) normal force of the ground on each track [N]
     status: np.ndarray
     compute_s: np.ndarray
@@ -182,6 +183,7 @@ def run(
             rows["ends_des"].append((1 - a) * plan.ends[k] + a * plan.ends[k + 1])
             rows["com_des"].append((1 - a) * plan.com[k] + a * plan.com[k + 1])
             rows["slip"].append(st.slip)
+            rows["scrub"].append(st.scrub)
             rows["load"].append(st.load)
             rows["status"].append(cmd.status)
             rows["compute_s"].append(compute)
@@ -226,16 +228,31 @@ def _window_sum(x: np.ndarray, n: int) -> np.ndarray:
     return c[n:] - c[:-n] if len(x) >= n else c[-1:] - c[:1]
 
 
+def window_norm(speed: np.ndarray) -> np.ndarray:
+    """Per 1 s window, the RMS over the tracks of the distance moved at ``speed`` (n, 6) [m]."""
+    dist = _window_sum(np.abs(speed) / RATE_HZ, int(SLIP_WINDOW_S * RATE_HZ))
+    return np.sqrt(np.mean(dist**2, axis=1))
+
+
 def slip_norms(slip: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Slip norm (along the belts: the slip the ratio rho describes) and skid norm (across them: the
     sideways scrub every skid-steered turn needs), per 1 s window: the RMS over the six tracks of
     the distance slipped in the window [m]."""
-    n = int(SLIP_WINDOW_S * RATE_HZ)
-    out = []
-    for k in range(2):
-        dist = _window_sum(np.abs(slip[:, :, k]) / RATE_HZ, n)
-        out.append(np.sqrt(np.mean(dist**2, axis=1)))
-    return out[0], out[1]
+    return window_norm(slip[:, :, 0]), window_norm(slip[:, :, 1])
+
+
+def worst_slip_window(log: Log) -> dict[str, float]:
+    """The window of the max slip norm: when it ends, its slip norm, and the same norm of the flipper
+    scrub alone (the contacts moved along the belts by the flippers' own rotation, which no belt speed
+    takes out: the three tracks of a side share one belt) [m]."""
+    slip = window_norm(log.slip[:, :, 0])
+    k = int(np.argmax(slip))
+    end = min(len(log.t) - 1, k + int(SLIP_WINDOW_S * RATE_HZ) - 1)
+    return {
+        "t_end_s": float(log.t[end]),
+        "slip_norm_m": float(slip[k]),
+        "scrub_norm_m": float(window_norm(log.scrub)[k]),
+    }
 
 
 def load_share(load: np.ndarray) -> dict[str, float]:
@@ -332,6 +349,7 @@ def score(log: Log, plan: Plan, finished_at: float | None, tipped: bool) -> dict
         "mean_com_err_m": float(np.mean(e_com)),
         "max_com_err_m": float(np.max(e_com)),
         "max_slip_norm_m": float(np.max(slip_norm)),
+        "worst_slip_window": worst_slip_window(log),
         "load_share": load_share(log.load),
         "max_skid_norm_m": float(np.max(skid_norm)),
         "converged_s": None if conv is None else float(log.t[conv]),

@@ -38,6 +38,7 @@ KEPT = (
     "mean_com_err_m",
     "max_slip_norm_m",
     "flat_flipper_err_max_m",
+    "worst_slip_window",
 )
 FOLDER = "sixtrack-spread"
 #: what the runs depend on, for the fingerprint (paths under the project root; folders: every file
