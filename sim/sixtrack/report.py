@@ -57,7 +57,7 @@ def section(out: Path) -> list[str]:
     lines += [
         "Errors are measured in space against the plan (CoM projected on the route), the same way for every",
         "controller. Slip norm: RMS over the six tracks of the distance the belts slip along themselves in a",
-        "1 s window (the slip the ratio rho models); skid norm: the same across the belts (the sideways scrub",
+        "1 s window (the slip the ratio rho models); skid norm: the same across the belts (the sideways slide",
         "of a skid-steered turn). Deadline misses: ticks whose controller call took more CPU time than the",
         "20 ms period (for the unified controller that is the Python loader's call around the C step).",
         "",

@@ -236,7 +236,7 @@ def window_norm(speed: np.ndarray) -> np.ndarray:
 
 def slip_norms(slip: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Slip norm (along the belts: the slip the ratio rho describes) and skid norm (across them: the
-    sideways scrub every skid-steered turn needs), per 1 s window: the RMS over the six tracks of
+    sideways slide every skid-steered turn needs), per 1 s window: the RMS over the six tracks of
     the distance slipped in the window [m]."""
     return window_norm(slip[:, :, 0]), window_norm(slip[:, :, 1])
 
