@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import json
 import math
-from types import SimpleNamespace
 
 import numpy as np
 import pybullet as pb
@@ -236,15 +235,19 @@ def test_the_worst_slip_window_reports_the_flipper_scrub_in_it():
     rate = runner.RATE_HZ
     n = 10 * rate
     t = np.arange(n) / rate
-    log = SimpleNamespace(t=t, slip=np.zeros((n, 6, 2)), scrub=np.zeros((n, 6)))
-    log.slip[rate : 2 * rate, 0:2, 0] = 0.1  # 1-2 s: two front tracks slip at 0.1 m/s, no scrub
-    log.slip[5 * rate : 6 * rate, 4:6, 0] = [0.3, -0.3]  # 5-6 s: the rear tracks, opposite ways ...
-    log.scrub[5 * rate : 6 * rate, 4:6] = [0.2, -0.2]  # ... two thirds of it from their flippers
-    log.slip[:, :, 1] = 1.0  # slip across the belts is the skid norm's, not this one's
-    w = runner.worst_slip_window(log)
+    slip, scrub = np.zeros((n, 6, 2)), np.zeros((n, 6))
+    slip[rate : 2 * rate, 0:2, 0] = 0.1  # 1-2 s: two front tracks slip at 0.1 m/s, no scrub
+    scrub[2 * rate : 3 * rate] = 0.5  # 2-3 s: scrub, in a window that is not the worst
+    slip[5 * rate : 6 * rate, 4:6, 0] = [0.3, -0.3]  # 5-6 s: the rear tracks, opposite ways ...
+    scrub[5 * rate : 6 * rate, 4:6] = [0.2, -0.2]  # ... two thirds of it from their flippers
+    slip[:, :, 1] = 1.0  # slip across the belts is the skid norm's, not this one's
+    slip_norm, _ = runner.slip_norms(slip)
+    w = runner.worst_slip_window(t, slip_norm, scrub)
     assert w["t_end_s"] == pytest.approx(6.0 - 1.0 / rate)
     assert w["slip_norm_m"] == pytest.approx(np.sqrt(2 * 0.3**2 / 6))
     assert w["scrub_norm_m"] == pytest.approx(np.sqrt(2 * 0.2**2 / 6))
+    short = runner.worst_slip_window(t[:10], np.array([0.01]), np.full((10, 6), 0.1))  # a log under a window
+    assert short == pytest.approx({"t_end_s": t[9], "slip_norm_m": 0.01, "scrub_norm_m": 10 * 0.1 / rate})
 
 
 def test_load_share_is_each_pairs_part_of_the_ground_force_while_touching():
@@ -751,7 +754,9 @@ def test_the_compiled_belt_model_gives_the_numpy_models_bits():
     still = (rows, np.zeros((3, 3)), np.zeros(2), rng.normal(size=6), act, 1500.0)
     _, _, slip, scrub = kernel(*still)
     assert np.any(scrub != 0.0) and np.allclose(slip[:, 0], scrub, rtol=0.0, atol=1e-12)
-    assert not np.any(kernel(*still[:3], np.zeros(6), act, 1500.0)[3])
+    # flippers still, body and belts moving: slip, but no scrub
+    _, _, slip, scrub = kernel(rows, rng.normal(size=(3, 3)), rng.normal(size=2), np.zeros(6), act, 1500.0)
+    assert np.any(slip[:, 0] != 0.0) and not np.any(scrub)
     rows[0, 0] = 6.0
     with pytest.raises(ValueError, match="track index outside"):
         kernel(rows, np.zeros((3, 3)), np.zeros(2), np.zeros(6), act, 1500.0)

@@ -54,6 +54,7 @@ def section(out: Path) -> list[str]:
             runs[name] = json.loads(f.read_text())
     if not runs:
         return [*lines, "not run (`roughgen sim sixtrack-all`)", ""]
+    claimed = claims(runs)
     lines += [
         "Errors are measured in space against the plan (CoM projected on the route), the same way for every",
         "controller. Slip norm: RMS over the six tracks of the distance the belts slip along themselves in a",
@@ -99,12 +100,11 @@ def section(out: Path) -> list[str]:
             "| unified lower than (decoupled, manual) by | paper | ours |",
             "|---|---|---|",
         ]
-        margin = claims(runs)
         for key, label in (("com", "mean CoM error"), ("slip", "max slip norm"), ("time", "crossing time")):
             paper = PAPER_MARGINS[key]
             lines.append(
                 f"| {label} | {paper[0]:.1f} % / {paper[1]:.1f} % | "
-                f"{margin[f'{key}_vs_decoupled']:.1f} % / {margin[f'{key}_vs_manual']:.1f} % |"
+                f"{claimed[f'{key}_vs_decoupled']:.1f} % / {claimed[f'{key}_vs_manual']:.1f} % |"
             )
         bound = lap_time_bound_s(plan_for(SCENARIOS["circuit"]))
         room = (
@@ -118,13 +118,13 @@ def section(out: Path) -> list[str]:
             "limit, and in a bend the outer one runs at v (1 + kappa B / 2) (the route's length over that speed "
             f"profile, from rest and acceleration aside). The decoupled tracker took {d['time_s']:.1f} s, {room}.",
         ]
-        if "unified-noslip" in circ:
+        if (pct := claimed["slip_comp_circuit"]) is not None:
             off = circ["unified-noslip"]
             lines += [
                 "",
                 f"Slip compensation on vs off (unified vs unified-noslip, circuit): max slip norm "
                 f"{u['max_slip_norm_m']:.4f} vs {off['max_slip_norm_m']:.4f} m "
-                f"({_lower_or_higher(_less(u['max_slip_norm_m'], off['max_slip_norm_m']))}), mean CoM error "
+                f"({_lower_or_higher(pct)}), mean CoM error "
                 f"{u['mean_com_err_m']:.3f} vs {off['mean_com_err_m']:.3f} m (whether a difference this size holds "
                 "at other start poses: the spread below).",
             ]
@@ -137,8 +137,7 @@ def section(out: Path) -> list[str]:
                 f"front / middle / rear tracks): {stands}.",
             ]
         lines.append("")
-    every = claims(runs)
-    comp = {n: pct for n in runs if (pct := every[f"slip_comp_{n}"]) is not None}
+    comp = {n: pct for n in runs if (pct := claimed[f"slip_comp_{n}"]) is not None}
     if comp:
         each = "; ".join(
             f"{n} {runs[n]['unified']['max_slip_norm_m']:.4f} vs {runs[n]['unified-noslip']['max_slip_norm_m']:.4f} m "
@@ -268,8 +267,9 @@ def figure_lines(out: Path, scenarios: list[str]) -> list[str]:
         "### Figures (unified controller)",
         "",
         "Every run has, in `out/sixtrack-<scenario>/<controller>/`: `errors.png` (error norms per flipper pair and "
-        "of the CoM over time), `trajectory.png` (top view against the plan), `motion.png` (speed, yaw rate, slip "
-        "norm over time, the quantities of the paper's Figure 17) and `snapshots.png` (rendered frames on the "
+        "of the CoM over time), `trajectory.png` (top view against the plan), `motion.png` (speed, yaw rate, and the "
+        "slip, skid and flipper scrub norms over time, the quantities of the paper's Figure 17) and "
+        "`snapshots.png` (rendered frames on the "
         "obstacles).",
         "",
     ]

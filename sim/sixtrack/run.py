@@ -241,17 +241,17 @@ def slip_norms(slip: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return window_norm(slip[:, :, 0]), window_norm(slip[:, :, 1])
 
 
-def worst_slip_window(log: Log) -> dict[str, float]:
-    """The window of the max slip norm: when it ends, its slip norm, and the same norm of the flipper
-    scrub alone (the contacts moved along the belts by the flippers' own rotation, which no belt speed
-    takes out: the three tracks of a side share one belt) [m]."""
-    slip = window_norm(log.slip[:, :, 0])
-    k = int(np.argmax(slip))
-    end = min(len(log.t) - 1, k + int(SLIP_WINDOW_S * RATE_HZ) - 1)
+def worst_slip_window(t: np.ndarray, slip_norm: np.ndarray, scrub: np.ndarray) -> dict[str, float]:
+    """The window of the max of ``slip_norm`` (from :func:`slip_norms`; ``t`` the ticks' times):
+    when it ends, its slip norm, and the same norm of the flipper scrub alone (``scrub``, per tick
+    and track: the contacts moved along the belts by the flippers' own rotation, which no belt speed
+    takes out, since the three tracks of a side share one belt) [m]."""
+    k = int(np.argmax(slip_norm))
+    end = min(len(t) - 1, k + int(SLIP_WINDOW_S * RATE_HZ) - 1)
     return {
-        "t_end_s": float(log.t[end]),
-        "slip_norm_m": float(slip[k]),
-        "scrub_norm_m": float(window_norm(log.scrub)[k]),
+        "t_end_s": float(t[end]),
+        "slip_norm_m": float(slip_norm[k]),
+        "scrub_norm_m": float(window_norm(scrub[k : end + 1])[0]),
     }
 
 
@@ -349,7 +349,7 @@ def score(log: Log, plan: Plan, finished_at: float | None, tipped: bool) -> dict
         "mean_com_err_m": float(np.mean(e_com)),
         "max_com_err_m": float(np.max(e_com)),
         "max_slip_norm_m": float(np.max(slip_norm)),
-        "worst_slip_window": worst_slip_window(log),
+        "worst_slip_window": worst_slip_window(log.t, slip_norm, log.scrub),
         "load_share": load_share(log.load),
         "max_skid_norm_m": float(np.max(skid_norm)),
         "converged_s": None if conv is None else float(log.t[conv]),
