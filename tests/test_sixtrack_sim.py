@@ -435,6 +435,44 @@ def test_plan_slows_down_where_the_flippers_could_not_keep_up():
     np.testing.assert_allclose(held.v[far], fast.v[far])
 
 
+def test_feed_forward_leaves_the_bodys_planned_roll_and_pitch_to_the_terrain():
+    """``Plan.at``'s ``pd_dot`` is the end points' planned velocity less the share the body's planned
+    roll and pitch give them (the controller's inputs do not tip the body); yaw stays in, as the belts
+    turn the body. Checked against an independent computation of the body's rotation rate (scipy)."""
+    run = 0.35 / math.tan(math.radians(30.0))
+    prisms = (
+        ramp(2.0, 0.0, 0.0, run, 3.0, 0.0, 0.35, floor=-0.5),  # pitch: a 30 degree ramp onto a plateau
+        block(2.0 + run + 1.5, 0.0, 3.0, 3.0, 0.35),
+        block(8.5, 0.9, 1.5, 1.2, 0.2),  # roll: a step under the left tracks only
+    )
+    terrain = Terrain(prisms, (-2.0, 16.0, -4.0, 6.0))
+    way = np.array([[0.0, 0.0], [11.0, 0.0], [14.0, 3.0]])  # then a bend on flat ground: yaw
+    plan = Plan(P, terrain.height_map(), way, PlanConfig(corner=1.5, climb_tilt=0.0))
+    rot = Rotation.from_euler("ZYX", np.column_stack([plan.heading, plan.tilt[:, 1], plan.tilt[:, 0]]))
+    dt = np.diff(plan.t)
+    omega = (rot[1:] * rot[:-1].inv()).as_rotvec() / dt[:, None]  # world frame
+    z_b = rot[:-1].as_matrix()[:, :, 2]
+    tip = omega - np.sum(omega * z_b, axis=1, keepdims=True) * z_b
+    mid = 0.5 * (plan.ends[1:] + plan.ends[:-1]) - 0.5 * (plan.com[1:] + plan.com[:-1])[:, None, :]
+    planned = np.diff(plan.ends, axis=0) / dt[:, None, None]
+    expected = planned - np.cross(tip[:, None, :], mid)
+    got = np.array([plan.at(0.5 * (a + b))[1].reshape(6, 3) for a, b in zip(plan.t[:-1], plan.t[1:], strict=True)])
+    np.testing.assert_allclose(got, expected, atol=1e-9)
+    tipping = np.linalg.norm(tip, axis=1)
+    # the course tips the body in both ways, and there the feed-forward differs from the plan's velocity
+    on_ramp, on_step = plan.xy[:-1, 0] < 6.0, (plan.xy[:-1, 0] > 6.0) & (plan.xy[:-1, 0] < 11.0)
+    assert np.max(tipping[on_ramp]) > 0.05
+    assert np.max(np.max(np.abs(got - planned), axis=(1, 2))[on_ramp]) > 0.05
+    assert np.max(tipping[on_step]) > 0.05
+    # in the bend on flat ground nothing tips: the feed-forward is the plan's velocity, turn included
+    level = tipping < 1e-12
+    assert np.any(level & (plan.xy[:-1, 0] > 11.5))
+    np.testing.assert_allclose(got[level], planned[level], atol=1e-12)
+    turning = np.abs(np.diff(plan.heading)) > 1e-4
+    assert np.any(level & turning)
+    assert np.all(plan.at(plan.duration + 1.0)[1] == 0.0)
+
+
 def test_the_simulated_machine_has_the_models_limits():
     act = Actuation.for_model(P)
     assert (act.track_speed_max, act.flipper_rate_max) == (P.v_track_max, P.flipper_rate_max)

@@ -32,7 +32,10 @@ The planner sees the course only as a height map (what a lidar map gives) and a
   drifts off the route or fights the slide with a standing heading error. The
   CoM still follows the route; the heading (and the end points with it) is
   the route's tangent ``icr_ahead`` further on, turned in by about
-  ``icr_ahead * kappa``.
+  ``icr_ahead * kappa``;
+* the end points' feed-forward velocity leaves out the share the body's planned
+  roll and pitch give them: the terrain tips the body, not the belts or the
+  flippers (:meth:`Plan._feed_forward`).
 """
 
 from __future__ import annotations
@@ -257,6 +260,8 @@ class Plan:
         dt = cfg.ds / np.maximum(0.5 * (self.v[1:] + self.v[:-1]), 1e-3)
         self.t = np.concatenate([[0.0], np.cumsum(dt)])
         self.duration = float(self.t[-1])
+        #: per segment between samples: the end points' feed-forward velocity (see :meth:`at`)
+        self.rate = self._feed_forward(dt)
 
     def _attitude(self, xy: np.ndarray, psi: np.ndarray) -> np.ndarray:
         """Body (roll, pitch) along the route (N, 2), for the body heading ``psi``.
@@ -405,12 +410,42 @@ class Plan:
         reach = self.cfg.flipper_use * self.p.flipper_rate_max * self.p.T / 2
         return reach / np.maximum(per_metre, 1e-6)
 
+    def _feed_forward(self, dt: np.ndarray) -> np.ndarray:
+        """The end points' velocity on each segment (N - 1, 6, 3) less the part the body's planned roll
+        and pitch give them.
+
+        The controller's inputs move the end points by driving the body along its
+        own x axis, yawing it about its own z axis and turning the flippers, with
+        the attitude held (:func:`models.sixtrack.kinematics.jac_system`). Roll and
+        pitch are the terrain's doing: a track meeting a ramp tips the body as it
+        climbs. Fed forward, the end points' share of a planned tip would be asked
+        of the flippers, which would turn the tracks against the ground (a loaded
+        rear track at a ramp's foot scrubs hard) and then see the body tip as well.
+        So the rotation of the body frame between samples, less its part about the
+        body's z axis, is taken out; the position error still holds every end point
+        to its planned place, tip included.
+        """
+        rot = rot_rpy(np.column_stack([self.tilt, self.heading]))  # (N, 3, 3) body to world
+        step = np.einsum("nij,nkj->nik", rot[1:], rot[:-1])  # R_{k+1} R_k^T, world frame
+        half = 0.5 * np.stack(
+            [step[:, 2, 1] - step[:, 1, 2], step[:, 0, 2] - step[:, 2, 0], step[:, 1, 0] - step[:, 0, 1]], axis=1
+        )  # sin(angle) * axis
+        sin = np.linalg.norm(half, axis=1, keepdims=True)
+        angle = np.arcsin(np.minimum(sin, 1.0))  # the turn between two samples is far below 90 degrees
+        omega = half * np.where(sin > 1e-12, angle / np.maximum(sin, 1e-12), 1.0) / dt[:, None]
+        z_b = rot[:-1, :, 2]
+        tip = omega - np.sum(omega * z_b, axis=1, keepdims=True) * z_b  # roll and pitch rates, world frame
+        mid = 0.5 * (self.ends[1:] + self.ends[:-1]) - 0.5 * (self.com[1:] + self.com[:-1])[:, None, :]
+        return np.diff(self.ends, axis=0) / dt[:, None, None] - np.cross(tip[:, None, :], mid)
+
     def at(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """``(pd, pd_dot, com_desired)`` at time ``t`` (held at the end of the route)."""
+        """``(pd, pd_dot, com_desired)`` at time ``t`` (held at the end of the route). ``pd_dot`` is the
+        feed-forward: the end points' planned velocity less the part of it the body's planned roll
+        and pitch give them (:meth:`_feed_forward`)."""
         k = int(np.clip(np.searchsorted(self.t, t) - 1, 0, len(self.t) - 2))
         a = float(np.clip((t - self.t[k]) / (self.t[k + 1] - self.t[k]), 0.0, 1.0))
         pd = (1 - a) * self.ends[k] + a * self.ends[k + 1]
-        rate = (self.ends[k + 1] - self.ends[k]) / (self.t[k + 1] - self.t[k])
+        rate = self.rate[k]
         if t >= self.duration:
             rate = np.zeros_like(rate)
         com = (1 - a) * self.com[k] + a * self.com[k + 1]
