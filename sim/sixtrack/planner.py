@@ -46,6 +46,7 @@ from dataclasses import dataclass
 import casadi as ca
 import numpy as np
 from scipy.ndimage import gaussian_filter1d
+from scipy.spatial.transform import Rotation
 
 from bench.numpy_ref import rot_rpy
 from models.sixtrack import kinematics as kin
@@ -427,12 +428,7 @@ class Plan:
         """
         rot = rot_rpy(np.column_stack([self.tilt, self.heading]))  # (N, 3, 3) body to world
         step = np.einsum("nij,nkj->nik", rot[1:], rot[:-1])  # R_{k+1} R_k^T, world frame
-        half = 0.5 * np.stack(
-            [step[:, 2, 1] - step[:, 1, 2], step[:, 0, 2] - step[:, 2, 0], step[:, 1, 0] - step[:, 0, 1]], axis=1
-        )  # sin(angle) * axis
-        sin = np.linalg.norm(half, axis=1, keepdims=True)
-        angle = np.arcsin(np.minimum(sin, 1.0))  # the turn between two samples is far below 90 degrees
-        omega = half * np.where(sin > 1e-12, angle / np.maximum(sin, 1e-12), 1.0) / dt[:, None]
+        omega = Rotation.from_matrix(step).as_rotvec() / dt[:, None]
         z_b = rot[:-1, :, 2]
         tip = omega - np.sum(omega * z_b, axis=1, keepdims=True) * z_b  # roll and pitch rates, world frame
         mid = 0.5 * (self.ends[1:] + self.ends[:-1]) - 0.5 * (self.com[1:] + self.com[:-1])[:, None, :]
