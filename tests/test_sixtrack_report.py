@@ -89,6 +89,21 @@ def test_the_spread_counts_where_the_circuits_worst_slip_was_the_flippers(tmp_pa
     assert "mostly the flippers' scrub at 1/2 offsets for unified and 0/2 offsets for unified-noslip." in text
 
 
+def test_the_spread_counts_where_compensation_lowered_the_slip_with_the_flippers_still(tmp_path, monkeypatch):
+    monkeypatch.setattr(report, "fingerprint", lambda: "abc")
+    summary = _summary("abc")
+    circuit = summary["runs"]["circuit"]
+    for ctrl, still in (("unified", (0.024, 0.030)), ("unified-noslip", (0.025, 0.024))):
+        for offset, v in zip(("-2", "+2"), still, strict=True):
+            circuit[ctrl][offset]["max_slip_norm_still_m"] = v
+    _write(tmp_path, summary)
+    text = "\n".join(report.spread_lines(tmp_path))
+    assert "slip compensation lowered the circuit's max slip norm at 1/2 offsets (-25.0 to +4.0 %)." in text
+    circuit["unified"]["+2"]["max_slip_norm_still_m"] = None  # flippers scrubbing in every window
+    assert report.still_lines(circuit)[0].endswith("at 1/1 offsets (+4.0 to +4.0 %).")
+    assert report.still_lines({}) == []
+
+
 def test_a_spread_of_other_code_or_none_is_not_shown(tmp_path, monkeypatch):
     monkeypatch.setattr(report, "fingerprint", lambda: "abc")
     assert "Not measured: run `roughgen sim sixtrack-spread`" in "\n".join(report.spread_lines(tmp_path))
@@ -152,7 +167,7 @@ def test_a_run_starts_where_its_offset_puts_it(monkeypatch):
     def fake_run(scn, controller, lib):
         seen["start"], seen["controller"] = scn.start, controller
         window = {"t_end_s": 1.0, "slip_norm_m": 0.1, "scrub_norm_m": 0.0}
-        return _metrics(0.1, 0.1, 10.0) | {"worst_slip_window": window, "extra": 1}, None
+        return _metrics(0.1, 0.1, 10.0) | {"worst_slip_window": window, "max_slip_norm_still_m": 0.1, "extra": 1}, None
 
     monkeypatch.setattr("sim.sixtrack.run.run", fake_run)
     kept = spread.run_one("s-curve", "decoupled@+4")
@@ -225,14 +240,17 @@ def test_the_worst_slip_windows_say_whether_the_flippers_or_the_belts_slipped():
         return {"worst_slip_window": {"t_end_s": t, "slip_norm_m": slip, "scrub_norm_m": scrub}}
 
     runs = {
-        "circuit": {"unified": win(48.4, 0.058, 0.107), "unified-noslip": win(48.4, 0.058, 0.028)},
+        "circuit": {
+            "unified": win(48.4, 0.058, 0.107) | {"max_slip_norm_still_m": 0.0262},
+            "unified-noslip": win(48.4, 0.058, 0.028) | {"max_slip_norm_still_m": 0.0249},
+        },
         "s-curve": {"unified": win(1.9, 0.127, 0.005), "unified-noslip": win(5.2, 0.191, 0.008)},
         "single-step": {"unified": {}, "unified-noslip": win(12.1, 0.039, 0.013)},
     }
     lines = report.scrub_lines(runs)
     rows = [x for x in lines if x.startswith("| ") and not x.startswith("| course")]
     assert rows == [
-        "| circuit | 48.4 / 48.4 | 0.0580 / 0.0580 | 0.1070 / 0.0280 | flippers / belts |",
-        "| s-curve | 1.9 / 5.2 | 0.1270 / 0.1910 | 0.0050 / 0.0080 | belts / belts |",
+        "| circuit | 48.4 / 48.4 | 0.0580 / 0.0580 | 0.1070 / 0.0280 | 0.0262 / 0.0249 | flippers / belts |",
+        "| s-curve | 1.9 / 5.2 | 0.1270 / 0.1910 | 0.0050 / 0.0080 | - / - | belts / belts |",  # older metrics
     ]
     assert report.scrub_lines({"single-step": runs["single-step"]}) == []

@@ -250,6 +250,26 @@ def test_the_worst_slip_window_reports_the_flipper_scrub_in_it():
     assert short == pytest.approx({"t_end_s": t[9], "slip_norm_m": 0.01, "scrub_norm_m": 10 * 0.1 / rate})
 
 
+def test_the_still_slip_norm_is_the_worst_slip_where_the_flippers_do_not_scrub():
+    """The max slip norm over the windows whose scrub norm is under the limit: a bigger slip in a
+    window the flippers scrub in is left out; a log in which they scrub throughout has none."""
+    rate = runner.RATE_HZ
+    n = 10 * rate
+    slip, scrub = np.zeros((n, 6, 2)), np.zeros((n, 6))
+    slip[1 * rate : 2 * rate, :, 0] = 0.02  # 1-2 s: the belts slip, the flippers are still
+    slip[5 * rate : 6 * rate, :, 0] = 0.05  # 5-6 s: more slip, with the flippers scrubbing
+    scrub[5 * rate : 6 * rate] = 0.05
+    slip_norm, _ = runner.slip_norms(slip)
+    assert slip_norm.max() == pytest.approx(0.05)
+    assert runner.still_slip_norm(slip_norm, scrub) == pytest.approx(0.02)
+    # just under the limit still counts; the limit itself does not
+    scrub[1 * rate : 2 * rate] = 0.999 * runner.STILL_SCRUB_M
+    assert runner.still_slip_norm(slip_norm, scrub) == pytest.approx(0.02)
+    scrub[1 * rate : 2 * rate] = runner.STILL_SCRUB_M
+    assert runner.still_slip_norm(slip_norm, scrub) < 0.02
+    assert runner.still_slip_norm(slip_norm, np.full((n, 6), 0.05)) is None
+
+
 def test_load_share_is_each_pairs_part_of_the_ground_force_while_touching():
     load = np.array(
         [

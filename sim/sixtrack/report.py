@@ -9,7 +9,7 @@ import numpy as np
 
 from sim.campaign import cell as _f
 from sim.sixtrack.planner import Plan, belt_limited_speed
-from sim.sixtrack.run import CONTROLLERS, CONVERGED_M, SETTLED_M, plan_for
+from sim.sixtrack.run import CONTROLLERS, CONVERGED_M, SETTLED_M, STILL_SCRUB_M, plan_for
 from sim.sixtrack.scenarios import SCENARIOS
 from sim.sixtrack.spread import FOLDER as SPREAD_FOLDER
 from sim.sixtrack.spread import fingerprint
@@ -220,18 +220,20 @@ def slip_cause(window: dict[str, float]) -> str:
 
 def scrub_lines(runs: dict[str, dict[str, dict]]) -> list[str]:
     """Where each course's worst slip comes from, with compensation on and off: the flipper scrub in
-    the run's worst slip window against the slip there. The compensation acts on the belt speeds,
-    one per side, shared by the side's three tracks; a flipper rotating about its joint while its
-    track bears on the ground drags that contact along the belt, which no belt speed takes out."""
+    the run's worst slip window against the slip there, and the worst slip of the windows in which
+    the flippers are still. The compensation acts on the belt speeds, one per side, shared by the
+    side's three tracks; a flipper rotating about its joint while its track bears on the ground
+    drags that contact along the belt, which no belt speed takes out."""
     cells = []
     for name, by_ctrl in runs.items():
         on, off = (by_ctrl[c].get("worst_slip_window") for c in ("unified", "unified-noslip"))
         if on is None or off is None:
             continue
         cause = " / ".join(slip_cause(w) for w in (on, off))
+        still = " / ".join(_f(by_ctrl[c].get("max_slip_norm_still_m"), 4) for c in ("unified", "unified-noslip"))
         cells.append(
             f"| {name} | {on['t_end_s']:.1f} / {off['t_end_s']:.1f} | {on['slip_norm_m']:.4f} / "
-            f"{off['slip_norm_m']:.4f} | {on['scrub_norm_m']:.4f} / {off['scrub_norm_m']:.4f} | {cause} |"
+            f"{off['slip_norm_m']:.4f} | {on['scrub_norm_m']:.4f} / {off['scrub_norm_m']:.4f} | {still} | {cause} |"
         )
     if not cells:
         return []
@@ -239,11 +241,13 @@ def scrub_lines(runs: dict[str, dict[str, dict]]) -> list[str]:
         "Where the worst slip comes from (unified / unified-noslip). The slip norm's window is the 1 s in which it "
         "peaks; the scrub is the same norm of the slip the flippers' own rotation causes, moving a loaded contact "
         "about the flipper joint. The compensation sets the belt speeds, one per side for three tracks, so it "
-        "can lower the belts' slip but not the flippers' scrub. The last column: flippers where the scrub is at "
+        "can act on the belts' slip but not on the flippers' scrub. Flippers still: the max slip norm over the "
+        f"windows in which the scrub stays under {STILL_SCRUB_M * 100:g} cm, the belts' own slip, which shows "
+        "whether the compensation lowers the slip it acts on. The last column: flippers where the scrub is at "
         "least half the slip, belts otherwise.",
         "",
-        "| course | window ends at s | slip norm m | flipper scrub m | mostly |",
-        "|---|---|---|---|---|",
+        "| course | window ends at s | slip norm m | flipper scrub m | slip norm, flippers still m | mostly |",
+        "|---|---|---|---|---|---|",
         *cells,
         "",
     ]
@@ -402,4 +406,26 @@ def spread_lines(out: Path) -> list[str]:
             + ".",
             "",
         ]
+    lines += still_lines(circuit)
     return lines
+
+
+def still_lines(circuit: dict[str, dict[str, dict]]) -> list[str]:
+    """Over the spread's circuit runs (controller -> offset -> metrics): at how many offsets the
+    compensation lowered the max slip norm of the windows in which the flippers are still."""
+    on, off = (circuit.get(c, {}) for c in ("unified", "unified-noslip"))
+    drops = [
+        100.0 * (1.0 - a / b)
+        for o in on
+        if o in off
+        and (a := on[o].get("max_slip_norm_still_m")) is not None
+        and (b := off[o].get("max_slip_norm_still_m"))
+    ]
+    if not drops:
+        return []
+    return [
+        f"Where the flippers were still (scrub under {STILL_SCRUB_M * 100:g} cm in the window), slip compensation "
+        f"lowered the circuit's max slip norm at {sum(d > 0 for d in drops)}/{len(drops)} offsets "
+        f"({min(drops):+.1f} to {max(drops):+.1f} %).",
+        "",
+    ]

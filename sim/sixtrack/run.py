@@ -36,6 +36,8 @@ SLIP_WINDOW_S = 1.0
 CONVERGED_M = 0.05  # error norm under which a run counts as converged
 SETTLED_M = 0.02  # flipper error bound on flat ground: the flat-part figures count once a run has settled within it
 BLOWUP_SPEED = 5.0  # [m/s] a CoM faster than this means the simulation diverged
+#: [m] a 1 s window whose flipper scrub norm stays under this is one in which the flippers are still
+STILL_SCRUB_M = 0.01
 CONTROLLERS = ("unified", "unified-noslip", "decoupled", "manual")
 MANUAL_DELAY_S = 0.8
 
@@ -255,6 +257,14 @@ def worst_slip_window(t: np.ndarray, slip_norm: np.ndarray, scrub: np.ndarray) -
     }
 
 
+def still_slip_norm(slip_norm: np.ndarray, scrub: np.ndarray) -> float | None:
+    """The max of ``slip_norm`` over the 1 s windows in which the flippers are still (their scrub
+    norm under :data:`STILL_SCRUB_M`): the belts' own slip, the part that slip compensation, which
+    sets the belt speeds, can act on [m]; ``None`` if the flippers scrub in every window."""
+    still = window_norm(scrub) < STILL_SCRUB_M
+    return float(np.max(slip_norm[still])) if still.any() else None
+
+
 def load_share(load: np.ndarray) -> dict[str, float]:
     """Share of the ground's normal force carried by each pair of tracks (front, middle, rear), the
     mean over the ticks on which any track touches: which tracks the machine stands and turns on."""
@@ -350,6 +360,7 @@ def score(log: Log, plan: Plan, finished_at: float | None, tipped: bool) -> dict
         "max_com_err_m": float(np.max(e_com)),
         "max_slip_norm_m": float(np.max(slip_norm)),
         "worst_slip_window": worst_slip_window(log.t, slip_norm, log.scrub),
+        "max_slip_norm_still_m": still_slip_norm(slip_norm, log.scrub),
         "load_share": load_share(log.load),
         "max_skid_norm_m": float(np.max(skid_norm)),
         "converged_s": None if conv is None else float(log.t[conv]),

@@ -39,6 +39,7 @@ KEPT = (
     "max_slip_norm_m",
     "flat_flipper_err_max_m",
     "worst_slip_window",
+    "max_slip_norm_still_m",
 )
 FOLDER = "sixtrack-spread"
 #: what the runs depend on, for the fingerprint (paths under the project root; folders: every file
