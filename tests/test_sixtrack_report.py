@@ -77,31 +77,42 @@ def test_the_claims_are_counted_offset_by_offset(tmp_path, monkeypatch):
     assert "worst slip window" not in text  # a summary without the windows says nothing of them
 
 
-def test_the_spread_counts_where_the_circuits_worst_slip_was_the_flippers(tmp_path, monkeypatch):
-    monkeypatch.setattr(report, "fingerprint", lambda: "abc")
+def _circuit_text(out: Path, key: str, by_ctrl: dict[str, tuple]) -> str:
+    """The spread's report lines, written to ``out``, for :func:`_summary` with the circuit runs'
+    ``key`` set, per controller, to its values at offsets -2 and +2."""
     summary = _summary("abc")
     circuit = summary["runs"]["circuit"]
-    for ctrl, scrubs in (("unified", (0.04, 0.02)), ("unified-noslip", (0.01, 0.02))):
-        for offset, scrub in zip(("-2", "+2"), scrubs, strict=True):
-            circuit[ctrl][offset]["worst_slip_window"] = {"t_end_s": 48.4, "slip_norm_m": 0.06, "scrub_norm_m": scrub}
-    _write(tmp_path, summary)
-    text = "\n".join(report.spread_lines(tmp_path))
+    for ctrl, values in by_ctrl.items():
+        for offset, v in zip(("-2", "+2"), values, strict=True):
+            circuit[ctrl][offset][key] = v
+    _write(out, summary)
+    return "\n".join(report.spread_lines(out))
+
+
+def test_the_spread_counts_where_the_circuits_worst_slip_was_the_flippers(tmp_path, monkeypatch):
+    monkeypatch.setattr(report, "fingerprint", lambda: "abc")
+
+    def window(scrub: float) -> dict:
+        return {"t_end_s": 48.4, "slip_norm_m": 0.06, "scrub_norm_m": scrub}
+
+    text = _circuit_text(
+        tmp_path,
+        "worst_slip_window",
+        {"unified": (window(0.04), window(0.02)), "unified-noslip": (window(0.01), window(0.02))},
+    )
     assert "mostly the flippers' scrub at 1/2 offsets for unified and 0/2 offsets for unified-noslip." in text
 
 
 def test_the_spread_counts_where_compensation_lowered_the_slip_with_the_flippers_still(tmp_path, monkeypatch):
     monkeypatch.setattr(report, "fingerprint", lambda: "abc")
-    summary = _summary("abc")
-    circuit = summary["runs"]["circuit"]
-    for ctrl, still in (("unified", (0.024, 0.030)), ("unified-noslip", (0.025, 0.024))):
-        for offset, v in zip(("-2", "+2"), still, strict=True):
-            circuit[ctrl][offset]["max_slip_norm_still_m"] = v
-    _write(tmp_path, summary)
-    text = "\n".join(report.spread_lines(tmp_path))
+    key = "max_slip_norm_still_m"
+    text = _circuit_text(tmp_path / "both", key, {"unified": (0.024, 0.030), "unified-noslip": (0.025, 0.024)})
     assert "slip compensation lowered the circuit's max slip norm at 1/2 offsets (-25.0 to +4.0 %)." in text
-    circuit["unified"]["+2"]["max_slip_norm_still_m"] = None  # flippers scrubbing in every window
-    assert report.still_lines(circuit)[0].endswith("at 1/1 offsets (+4.0 to +4.0 %).")
-    assert report.still_lines({}) == []
+    # flippers scrubbing in every window of one run: that offset is not counted
+    text = _circuit_text(tmp_path / "one", key, {"unified": (0.024, None), "unified-noslip": (0.025, 0.024)})
+    assert "max slip norm at 1/1 offsets (+4.0 to +4.0 %)." in text
+    text = _circuit_text(tmp_path / "none", "other", {})  # a summary from before the metric
+    assert "| held at |" in text and "flippers were still" not in text
 
 
 def test_a_spread_of_other_code_or_none_is_not_shown(tmp_path, monkeypatch):

@@ -242,11 +242,12 @@ def test_the_worst_slip_window_reports_the_flipper_scrub_in_it():
     scrub[5 * rate : 6 * rate, 4:6] = [0.2, -0.2]  # ... two thirds of it from their flippers
     slip[:, :, 1] = 1.0  # slip across the belts is the skid norm's, not this one's
     slip_norm, _ = runner.slip_norms(slip)
-    w = runner.worst_slip_window(t, slip_norm, scrub)
+    w = runner.worst_slip_window(t, slip_norm, runner.window_norm(scrub))
     assert w["t_end_s"] == pytest.approx(6.0 - 1.0 / rate)
     assert w["slip_norm_m"] == pytest.approx(np.sqrt(2 * 0.3**2 / 6))
     assert w["scrub_norm_m"] == pytest.approx(np.sqrt(2 * 0.2**2 / 6))
-    short = runner.worst_slip_window(t[:10], np.array([0.01]), np.full((10, 6), 0.1))  # a log under a window
+    # a log shorter than a window: one window, the whole log
+    short = runner.worst_slip_window(t[:10], np.array([0.01]), runner.window_norm(np.full((10, 6), 0.1)))
     assert short == pytest.approx({"t_end_s": t[9], "slip_norm_m": 0.01, "scrub_norm_m": 10 * 0.1 / rate})
 
 
@@ -261,13 +262,13 @@ def test_the_still_slip_norm_is_the_worst_slip_where_the_flippers_do_not_scrub()
     scrub[5 * rate : 6 * rate] = 0.05
     slip_norm, _ = runner.slip_norms(slip)
     assert slip_norm.max() == pytest.approx(0.05)
-    assert runner.still_slip_norm(slip_norm, scrub) == pytest.approx(0.02)
+    assert runner.still_slip_norm(slip_norm, runner.window_norm(scrub)) == pytest.approx(0.02)
     # just under the limit still counts; the limit itself does not
     scrub[1 * rate : 2 * rate] = 0.999 * runner.STILL_SCRUB_M
-    assert runner.still_slip_norm(slip_norm, scrub) == pytest.approx(0.02)
+    assert runner.still_slip_norm(slip_norm, runner.window_norm(scrub)) == pytest.approx(0.02)
     scrub[1 * rate : 2 * rate] = runner.STILL_SCRUB_M
-    assert runner.still_slip_norm(slip_norm, scrub) < 0.02
-    assert runner.still_slip_norm(slip_norm, np.full((n, 6), 0.05)) is None
+    assert runner.still_slip_norm(slip_norm, runner.window_norm(scrub)) < 0.02
+    assert runner.still_slip_norm(slip_norm, runner.window_norm(np.full((n, 6), 0.05))) is None
 
 
 def test_load_share_is_each_pairs_part_of_the_ground_force_while_touching():

@@ -293,7 +293,8 @@ def claims(runs: dict[str, dict[str, dict]]) -> dict[str, float | None]:
     """The figures the claims rest on, from one set of runs (course -> controller -> metrics; None
     where a run is missing): the unified controller's margins over (decoupled, manual) on the
     circuit in percent (``<com|slip|time>_vs_<baseline>``), how much lower its max slip norm is with
-    slip compensation than without on each course (``slip_comp_<course>``), whether it crossed every
+    slip compensation than without on each course (``slip_comp_<course>``; ``slip_comp_still_<course>``
+    the same for the max over the windows in which the flippers are still), whether it crossed every
     course without tipping (1 or 0), and the s-curve's and the single step's flipper errors [m]."""
     circ = runs.get("circuit", {})
     u, d, man = (circ.get(c) for c in ("unified", "decoupled", "manual"))
@@ -304,6 +305,8 @@ def claims(runs: dict[str, dict[str, dict]]) -> dict[str, float | None]:
     for course, by_ctrl in runs.items():
         on, off = by_ctrl.get("unified"), by_ctrl.get("unified-noslip")
         out[f"slip_comp_{course}"] = _less(on["max_slip_norm_m"], off["max_slip_norm_m"]) if on and off else None
+        a, b = (m.get("max_slip_norm_still_m") if m else None for m in (on, off))
+        out[f"slip_comp_still_{course}"] = _less(a, b) if a is not None and b else None
     unified = [r["unified"] for r in runs.values() if "unified" in r]
     out["unified_crossed"] = float(all(m["crossed"] and not m["tipped"] for m in unified)) if unified else None
     scurve, single = (runs.get(c, {}).get("unified") for c in ("s-curve", "single-step"))
@@ -406,26 +409,11 @@ def spread_lines(out: Path) -> list[str]:
             + ".",
             "",
         ]
-    lines += still_lines(circuit)
+    if still := [v for r in rows.values() if (v := r.get("slip_comp_still_circuit")) is not None]:
+        lines += [
+            f"Where the flippers were still (scrub under {STILL_SCRUB_M * 100:g} cm in the window), slip "
+            f"compensation lowered the circuit's max slip norm at {held('slip_comp_still_circuit')} offsets "
+            f"({min(still):+.1f} to {max(still):+.1f} %).",
+            "",
+        ]
     return lines
-
-
-def still_lines(circuit: dict[str, dict[str, dict]]) -> list[str]:
-    """Over the spread's circuit runs (controller -> offset -> metrics): at how many offsets the
-    compensation lowered the max slip norm of the windows in which the flippers are still."""
-    on, off = (circuit.get(c, {}) for c in ("unified", "unified-noslip"))
-    drops = [
-        100.0 * (1.0 - a / b)
-        for o in on
-        if o in off
-        and (a := on[o].get("max_slip_norm_still_m")) is not None
-        and (b := off[o].get("max_slip_norm_still_m"))
-    ]
-    if not drops:
-        return []
-    return [
-        f"Where the flippers were still (scrub under {STILL_SCRUB_M * 100:g} cm in the window), slip compensation "
-        f"lowered the circuit's max slip norm at {sum(d > 0 for d in drops)}/{len(drops)} offsets "
-        f"({min(drops):+.1f} to {max(drops):+.1f} %).",
-        "",
-    ]

@@ -243,25 +243,22 @@ def slip_norms(slip: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return window_norm(slip[:, :, 0]), window_norm(slip[:, :, 1])
 
 
-def worst_slip_window(t: np.ndarray, slip_norm: np.ndarray, scrub: np.ndarray) -> dict[str, float]:
+def worst_slip_window(t: np.ndarray, slip_norm: np.ndarray, scrub_norm: np.ndarray) -> dict[str, float]:
     """The window of the max of ``slip_norm`` (from :func:`slip_norms`; ``t`` the ticks' times):
-    when it ends, its slip norm, and the same norm of the flipper scrub alone (``scrub``, per tick
-    and track: the contacts moved along the belts by the flippers' own rotation, which no belt speed
-    takes out, since the three tracks of a side share one belt) [m]."""
+    when it ends, its slip norm, and in it ``scrub_norm``, the same norm of the flipper scrub alone
+    (:func:`window_norm` of the contacts' motion along the belts from the flippers' own rotation,
+    which no belt speed takes out, since the three tracks of a side share one belt) [m]."""
     k = int(np.argmax(slip_norm))
     end = min(len(t) - 1, k + int(SLIP_WINDOW_S * RATE_HZ) - 1)
-    return {
-        "t_end_s": float(t[end]),
-        "slip_norm_m": float(slip_norm[k]),
-        "scrub_norm_m": float(window_norm(scrub[k : end + 1])[0]),
-    }
+    return {"t_end_s": float(t[end]), "slip_norm_m": float(slip_norm[k]), "scrub_norm_m": float(scrub_norm[k])}
 
 
-def still_slip_norm(slip_norm: np.ndarray, scrub: np.ndarray) -> float | None:
-    """The max of ``slip_norm`` over the 1 s windows in which the flippers are still (their scrub
-    norm under :data:`STILL_SCRUB_M`): the belts' own slip, the part that slip compensation, which
-    sets the belt speeds, can act on [m]; ``None`` if the flippers scrub in every window."""
-    still = window_norm(scrub) < STILL_SCRUB_M
+def still_slip_norm(slip_norm: np.ndarray, scrub_norm: np.ndarray) -> float | None:
+    """The max of ``slip_norm`` over the 1 s windows in which the flippers are still (``scrub_norm``,
+    the same windows' scrub norm, under :data:`STILL_SCRUB_M`): the belts' own slip, the part that
+    slip compensation, which sets the belt speeds, can act on [m]; ``None`` if the flippers scrub in
+    every window."""
+    still = scrub_norm < STILL_SCRUB_M
     return float(np.max(slip_norm[still])) if still.any() else None
 
 
@@ -330,6 +327,7 @@ def score(log: Log, plan: Plan, finished_at: float | None, tipped: bool) -> dict
     e_com = np.linalg.norm(log.pos - log.com_des, axis=1)
     dt = 1.0 / RATE_HZ
     slip_norm, skid_norm = slip_norms(log.slip)
+    scrub_norm = window_norm(log.scrub)  # the same windows as slip_norm's
     fwd, _ = planar_velocity(log)
     k = max(1, int(0.2 * RATE_HZ))  # 0.2 s moving average: speeds, not contact impulses
     smooth = np.ones(k) / k
@@ -359,8 +357,8 @@ def score(log: Log, plan: Plan, finished_at: float | None, tipped: bool) -> dict
         "mean_com_err_m": float(np.mean(e_com)),
         "max_com_err_m": float(np.max(e_com)),
         "max_slip_norm_m": float(np.max(slip_norm)),
-        "worst_slip_window": worst_slip_window(log.t, slip_norm, log.scrub),
-        "max_slip_norm_still_m": still_slip_norm(slip_norm, log.scrub),
+        "worst_slip_window": worst_slip_window(log.t, slip_norm, scrub_norm),
+        "max_slip_norm_still_m": still_slip_norm(slip_norm, scrub_norm),
         "load_share": load_share(log.load),
         "max_skid_norm_m": float(np.max(skid_norm)),
         "converged_s": None if conv is None else float(log.t[conv]),
