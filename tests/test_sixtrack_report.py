@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import math
+from dataclasses import replace
 from pathlib import Path
 
 import pytest
@@ -218,6 +219,28 @@ def test_the_lap_time_bound_is_the_route_at_the_belt_limit():
     assert np.median(kappa) == pytest.approx(1 / r, rel=0.02)
     expected = arc.length * (1 + p.B / (2 * r)) / p.v_track_max
     assert report.lap_time_bound_s(arc) == pytest.approx(expected, rel=0.02)
+    # on a machine with twice the limit, half the time (what the faster machines' lines rely on)
+    fast = Plan(replace(p, v_track_max=2 * p.v_track_max), flat, np.column_stack([r * np.sin(a), r - r * np.cos(a)]))
+    assert report.lap_time_bound_s(fast) == pytest.approx(report.lap_time_bound_s(arc) / 2, rel=1e-9)
+
+
+def test_the_faster_machines_laps_stand_beside_their_own_lap_bounds():
+    """The bound at the model's limit scaled to each machine's; the room is how much faster than the
+    tracker a lap at that bound would be; the verdict compares the most room with the paper's margin."""
+    runs = {
+        "1.2": {"circuit": {"crossed": False, "time_s": 99.0}, "trench": {"crossed": True}},
+        "1.6": {"circuit": {"crossed": True, "time_s": 36.0}, "trench": {"crossed": True}},
+    }
+    tune = {"faster": {"lookahead": 1.2, "grid": [1.2, 1.6], "runs": runs}}
+    text = "\n".join(report.faster_lines(tune, 66.0, 0.8))
+    assert "(look-ahead 1.2 m): 1.2 m/s: 1/2 courses crossed; " in text  # no lap, so no bound beside it
+    assert "1.6 m/s: 2/2 courses crossed, circuit 36.0 s against a bound of 33.0 s (8.3 % room)" in text
+    assert "would beat it by at most 8.3 % on any of these machines, under the paper's 9.3 % margin" in text
+    runs["1.6"]["circuit"]["time_s"] = 40.0  # 17.5 % room
+    assert "there is room for the paper's 9.3 % margin" in "\n".join(report.faster_lines(tune, 66.0, 0.8))
+    runs["1.6"]["circuit"]["crossed"] = False
+    assert "on no faster machine did the tracker lap" in "\n".join(report.faster_lines(tune, 66.0, 0.8))
+    assert report.faster_lines({"grid": [0.5]}, 66.0, 0.8) == report.faster_lines(None, 66.0, 0.8) == []
 
 
 def test_the_report_embeds_the_unified_runs_figures_that_exist(tmp_path):

@@ -709,6 +709,11 @@ def test_report_section_puts_the_paper_margins_beside_the_runs(tmp_path, monkeyp
                     },
                     "chosen": 0.65,
                 },
+                "faster": {
+                    "lookahead": 0.65,
+                    "grid": [1.6],
+                    "runs": {"1.6": {"circuit": course(True, 0.4) | {"time_s": 10.0}}},
+                },
             }
         )
     )
@@ -768,6 +773,7 @@ def test_report_section_puts_the_paper_margins_beside_the_runs(tmp_path, monkeyp
     decoupled_s = runs["circuit"]["decoupled"]["time_s"]
     assert f"lap this route in under {bound:.1f} s" in text and f"took {decoupled_s:.1f} s" in text
     assert f"more than {100 * (decoupled_s - bound) / decoupled_s:.1f} % faster than it" in text
+    assert "faster machines (look-ahead 0.65 m): 1.6 m/s: 1/1 courses crossed, circuit 10.0 s against" in text
     assert "max slip norm 0.0800 vs 0.1000 m (20.0 % lower)" in text
     assert (
         "every course (unified vs unified-noslip, max slip norm): s-curve 0.1000 vs 0.1250 m (20.0 % lower); "

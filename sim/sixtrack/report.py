@@ -35,6 +35,45 @@ def lap_time_bound_s(plan: Plan) -> float:
     return float(np.sum(np.diff(plan.s) / (0.5 * (v[1:] + v[:-1]))))
 
 
+def tune_result() -> dict | None:
+    """The kept baseline tune (:data:`sim.sixtrack.tune.RESULT`), if there is one."""
+    return json.loads(RESULT.read_text()) if RESULT.is_file() else None
+
+
+def faster_lines(tune: dict | None, bound: float, limit: float) -> list[str]:
+    """The tune's faster machines (its third stage) beside the circuit's lap bound on each: ``bound``
+    [s] is the bound at the model's belt speed limit ``limit`` [m/s], and it scales as ``1 / limit``
+    (the bound's speed profile is the limit times a function of the route)."""
+    faster = (tune or {}).get("faster")
+    if not faster:
+        return []
+    cells, rooms = [], []
+    for b in faster["grid"]:
+        by_course = faster["runs"][f"{b:g}"]
+        lap, at = by_course.get("circuit", {}), bound * limit / b
+        crossed = f"{b:g} m/s: {crossings(by_course)}/{len(by_course)} courses crossed"
+        if lap.get("crossed"):
+            rooms.append(room := _less(at, lap["time_s"]))
+            crossed += f", circuit {lap['time_s']:.1f} s against a bound of {at:.1f} s ({room:.1f} % room)"
+        cells.append(crossed)
+    paper = PAPER_MARGINS["time"][0]
+    if not rooms:
+        verdict = "on no faster machine did the tracker lap the circuit"
+    elif max(rooms) < paper:
+        verdict = (
+            f"a controller lapping at the bound would beat it by at most {max(rooms):.1f} % on any of these "
+            f"machines, under the paper's {paper} % margin"
+        )
+    else:
+        verdict = f"on a faster machine there is room for the paper's {paper} % margin"
+    return [
+        "",
+        "Is the tracker only at the limit because the machine is slow? The tune's last stage drives it at the "
+        f"belt speed limit of faster machines (look-ahead {faster['lookahead']:g} m): {'; '.join(cells)}. "
+        f"So {verdict}.",
+    ]
+
+
 def _less(ours: float, theirs: float) -> float:
     """How much lower ``ours`` is than ``theirs``, in percent."""
     return 100.0 * (theirs - ours) / theirs
@@ -106,7 +145,8 @@ def section(out: Path) -> list[str]:
                 f"| {label} | {paper[0]:.1f} % / {paper[1]:.1f} % | "
                 f"{claimed[f'{key}_vs_decoupled']:.1f} % / {claimed[f'{key}_vs_manual']:.1f} % |"
             )
-        bound = lap_time_bound_s(plan_for(SCENARIOS["circuit"]))
+        lap = plan_for(SCENARIOS["circuit"])
+        bound = lap_time_bound_s(lap)
         room = (
             f"so no controller can be more than {_less(bound, d['time_s']):.1f} % faster than it"
             if d["time_s"] >= bound
@@ -118,6 +158,7 @@ def section(out: Path) -> list[str]:
             "limit, and in a bend the outer one runs at v (1 + kappa B / 2) (the route's length over that speed "
             f"profile, from rest and acceleration aside). The decoupled tracker took {d['time_s']:.1f} s, {room}.",
         ]
+        lines += faster_lines(tune_result(), bound, lap.p.v_track_max)
         if (pct := claimed["slip_comp_circuit"]) is not None:
             off = circ["unified-noslip"]
             lines += [
@@ -147,9 +188,8 @@ def section(out: Path) -> list[str]:
         lines += [f"Slip compensation on vs off, every course (unified vs unified-noslip, max slip norm): {each}.", ""]
         lines += scrub_lines({n: runs[n] for n in comp})
     lines += spread_lines(out)
-    tune_file = RESULT
-    if tune_file.is_file():
-        tune = json.loads(tune_file.read_text())
+    tune = tune_result()
+    if tune is not None:
         lines += [
             "### Baseline tune (`roughgen sim sixtrack-tune`, kept in `sim/sixtrack/tune.json`: " + tune["rule"] + ")",
             "",

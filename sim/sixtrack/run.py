@@ -115,9 +115,10 @@ def load_library(precision: str = "double") -> Library:
     return host_library("sixtrack", precision)
 
 
-def plan_for(scn: Scenario) -> Plan:
-    """The plan of a scenario: its height map, route and plan settings."""
-    return Plan(load_params(), scn.terrain.height_map(), scn.waypoints, scn.plan)
+def plan_for(scn: Scenario, p: SixTrackParams | None = None) -> Plan:
+    """The plan of a scenario: its height map, route and plan settings, for the machine ``p`` (the
+    model's own if not given; the plan carries it to the simulated machine and the controllers)."""
+    return Plan(p or load_params(), scn.terrain.height_map(), scn.waypoints, scn.plan)
 
 
 def run(
