@@ -94,6 +94,7 @@ def section(out: Path) -> list[str]:
     if not runs:
         return [*lines, "not run (`roughgen sim sixtrack-all`)", ""]
     claimed = claims(runs)
+    tune = tune_result()  # read once: the lap bound's paragraph and the tune's tables
     lines += [
         "Errors are measured in space against the plan (CoM projected on the route), the same way for every",
         "controller. Slip norm: RMS over the six tracks of the distance the belts slip along themselves in a",
@@ -158,7 +159,7 @@ def section(out: Path) -> list[str]:
             "limit, and in a bend the outer one runs at v (1 + kappa B / 2) (the route's length over that speed "
             f"profile, from rest and acceleration aside). The decoupled tracker took {d['time_s']:.1f} s, {room}.",
         ]
-        lines += faster_lines(tune_result(), bound, lap.p.v_track_max)
+        lines += faster_lines(tune, bound, lap.p.v_track_max)
         if (pct := claimed["slip_comp_circuit"]) is not None:
             off = circ["unified-noslip"]
             lines += [
@@ -188,7 +189,6 @@ def section(out: Path) -> list[str]:
         lines += [f"Slip compensation on vs off, every course (unified vs unified-noslip, max slip norm): {each}.", ""]
         lines += scrub_lines({n: runs[n] for n in comp})
     lines += spread_lines(out)
-    tune = tune_result()
     if tune is not None:
         lines += [
             "### Baseline tune (`roughgen sim sixtrack-tune`, kept in `sim/sixtrack/tune.json`: " + tune["rule"] + ")",
