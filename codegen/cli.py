@@ -4,11 +4,15 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import sys
 import time
 from collections.abc import Callable
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
+
+from codegen.evaluate import EvalError
+from codegen.urdf_import import URDFImportError
 
 if TYPE_CHECKING:
     from sim.campaign import Campaign
@@ -74,10 +78,9 @@ def cmd_generate(args: argparse.Namespace) -> int:
     if args.urdf or args.name:
         if args.model or args.check:
             raise UserError("--urdf makes a model: give it no MODEL and no --check")
-        names = [_add_urdf_model(args)]
+        reports = _generate_urdf(args)
     else:
-        names = _models(args.model)
-    reports = generate(names, check=args.check, force=args.force, progress=_say)
+        reports = generate(_models(args.model), check=args.check, force=args.force, progress=_say)
     for r in reports:
         print("\n".join(r.lines()))
     print(f"({time.perf_counter() - t0:.2f} s)")
@@ -88,28 +91,22 @@ def cmd_generate(args: argparse.Namespace) -> int:
     return 0
 
 
-def _add_urdf_model(args: argparse.Namespace) -> str:
-    """``models/<name>/`` from ``--urdf``: the URDF checked, copied with its frame list."""
-    import re
-
+def _generate_urdf(args: argparse.Namespace) -> list:
+    """``models/<name>/`` from ``--urdf``, then its ``generated/<name>/``: both or neither (a failure puts
+    back the model folder that was there)."""
     import models
-    from models.common.urdf import URDFError
-    from models.common.urdf_model import create
+    from codegen.generate import generate
+    from codegen.owned import Swap
+    from codegen.urdf_import import stage_model
 
     if not (args.urdf and args.name):
         raise UserError("--urdf PATH and --name NAME go together")
-    name = args.name
-    if not re.fullmatch(r"[a-z][a-z0-9_]{0,31}", name):
-        raise UserError(f"--name '{name}': lowercase letters, digits and '_', starting with a letter (a C prefix)")
-    if name in models.REGISTRY and not models.REGISTRY[name].startswith(models.URDF_PREFIX):
-        raise UserError(f"--name '{name}' is a hand-written model; choose another name")
     frames = [f.strip() for f in args.frames.split(",") if f.strip()] if args.frames else None
-    try:
-        create(models.HERE, name, Path(args.urdf), frames)
-    except URDFError as exc:
-        raise UserError(f"{args.urdf}: {exc}") from None
-    models.refresh()
-    return name
+    with Swap() as swap:
+        stage_model(swap, models.HERE, args.name, Path(args.urdf), frames, force=args.force)
+        swap.commit()
+        models.refresh()
+        return generate([args.name], force=True, progress=_say)
 
 
 def cmd_build(args: argparse.Namespace) -> int:
@@ -123,22 +120,24 @@ def cmd_build(args: argparse.Namespace) -> int:
 
 
 def cmd_eval(args: argparse.Namespace) -> int:
-    from codegen.evaluate import evaluate
+    from codegen.evaluate import evaluate, non_finite, parse_inputs
 
-    try:
-        inputs = json.loads(args.inputs)
-    except json.JSONDecodeError as exc:
-        raise UserError(f"--inputs is not valid JSON: {exc}") from None
-    if not isinstance(inputs, dict):
-        raise UserError("--inputs must be a JSON object of input names to (nested) lists")
-    print(json.dumps(evaluate(args.model, args.function, inputs, args.backend, args.precision)))
+    inputs = parse_inputs(args.inputs)
+    (model,) = _models(args.model)
+    outputs = evaluate(model, args.function, inputs, args.backend, args.precision)
+    print(json.dumps(outputs, allow_nan=False))
+    bad = non_finite(outputs)
+    if bad:
+        _say(f"roughgen: {', '.join(bad)}: non-finite values (written as null)")
+        return 3
     return 0
 
 
 def cmd_deploy(args: argparse.Namespace) -> int:
     from codegen.deploy import deploy
 
-    out = deploy(args.model, args.out, precision=args.precision)
+    (model,) = _models(args.model)
+    out = deploy(model, args.out, precision=args.precision, force=args.force)
     print(out)
     return 0
 
@@ -146,7 +145,8 @@ def cmd_deploy(args: argparse.Namespace) -> int:
 def cmd_run_target(args: argparse.Namespace) -> int:
     from codegen.run_target import run_target
 
-    report = run_target(args.model, vectors=args.vectors, progress=_say)
+    (model,) = _models(args.model)
+    report = run_target(model, vectors=args.vectors, progress=_say)
     print(json.dumps(report, indent=2, sort_keys=True))
     return 0
 
@@ -307,50 +307,71 @@ def cmd_report(args: argparse.Namespace) -> int:
     return 0
 
 
+def _int_in(lo: int, hi: int) -> Callable[[str], int]:
+    """An argparse type: an integer in ``lo..hi``, checked before any work."""
+
+    def parse(text: str) -> int:
+        try:
+            n = int(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"'{text}' is not an integer") from None
+        if not lo <= n <= hi:
+            raise argparse.ArgumentTypeError(f"{n} is not in {lo}..{hi}")
+        return n
+
+    return parse
+
+
 def parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="roughgen", description=__doc__)
     sub = p.add_subparsers(dest="command", required=True)
 
     def add(name: str, fn: Callable[[argparse.Namespace], int], help_: str) -> argparse.ArgumentParser:
-        s = sub.add_parser(name, help=help_)
+        s = sub.add_parser(name, help=help_, description=help_)
         s.set_defaults(func=fn)
         return s
 
+    model_help = "the model's name (see `roughgen list`)"
     s = add("list", cmd_list, "models, functions and signatures")
-    s.add_argument("--json", action="store_true")
+    s.add_argument("--json", action="store_true", help="print JSON instead of text")
     s = add("generate", cmd_generate, "generate C into generated/<model>/")
-    s.add_argument("model", nargs="?")
+    s.add_argument("model", nargs="?", help="only this model (default: every model)")
     s.add_argument("--check", action="store_true", help="fail if generated/ is stale; write nothing")
-    s.add_argument("--force", action="store_true", help="regenerate even when up to date")
+    s.add_argument(
+        "--force",
+        action="store_true",
+        help="regenerate even when up to date, replacing files edited by hand; with --urdf, replace models/NAME",
+    )
     s.add_argument("--urdf", help="make models/NAME/ from this URDF (floating-base dynamics) and generate it")
     s.add_argument("--name", help="the URDF model's name (its C prefix)")
     s.add_argument("--frames", help="comma-separated link names for the frame functions (default: leaf links)")
     s = add("build", cmd_build, "compile generated C")
-    s.add_argument("model", nargs="?")
-    s.add_argument("--target", choices=["host", "cortex-m4"], default="host")
-    s.add_argument("--precision", choices=["double", "single"], default="double")
+    s.add_argument("model", nargs="?", help="only this model (default: every model)")
+    s.add_argument("--target", choices=["host", "cortex-m4"], default="host", help="host or cortex-m4 (default host)")
+    s.add_argument("--precision", choices=["double", "single"], default="double", help="default double")
     s = add("eval", cmd_eval, "evaluate one function (CasADi or generated C)")
-    s.add_argument("model")
-    s.add_argument("function")
-    s.add_argument("--inputs", required=True, help="JSON object, e.g. '{\"theta\": [0, 0, ...]}'")
-    s.add_argument("--backend", choices=["casadi", "c"], default="casadi")
-    s.add_argument("--precision", choices=["double", "single"], default="double")
+    s.add_argument("model", help=model_help)
+    s.add_argument("function", help="the function's name (see `roughgen list`)")
+    s.add_argument("--inputs", required=True, help="JSON object of finite numbers, e.g. '{\"theta\": [0, 0, ...]}'")
+    s.add_argument("--backend", choices=["casadi", "c"], default="casadi", help="default casadi")
+    s.add_argument("--precision", choices=["double", "single"], default="double", help="of the C (default double)")
     s = add("deploy", cmd_deploy, "write a self-contained Cortex-M4 project folder")
-    s.add_argument("model")
-    s.add_argument("--target", choices=["cortex-m4"], default="cortex-m4")
-    s.add_argument("--out", required=True)
-    s.add_argument("--precision", choices=["double", "single"], default="single")
+    s.add_argument("model", help=model_help)
+    s.add_argument("--target", choices=["cortex-m4"], default="cortex-m4", help="the board (cortex-m4)")
+    s.add_argument("--out", required=True, help="a new or empty folder, or an earlier deploy's (replaced)")
+    s.add_argument("--precision", choices=["double", "single"], default="single", help="default single")
+    s.add_argument("--force", action="store_true", help="replace an earlier deploy's folder even if edited")
     s = add("run-target", cmd_run_target, "run golden vectors under QEMU and compare with the host")
-    s.add_argument("model")
-    s.add_argument("--vectors", type=int, default=50)
+    s.add_argument("model", help=model_help)
+    s.add_argument("--vectors", type=_int_in(1, 500), default=50, help="golden input vectors, 1..500 (default 50)")
     s = add("bench", cmd_bench, "time generated C vs CasADi vs numpy; writes out/bench.json")
     s.add_argument("--quick", action="store_true", help="fewer repetitions; Pinocchio only if its harness is built")
     s = add(
         "sim", cmd_sim, "run closed-loop scenarios in PyBullet (sixtrack-trench, rover-all, all, sixtrack-spread, ...)"
     )
-    s.add_argument("scenario", nargs="+")
+    s.add_argument("scenario", nargs="+", help="scenario names, ROBOT-all, all, sixtrack-tune or sixtrack-spread")
     s.add_argument("--controller", action="append", help="controller (rover: variant); repeatable; default: all")
-    s.add_argument("--jobs", type=int, default=2, help="parallel runs (default 2)")
+    s.add_argument("--jobs", type=_int_in(1, 64), default=2, help="parallel runs, 1..64 (default 2)")
     s.add_argument("--no-snapshots", action="store_true", help="skip the rendered snapshots")
     s = add("report", cmd_report, "write out/report.md from what is in out/")
     s.add_argument("--started", type=float, help="when the demo began (seconds since the epoch): its duration")
@@ -358,17 +379,32 @@ def parser() -> argparse.ArgumentParser:
 
 
 def main(argv: list[str] | None = None) -> int:
+    from codegen.owned import OwnershipError
+
     args = parser().parse_args(argv)
     try:
         code: int = args.func(args)
+        sys.stdout.flush()
         return code
-    except UserError as exc:
+    except (UserError, OwnershipError, URDFImportError, EvalError) as exc:
         _say(f"roughgen: error: {exc}")
         return 2
     except (KeyError, ValueError, RuntimeError, OSError) as exc:
+        if isinstance(exc, BrokenPipeError):
+            return _closed_pipe()
         msg = exc.args[0] if isinstance(exc, KeyError) and exc.args else exc
         _say(f"roughgen: error: {msg}")
         return 1
+    except KeyboardInterrupt:
+        _say("roughgen: interrupted (what was being written is left as it was)")
+        return 130
+
+
+def _closed_pipe() -> int:
+    """The reader of our output went away (``| head``): stop quietly, like a shell tool."""
+    devnull = os.open(os.devnull, os.O_WRONLY)
+    os.dup2(devnull, sys.stdout.fileno())  # the interpreter's final flush must not fail again
+    return 141
 
 
 if __name__ == "__main__":

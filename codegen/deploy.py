@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import shutil
-import tempfile
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -12,12 +11,15 @@ import numpy as np
 from codegen import paths
 from codegen.generate import is_stale, read_manifest, tools
 from codegen.layout import Port, split_step
+from codegen.owned import replaced
 from codegen.render import render
 from codegen.targets import cortex_m4
 from codegen.views import PortRef, c_real
 from models.common.spec import ModelDef, TargetTick
 
 PORT_FILES = ("port.c", "startup.c", "mps2_an386.ld")
+#: What the folder's own builds write (its Makefile, the CMake build, ``run-target``'s host build).
+BUILD_PRODUCTS = ("build/*", "build-host/*", "app.elf")
 #: Period of the demo loop on the target: generous, so printing each tick does not miss deadlines.
 PERIOD_US = 5000
 
@@ -97,8 +99,9 @@ def _app_context(step_in: list[Port], step_out: list[Port], **code: str) -> dict
     }
 
 
-def deploy(model: str, out: str | Path, precision: str = "single", n_vectors: int = 20) -> Path:
-    """Write the project folder at ``out`` atomically (replacing what was there)."""
+def deploy(model: str, out: str | Path, precision: str = "single", n_vectors: int = 20, force: bool = False) -> Path:
+    """Write the project folder at ``out``, staged and swapped in (:mod:`codegen.owned`): a folder that
+    exists is replaced only if it is empty or an earlier deploy's, unedited (``force``: edited too)."""
     why = is_stale(model)
     if why is not None:
         raise DeployError(f"generated/{model} is not up to date ({why}): run `roughgen generate {model}`")
@@ -117,9 +120,8 @@ def deploy(model: str, out: str | Path, precision: str = "single", n_vectors: in
     macro = model.upper()
     rows = [[c_real(v, macro) for p in c["inputs"] for v in np.ravel(vec[p.name])] for vec in vecs]
     out = Path(out)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    tmp = Path(tempfile.mkdtemp(prefix=".deploy-", dir=out.parent))
-    try:
+    how = "give a new or empty folder for --out"
+    with replaced(out, "deploy", force=force, how=how, products=BUILD_PRODUCTS) as tmp:
         shutil.copytree(paths.generated_dir() / model, tmp / "generated", ignore=shutil.ignore_patterns("*.json"))
         shutil.copy(paths.generated_dir() / model / "manifest.json", tmp / "manifest.json")
         (tmp / "runtime").mkdir()
@@ -144,9 +146,4 @@ def deploy(model: str, out: str | Path, precision: str = "single", n_vectors: in
         )
         (tmp / "Makefile").write_text(render("cortex_m4/Makefile.jinja", **ctx))
         (tmp / "CMakeLists.txt").write_text(render("cortex_m4/CMakeLists.txt.jinja", **ctx))
-        if out.exists():
-            shutil.rmtree(out)
-        tmp.rename(out)
-    finally:
-        shutil.rmtree(tmp, ignore_errors=True)
     return out

@@ -4,14 +4,13 @@ from __future__ import annotations
 
 import hashlib
 import json
-import shutil
-import tempfile
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from importlib import metadata
 from pathlib import Path
 
 from codegen import __version__, paths
+from codegen.owned import OwnershipError, Swap, check_replaceable, foreign_files
 from codegen.render import render, template_files
 
 #: Files of the generator whose content changes what it writes.
@@ -56,6 +55,7 @@ class ModelReport:
     name: str
     status: str  # "up to date", "generated", "stale"
     changes: list[tuple[str, str, int | None, int | None]] = field(default_factory=list)
+    lost: list[str] = field(default_factory=list)  # files of the old folder not roughgen's (``--force``)
 
     def lines(self) -> list[str]:
         out = [f"{self.name}: {self.status}"]
@@ -66,6 +66,7 @@ class ModelReport:
                 out.append(f"  removed    {fn:<20} ops {before}")
             else:
                 out.append(f"  {kind:<10} {fn:<20} ops {before} -> {after}")
+        out += [f"  replaced   {f} (not as roughgen wrote it: --force)" for f in self.lost]
         return out
 
 
@@ -137,6 +138,7 @@ def render_model(name: str, digest: str, progress: Progress) -> tuple[dict[str, 
         "layout": "dense row-major",
         "functions": functions,
         "controllers": ctx["controller_meta"],
+        "coordinates": model.coordinates,
         "files": {f: _sha(t) for f, t in sorted(files.items())},
     }
     return files, manifest
@@ -170,7 +172,7 @@ def generate(
     todo: list[str] = []
     for name in names:
         why = is_stale(name)
-        if why is None and not force:
+        if why is None and (check or not force):
             reports.append(ModelReport(name, "up to date"))
         elif check:
             reports.append(ModelReport(name, f"stale ({why})"))
@@ -179,27 +181,25 @@ def generate(
     if not todo:
         return reports
     gen = paths.generated_dir()
-    gen.mkdir(parents=True, exist_ok=True)
-    staging = Path(tempfile.mkdtemp(prefix=".staging-", dir=gen))
-    try:
-        staged = []
+    how = "the folder is regenerated from the model; put your change into the model instead"
+    for name in todo:  # before any model is built: a refusal costs nothing
+        check_replaceable(gen / name, marker=MANIFEST, force=force, how=how)
+    with Swap() as swap:
         for name in todo:
             digest = source_hash(name)
             files, manifest = render_model(name, digest, progress)
-            folder = staging / name
-            folder.mkdir()
-            for fname, text in files.items():
-                (folder / fname).write_text(text)
-            (folder / MANIFEST).write_text(json.dumps(manifest, indent=2, sort_keys=True) + "\n")
-            staged.append((name, manifest))
-        for name, manifest in staged:  # every model rendered: now swap folders in
-            report = ModelReport(name, "generated", _changes(read_manifest(name), manifest))
-            target = gen / name
-            if target.exists():
-                old = staging / f"{name}.old"
-                target.rename(old)
-            (staging / name).rename(target)
+            folder = swap.stage(gen / name, marker=MANIFEST, force=force, how=how)
+            _write(folder, {**files, MANIFEST: json.dumps(manifest, indent=2, sort_keys=True) + "\n"})
+            other, edited = foreign_files(gen / name, MANIFEST) or ([], [])
+            report = ModelReport(name, "generated", _changes(read_manifest(name), manifest), sorted(other + edited))
             reports.append(report)
-    finally:
-        shutil.rmtree(staging, ignore_errors=True)
+        swap.commit()  # every model rendered and written: swap them all in, or none
     return reports
+
+
+def _write(folder: Path, files: dict[str, str]) -> None:
+    for fname, text in files.items():
+        try:
+            (folder / fname).write_text(text)
+        except OSError as exc:
+            raise OwnershipError(f"cannot write in {folder.parent}: {exc.strerror}") from None

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import re
 from dataclasses import dataclass
 
 import casadi as ca
@@ -95,6 +96,16 @@ def c_real(x: float, macro: str) -> str:
     return f"{macro}_LIT({text if ('.' in text or 'e' in text) else text + '.0'})"
 
 
+def comment_text(text: str) -> str:
+    """``text`` safe inside a C block comment on one line: no comment delimiters, trigraphs, line breaks or
+    control characters (a name from a URDF must not end the comment and reach the compiler)."""
+    text = re.sub(r"[\x00-\x1f\x7f]", " ", text)
+    for bad, good in (("*/", "* /"), ("/*", "/ *"), ("??", "? ?"), ("\\", "\\ ")):
+        while bad in text:
+            text = text.replace(bad, good)
+    return text
+
+
 def _signature(fn: ca.Function, ins: list[Port], outs: list[Port]) -> str:
     def fmt(p: Port) -> str:
         return f"{p.name}[{p.rows}x{p.cols}]" if p.is_matrix else f"{p.name}[{p.size}]"
@@ -166,7 +177,8 @@ def model_views(model: ModelDef, digest: str, tools: dict, progress) -> tuple[di
     ctx = {
         "model": name,
         "MODEL": macro,
-        "doc": model.doc,
+        "doc": comment_text(model.doc),
+        "coordinates": {k: [comment_text(n) for n in names] for k, names in sorted(model.coordinates.items())},
         "source_hash": digest,
         "tools": tools,
         "math": MATH_FUNCS,

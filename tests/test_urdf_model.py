@@ -86,4 +86,4 @@ def test_malformed_urdf_is_refused_and_leaves_nothing(project, tmp_path):
     assert r.returncode != 0 and "type 'screw'" in r.stderr
     assert not (project / "models" / "broken").exists() and not (project / "generated" / "broken").exists()
     r = roughgen(project, "generate", "--urdf", str(A1), "--name", "sixtrack")
-    assert r.returncode != 0 and "hand-written model" in r.stderr
+    assert r.returncode == 2 and "roughgen did not write" in r.stderr

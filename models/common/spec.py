@@ -69,6 +69,9 @@ class ModelDef:
     c_files: dict[str, str] = field(default_factory=dict)
     #: For a model without a controller: the tick the Cortex-M4 app runs (``roughgen run-target``).
     target_tick: TargetTick | None = None
+    #: What each entry of a vector input means, by input name (e.g. ``{"q": ["base_x", ..., "knee"]}``):
+    #: written into the manifest and the generated header, printed by ``roughgen list``.
+    coordinates: dict[str, list[str]] = field(default_factory=dict)
 
     def all_functions(self) -> list[ca.Function]:
         """Plain functions followed by each controller's function."""

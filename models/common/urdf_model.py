@@ -9,8 +9,6 @@ row), ``frame_jacobian(q)`` (6 rows per frame: linear over angular, world-aligne
 
 from __future__ import annotations
 
-import shutil
-import tempfile
 import tomllib
 from pathlib import Path
 
@@ -86,29 +84,3 @@ def _sampler(fb: FloatingBase, names: list[str]) -> Sampler:
 def load(folder: Path) -> ModelDef:
     tree = parse(folder / URDF_FILE)
     return build(folder.name, tree, read_frames(folder, tree))
-
-
-def create(models_dir: Path, name: str, urdf: Path, frames: list[str] | None) -> Path:
-    """Write ``models_dir/name/`` (the URDF and the frame list) atomically, after checking both."""
-    try:
-        text = urdf.read_text()
-    except OSError as exc:
-        raise URDFError(f"cannot read {urdf}: {exc.strerror}") from None
-    tree = parse(text)
-    if frames:
-        unknown = [f for f in frames if f not in tree.inertials]
-        if unknown:
-            raise URDFError(f"--frames: no link named {', '.join(unknown)} in {urdf.name}")
-    final = models_dir / name
-    tmp = Path(tempfile.mkdtemp(prefix=f".{name}-", dir=models_dir))
-    try:
-        (tmp / URDF_FILE).write_text(text)
-        chosen = frames or leaf_links(tree)
-        (tmp / FRAMES_FILE).write_text("frames = [" + ", ".join(f'"{f}"' for f in chosen) + "]\n")
-        if final.exists():
-            shutil.rmtree(final)
-        tmp.rename(final)
-    except BaseException:
-        shutil.rmtree(tmp, ignore_errors=True)
-        raise
-    return final

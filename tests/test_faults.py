@@ -1,0 +1,352 @@
+"""Fault injection: bad folders, names, inputs and interruptions give one line, a non-zero exit, and leave
+every file of the user's and ``generated/`` byte-for-byte as they were (trees hashed before and after)."""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+import re
+import shutil
+import signal
+import subprocess
+import sys
+import time
+import tomllib
+from pathlib import Path
+
+import pybullet_data
+import pytest
+
+from codegen import owned
+from codegen.cli import parser
+from tests.conftest import ROOT
+from tests.test_generate import roughgen
+
+A1 = Path(pybullet_data.getDataPath()) / "a1" / "a1.urdf"
+
+
+def tree(folder: Path) -> dict[str, str]:
+    """Every file and symlink under ``folder`` (caches aside) with its hash: what a test compares."""
+    out = {}
+    for p in sorted(folder.rglob("*")):
+        if "__pycache__" in p.parts or p.is_dir():
+            continue
+        out[str(p.relative_to(folder))] = hashlib.sha256(p.read_bytes()).hexdigest()
+    return out
+
+
+@pytest.fixture
+def project(tmp_path: Path) -> Path:
+    """A copy of the project to break freely; the user's own folder ``notes/`` beside it."""
+    root = tmp_path / "project"
+    for d in ("models", "codegen", "generated", "runtime"):
+        shutil.copytree(ROOT / d, root / d, ignore=shutil.ignore_patterns("__pycache__"))
+    (tmp_path / "notes").mkdir()
+    (tmp_path / "notes" / "todo.txt").write_text("the user's own notes\n")
+    return root
+
+
+def one_line_error(r: subprocess.CompletedProcess, code: int, *words: str) -> str:
+    """The run failed with ``code`` and a single stderr line holding ``words``, and no traceback."""
+    lines = [ln for ln in r.stderr.splitlines() if ln.strip() and not ln.startswith(("rover:", "sixtrack:", "biped:"))]
+    assert r.returncode == code, (r.returncode, r.stderr)
+    assert len(lines) == 1 and "Traceback" not in r.stderr, r.stderr
+    for w in words:
+        assert w in lines[0], lines[0]
+    return lines[0]
+
+
+# ---- deploy: only into a new, empty or earlier deploy folder -------------------------------------------------
+
+
+@pytest.mark.parametrize("where", ["notes", ".", "root", "/", "home", "parent"])
+def test_deploy_refuses_folders_it_does_not_own(project, where):
+    out = {
+        "notes": str(project.parent / "notes"),
+        ".": ".",
+        "root": str(project),
+        "/": "/",
+        "home": str(Path.home()),
+        "parent": str(project.parent),
+    }[where]
+    before = tree(project.parent)
+    r = roughgen(project, "deploy", "rover", "--out", out)
+    one_line_error(r, 2, "refusing to replace")
+    r_force = roughgen(project, "deploy", "rover", "--out", out, "--force")
+    one_line_error(r_force, 2, "refusing to replace")
+    assert tree(project.parent) == before
+
+
+def test_deploy_replaces_its_own_folder_and_only_edited_with_force(project):
+    out = project.parent / "deployed"
+    assert roughgen(project, "deploy", "rover", "--out", str(out)).returncode == 0
+    assert (out / owned.MARKER).is_file() and (out / "Makefile").is_file()
+    assert oct(out.stat().st_mode & 0o777) == oct(0o777 & ~_umask())  # not mkdtemp's 0700
+    (out / "build" / "app").mkdir(parents=True)
+    (out / "build" / "app" / "main.o").write_bytes(b"\0")  # the folder's own build output
+    assert roughgen(project, "deploy", "rover", "--out", str(out)).returncode == 0
+    (out / "Makefile").write_text((out / "Makefile").read_text() + "# my tweak\n")
+    (out / "mine.c").write_text("int x;\n")
+    before = tree(project.parent)
+    r = roughgen(project, "deploy", "rover", "--out", str(out))
+    one_line_error(r, 2, "mine.c", "Makefile", "--force")
+    assert tree(project.parent) == before
+    assert roughgen(project, "deploy", "rover", "--out", str(out), "--force").returncode == 0
+    assert not (out / "mine.c").exists() and "my tweak" not in (out / "Makefile").read_text()
+
+
+def _umask() -> int:
+    mask = os.umask(0)
+    os.umask(mask)
+    return mask
+
+
+def test_deploy_of_an_unknown_model_names_it(project):
+    r = roughgen(project, "deploy", "nosuch", "--out", str(project.parent / "x"))
+    one_line_error(r, 2, "unknown model 'nosuch'")
+    assert not (project.parent / "x").exists()
+
+
+# ---- generate --urdf: names and a failed import ---------------------------------------------------------------
+
+
+@pytest.mark.parametrize(
+    ("name", "why"),
+    [
+        ("common", "reserved"),
+        ("sixtrack", "roughgen did not write"),
+        ("class", "reserved"),
+        ("rg", "reserved"),
+        ("Bad-Name", "lowercase"),
+        ("x*/y", "lowercase"),
+        ("1abc", "lowercase"),
+    ],
+)
+def test_urdf_names_that_cannot_be_a_model_are_refused(project, name, why):
+    before = tree(project)
+    r = roughgen(project, "generate", "--urdf", str(A1), "--name", name)
+    one_line_error(r, 2, why)
+    assert tree(project) == before
+
+
+def test_an_existing_urdf_model_is_kept_when_its_replacement_fails(project, tmp_path):
+    assert roughgen(project, "generate", "--urdf", str(A1), "--name", "dog").returncode == 0
+    before = tree(project)
+    r = roughgen(project, "generate", "--urdf", str(A1), "--name", "dog")
+    one_line_error(r, 2, "models/dog exists", "--force")
+    bad = tmp_path / "bad.urdf"
+    bad.write_text(A1.read_text().replace('type="revolute"', 'type="screw"', 1))
+    r = roughgen(project, "generate", "--urdf", str(bad), "--name", "dog", "--force")
+    one_line_error(r, 2, "screw")
+    assert tree(project) == before
+    # the model folder is put back too when the URDF parses but generating it fails
+    views = project / "codegen" / "views.py"
+    failing = "def model_views(*a, **k):\n    raise RuntimeError('injected')\n\n\ndef _unused("
+    views.write_text(views.read_text().replace("def model_views(", failing))
+    before = tree(project)
+    r = roughgen(project, "generate", "--urdf", str(A1), "--name", "dog", "--force", "--frames", "FR_toe")
+    assert r.returncode != 0 and "injected" in r.stderr
+    assert tree(project) == before
+
+
+def test_names_with_quotes_and_comment_ends_reach_no_code_unescaped(project, tmp_path):
+    """A link named with ``"`` and a robot named with ``*/ #error``: frames.toml reads back, the C builds."""
+    text = A1.read_text().replace('"FR_toe"', '"FR_to&quot;e*/"')  # XML: the quote as an entity
+    text = text.replace('<robot name="', '<robot name="x */ #error boom /* ', 1)
+    urdf = tmp_path / "odd.urdf"
+    urdf.write_text(text)
+    r = roughgen(project, "generate", "--urdf", str(urdf), "--name", "odd")
+    assert r.returncode == 0, r.stderr
+    frames = tomllib.loads((project / "models" / "odd" / "frames.toml").read_text())["frames"]
+    assert 'FR_to"e*/' in frames
+    header = (project / "generated" / "odd" / "odd.h").read_text()
+    assert "#error" not in re.sub(r"/\*.*?\*/", "", header, flags=re.S)  # only inside comments
+    r = roughgen(project, "build", "odd")
+    assert r.returncode == 0, r.stderr
+    assert roughgen(project, "generate", "--check").returncode == 0
+
+
+# ---- generate: all-or-nothing, the user's files in generated/ ------------------------------------------------
+
+
+def _edit_params(project: Path) -> None:
+    """A change that makes two models stale: each regenerates."""
+    for model in ("sixtrack", "rover"):
+        p = project / "models" / model / "params.toml"
+        p.write_text(p.read_text() + "# edited\n")
+
+
+def test_a_file_of_the_users_in_generated_is_never_deleted(project):
+    (project / "generated" / "rover" / "my_notes.txt").write_text("keep me\n")
+    _edit_params(project)
+    before = tree(project)
+    r = roughgen(project, "generate")
+    one_line_error(r, 2, "my_notes.txt", "--force")
+    assert tree(project) == before
+
+
+def test_a_hand_edit_is_refused_and_force_says_it_is_replaced(project):
+    f = project / "generated" / "sixtrack" / "sixtrack_slip_ratios.c"
+    f.write_text(f.read_text() + "/* mine */\n")
+    before = tree(project)
+    r = roughgen(project, "generate")
+    one_line_error(r, 2, "sixtrack_slip_ratios.c", "edited")
+    assert tree(project) == before
+    r = roughgen(project, "generate", "--force", "sixtrack")
+    assert r.returncode == 0 and "replaced   sixtrack_slip_ratios.c" in r.stdout, r.stdout
+    assert "/* mine */" not in f.read_text()
+
+
+#: A driver that runs ``roughgen generate`` with the k-th rename of the swap failing (or the process
+#: killed there, like ``kill -9``: no clean-up runs).
+DRIVER = """
+import os, sys
+from codegen import owned
+from codegen.cli import main
+k, how = int(sys.argv[1]), sys.argv[2]
+calls = [0]
+real = owned._rename
+def rename(src, dst):
+    calls[0] += 1
+    if calls[0] == k:
+        if how == "kill":
+            os._exit(137)
+        raise PermissionError(13, "Permission denied", str(src))
+    real(src, dst)
+owned._rename = rename
+sys.exit(main(["generate"]))
+"""
+
+
+def _generate_with(project: Path, k: int, how: str) -> subprocess.CompletedProcess:
+    env = dict(os.environ, ROUGHGEN_ROOT=str(project), PYTHONPATH=str(project))
+    return subprocess.run(
+        [sys.executable, "-c", DRIVER, str(k), how], cwd=project, env=env, capture_output=True, text=True
+    )
+
+
+def test_generate_is_all_or_nothing_at_every_point_of_the_swap(project):
+    """Two stale models: their swap has four renames. A failure at each leaves generated/ as it was and
+    says which path in one line; a kill at each is undone by the next run."""
+    _edit_params(project)
+    before = tree(project)
+    for k in (1, 2, 3, 4):
+        r = _generate_with(project, k, "fail")
+        one_line_error(r, 2, "Permission denied", "nothing was changed")
+        assert tree(project) == before, f"failure at rename {k}"
+    for k in (1, 2, 3, 4):
+        r = _generate_with(project, k, "kill")
+        assert r.returncode == 137
+        owned.recover(project / "generated")  # what the next run does first
+        assert tree(project) == before, f"kill at rename {k}"
+    r = roughgen(project, "generate")
+    assert r.returncode == 0, r.stderr
+    assert not [p for p in (project / "generated").iterdir() if p.name.startswith(".")]
+    assert roughgen(project, "generate", "--check").returncode == 0
+
+
+def test_a_killed_run_leaves_nothing_behind_after_the_next(project):
+    _edit_params(project)
+    r = _generate_with(project, 3, "kill")  # the first model is swapped in, the second not yet
+    assert r.returncode == 137 and list((project / "generated").glob(".*"))
+    r = roughgen(project, "generate")
+    assert r.returncode == 0, r.stderr
+    assert not list((project / "generated").glob(".*"))
+
+
+# ---- eval: never stale, strict JSON ---------------------------------------------------------------------------
+
+
+def test_eval_c_refuses_a_stale_library(project):
+    _edit_params(project)
+    before = tree(project)
+    r = roughgen(project, "eval", "rover", "llt", "--inputs", "{}", "--backend", "c")
+    one_line_error(r, 2, "generated/rover is stale", "roughgen generate rover")
+    assert tree(project) == before
+
+
+@pytest.mark.parametrize(
+    ("inputs", "words"),
+    [
+        ('{"q": [0, null, 1]}', ["'q' at index [1]", "null"]),
+        ('{"q": true}', ["'q'", "true"]),
+        ('{"q": "1"}', ["'q'", '"1"']),
+        ('{"q": [[1, 2], [3, NaN]]}', ["NaN"]),
+        ('{"q": Infinity}', ["Infinity"]),
+        ('{"q": []}', ["empty"]),
+        ("[1, 2]", ["JSON object"]),
+    ],
+)
+def test_eval_reads_finite_numbers_only(project, inputs, words):
+    r = roughgen(project, "eval", "biped", "com", "--inputs", inputs)
+    one_line_error(r, 2, *words)
+
+
+def test_eval_writes_non_finite_outputs_as_null_and_fails(project):
+    q = [0.0] * 3 + [0.0, 0.0, 0.0, 0.0] + [0.0] * 12  # a zero quaternion: the rotation is 0/0
+    r = roughgen(project, "eval", "biped", "com", "--inputs", json.dumps({"q": q}))
+    assert r.returncode == 3, r.stderr
+    out = json.loads(r.stdout)  # strict JSON: no bare NaN
+    assert out["com"] == [None, None, None] or None in out["com"]
+    assert "non-finite" in r.stderr
+
+
+# ---- the command line ------------------------------------------------------------------------------------------
+
+
+def test_every_option_has_help_text():
+    missing = []
+    for name, sub in parser()._subparsers._group_actions[0].choices.items():  # type: ignore[union-attr]
+        missing += [f"{name} {a.dest}" for a in sub._actions if a.dest != "help" and not a.help]
+    assert missing == []
+
+
+@pytest.mark.parametrize(
+    "args",
+    [
+        ["run-target", "rover", "--vectors", "0"],
+        ["run-target", "rover", "--vectors", "x"],
+        ["sim", "all", "--jobs", "0"],
+    ],
+)
+def test_numeric_options_are_checked_before_any_work(project, args):
+    before = tree(project)
+    r = roughgen(project, *args)
+    assert r.returncode == 2 and "Traceback" not in r.stderr
+    assert re.search(r"not in 1\.\.\d+|not an integer", r.stderr), r.stderr
+    assert tree(project) == before
+
+
+def test_a_closed_pipe_ends_quietly(project):
+    env = dict(os.environ, ROUGHGEN_ROOT=str(project), PYTHONPATH=str(project))
+    code = "import sys; from codegen.cli import main; sys.exit(main())"
+    r = subprocess.run(
+        f"{sys.executable} -c '{code}' list --json | head -c 10",
+        shell=True,
+        cwd=project,
+        env=env,
+        capture_output=True,
+        text=True,
+    )
+    assert r.stdout.startswith("{") and r.stderr == "", r.stderr
+
+
+def test_ctrl_c_exits_130_with_one_line_and_changes_nothing(project):
+    _edit_params(project)
+    before = tree(project)
+    env = dict(os.environ, ROUGHGEN_ROOT=str(project), PYTHONPATH=str(project))
+    code = "import sys; from codegen.cli import main; sys.exit(main())"
+    proc = subprocess.Popen(
+        [sys.executable, "-c", code, "generate"], cwd=project, env=env, stderr=subprocess.PIPE, text=True
+    )
+    assert proc.stderr is not None
+    for line in proc.stderr:  # wait until it is building the models
+        if "building the symbolic model" in line:
+            break
+    time.sleep(0.5)
+    proc.send_signal(signal.SIGINT)
+    rest = proc.stderr.read()
+    assert proc.wait(timeout=60) == 130
+    assert "Traceback" not in rest and "interrupted" in rest, rest
+    assert tree(project) == before
