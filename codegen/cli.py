@@ -53,6 +53,7 @@ def cmd_list(args: argparse.Namespace) -> int:
                 for fn, m in manifest["functions"].items()
             },
             "controllers": manifest["controllers"],
+            "coordinates": manifest.get("coordinates", {}),
         }
     if args.json:
         print(json.dumps(data, indent=2, sort_keys=True))
@@ -68,6 +69,8 @@ def cmd_list(args: argparse.Namespace) -> int:
             print(f"  {fn}({ins}) -> ({outs})  ops={m['ops']}")
         for c, m in d["controllers"].items():
             print(f"  controller {c}: {m['c_step']}() memory={list(m['memory'])}")
+        for port, names in d["coordinates"].items():
+            print(f"  {port} = [{', '.join(names)}]")
     return 0
 
 
@@ -103,7 +106,8 @@ def _generate_urdf(args: argparse.Namespace) -> list:
         raise UserError("--urdf PATH and --name NAME go together")
     frames = [f.strip() for f in args.frames.split(",") if f.strip()] if args.frames else None
     with Swap() as swap:
-        stage_model(swap, models.HERE, args.name, Path(args.urdf), frames, force=args.force)
+        urdf = Path(args.urdf)
+        stage_model(swap, models.HERE, args.name, urdf, frames, force=args.force, allow_massless=args.allow_massless)
         swap.commit()
         models.refresh()
         return generate([args.name], force=True, progress=_say)
@@ -345,6 +349,11 @@ def parser() -> argparse.ArgumentParser:
     s.add_argument("--urdf", help="make models/NAME/ from this URDF (floating-base dynamics) and generate it")
     s.add_argument("--name", help="the URDF model's name (its C prefix)")
     s.add_argument("--frames", help="comma-separated link names for the frame functions (default: leaf links)")
+    s.add_argument(
+        "--allow-massless",
+        action="store_true",
+        help="with --urdf: accept bodies without mass (written to frames.toml; the mass matrix may be singular)",
+    )
     s = add("build", cmd_build, "compile generated C")
     s.add_argument("model", nargs="?", help="only this model (default: every model)")
     s.add_argument("--target", choices=["host", "cortex-m4"], default="host", help="host or cortex-m4 (default host)")

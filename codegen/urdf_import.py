@@ -53,12 +53,24 @@ def toml_string(text: str) -> str:
     return '"' + "".join(out) + '"'
 
 
-def frames_toml(frames: list[str]) -> str:
-    return "frames = [" + ", ".join(toml_string(f) for f in frames) + "]\n"
+def frames_toml(frames: list[str], allow_massless: bool = False) -> str:
+    text = "frames = [" + ", ".join(toml_string(f) for f in frames) + "]\n"
+    return text + (
+        "allow_massless = true  # bodies without mass accepted: the mass matrix may be singular\n"
+        if allow_massless
+        else ""
+    )
 
 
 def stage_model(
-    swap: Swap, models_dir: Path, name: str, urdf: Path, frames: list[str] | None, force: bool = False
+    swap: Swap,
+    models_dir: Path,
+    name: str,
+    urdf: Path,
+    frames: list[str] | None,
+    *,
+    force: bool = False,
+    allow_massless: bool = False,
 ) -> Path:
     """Check the name and the URDF, then stage ``models_dir/name/`` in ``swap`` (not yet swapped in)."""
     check_name(models_dir, name, force)
@@ -67,7 +79,7 @@ def stage_model(
     except (OSError, UnicodeDecodeError) as exc:
         raise URDFImportError(f"cannot read {urdf}: {getattr(exc, 'strerror', None) or exc}") from None
     try:
-        tree = parse(text)
+        tree = parse(text, allow_massless=allow_massless)
     except URDFError as exc:
         raise URDFImportError(f"{urdf}: {exc}") from None
     unknown = [f for f in frames or [] if f not in tree.inertials]
@@ -78,6 +90,6 @@ def stage_model(
     except OwnershipError as exc:
         raise URDFImportError(str(exc)) from None
     (folder / URDF_FILE).write_text(text)
-    (folder / FRAMES_FILE).write_text(frames_toml(frames or leaf_links(tree)))
+    (folder / FRAMES_FILE).write_text(frames_toml(frames or leaf_links(tree), allow_massless))
     write_marker(folder, "generate --urdf")
     return folder

@@ -350,3 +350,15 @@ def test_ctrl_c_exits_130_with_one_line_and_changes_nothing(project):
     assert proc.wait(timeout=60) == 130
     assert "Traceback" not in rest and "interrupted" in rest, rest
     assert tree(project) == before
+
+
+def test_a_massless_urdf_is_refused_unless_allowed(project):
+    cartpole = Path(pybullet_data.getDataPath()) / "cartpole.urdf"  # a root of mass 0: PyBullet's static base
+    before = tree(project)
+    r = roughgen(project, "generate", "--urdf", str(cartpole), "--name", "cart")
+    one_line_error(r, 2, "mass", "--allow-massless")
+    assert tree(project) == before
+    r = roughgen(project, "generate", "--urdf", str(cartpole), "--name", "cart", "--allow-massless")
+    assert r.returncode == 0, r.stderr
+    assert "allow_massless = true" in (project / "models" / "cart" / "frames.toml").read_text()
+    assert roughgen(project, "generate", "--check").returncode == 0

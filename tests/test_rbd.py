@@ -65,7 +65,8 @@ def test_mass_matrix_and_bias_forces_equal_pinocchio(robot):
 GOOD = """<robot name="r">
   <link name="base"><inertial><mass value="2"/>
     <inertia ixx="1" ixy="0" ixz="0" iyy="1" iyz="0" izz="1"/></inertial></link>
-  <link name="arm"/>
+  <link name="arm"><inertial><mass value="1"/>
+    <inertia ixx="0.1" ixy="0" ixz="0" iyy="0.1" iyz="0" izz="0.1"/></inertial></link>
   <joint name="j1" type="revolute"><parent link="base"/><child link="arm"/><axis xyz="0 0 1"/></joint>
 </robot>"""
 

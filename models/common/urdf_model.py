@@ -5,11 +5,18 @@ Functions, in the conventions of :mod:`models.common.rbd`: ``mass_matrix(q)``, `
 leaf link) ``frame_pose(q)`` (positions, one row per frame, and rotations, one row-major 3x3 per
 row), ``frame_jacobian(q)`` (6 rows per frame: linear over angular, world-aligned) and
 ``frame_jdot_v(q, v)``. ``roughgen generate --urdf PATH --name NAME`` creates such a folder.
+
+``frames.toml`` may also set ``allow_massless = true``: the URDF is then accepted with bodies that have
+no mass (a fixed-base robot's world link, a massless link moved by a joint), whose mass matrix is
+singular; by default :func:`models.common.urdf.parse` refuses them. The model's ``coordinates`` name
+each entry of ``q`` and ``v``: the base (``base_x`` .. ``base_qw``, ``base_vx`` .. ``base_wz``) then the
+joints in tree order (depth first from the root, children in file order).
 """
 
 from __future__ import annotations
 
 import tomllib
+from dataclasses import dataclass
 from pathlib import Path
 
 import casadi as ca
@@ -21,26 +28,61 @@ from models.common.urdf import Tree, URDFError, parse
 
 URDF_FILE = "model.urdf"
 FRAMES_FILE = "frames.toml"
+SETTINGS_KEYS = ("frames", "allow_massless")
+#: What the floating base's entries of ``q`` and ``v`` mean (rbd's conventions: quaternion x, y, z, w;
+#: velocities in the base frame), before the joints.
+BASE_Q = ("base_x", "base_y", "base_z", "base_qx", "base_qy", "base_qz", "base_qw")
+BASE_V = ("base_vx", "base_vy", "base_vz", "base_wx", "base_wy", "base_wz")
+
+
+@dataclass(frozen=True)
+class Settings:
+    """A model folder's ``frames.toml``: the frames (``None``: every leaf link) and the massless opt-out."""
+
+    frames: list[str] | None = None
+    allow_massless: bool = False
 
 
 def leaf_links(tree: Tree) -> list[str]:
     return [link for link in tree.links if not tree.children[link]]
 
 
-def read_frames(folder: Path, tree: Tree) -> list[str]:
+def read_settings(folder: Path) -> Settings:
+    """``folder``'s ``frames.toml`` checked key by key (defaults when there is none)."""
     path = folder / FRAMES_FILE
     if not path.is_file():
-        return leaf_links(tree)
+        return Settings()
     try:
-        frames = tomllib.loads(path.read_text()).get("frames")
+        table = tomllib.loads(path.read_text())
     except tomllib.TOMLDecodeError as exc:
         raise URDFError(f"{FRAMES_FILE}: {exc}") from None
-    if not isinstance(frames, list) or not frames or not all(isinstance(f, str) for f in frames):
+    unknown = sorted(set(table) - set(SETTINGS_KEYS))
+    if unknown:
+        raise URDFError(f"{FRAMES_FILE}: unknown key '{unknown[0]}' (known: {', '.join(SETTINGS_KEYS)})")
+    frames = table.get("frames")
+    if frames is not None and (
+        not isinstance(frames, list) or not frames or not all(isinstance(f, str) for f in frames)
+    ):
         raise URDFError(f"{FRAMES_FILE}: 'frames' must be a non-empty list of link names")
-    unknown = [f for f in frames if f not in tree.inertials]
+    allow = table.get("allow_massless", False)
+    if not isinstance(allow, bool):
+        raise URDFError(f"{FRAMES_FILE}: 'allow_massless' must be true or false, not {allow!r}")
+    return Settings(frames, allow)
+
+
+def _frames(settings: Settings, tree: Tree) -> list[str]:
+    """The settings' frames checked against the tree's links, or every leaf link."""
+    if settings.frames is None:
+        return leaf_links(tree)
+    unknown = [f for f in settings.frames if f not in tree.inertials]
     if unknown:
         raise URDFError(f"{FRAMES_FILE}: no link named {', '.join(unknown)}")
-    return frames
+    return settings.frames
+
+
+def read_frames(folder: Path, tree: Tree) -> list[str]:
+    """The frames ``folder``'s ``frames.toml`` names (every leaf link without one), checked against ``tree``."""
+    return _frames(read_settings(folder), tree)
 
 
 def build(name: str, tree: Tree, frames: list[str]) -> ModelDef:
@@ -66,6 +108,7 @@ def build(name: str, tree: Tree, frames: list[str]) -> ModelDef:
         controllers=[],
         doc=f"floating-base dynamics of the URDF robot '{tree.name}' ({fb.nj} joints; frames: {', '.join(frames)})",
         samplers=samplers,
+        coordinates={"q": [*BASE_Q, *fb.joint_names], "v": [*BASE_V, *fb.joint_names]},
     )
 
 
@@ -82,5 +125,7 @@ def _sampler(fb: FloatingBase, names: list[str]) -> Sampler:
 
 
 def load(folder: Path) -> ModelDef:
-    tree = parse(folder / URDF_FILE)
-    return build(folder.name, tree, read_frames(folder, tree))
+    """The model in ``folder``: its URDF parsed once, with ``frames.toml``'s settings."""
+    settings = read_settings(folder)
+    tree = parse(folder / URDF_FILE, allow_massless=settings.allow_massless)
+    return build(folder.name, tree, _frames(settings, tree))
