@@ -16,7 +16,8 @@ from typing import Any
 
 import numpy as np
 
-STATUS = {0: "ok", 1: "bad input", 2: "bad output", 3: "kernel error"}
+#: Status codes of the generated C (``<model>.h``); a controller step can return all of them.
+STATUS = {0: "ok", 1: "bad input", 2: "bad output", 3: "kernel error", 4: "bad memory"}
 
 
 class ShapeError(ValueError):
@@ -110,6 +111,10 @@ class Controller:
 
     def memory(self) -> dict[str, np.ndarray]:
         return Function.unpack(self.mem, self.memory_ports)
+
+    def set_memory(self, **values: Any) -> None:
+        """Overwrite some memory ports (a restored state, or a corrupted one in a test)."""
+        self.fn.pack(self.mem, [p for p in self.memory_ports if p["name"] in values], values)
 
     def step(self, **values: Any) -> tuple[int, dict[str, np.ndarray]]:
         cin, cout = self.In(), self.Out()

@@ -92,7 +92,7 @@ def test_logged_ik_solutions_respect_limits_and_equal_daqp(walk):
 
 
 def test_failed_solve_gives_the_damped_fallback():
-    """Non-finite data: status 4, the previous torques decayed and damped, within the limits."""
+    """Non-finite data: status 5, the previous torques decayed and damped, within the limits."""
     ctl = WBCController()
     q = np.zeros(19)
     q[6] = 1.0

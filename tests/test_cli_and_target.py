@@ -117,7 +117,7 @@ TICK_BOUND = 5e-2
 @pytest.mark.parametrize("name", TICKED)
 def test_run_target_tick_single_within_bound(name):
     """A hand-written tick (the biped's WBC: assembly, solve, torques) on the target against host double;
-    the NaN vector takes the fallback (status 4) on both."""
+    the NaN vector takes the fallback (status 5) on both."""
     r = cli("run-target", name, "--vectors", "20")
     assert r.returncode == 0, r.stderr
     report = json.loads((paths.out_dir() / "deploy" / name / "report.json").read_text())

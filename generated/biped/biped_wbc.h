@@ -14,7 +14,7 @@
 
 #define BIPED_WBC_NX 50   /* dv (18) and rho (32) */
 #define BIPED_WBC_NJ 12
-#define BIPED_WBC_FALLBACK 4 /* the QP failed: fallback torques written */
+#define BIPED_WBC_FALLBACK 5 /* the QP failed: fallback torques written */
 
 typedef struct {
   biped_real tau[BIPED_WBC_NJ];  /* joint torques to apply */

@@ -6,9 +6,9 @@ from pathlib import Path
 
 import numpy as np
 
-from models.biped.ik import IK, IKParams
+from models.biped.ik import DT, IK, IKParams
 from models.biped.wbc import FEET, N_REF, WBC, WBCParams, ref_slices
-from models.common.params import fraction, num, read_toml
+from models.common.params import ParamError, fraction, num, read_toml, reject_unknown
 from models.common.spec import Inputs, ModelDef, TargetTick
 from models.common.urdf import parse
 from models.common.urdf_model import URDF_FILE, build, read_frames
@@ -22,18 +22,10 @@ GAINS = ("com_z_kp", "com_z_kd", "torso_kp", "torso_kd", "swing_kp", "swing_kd",
 WEIGHTS = ("com", "torso", "swing", "stance", "cop", "weight_share", "qdd", "rho", "torque_rate")
 
 
-def load_ik_params(path: Path = PARAMS_FILE) -> IKParams:
+def read_params(path: Path = PARAMS_FILE) -> tuple[WBCParams, IKParams]:
+    """Both controllers' constants from one ``params.toml``, so a key neither of them reads is an error."""
     t = read_toml(path)
-    return IKParams(
-        gain=num(t, "ik", "gain", positive=True),
-        weights={k: num(t, "ik", k, positive=True) for k in ("com", "torso", "feet", "reg")},
-        servo={k: num(t, "servo", k, positive=True) for k in ("kp", "kd")},
-    )
-
-
-def load_params(path: Path = PARAMS_FILE) -> WBCParams:
-    t = read_toml(path)
-    return WBCParams(
+    wbc = WBCParams(
         mu=num(t, "contact", "mu", positive=True),
         z_com=num(t, "dcm", "z_com", positive=True),
         k_dcm=num(t, "dcm", "k_dcm", positive=True),
@@ -42,6 +34,26 @@ def load_params(path: Path = PARAMS_FILE) -> WBCParams:
         decay=fraction(t, "fallback", "decay"),
         damping=num(t, "fallback", "damping", positive=True),
     )
+    ik = IKParams(
+        gain=num(t, "ik", "gain", positive=True),
+        weights={k: num(t, "ik", k, positive=True) for k in ("com", "torso", "feet", "reg")},
+        servo={k: num(t, "servo", k, positive=True) for k in ("kp", "kd")},
+    )
+    reject_unknown(t)
+    if ik.gain * DT >= 1.0:
+        raise ParamError(
+            f"params.toml: [ik] gain * DT = {ik.gain * DT:g} must be < 1 "
+            f"(DT = {DT} s: the IK's velocity over one tick would overshoot its target)"
+        )
+    return wbc, ik
+
+
+def load_ik_params(path: Path = PARAMS_FILE) -> IKParams:
+    return read_params(path)[1]
+
+
+def load_params(path: Path = PARAMS_FILE) -> WBCParams:
+    return read_params(path)[0]
 
 
 def standing_q() -> np.ndarray:
@@ -98,14 +110,16 @@ def _integrate_sample(rng: np.random.Generator) -> Inputs:
 def load() -> ModelDef:
     tree = parse(HERE / URDF_FILE)
     base = build(NAME, tree, read_frames(HERE, tree))
-    controller = WBC(tree, load_params())
+    wbc_params, ik_params = read_params()
+    controller = WBC(tree, wbc_params)
     wbc = controller.function()
-    ik = IK(tree, load_ik_params()).functions()
+    ik = IK(tree, ik_params).functions()
     return ModelDef(
         name=NAME,
         functions=[*base.functions, wbc, *ik],
         controllers=[],
         doc=base.doc + "; the whole-body QP's data (wbc_qp), the IK QP's (ik_qp), integrate, joint_servo",
+        coordinates=base.coordinates,
         samplers={**base.samplers, "wbc_qp": _wbc_sample, "ik_qp": _ik_sample, "integrate": _integrate_sample},
         c_files=_c_files(controller),
         target_tick=TargetTick(

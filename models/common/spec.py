@@ -40,7 +40,7 @@ class TargetTick:
     ``call`` is a C expression returning the status, over ``in`` (of ``in_type``) and ``out`` (of
     ``out_type``); ``inputs`` are fields of ``in`` filled from each golden row in order and
     ``outputs`` fields of ``out`` printed per tick (name, size). ``init`` runs once before the loop.
-    Statuses above 3 are the tick's own (the loop counts them as unknown codes).
+    Statuses above 4 are the tick's own (the loop counts them in its last slot, with any unknown code).
     """
 
     in_type: str

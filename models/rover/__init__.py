@@ -90,7 +90,9 @@ def _controller(p: RoverParams, roll: dyn.RollPrediction) -> Controller:
     one within ``v H + v^2 / (2 brake_decel)`` (``c_preview``), the measured speed, yaw rate and
     steering angle, the desired speed and the LLT limit. ``sliding`` = 1 feeds the observed sideslip
     angles to the laws (0: the classic law that assumes rolling without sliding); ``limiter`` = 1
-    applies ``v = min(v_des, v_max)``.
+    applies ``v = min(v_des, v_max)``. Whatever the inputs, the speed command stays in ``[0, v_cap]``
+    (no reverse: the observer and the steering law assume forward motion) and the steering command
+    in ``[-delta_max, delta_max]``.
     """
     sym = ca.SX.sym
     y, th, c, c_ahead, c_preview, v, omega, delta = (sym(n) for n in SENSED)
@@ -113,7 +115,8 @@ def _controller(p: RoverParams, roll: dyn.RollPrediction) -> Controller:
     kappa_path = p.L * c_preview
     kappa = ca.if_else(ca.fabs(kappa_path) > ca.fabs(kappa_now), kappa_path, kappa_now)
     v_max = roll.vmax(roll_lin, roll_next[0], beta, kappa, llt_limit)
-    v_cmd = ca.if_else(limiter, ca.fmin(v_des, v_max), v_des)
+    # no reverse (the observer and the steering law assume forward motion), never above the top speed
+    v_cmd = dyn.clip(ca.if_else(limiter, ca.fmin(v_des, v_max), v_des), 0.0, p.v_cap)
     lin_next = roll.propagate(roll_lin, beta, kappa_now, v**2)
     inputs = dict(zip(SENSED, (y, th, c, c_ahead, c_preview, v, omega, delta), strict=True))
     inputs |= {"v_des": v_des, "llt_limit": llt_limit, "sliding": sliding, "limiter": limiter}

@@ -14,7 +14,7 @@ from __future__ import annotations
 import casadi as ca
 import numpy as np
 
-from models.common.linalg import zoh
+from models.common.linalg import clip, zoh
 from models.rover.params import G, RoverParams
 
 Sym = ca.SX
@@ -238,7 +238,7 @@ def steer_law(
     target = ca.atan(p.L * c_ahead)
     pred = delta_m + (1 - p.gamma_steer**n) * (target - delta_m) / (1 - a**n)
     pred = sat(pred, -1.5 * p.delta_max, 1.5 * p.delta_max)
-    cmd = sat(pred + dev, -p.delta_max, p.delta_max)
+    cmd = clip(pred + dev, -p.delta_max, p.delta_max)
     return cmd, a * delta_m + (1 - a) * pred
 
 

@@ -6,10 +6,12 @@ import math
 from dataclasses import dataclass
 from pathlib import Path
 
-from models.common.params import ParamError, fraction, integer, num, open_fraction, read_toml
+from models.common.params import ParamError, fraction, integer, num, open_fraction, read_toml, reject_unknown
 
 PARAMS_FILE = Path(__file__).with_name("params.toml")
 G = 9.81
+#: Sections of ``params.toml`` read by someone else: ``[sim]`` by the simulated vehicle (``sim/rover``).
+OTHER_SECTIONS = ("sim",)
 
 
 @dataclass(frozen=True)
@@ -144,6 +146,7 @@ def load_params(path: Path = PARAMS_FILE) -> RoverParams:
         v_cap=num(t, f, "v_cap_mps", positive=True),
         roll_substeps=integer(t, f, "roll_substeps", 1, 100),
     )
+    reject_unknown(t, OTHER_SECTIONS)
     _check(p)
     return p
 

@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import casadi as ca
 
-from models.common.linalg import Sym, cholesky_solve, rot_rpy, skew, tridiag_eig_min
+from models.common.linalg import Sym, cholesky_solve, clip, rot_rpy, skew, tridiag_eig_min
 from models.sixtrack.params import N_LEGS, SixTrackParams
 
 R0B = ca.DM([[1, 0, 0], [0, 0, 1], [0, -1, 0]])
@@ -151,12 +151,16 @@ def saturate(p: SixTrackParams, u: ca.SX) -> ca.SX:
 
     Scaling (rather than clipping each entry) keeps the direction of ``u``, so the
     end points still move towards their targets, only slower: when the flippers
-    need their full rate, the tracks slow down with them.
+    need their full rate, the tracks slow down with them. The division can round
+    the largest entry an ulp past its limit, so each entry is then clipped too
+    (a clip that passes NaN through, for the step's finite check to see it).
     """
     ratio = ca.fmax(ca.fabs(u[0]), ca.fabs(u[1])) / p.v_track_max
     for k in range(2, N_ACTIVE):
         ratio = ca.fmax(ratio, ca.fabs(u[k]) / p.flipper_rate_max)
-    return u / ca.fmax(1, ratio)
+    scaled = u / ca.fmax(1, ratio)
+    limits = [p.v_track_max] * 2 + [p.flipper_rate_max] * (N_ACTIVE - 2)
+    return ca.vertcat(*(clip(scaled[k], -lim, lim) for k, lim in enumerate(limits)))
 
 
 def lateral_steer(p: SixTrackParams, rpy: Sym, vel: Sym, err: Sym, rel: Sym) -> ca.SX:

@@ -5,10 +5,13 @@ from __future__ import annotations
 from dataclasses import dataclass
 from pathlib import Path
 
-from models.common.params import ParamError, fraction, integer, num, read_toml, vec
+from models.common.params import ParamError, fraction, integer, num, open_fraction, read_toml, reject_unknown, vec
 
 PARAMS_FILE = Path(__file__).with_name("params.toml")
 N_LEGS = 6
+#: How far the gauge ``B`` may be from the geometric ``W + 2 D``, relative: room for where the belts'
+#: contact actually lies across their width, not for a different robot.
+GAUGE_TOL = 0.1
 
 
 @dataclass(frozen=True)
@@ -66,12 +69,14 @@ def load_params(path: Path = PARAMS_FILE) -> SixTrackParams:
     limits = (("sigma_bisections", 60), ("sigma_newton", 10))
     iters = {key: integer(table, "control", key, 0, top) for key, top in limits}
     size = vec(table, "inertia", "body_size_m", 3)
+    if min(size) <= 0.0:
+        raise ParamError(f"params.toml: [inertia] body_size_m must be three lengths > 0 (the body's box), got {size}")
     incl = (num(table, "limits", "track_incl_min_rad"), num(table, "limits", "track_incl_max_rad"))
     if not incl[0] < 0.0 < incl[1]:
         raise ParamError(f"params.toml: [limits] need track_incl_min_rad < 0 < track_incl_max_rad, got {incl}")
     alpha = fraction(table, "slip", "filter_alpha")
     passive_alpha = fraction(table, "control", "passive_rate_alpha")
-    return SixTrackParams(
+    p = SixTrackParams(
         delta=num(table, g, "delta_rad"),
         T=num(table, g, "T_m", positive=True),
         W=W,
@@ -82,7 +87,7 @@ def load_params(path: Path = PARAMS_FILE) -> SixTrackParams:
         B=num(table, g, "B_m", positive=True),
         mounts=tuple(mounts),
         slip_n=num(table, "slip", "n", positive=True),
-        rho_max=num(table, "slip", "rho_max", positive=True),
+        rho_max=open_fraction(table, "slip", "rho_max"),  # each belt moves the body by (1 - rho)
         v_eps=num(table, "slip", "v_eps_mps", positive=True),
         slip_alpha=alpha,
         belt_slip_max=num(table, "slip", "belt_slip_max_mps", positive=True),
@@ -103,3 +108,25 @@ def load_params(path: Path = PARAMS_FILE) -> SixTrackParams:
         cantilever_mass=num(table, "inertia", "cantilever_mass_kg", positive=True),
         track_mass=num(table, "inertia", "track_mass_kg", positive=True),
     )
+    reject_unknown(table)
+    _check(p)
+    return p
+
+
+def _check(p: SixTrackParams) -> None:
+    """Relations between parameters that the kinematics and the controller rely on."""
+    gauge = p.W + 2 * p.D  # the track planes sit at +-(W/2 + D): the mounts' y plus the leg's lateral offset
+    if abs(p.B - gauge) > GAUGE_TOL * gauge:
+        raise ParamError(
+            f"params.toml: [geometry] B_m = {p.B} must be within {GAUGE_TOL:.0%} of W_m + 2 D_m = {gauge:g} "
+            "(the track gauge is the distance between the left and right track planes)"
+        )
+    if p.K_lat < 0.0:
+        raise ParamError(
+            f"params.toml: [control] K_lat must be >= 0 (a negative gain steers away from the plan), got {p.K_lat}"
+        )
+    if p.v_eps >= p.v_track_max:
+        raise ParamError(
+            "params.toml: [slip] v_eps_mps must be smaller than [limits] track_speed_max_mps "
+            "(below v_eps a belt's slip is not measured)"
+        )

@@ -9,13 +9,16 @@
 
 #include <stdint.h>
 
-#define RG_N_STATUS 4 /* OK, bad input, bad output, kernel error */
+/* The generated controller step's codes: 0 OK, 1 bad input, 2 bad output,
+ * 3 kernel error, 4 bad memory (see <model>.h). status_count[k] counts the ticks
+ * that returned k; a code outside 0..RG_N_STATUS-1 counts in the last slot. */
+#define RG_N_STATUS 5
 
 typedef struct {
   uint32_t period_us;       /* loop period */
   uint32_t ticks;           /* ticks run */
   uint32_t deadline_misses; /* ticks that ended after their deadline */
-  uint32_t status_count[RG_N_STATUS + 1]; /* last slot: unknown status codes */
+  uint32_t status_count[RG_N_STATUS + 1]; /* per code; last slot: any other code */
   uint32_t max_tick_us;     /* longest tick */
 } rg_loop;
 

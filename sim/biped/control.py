@@ -30,7 +30,7 @@ class Tick:
 class WBCController:
     """Calls the generated C tick; keeps the applied torques for the torque-rate cost."""
 
-    FALLBACK = 4
+    FALLBACK = 5
 
     def __init__(self, precision: str = "double", lib: Library | None = None) -> None:
         self.lib = lib or host_library("biped", precision)
