@@ -133,6 +133,7 @@ class Library:
             raise LoadError(f"no library at {lib_path}: run `roughgen build`")
         self.manifest = json.loads(manifest_path.read_text())
         real, dtype = (ctypes.c_float, np.float32) if precision == "single" else (ctypes.c_double, np.float64)
+        self.real: type = real  # the C real of the build, for structs declared beside the manifest's
         self._lib = ctypes.CDLL(str(lib_path))
         self.functions = {n: Function(self._lib, m, real, dtype) for n, m in self.manifest["functions"].items()}
         self.controllers = {

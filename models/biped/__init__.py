@@ -6,6 +6,7 @@ from pathlib import Path
 
 import numpy as np
 
+from models.biped import tick
 from models.biped.ik import DT, IK, IKParams
 from models.biped.wbc import FEET, N_REF, WBC, WBCParams, ref_slices
 from models.common.params import ParamError, fraction, num, read_toml, reject_unknown
@@ -80,8 +81,14 @@ def _wbc_sample(rng: np.random.Generator) -> Inputs:
     return {"q": q, "v": rng.normal(scale=0.3, size=18), "ref": ref, "tau_prev": rng.normal(scale=20, size=12)}
 
 
-def _c_files(wbc: WBC) -> dict[str, str]:
-    """The control tick's C (``c/``), the shared solver, and the constants they need from ``params.toml``."""
+def tick_ports() -> tick.TickPorts:
+    """The C tick's ports for the model as its folder declares it (URDF and ``params.toml``)."""
+    return tick.ports(WBC(parse(HERE / URDF_FILE), load_params()))
+
+
+def _c_files(wbc: WBC, ports: tick.TickPorts) -> dict[str, str]:
+    """The control tick's C (``c/``), the shared solver, its ports (:mod:`models.biped.tick`) and the
+    constants they need from ``params.toml``."""
     p = wbc.p
     tau_max = ", ".join(f"BIPED_LIT({float(t)!r})" for t in wbc.tau_max)
     params_h = (
@@ -94,6 +101,7 @@ def _c_files(wbc: WBC) -> dict[str, str]:
     files = {f.name: f.read_text() for f in sorted((HERE / "c").glob("*.[ch]"))}
     files.update({f.name: f.read_text() for f in sorted(SHARED_C.glob("rg_qp.[ch]"))})
     files["biped_wbc_params.h"] = params_h
+    files[tick.HEADER] = ports.header()
     return files
 
 
@@ -112,6 +120,7 @@ def load() -> ModelDef:
     base = build(NAME, tree, read_frames(HERE, tree))
     wbc_params, ik_params = read_params()
     controller = WBC(tree, wbc_params)
+    ports = tick.ports(controller)
     wbc = controller.function()
     ik = IK(tree, ik_params).functions()
     return ModelDef(
@@ -121,14 +130,14 @@ def load() -> ModelDef:
         doc=base.doc + "; the whole-body QP's data (wbc_qp), the IK QP's (ik_qp), integrate, joint_servo",
         coordinates=base.coordinates,
         samplers={**base.samplers, "wbc_qp": _wbc_sample, "ik_qp": _ik_sample, "integrate": _integrate_sample},
-        c_files=_c_files(controller),
+        c_files=_c_files(controller, ports),
         target_tick=TargetTick(
             in_type="biped_wbc_qp_in",
-            out_type="biped_wbc_out",
+            out_type=ports.wbc_out.name,
             call="biped_wbc_step(&in, &out)",
             init="biped_wbc_reset();",
-            inputs=[("q", 19), ("v", 18), ("ref", N_REF), ("tau_prev", 12)],
-            outputs=[("tau", 12)],
+            inputs=[("q", ports.nq), ("v", ports.nv), ("ref", N_REF), ("tau_prev", ports.nj)],
+            outputs=[("tau", ports.nj)],
             sample=_wbc_sample,
             header="biped_wbc.h",
         ),

@@ -9,14 +9,15 @@ from dataclasses import dataclass
 import numpy as np
 
 from codegen.build import host_library
+from models.biped import tick_ports
+from models.biped.tick import FALLBACK, STATE_LAYOUT
+from runtime.cstruct import struct_type
 from runtime.loader import Library
-
-NX, NJ = 50, 12
 
 
 @dataclass(frozen=True)
 class Tick:
-    status: int  # 0 ok, 4 fallback
+    status: int  # 0 ok, FALLBACK after a failed solve
     tau: np.ndarray
     x: np.ndarray
     qp_status: int
@@ -28,53 +29,43 @@ class Tick:
 
 
 class WBCController:
-    """Calls the generated C tick; keeps the applied torques for the torque-rate cost."""
+    """Calls the generated C tick; keeps the applied torques for the torque-rate cost.
 
-    FALLBACK = 5
+    The out structs are built from the tick's declaration (:mod:`models.biped.tick`), the one the
+    generated ``biped_wbc_ports.h`` is rendered from."""
+
+    FALLBACK = FALLBACK
 
     def __init__(self, precision: str = "double", lib: Library | None = None) -> None:
         self.lib = lib or host_library("biped", precision)
+        self.ports = tick_ports()
+        self.ports.check(self.lib.manifest)
         fn = self.lib.functions["wbc_qp"]
         self._fn = fn
-        real = ctypes.c_float if precision == "single" else ctypes.c_double
-        self.Out = type(
-            "biped_wbc_out",
-            (ctypes.Structure,),
-            {
-                "_fields_": [
-                    ("tau", real * NJ),
-                    ("x", real * NX),
-                    ("state", real * 8),
-                    ("qp_status", ctypes.c_int),
-                    ("qp_it", ctypes.c_int),
-                ]
-            },
-        )
+        self.Out = struct_type(self.ports.wbc_out, self.lib.real)
         self._step = self.lib.symbol("biped_wbc_step")
+        self._step.argtypes = [ctypes.POINTER(fn.In), ctypes.POINTER(self.Out)]
         self._step.restype = ctypes.c_int
         self._reset = self.lib.symbol("biped_wbc_reset")
+        self._reset.argtypes = []
+        self._reset.restype = None
         self._ik_fn = self.lib.functions["ik_qp"]
-        self.IKOut = type(
-            "biped_ik_out",
-            (ctypes.Structure,),
-            {
-                "_fields_": [
-                    ("q_d", real * 19),
-                    ("v_d", real * 18),
-                    ("qp_status", ctypes.c_int),
-                    ("qp_it", ctypes.c_int),
-                ]
-            },
-        )
+        self.IKOut = struct_type(self.ports.ik_out, self.lib.real)
         self._ik_step = self.lib.symbol("biped_ik_step")
+        self._ik_step.argtypes = [ctypes.POINTER(self._ik_fn.In), ctypes.POINTER(self.IKOut)]
         self._ik_step.restype = ctypes.c_int
         self.servo = self.lib.functions["joint_servo"]
-        self.tau = np.zeros(NJ)
+        self._state: dict[str, slice] = {}
+        k = 0
+        for name, n in STATE_LAYOUT:
+            self._state[name] = slice(k, k + n)
+            k += n
+        self.tau = np.zeros(self.ports.nj)
         self.reset()
 
     def reset(self) -> None:
         self._reset()
-        self.tau = np.zeros(NJ)
+        self.tau = np.zeros(self.ports.nj)
 
     def ik(self, q_d: np.ndarray, ref: np.ndarray) -> tuple[int, np.ndarray, np.ndarray]:
         """One IK tick: (status, next planned configuration, planned velocities)."""
@@ -95,5 +86,7 @@ class WBCController:
         self.tau = np.array(out.tau, dtype=float)
         st = np.array(out.state, dtype=float)
         x = np.array(out.x, dtype=float)
-        com, com_vel, dcm = st[0:3], st[3:6], st[6:8]
-        return Tick(int(status), self.tau.copy(), x, int(out.qp_status), int(out.qp_it), com, com_vel, dcm, wall)
+        com, com_vel, dcm = (st[self._state[k]] for k in ("com", "com_vel", "dcm"))
+        return Tick(
+            int(status), self.tau.copy(), x, int(out.qp_status), int(out.qp_iterations), com, com_vel, dcm, wall
+        )
