@@ -82,7 +82,7 @@ format: env
 
 test-update: env
 	$(BIN)/roughgen generate
-	ROUGHGEN_UPDATE_GOLDEN=1 $(BIN)/pytest -q tests/test_golden.py
+	ROUGHGEN_UPDATE_GOLDEN=1 $(BIN)/pytest -q tests/test_golden.py tests/test_emit_golden.py
 
 clean:
 	rm -rf build out

@@ -145,10 +145,10 @@ def input_sets(row: Row, n: int = N_SETS, seed: int = SEED) -> list[list[Any]]:
 def rows(models: list[str] | None = None) -> list[Row]:
     """Every function of every generated model, in manifest order."""
     from codegen.generate import read_manifest
-    from models import REGISTRY
+    from models.registry import model_names
 
     out = []
-    for model in models or sorted(REGISTRY):
+    for model in models or model_names():
         manifest = read_manifest(model)
         if manifest is None:
             continue
@@ -285,7 +285,7 @@ def _compiler() -> str:
 
 def run_bench(quick: bool = False, progress: Progress = print, models: list[str] | None = None) -> dict:
     """Time every generated function in C, CasADi and (where there is one) numpy; write ``out/bench.json``."""
-    from models import load_model
+    from models.registry import load_model
 
     mode = "quick" if quick else "full"
     c_samples, py_samples, target_ns = MODES[mode]

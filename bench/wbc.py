@@ -126,7 +126,7 @@ def compare_solvers(inputs: list[dict], progress, n_ticks: int = 300) -> dict[st
     import osqp
     import scipy.sparse as sp
 
-    from models import load_model
+    from models.registry import load_model
     from runtime.qp import QPSolver, build_solver
 
     wbc = load_model("biped").function("wbc_qp")

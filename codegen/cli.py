@@ -27,12 +27,13 @@ def _say(msg: str) -> None:
 
 
 def _models(name: str | None) -> list[str]:
-    from models import REGISTRY
+    from models.registry import model_names
 
+    known = model_names()
     if name is None:
-        return sorted(REGISTRY)
-    if name not in REGISTRY:
-        raise UserError(f"unknown model '{name}' (known: {', '.join(sorted(REGISTRY))})")
+        return known
+    if name not in known:
+        raise UserError(f"unknown model '{name}' (known: {', '.join(known) or 'none'})")
     return [name]
 
 
@@ -97,20 +98,29 @@ def cmd_generate(args: argparse.Namespace) -> int:
 def _generate_urdf(args: argparse.Namespace) -> list:
     """``models/<name>/`` from ``--urdf``, then its ``generated/<name>/``: both or neither (a failure puts
     back the model folder that was there)."""
-    import models
     from codegen.generate import generate
     from codegen.owned import Swap
     from codegen.urdf_import import stage_model
+    from models import registry
 
     if not (args.urdf and args.name):
         raise UserError("--urdf PATH and --name NAME go together")
     frames = [f.strip() for f in args.frames.split(",") if f.strip()] if args.frames else None
     with Swap() as swap:
         urdf = Path(args.urdf)
-        stage_model(swap, models.HERE, args.name, urdf, frames, force=args.force, allow_massless=args.allow_massless)
+        folder = registry.models_dir()
+        stage_model(swap, folder, args.name, urdf, frames, force=args.force, allow_massless=args.allow_massless)
         swap.commit()
-        models.refresh()
         return generate([args.name], force=True, progress=_say)
+
+
+def cmd_init(args: argparse.Namespace) -> int:
+    from codegen.init import init
+
+    folder = init(Path(args.dir), args.name)
+    print(f"a roughgen project in {folder}: its models in {folder / 'models'}")
+    print(f"next: cd {folder} && roughgen generate && roughgen build && pytest")
+    return 0
 
 
 def cmd_build(args: argparse.Namespace) -> int:
@@ -336,6 +346,9 @@ def parser() -> argparse.ArgumentParser:
         return s
 
     model_help = "the model's name (see `roughgen list`)"
+    s = add("init", cmd_init, "write a project of your own (roughgen.toml, an example model, its tests) in DIR")
+    s.add_argument("dir", help="a new or empty folder outside the roughgen checkout")
+    s.add_argument("--name", help="the project's name (default: the folder's)")
     s = add("list", cmd_list, "models, functions and signatures")
     s.add_argument("--json", action="store_true", help="print JSON instead of text")
     s = add("generate", cmd_generate, "generate C into generated/<model>/")

@@ -107,7 +107,7 @@ def deploy(model: str, out: str | Path, precision: str = "single", n_vectors: in
         raise DeployError(f"generated/{model} is not up to date ({why}): run `roughgen generate {model}`")
     manifest = read_manifest(model)
     assert manifest is not None
-    from models import load_model
+    from models.registry import load_model
 
     mdef = load_model(model)  # built once: building the biped's takes seconds
     ctrl, vecs = golden_vectors(mdef, n_vectors)

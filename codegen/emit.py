@@ -96,6 +96,17 @@ def _map_code(code: str, fn) -> str:
     return "".join(out)
 
 
+def precision_neutral(code: str, macro: str) -> str:
+    """Every floating literal and math call outside comments through the model's precision macros
+    (``2.5`` -> ``M_LIT(2.5)``, ``sin(`` -> ``M_SIN(``); comments are left as they are."""
+
+    def rewrite(seg: str) -> str:
+        seg = _FLOAT_LIT.sub(lambda m: f"{macro}_LIT({m.group(1)})", seg)
+        return _MATH_CALL.sub(lambda m: f"{macro}_{m.group(1).upper()}(", seg)
+
+    return _map_code(code, rewrite)
+
+
 def make_kernel(fn: ca.Function, prefix: str, real: str, macro: str) -> Kernel:
     """Extract and rewrite the kernel of ``fn``.
 
@@ -137,12 +148,7 @@ def make_kernel(fn: ca.Function, prefix: str, real: str, macro: str) -> Kernel:
     )
     code = (helpers.strip() + "\n\n" + body.strip() + "\n").lstrip()
 
-    def rewrite(seg: str) -> str:
-        seg = _FLOAT_LIT.sub(lambda m: f"{macro}_LIT({m.group(1)})", seg)
-        seg = _MATH_CALL.sub(lambda m: f"{macro}_{m.group(1).upper()}(", seg)
-        return seg
-
-    code = _map_code(code, rewrite)
+    code = precision_neutral(code, macro)
     for old, new in sorted(renames.items(), key=lambda kv: -len(kv[0])):
         code = re.sub(rf"\b{old}\b", prefix + new, code)
     code = re.sub(r"\bcasadi_real\b", real, code)

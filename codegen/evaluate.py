@@ -46,7 +46,7 @@ def parse_inputs(text: str) -> dict[str, Any]:
 
 
 def _casadi(model: str, function: str, inputs: dict[str, Any]) -> dict[str, np.ndarray]:
-    from models import load_model
+    from models.registry import load_model
 
     fn = load_model(model).function(function)
     names = fn.name_in()

@@ -21,8 +21,8 @@ from codegen.build import require, run
 from codegen.generate import read_manifest
 from codegen.render import render
 from codegen.targets import STRICT, host
-from models import load_model
 from models.common.spec import ModelDef, TargetTick
+from models.registry import load_model
 
 #: Sampled inputs of the target tick embedded in the harness.
 TICK_ROWS = 16

@@ -26,21 +26,29 @@ def tools() -> dict[str, str]:
 
 
 def model_sources(name: str) -> list[Path]:
-    """Files a model is built from: its package folder, the shared ``models/common`` and the shared C."""
-    base = paths.root() / "models"
+    """Files a model is built from: its folder in the project, the shared ``models/common`` and C."""
+    own = paths.project().models / name
     files: list[Path] = []
-    for folder in (base / name, base / "common", paths.root() / "runtime" / "c" / "shared"):
+    for folder in (own, paths.install_root() / "models" / "common", paths.runtime_c_dir() / "shared"):
         files += [p for p in folder.rglob("*") if p.is_file() and "__pycache__" not in p.parts]
     return sorted(files)
+
+
+def _label(p: Path) -> str:
+    """A source's name in the hash: relative to the project, else to the installation (never absolute)."""
+    for base in (paths.root(), paths.install_root()):
+        if p.is_relative_to(base):
+            return str(p.relative_to(base))
+    raise ValueError(f"{p} is neither in the project nor in roughgen")
 
 
 def source_hash(name: str) -> str:
     """SHA-256 over the model's sources, the generator and its templates, and tool versions."""
     h = hashlib.sha256()
     h.update(json.dumps(tools(), sort_keys=True).encode())
-    gen = [paths.root() / "codegen" / f for f in GENERATOR_FILES]
+    gen = [paths.install_root() / "codegen" / f for f in GENERATOR_FILES]
     for p in [*model_sources(name), *gen, *template_files()]:
-        h.update(str(p.relative_to(paths.root())).encode() + b"\0" + p.read_bytes() + b"\0")
+        h.update(_label(p).encode() + b"\0" + p.read_bytes() + b"\0")
     return h.hexdigest()
 
 
@@ -102,7 +110,7 @@ def is_stale(name: str) -> str | None:
 def render_model(name: str, digest: str, progress: Progress) -> tuple[dict[str, str], dict]:
     """Build the model and render all its files (in memory); returns files and manifest."""
     from codegen.views import model_views  # imports CasADi: only when something must be built
-    from models import load_model
+    from models.registry import load_model
 
     progress(f"{name}: building the symbolic model")
     model = load_model(name)

@@ -1,28 +1,37 @@
-"""Where things live: the project root and its standard folders."""
+"""Where things live: the project in use (:mod:`models.common.project`) and the roughgen installation."""
 
 from __future__ import annotations
 
-import os
 from pathlib import Path
+
+from models.common.project import INSTALL, Project, current
+
+
+def project() -> Project:
+    return current()
 
 
 def root() -> Path:
-    """Project root: ``$ROUGHGEN_ROOT`` if set, else the checkout this package lives in."""
-    env = os.environ.get("ROUGHGEN_ROOT")
-    return Path(env).resolve() if env else Path(__file__).resolve().parent.parent
+    """The project's folder: ``$ROUGHGEN_ROOT``, the nearest ``roughgen.toml`` above, or the checkout."""
+    return current().root
+
+
+def install_root() -> Path:
+    """The roughgen installation: the generator, its templates, the runtime C, the shared model code."""
+    return INSTALL
 
 
 def generated_dir() -> Path:
-    return root() / "generated"
+    return current().generated
 
 
 def build_dir() -> Path:
-    return root() / "build"
+    return current().build
 
 
 def out_dir() -> Path:
-    return root() / "out"
+    return current().out
 
 
 def runtime_c_dir() -> Path:
-    return root() / "runtime" / "c"
+    return INSTALL / "runtime" / "c"

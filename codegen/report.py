@@ -34,14 +34,14 @@ def write_report(started: float | None = None) -> Path:
     if started is not None:
         lines += ["", duration_line(time.time() - started, os.cpu_count())]
     lines.append("")
-    from models import REGISTRY
+    from models.registry import model_names
 
     lines += ["## Cortex-M4F (QEMU mps2-an386) single precision vs host double", ""]
     lines += [
         "| model | precision | vectors | max rel err | flash B | RAM B | instructions / ctrl_step | misses |",
         "|---|---|---|---|---|---|---|---|",
     ]
-    for name in sorted(REGISTRY):
+    for name in model_names():
         dep = _load(out / "deploy" / name / "report.json")
         if dep:
             lines.append(

@@ -1,50 +1,15 @@
-"""Symbolic robot models. Each sub-package exposes ``NAME`` and ``load() -> ModelDef``.
+"""Symbolic robot models, found by :mod:`models.registry` in the project's models folder.
 
-A folder ``models/<name>/`` holding only ``model.urdf`` (and ``frames.toml``) is a URDF model: its
-dynamics come from the URDF alone (:mod:`models.common.urdf_model`).
+The project is :mod:`models.common.project`'s.
+
+A model is a folder there, named as the model (its C prefix):
+
+- a Python package whose ``__init__.py`` defines ``load() -> ModelDef`` (a CasADi model), or
+- a folder holding ``model.urdf`` (and ``frames.toml``) and no ``__init__.py``: a URDF model, its
+  dynamics from the URDF alone (:mod:`models.common.urdf_model`).
+
+Folders starting with ``.`` or ``_`` are skipped (half-written folders, caches). In the roughgen
+checkout the folder is this package, so its robots import as ``models.<name>``; a user project's
+packages are imported under the package name :data:`PROJECT_PACKAGE` and refer to their own modules
+relatively (``from .params import load_params``).
 """
-
-from __future__ import annotations
-
-import importlib
-from pathlib import Path
-
-from models.common.spec import ModelDef
-
-HERE = Path(__file__).resolve().parent
-URDF_PREFIX = "urdf:"
-
-#: Registered models: name -> module path (or ``urdf:`` for a URDF model). ``list`` and ``generate`` read this.
-REGISTRY: dict[str, str] = {
-    "sixtrack": "models.sixtrack",
-    "rover": "models.rover",
-    "biped": "models.biped",
-}
-
-
-def refresh() -> None:
-    """Add the URDF models found under ``models/`` to :data:`REGISTRY`."""
-    from models.common.urdf_model import URDF_FILE
-
-    for folder in sorted(HERE.iterdir()):
-        if folder.name.startswith((".", "_")):  # half-written folders and caches
-            continue
-        if (folder / URDF_FILE).is_file() and not (folder / "__init__.py").exists():
-            REGISTRY[folder.name] = URDF_PREFIX + folder.name
-
-
-def load_model(name: str) -> ModelDef:
-    """Build the named model's CasADi functions from its data files."""
-    if name not in REGISTRY:
-        known = ", ".join(sorted(REGISTRY))
-        raise KeyError(f"unknown model '{name}' (known: {known})")
-    if REGISTRY[name].startswith(URDF_PREFIX):
-        from models.common.urdf_model import load
-
-        return load(HERE / name)
-    module = importlib.import_module(REGISTRY[name])
-    model: ModelDef = module.load()
-    return model
-
-
-refresh()

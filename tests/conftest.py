@@ -11,11 +11,11 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from codegen import paths
+from codegen import checks, paths
 from codegen.build import host_library
-from models import REGISTRY, load_model
 from models.common.spec import ModelDef
-from runtime.loader import Library, port_shape
+from models.registry import load_model, model_names
+from runtime.loader import Library
 
 # copies of the project made by tests share the checkout's object cache (it is keyed by content)
 os.environ.setdefault("ROUGHGEN_OBJ_CACHE", str(paths.build_dir() / "objects"))
@@ -46,7 +46,7 @@ def record(name: str, data: dict) -> None:
 
 
 #: Every registered model; the generic checks run on each.
-MODELS = sorted(REGISTRY)
+MODELS = model_names()
 
 
 def _has_controller(name: str) -> bool:
@@ -75,10 +75,7 @@ def library(name: str, precision: str = "double") -> Library:
 
 def draw(name: str, fn_name: str, rng: np.random.Generator) -> dict[str, np.ndarray]:
     """Inputs for one call: the model's own sampler for the function, else standard normal ones."""
-    m = model(name)
-    if fn_name in m.samplers:
-        return m.samplers[fn_name](rng)
-    return random_inputs(library(name).manifest["functions"][fn_name], rng)
+    return checks.draw(model(name), library(name), fn_name, rng)
 
 
 @pytest.fixture(scope="session")
@@ -94,15 +91,6 @@ def lib_double() -> Library:
 @pytest.fixture(scope="session")
 def lib_single() -> Library:
     return library("sixtrack", "single")
-
-
-def random_inputs(fn_meta: dict, rng: np.random.Generator) -> dict[str, np.ndarray]:
-    """Inputs of the manifest's shapes, standard normal (scalars positive: they are tolerances)."""
-    out = {}
-    for p in fn_meta["inputs"]:
-        shape = port_shape(p)
-        out[p["name"]] = np.abs(rng.normal(0.2, 0.1)) + 0.01 if shape == () else rng.normal(size=shape)
-    return out
 
 
 ROOT = Path(__file__).resolve().parent.parent

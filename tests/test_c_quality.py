@@ -10,7 +10,7 @@ import pytest
 
 from codegen import paths
 from codegen.build import build_cortex_m4, model_c_files, run
-from codegen.fuzz import build_fuzzer, calls_per_iteration, run_fuzzer
+from codegen.checks import sanitizer_fuzz
 from codegen.targets import STRICT, cortex_m4, host
 from tests.conftest import MODELS, model, needs_cross
 
@@ -116,13 +116,6 @@ def test_runtime_port_compiles_for_cortex_m4(tmp_path):
 @pytest.mark.parametrize("precision", ["double", "single"])
 @pytest.mark.parametrize("name", MODELS)
 def test_sanitizer_fuzz(tmp_path, name, precision):
-    iterations = 1000
-    exe = build_fuzzer(name, tmp_path, iterations=iterations, seed=42, precision=precision, mdef=model(name))
-    proc = run_fuzzer(exe)
-    assert proc.returncode == 0, proc.stderr[-2000:]
-    assert "runtime error" not in proc.stderr and "AddressSanitizer" not in proc.stderr
-    calls = calls_per_iteration(name, model(name))  # every function, every step and the target tick, per iteration
-    assert f"calls={iterations * calls}" in proc.stdout
-    if model(name).target_tick is not None:  # the tick both solved (sampled inputs) and fell back (hostile ones)
-        ok, other = (int(v) for v in re.search(r"tick_ok=(\d+) tick_other=(\d+)", proc.stdout).groups())
-        assert ok > 0 and other > 0, proc.stdout
+    """Every function, every step and the target tick, 1,000 iterations of hostile inputs (the tick
+    both solving on sampled inputs and falling back on hostile ones)."""
+    assert sanitizer_fuzz(name, tmp_path, precision, iterations=1000, mdef=model(name)) >= 1000

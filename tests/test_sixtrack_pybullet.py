@@ -18,7 +18,7 @@ import numpy as np
 import pybullet as pb
 import pytest
 
-from models import load_model
+from models.registry import load_model
 from models.sixtrack.params import N_LEGS, PARAMS_FILE, ParamError, load_params
 from models.sixtrack.urdf import render_urdf, write_urdf
 

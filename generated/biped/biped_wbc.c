@@ -18,7 +18,7 @@ static biped_real clamp(biped_real x, biped_real lim) { return x > lim ? lim : (
 int biped_wbc_step(const biped_wbc_qp_in *in, biped_wbc_out *out) {
   int i, k, status = biped_wbc_qp(in, &qp);
   out->qp_iterations = 0;
-  for (k = 0; k < 8; ++k) out->state[k] = qp.state[k];
+  for (k = 0; k < BIPED_WBC_NSTATE; ++k) out->state[k] = qp.state[k];
   if (status == BIPED_OK) {
     out->qp_status = rg_qp_solve(&work, BIPED_WBC_NX, BIPED_WBC_NX, &qp.H[0][0], qp.g, &qp.A[0][0], qp.lo, qp.hi, 1,
                                  0, out->x);
@@ -52,19 +52,20 @@ int biped_ik_step(const biped_ik_qp_in *in, biped_ik_out *out) {
   out->qp_iterations = 0;
   out->qp_status = RG_QP_NOT_FINITE;
   if (status == BIPED_OK) {
-    out->qp_status = rg_qp_solve(&ik_work, 18, 12, &ik.H[0][0], ik.g, &ik.A[0][0], ik.lo, ik.hi, 1, 0, out->v_d);
+    out->qp_status = rg_qp_solve(&ik_work, BIPED_WBC_NV, BIPED_WBC_NJ, &ik.H[0][0], ik.g, &ik.A[0][0], ik.lo, ik.hi, 1,
+                                 0, out->v_d);
     out->qp_iterations = rg_qp_iterations(&ik_work);
   }
   if (out->qp_status != RG_QP_OK) {
     rg_qp_reset(&ik_work);
-    for (k = 0; k < 18; ++k) out->v_d[k] = 0;
+    for (k = 0; k < BIPED_WBC_NV; ++k) out->v_d[k] = 0;
   }
-  for (k = 0; k < 19; ++k) step_in.q[k] = in->q_d[k];
-  for (k = 0; k < 18; ++k) step_in.v[k] = out->v_d[k];
+  for (k = 0; k < BIPED_WBC_NQ; ++k) step_in.q[k] = in->q_d[k];
+  for (k = 0; k < BIPED_WBC_NV; ++k) step_in.v[k] = out->v_d[k];
   if (biped_integrate(&step_in, &step_out) != BIPED_OK || out->qp_status != RG_QP_OK) {
-    for (k = 0; k < 19; ++k) out->q_d[k] = in->q_d[k];
+    for (k = 0; k < BIPED_WBC_NQ; ++k) out->q_d[k] = in->q_d[k];
     return BIPED_WBC_FALLBACK;
   }
-  for (k = 0; k < 19; ++k) out->q_d[k] = step_out.q_next[k];
+  for (k = 0; k < BIPED_WBC_NQ; ++k) out->q_d[k] = step_out.q_next[k];
   return BIPED_OK;
 }

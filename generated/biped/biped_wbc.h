@@ -6,30 +6,13 @@
  * and writes the documented safe torques: the previous torques times the
  * decay of params.toml minus a joint damping term, within the torque limits.
  * C99, no allocation, no I/O; the solver's warm start lives in static storage,
- * so one controller per program. */
+ * so one controller per program. The out structs (biped_wbc_out, biped_ik_out),
+ * BIPED_WBC_FALLBACK and the sizes are in the generated biped_wbc_ports.h. */
 #ifndef BIPED_WBC_H
 #define BIPED_WBC_H
 
 #include "biped.h"
-
-#define BIPED_WBC_NX 50   /* dv (18) and rho (32) */
-#define BIPED_WBC_NJ 12
-#define BIPED_WBC_FALLBACK 5 /* the QP failed: fallback torques written */
-
-typedef struct {
-  biped_real tau[BIPED_WBC_NJ];  /* joint torques to apply */
-  biped_real x[BIPED_WBC_NX];    /* the solution (zeros after a fallback) */
-  biped_real state[8];           /* CoM (3), CoM velocity (3), DCM (2) as the controller saw them */
-  int qp_status;                 /* rg_qp status (0 ok) */
-  int qp_iterations;
-} biped_wbc_out;
-
-typedef struct {
-  biped_real q_d[19]; /* the planned configuration after this tick */
-  biped_real v_d[18]; /* the planned velocities of this tick */
-  int qp_status;
-  int qp_iterations;
-} biped_ik_out;
+#include "biped_wbc_ports.h" /* the out structs and sizes, generated from models/biped/tick.py */
 
 /* One tick. in->tau_prev must hold the torques applied at the previous tick. */
 int biped_wbc_step(const biped_wbc_qp_in *in, biped_wbc_out *out);

@@ -162,7 +162,7 @@ def zoh(a: np.ndarray, b: np.ndarray, ts: float) -> tuple[np.ndarray, np.ndarray
     return e[:n, :n], e[:n, n:]
 
 
-def clip(x: Sym, lo: float | Sym, hi: float | Sym) -> Sym:
+def clip(x: ca.SX, lo: float | Sym, hi: float | Sym) -> ca.SX:
     """``x`` limited to ``[lo, hi]``, but NaN stays NaN (``fmin``/``fmax`` would turn it into a bound): a
     command clipped with it cannot hide a failed computation from the step's finite check."""
     return ca.if_else(x > hi, hi, ca.if_else(x < lo, lo, x))

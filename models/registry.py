@@ -1,0 +1,75 @@
+"""Model discovery: the models of the project in use, by name (see :mod:`models`)."""
+
+from __future__ import annotations
+
+import importlib
+import importlib.util
+import re
+import sys
+from pathlib import Path
+
+from models.common.project import Project, current
+from models.common.spec import ModelDef
+from models.common.urdf_model import URDF_FILE, load
+
+#: The package name a user project's models folder is imported as.
+PROJECT_PACKAGE = "roughgen_project_models"
+_LOAD = re.compile(r"^def load\(", re.M)
+
+
+def discover(folder: Path) -> dict[str, str]:
+    """Model name -> kind (``"python"`` or ``"urdf"``) of every model in ``folder``, sorted by name."""
+    found: dict[str, str] = {}
+    if not folder.is_dir():
+        return found
+    for d in sorted(folder.iterdir()):
+        if d.name.startswith((".", "_")) or not d.is_dir():
+            continue
+        init = d / "__init__.py"
+        if init.is_file():
+            if _LOAD.search(init.read_text(errors="replace")):
+                found[d.name] = "python"
+        elif (d / URDF_FILE).is_file():
+            found[d.name] = "urdf"
+    return found
+
+
+def model_names(project: Project | None = None) -> list[str]:
+    """The models of ``project`` (default: the project in use), sorted."""
+    return sorted(discover((project or current()).models))
+
+
+def models_dir() -> Path:
+    return current().models
+
+
+def _package(project: Project) -> str:
+    """The package the project's models folder imports as (registered on first use)."""
+    if project.is_install:
+        return "models"
+    pkg = sys.modules.get(PROJECT_PACKAGE)
+    if pkg is None or list(getattr(pkg, "__path__", [])) != [str(project.models)]:
+        spec = importlib.util.spec_from_loader(PROJECT_PACKAGE, loader=None, is_package=True)
+        assert spec is not None
+        spec.submodule_search_locations = [str(project.models)]
+        pkg = importlib.util.module_from_spec(spec)
+        for name in [m for m in sys.modules if m == PROJECT_PACKAGE or m.startswith(PROJECT_PACKAGE + ".")]:
+            del sys.modules[name]  # another project's models, imported before
+        sys.modules[PROJECT_PACKAGE] = pkg
+    return PROJECT_PACKAGE
+
+
+def load_model(name: str) -> ModelDef:
+    """Build the named model's CasADi functions from its data files."""
+    project = current()
+    kinds = discover(project.models)
+    if name not in kinds:
+        known = ", ".join(sorted(kinds)) or "none"
+        raise KeyError(f"unknown model '{name}' in {project.models} (known: {known})")
+    if kinds[name] == "urdf":
+        return load(project.models / name)
+    module = importlib.import_module(f"{_package(project)}.{name}")
+    model: ModelDef = module.load()
+    if model.name != name:
+        raise ValueError(f"models/{name}: load() returned a model named '{model.name}'; name it after its folder")
+    return model

@@ -1,0 +1,96 @@
+"""The emitter on tiny CasADi functions, kept as text: a change in what it writes is a reviewable diff
+of ``tests/golden/emit/<case>.c`` (accept it with ``make test-update``)."""
+
+from __future__ import annotations
+
+import os
+import subprocess
+
+import casadi as ca
+import numpy as np
+import pytest
+
+from codegen.emit import EmitError, _check_calls, make_kernel, precision_neutral
+from codegen.targets import host
+from tests.conftest import ROOT
+
+GOLDEN = ROOT / "tests" / "golden" / "emit"
+
+
+def _cases() -> dict[str, ca.Function]:
+    x, a = ca.SX.sym("x", 2), ca.SX.sym("A", 2, 3)
+    return {
+        "literal": ca.Function("lit", [x], [2.5 * x + 1e-3 * ca.sin(x[0])], ["x"], ["y"]),
+        "transpose": ca.Function("tr", [a], [a.T], ["A"], ["At"]),
+        "math": ca.Function("mth", [x], [ca.vertcat(ca.atan2(x[0], x[1]), ca.sqrt(ca.fabs(x[0])) ** 3)], ["x"], ["y"]),
+    }
+
+
+CASES = _cases()
+
+
+@pytest.mark.parametrize("case", sorted(CASES))
+def test_kernel_golden(case):
+    code = make_kernel(CASES[case], f"m_{case}_", "m_real", "M").code
+    path = GOLDEN / f"{case}.c"
+    if os.environ.get("ROUGHGEN_UPDATE_GOLDEN") == "1":
+        path.write_text(code)
+    assert code == path.read_text(), f"the emitter's output for '{case}' changed: review it, then make test-update"
+
+
+def test_a_literal_in_a_comment_is_left_alone():
+    code = "/* scale 2.5, sin(x) */ a0 = 2.5; a1 = sin(a0); /* 1e-3 */ a2 = .5e1;"
+    assert precision_neutral(code, "M") == (
+        "/* scale 2.5, sin(x) */ a0 = M_LIT(2.5); a1 = M_SIN(a0); /* 1e-3 */ a2 = M_LIT(.5e1);"
+    )
+
+
+@pytest.mark.parametrize(
+    ("code", "words"),
+    [("a0 = frexp(a1);", "call to 'frexp'"), ("double a0;", "concrete floating type"), ("a0 = M_SIN(a1);", None)],
+)
+def test_an_unknown_call_or_type_is_an_error(code, words):
+    if words is None:
+        _check_calls(code, "f", "m_f_", "M")
+        return
+    with pytest.raises(EmitError, match=words):
+        _check_calls(code, "f", "m_f_", "M")
+
+
+HARNESS = """
+#include <stdio.h>
+#include <math.h>
+#ifdef ROUGHGEN_SINGLE
+typedef float m_real;
+#define M_LIT(x) ((m_real)(x##f))
+#define M_SIN(x) sinf(x)
+#else
+typedef double m_real;
+#define M_LIT(x) ((m_real)(x))
+#define M_SIN(x) sin(x)
+#endif
+%s
+int main(void) {
+  const m_real x[2] = {M_LIT(0.7), M_LIT(-1.3)};
+  m_real y[2];
+  const m_real *arg[1] = {x};
+  m_real *res[1] = {y};
+  if (m_literal_f0(arg, res, 0, 0, 0) != 0) return 1;
+  printf("%%.17e %%.17e\\n", (double)y[0], (double)y[1]);
+  return 0;
+}
+"""
+
+
+@pytest.mark.parametrize("precision", ["double", "single"])
+def test_the_kernel_computes_in_either_precision(tmp_path, precision):
+    """The literal kernel compiled strictly in double and single precision gives CasADi's numbers."""
+    src = tmp_path / "k.c"
+    src.write_text(HARNESS % (GOLDEN / "literal.c").read_text())
+    exe = tmp_path / "k"
+    flags = ["-DROUGHGEN_SINGLE"] if precision == "single" else []
+    subprocess.run([host.CC, *host.CFLAGS, *flags, str(src), "-o", str(exe), "-lm"], check=True)
+    got = np.array([float(v) for v in subprocess.run([str(exe)], capture_output=True, text=True).stdout.split()])
+    want = np.array(CASES["literal"](np.array([0.7, -1.3]))).ravel()
+    tol = 1e-15 if precision == "double" else 1e-6
+    assert np.max(np.abs(got - want) / np.abs(want)) < tol
