@@ -72,6 +72,7 @@ bench: env
 	$(BIN)/roughgen bench
 
 lint: env
+	$(BIN)/lint-imports --no-cache
 	$(BIN)/ruff check .
 	$(BIN)/ruff format --check .
 	$(BIN)/mypy

@@ -35,7 +35,7 @@ from bench import pinocchio as pin_bench
 from codegen import paths
 from codegen.build import precision_flags, require, run
 from codegen.objcache import compile_many
-from codegen.render import render
+from codegen.render import render_from
 from codegen.targets import host
 from runtime.loader import port_shape
 
@@ -80,7 +80,8 @@ class Row:
 
 def _sixtrack_inputs(rng: np.random.Generator) -> dict[str, Any]:
     """A consistent six-track operating point: Jt from the configuration, pd near the legs."""
-    from bench.numpy_ref import REF, rot_rpy
+    from bench.numpy_ref import REF
+    from models.common.linalg import rot_rpy_np as rot_rpy
 
     p = REF.p
     theta = rng.uniform(-1, 1, 12)
@@ -181,7 +182,8 @@ def render_harness(row: Row, sets: list[list[Any]]) -> str:
         outputs = [o for o in outputs if o["name"] not in set(row.controller["memory"].values())]
     base = row.entry[: -len("_step")] if row.controller else row.entry
     data = [", ".join(repr(float(x)) for a in s for x in np.ravel(a)) for s in sets]
-    return render(
+    return render_from(
+        Path(__file__).resolve().parent,
         "harness.c.jinja",
         entry=row.entry,
         exe=row.name,

@@ -14,6 +14,7 @@ from typing import Any
 
 import numpy as np
 
+from models.common.linalg import rot_rpy_np as rot_rpy
 from models.sixtrack.params import N_LEGS, SixTrackParams, load_params
 
 ArrayLike = Any
@@ -21,23 +22,6 @@ ArrayLike = Any
 ACTIVE = np.array([0, 1, *(3 + 2 * i for i in range(N_LEGS))])
 PASSIVE = np.array([2 + 2 * i for i in range(N_LEGS)])
 _LEGS = np.arange(N_LEGS)
-
-
-def rot_rpy(rpy: ArrayLike) -> np.ndarray:
-    """Body-to-world rotation ``Rz(yaw) Ry(pitch) Rx(roll)``: (3, 3) for one ``rpy``, (N, 3, 3) for the
-    rows of an (N, 3) array."""
-    a = np.asarray(rpy, dtype=float)
-    if not (a.ndim == 2 and a.shape[1] == 3):
-        a = a.ravel()
-    cr, sr = np.cos(a[..., 0]), np.sin(a[..., 0])
-    cp, sp = np.cos(a[..., 1]), np.sin(a[..., 1])
-    cy, sy = np.cos(a[..., 2]), np.sin(a[..., 2])
-    rows = (
-        (cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr),
-        (sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr),
-        (-sp, cp * sr, cp * cr),
-    )
-    return np.stack([np.stack(r, axis=-1) for r in rows], axis=-2)
 
 
 def _sign(x: float) -> float:

@@ -35,6 +35,7 @@ import numpy as np
 from codegen import paths
 from codegen.build import BuildError, precision_flags, require
 from codegen.targets import STRICT, host
+from models.common.urdf import URDFError, parse
 
 HERE = Path(__file__).resolve().parent
 SOURCE = HERE / "pinocchio_harness.cpp"
@@ -224,7 +225,6 @@ def applicable(model: str, manifest: dict | None) -> Skip | tuple[Path, dict, di
 
 def joint_names(urdf: Path) -> tuple[str, ...]:
     """Our joint order (q's joint part): the URDF's moving joints in tree order."""
-    from models.common.urdf import parse
 
     return tuple(j.name for j in parse(urdf).moving)
 
@@ -339,7 +339,6 @@ def build(model: str, manifest: dict | None, may_compile: bool = True) -> Built 
             f = folder / "stub" / "urdf_model" / name
             if not f.is_file() or f.read_text() != text:
                 f.write_text(text)
-    from models.common.urdf import URDFError
 
     gen = paths.generated_dir() / model
     try:

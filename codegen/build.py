@@ -5,25 +5,17 @@ from __future__ import annotations
 import hashlib
 import os
 import shutil
-import subprocess
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
-from typing import TYPE_CHECKING
 
 from codegen import paths
 from codegen.objcache import compile_each
+from codegen.proc import BuildError, require, run
 from codegen.targets import cortex_m4, host
-
-if TYPE_CHECKING:
-    from runtime.loader import Library
 
 TARGETS = ("host", "cortex-m4")
 PRECISIONS = ("double", "single")
-
-
-class BuildError(RuntimeError):
-    """A compiler is missing or rejected the code; the message says which and why."""
 
 
 def model_c_files(model: str) -> list[Path]:
@@ -38,21 +30,6 @@ def precision_flags(precision: str) -> list[str]:
     if precision not in PRECISIONS:
         raise BuildError(f"unknown precision '{precision}' (choose from {', '.join(PRECISIONS)})")
     return ["-DROUGHGEN_SINGLE"] if precision == "single" else []
-
-
-def require(tool: str) -> str:
-    path = shutil.which(tool)
-    if path is None:
-        hint = " (install gcc-arm-none-eabi libnewlib-arm-none-eabi)" if "arm-none-eabi" in tool else ""
-        raise BuildError(f"'{tool}' not found on PATH{hint}")
-    return path
-
-
-def run(cmd: list[str], cwd: Path | None = None) -> None:
-    proc = subprocess.run(cmd, cwd=cwd, capture_output=True, text=True)
-    if proc.returncode != 0:
-        first = (proc.stderr or proc.stdout).strip().splitlines()
-        raise BuildError(f"{Path(cmd[0]).name} failed: {first[0] if first else 'no output'}\n{proc.stderr}")
 
 
 def _stamp(srcs: list[Path], cmd: list[str]) -> str:
@@ -182,10 +159,3 @@ def build_models(models: list[str], target: str = "host", precision: str = "doub
     if target == "cortex-m4":
         return _build([_cortex_m4(m, precision) for m in models])
     raise BuildError(f"unknown target '{target}' (choose from {', '.join(TARGETS)})")
-
-
-def host_library(model: str, precision: str = "double") -> Library:
-    """The model's generated C built for the host (if missing or stale) and loaded."""
-    from runtime.loader import Library
-
-    return Library(build_host(model, precision), paths.generated_dir() / model / "manifest.json", precision)

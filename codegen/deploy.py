@@ -16,6 +16,7 @@ from codegen.render import render
 from codegen.targets import cortex_m4
 from codegen.views import PortRef, c_real
 from models.common.spec import ModelDef, TargetTick
+from models.registry import load_model
 
 PORT_FILES = ("port.c", "startup.c", "mps2_an386.ld")
 #: What the folder's own builds write (its Makefile, the CMake build, ``run-target``'s host build).
@@ -107,7 +108,6 @@ def deploy(model: str, out: str | Path, precision: str = "single", n_vectors: in
         raise DeployError(f"generated/{model} is not up to date ({why}): run `roughgen generate {model}`")
     manifest = read_manifest(model)
     assert manifest is not None
-    from models.registry import load_model
 
     mdef = load_model(model)  # built once: building the biped's takes seconds
     ctrl, vecs = golden_vectors(mdef, n_vectors)

@@ -12,6 +12,8 @@ from pathlib import Path
 from codegen import __version__, paths
 from codegen.owned import OwnershipError, Swap, check_replaceable, foreign_files
 from codegen.render import render, template_files
+from codegen.views import model_views
+from models.registry import load_model
 
 #: Files of the generator whose content changes what it writes.
 GENERATOR_FILES = ("emit.py", "layout.py", "generate.py", "render.py", "views.py")
@@ -109,8 +111,6 @@ def is_stale(name: str) -> str | None:
 
 def render_model(name: str, digest: str, progress: Progress) -> tuple[dict[str, str], dict]:
     """Build the model and render all its files (in memory); returns files and manifest."""
-    from codegen.views import model_views  # imports CasADi: only when something must be built
-    from models.registry import load_model
 
     progress(f"{name}: building the symbolic model")
     model = load_model(name)

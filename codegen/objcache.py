@@ -35,6 +35,7 @@ from functools import cache
 from pathlib import Path
 
 from codegen import paths
+from codegen.proc import run
 
 _INCLUDE = re.compile(rb'^\s*#\s*include\s*"([^"]+)"', re.M)
 
@@ -99,8 +100,6 @@ def key(cc: str, flags: Sequence[str], src: Path) -> str | None:
 
 def compile_one(cc: str, flags: Sequence[str], src: Path, out: Path) -> bool:
     """``cc flags -c src -o out``, from the cache when possible; True if the cache had it."""
-    from codegen.build import run
-
     k = key(cc, flags, src)
     entry = cache_dir() / k[:2] / f"{k}.o" if k else None
     out.parent.mkdir(parents=True, exist_ok=True)

@@ -8,16 +8,15 @@ from pathlib import Path
 import jinja2
 
 CODEGEN_DIR = Path(__file__).parent
-ROOT_DIR = CODEGEN_DIR.parent
-#: Searched in order: generator templates, target templates, then the bench and model folders
-#: (``bench/harness.c.jinja``, ``sixtrack/sixtrack.urdf.jinja``).
-TEMPLATE_DIRS = [CODEGEN_DIR / "templates", CODEGEN_DIR / "targets", ROOT_DIR / "bench", ROOT_DIR / "models"]
+#: Searched in order: generator templates, then target templates. A layer above keeps its own
+#: templates beside its code and renders them with :func:`render_from`.
+TEMPLATE_DIRS = (CODEGEN_DIR / "templates", CODEGEN_DIR / "targets")
 
 
 @cache
-def _env() -> jinja2.Environment:
+def _env(dirs: tuple[Path, ...] = TEMPLATE_DIRS) -> jinja2.Environment:
     return jinja2.Environment(
-        loader=jinja2.FileSystemLoader([str(d) for d in TEMPLATE_DIRS]),
+        loader=jinja2.FileSystemLoader([str(d) for d in dirs]),
         undefined=jinja2.StrictUndefined,
         trim_blocks=True,
         lstrip_blocks=True,
@@ -29,6 +28,11 @@ def _env() -> jinja2.Environment:
 def render(template_name: str, **context: object) -> str:
     """Render ``template_name`` (a path under ``codegen/templates`` or ``codegen/targets``)."""
     return _env().get_template(template_name).render(**context)
+
+
+def render_from(folder: Path, template_name: str, **context: object) -> str:
+    """Render ``folder/template_name`` in the same strict environment (a simulator's URDF, a harness)."""
+    return _env((folder,)).get_template(template_name).render(**context)
 
 
 def template_files() -> list[Path]:

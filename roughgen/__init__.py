@@ -14,8 +14,9 @@
   unknown keys refused with the nearest known name.
 - :func:`clip`: a command limited to ``[lo, hi]`` that lets NaN through to the step's finite check.
 
-The checks a project's tests run are in :mod:`roughgen.checks`. Nothing else of roughgen is needed
-by a model, and nothing else is promised to stay.
+The checks a project's tests run are in :mod:`roughgen.checks`; the command line is
+:mod:`roughgen.cli`. Nothing else of roughgen is needed by a model, and nothing else is promised to
+stay.
 """
 
 from models.common import params

@@ -11,10 +11,11 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from codegen import checks, paths
-from codegen.build import host_library
+from codegen import paths
 from models.common.spec import ModelDef
 from models.registry import load_model, model_names
+from roughgen import checks
+from runtime.host import host_library
 from runtime.loader import Library
 
 # copies of the project made by tests share the checkout's object cache (it is keyed by content)

@@ -10,8 +10,8 @@ import pytest
 
 from codegen import paths
 from codegen.build import build_cortex_m4, model_c_files, run
-from codegen.checks import sanitizer_fuzz
 from codegen.targets import STRICT, cortex_m4, host
+from roughgen.checks import sanitizer_fuzz
 from tests.conftest import MODELS, model, needs_cross
 
 FORBIDDEN = {"malloc", "calloc", "realloc", "free", "printf", "fprintf", "puts", "fopen", "sprintf", "snprintf"}

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import pytest
 
-from codegen.checks import TOLERANCE, c_vs_casadi
+from roughgen.checks import TOLERANCE, c_vs_casadi
 from tests.conftest import MODELS, model, record
 
 N = 1000

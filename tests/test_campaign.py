@@ -66,7 +66,7 @@ def test_several_robots_share_one_pool_and_each_finishes_with_its_own_runs():
 
 
 def test_sim_names_go_to_their_robots_in_order_once_each():
-    from codegen.cli import sim_scenarios
+    from roughgen.cli import sim_scenarios
     from sim.biped.campaign import NAMES as BIPED
     from sim.rover.scenarios import NAMES as ROVER
     from sim.sixtrack.scenarios import SCENARIOS
@@ -82,7 +82,7 @@ def test_sim_names_go_to_their_robots_in_order_once_each():
 
 def test_sim_takes_several_robots_in_one_call_and_names_what_it_cannot_run(capsys):
     """Unknown names and options that fit only one robot fail before any run starts."""
-    from codegen.cli import main
+    from roughgen.cli import main
 
     assert main(["sim", "rover-moon", "biped-walk"]) == 2
     assert "unknown scenario 'rover-moon' (known: rover-circles4" in capsys.readouterr().err
@@ -121,7 +121,7 @@ def test_cross_gives_np_cross_bit_for_bit():
 
 def test_sim_reports_each_robot_and_fails_if_any_robot_failed(capsys, monkeypatch):
     """The verdicts of a call over several robots: one JSON object per robot, exit status 3 if any failed."""
-    from codegen import cli
+    from roughgen import cli
 
     def fake(robot: str, bad: bool):
         def plan(names: list[str], _args) -> tuple[Campaign, cli.Verdict]:

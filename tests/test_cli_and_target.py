@@ -18,7 +18,7 @@ from tests.conftest import CONTROLLED, TICKED, needs_qemu, record
 
 
 def cli(*args: str) -> subprocess.CompletedProcess:
-    return subprocess.run([sys.executable, "-m", "codegen.cli", *args], capture_output=True, text=True)
+    return subprocess.run([sys.executable, "-m", "roughgen.cli", *args], capture_output=True, text=True)
 
 
 def test_list_json():
@@ -56,7 +56,7 @@ def test_errors_are_one_line():
 def test_report_head_gives_the_demo_duration(tmp_path, monkeypatch):
     import time
 
-    from codegen import report
+    from roughgen import report
 
     line = report.duration_line(9 * 60 + 43.4, 2)
     assert "took 9 min 43 s on 2 cores" in line and "set-up included" in line

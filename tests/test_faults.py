@@ -19,7 +19,7 @@ import pybullet_data
 import pytest
 
 from codegen import owned
-from codegen.cli import parser
+from roughgen.cli import parser
 from tests.conftest import ROOT
 from tests.test_generate import roughgen
 
@@ -203,7 +203,7 @@ def test_a_hand_edit_is_refused_and_force_says_it_is_replaced(project):
 DRIVER = """
 import os, sys
 from codegen import owned
-from codegen.cli import main
+from roughgen.cli import main
 k, how = int(sys.argv[1]), sys.argv[2]
 calls = [0]
 real = owned._rename
@@ -320,7 +320,7 @@ def test_numeric_options_are_checked_before_any_work(project, args):
 
 def test_a_closed_pipe_ends_quietly(project):
     env = dict(os.environ, ROUGHGEN_ROOT=str(project), PYTHONPATH=str(project))
-    code = "import sys; from codegen.cli import main; sys.exit(main())"
+    code = "import sys; from roughgen.cli import main; sys.exit(main())"
     r = subprocess.run(
         f"{sys.executable} -c '{code}' list --json | head -c 10",
         shell=True,
@@ -336,7 +336,7 @@ def test_ctrl_c_exits_130_with_one_line_and_changes_nothing(project):
     _edit_params(project)
     before = tree(project)
     env = dict(os.environ, ROUGHGEN_ROOT=str(project), PYTHONPATH=str(project))
-    code = "import sys; from codegen.cli import main; sys.exit(main())"
+    code = "import sys; from roughgen.cli import main; sys.exit(main())"
     proc = subprocess.Popen(
         [sys.executable, "-c", code, "generate"], cwd=project, env=env, stderr=subprocess.PIPE, text=True
     )

@@ -36,7 +36,7 @@ def project(tmp_path: Path) -> Path:
 def roughgen(root: Path, *args: str) -> subprocess.CompletedProcess:
     env = dict(os.environ, ROUGHGEN_ROOT=str(root), PYTHONPATH=str(root))
     return subprocess.run(
-        [sys.executable, "-c", "import sys; from codegen.cli import main; sys.exit(main())", *args],
+        [sys.executable, "-c", "import sys; from roughgen.cli import main; sys.exit(main())", *args],
         cwd=root,
         env=env,
         capture_output=True,

@@ -18,7 +18,7 @@ from models.common.project import ProjectError, load_project
 from tests.conftest import CROSS, QEMU, ROOT
 
 A1 = Path(pybullet_data.getDataPath()) / "a1" / "a1.urdf"
-ROUGHGEN = [sys.executable, "-c", "import sys; from codegen.cli import main; sys.exit(main())"]
+ROUGHGEN = [sys.executable, "-c", "import sys; from roughgen.cli import main; sys.exit(main())"]
 
 
 def checkout_state() -> str:

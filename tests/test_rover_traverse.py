@@ -7,7 +7,7 @@ import pybullet as pb
 import pytest
 
 from models.rover.params import G, load_params
-from sim.rover import traverse as tv
+from sim.rover import traversability as tv
 from sim.rover.paths import Path
 
 P = load_params()

@@ -20,7 +20,7 @@ import pytest
 
 from models.registry import load_model
 from models.sixtrack.params import N_LEGS, PARAMS_FILE, ParamError, load_params
-from models.sixtrack.urdf import render_urdf, write_urdf
+from sim.sixtrack.urdf import render_urdf, write_urdf
 
 POS_TOL = 1e-9  # [m]
 JAC_TOL = 1e-9  # [m/rad]

@@ -146,7 +146,7 @@ def test_the_fingerprint_follows_the_runs_sources_only(tmp_path):
 
 
 def test_the_campaign_covers_every_claims_run_at_every_offset(monkeypatch):
-    monkeypatch.setattr("sim.sixtrack.run.load_library", lambda: None)
+    monkeypatch.setattr(spread, "load_library", lambda: None)
     c = spread.campaign(offsets=(-1.0, 3.0))
     expected = {(s, spread.variant(ctrl, mm)) for s, ctrls in spread.RUNS.items() for ctrl in ctrls for mm in (-1, 3)}
     assert set(c.pairs) == expected and len(c.pairs) == len(expected)
@@ -159,7 +159,7 @@ def test_the_campaign_covers_every_claims_run_at_every_offset(monkeypatch):
 
 
 def test_the_campaign_writes_its_runs_by_course_controller_and_offset(tmp_path, monkeypatch):
-    monkeypatch.setattr("sim.sixtrack.run.load_library", lambda: None)
+    monkeypatch.setattr(spread, "load_library", lambda: None)
     monkeypatch.setattr(spread, "fingerprint", lambda: "code")
     c = spread.campaign(offsets=(-1.0, 3.0), out_root=tmp_path)
     results: dict[str, dict] = {}
@@ -181,7 +181,7 @@ def test_a_run_starts_where_its_offset_puts_it(monkeypatch):
         window = {"t_end_s": 1.0, "slip_norm_m": 0.1, "scrub_norm_m": 0.0}
         return _metrics(0.1, 0.1, 10.0) | {"worst_slip_window": window, "max_slip_norm_still_m": 0.1, "extra": 1}, None
 
-    monkeypatch.setattr("sim.sixtrack.run.run", fake_run)
+    monkeypatch.setattr(spread, "run", fake_run)
     kept = spread.run_one("s-curve", "decoupled@+4")
     x, y, yaw = seen["start"]
     x0, y0, yaw0 = report.SCENARIOS["s-curve"].start
@@ -191,7 +191,7 @@ def test_a_run_starts_where_its_offset_puts_it(monkeypatch):
 
 
 def test_the_spread_runs_on_its_own(capsys):
-    from codegen.cli import main
+    from roughgen.cli import main
 
     assert main(["sim", "sixtrack-spread", "sixtrack-trench"]) == 2
     assert "sixtrack-spread runs on its own" in capsys.readouterr().err

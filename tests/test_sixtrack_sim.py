@@ -673,7 +673,7 @@ def test_cli_names_unknown_scenarios():
     import sys
 
     r = subprocess.run(
-        [sys.executable, "-m", "codegen.cli", "sim", "sixtrack-moon"], capture_output=True, text=True, check=False
+        [sys.executable, "-m", "roughgen.cli", "sim", "sixtrack-moon"], capture_output=True, text=True, check=False
     )
     assert r.returncode == 2
     assert "unknown scenario 'sixtrack-moon'" in r.stderr and "sixtrack-trench" in r.stderr

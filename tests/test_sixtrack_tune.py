@@ -8,7 +8,7 @@ from dataclasses import replace
 
 import pytest
 
-from sim.sixtrack import tune
+from sim.sixtrack import tune, tuned
 from sim.sixtrack.run import baseline_speed, plan_for, scenario, tracker_lookahead
 
 
@@ -52,16 +52,16 @@ def test_the_runs_use_the_kept_result_and_it_follows_the_rule():
 
 def test_a_missing_or_incomplete_result_says_how_to_make_one(tmp_path):
     with pytest.raises(RuntimeError, match="sixtrack-tune"):
-        tune.chosen_speeds(tmp_path / "none.json")
+        tuned.chosen_speeds(tmp_path / "none.json")
     partial = tmp_path / "partial.json"
     partial.write_text(json.dumps({"chosen_speed": {"decoupled": 0.5, "manual": None}}))
     with pytest.raises(RuntimeError, match="manual"):
-        tune.chosen_speeds(partial)
+        tuned.chosen_speeds(partial)
     with pytest.raises(RuntimeError, match=r"look-ahead.*sixtrack-tune"):
-        tune.chosen_lookahead(partial)  # a result from before the look-ahead stage
+        tuned.chosen_lookahead(partial)  # a result from before the look-ahead stage
     partial.write_text(json.dumps({"lookahead": {"chosen": None}}))
     with pytest.raises(RuntimeError, match="no look-ahead chosen"):
-        tune.chosen_lookahead(partial)
+        tuned.chosen_lookahead(partial)
 
 
 def _fake_run(course: str, controller: str, speed: float, lookahead: float | None, belt_max: float | None) -> dict:

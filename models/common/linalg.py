@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from typing import Any
+
 import casadi as ca
 import numpy as np
 
@@ -166,3 +168,20 @@ def clip(x: ca.SX, lo: float | Sym, hi: float | Sym) -> ca.SX:
     """``x`` limited to ``[lo, hi]``, but NaN stays NaN (``fmin``/``fmax`` would turn it into a bound): a
     command clipped with it cannot hide a failed computation from the step's finite check."""
     return ca.if_else(x > hi, hi, ca.if_else(x < lo, lo, x))
+
+
+def rot_rpy_np(rpy: Any) -> np.ndarray:
+    """:func:`rot_rpy` in numpy: body-to-world ``Rz(yaw) Ry(pitch) Rx(roll)``, (3, 3) for one ``rpy``,
+    (N, 3, 3) for the rows of an (N, 3) array."""
+    a = np.asarray(rpy, dtype=float)
+    if not (a.ndim == 2 and a.shape[1] == 3):
+        a = a.ravel()
+    cr, sr = np.cos(a[..., 0]), np.sin(a[..., 0])
+    cp, sp = np.cos(a[..., 1]), np.sin(a[..., 1])
+    cy, sy = np.cos(a[..., 2]), np.sin(a[..., 2])
+    rows = (
+        (cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr),
+        (sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr),
+        (-sp, cp * sr, cp * cr),
+    )
+    return np.stack([np.stack(r, axis=-1) for r in rows], axis=-2)

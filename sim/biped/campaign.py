@@ -17,6 +17,9 @@ from typing import Any
 import numpy as np
 
 from codegen import paths
+from runtime.host import host_library
+from sim.biped.control import WBCController
+from sim.biped.run import SETTLE_S, Scenario, run
 from sim.campaign import Campaign, atomic_dir, merge_summary, say
 
 PREFIX = "biped-"
@@ -26,7 +29,6 @@ PUSH_ROUNDS = 6
 
 
 def scenarios() -> dict:
-    from sim.biped.run import Scenario
 
     return {
         "walk": Scenario("walk"),
@@ -45,8 +47,6 @@ def _walked(m: dict) -> bool:
 
 
 def run_one(name: str, _variant: str, out_root: Path) -> dict:
-    from sim.biped.control import WBCController
-    from sim.biped.run import run
 
     ctl = WBCController()
     folder = out_root / f"{PREFIX}{name}"
@@ -93,7 +93,6 @@ def run_one(name: str, _variant: str, out_root: Path) -> dict:
 def campaign(names: list[str], out_root: Path | None = None) -> Campaign:
     """The named scenarios, checked and with the library built, ready for :func:`run_campaigns`; its
     result is the metrics by scenario (and the force against position comparison when both walks ran)."""
-    from codegen.build import host_library
 
     for n in names:
         if n not in NAMES:
@@ -163,8 +162,6 @@ def compare_force_position(root: Path) -> None:
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
-
-    from sim.biped.run import SETTLE_S
 
     fig, ax = plt.subplots(2, 1, figsize=(10, 6), sharex=True)
     for name, style in (("walk", "-"), ("walk-position", "--")):

@@ -8,10 +8,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from codegen.build import host_library
 from models.biped import tick_ports
 from models.biped.tick import FALLBACK, STATE_LAYOUT
 from runtime.cstruct import struct_type
+from runtime.host import host_library
 from runtime.loader import Library
 
 

@@ -18,6 +18,9 @@ import numpy as np
 
 from codegen import paths
 from sim.campaign import Campaign, atomic_dir, merge_summary, say
+from sim.rover.run import VARIANTS, load_library, run
+from sim.rover.scenarios import NAMES, SCENARIOS, TRAVERSE
+from sim.rover.traverse import plot_traverse, run_traverse
 
 PREFIX = "rover-"
 
@@ -27,9 +30,6 @@ def _save(path: Path, arrays: dict[str, Any]) -> None:
 
 
 def run_one(scenario: str, variant: str, out_root: Path) -> dict:
-    from sim.rover.run import load_library, run
-    from sim.rover.scenarios import SCENARIOS, TRAVERSE
-    from sim.rover.traverse import plot_traverse, run_traverse
 
     lib = load_library()
     with atomic_dir(out_root / f"{PREFIX}{scenario}" / variant) as tmp:
@@ -61,8 +61,6 @@ def run_one(scenario: str, variant: str, out_root: Path) -> dict:
 def campaign(scenarios: list[str], variants: list[str], out_root: Path | None = None) -> Campaign:
     """Every (scenario, variant) pair, checked and with the library built, ready for :func:`run_campaigns`;
     its result is the metrics by scenario and variant, and each circle scenario gets its figure."""
-    from sim.rover.run import VARIANTS, load_library
-    from sim.rover.scenarios import NAMES, TRAVERSE
 
     for s in scenarios:
         if s not in NAMES:

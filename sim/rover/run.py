@@ -17,9 +17,10 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from models.rover.params import RoverParams, load_params
+from runtime.host import host_library
 from runtime.loader import Library
 from sim.rover.paths import Path
-from sim.rover.traverse import HeightGrid
+from sim.rover.traversability import HeightGrid
 from sim.rover.vehicle import Ground, Rover, contact_llt, load_sim_params
 from sim.terrain import Terrain
 from sim.world import World
@@ -81,7 +82,6 @@ class Log:
 
 
 def load_library(precision: str = "double") -> Library:
-    from codegen.build import host_library
 
     return host_library("rover", precision)
 

@@ -19,15 +19,15 @@ import numpy as np
 from codegen import paths
 from sim.campaign import Campaign, atomic_dir, merge_summary
 from sim.campaign import say as _say
+from sim.sixtrack import plots
+from sim.sixtrack.run import CONTROLLERS, load_library, plan_for, run, save
+from sim.sixtrack.run import scenario as get_scenario
 
 PREFIX = "sixtrack-"
 
 
 def run_one(scenario: str, controller: str, out_root: Path, snapshots: bool = True) -> dict:
     """One run, written atomically to ``out_root/sixtrack-<scenario>/<controller>/``."""
-    from sim.sixtrack import plots
-    from sim.sixtrack.run import load_library, plan_for, run, save
-    from sim.sixtrack.run import scenario as get_scenario
 
     scn = get_scenario(scenario)
     lib = load_library() if controller.startswith("unified") else None
@@ -63,8 +63,6 @@ def campaign(
 ) -> Campaign:
     """All (scenario, controller) pairs, checked and with the library built, ready for :func:`run_campaigns`;
     its result is the metrics by scenario and controller."""
-    from sim.sixtrack.run import CONTROLLERS, load_library
-    from sim.sixtrack.run import scenario as get_scenario
 
     for s in scenarios:
         get_scenario(s)  # unknown names fail before any work starts

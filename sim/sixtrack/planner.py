@@ -48,11 +48,11 @@ import numpy as np
 from scipy.ndimage import gaussian_filter1d
 from scipy.spatial.transform import Rotation
 
-from bench.numpy_ref import rot_rpy
+from models.common.linalg import rot_rpy_np as rot_rpy
 from models.sixtrack import kinematics as kin
 from models.sixtrack.params import N_LEGS, SixTrackParams
-from models.sixtrack.urdf import wheel_layout
 from sim.sixtrack.robot import State
+from sim.sixtrack.urdf import wheel_layout
 from sim.terrain import HeightMap
 
 #: Drive pose: every track points forward, so every controlled end point is a track's leading end

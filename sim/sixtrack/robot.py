@@ -35,8 +35,10 @@ from pathlib import Path
 import numpy as np
 import pybullet as pb
 
+from codegen import paths
+from codegen.build import build_shared
 from models.sixtrack.params import N_LEGS, SixTrackParams
-from models.sixtrack.urdf import write_urdf
+from sim.sixtrack.urdf import write_urdf
 from sim.world import cross
 
 HERE = Path(__file__).resolve().parent
@@ -165,8 +167,6 @@ def belt_forces(
 @functools.cache
 def belt_kernel() -> BeltModel:
     """:func:`belt_forces` compiled from ``belt.c`` (built into ``build/sim/`` once, loaded once per process)."""
-    from codegen import paths
-    from codegen.build import build_shared
 
     lib = ctypes.CDLL(str(build_shared([HERE / "belt.c"], paths.build_dir() / "sim" / "libsixtrack_belt.so")))
     fn = lib.sixtrack_belt_forces

@@ -21,12 +21,13 @@ from pathlib import Path
 import numpy as np
 
 from models.sixtrack.params import SixTrackParams, load_params
+from runtime.host import host_library
 from runtime.loader import Library
 from sim.sixtrack.controllers import Decoupled, Manual, Unified
 from sim.sixtrack.planner import Plan
 from sim.sixtrack.robot import SixTrackSim
 from sim.sixtrack.scenarios import SCENARIOS, Scenario
-from sim.sixtrack.tune import BASELINES, chosen_lookahead, chosen_speeds
+from sim.sixtrack.tuned import BASELINES, chosen_lookahead, chosen_speeds
 from sim.world import World
 
 RATE_HZ = 50
@@ -110,7 +111,6 @@ def make_controller(
 
 def load_library(precision: str = "double") -> Library:
     """The generated controller, built for the host if the build is missing or stale."""
-    from codegen.build import host_library
 
     return host_library("sixtrack", precision)
 

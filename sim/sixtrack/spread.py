@@ -21,6 +21,10 @@ from pathlib import Path
 from codegen import paths
 from sim.campaign import Campaign, atomic_dir
 from sim.campaign import say as _say
+from sim.sixtrack.campaign import route_length
+from sim.sixtrack.run import load_library, run
+from sim.sixtrack.run import scenario as get_scenario
+from sim.sixtrack.scenarios import SCENARIOS
 
 #: [mm] start pose offsets along the start heading (0: the demo's run)
 OFFSETS_MM = (-4.0, -2.0, 0.0, 2.0, 4.0)
@@ -87,8 +91,6 @@ def _parse(name: str) -> tuple[str, float]:
 def run_one(scenario: str, name: str) -> dict:
     """One run of ``scenario`` with ``name``'s controller, its start moved by ``name``'s offset: the
     kept figures."""
-    from sim.sixtrack.run import load_library, run
-    from sim.sixtrack.run import scenario as get_scenario
 
     controller, mm = _parse(name)
     scn = get_scenario(scenario)
@@ -109,9 +111,6 @@ def run_one(scenario: str, name: str) -> dict:
 def campaign(offsets: tuple[float, ...] = OFFSETS_MM, out_root: Path | None = None) -> Campaign:
     """Every run of :data:`RUNS` at every offset; its result (also written to
     ``out/sixtrack-spread/summary.json``) is the figures by scenario, controller and offset."""
-    from sim.sixtrack.campaign import route_length
-    from sim.sixtrack.run import load_library
-    from sim.sixtrack.scenarios import SCENARIOS
 
     if not offsets or any(not math.isfinite(mm) or abs(mm) > 100.0 for mm in offsets):
         raise ValueError(f"start offsets must be a few finite millimetres (at most 100), got {offsets!r}")

@@ -35,10 +35,12 @@ from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import replace
 from pathlib import Path
 
-#: The tune's result, read by the runs and the report; rewritten by ``roughgen sim sixtrack-tune``.
-RESULT = Path(__file__).resolve().parent / "tune.json"
+from models.sixtrack.params import load_params
+from sim.sixtrack.run import plan_for, run, scenario
+from sim.sixtrack.scenarios import SCENARIOS
+from sim.sixtrack.tuned import BASELINES, RESULT
+
 GRID = (0.25, 0.3, 0.35, 0.4, 0.45, 0.5, 0.6, 0.7, 0.75, 0.8)
-BASELINES = ("decoupled", "manual")
 #: [m] the decoupled tracker's pure-pursuit look-ahead: where its speed tune starts, and the grid of
 #: its second stage
 LOOKAHEAD_START = 1.5
@@ -50,9 +52,6 @@ KEPT = ("crossed", "tipped", "time_s", "mean_com_err_m", "max_slip_norm_m")
 
 def _one(course: str, controller: str, speed: float, lookahead: float | None, belt_max: float | None) -> dict:
     """One run; ``belt_max``, if given, is the belt speed limit of the machine (the model's if not)."""
-    from models.sixtrack.params import load_params
-    from sim.sixtrack.run import plan_for, run, scenario
-
     scn = scenario(course)
     plan = None if belt_max is None else plan_for(scn, replace(load_params(), v_track_max=belt_max))
     metrics, _ = run(scn, controller, speed=speed, lookahead=lookahead, plan=plan)
@@ -120,8 +119,6 @@ def tune(
     lookahead_grid: tuple[float, ...] = LOOKAHEAD_GRID,
     faster: tuple[float, ...] = FASTER,
 ) -> dict:
-    from sim.sixtrack.scenarios import SCENARIOS
-
     courses = courses or list(SCENARIOS)
     start = {"decoupled": LOOKAHEAD_START, "manual": None}
     work: list[Work] = [(course, c, v, start[c], None) for c in BASELINES for v in grid for course in courses]
@@ -163,26 +160,3 @@ def tune(
     tmp.write_text(json.dumps(result, indent=2) + "\n")
     tmp.replace(path)
     return result
-
-
-def chosen_speeds(path: Path = RESULT) -> dict[str, float]:
-    """The baseline speeds of the last tune, by baseline; a clear error if there is none."""
-    try:
-        chosen = json.loads(path.read_text())["chosen_speed"]
-    except (OSError, ValueError, KeyError) as exc:
-        raise RuntimeError(f"{path}: no baseline tune result ({exc}); run `roughgen sim sixtrack-tune`") from exc
-    missing = [c for c in BASELINES if not isinstance(chosen.get(c), (int, float))]
-    if missing:
-        raise RuntimeError(f"{path}: no speed chosen for {', '.join(missing)}; run `roughgen sim sixtrack-tune`")
-    return {c: float(chosen[c]) for c in BASELINES}
-
-
-def chosen_lookahead(path: Path = RESULT) -> float:
-    """The decoupled tracker's look-ahead of the last tune; a clear error if there is none."""
-    try:
-        chosen = json.loads(path.read_text())["lookahead"]["chosen"]
-    except (OSError, ValueError, KeyError, TypeError) as exc:
-        raise RuntimeError(f"{path}: no look-ahead tune result ({exc}); run `roughgen sim sixtrack-tune`") from exc
-    if not isinstance(chosen, (int, float)):
-        raise RuntimeError(f"{path}: no look-ahead chosen for the decoupled tracker; run `roughgen sim sixtrack-tune`")
-    return float(chosen)

@@ -12,10 +12,11 @@ from __future__ import annotations
 from collections.abc import Sequence
 from pathlib import Path
 
-from codegen.render import render
+from codegen.render import render_from
 from models.sixtrack.params import N_LEGS, SixTrackParams, load_params
 
-TEMPLATE = "sixtrack/sixtrack.urdf.jinja"
+HERE = Path(__file__).resolve().parent
+TEMPLATE = "sixtrack.urdf.jinja"
 
 #: Cross-section (y, z) of the cantilever beam [m] (visual and inertia only).
 CANTILEVER_SECTION = (0.06, 0.06)
@@ -130,7 +131,7 @@ def render_urdf(p: SixTrackParams | None = None, wheels: bool = False) -> str:
         The URDF document.
     """
     params = load_params() if p is None else p
-    return render(TEMPLATE, **_context(params, wheels))
+    return render_from(HERE, TEMPLATE, **_context(params, wheels))
 
 
 def write_urdf(path: str | Path, p: SixTrackParams | None = None, wheels: bool = False) -> Path:

@@ -11,8 +11,8 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
-from codegen.evaluate import EvalError
 from codegen.urdf_import import URDFImportError
+from roughgen.evaluate import EvalError
 
 if TYPE_CHECKING:
     from sim.campaign import Campaign
@@ -134,7 +134,7 @@ def cmd_build(args: argparse.Namespace) -> int:
 
 
 def cmd_eval(args: argparse.Namespace) -> int:
-    from codegen.evaluate import evaluate, non_finite, parse_inputs
+    from roughgen.evaluate import evaluate, non_finite, parse_inputs
 
     inputs = parse_inputs(args.inputs)
     (model,) = _models(args.model)
@@ -313,7 +313,7 @@ _SIM: dict[str, Callable[[list[str], argparse.Namespace], tuple[Campaign, Verdic
 def cmd_report(args: argparse.Namespace) -> int:
     import time
 
-    from codegen.report import write_report
+    from roughgen.report import write_report
 
     if args.started is not None and not 0.0 <= time.time() - args.started < 7 * 86400:
         raise UserError(f"--started {args.started:.0f}: not a time (seconds since the epoch) in the past week")

@@ -68,7 +68,7 @@ def _casadi(model: str, function: str, inputs: dict[str, Any]) -> dict[str, np.n
 
 
 def _c(model: str, function: str, inputs: dict[str, Any], precision: str) -> dict[str, np.ndarray]:
-    from codegen.build import host_library
+    from runtime.host import host_library
 
     why = is_stale(model)
     if why is not None:
