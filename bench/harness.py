@@ -37,6 +37,7 @@ from codegen.build import precision_flags, require, run
 from codegen.objcache import compile_many
 from codegen.render import render_from
 from codegen.targets import host
+from models.registry import load_model
 from runtime.loader import port_shape
 
 Progress = Callable[[str], None]
@@ -78,55 +79,20 @@ class Row:
 # --- inputs -----------------------------------------------------------------------------------
 
 
-def _sixtrack_inputs(rng: np.random.Generator) -> dict[str, Any]:
-    """A consistent six-track operating point: Jt from the configuration, pd near the legs."""
-    from bench.numpy_ref import REF
-    from models.common.linalg import rot_rpy_np as rot_rpy
-
-    p = REF.p
-    theta = rng.uniform(-1, 1, 12)
-    rpy = rng.uniform(-0.3, 0.3, 3)
-    u_prev = rng.normal(0, 0.5, 8)
-    rho = REF.slip_ratios(u_prev[:2])
-    pos = rng.normal(0, 1, 3)
-    pts = REF.end_points_body(theta).reshape(6, 3)
-    return {
-        "theta": theta,
-        "rpy": rpy,
-        "rho": rho,
-        "v": u_prev[:2],
-        "Jt": REF.jac_split(theta, rpy, rho)[0],
-        "eps": p.eps,
-        "lambda_max": p.lambda_max,
-        "pos": pos,
-        "dtheta_p": rng.normal(0, 0.2, 6),
-        "pd": (pos + pts @ rot_rpy(rpy).T).ravel() + rng.normal(0, 0.02, 18),
-        "pd_dot": rng.normal(0, 0.1, 18),
-        "vel": rot_rpy(rpy) @ np.array([0.9 * u_prev[:2].mean(), 0.0, 0.0]),
-        "omega_z": 0.8 * (u_prev[0] - u_prev[1]) / p.B,
-        "belt": u_prev[:2],
-        "slip_gain": 1.0,
-        "rho_f": rng.uniform(-0.3, 0.3, 2),
-        "dtheta_f": rng.normal(0, 0.2, 6),
-    }
-
-
 def _sixtrack_refs() -> dict[str, Callable[..., Any]]:
     from bench.numpy_ref import REF
 
     return REF.functions()
 
 
-#: Per model: a sampler of named inputs (ports it does not name get standard normal values).
-SAMPLERS: dict[str, Sampler] = {"sixtrack": _sixtrack_inputs}
 #: Per model: numpy reference functions by function name (optional, per function).
 NUMPY_REFS: dict[str, Callable[[], dict[str, Callable[..., Any]]]] = {"sixtrack": _sixtrack_refs}
 
 
-def input_sets(row: Row, n: int = N_SETS, seed: int = SEED) -> list[list[Any]]:
-    """``n`` seeded input sets, each a list in the manifest's input order (floats for scalars)."""
+def input_sets(row: Row, sampler: Sampler | None, n: int = N_SETS, seed: int = SEED) -> list[list[Any]]:
+    """``n`` seeded input sets from the model's ``sampler`` for the function (ports it does not name, or
+    all without one, standard normal), each a list in the manifest's input order (floats for scalars)."""
     rng = np.random.default_rng([seed, int(hashlib.sha256(row.key.encode()).hexdigest()[:8], 16)])
-    sampler = SAMPLERS.get(row.model)
     sets = []
     for _ in range(n):
         pool = sampler(rng) if sampler else {}
@@ -202,14 +168,14 @@ def render_harness(row: Row, sets: list[list[Any]]) -> str:
     )
 
 
-def build_harness(row: Row, precision: str = "double") -> Path:
+def build_harness(row: Row, sets: list[list[Any]], precision: str = "double") -> Path:
     """Compile ``build/bench/<model>/<function>/bench`` (rebuilt only when its inputs change)."""
     gen = paths.generated_dir() / row.model
     src = gen / row.meta["file"]
     folder = paths.build_dir() / "bench" / row.model / f"{row.name}-{precision}"
     folder.mkdir(parents=True, exist_ok=True)
     harness = folder / "harness.c"
-    text = render_harness(row, input_sets(row))
+    text = render_harness(row, sets)
     if not harness.is_file() or harness.read_text() != text:
         harness.write_text(text)
     exe = folder / "bench"
@@ -243,7 +209,8 @@ def run_harness(exe: Path, samples: int, target_ns: int) -> tuple[list[float], i
 def time_c(model: str, function: str, samples: int = 1000, target_ns: int = 20_000) -> dict[str, float]:
     """Build and run the C harness of one function: ``median_ns``, ``p99_ns``, ``batch``."""
     row = find_row(model, function)
-    ns, batch = run_harness(build_harness(row), samples, target_ns)
+    sets = input_sets(row, load_model(model).samplers.get(function))
+    ns, batch = run_harness(build_harness(row, sets), samples, target_ns)
     return {"median_ns": float(np.median(ns)), "p99_ns": float(np.percentile(ns, 99)), "batch": float(batch)}
 
 
@@ -287,8 +254,6 @@ def _compiler() -> str:
 
 def run_bench(quick: bool = False, progress: Progress = print, models: list[str] | None = None) -> dict:
     """Time every generated function in C, CasADi and (where there is one) numpy; write ``out/bench.json``."""
-    from models.registry import load_model
-
     mode = "quick" if quick else "full"
     c_samples, py_samples, target_ns = MODES[mode]
     todo = rows(models)
@@ -299,30 +264,30 @@ def run_bench(quick: bool = False, progress: Progress = print, models: list[str]
     manifests = {m: read_manifest(m) for m in sorted({r.model for r in todo})}
     pin_models = [m for m in manifests if pin_bench.urdf_of(m) is not None]
     also = f" and the Pinocchio harness ({', '.join(pin_models)})" if pin_models and not quick else ""
+    mdefs = {}
+    for m in manifests:  # the inputs come from each model's own samplers
+        progress(f"bench: building the CasADi model '{m}'")
+        mdefs[m] = load_model(m)
+    sets = {r.key: input_sets(r, mdefs[r.model].samplers.get(r.name)) for r in todo}
     progress(f"bench ({mode}): compiling {len(todo)} C harnesses{also}")
     with concurrent.futures.ThreadPoolExecutor(max_workers=os.cpu_count() or 1) as pool:
         # the slow one first; --quick uses a harness built earlier but compiles none
         pin_jobs = [pool.submit(pin_bench.build, m, manifests[m], not quick) for m in pin_models]
-        exes = list(pool.map(build_harness, todo))
+        exes = list(pool.map(lambda r: build_harness(r, sets[r.key]), todo))
         pin_built = [job.result() for job in pin_jobs]
     result: dict[str, Any] = {}
     batches: dict[str, dict[str, int]] = {}
-    loaded: dict[str, tuple[Any, dict[str, Callable[..., Any]]]] = {}
+    refs_of = {m: NUMPY_REFS[m]() if m in NUMPY_REFS else {} for m in manifests}
     for row, exe in zip(todo, exes, strict=True):
-        if row.model not in loaded:
-            progress(f"bench: building the CasADi model '{row.model}'")
-            refs = NUMPY_REFS[row.model]() if row.model in NUMPY_REFS else {}
-            loaded[row.model] = (load_model(row.model), refs)
-        model, refs = loaded[row.model]
-        sets = input_sets(row)
+        model, refs, row_sets = mdefs[row.model], refs_of[row.model], sets[row.key]
         c_ns, c_batch = run_harness(exe, c_samples, target_ns)
-        ca_ns, ca_batch = time_python(model.function(row.name), sets, py_samples, target_ns)
+        ca_ns, ca_batch = time_python(model.function(row.name), row_sets, py_samples, target_ns)
         (c_med, c_p99), (ca_med, ca_p99) = _stats(c_ns), _stats(ca_ns)
         np_med: float | None = None
         np_p99: float | None = None
         batches[row.key] = {"c": c_batch, "casadi": ca_batch}
         if row.name in refs:
-            np_ns, batches[row.key]["numpy"] = time_python(refs[row.name], sets, py_samples, target_ns)
+            np_ns, batches[row.key]["numpy"] = time_python(refs[row.name], row_sets, py_samples, target_ns)
             np_med, np_p99 = _stats(np_ns)
         result[row.key] = {
             "c_ns_median": c_med,

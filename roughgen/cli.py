@@ -9,13 +9,9 @@ import sys
 import time
 from collections.abc import Callable
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
 
 from codegen.urdf_import import URDFImportError
 from roughgen.evaluate import EvalError
-
-if TYPE_CHECKING:
-    from sim.campaign import Campaign
 
 
 class UserError(Exception):
@@ -173,29 +169,31 @@ def cmd_bench(args: argparse.Namespace) -> int:
     return 0
 
 
-#: Robots whose scenarios ``roughgen sim`` runs, by the prefix of their scenario names.
-ROBOTS = ("sixtrack", "rover", "biped")
-
-
 def cmd_sim(args: argparse.Namespace) -> int:
     from sim.campaign import run_campaigns
+    from sim.robots import ROBOTS
 
-    alone = [name for name in args.scenario if name in _ALONE]
-    if alone:
-        why, fn = _ALONE[alone[0]]
+    alone = {n: a for r in ROBOTS.values() for n, a in r.alone.items()}
+    named = [name for name in args.scenario if name in alone]
+    if named:
         if len(args.scenario) > 1:
-            raise UserError(f"{alone[0]} runs on its own ({why})")
+            raise UserError(f"{named[0]} runs on its own ({alone[named[0]].why})")
         if args.controller:
-            raise UserError(f"{alone[0]} runs its own controllers: --controller does not apply")
-        return fn(args)
+            raise UserError(f"{named[0]} runs its own controllers: --controller does not apply")
+        return alone[named[0]].run(args.jobs)
     checked = sim_scenarios(args.scenario)
     if args.controller and len(checked) > 1:
         raise UserError("--controller names one robot's controllers: give only that robot's scenarios")
-    plans = [_SIM[robot](names, args) for robot, names in checked.items()]  # each builds its library
-    results = run_campaigns([c for c, _ in plans], jobs=args.jobs)
+    robots = [ROBOTS[name] for name in checked]
+    for robot in robots:
+        if args.controller and not robot.controllers:
+            raise UserError(f"the {robot.name} has one controller: --controller does not apply")
+    # each campaign builds its library
+    plans = [(r, r.campaign(checked[r.name], args.controller or [], not args.no_snapshots)) for r in robots]
+    results = run_campaigns([c for _, c in plans], jobs=args.jobs)
     failed = []
-    for (c, verdict), r in zip(plans, results, strict=True):
-        shown, bad = verdict(r)
+    for (robot, c), res in zip(plans, results, strict=True):
+        shown, bad = robot.verdict(res)
         print(json.dumps(shown if len(plans) == 1 else {c.robot: shown}, indent=2))
         failed += bad
     for msg in failed:
@@ -203,48 +201,19 @@ def cmd_sim(args: argparse.Namespace) -> int:
     return 3 if failed else 0
 
 
-def _tune(args: argparse.Namespace) -> int:
-    from sim.sixtrack.tune import tune
-
-    result = tune(jobs=args.jobs)
-    chosen = {"speed": result["chosen_speed"], "decoupled_lookahead": result.get("lookahead", {}).get("chosen")}
-    print(json.dumps(chosen, indent=2))
-    return 0
-
-
-def _spread(args: argparse.Namespace) -> int:
-    from codegen import paths
-    from sim.campaign import run_campaigns
-    from sim.sixtrack.report import spread_lines
-    from sim.sixtrack.spread import campaign
-
-    (summary,) = run_campaigns([campaign()], jobs=args.jobs)
-    print("\n".join(spread_lines(paths.out_dir())))
-    crossed = all(m["crossed"] for r in summary["runs"].values() for m in r.get("unified", {}).values())
-    return 0 if crossed else 3
-
-
-#: ``roughgen sim`` names that run alone: why, and what runs
-_ALONE: dict[str, tuple[str, Callable[[argparse.Namespace], int]]] = {
-    "sixtrack-tune": ("it re-tunes the baselines the other runs use", _tune),
-    "sixtrack-spread": ("it reruns the runs behind the claims at other start poses", _spread),
-}
-
-
 def sim_scenarios(requested: list[str]) -> dict[str, list[str]]:
     """``roughgen sim``'s names to each robot's scenarios (``all``: every robot's), robots in the
     order first named, scenarios in order and once each; an unknown name is a :class:`UserError`."""
-    from sim.biped.campaign import NAMES as BIPED
-    from sim.rover.scenarios import NAMES as ROVER
-    from sim.sixtrack.scenarios import SCENARIOS
+    from sim.robots import ROBOTS
 
-    known = {r: [f"{r}-{n}" for n in names] for r, names in zip(ROBOTS, (SCENARIOS, ROVER, BIPED), strict=True)}
+    known = {r: [f"{r}-{n}" for n in robot.scenarios] for r, robot in ROBOTS.items()}
+    alone = [n for robot in ROBOTS.values() for n in robot.alone]
     by_robot: dict[str, list[str]] = {}
     for name in (n for arg in requested for n in ([f"{r}-all" for r in ROBOTS] if arg == "all" else [arg])):
         robot = name.split("-", 1)[0]
         if robot not in known:
             listed = ", ".join(n for r in ROBOTS for n in (*known[r], f"{r}-all"))
-            raise UserError(f"unknown scenario '{name}' (known: {listed}, {', '.join(_ALONE)}, all)")
+            raise UserError(f"unknown scenario '{name}' (known: {listed}, {', '.join(alone)}, all)")
         by_robot.setdefault(robot, []).append(name)
     return {robot: _scenarios(names, f"{robot}-", known[robot]) for robot, names in by_robot.items()}
 
@@ -262,61 +231,11 @@ def _scenarios(requested: list[str], prefix: str, known: list[str]) -> list[str]
     return list(dict.fromkeys(names))
 
 
-Verdict = Callable[[Any], tuple[dict, list[str]]]
-
-
-def _sim_sixtrack(names: list[str], args: argparse.Namespace) -> tuple[Campaign, Verdict]:
-    from sim.sixtrack.campaign import campaign
-    from sim.sixtrack.run import CONTROLLERS
-
-    def verdict(results: dict[str, dict[str, dict]]) -> tuple[dict, list[str]]:
-        shown = {s: {c: m["crossed"] for c, m in r.items()} for s, r in results.items()}
-        failed = [f"{s}/{c}" for s, r in results.items() for c, m in r.items() if c == "unified" and not m["crossed"]]
-        return shown, [f"the unified controller did not cross: {', '.join(failed)}"] if failed else []
-
-    return campaign(names, args.controller or list(CONTROLLERS), snapshots=not args.no_snapshots), verdict
-
-
-def _sim_rover(names: list[str], args: argparse.Namespace) -> tuple[Campaign, Verdict]:
-    from sim.rover.campaign import campaign
-    from sim.rover.run import VARIANTS
-
-    def verdict(results: dict[str, dict[str, dict]]) -> tuple[dict, list[str]]:
-        shown = {s: {v: m["crossed"] for v, m in r.items()} for s, r in results.items()}
-        rolled = [f"{s}/{v}" for s, r in results.items() for v, m in r.items() if v != "nolimit" and m.get("rollover")]
-        return shown, [f"rolled over with the LLT limiter on: {', '.join(rolled)}"] if rolled else []
-
-    return campaign(names, args.controller or list(VARIANTS)), verdict
-
-
-def _sim_biped(names: list[str], args: argparse.Namespace) -> tuple[Campaign, Verdict]:
-    from sim.biped.campaign import campaign
-
-    if args.controller:
-        raise UserError("the biped has one controller: --controller does not apply")
-
-    def verdict(results: dict[str, dict]) -> tuple[dict, list[str]]:
-        shown = {n: {"fell": m["fell"], "steps": m["steps_completed"]} for n, m in results.items()}
-        fell = [n for n, m in results.items() if m["fell"] and n != "push-max"]
-        return shown, [f"the biped fell in: {', '.join(fell)}"] if fell else []
-
-    return campaign(names), verdict
-
-
-_SIM: dict[str, Callable[[list[str], argparse.Namespace], tuple[Campaign, Verdict]]] = {
-    "sixtrack": _sim_sixtrack,
-    "rover": _sim_rover,
-    "biped": _sim_biped,
-}
-
-
 def cmd_report(args: argparse.Namespace) -> int:
-    import time
-
-    from roughgen.report import write_report
-
     if args.started is not None and not 0.0 <= time.time() - args.started < 7 * 86400:
         raise UserError(f"--started {args.started:.0f}: not a time (seconds since the epoch) in the past week")
+    from roughgen.report import write_report  # the robots' report sections load the simulators
+
     print(write_report(args.started))
     return 0
 

@@ -7,7 +7,11 @@ import os
 import time
 from pathlib import Path
 
+from bench.pinocchio import markdown as pinocchio_markdown
+from bench.wbc import markdown as wbc_markdown
 from codegen import paths
+from models.registry import model_names
+from sim.robots import ROBOTS
 
 
 def _load(path: Path) -> dict | None:
@@ -34,8 +38,6 @@ def write_report(started: float | None = None) -> Path:
     if started is not None:
         lines += ["", duration_line(time.time() - started, os.cpu_count())]
     lines.append("")
-    from models.registry import model_names
-
     lines += ["## Cortex-M4F (QEMU mps2-an386) single precision vs host double", ""]
     lines += [
         "| model | precision | vectors | max rel err | flash B | RAM B | instructions / ctrl_step | misses |",
@@ -64,11 +66,7 @@ def write_report(started: float | None = None) -> Path:
                 f"{_fmt(v.get('speedup_vs_casadi'))} |"
             )
         lines.append("")
-        from bench.pinocchio import markdown as pinocchio_markdown
-
         lines += pinocchio_markdown(bench)
-        from bench.wbc import markdown as wbc_markdown
-
         lines += wbc_markdown(bench)
     else:
         lines += ["not run (`roughgen bench`)", ""]
@@ -79,13 +77,8 @@ def write_report(started: float | None = None) -> Path:
         lines += [f"### {f.stem}", "", "```json", f.read_text().strip(), "```", ""]
     if not found:
         lines += ["none yet (run `make test`)", ""]
-    from sim.biped.report import section as biped_section
-    from sim.rover.report import section as rover_section
-    from sim.sixtrack.report import section as sixtrack_section
-
-    lines += sixtrack_section(out)
-    lines += rover_section(out)
-    lines += biped_section(out)
+    for robot in ROBOTS.values():
+        lines += robot.section(out)
     path = out / "report.md"
     out.mkdir(parents=True, exist_ok=True)
     path.write_text("\n".join(lines))

@@ -8,7 +8,7 @@ import sys
 from collections.abc import Callable, Iterator
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from contextlib import contextmanager
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -96,3 +96,34 @@ def merge_summary(folder: Path, runs: dict[str, dict]) -> dict[str, dict]:
     folder.mkdir(parents=True, exist_ok=True)
     summary.write_text(json.dumps(merged, indent=2, sort_keys=True) + "\n")
     return merged
+
+
+#: A robot's judgement of its campaign's results: what to print, and one line per failure.
+Verdict = Callable[[Any], tuple[dict, list[str]]]
+
+
+@dataclass(frozen=True)
+class Standalone:
+    """A ``roughgen sim`` name that runs on its own (a tune, a spread): why, and ``run(jobs) -> exit status``."""
+
+    why: str
+    run: Callable[[int], int]
+
+
+@dataclass(frozen=True)
+class SimRobot:
+    """A simulated robot as ``roughgen sim`` and ``roughgen report`` see it, registered once in
+    :mod:`sim.robots`.
+
+    ``campaign(scenarios, controllers, snapshots)`` plans the runs (``controllers`` empty: all of them);
+    ``controllers`` empty means one controller (``--controller`` does not apply); ``section(out)`` is
+    the robot's part of ``out/report.md``; ``alone`` the names that run on their own.
+    """
+
+    name: str
+    scenarios: tuple[str, ...]
+    controllers: tuple[str, ...]
+    campaign: Callable[[list[str], list[str], bool], Campaign]
+    verdict: Verdict
+    section: Callable[[Path], list[str]]
+    alone: dict[str, Standalone] = field(default_factory=dict)

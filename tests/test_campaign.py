@@ -122,23 +122,26 @@ def test_cross_gives_np_cross_bit_for_bit():
 def test_sim_reports_each_robot_and_fails_if_any_robot_failed(capsys, monkeypatch):
     """The verdicts of a call over several robots: one JSON object per robot, exit status 3 if any failed."""
     from roughgen import cli
+    from sim import robots
+    from sim.campaign import SimRobot
 
-    def fake(robot: str, bad: bool):
-        def plan(names: list[str], _args) -> tuple[Campaign, cli.Verdict]:
-            def verdict(results: dict) -> tuple[dict, list[str]]:
-                shown = {s: sorted(r) for s, r in results.items()}
-                return shown, [f"{robot} failed"] if bad else []
+    def fake(robot: str, bad: bool) -> SimRobot:
+        def plan(names: list[str], _controllers: list[str], _snapshots: bool) -> Campaign:
+            return Campaign(robot, _echo, [(n, "v") for n in names])
 
-            return Campaign(robot, _echo, [(n, "v") for n in names]), verdict
+        def verdict(results: dict) -> tuple[dict, list[str]]:
+            shown = {s: sorted(r) for s, r in results.items()}
+            return shown, [f"{robot} failed"] if bad else []
 
-        return plan
+        real = robots.ROBOTS[robot]
+        return SimRobot(robot, real.scenarios, real.controllers, plan, verdict, real.section)
 
-    monkeypatch.setattr(cli, "_SIM", {"sixtrack": fake("sixtrack", False), "rover": fake("rover", True)})
+    monkeypatch.setattr(robots, "ROBOTS", {"sixtrack": fake("sixtrack", False), "rover": fake("rover", True)})
     assert cli.main(["sim", "sixtrack-trench", "rover-circles4", "--jobs", "1"]) == 3
     out = capsys.readouterr()
     shown = [json.loads(block) for block in out.out.replace("}\n{", "}\n\0{").split("\0")]
     assert shown == [{"sixtrack": {"trench": ["v"]}}, {"rover": {"circles4": ["v"]}}]
     assert "roughgen: rover failed" in out.err and "sixtrack failed" not in out.err
-    monkeypatch.setattr(cli, "_SIM", {"sixtrack": fake("sixtrack", False)})
+    monkeypatch.setattr(robots, "ROBOTS", {"sixtrack": fake("sixtrack", False)})
     assert cli.main(["sim", "sixtrack-trench", "--jobs", "1"]) == 0
     assert json.loads(capsys.readouterr().out) == {"trench": ["v"]}  # one robot: its own object, as before

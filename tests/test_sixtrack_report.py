@@ -124,25 +124,42 @@ def test_a_spread_of_other_code_or_none_is_not_shown(tmp_path, monkeypatch):
     assert "Measured for code other than this" in text and "| held at |" not in text
 
 
-def test_the_fingerprint_follows_the_runs_sources_only(tmp_path):
-    for rel in (*spread.SOURCES, *spread.NOT_SOURCES):
-        p = tmp_path / rel
-        if p.suffix:
-            p.parent.mkdir(parents=True, exist_ok=True)
-            p.write_text("x")
-        else:
-            p.mkdir(parents=True, exist_ok=True)
-            (p / "a.py").write_text("x")
-    (tmp_path / "pyproject.toml").write_text("pins")
+def test_the_fingerprint_follows_what_the_runs_import(tmp_path, monkeypatch):
+    """A tiny installation: the spread imports the run, the run a model module; the report is imported
+    by nothing the runs import. Only what the runs reach changes the fingerprint."""
+    files = {
+        "sim/__init__.py": "",
+        "sim/sixtrack/__init__.py": "",
+        "sim/sixtrack/spread.py": "from sim.sixtrack import run\n",
+        "sim/sixtrack/run.py": "def go():\n    from models.sixtrack.kin import f\n",
+        "sim/sixtrack/report.py": "import sim.sixtrack.spread\n",
+        "sim/sixtrack/tune.json": "{}",
+        "models/__init__.py": "",
+        "models/sixtrack/__init__.py": "",
+        "models/sixtrack/kin.py": "f = 1\n",
+        "models/sixtrack/params.toml": "[a]\nb = 1\n",
+        "generated/sixtrack/sixtrack_ctrl.c": "int x;\n",
+        "pyproject.toml": "pins",
+    }
+    for rel, text in files.items():
+        (tmp_path / rel).parent.mkdir(parents=True, exist_ok=True)
+        (tmp_path / rel).write_text(text)
     first = spread.fingerprint(tmp_path)
     (tmp_path / "sim/sixtrack/report.py").write_text("a new table")
     assert spread.fingerprint(tmp_path) == first  # the report's code does not change a run
-    (tmp_path / "models/sixtrack/a.py").write_text("y")
-    assert spread.fingerprint(tmp_path) != first
-    (tmp_path / "models/sixtrack/a.py").write_text("x")
-    assert spread.fingerprint(tmp_path) == first
-    (tmp_path / "pyproject.toml").write_text("other pins")
-    assert spread.fingerprint(tmp_path) != first
+    for rel in (
+        "models/sixtrack/kin.py",
+        "models/sixtrack/params.toml",
+        "sim/sixtrack/tune.json",
+        "generated/sixtrack/sixtrack_ctrl.c",
+        "pyproject.toml",
+    ):
+        (tmp_path / rel).write_text(files[rel] + "\n# changed\n")
+        assert spread.fingerprint(tmp_path) != first, rel
+        (tmp_path / rel).write_text(files[rel])
+        assert spread.fingerprint(tmp_path) == first
+    monkeypatch.setattr(spread.host, "CFLAGS", [*spread.host.CFLAGS, "-ffast-math"])
+    assert spread.fingerprint(tmp_path) != first  # the compiler flags are part of it
 
 
 def test_the_campaign_covers_every_claims_run_at_every_offset(monkeypatch):

@@ -13,14 +13,16 @@ fingerprint matches the code.
 from __future__ import annotations
 
 import dataclasses
-import hashlib
 import json
 import math
 from pathlib import Path
 
 from codegen import paths
+from codegen.objcache import compiler_id
+from codegen.targets import host
 from sim.campaign import Campaign, atomic_dir
 from sim.campaign import say as _say
+from sim.fingerprint import digest, run_sources
 from sim.sixtrack.campaign import route_length
 from sim.sixtrack.run import load_library, run
 from sim.sixtrack.run import scenario as get_scenario
@@ -46,36 +48,19 @@ KEPT = (
     "max_slip_norm_still_m",
 )
 FOLDER = "sixtrack-spread"
-#: what the runs depend on, for the fingerprint (paths under the project root; folders: every file
-#: in them). The report's and the plots' code is left out: it does not change a run
-SOURCES = (
-    "sim/sixtrack",
-    "sim/world.py",
-    "sim/terrain.py",
-    "models/sixtrack",
-    "generated/sixtrack",
-    "runtime",
-    "codegen/build.py",  # the compiler flags
-)
-NOT_SOURCES = ("sim/sixtrack/report.py", "sim/sixtrack/plots.py")
 
 
-def fingerprint(root: Path | None = None) -> str:
-    """SHA-256 over the paths and contents of :data:`SOURCES` (and the pinned versions in
-    ``pyproject.toml``), in sorted order."""
-    root = root or paths.root()
-    files: list[Path] = []
-    for rel in SOURCES:
-        p = root / rel
-        files += sorted(f for f in p.rglob("*") if f.is_file()) if p.is_dir() else [p]
-    files.append(root / "pyproject.toml")
-    skip = {root / rel for rel in NOT_SOURCES}
-    h = hashlib.sha256()
-    for f in sorted(set(files) - skip):
-        if "__pycache__" in f.parts or not f.is_file():
-            continue
-        h.update(f.relative_to(root).as_posix().encode() + b"\0" + hashlib.sha256(f.read_bytes()).digest())
-    return h.hexdigest()
+def fingerprint(base: Path | None = None) -> str:
+    """SHA-256 over what the runs depend on: every module of ours they import (found by following
+    the imports from this module) and the data files beside them (parameters, the kept tune, the
+    belt kernel), the generated C, the host target's compiler and flags, and the pins in
+    ``pyproject.toml``. ``base``: the installation (a test's copy)."""
+    base = base or paths.install_root()
+    files = run_sources(__name__, base=base)
+    files += sorted(p for p in (base / "generated" / "sixtrack").glob("*") if p.is_file())
+    files.append(base / "pyproject.toml")
+    target = {"cc": host.CC, "cflags": host.CFLAGS, "ldflags": host.LDFLAGS}
+    return digest([f for f in files if f.is_file()], base, target, compiler_id(host.CC))
 
 
 def variant(controller: str, offset_mm: float) -> str:
