@@ -10,6 +10,7 @@ from pathlib import Path
 from bench.pinocchio import markdown as pinocchio_markdown
 from bench.wbc import markdown as wbc_markdown
 from codegen import paths
+from codegen.render import render_from
 from models.registry import model_names
 from sim.robots import ROBOTS
 
@@ -31,55 +32,60 @@ def duration_line(seconds: float, cores: int | None) -> str:
     return f"This `make demo` took {m} min {s:02d} s{on}, from its start to this report, set-up included."
 
 
-def write_report(started: float | None = None) -> Path:
-    """``out/report.md``; ``started`` (seconds since the epoch): when ``make demo`` began, for its duration."""
-    out = paths.out_dir()
-    lines = ["# roughgen report", "", "Figures measured by `make demo` / `make test` on this machine."]
-    if started is not None:
-        lines += ["", duration_line(time.time() - started, os.cpu_count())]
-    lines.append("")
-    lines += ["## Cortex-M4F (QEMU mps2-an386) single precision vs host double", ""]
-    lines += [
-        "| model | precision | vectors | max rel err | flash B | RAM B | instructions / ctrl_step | misses |",
-        "|---|---|---|---|---|---|---|---|",
-    ]
-    for name in model_names():
-        dep = _load(out / "deploy" / name / "report.json")
-        if dep:
-            lines.append(
-                f"| {name} | {dep['precision']} | {dep['vectors']} | {_fmt(dep['max_rel_err'])} | "
-                f"{dep['flash_bytes']} | {dep['ram_bytes']} | {dep['instr_per_step']} | {dep['deadline_misses']} |"
-            )
-        else:
-            lines.append(f"| {name} | not run (`roughgen run-target {name}`) | | | | | | |")
-    lines.append("")
+def flat(data: object, prefix: str = "") -> list[tuple[str, str]]:
+    """A recorded check as table rows: nested keys joined with ``.``, lists of numbers on one line."""
+    if isinstance(data, dict):
+        return [row for k, v in sorted(data.items()) for row in flat(v, f"{prefix}.{k}" if prefix else str(k))]
+    if isinstance(data, list) and not all(isinstance(x, (int, float)) for x in data):
+        return [row for i, v in enumerate(data) for row in flat(v, f"{prefix}[{i}]")]
+    if isinstance(data, list):
+        return [(prefix, ", ".join(_fmt(x) for x in data))]
+    return [(prefix, _fmt(data))]
+
+
+def summary(out: Path, started: float | None = None) -> dict:
+    """What the report shows, as data: the demo's duration, the target runs, the benchmark rows, the
+    checks the test suite recorded, and each simulated robot's section."""
+    deploy = {name: _load(out / "deploy" / name / "report.json") for name in model_names()}
     bench = _load(out / "bench.json")
-    lines += ["## Benchmark (medians, ns per call, same run)", ""]
-    if bench:
-        lines += ["| function | C | C p99 | CasADi | numpy | vs numpy | vs CasADi |", "|---|---|---|---|---|---|---|"]
-        for k, v in sorted(bench.items()):
-            if k.startswith("_") or k in ("pinocchio", "wbc_tick"):
-                continue
-            lines.append(
-                f"| {k} | {_fmt(v['c_ns_median'])} | {_fmt(v['c_ns_p99'])} | {_fmt(v['casadi_ns_median'])} | "
-                f"{_fmt(v.get('numpy_ns_median'))} | {_fmt(v.get('speedup_vs_numpy'))} | "
-                f"{_fmt(v.get('speedup_vs_casadi'))} |"
-            )
-        lines.append("")
-        lines += pinocchio_markdown(bench)
-        lines += wbc_markdown(bench)
-    else:
-        lines += ["not run (`roughgen bench`)", ""]
-    checks = out / "checks"
-    lines += ["## Checks recorded by the test suite", ""]
-    found = sorted(checks.glob("*.json")) if checks.is_dir() else []
-    for f in found:
-        lines += [f"### {f.stem}", "", "```json", f.read_text().strip(), "```", ""]
-    if not found:
-        lines += ["none yet (run `make test`)", ""]
-    for robot in ROBOTS.values():
-        lines += robot.section(out)
-    path = out / "report.md"
+    checks_dir = out / "checks"
+    checks = (
+        {f.stem: flat(json.loads(f.read_text())) for f in sorted(checks_dir.glob("*.json"))}
+        if checks_dir.is_dir()
+        else {}
+    )
+    rows = []
+    for k, v in sorted((bench or {}).items()):
+        if k.startswith("_") or k in ("pinocchio", "wbc_tick"):
+            continue
+        rows.append(
+            [
+                k,
+                *(_fmt(v.get(f)) for f in ("c_ns_median", "c_ns_p99", "casadi_ns_median", "numpy_ns_median")),
+                _fmt(v.get("speedup_vs_numpy")),
+                _fmt(v.get("speedup_vs_casadi")),
+            ]
+        )
+    return {
+        "duration": duration_line(time.time() - started, os.cpu_count()) if started is not None else None,
+        "deploy": {
+            name: None if d is None else {**d, "max_rel_err": _fmt(d["max_rel_err"])} for name, d in deploy.items()
+        },
+        "bench": rows if bench else None,
+        "bench_more": [*pinocchio_markdown(bench), *wbc_markdown(bench)] if bench else [],
+        "checks": checks,
+        "robots": ["\n".join(robot.section(out)) for robot in ROBOTS.values()],
+    }
+
+
+def write_report(started: float | None = None) -> Path:
+    """``out/report.md`` (from ``report.md.jinja`` over :func:`summary`); ``started`` (seconds since the
+    epoch): when ``make demo`` began, for its duration."""
+    out = paths.out_dir()
+    text = render_from(Path(__file__).resolve().parent, "report.md.jinja", **summary(out, started))
     out.mkdir(parents=True, exist_ok=True)
-    path.write_text("\n".join(lines))
+    path = out / "report.md"
+    tmp = path.with_name(path.name + ".tmp")
+    tmp.write_text(text)
+    tmp.replace(path)
     return path

@@ -140,3 +140,18 @@ def test_seeded_cross_objects_have_the_makefiles_flags(tmp_path, precision):
     words = shlex.split(line)
     made = [w if not w.startswith("-I") else f"-I{project / w[2:]}" for w in words[1 : words.index("-c")]]
     assert sorted(made) == sorted(cross_flags(project, precision))
+
+
+def test_the_report_tables_the_checks_the_suite_recorded(tmp_path, monkeypatch):
+    from roughgen import report
+
+    monkeypatch.setattr(paths, "out_dir", lambda: tmp_path)
+    (tmp_path / "checks").mkdir()
+    figures = {"inputs_per_function": 1000, "max_rel_err": {"ctrl": 1.5e-13, "llt": 0.0}, "ticks": [1, 2]}
+    (tmp_path / "checks" / "c_vs_casadi_double.json").write_text(json.dumps(figures))
+    text = report.write_report().read_text()
+    assert "```json" not in text
+    table = text.split("### c_vs_casadi_double", 1)[1]
+    for row in ("| inputs_per_function | 1000 |", "| max_rel_err.ctrl | 1.5e-13 |", "| max_rel_err.llt | 0 |"):
+        assert row in table, table[:500]
+    assert "| ticks | 1, 2 |" in table

@@ -93,6 +93,13 @@ def test_deploy_and_run_target_in_the_project(user):
     assert (user / "out" / "deploy" / "pendulum" / "report.json").is_file()
 
 
+def test_bench_in_the_project(user):
+    run(user, "bench", "--quick")
+    bench = json.loads((user / "out" / "bench.json").read_text())
+    assert {"arm.ctrl", "pendulum.ctrl", "dog.mass_matrix"} <= set(bench)
+    assert bench["arm.ctrl"]["c_ns_median"] > 0
+
+
 def test_the_projects_own_tests_pass(user):
     env = {k: v for k, v in os.environ.items() if k != "ROUGHGEN_ROOT"}
     env["PYTHONPATH"] = str(ROOT)

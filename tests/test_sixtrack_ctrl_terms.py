@@ -8,7 +8,7 @@ import pytest
 
 from models.sixtrack import kinematics as kin
 from models.sixtrack.params import load_params
-from sim.sixtrack.planner import drive_theta
+from sim.sixtrack.pose import drive_theta
 
 P = load_params()
 

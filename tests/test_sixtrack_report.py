@@ -10,6 +10,7 @@ from pathlib import Path
 import pytest
 
 from sim.sixtrack import report, spread
+from sim.sixtrack import run as runner
 
 
 def _metrics(com: float, slip: float, time_s: float, flip: float = 0.02, flat: float | None = None) -> dict:
@@ -305,3 +306,115 @@ def test_the_worst_slip_windows_say_whether_the_flippers_or_the_belts_slipped():
         "| s-curve | 1.9 / 5.2 | 0.1270 / 0.1910 | 0.0050 / 0.0080 | - / - | belts / belts |",  # older metrics
     ]
     assert report.scrub_lines({"single-step": runs["single-step"]}) == []
+
+
+def test_report_section_puts_the_paper_margins_beside_the_runs(tmp_path, monkeypatch):
+    """The report's six-track section: the margins over both baselines come from the circuit's runs,
+    slip compensation on vs off, the tune's tables and choices beside the values the runs used, and
+    the S-curve's settling and the fitted ICR beside the plan's."""
+    from sim.sixtrack import report
+
+    def course(crossed: bool, com: float) -> dict:
+        return {"crossed": crossed, "mean_com_err_m": com}
+
+    tune_file = tmp_path / "tune.json"
+    tune_file.write_text(
+        json.dumps(
+            {
+                "grid": [0.5, 0.75],
+                "rule": "speed rule",
+                "runs": {
+                    "decoupled": {"0.5": {"circuit": course(True, 0.2)}, "0.75": {"circuit": course(True, 0.3)}},
+                    "manual": {"0.5": {"circuit": course(True, 0.3)}, "0.75": {"circuit": course(False, 0.9)}},
+                },
+                "chosen_speed": {"decoupled": 0.75, "manual": 0.5},
+                "lookahead": {
+                    "speed": 0.75,
+                    "grid": [0.65, 1.5],
+                    "rule": "look-ahead rule",
+                    "runs": {
+                        "0.65": {"circuit": course(True, 0.1), "trench": course(True, 0.02)},
+                        "1.5": {"circuit": course(True, 0.3), "trench": course(False, 0.5)},
+                    },
+                    "chosen": 0.65,
+                },
+                "faster": {
+                    "lookahead": 0.65,
+                    "grid": [1.6],
+                    "runs": {"1.6": {"circuit": course(True, 0.4) | {"time_s": 10.0}}},
+                },
+            }
+        )
+    )
+    monkeypatch.setattr(report, "RESULT", tune_file)
+
+    def metrics(com: float, slip: float, time_s: float, **extra: object) -> dict:
+        base = {
+            "crossed": True,
+            "tipped": False,
+            "time_s": time_s,
+            "mean_flipper_err_m": 0.02,
+            "max_flipper_err_m": {"front": 0.1, "middle": 0.1, "rear": 0.1},
+            "mean_com_err_m": com,
+            "max_slip_norm_m": slip,
+            "max_skid_norm_m": 0.05,
+            "v_max": 0.7,
+            "w_max": 0.2,
+            "ticks": 100,
+            "deadline_misses": 0,
+            "max_roll_deg": 3.0,
+            "converged_s": 11.0,
+            "settled_s": 20.0,
+            "flat_flipper_err_mean_m": 0.006,
+            "flat_flipper_err_max_m": 0.0197,
+            "icr_ahead_m": None,
+        }
+        return base | extra
+
+    runs = {
+        "circuit": {
+            "unified": metrics(
+                0.05,
+                0.08,
+                90.0,
+                icr_ahead_m=0.18,
+                plan_icr_ahead_m=0.16,
+                load_share={"front": 0.4, "middle": 0.1, "rear": 0.5},
+            ),
+            "unified-noslip": metrics(0.06, 0.10, 90.0),
+            "decoupled": metrics(0.10, 0.16, 100.0, speed_mps=0.75, lookahead_m=0.65),
+            "manual": metrics(0.20, 0.32, 120.0, speed_mps=0.5),
+        },
+        "s-curve": {"unified": metrics(0.05, 0.1, 100.0), "unified-noslip": metrics(0.05, 0.125, 100.0)},
+        "single-step": {"unified": metrics(0.02, 0.05, 50.0), "unified-noslip": metrics(0.02, 0.04, 50.0)},
+        "trench": {"unified": metrics(0.01, 0.02, 30.0)},  # no ``unified-noslip`` run: left out
+    }
+    for name, by_ctrl in runs.items():
+        (tmp_path / f"sixtrack-{name}").mkdir()
+        (tmp_path / f"sixtrack-{name}" / "summary.json").write_text(json.dumps(by_ctrl))
+    text = "\n".join(report.section(tmp_path))
+    assert "| mean CoM error | 13.5 % / 40.7 % | 50.0 % / 75.0 % |" in text
+    assert "| max slip norm | 19.9 % / 34.6 % | 50.0 % / 75.0 % |" in text
+    assert "| crossing time | 9.3 % / 21.3 % | 10.0 % / 25.0 % |" in text
+    from sim.sixtrack.report import lap_time_bound_s
+
+    bound = lap_time_bound_s(runner.plan_for(runner.scenario("circuit")))
+    decoupled_s = runs["circuit"]["decoupled"]["time_s"]
+    assert f"lap this route in under {bound:.1f} s" in text and f"took {decoupled_s:.1f} s" in text
+    assert f"more than {100 * (decoupled_s - bound) / decoupled_s:.1f} % faster than it" in text
+    assert "faster machines (look-ahead 0.65 m): 1.6 m/s: 1/1 courses crossed, circuit 10.0 s against" in text
+    assert "max slip norm 0.0800 vs 0.1000 m (20.0 % lower)" in text
+    assert (
+        "every course (unified vs unified-noslip, max slip norm): s-curve 0.1000 vs 0.1250 m (20.0 % lower); "
+        "single-step 0.0500 vs 0.0400 m (25.0 % higher); circuit 0.0800 vs 0.1000 m (20.0 % lower)." in text
+    )
+    assert "front / middle / rear tracks): unified 0.40 / 0.10 / 0.50." in text  # the others have no shares
+    assert "settled (all flipper errors < 0.02 m for 1 s) at t = 20.0 s" in text and "max 0.0197 m" in text
+    assert "| 0.75 | 1/1 courses | 0/1 courses |" in text
+    assert "look-ahead, at 0.75 m/s (look-ahead rule):" in text
+    assert "| 0.65 | 2/2 | 0.060 | 0.100 |" in text and "| 1.5 | 1/2 | 0.400 | 0.300 |" in text
+    assert (
+        "Chosen by the tuning: decoupled 0.75 m/s, manual 0.5 m/s, decoupled look-ahead 0.65 m; "
+        "used in the runs above: decoupled 0.75 m/s, manual 0.5 m/s, decoupled look-ahead 0.65 m." in text
+    )
+    assert "circuit 0.18 m (plan 0.16 m)" in text and "s-curve" not in text.split("Skid-steer")[1]

@@ -14,7 +14,8 @@ import numpy as np
 
 from models.sixtrack.params import N_LEGS, SixTrackParams
 from runtime.loader import Library
-from sim.sixtrack.planner import MANUAL_POSES, Plan, leg_height_target, terrain_class
+from sim.sixtrack.baselines import MANUAL_POSES, leg_height_target, terrain_class
+from sim.sixtrack.planner import Plan
 from sim.sixtrack.robot import State
 
 

@@ -40,98 +40,26 @@ The planner sees the course only as a height map (what a lidar map gives) and a
 
 from __future__ import annotations
 
-from collections.abc import Callable
 from dataclasses import dataclass
 
-import casadi as ca
 import numpy as np
 from scipy.ndimage import gaussian_filter1d
 from scipy.spatial.transform import Rotation
 
 from models.common.linalg import rot_rpy_np as rot_rpy
-from models.sixtrack import kinematics as kin
 from models.sixtrack.params import N_LEGS, SixTrackParams
-from sim.sixtrack.robot import State
-from sim.sixtrack.urdf import wheel_layout
+from sim.sixtrack.pose import (
+    belt_limited_speed,
+    centre_tilted_theta,
+    contour_bottom,
+    drive_theta,
+    end_points_b,
+    level_points,
+    turned,
+    wheel_bottoms,
+)
+from sim.sixtrack.route import smooth_route
 from sim.terrain import HeightMap
-
-#: Drive pose: every track points forward, so every controlled end point is a track's leading end
-#: (the end that meets an obstacle first and must be held up over a gap). The front tracks are tilted
-#: nose-up and the rear tracks nose-down by ``DRIVE_TILT``, the centre tracks are flat. A tilted track
-#: reaches about 2 cm lower than a flat one on the same joint, so on flat ground the machine stands on
-#: its front and rear tracks with the centre ones just clear, and in a turn it rocks onto one diagonal
-#: pair (inner front, outer rear). Turns then scrub on tracks far from the turning centre, so the
-#: belts slip hard in them. Each run's metrics give the ``load_share``. Hence the turn pose
-#: (:attr:`PlanConfig.turn_tilt`).
-DRIVE_TILT = 0.12
-
-
-def drive_theta(p: SixTrackParams) -> np.ndarray:
-    """Joint angles of the drive pose (cantilevers 0.6 rad below the horizontal, forward or back: the
-    body rides high enough to clear a step's edge while the tracks climb it)."""
-    th1 = 0.6
-    front = (th1, -DRIVE_TILT - th1 - p.delta)
-    centre = (th1, -th1 - p.delta)
-    rear = (np.pi - th1, DRIVE_TILT - (np.pi - th1) - p.delta)
-    return np.array([*front, *front, *centre, *centre, *rear, *rear])
-
-
-def belt_limited_speed(p: SixTrackParams, kappa: np.ndarray, share: float = 1.0) -> np.ndarray:
-    """The fastest the centre may move on a route of curvature ``kappa`` [1/m] with the outer belt,
-    which runs at ``v (1 + kappa B / 2)``, at ``share`` of the belt speed limit [m/s]."""
-    return share * p.v_track_max / (1 + kappa * p.B / 2)
-
-
-def centre_tilted_theta(p: SixTrackParams, tilt: np.ndarray) -> np.ndarray:
-    """The drive pose with the centre tracks tilted nose-up by ``tilt`` (one pose per value: (N, 12)):
-    positive in the turn pose, negative (nose-down) in the climb pose."""
-    th = np.tile(drive_theta(p), (len(tilt), 1))
-    th[:, [5, 7]] -= np.asarray(tilt)[:, None]  # the centre legs' flipper joints
-    return th
-
-
-def _fk(p: SixTrackParams) -> ca.Function:
-    th = ca.SX.sym("theta", 2 * N_LEGS)
-    return ca.Function("fk", [th], [kin.end_points(p, th)])
-
-
-def end_points_b(p: SixTrackParams, theta: np.ndarray) -> np.ndarray:
-    """End points in the body frame, (N, 6, 3), of the poses ``theta`` (N, 12)."""
-    pts = np.array(_fk(p).map(len(theta))(theta.T))  # (18, N)
-    return pts.T.reshape(len(theta), N_LEGS, 3)
-
-
-def wheel_bottoms(p: SixTrackParams, theta: np.ndarray) -> np.ndarray:
-    """Lowest point of every wheel of every belt contour in the body frame (the points a level body
-    stands on), for a pose (12,) or for each of N poses (N, 12): (..., 6 * wheels, 3)."""
-    theta = np.asarray(theta, dtype=float)
-    pts = []
-    for i in range(N_LEGS):
-        th1, th2 = theta[..., 2 * i], theta[..., 2 * i + 1]
-        q = th1 + th2 + p.delta
-        mx, my, mz = p.mounts[i]
-        jx, jz = mx + p.L * np.cos(th1), mz - p.L * np.sin(th1)
-        for x, radius in wheel_layout(p):
-            pts.append(np.stack(np.broadcast_arrays(jx + x * np.cos(q), my, jz - x * np.sin(q) - radius), axis=-1))
-    return np.stack(pts, axis=-2)
-
-
-def contour_bottom(p: SixTrackParams, theta: np.ndarray) -> np.ndarray:
-    """Lowest point of all belt contours in the body frame (the ground, for a level body), for a pose
-    (12,) or for each of N poses (N, 12)."""
-    return np.min(wheel_bottoms(p, theta)[..., 2], axis=-1)
-
-
-def _level_points(xy: np.ndarray, psi: np.ndarray, fx: np.ndarray | float, fy: np.ndarray | float) -> np.ndarray:
-    """World (x, y) of the points ``(fx, fy)`` of a level body at ``xy`` heading ``psi`` (N samples;
-    ``fx``, ``fy`` broadcast against (N, 1)): (2, N, M)."""
-    c, s_ = np.cos(psi)[:, None], np.sin(psi)[:, None]
-    return np.stack(np.broadcast_arrays(xy[:, 0:1] + c * fx - s_ * fy, xy[:, 1:2] + s_ * fx + c * fy))
-
-
-def _turned(rpy: np.ndarray, e: np.ndarray) -> np.ndarray:
-    """Body-frame offsets ``e`` (N, M, 3) in the world frame, for the body attitudes ``rpy`` (N, 3)."""
-    return np.einsum("nij,nmj->nmi", rot_rpy(rpy), e)
 
 
 @dataclass(frozen=True)
@@ -174,47 +102,6 @@ class PlanConfig:
     #: turns: the least squares fit of the body's sideways speed to ``-icr_ahead * yaw rate`` over the
     #: level turning ticks of a run (each run's own figure is in its metrics as ``icr_ahead_m``)
     icr_ahead: float = 0.16
-
-
-def smooth_route(waypoints: np.ndarray, ds: float, corner: float = 1.0, smooth: float = 0.0) -> np.ndarray:
-    """A route through the waypoints sampled every ``ds``: straight segments joined by quadratic
-    Beziers ``corner`` long on each side of a waypoint, then low-passed along its length (a Gaussian
-    of ``smooth`` metres), so that the heading has no kinks where the Beziers meet the segments or
-    where closely spaced waypoints meet each other."""
-    w = np.asarray(waypoints, dtype=float)
-    pts = [w[0]]
-    for k in range(1, len(w) - 1):
-        a, b, c = w[k - 1], w[k], w[k + 1]
-        da = min(corner, float(np.linalg.norm(b - a)) / 2)
-        dc = min(corner, float(np.linalg.norm(c - b)) / 2)
-        p0 = b + (a - b) / np.linalg.norm(a - b) * da
-        p2 = b + (c - b) / np.linalg.norm(c - b) * dc
-        for t in np.linspace(0, 1, max(25, int(np.ceil(4 * (da + dc) / ds)))):
-            pts.append((1 - t) ** 2 * p0 + 2 * (1 - t) * t * b + t**2 * p2)
-    pts.append(w[-1])
-    route = _resample(np.array(pts), ds)
-    if smooth > 0 and len(route) > 2:
-        # the ends are extended along their own directions first, so the low-pass keeps them in place
-        pad = int(np.ceil(4 * smooth / ds))
-        steps = np.arange(1, pad + 1)[:, None] * ds
-        head = route[0] - steps[::-1] * _unit(route[1] - route[0])
-        tail = route[-1] + steps * _unit(route[-1] - route[-2])
-        padded = gaussian_filter1d(np.vstack([head, route, tail]), smooth / ds, axis=0, mode="nearest")
-        route = _resample(padded[pad:-pad], ds)
-    return route
-
-
-def _unit(v: np.ndarray) -> np.ndarray:
-    return v / np.linalg.norm(v)
-
-
-def _resample(points: np.ndarray, ds: float) -> np.ndarray:
-    """``points`` (a polyline) resampled every ``ds`` along its length."""
-    seg = np.linalg.norm(np.diff(points, axis=0), axis=1)
-    arr = points[np.concatenate([[True], seg > 1e-9])]
-    s = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(arr, axis=0), axis=1))])
-    grid = np.arange(0.0, s[-1], ds)
-    return np.column_stack([np.interp(grid, s, arr[:, 0]), np.interp(grid, s, arr[:, 1])])
 
 
 class Plan:
@@ -277,7 +164,7 @@ class Plan:
         flippers would have to make up the difference.
         """
         # the fit's points: the end points of a level body
-        z_level = self.env.sample(*_level_points(xy, psi, self.ends_b[None, :, 0], self.ends_b[None, :, 1]))
+        z_level = self.env.sample(*level_points(xy, psi, self.ends_b[None, :, 0], self.ends_b[None, :, 1]))
         fit = np.linalg.pinv(np.column_stack([np.ones(N_LEGS), self.ends_b[:, 0], self.ends_b[:, 1]]))
         coef = z_level @ fit.T  # (N, 3): height, slope along the heading, slope to the left
         pitch, roll = -np.arctan(coef[:, 1]), np.arctan(coef[:, 2])
@@ -285,7 +172,7 @@ class Plan:
 
         def under(k: np.ndarray, tilt: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
             """Envelope under the wheels and the wheels' heights over the CoM at samples ``k``."""
-            w = _turned(np.column_stack([roll[k], tilt, psi[k]]), wheels[k])
+            w = turned(np.column_stack([roll[k], tilt, psi[k]]), wheels[k])
             return self.env.sample(xy[k, 0:1] + w[..., 0], xy[k, 1:2] + w[..., 1]), w[..., 2]
 
         ground, _ = under(np.arange(len(xy)), np.zeros(len(xy)))
@@ -314,7 +201,7 @@ class Plan:
         points move in with it, as a rigid body must, instead of keeping level-body
         offsets it cannot reach.
         """
-        b = _turned(np.column_stack([tilt, psi]), np.broadcast_to(ends_b, (len(xy), N_LEGS, 3)))
+        b = turned(np.column_stack([tilt, psi]), np.broadcast_to(ends_b, (len(xy), N_LEGS, 3)))
         end_x, end_y = xy[:, 0:1] + b[..., 0], xy[:, 1:2] + b[..., 1]
         end_z = self.env.sample(end_x, end_y) + height[:, None] + ends_b[..., 2]
         com_z = np.mean(end_z - b[..., 2], axis=1)
@@ -330,7 +217,7 @@ class Plan:
         u = np.linspace(-half, half, 13)
         fx = np.concatenate([u, u, u])[None, :]
         fy = np.concatenate([np.full(13, -gauge), np.zeros(13), np.full(13, gauge)])[None, :]
-        lines_x, lines_y = _level_points(self.xy, self.psi, fx, fy)
+        lines_x, lines_y = level_points(self.xy, self.psi, fx, fy)
         foot_x, foot_y = np.hstack([end_x, lines_x]), np.hstack([end_y, lines_y])
         z = self.hmap.sample(foot_x, foot_y)
         zc = self.hmap.sample(self.xy[:, 0], self.xy[:, 1])
@@ -352,9 +239,9 @@ class Plan:
         rise, face = np.zeros(len(self.s)), np.ones(len(self.s), dtype=bool)
         u = np.arange(rear_x, centre_x + res / 2, res)[None, :]
         for y in (float(wheels[2, 0, 1]), float(wheels[3, 0, 1])):  # the left and right track lines
-            up = self.env.sample(*_level_points(self.xy, self.psi, np.array([[mid_rear, mid_centre]]), y))
+            up = self.env.sample(*level_points(self.xy, self.psi, np.array([[mid_rear, mid_centre]]), y))
             rise += 0.5 * (up[:, 1] - up[:, 0])
-            ground = self.hmap.sample(*_level_points(self.xy, self.psi, u, y))
+            ground = self.hmap.sample(*level_points(self.xy, self.psi, u, y))
             face &= np.max(np.diff(ground, axis=1), axis=1) > cfg.climb_face * res
         share = np.clip(rise / cfg.climb_height, 0.0, 1.0) * face
         return gaussian_filter1d(share, cfg.climb_smooth / cfg.ds, mode="nearest", truncate=2.0)
@@ -462,81 +349,3 @@ class Plan:
                 if 0.0 <= a <= 1.0:
                     return j, a
         return min(k, len(self.s) - 2), float(k == len(self.s) - 1)
-
-
-def leg_height_target(p: SixTrackParams, plan: Plan, s: State, i: int, k: int, lookahead: float = 0.0) -> float:
-    """Flipper angle of leg ``i`` putting its end point at the planned height over the terrain ahead of it
-    (the height planned at route sample ``k``, the machine's).
-
-    The terrain height is read ``lookahead`` metres ahead of the end point along
-    the body's heading, so the flipper starts moving before the obstacle.
-
-    The end point's height is ``J_z + (T/2)(a cos q + b sin q)`` for the flipper
-    joint position ``J`` and the body rotation; solving for ``q`` gives two
-    angles, and the one nearer the current flipper angle is taken.
-    """
-    rot = rot_rpy(s.rpy)
-    th1, th2 = s.theta[2 * i], s.theta[2 * i + 1]
-    mount = np.array(p.mounts[i])
-    joint = s.pos + rot @ (mount + np.array([p.L * np.cos(th1), p.lateral_sign(i + 1) * p.D, -p.L * np.sin(th1)]))
-    end_now = s.ends[i]
-    yaw = s.rpy[2]
-    ahead = (end_now[0] + lookahead * np.cos(yaw), end_now[1] + lookahead * np.sin(yaw))
-    z_target = float(plan.env.sample(*ahead)) + plan.clearance[k, i]
-    a, b = rot[2, 0], -rot[2, 2]
-    amp = float(np.hypot(a, b))
-    c = np.clip((z_target - joint[2]) / (p.T / 2) / amp, -1.0, 1.0)
-    phi = float(np.arctan2(b, a))
-    q_now = th1 + th2 + p.delta
-    cands = [phi + np.arccos(c), phi - np.arccos(c)]
-    q = min(cands, key=lambda x: abs((x - q_now + np.pi) % (2 * np.pi) - np.pi))
-    q = q_now + (q - q_now + np.pi) % (2 * np.pi) - np.pi
-    return float(q - th1 - p.delta)
-
-
-def terrain_class(plan: Plan, s: State, near: float = 0.6, far: float = 2.2) -> str:
-    """What an operator sees ahead of the machine: ``flat``, ``step_up``, ``step_down``, ``gap`` or ``slope``."""
-    yaw = s.rpy[2]
-    d = np.linspace(near, far, 24) + plan.ends_b[0, 0]
-    xs = s.pos[0] + np.cos(yaw) * d
-    ys = s.pos[1] + np.sin(yaw) * d
-    ahead = plan.hmap.sample(xs, ys)
-    here = float(
-        plan.hmap.sample(s.pos[0] + np.cos(yaw) * plan.ends_b[0, 0], s.pos[1] + np.sin(yaw) * plan.ends_b[0, 0])
-    )
-    rise = ahead - here
-    grade = np.abs(np.diff(ahead)) / (d[1] - d[0])
-    if np.max(rise) > 0.12 and np.max(grade) > 1.5:
-        return "step_up"
-    if np.min(rise) < -0.12:
-        dip = int(np.argmin(rise))
-        return "gap" if np.max(rise[dip:]) > -0.05 else "step_down"
-    if abs(s.rpy[1]) > np.radians(8) or np.max(np.abs(rise)) > 0.12:
-        return "slope"
-    return "flat"
-
-
-def _pose(front_q: float, centre_q: float, rear_q: float) -> Callable[[SixTrackParams], np.ndarray]:
-    def make(p: SixTrackParams) -> np.ndarray:
-        base = drive_theta(p)
-        th = base.copy()
-        for i in range(N_LEGS):
-            q = front_q if i < 2 else centre_q if i < 4 else rear_q
-            th[2 * i + 1] = q - th[2 * i] - p.delta
-        return th
-
-    return make
-
-
-#: The operator's flipper poses per terrain class: track inclinations (front, centre, rear), negative
-#: nose-up. Up a step the front tracks reach up; over a gap all lie flat. Down a step the front tracks
-#: reach down and the rear tracks push the tail up: with the rear tracks flat, a machine whose front
-#: has passed the top of a step shorter than itself hangs its centre tracks on the step's edge and
-#: spins its belts there (the operator sees the drop beyond the step before the centre is over it).
-MANUAL_POSES = {
-    "flat": _pose(-DRIVE_TILT, 0.0, DRIVE_TILT),
-    "step_up": _pose(-0.8, -0.6, 0.3),
-    "step_down": _pose(0.45, 0.0, 0.35),
-    "gap": _pose(0.0, 0.0, 0.0),
-    "slope": _pose(-0.1, 0.0, 0.05),
-}

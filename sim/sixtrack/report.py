@@ -8,7 +8,8 @@ from pathlib import Path
 import numpy as np
 
 from sim.campaign import cell as _f
-from sim.sixtrack.planner import Plan, belt_limited_speed
+from sim.sixtrack.planner import Plan
+from sim.sixtrack.pose import belt_limited_speed
 from sim.sixtrack.run import CONTROLLERS, CONVERGED_M, SETTLED_M, STILL_SCRUB_M, plan_for
 from sim.sixtrack.scenarios import SCENARIOS
 from sim.sixtrack.spread import FOLDER as SPREAD_FOLDER
