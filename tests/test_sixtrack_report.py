@@ -9,7 +9,7 @@ from pathlib import Path
 
 import pytest
 
-from sim.sixtrack import report, spread
+from sim.sixtrack import figures, report, spread
 from sim.sixtrack import run as runner
 
 
@@ -346,7 +346,7 @@ def test_report_section_puts_the_paper_margins_beside_the_runs(tmp_path, monkeyp
             }
         )
     )
-    monkeypatch.setattr(report, "RESULT", tune_file)
+    monkeypatch.setattr(figures, "RESULT", tune_file)
 
     def metrics(com: float, slip: float, time_s: float, **extra: object) -> dict:
         base = {
