@@ -10,6 +10,7 @@ import time
 from collections.abc import Callable
 from pathlib import Path
 
+from codegen import paths
 from codegen.urdf_import import URDFImportError
 from roughgen.evaluate import EvalError
 
@@ -231,6 +232,28 @@ def _scenarios(requested: list[str], prefix: str, known: list[str]) -> list[str]
     return list(dict.fromkeys(names))
 
 
+def cmd_sweep(args: argparse.Namespace) -> int:
+    from sim.sweep import load_sweep
+    from sim.sweep_run import replay, run_sweep
+
+    path = Path(args.name) if args.name.endswith(".toml") else paths.root() / "sweeps" / f"{args.name}.toml"
+    sweep = load_sweep(path)
+    folder = paths.out_dir() / "sweeps" / sweep.name
+    if args.replay is not None:
+        fresh, stored = replay(sweep, folder, args.replay)
+        print(json.dumps({"replayed": fresh, "stored": stored}, indent=2, sort_keys=True, default=str))
+        if stored is None:
+            _say(f"roughgen: row {args.replay} was never run: nothing to compare")
+            return 0
+        same = all(fresh[m] == stored.get(m) for m in sweep.metrics)
+        _say(f"roughgen: row {args.replay} {'replays exactly' if same else 'DIFFERS from the stored row'}")
+        return 0 if same else 3
+    workers = (os.cpu_count() or 1) if args.workers is None else args.workers
+    outcome = run_sweep(sweep, folder, workers=workers, scheduler=args.scheduler, progress=_say)
+    print(json.dumps(vars(outcome) | {"table": str(outcome.table)}, indent=2))
+    return 3 if outcome.failed else 0
+
+
 def cmd_report(args: argparse.Namespace) -> int:
     if args.started is not None and not 0.0 <= time.time() - args.started < 7 * 86400:
         raise UserError(f"--started {args.started:.0f}: not a time (seconds since the epoch) in the past week")
@@ -314,6 +337,11 @@ def parser() -> argparse.ArgumentParser:
     s.add_argument("--controller", action="append", help="controller (rover: variant); repeatable; default: all")
     s.add_argument("--jobs", type=_int_in(1, 64), default=2, help="parallel runs, 1..64 (default 2)")
     s.add_argument("--no-snapshots", action="store_true", help="skip the rendered snapshots")
+    s = add("sweep", cmd_sweep, "run a robustness sweep (sweeps/NAME.toml) on Dask; rows in out/sweeps/NAME/")
+    s.add_argument("name", help="a sweep of sweeps/ (or a path to its .toml)")
+    s.add_argument("--workers", type=_int_in(0, 256), help="local worker processes (default: one per core; 0: serial)")
+    s.add_argument("--scheduler", help="an existing Dask scheduler's address (tcp://host:port) instead")
+    s.add_argument("--replay", type=_int_in(0, 10**7), help="run row ROW again here and compare with the stored one")
     s = add("report", cmd_report, "write out/report.md from what is in out/")
     s.add_argument("--started", type=float, help="when the demo began (seconds since the epoch): its duration")
     return p

@@ -127,3 +127,8 @@ class SimRobot:
     verdict: Verdict
     section: Callable[[Path], list[str]]
     alone: dict[str, Standalone] = field(default_factory=dict)
+    #: ``sweep(scenario, params, seed) -> metrics``: one row of a robustness sweep (:mod:`sim.sweep`),
+    #: a pure function of its arguments and the code; ``None`` if the robot has no sweeps.
+    sweep: Callable[[str, dict, int], dict] | None = None
+    #: ``sweep_maps(rows, folder) -> pictures``: the maps of a finished sweep's rows (dicts of the table)
+    sweep_maps: Callable[[list[dict], Path], list[Path]] | None = None

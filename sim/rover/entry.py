@@ -7,6 +7,7 @@ from sim.rover.campaign import campaign
 from sim.rover.report import section
 from sim.rover.run import VARIANTS
 from sim.rover.scenarios import NAMES
+from sim.rover.sweep import maps, row
 
 
 def _campaign(names: list[str], variants: list[str], snapshots: bool) -> Campaign:
@@ -19,4 +20,4 @@ def _verdict(results: dict[str, dict[str, dict]]) -> tuple[dict, list[str]]:
     return shown, [f"rolled over with the LLT limiter on: {', '.join(rolled)}"] if rolled else []
 
 
-ROBOT = SimRobot("rover", tuple(NAMES), tuple(VARIANTS), _campaign, _verdict, section)
+ROBOT = SimRobot("rover", tuple(NAMES), tuple(VARIANTS), _campaign, _verdict, section, sweep=row, sweep_maps=maps)

@@ -4,17 +4,17 @@ from __future__ import annotations
 
 from sim.rover.paths import two_circles
 from sim.rover.run import Scenario
-from sim.rover.vehicle import ASPHALT, GRASS, Ground
+from sim.rover.vehicle import ASPHALT, GRASS, Ground, Surface
 
 RADIUS = 7.0
 STRAIGHT = 10.0
 
 
-def circles_ground() -> Ground:
+def circles_ground(grass: Surface = GRASS) -> Ground:
     """Asphalt under the first straight and the right loop (below the x axis), wet grass from the middle
     of the straight between the loops on and under the whole left loop (above the x axis)."""
     split = STRAIGHT + STRAIGHT / 2
-    return Ground(ASPHALT, ((GRASS, (split, 1e3, -0.5, 1e3)), (GRASS, (-1e3, 1e3, 0.5, 1e3))))
+    return Ground(ASPHALT, ((grass, (split, 1e3, -0.5, 1e3)), (grass, (-1e3, 1e3, 0.5, 1e3))))
 
 
 def circles4() -> Scenario:

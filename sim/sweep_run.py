@@ -1,0 +1,151 @@
+"""Running a sweep's rows: serially, on a local Dask cluster (one worker process per core), or on an
+existing Dask scheduler; rows stored as they finish, a re-run resuming where the last one stopped.
+
+Dask does the distributing, the retrying of a dead worker's rows and the collecting; this module
+only turns rows into tasks and results into Parquet rows (:class:`sim.sweep.Store`). The results
+are written by this process alone, one file per row, so a row is never lost or written twice.
+"""
+
+from __future__ import annotations
+
+import logging
+import os
+import time
+from collections.abc import Callable, Iterator
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+from distributed import Client, LocalCluster, as_completed
+
+from sim.robots import ROBOTS
+from sim.sweep import Row, Store, Sweep, SweepError, fingerprint, rows
+
+Progress = Callable[[str], None]
+
+
+def noop(scenario: str, params: dict, seed: int) -> dict:
+    """The sweep of nothing: a seeded draw after ``sleep_s`` (the engine's own cost per row, and tests)."""
+    time.sleep(float(params.get("sleep_s", 0.0)))
+    return {"value": float(np.random.default_rng(seed).uniform()), "scenario_ok": scenario == "noop"}
+
+
+def sweep_function(robot: str) -> Callable[[str, dict, int], dict]:
+    """The robot's row function (``noop``: :func:`noop`)."""
+    if robot == "noop":
+        return noop
+    known = sorted(n for n, r in ROBOTS.items() if r.sweep is not None)
+    if robot not in ROBOTS or ROBOTS[robot].sweep is None:
+        raise SweepError(f"robot '{robot}' has no sweeps (known: {', '.join([*known, 'noop'])})")
+    fn = ROBOTS[robot].sweep
+    assert fn is not None
+    return fn
+
+
+def execute(robot: str, scenario: str, params: dict, seed: int, metrics: tuple[str, ...]) -> dict:
+    """One row, where it runs (a worker): the kept metrics and the wall time, or the error's text."""
+    t0 = time.perf_counter()
+    try:
+        result = sweep_function(robot)(scenario, params, seed)
+        kept, error = {m: result.get(m) for m in metrics}, None
+    except Exception as exc:  # a row that fails is a row of the table, not the end of the sweep
+        kept, error = dict.fromkeys(metrics), f"{type(exc).__name__}: {exc}"
+    return {**kept, "error": error, "wall_s": round(time.perf_counter() - t0, 4), "worker_pid": os.getpid()}
+
+
+@dataclass
+class Outcome:
+    """What a run of the sweep did."""
+
+    total: int
+    skipped: int
+    ran: int
+    failed: int
+    wall_s: float
+    table: Path
+
+
+def _record(sweep: Sweep, row: Row, fp: str, result: dict) -> dict:
+    clash = set(row.params) & set(result)
+    if clash:
+        raise SweepError(f"sweep '{sweep.name}': {', '.join(sorted(clash))} is both a parameter and a result")
+    return {"key": row.key, "index": row.index, "seed": row.seed, "fingerprint": fp, **row.params, **result}
+
+
+def _eta(done: int, total: int, elapsed: float) -> str:
+    if done == 0:
+        return "?"
+    m, s = divmod(round(elapsed / done * (total - done)), 60)
+    return f"{m} min {s:02d} s"
+
+
+def _results(sweep: Sweep, todo: list[Row], workers: int, scheduler: str | None) -> Iterator[tuple[Row, dict]]:
+    args = (sweep.robot, sweep.scenario)
+    if not todo:
+        return
+    if scheduler is None and workers == 0:  # serial: for debugging, and the reference the others equal
+        for row in todo:
+            yield row, execute(*args, row.params, row.seed, sweep.metrics)
+        return
+    cluster = None
+    if scheduler is None:
+        cluster = LocalCluster(
+            n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=None, silence_logs=logging.ERROR
+        )
+    try:
+        with Client(cluster if cluster is not None else scheduler, timeout=30) as client:
+            by_key = {f"{sweep.name}-{row.key}": row for row in todo}
+            futures = [
+                client.submit(execute, *args, row.params, row.seed, sweep.metrics, key=key, pure=False)
+                for key, row in by_key.items()
+            ]
+            for fut in as_completed(futures):
+                yield by_key[fut.key], fut.result()
+    finally:
+        if cluster is not None:
+            cluster.close()
+
+
+def run_sweep(
+    sweep: Sweep, folder: Path, *, workers: int, scheduler: str | None = None, progress: Progress = print
+) -> Outcome:
+    """Run every row not already done with this code; store each as it finishes; consolidate."""
+    fp = fingerprint(sweep_function(sweep.robot).__module__)
+    store = Store(folder)
+    every = rows(sweep)
+    done = store.done(fp)
+    todo = [r for r in every if r.key not in done]
+    where = scheduler or (f"a local cluster of {workers} workers" if workers else "this process")
+    progress(f"sweep {sweep.name}: {len(every)} rows, {len(done)} done before, {len(todo)} to run on {where}")
+    t0, ran, failed = time.perf_counter(), 0, 0
+    last = 0.0
+    for row, result in _results(sweep, todo, workers, scheduler):
+        store.write(_record(sweep, row, fp, result))
+        ran += 1
+        failed += result["error"] is not None
+        now = time.perf_counter()
+        if now - last > 1.0 or ran == len(todo):
+            last = now
+            eta = _eta(ran, len(todo), now - t0)
+            progress(f"sweep {sweep.name}: {ran}/{len(todo)} done, {failed} failed, ETA {eta}")
+    table = store.consolidate()
+    robot = ROBOTS.get(sweep.robot)
+    if robot is not None and robot.sweep_maps is not None:
+        for picture in robot.sweep_maps(store.table().to_pylist(), folder):
+            progress(f"sweep {sweep.name}: {picture}")
+    return Outcome(len(every), len(done), ran, failed, round(time.perf_counter() - t0, 2), table)
+
+
+def replay(sweep: Sweep, folder: Path, index: int) -> tuple[dict, dict | None]:
+    """Row ``index`` run again here, and the stored row (``None`` if it was never run)."""
+    every = rows(sweep)
+    if not 0 <= index < len(every):
+        raise SweepError(f"sweep '{sweep.name}' has rows 0..{len(every) - 1}, not {index}")
+    row = every[index]
+    fresh = execute(sweep.robot, sweep.scenario, row.params, row.seed, sweep.metrics)
+    stored = None
+    table = Store(folder).table()
+    if table.num_rows:
+        match = [r for r in table.to_pylist() if r["key"] == row.key]
+        stored = match[0] if match else None
+    return {"params": row.params, "seed": row.seed, **fresh}, stored

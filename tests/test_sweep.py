@@ -1,0 +1,236 @@
+"""Robustness sweeps on Dask: definitions read strictly, rows replayable from their seeds, a real
+scheduler and two worker processes on 127.0.0.1 giving the serial rows bit for bit, a worker killed
+with ``kill -9`` mid-sweep losing nothing, and an interrupted sweep resuming with the missing rows."""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import threading
+import time
+from pathlib import Path
+
+import pyarrow.parquet as pq
+import pytest
+
+from sim.sweep import Store, SweepError, load_sweep, rows
+from sim.sweep_run import run_sweep
+from tests.conftest import ROOT
+
+BIN = Path(sys.executable).parent
+
+
+def _write(tmp_path: Path, name: str, text: str) -> Path:
+    path = tmp_path / f"{name}.toml"
+    path.write_text(text)
+    return path
+
+
+NOOP = """
+[sweep]
+robot = "noop"
+scenario = "noop"
+seed = 11
+draws = {draws}
+metrics = ["value", "scenario_ok"]
+
+[[param]]
+name = "sleep_s"
+values = [{sleep}]
+"""
+
+ROVER = """
+[sweep]
+robot = "rover"
+scenario = "circles"
+seed = 5
+metrics = ["max_abs_llt", "rollover", "wheel_liftoff_s", "max_abs_lat_err_m"]
+
+[[param]]
+name = "v_des_mps"
+values = [3.0, 6.0]
+
+[[param]]
+name = "grass_mu"
+low = 0.4
+high = 0.9
+
+[[param]]
+name = "limiter"
+values = ["off"]
+
+[[param]]
+name = "max_time_s"
+values = [6.0]
+"""
+
+
+@pytest.mark.parametrize(
+    ("edit", "words"),
+    [
+        (("seed = 11", "seed = 11\nspeed = 3"), "unknown key [sweep] speed"),
+        (("values = [0.0]", "values = []"), "values must be a non-empty list"),
+        (("values = [0.0]", "low = 2.0\nhigh = 1.0"), "low 2.0 must be below high 1.0"),
+        (('metrics = ["value", "scenario_ok"]', "metrics = []"), "metrics must be a non-empty list"),
+        (("draws = 3", "draws = 0"), "draws an integer in 1..10000"),
+    ],
+)
+def test_a_bad_definition_names_the_key(tmp_path, edit, words):
+    path = _write(tmp_path, "bad", NOOP.format(draws=3, sleep=0.0).replace(*edit))
+    with pytest.raises(SweepError, match=words.replace("[", r"\[").replace("]", r"\]")):
+        load_sweep(path)
+
+
+def test_rows_and_their_seeds_do_not_depend_on_the_order_of_the_grid(tmp_path):
+    a = load_sweep(_write(tmp_path, "a", ROVER))
+    b = load_sweep(_write(tmp_path, "b", ROVER.replace("[3.0, 6.0]", "[6.0, 3.0]")))
+    ra, rb = {r.key: r for r in rows(a)}, {r.key: r for r in rows(b)}
+    assert ra.keys() == rb.keys() and len(ra) == 2
+    for k in ra:
+        assert ra[k].seed == rb[k].seed and ra[k].params == rb[k].params
+        assert 0.4 <= ra[k].params["grass_mu"] <= 0.9  # drawn from the row's own seed
+
+
+def _table(folder: Path) -> list[dict]:
+    return pq.read_table(folder / "table.parquet").to_pylist()
+
+
+@pytest.fixture
+def cluster(tmp_path):
+    """A Dask scheduler and two workers, each its own process, on 127.0.0.1."""
+    info = tmp_path / "scheduler.json"
+    env = dict(os.environ, PYTHONPATH=str(ROOT))
+    common = {"cwd": ROOT, "env": env, "stdout": subprocess.DEVNULL, "stderr": subprocess.DEVNULL}
+    sched = subprocess.Popen(
+        [
+            str(BIN / "dask"),
+            "scheduler",
+            "--host",
+            "127.0.0.1",
+            "--port",
+            "0",
+            "--no-dashboard",
+            "--scheduler-file",
+            str(info),
+        ],
+        **common,
+    )
+    deadline = time.time() + 60
+    while not info.is_file() and time.time() < deadline:
+        time.sleep(0.2)
+    address = json.loads(info.read_text())["address"]
+    workers = [
+        subprocess.Popen(
+            [
+                str(BIN / "dask"),
+                "worker",
+                address,
+                "--nthreads",
+                "1",
+                "--no-nanny",
+                "--no-dashboard",
+                "--name",
+                f"w{k}",
+            ],
+            **common,
+        )
+        for k in range(2)
+    ]
+    from distributed import Client
+
+    with Client(address, timeout=60) as c:
+        c.wait_for_workers(2, timeout=120)
+    yield address, workers
+    for p in [*workers, sched]:
+        p.kill()
+        p.wait(timeout=30)
+
+
+def test_rows_on_a_scheduler_with_two_workers_equal_the_serial_rows(tmp_path, cluster):
+    address, _ = cluster
+    sweep = load_sweep(_write(tmp_path, "rover-mini", ROVER))
+    there = run_sweep(sweep, tmp_path / "dask", workers=0, scheduler=address, progress=lambda s: None)
+    here = run_sweep(sweep, tmp_path / "serial", workers=0, progress=lambda s: None)
+    assert there.ran == here.ran == 2 and there.failed == here.failed == 0
+    a, b = _table(tmp_path / "dask"), _table(tmp_path / "serial")
+    kept = ["key", "index", "seed", "fingerprint", *[p.name for p in sweep.params], *sweep.metrics]
+    assert [{k: r[k] for k in kept} for r in a] == [{k: r[k] for k in kept} for r in b]  # bit for bit
+    assert len({r["worker_pid"] for r in a} - {os.getpid()}) >= 1  # it did run elsewhere
+
+
+def test_a_worker_killed_mid_sweep_loses_no_row(tmp_path, cluster):
+    address, workers = cluster
+    sweep = load_sweep(_write(tmp_path, "noop-kill", NOOP.format(draws=16, sleep=0.4)))
+    folder = tmp_path / "out"
+    outcome: dict = {}
+    thread = threading.Thread(
+        target=lambda: outcome.update(vars(run_sweep(sweep, folder, workers=0, scheduler=address, progress=print)))
+    )
+    thread.start()
+    while len(list((folder / "rows").glob("*.parquet")) if (folder / "rows").is_dir() else []) < 3:
+        time.sleep(0.05)
+    workers[0].send_signal(signal.SIGKILL)  # kill -9: no goodbye to the scheduler
+    thread.join(timeout=300)
+    assert outcome["ran"] == 16 and outcome["failed"] == 0
+    table = _table(folder)
+    assert sorted(r["index"] for r in table) == list(range(16))  # every row, once
+    assert len({r["key"] for r in table}) == 16
+    assert all(r["error"] is None for r in table)
+    pids = {r["worker_pid"] for r in table}
+    assert workers[0].pid in pids and workers[1].pid in pids  # the killed worker had been running rows
+
+
+def test_an_interrupted_sweep_resumes_with_the_missing_rows_only(tmp_path):
+    path = _write(tmp_path, "noop-resume", NOOP.format(draws=12, sleep=0.25))
+    out = tmp_path / "out"
+    env = dict(os.environ, PYTHONPATH=str(ROOT), ROUGHGEN_ROOT=str(tmp_path))
+    code = "import sys; from roughgen.cli import main; sys.exit(main())"
+    proc = subprocess.Popen(
+        [sys.executable, "-c", code, "sweep", str(path), "--workers", "0"],
+        cwd=ROOT,
+        env=env,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+    rows_dir = out / "sweeps" / "noop-resume" / "rows"
+    while len(list(rows_dir.glob("*.parquet")) if rows_dir.is_dir() else []) < 4:
+        time.sleep(0.05)
+    proc.send_signal(signal.SIGINT)
+    _, err = proc.communicate(timeout=60)
+    assert proc.returncode == 130 and "interrupted" in err, err
+    before = {f.name: f.stat().st_mtime_ns for f in rows_dir.glob("*.parquet")}
+    assert 4 <= len(before) < 12
+    sweep = load_sweep(path)
+    outcome = run_sweep(sweep, out / "sweeps" / "noop-resume", workers=0, progress=lambda s: None)
+    assert outcome.skipped == len(before) and outcome.ran == 12 - len(before)
+    after = {f.name: f.stat().st_mtime_ns for f in rows_dir.glob("*.parquet")}
+    assert all(after[n] == t for n, t in before.items())  # the rows done before were not run again
+    assert sorted(r["index"] for r in _table(out / "sweeps" / "noop-resume")) == list(range(12))
+
+
+def test_a_row_replays_exactly(tmp_path):
+    path = _write(tmp_path, "noop-replay", NOOP.format(draws=4, sleep=0.0))
+    env = dict(os.environ, PYTHONPATH=str(ROOT), ROUGHGEN_ROOT=str(tmp_path))
+    code = "import sys; from roughgen.cli import main; sys.exit(main())"
+    run = [sys.executable, "-c", code, "sweep", str(path)]
+    assert subprocess.run([*run, "--workers", "0"], cwd=ROOT, env=env, capture_output=True).returncode == 0
+    r = subprocess.run([*run, "--replay", "2"], cwd=ROOT, env=env, capture_output=True, text=True)
+    assert r.returncode == 0 and "row 2 replays exactly" in r.stderr, r.stderr
+    shown = json.loads(r.stdout)
+    assert (
+        shown["replayed"]["value"] == shown["stored"]["value"] and shown["replayed"]["seed"] == shown["stored"]["seed"]
+    )
+
+
+def test_the_store_keeps_one_file_per_row_and_skips_rows_of_other_code(tmp_path):
+    store = Store(tmp_path)
+    store.write({"key": "a", "index": 0, "fingerprint": "old", "error": None, "value": 1.0})
+    store.write({"key": "b", "index": 1, "fingerprint": "new", "error": None, "value": 2.0})
+    store.write({"key": "c", "index": 2, "fingerprint": "new", "error": "ValueError: x", "value": None})
+    assert store.done("new") == {"b"}  # a: other code; c: failed, run again
+    store.write({"key": "a", "index": 0, "fingerprint": "new", "error": None, "value": 1.5})
+    assert store.done("new") == {"a", "b"} and store.table().num_rows == 3
