@@ -44,6 +44,7 @@ demo: env toolchain
 	$(BIN)/roughgen run-target biped --vectors 20
 	$(BIN)/roughgen bench --quick
 	$(BIN)/roughgen sim all
+	$(BIN)/roughgen sweep rover-rollover
 	$(BIN)/roughgen report --started $(STARTED)
 
 # the libraries most tests load are built first, on every core, so that the test workers do not each

@@ -32,6 +32,7 @@ from typing import Any
 import numpy as np
 
 from bench import pinocchio as pin_bench
+from bench import sweep_engine
 from codegen import paths
 from codegen.build import precision_flags, require, run
 from codegen.objcache import compile_many
@@ -316,6 +317,8 @@ def run_bench(quick: bool = False, progress: Progress = print, models: list[str]
     from bench.wbc import run_wbc_bench
 
     result["wbc_tick"] = run_wbc_bench(mode, progress)
+    progress(f"bench: the sweep engine on {sweep_engine.ROWS} rows that do nothing (serial, 1 and 2 local workers)")
+    result["sweep_engine"] = sweep_engine.measure()
     result["_meta"] = {
         "mode": mode,
         "samples": {"c": c_samples, "casadi": py_samples, "numpy": py_samples},

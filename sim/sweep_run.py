@@ -8,6 +8,7 @@ are written by this process alone, one file per row, so a row is never lost or w
 
 from __future__ import annotations
 
+import json
 import logging
 import os
 import time
@@ -90,7 +91,12 @@ def _results(sweep: Sweep, todo: list[Row], workers: int, scheduler: str | None)
     cluster = None
     if scheduler is None:
         cluster = LocalCluster(
-            n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=None, silence_logs=logging.ERROR
+            n_workers=workers,
+            threads_per_worker=1,
+            processes=True,
+            host="127.0.0.1",
+            dashboard_address="127.0.0.1:0",
+            silence_logs=logging.ERROR,
         )
     try:
         with Client(cluster if cluster is not None else scheduler, timeout=30) as client:
@@ -130,10 +136,18 @@ def run_sweep(
             progress(f"sweep {sweep.name}: {ran}/{len(todo)} done, {failed} failed, ETA {eta}")
     table = store.consolidate()
     robot = ROBOTS.get(sweep.robot)
+    pictures = []
     if robot is not None and robot.sweep_maps is not None:
-        for picture in robot.sweep_maps(store.table().to_pylist(), folder):
+        pictures = robot.sweep_maps(store.table().to_pylist(), folder)
+        for picture in pictures:
             progress(f"sweep {sweep.name}: {picture}")
-    return Outcome(len(every), len(done), ran, failed, round(time.perf_counter() - t0, 2), table)
+    outcome = Outcome(len(every), len(done), ran, failed, round(time.perf_counter() - t0, 2), table)
+    summary = vars(outcome) | {"table": table.name, "where": where, "maps": [p.name for p in pictures]}
+    summary["rows_failed"] = sum(r["error"] is not None for r in store.table().to_pylist())
+    tmp = folder / ".summary.json.tmp"
+    tmp.write_text(json.dumps(summary, indent=2, sort_keys=True) + "\n")
+    tmp.replace(folder / "summary.json")
+    return outcome
 
 
 def replay(sweep: Sweep, folder: Path, index: int) -> tuple[dict, dict | None]:

@@ -234,3 +234,27 @@ def test_the_store_keeps_one_file_per_row_and_skips_rows_of_other_code(tmp_path)
     assert store.done("new") == {"b"}  # a: other code; c: failed, run again
     store.write({"key": "a", "index": 0, "fingerprint": "new", "error": None, "value": 1.5})
     assert store.done("new") == {"a", "b"} and store.table().num_rows == 3
+
+
+def test_the_engine_benchmark_times_rows_that_do_nothing():
+    from bench.sweep_engine import markdown, measure
+
+    eng = measure(rows=20, workers=(0, 1))
+    serial, one = eng["runs"]["serial"], eng["runs"]["1 workers"]
+    assert serial["runs_per_min"] > 0 and one["runs_per_min"] > 0 and "overhead_ms_per_row" in one
+    assert one["wall_s"] >= one["rows_wall_s"]  # the cluster's start is in the wall time only
+    assert any("runs per minute" in line for line in markdown({"sweep_engine": eng}))
+
+
+@pytest.mark.parametrize(("phase", "support"), [("single", "ss"), ("double", "ds")])
+def test_a_push_lies_inside_the_support_phase_it_names(phase, support):
+    import numpy as np
+
+    from sim.biped.dcm import Gait, Plan
+    from sim.biped.sweep import PUSH_S, push_start
+
+    gait = Gait()
+    plan = Plan(gait, start_left=np.array([0.0, 0.1, 0.0]), start_right=np.array([0.0, -0.1, 0.0]))
+    t0 = push_start(gait, phase)
+    assert t0 >= 1.2
+    assert all(plan.at(t).phase.startswith(support) for t in np.linspace(t0, t0 + PUSH_S, 11)[:-1])

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from sim.biped.campaign import NAMES, campaign
 from sim.biped.report import section
+from sim.biped.sweep import maps, row
 from sim.campaign import Campaign, SimRobot
 
 
@@ -17,4 +18,4 @@ def _verdict(results: dict[str, dict]) -> tuple[dict, list[str]]:
     return shown, [f"the biped fell in: {', '.join(fell)}"] if fell else []
 
 
-ROBOT = SimRobot("biped", tuple(NAMES), (), _campaign, _verdict, section)
+ROBOT = SimRobot("biped", tuple(NAMES), (), _campaign, _verdict, section, sweep=row, sweep_maps=maps)

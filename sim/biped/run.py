@@ -42,6 +42,7 @@ class Scenario:
     push_n: float = 0.0  # along +x on the torso ...
     push_t: float = 1.5  # ... from this time ...
     push_s: float = 0.1  # ... for this long
+    push_dir_deg: float = 0.0  # the push's direction in the ground plane, from +x (forward) towards +y (left)
     gait: Gait = field(default_factory=Gait)
 
 
@@ -177,7 +178,8 @@ def run(
                 robot.apply_torques(np.ravel(servo))
             q_d = q_next
             if sc.push_n and sc.push_t <= t < sc.push_t + sc.push_s:
-                robot.push(np.array([sc.push_n, 0.0, 0.0]))
+                a = np.radians(sc.push_dir_deg)
+                robot.push(sc.push_n * np.array([np.cos(a), np.sin(a), 0.0]))
             contacts = robot.foot_contacts()
             fz = np.array([c.force[2] for c in contacts])
             cop = _total_cop(contacts)
