@@ -258,3 +258,23 @@ def test_a_push_lies_inside_the_support_phase_it_names(phase, support):
     t0 = push_start(gait, phase)
     assert t0 >= 1.2
     assert all(plan.at(t).phase.startswith(support) for t in np.linspace(t0, t0 + PUSH_S, 11)[:-1])
+
+
+def test_every_kept_sweep_loads_and_names_a_robot_with_sweeps():
+    from sim.sweep_run import sweep_function
+
+    kept = sorted((ROOT / "sweeps").glob("*.toml"))
+    assert {p.stem for p in kept} >= {"rover-rollover", "biped-push", "sixtrack-speed", "noop"}
+    for path in kept:
+        sweep = load_sweep(path)
+        assert callable(sweep_function(sweep.robot)) and len(rows(sweep)) >= 1
+
+
+@pytest.mark.parametrize("robot", ["rover", "biped", "sixtrack"])
+def test_a_robots_sweep_names_what_it_cannot_run(robot):
+    from sim.sweep_run import sweep_function
+
+    with pytest.raises(ValueError, match="sweeps scenario"):
+        sweep_function(robot)("moon", {}, 1)
+    with pytest.raises(SweepError, match="has no sweeps"):
+        sweep_function("hovercraft")

@@ -11,6 +11,7 @@ from sim.sixtrack.campaign import campaign
 from sim.sixtrack.report import section, spread_lines
 from sim.sixtrack.run import CONTROLLERS
 from sim.sixtrack.scenarios import SCENARIOS
+from sim.sixtrack.sweep import maps, row
 from sim.sixtrack.tune import tune
 
 
@@ -49,4 +50,6 @@ ROBOT = SimRobot(
         "sixtrack-tune": Standalone("it re-tunes the baselines the other runs use", _tune),
         "sixtrack-spread": Standalone("it reruns the runs behind the claims at other start poses", _spread),
     },
+    sweep=row,
+    sweep_maps=maps,
 )
