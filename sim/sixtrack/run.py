@@ -11,6 +11,7 @@ points at that route position.
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import math
 import time
@@ -25,7 +26,7 @@ from runtime.host import host_library
 from runtime.loader import Library
 from sim.sixtrack.controllers import Decoupled, Manual, Unified
 from sim.sixtrack.planner import Plan
-from sim.sixtrack.robot import SixTrackSim
+from sim.sixtrack.robot import Actuation, SixTrackSim
 from sim.sixtrack.scenarios import SCENARIOS, Scenario
 from sim.sixtrack.tuned import BASELINES, chosen_lookahead, chosen_speeds
 from sim.world import World
@@ -132,8 +133,10 @@ def run(
     speed: float | None = None,
     plan: Plan | None = None,
     lookahead: float | None = None,
+    grip: float | None = None,
 ) -> tuple[dict, Log]:
-    """Drive ``scn`` with ``controller`` (``plan``: :func:`plan_for` ``(scn)`` if not given)."""
+    """Drive ``scn`` with ``controller`` (``plan``: :func:`plan_for` ``(scn)`` if not given; ``grip``: the
+    belts' friction along themselves, if not the simulated machine's own)."""
     plan = plan or plan_for(scn)
     p = plan.p
     dt = 1.0 / PHYSICS_HZ
@@ -147,7 +150,8 @@ def run(
     with World(scn.terrain, dt) as world:
         x0, y0, yaw0 = scn.start
         z0 = float(scn.terrain.height(np.array(x0), np.array(y0))) + plan.height + 0.03
-        robot = SixTrackSim(world.client, p, (x0, y0, z0), yaw0, plan.theta)
+        act = None if grip is None else dataclasses.replace(Actuation.for_model(p), mu_long=grip)
+        robot = SixTrackSim(world.client, p, (x0, y0, z0), yaw0, plan.theta, act=act)
         ctrl = make_controller(controller, p, plan, lib, speed, lookahead)
         for _ in range(int(SETTLE_S * PHYSICS_HZ)):
             robot.pre_step(dt)
