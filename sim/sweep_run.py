@@ -143,7 +143,9 @@ def run_sweep(
             progress(f"sweep {sweep.name}: {picture}")
     outcome = Outcome(len(every), len(done), ran, failed, round(time.perf_counter() - t0, 2), table)
     summary = vars(outcome) | {"table": table.name, "where": where, "maps": [p.name for p in pictures]}
-    summary["rows_failed"] = sum(r["error"] is not None for r in store.table().to_pylist())
+    kept = store.table().to_pylist()
+    summary["rows_failed"] = sum(r["error"] is not None for r in kept)
+    summary["rows_compute_s"] = round(sum(r["wall_s"] for r in kept), 1)  # every row's own time, resumed or not
     tmp = folder / ".summary.json.tmp"
     tmp.write_text(json.dumps(summary, indent=2, sort_keys=True) + "\n")
     tmp.replace(folder / "summary.json")

@@ -240,7 +240,7 @@ def test_the_engine_benchmark_times_rows_that_do_nothing():
     from bench.sweep_engine import markdown, measure
 
     eng = measure(rows=20, workers=(0, 1))
-    serial, one = eng["runs"]["serial"], eng["runs"]["1 workers"]
+    serial, one = eng["runs"]["serial"], eng["runs"]["1 worker"]
     assert serial["runs_per_min"] > 0 and one["runs_per_min"] > 0 and "overhead_ms_per_row" in one
     assert one["wall_s"] >= one["rows_wall_s"]  # the cluster's start is in the wall time only
     assert any("runs per minute" in line for line in markdown({"sweep_engine": eng}))
