@@ -349,13 +349,14 @@ def parser() -> argparse.ArgumentParser:
 
 def main(argv: list[str] | None = None) -> int:
     from codegen.owned import OwnershipError
+    from sim.sweep import SweepError
 
     args = parser().parse_args(argv)
     try:
         code: int = args.func(args)
         sys.stdout.flush()
         return code
-    except (UserError, OwnershipError, URDFImportError, EvalError) as exc:
+    except (UserError, OwnershipError, URDFImportError, EvalError, SweepError) as exc:
         _say(f"roughgen: error: {exc}")
         return 2
     except (KeyError, ValueError, RuntimeError, OSError) as exc:

@@ -278,3 +278,11 @@ def test_a_robots_sweep_names_what_it_cannot_run(robot):
         sweep_function(robot)("moon", {}, 1)
     with pytest.raises(SweepError, match="has no sweeps"):
         sweep_function("hovercraft")
+
+
+def test_an_unknown_sweep_is_one_line_and_exit_2(capsys):
+    from roughgen.cli import main
+
+    assert main(["sweep", "no-such-sweep"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "no sweep definition" in err[0] and "no-such-sweep.toml" in err[0]
