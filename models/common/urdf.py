@@ -21,10 +21,9 @@ import xml.etree.ElementTree as ET
 from dataclasses import dataclass, field
 from pathlib import Path
 
-import casadi as ca
 import numpy as np
 
-from models.common.linalg import rot_rpy
+from models.common.linalg import rot_rpy_np
 
 JOINT_TYPES = ("revolute", "continuous", "prismatic", "fixed")
 #: Tolerance of the inertia checks, relative to the scale of the principal moments: a thin plate meets
@@ -111,13 +110,8 @@ def _inertial(link: ET.Element, name: str) -> Inertial:
     keys = ("ixx", "ixy", "ixz", "iyy", "iyz", "izz")
     v = {k: float(_floats(i_el.get(k), 1, f"{where} inertia {k}")[0]) for k in keys}
     inertia = np.array([[v["ixx"], v["ixy"], v["ixz"]], [v["ixy"], v["iyy"], v["iyz"]], [v["ixz"], v["iyz"], v["izz"]]])
-    rot = _rotation(rpy)
+    rot = rot_rpy_np(rpy)
     return Inertial(mass, xyz, rot @ inertia @ rot.T)
-
-
-def _rotation(rpy: np.ndarray) -> np.ndarray:
-    """The URDF rotation of roll, pitch, yaw as a numpy matrix."""
-    return np.array(ca.DM(rot_rpy(ca.DM(rpy))))
 
 
 def _limit(limit: ET.Element | None, key: str, where: str) -> float | None:
@@ -303,7 +297,7 @@ def _zero_poses(tree: Tree) -> dict[str, tuple[np.ndarray, np.ndarray]]:
     out = {tree.root: (np.eye(3), np.zeros(3))}
     for j in tree.joints:
         r_par, p_par = out[j.parent]
-        out[j.child] = (r_par @ _rotation(j.rpy), p_par + r_par @ j.xyz)
+        out[j.child] = (r_par @ rot_rpy_np(j.rpy), p_par + r_par @ j.xyz)
     return out
 
 
