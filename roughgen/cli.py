@@ -240,12 +240,11 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     sweep = load_sweep(path)
     folder = paths.out_dir() / "sweeps" / sweep.name
     if args.replay is not None:
-        fresh, stored = replay(sweep, folder, args.replay)
+        fresh, stored, same = replay(sweep, folder, args.replay)
         print(json.dumps({"replayed": fresh, "stored": stored}, indent=2, sort_keys=True, default=str))
         if stored is None:
             _say(f"roughgen: row {args.replay} was never run: nothing to compare")
             return 0
-        same = all(fresh[m] == stored.get(m) for m in sweep.metrics)
         _say(f"roughgen: row {args.replay} {'replays exactly' if same else 'DIFFERS from the stored row'}")
         return 0 if same else 3
     workers = (os.cpu_count() or 1) if args.workers is None else args.workers

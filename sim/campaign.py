@@ -130,5 +130,6 @@ class SimRobot:
     #: ``sweep(scenario, params, seed) -> metrics``: one row of a robustness sweep (:mod:`sim.sweep`),
     #: a pure function of its arguments and the code; ``None`` if the robot has no sweeps.
     sweep: Callable[[str, dict, int], dict] | None = None
-    #: ``sweep_maps(rows, folder) -> pictures``: the maps of a finished sweep's rows (dicts of the table)
-    sweep_maps: Callable[[list[dict], Path], list[Path]] | None = None
+    #: ``sweep_maps(scenario, rows, folder) -> pictures``: the maps of a finished sweep's rows (dicts of
+    #: the table). Kept out of the row function's module, so a change of a map does not rerun the rows
+    sweep_maps: Callable[[str, list[dict], Path], list[Path]] | None = None

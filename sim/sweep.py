@@ -198,10 +198,10 @@ class Store:
         t = pa.concat_tables([pq.read_table(f) for f in files], promote_options="permissive")
         return t.sort_by("index")
 
-    def consolidate(self) -> Path:
-        """``table.parquet``: every row in one file (written aside and renamed)."""
+    def consolidate(self, table: pa.Table) -> Path:
+        """``table.parquet``: ``table`` (every row, :meth:`table`) in one file, written aside and renamed."""
         path = self.folder / "table.parquet"
         tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
-        pq.write_table(self.table(), tmp)
+        pq.write_table(table, tmp)
         tmp.replace(path)
         return path

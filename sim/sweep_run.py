@@ -134,16 +134,17 @@ def run_sweep(
             last = now
             eta = _eta(ran, len(todo), now - t0)
             progress(f"sweep {sweep.name}: {ran}/{len(todo)} done, {failed} failed, ETA {eta}")
-    table = store.consolidate()
+    table = store.table()
+    path = store.consolidate(table)
+    kept = table.to_pylist()
     robot = ROBOTS.get(sweep.robot)
     pictures = []
     if robot is not None and robot.sweep_maps is not None:
-        pictures = robot.sweep_maps(store.table().to_pylist(), folder)
+        pictures = robot.sweep_maps(sweep.scenario, kept, folder)
         for picture in pictures:
             progress(f"sweep {sweep.name}: {picture}")
-    outcome = Outcome(len(every), len(done), ran, failed, round(time.perf_counter() - t0, 2), table)
-    summary = vars(outcome) | {"table": table.name, "where": where, "maps": [p.name for p in pictures]}
-    kept = store.table().to_pylist()
+    outcome = Outcome(len(every), len(done), ran, failed, round(time.perf_counter() - t0, 2), path)
+    summary = vars(outcome) | {"table": path.name, "where": where, "maps": [p.name for p in pictures]}
     summary["rows_failed"] = sum(r["error"] is not None for r in kept)
     summary["rows_compute_s"] = round(sum(r["wall_s"] for r in kept), 1)  # every row's own time, resumed or not
     tmp = folder / ".summary.json.tmp"
@@ -152,8 +153,9 @@ def run_sweep(
     return outcome
 
 
-def replay(sweep: Sweep, folder: Path, index: int) -> tuple[dict, dict | None]:
-    """Row ``index`` run again here, and the stored row (``None`` if it was never run)."""
+def replay(sweep: Sweep, folder: Path, index: int) -> tuple[dict, dict | None, bool]:
+    """Row ``index`` run again here, the stored row (``None`` if it was never run), and whether every
+    metric came out the same."""
     every = rows(sweep)
     if not 0 <= index < len(every):
         raise SweepError(f"sweep '{sweep.name}' has rows 0..{len(every) - 1}, not {index}")
@@ -164,4 +166,5 @@ def replay(sweep: Sweep, folder: Path, index: int) -> tuple[dict, dict | None]:
     if table.num_rows:
         match = [r for r in table.to_pylist() if r["key"] == row.key]
         stored = match[0] if match else None
-    return {"params": row.params, "seed": row.seed, **fresh}, stored
+    same = stored is not None and all(fresh[m] == stored.get(m) for m in sweep.metrics)
+    return {"params": row.params, "seed": row.seed, **fresh}, stored, same

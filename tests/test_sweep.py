@@ -286,3 +286,11 @@ def test_an_unknown_sweep_is_one_line_and_exit_2(capsys):
     assert main(["sweep", "no-such-sweep"]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "no sweep definition" in err[0] and "no-such-sweep.toml" in err[0]
+
+
+def test_a_map_is_not_part_of_what_its_rows_depend_on():
+    from sim.fingerprint import run_sources
+
+    for robot in ("rover", "biped", "sixtrack"):
+        files = {p.name for p in run_sources(f"sim.{robot}.sweep")}
+        assert "sweep.py" in files and "sweep_maps.py" not in files, robot

@@ -4,7 +4,8 @@ from __future__ import annotations
 
 from sim.biped.campaign import NAMES, campaign
 from sim.biped.report import section
-from sim.biped.sweep import maps, row
+from sim.biped.sweep import row
+from sim.biped.sweep_maps import maps
 from sim.campaign import Campaign, SimRobot
 
 

@@ -7,7 +7,8 @@ from sim.rover.campaign import campaign
 from sim.rover.report import section
 from sim.rover.run import VARIANTS
 from sim.rover.scenarios import NAMES
-from sim.rover.sweep import maps, row
+from sim.rover.sweep import row
+from sim.rover.sweep_maps import maps
 
 
 def _campaign(names: list[str], variants: list[str], snapshots: bool) -> Campaign:

@@ -11,7 +11,8 @@ from sim.sixtrack.campaign import campaign
 from sim.sixtrack.report import section, spread_lines
 from sim.sixtrack.run import CONTROLLERS
 from sim.sixtrack.scenarios import SCENARIOS
-from sim.sixtrack.sweep import maps, row
+from sim.sixtrack.sweep import row
+from sim.sixtrack.sweep_maps import maps
 from sim.sixtrack.tune import tune
 
 
