@@ -4,7 +4,7 @@
 statically (every import in the file, at any depth), to every module of ours it can reach.
 :func:`run_sources` adds the data files beside those modules (parameters, templates, kept tunes,
 C kernels). The target configuration (compiler and flags) and the generated C are hashed by the
-caller, as data.
+caller, as data; :func:`run_fingerprint` puts it all together for a run of one model.
 """
 
 from __future__ import annotations
@@ -13,6 +13,8 @@ import ast
 import hashlib
 from pathlib import Path
 
+from codegen.objcache import compiler_id
+from codegen.targets import host
 from models.common.project import INSTALL
 
 #: roughgen's own packages: imports of anything else (numpy, pybullet) are pinned in pyproject.toml.
@@ -82,3 +84,14 @@ def digest(files: list[Path], base: Path, *data: object) -> str:
     for d in data:
         h.update(repr(d).encode() + b"\0")
     return h.hexdigest()
+
+
+def run_fingerprint(module: str, model: str, base: Path = INSTALL) -> str:
+    """What a run of ``model`` started from ``module`` depends on: the modules it imports and the data
+    beside them, ``generated/<model>``, the host target's compiler identity and flags (its library is
+    built with them), and the pins in ``pyproject.toml``. ``base``: the installation (a test's copy)."""
+    files = run_sources(module, base=base)
+    files += sorted(p for p in (base / "generated" / model).glob("*") if p.is_file())
+    files.append(base / "pyproject.toml")
+    target = {"cc": host.CC, "cflags": host.CFLAGS, "ldflags": host.LDFLAGS}
+    return digest([f for f in files if f.is_file()], base, target, compiler_id(host.CC))

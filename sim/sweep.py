@@ -39,8 +39,7 @@ import numpy as np
 import pyarrow as pa
 import pyarrow.parquet as pq
 
-from models.common.project import INSTALL
-from sim.fingerprint import digest, run_sources
+from sim.fingerprint import run_fingerprint
 
 
 class SweepError(ValueError):
@@ -158,10 +157,11 @@ def rows(sweep: Sweep) -> list[Row]:
     return out
 
 
-def fingerprint(module: str, extra: tuple[object, ...] = ()) -> str:
-    """What a row's result depends on: the modules its sweep function imports (and the data beside
-    them), and ``extra`` (the target configuration)."""
-    return digest(run_sources(module), INSTALL, *extra)
+def fingerprint(module: str, robot: str) -> str:
+    """What a row's result depends on (:func:`sim.fingerprint.run_fingerprint`): the modules its sweep
+    function's ``module`` imports and the data beside them, the robot's generated C (a robot's model has
+    its name), the compiler and flags, the pins."""
+    return run_fingerprint(module, robot)
 
 
 class Store:

@@ -116,7 +116,7 @@ def run_sweep(
     sweep: Sweep, folder: Path, *, workers: int, scheduler: str | None = None, progress: Progress = print
 ) -> Outcome:
     """Run every row not already done with this code; store each as it finishes; consolidate."""
-    fp = fingerprint(sweep_function(sweep.robot).__module__)
+    fp = fingerprint(sweep_function(sweep.robot).__module__, sweep.robot)
     store = Store(folder)
     every = rows(sweep)
     done = store.done(fp)

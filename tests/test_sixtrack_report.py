@@ -9,6 +9,7 @@ from pathlib import Path
 
 import pytest
 
+from codegen.targets import host
 from sim.sixtrack import figures, report, spread
 from sim.sixtrack import run as runner
 
@@ -159,7 +160,7 @@ def test_the_fingerprint_follows_what_the_runs_import(tmp_path, monkeypatch):
         assert spread.fingerprint(tmp_path) != first, rel
         (tmp_path / rel).write_text(files[rel])
         assert spread.fingerprint(tmp_path) == first
-    monkeypatch.setattr(spread.host, "CFLAGS", [*spread.host.CFLAGS, "-ffast-math"])
+    monkeypatch.setattr(host, "CFLAGS", [*host.CFLAGS, "-ffast-math"])
     assert spread.fingerprint(tmp_path) != first  # the compiler flags are part of it
 
 

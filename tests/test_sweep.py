@@ -294,3 +294,14 @@ def test_a_map_is_not_part_of_what_its_rows_depend_on():
     for robot in ("rover", "biped", "sixtrack"):
         files = {p.name for p in run_sources(f"sim.{robot}.sweep")}
         assert "sweep.py" in files and "sweep_maps.py" not in files, robot
+
+
+def test_a_rows_fingerprint_covers_the_robots_generated_c_and_the_flags(monkeypatch):
+    from codegen.targets import host
+    from sim.sweep import fingerprint
+
+    first = fingerprint("sim.rover.sweep", "rover")
+    assert fingerprint("sim.rover.sweep", "rover") == first
+    assert fingerprint("sim.rover.sweep", "biped") != first  # another model's C
+    monkeypatch.setattr(host, "CFLAGS", [*host.CFLAGS, "-ffast-math"])
+    assert fingerprint("sim.rover.sweep", "rover") != first

@@ -18,11 +18,9 @@ import math
 from pathlib import Path
 
 from codegen import paths
-from codegen.objcache import compiler_id
-from codegen.targets import host
 from sim.campaign import Campaign, atomic_dir
 from sim.campaign import say as _say
-from sim.fingerprint import digest, run_sources
+from sim.fingerprint import run_fingerprint
 from sim.sixtrack.campaign import route_length
 from sim.sixtrack.run import load_library, run
 from sim.sixtrack.run import scenario as get_scenario
@@ -51,16 +49,9 @@ FOLDER = "sixtrack-spread"
 
 
 def fingerprint(base: Path | None = None) -> str:
-    """SHA-256 over what the runs depend on: every module of ours they import (found by following
-    the imports from this module) and the data files beside them (parameters, the kept tune, the
-    belt kernel), the generated C, the host target's compiler and flags, and the pins in
-    ``pyproject.toml``. ``base``: the installation (a test's copy)."""
-    base = base or paths.install_root()
-    files = run_sources(__name__, base=base)
-    files += sorted(p for p in (base / "generated" / "sixtrack").glob("*") if p.is_file())
-    files.append(base / "pyproject.toml")
-    target = {"cc": host.CC, "cflags": host.CFLAGS, "ldflags": host.LDFLAGS}
-    return digest([f for f in files if f.is_file()], base, target, compiler_id(host.CC))
+    """What the runs depend on (:func:`sim.fingerprint.run_fingerprint` from this module): the modules
+    they import and the data beside them, the generated C, the compiler and flags, the pins."""
+    return run_fingerprint(__name__, "sixtrack", base or paths.install_root())
 
 
 def variant(controller: str, offset_mm: float) -> str:
