@@ -99,13 +99,12 @@ def is_stale(name: str) -> str | None:
     if manifest.get("source_hash") != source_hash(name):
         return "model sources, generator or tool versions changed"
     folder = paths.generated_dir() / name
-    for fname, digest in manifest.get("files", {}).items():
-        f = folder / fname
-        if not f.is_file() or hashlib.sha256(f.read_bytes()).hexdigest() != digest:
-            return f"{fname} is missing or was edited"
-    extra = {p.name for p in folder.iterdir()} - set(manifest.get("files", {})) - {MANIFEST}
-    if extra:
-        return f"unexpected files: {', '.join(sorted(extra))}"
+    other, edited = foreign_files(folder, MANIFEST) or ([], [])  # the manifest is the folder's marker
+    missing = [f for f in manifest.get("files", {}) if not (folder / f).is_file()]
+    if missing or edited:
+        return f"{sorted(missing + edited)[0]} is missing or was edited"
+    if other:
+        return f"unexpected files: {', '.join(other)}"
     return None
 
 

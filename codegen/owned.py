@@ -249,9 +249,6 @@ class Swap:
             self._undo()
             where = exc.filename or parent
             raise OwnershipError(f"cannot replace {where}: {exc.strerror or exc}; nothing was changed") from None
-        except BaseException:
-            self._undo()
-            raise
         self._staged = []
 
     def _undo(self) -> None:

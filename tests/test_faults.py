@@ -11,7 +11,6 @@ import shutil
 import signal
 import subprocess
 import sys
-import time
 import tomllib
 from pathlib import Path
 
@@ -332,24 +331,39 @@ def test_a_closed_pipe_ends_quietly(project):
     assert r.stdout.startswith("{") and r.stderr == "", r.stderr
 
 
-def test_ctrl_c_exits_130_with_one_line_and_changes_nothing(project):
+#: ``roughgen generate`` held in the middle of its swap (one model swapped in, the second not yet), so
+#: that a Ctrl-C lands there every time
+HELD = """
+import sys, time
+from codegen import owned
+from roughgen.cli import main
+calls = [0]
+real = owned._rename
+def rename(src, dst):
+    calls[0] += 1
+    if calls[0] == 3:
+        print("held mid-swap", file=sys.stderr, flush=True)
+        time.sleep(120)
+    real(src, dst)
+owned._rename = rename
+sys.exit(main(["generate"]))
+"""
+
+
+def test_ctrl_c_mid_swap_exits_130_with_one_line_and_changes_nothing(project):
     _edit_params(project)
     before = tree(project)
     env = dict(os.environ, ROUGHGEN_ROOT=str(project), PYTHONPATH=str(project))
-    code = "import sys; from roughgen.cli import main; sys.exit(main())"
-    proc = subprocess.Popen(
-        [sys.executable, "-c", code, "generate"], cwd=project, env=env, stderr=subprocess.PIPE, text=True
-    )
+    proc = subprocess.Popen([sys.executable, "-c", HELD], cwd=project, env=env, stderr=subprocess.PIPE, text=True)
     assert proc.stderr is not None
-    for line in proc.stderr:  # wait until it is building the models
-        if "building the symbolic model" in line:
+    for line in proc.stderr:  # wait until the first model is swapped in and the second is not
+        if "held mid-swap" in line:
             break
-    time.sleep(0.5)
     proc.send_signal(signal.SIGINT)
     rest = proc.stderr.read()
     assert proc.wait(timeout=60) == 130
-    assert "Traceback" not in rest and "interrupted" in rest, rest
-    assert tree(project) == before
+    assert "Traceback" not in rest and "interrupted" in rest and len(rest.strip().splitlines()) == 1, rest
+    assert tree(project) == before  # the model already swapped in was put back
 
 
 def test_a_massless_urdf_is_refused_unless_allowed(project):
