@@ -12,7 +12,7 @@ from models.biped.wbc import FEET, N_REF, WBC, WBCParams, ref_slices
 from models.common.params import ParamError, fraction, num, read_toml, reject_unknown
 from models.common.spec import Inputs, ModelDef, TargetTick
 from models.common.urdf import parse
-from models.common.urdf_model import URDF_FILE, build, read_frames
+from models.common.urdf_model import URDF_FILE, build, read_settings, select_frames
 
 NAME = "biped"
 HERE = Path(__file__).resolve().parent
@@ -117,7 +117,8 @@ def _integrate_sample(rng: np.random.Generator) -> Inputs:
 
 def load() -> ModelDef:
     tree = parse(HERE / URDF_FILE)
-    base = build(NAME, tree, read_frames(HERE, tree))
+    settings = read_settings(HERE)
+    base = build(NAME, tree, select_frames(settings, tree), settings.functions)
     wbc_params, ik_params = read_params()
     controller = WBC(tree, wbc_params)
     ports = tick.ports(controller)
@@ -129,6 +130,7 @@ def load() -> ModelDef:
         controllers=[],
         doc=base.doc + "; the whole-body QP's data (wbc_qp), the IK QP's (ik_qp), integrate, joint_servo",
         coordinates=base.coordinates,
+        tolerances=base.tolerances,
         samplers={**base.samplers, "wbc_qp": _wbc_sample, "ik_qp": _ik_sample, "integrate": _integrate_sample},
         c_files=_c_files(controller, ports),
         target_tick=TargetTick(

@@ -10,11 +10,14 @@ force and moment on the base about its origin, in the base frame.
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import casadi as ca
 import numpy as np
 
-from models.common.linalg import Sym, rot_rpy, skew
-from models.common.urdf import Joint, Tree
+from models.common import spatial as sp
+from models.common.linalg import Sym, rot_rpy, rot_rpy_np, skew
+from models.common.urdf import Joint, Tree, bodies
 
 GRAVITY = 9.81
 
@@ -38,6 +41,60 @@ def _axis_rotation(axis: np.ndarray, angle: ca.SX) -> ca.SX:
     return c * ca.SX.eye(3) + s * skew(k) + (1 - c) * ca.mtimes(k, k.T)
 
 
+@dataclass(frozen=True)
+class Body:
+    """Links fixed together and moved by one joint (or the floating base), for the tree algorithms.
+
+    The body's frame is its first link's. ``parent`` is the parent body's index (-1: the base);
+    ``rot``/``pos`` place the joint's frame in the parent body's frame; ``mass``/``first``/``inertia``
+    are the body's (all its links) about its frame's origin.
+    """
+
+    joint: Joint | None
+    parent: int
+    rot: np.ndarray
+    pos: np.ndarray
+    mass: float
+    first: np.ndarray
+    inertia: np.ndarray
+
+
+def merge_bodies(tree: Tree) -> list[Body]:
+    """The tree's bodies, the base first and every body after its parent."""
+    groups = bodies(tree)
+    head_of = {link: head for head, links in groups.items() for link in links}
+    parent_joint = {j.child: j for j in tree.joints}
+    pose: dict[str, tuple[np.ndarray, np.ndarray]] = {}  # each link in its body's frame
+    for link in tree.links:
+        j = parent_joint.get(link)
+        if j is None or j.moves:
+            pose[link] = (np.eye(3), np.zeros(3))
+        else:
+            r, p = pose[j.parent]
+            pose[link] = (r @ rot_rpy_np(j.rpy), p + r @ j.xyz)
+    index: dict[str, int] = {}
+    out: list[Body] = []
+    for head in groups:  # in tree order: a body's parent comes first
+        m, h, i_o = 0.0, np.zeros(3), np.zeros((3, 3))
+        for link in groups[head]:
+            ine = tree.inertials[link]
+            r, p = pose[link]
+            c = p + r @ ine.com
+            m += ine.mass
+            h = h + ine.mass * c
+            i_o = i_o + r @ ine.inertia @ r.T + ine.mass * (c @ c * np.eye(3) - np.outer(c, c))
+        j = parent_joint.get(head)
+        if j is None:
+            out.append(Body(None, -1, np.eye(3), np.zeros(3), m, h, 0.5 * (i_o + i_o.T)))
+        else:
+            r, p = pose[j.parent]
+            out.append(
+                Body(j, index[head_of[j.parent]], sp.snap(r @ rot_rpy_np(j.rpy)), p + r @ j.xyz, m, h, 0.5 * (i_o + i_o.T))
+            )
+        index[head] = len(out) - 1
+    return out
+
+
 class FloatingBase:
     """Symbolic ``mass_matrix``, ``bias_forces``, ``rnea`` of a URDF tree on a free-flying base."""
 
@@ -47,6 +104,12 @@ class FloatingBase:
         self.nj = len(self.joint_names)
         self.nq, self.nv = 7 + self.nj, 6 + self.nj
         self._index = {name: k for k, name in enumerate(self.joint_names)}
+        self.bodies = merge_bodies(tree)
+        if [b.joint.name for b in self.bodies[1:] if b.joint] != list(self.joint_names):
+            raise AssertionError("the bodies are not in the joints' order")
+        #: Each velocity's parent in the tree (-1: none): the base's six form a chain, each joint hangs
+        #: from its parent body's joint, or from the base's last velocity.
+        self.lam = [-1, 0, 1, 2, 3, 4] + [5 if b.parent == 0 else 5 + b.parent for b in self.bodies[1:]]
 
     def _joint_placement(self, j: Joint, q: ca.SX) -> tuple[Sym, Sym, Sym, Sym]:
         """Child frame in the parent's (rotation, origin) at ``q``, and the joint's angular and linear axis."""
@@ -58,11 +121,6 @@ class FloatingBase:
         if j.kind == "prismatic":
             return r, p + ca.mtimes(r, ca.DM(j.axis)) * q[7 + self._index[j.name]], zero, ca.DM(j.axis)
         return r, p, zero, zero
-
-    def rnea(self, q: ca.SX, v: Sym, dv: Sym, gravity: float = GRAVITY) -> ca.SX:
-        """Generalised forces ``tau`` for the motion ``(q, v, dv)`` (recursive Newton-Euler, body frames)."""
-        w, _, alpha, acc, rel = self._kinematics(q, v, dv, gravity)
-        return self._forces(w, alpha, acc, rel)
 
     def _kinematics(self, q: ca.SX, v: Sym, dv: Sym, gravity: float) -> tuple[dict, dict, dict, dict, dict]:
         """Per link, in its own frame: angular velocity, origin velocity, angular acceleration, classical
@@ -96,33 +154,6 @@ class FloatingBase:
                 + s_v * qdd
             )
         return w, vel, alpha, acc, rel
-
-    def _forces(self, w: dict, alpha: dict, acc: dict, rel: dict) -> ca.SX:
-        tree = self.tree
-        # dynamics, leaves first: force f and moment n (about the link origin) from the parent
-        f: dict[str, Sym] = {}
-        n: dict[str, Sym] = {}
-        for link in reversed(tree.links):
-            ine = tree.inertials[link]
-            c, inertia = ca.DM(ine.com), ca.DM(ine.inertia)
-            force: Sym
-            moment: Sym
-            a_c = acc[link] + ca.cross(alpha[link], c) + ca.cross(w[link], ca.cross(w[link], c))
-            force = ine.mass * a_c
-            moment = (
-                ca.mtimes(inertia, alpha[link]) + ca.cross(w[link], ca.mtimes(inertia, w[link])) + ca.cross(c, force)
-            )
-            for j in tree.children[link]:
-                r, p = rel[j.child]
-                fc = ca.mtimes(r, f[j.child])
-                force = force + fc
-                moment = moment + ca.mtimes(r, n[j.child]) + ca.cross(p, fc)
-            f[link], n[link] = force, moment
-        tau = [f[tree.root], n[tree.root]]
-        for j in tree.moving:
-            axis = ca.DM(j.axis)
-            tau.append(ca.mtimes(axis.T, n[j.child] if j.kind != "prismatic" else f[j.child]))
-        return ca.vertcat(*tau)
 
     def placements(self, q: ca.SX) -> dict[str, tuple[Sym, Sym]]:
         """World position and rotation of every link frame."""
@@ -201,13 +232,144 @@ class FloatingBase:
                 acc_sum = acc_sum + ine.mass * (p + ca.mtimes(r, ca.DM(ine.com)))
         return acc_sum / total
 
+    # --- tree algorithms over the bodies (spatial vectors in body frames) ----------------------
+
+    def _body_placements(self, q: ca.SX) -> list[sp.Placement]:
+        """Each body's frame in its parent's at ``q`` (index 0, the base, is a placeholder)."""
+        out = [sp.Placement(np.eye(3), np.zeros(3))]
+        for k, b in enumerate(self.bodies[1:]):
+            j, angle = b.joint, q[7 + k]
+            assert j is not None
+            if j.kind == "prismatic":
+                out.append(sp.Placement(b.rot, b.pos, slide=ca.DM(sp.snap(j.axis)) * angle))
+            else:
+                turn = sp.axis_rotation(j.axis, ca.cos(angle), ca.sin(angle))
+                out.append(sp.Placement(b.rot, b.pos, turn=turn))
+        return out
+
+    def _subspace(self, k: int) -> sp.Motion:
+        """Body ``k``'s joint's motion per unit velocity, in its frame."""
+        j = self.bodies[k].joint
+        assert j is not None
+        axis, zero = ca.DM(sp.snap(j.axis)), ca.DM.zeros(3)
+        return (zero, axis) if j.kind == "prismatic" else (axis, zero)
+
+    def _inertia(self, k: int) -> sp.Inertia:
+        b = self.bodies[k]
+        return ca.DM(b.mass), ca.DM(b.first), ca.DM(b.inertia)
+
+    def rnea(self, q: ca.SX, v: Sym, dv: Sym, gravity: float = GRAVITY) -> ca.SX:
+        """Generalised forces ``tau`` for the motion ``(q, v, dv)`` (recursive Newton-Euler over the bodies)."""
+        place = self._body_placements(q)
+        g_base = ca.mtimes(quat_matrix(q[3:7]).T, ca.DM([0.0, 0.0, gravity]))
+        vel: list[sp.Motion] = [(v[3:6], v[0:3])]
+        acc: list[sp.Motion] = [(dv[3:6], dv[0:3] + g_base)]  # gravity as an upward acceleration of the base
+        for k, b in enumerate(self.bodies[1:], start=1):
+            s = self._subspace(k)
+            sqd = (s[0] * v[5 + k], s[1] * v[5 + k])
+            vel.append(sp.add(place[k].motion_to_child(vel[b.parent]), sqd))
+            a = sp.add(place[k].motion_to_child(acc[b.parent]), (s[0] * dv[5 + k], s[1] * dv[5 + k]))
+            acc.append(sp.add(a, sp.cross_motion(vel[k], sqd)))
+        force: list[sp.Force] = []
+        for k in range(len(self.bodies)):
+            inertia = self._inertia(k)
+            force.append(sp.add(sp.inertia_times(inertia, acc[k]), sp.cross_force(vel[k], sp.inertia_times(inertia, vel[k]))))
+        tau: list[Sym] = [ca.SX(0)] * self.nv
+        for k in range(len(self.bodies) - 1, 0, -1):
+            s = self._subspace(k)
+            tau[5 + k] = sp.dot(s[0], force[k][0]) + sp.dot(s[1], force[k][1])
+            parent = self.bodies[k].parent
+            force[parent] = sp.add(force[parent], place[k].force_to_parent(force[k]))
+        n0, f0 = force[0]
+        tau[0:6] = [f0[0], f0[1], f0[2], n0[0], n0[1], n0[2]]
+        return ca.vertcat(*tau)
+
     def mass_matrix(self, q: ca.SX) -> ca.SX:
-        """``M(q)``, column by column: the forces that unit accelerations from rest need without gravity."""
-        zero = ca.SX.zeros(self.nv)
-        cols = [self.rnea(q, zero, ca.DM(np.eye(self.nv)[:, k]), gravity=0.0) for k in range(self.nv)]
-        m = ca.horzcat(*cols)
-        return 0.5 * (m + m.T)  # symmetric by construction; averaging removes rounding asymmetry
+        """``M(q)`` by the composite-rigid-body algorithm: each joint's column walks up to the root only."""
+        place = self._body_placements(q)
+        comp: list[sp.Inertia] = [self._inertia(k) for k in range(len(self.bodies))]
+        m = ca.SX.zeros(self.nv, self.nv)
+        for k in range(len(self.bodies) - 1, 0, -1):
+            col = 5 + k
+            s = self._subspace(k)
+            f = sp.inertia_times(comp[k], s)
+            m[col, col] = sp.dot(s[0], f[0]) + sp.dot(s[1], f[1])
+            at = k
+            while True:
+                f = place[at].force_to_parent(f)
+                at = self.bodies[at].parent
+                if at == 0:
+                    break
+                s_up = self._subspace(at)
+                m[5 + at, col] = m[col, 5 + at] = sp.dot(s_up[0], f[0]) + sp.dot(s_up[1], f[1])
+            for r in range(3):
+                m[r, col] = m[col, r] = f[1][r]
+                m[3 + r, col] = m[col, 3 + r] = f[0][r]
+            parent = self.bodies[k].parent
+            moved = place[k].inertia_to_parent(comp[k])
+            comp[parent] = (comp[parent][0] + moved[0], comp[parent][1] + moved[1], comp[parent][2] + moved[2])
+        mass, h, i_o = comp[0]
+        hx = skew(h)
+        m[0:3, 0:3] = mass * ca.SX.eye(3)
+        m[0:3, 3:6] = -hx
+        m[3:6, 0:3] = hx
+        m[3:6, 3:6] = i_o
+        return m
 
     def bias_forces(self, q: ca.SX, v: ca.SX) -> ca.SX:
         """``b(q, v)``: Coriolis, centrifugal and gravity forces."""
         return self.rnea(q, v, ca.SX.zeros(self.nv))
+
+    def inverse_dynamics(self, q: ca.SX, v: ca.SX, dv: ca.SX) -> ca.SX:
+        """``tau = M(q) dv + b(q, v)`` (recursive Newton-Euler)."""
+        return self.rnea(q, v, dv)
+
+    def forward_dynamics(self, q: ca.SX, v: ca.SX, tau: ca.SX) -> ca.SX:
+        """``dv = M(q)^-1 (tau - b(q, v))``: ``M`` factored as ``L^T D L`` along the tree (no fill-in)."""
+        m = self.mass_matrix(q)
+        a = [[m[i, j] for j in range(self.nv)] for i in range(self.nv)]
+        lam = self.lam
+        inv_d: list[Sym] = [ca.SX(0)] * self.nv
+        for k in range(self.nv - 1, -1, -1):
+            inv_d[k] = 1 / a[k][k]
+            i = lam[k]
+            while i >= 0:
+                x = a[k][i] * inv_d[k]
+                j = i
+                while j >= 0:
+                    a[i][j] = a[i][j] - x * a[k][j]
+                    j = lam[j]
+                a[k][i] = x
+                i = lam[i]
+        y = [tau[i] - b for i, b in enumerate(ca.vertsplit(self.bias_forces(q, v)))]
+        for k in range(self.nv - 1, -1, -1):  # L^T z = y
+            i = lam[k]
+            while i >= 0:
+                y[i] = y[i] - a[k][i] * y[k]
+                i = lam[i]
+        y = [yk * inv_d[k] for k, yk in enumerate(y)]
+        for k in range(self.nv):  # L x = z
+            i = lam[k]
+            while i >= 0:
+                y[k] = y[k] - a[k][i] * y[i]
+                i = lam[i]
+        return ca.vertcat(*y)
+
+    def integrate_first_order(self, q: ca.SX, dq: Sym) -> ca.SX:
+        """``q (+) dq`` to first order in the tangent ``dq`` (base displacement and rotation in the base frame)."""
+        x, y, z, w = (q[3 + i] for i in range(4))
+        d = dq[3:6] / 2
+        quat = ca.vertcat(
+            x + w * d[0] + y * d[2] - z * d[1],
+            y + w * d[1] + z * d[0] - x * d[2],
+            z + w * d[2] + x * d[1] - y * d[0],
+            w - x * d[0] - y * d[1] - z * d[2],
+        )
+        return ca.vertcat(q[0:3] + ca.mtimes(quat_matrix(q[3:7]), dq[0:3]), quat, q[7:] + dq[6:])
+
+    def rnea_derivatives(self, q: ca.SX, v: ca.SX, dv: ca.SX) -> tuple[ca.SX, ca.SX]:
+        """``(d tau / dq, d tau / dv)`` of :meth:`rnea`, ``dq`` in the tangent space (Pinocchio's convention)."""
+        dq = ca.SX.sym("dq", self.nv)
+        tau = self.rnea(self.integrate_first_order(q, dq), v, dv)
+        d_q = ca.substitute(ca.jacobian(tau, dq), dq, ca.DM.zeros(self.nv))
+        return d_q, ca.jacobian(self.rnea(q, v, dv), v)

@@ -4,7 +4,11 @@ Functions, in the conventions of :mod:`models.common.rbd`: ``mass_matrix(q)``, `
 ``com(q)``, and for the named frames (``frames.toml``: ``frames = ["link", ...]``; by default every
 leaf link) ``frame_pose(q)`` (positions, one row per frame, and rotations, one row-major 3x3 per
 row), ``frame_jacobian(q)`` (6 rows per frame: linear over angular, world-aligned) and
-``frame_jdot_v(q, v)``. ``roughgen generate --urdf PATH --name NAME`` creates such a folder.
+``frame_jdot_v(q, v)``. On request (``frames.toml``: ``functions = [...]``, which replaces the list
+above) also ``inverse_dynamics(q, v, a)`` (``tau``, recursive Newton-Euler), ``forward_dynamics(q, v,
+tau)`` (``a``, through ``M``'s factorisation along the tree) and ``rnea_derivatives(q, v, a)``
+(``dtau_dq``, ``dtau_dv``: the derivatives of ``tau``, ``dq`` in the tangent space as Pinocchio's
+``computeRNEADerivatives``). ``roughgen generate --urdf PATH --name NAME`` creates such a folder.
 
 ``frames.toml`` may also set ``allow_massless = true``: the URDF is then accepted with bodies that have
 no mass (a fixed-base robot's world link, a massless link moved by a joint), whose mass matrix is
@@ -28,7 +32,23 @@ from models.common.urdf import Tree, URDFError, parse
 
 URDF_FILE = "model.urdf"
 FRAMES_FILE = "frames.toml"
-SETTINGS_KEYS = ("frames", "allow_massless")
+SETTINGS_KEYS = ("frames", "allow_massless", "functions")
+#: The forward dynamics solves with ``M``, whose condition number reaches 4e4 on the shipped biped (its
+#: feet against its pelvis): rounding grows by as much, so its C is held to looser bounds than the rest.
+FORWARD_TOLERANCE = {"double": 1e-10, "single": 1e-2}
+#: Every function a URDF model can generate, and those it generates unless ``functions`` says otherwise.
+FUNCTIONS = (
+    "mass_matrix",
+    "bias_forces",
+    "com",
+    "frame_pose",
+    "frame_jacobian",
+    "frame_jdot_v",
+    "inverse_dynamics",
+    "forward_dynamics",
+    "rnea_derivatives",
+)
+DEFAULT_FUNCTIONS = FUNCTIONS[:6]
 #: What the floating base's entries of ``q`` and ``v`` mean (rbd's conventions: quaternion x, y, z, w;
 #: velocities in the base frame), before the joints.
 BASE_Q = ("base_x", "base_y", "base_z", "base_qx", "base_qy", "base_qz", "base_qw")
@@ -37,10 +57,12 @@ BASE_V = ("base_vx", "base_vy", "base_vz", "base_wx", "base_wy", "base_wz")
 
 @dataclass(frozen=True)
 class Settings:
-    """A model folder's ``frames.toml``: the frames (``None``: every leaf link) and the massless opt-out."""
+    """A model folder's ``frames.toml``: the frames (``None``: every leaf link), the massless opt-out and
+    the functions to generate."""
 
     frames: list[str] | None = None
     allow_massless: bool = False
+    functions: tuple[str, ...] = DEFAULT_FUNCTIONS
 
 
 def leaf_links(tree: Tree) -> list[str]:
@@ -67,10 +89,18 @@ def read_settings(folder: Path) -> Settings:
     allow = table.get("allow_massless", False)
     if not isinstance(allow, bool):
         raise URDFError(f"{FRAMES_FILE}: 'allow_massless' must be true or false, not {allow!r}")
-    return Settings(frames, allow)
+    functions = table.get("functions", list(DEFAULT_FUNCTIONS))
+    if not isinstance(functions, list) or not functions or not all(isinstance(f, str) for f in functions):
+        raise URDFError(f"{FRAMES_FILE}: 'functions' must be a non-empty list of names (known: {', '.join(FUNCTIONS)})")
+    unknown = [f for f in functions if f not in FUNCTIONS]
+    if unknown:
+        raise URDFError(f"{FRAMES_FILE}: unknown function '{unknown[0]}' (known: {', '.join(FUNCTIONS)})")
+    if len(set(functions)) != len(functions):
+        raise URDFError(f"{FRAMES_FILE}: 'functions' names a function twice")
+    return Settings(frames, allow, tuple(functions))
 
 
-def _frames(settings: Settings, tree: Tree) -> list[str]:
+def select_frames(settings: Settings, tree: Tree) -> list[str]:
     """The settings' frames checked against the tree's links, or every leaf link."""
     if settings.frames is None:
         return leaf_links(tree)
@@ -82,33 +112,57 @@ def _frames(settings: Settings, tree: Tree) -> list[str]:
 
 def read_frames(folder: Path, tree: Tree) -> list[str]:
     """The frames ``folder``'s ``frames.toml`` names (every leaf link without one), checked against ``tree``."""
-    return _frames(read_settings(folder), tree)
+    return select_frames(read_settings(folder), tree)
 
 
-def build(name: str, tree: Tree, frames: list[str]) -> ModelDef:
+def _functions(fb: FloatingBase, frames: list[str], wanted: tuple[str, ...]) -> list[ca.Function]:
+    """The functions named in ``wanted``, in that order."""
+    q, v, a, tau = ca.SX.sym("q", fb.nq), ca.SX.sym("v", fb.nv), ca.SX.sym("a", fb.nv), ca.SX.sym("tau", fb.nv)
+
+    def poses() -> ca.Function:
+        both = [fb.frame_pose(q, f) for f in frames]
+        positions = ca.vertcat(*(p.T for p, _ in both))
+        rotations = ca.vertcat(*(ca.reshape(r.T, 1, 9) for _, r in both))  # row-major per frame
+        return ca.Function("frame_pose", [q], [positions, rotations], ["q"], ["p", "R"])
+
+    def derivatives() -> ca.Function:
+        d_q, d_v = fb.rnea_derivatives(q, v, a)
+        return ca.Function("rnea_derivatives", [q, v, a], [d_q, d_v], ["q", "v", "a"], ["dtau_dq", "dtau_dv"])
+
+    makers = {
+        "mass_matrix": lambda: ca.Function("mass_matrix", [q], [fb.mass_matrix(q)], ["q"], ["M"]),
+        "bias_forces": lambda: ca.Function("bias_forces", [q, v], [fb.bias_forces(q, v)], ["q", "v"], ["b"]),
+        "com": lambda: ca.Function("com", [q], [fb.com(q)], ["q"], ["com"]),
+        "frame_pose": poses,
+        "frame_jacobian": lambda: ca.Function(
+            "frame_jacobian", [q], [ca.vertcat(*(fb.frame_jacobian(q, f) for f in frames))], ["q"], ["J"]
+        ),
+        "frame_jdot_v": lambda: ca.Function(
+            "frame_jdot_v", [q, v], [ca.vertcat(*(fb.frame_motion(q, v, f)[1] for f in frames))], ["q", "v"], ["Jdot_v"]
+        ),
+        "inverse_dynamics": lambda: ca.Function(
+            "inverse_dynamics", [q, v, a], [fb.inverse_dynamics(q, v, a)], ["q", "v", "a"], ["tau"]
+        ),
+        "forward_dynamics": lambda: ca.Function(
+            "forward_dynamics", [q, v, tau], [fb.forward_dynamics(q, v, tau)], ["q", "v", "tau"], ["a"]
+        ),
+        "rnea_derivatives": derivatives,
+    }
+    return [makers[name]() for name in wanted]
+
+
+def build(name: str, tree: Tree, frames: list[str], functions: tuple[str, ...] = DEFAULT_FUNCTIONS) -> ModelDef:
     fb = FloatingBase(tree)
-    q, v = ca.SX.sym("q", fb.nq), ca.SX.sym("v", fb.nv)
-    poses = [fb.frame_pose(q, f) for f in frames]
-    positions = ca.vertcat(*(p.T for p, _ in poses))
-    rotations = ca.vertcat(*(ca.reshape(r.T, 1, 9) for _, r in poses))  # row-major per frame
-    jacobian = ca.vertcat(*(fb.frame_jacobian(q, f) for f in frames))
-    jdot_v = ca.vertcat(*(fb.frame_motion(q, v, f)[1] for f in frames))
-    functions = [
-        ca.Function("mass_matrix", [q], [fb.mass_matrix(q)], ["q"], ["M"]),
-        ca.Function("bias_forces", [q, v], [fb.bias_forces(q, v)], ["q", "v"], ["b"]),
-        ca.Function("com", [q], [fb.com(q)], ["q"], ["com"]),
-        ca.Function("frame_pose", [q], [positions, rotations], ["q"], ["p", "R"]),
-        ca.Function("frame_jacobian", [q], [jacobian], ["q"], ["J"]),
-        ca.Function("frame_jdot_v", [q, v], [jdot_v], ["q", "v"], ["Jdot_v"]),
-    ]
-    samplers = {f.name(): _sampler(fb, f.name_in()) for f in functions}
+    made = _functions(fb, frames, functions)
+    samplers = {f.name(): _sampler(fb, f.name_in()) for f in made}
     return ModelDef(
         name=name,
-        functions=functions,
+        functions=made,
         controllers=[],
         doc=f"floating-base dynamics of the URDF robot '{tree.name}' ({fb.nj} joints; frames: {', '.join(frames)})",
         samplers=samplers,
         coordinates={"q": [*BASE_Q, *fb.joint_names], "v": [*BASE_V, *fb.joint_names]},
+        tolerances={"forward_dynamics": FORWARD_TOLERANCE} if "forward_dynamics" in functions else {},
     )
 
 
@@ -118,7 +172,7 @@ def _sampler(fb: FloatingBase, names: list[str]) -> Sampler:
     def sample(rng: np.random.Generator) -> Inputs:
         quat = rng.normal(size=4)
         q = np.concatenate([rng.normal(size=3), quat / np.linalg.norm(quat), rng.uniform(-np.pi, np.pi, fb.nj)])
-        both: Inputs = {"q": q, "v": rng.normal(size=fb.nv)}
+        both: Inputs = {"q": q, "v": rng.normal(size=fb.nv), "a": rng.normal(size=fb.nv), "tau": rng.normal(size=fb.nv)}
         return {k: both[k] for k in names}
 
     return sample
@@ -128,4 +182,4 @@ def load(folder: Path) -> ModelDef:
     """The model in ``folder``: its URDF parsed once, with ``frames.toml``'s settings."""
     settings = read_settings(folder)
     tree = parse(folder / URDF_FILE, allow_massless=settings.allow_massless)
-    return build(folder.name, tree, _frames(settings, tree))
+    return build(folder.name, tree, select_frames(settings, tree), settings.functions)

@@ -1,0 +1,159 @@
+"""Spatial algebra on symbolic 3-vectors for the tree algorithms of :mod:`models.common.rbd`.
+
+Motion vectors are pairs ``(w, v)`` (angular, linear at the frame's origin), force vectors pairs
+``(n, f)`` (moment about the origin, force), rigid-body inertias triples ``(m, h, I)`` (mass, first
+moment ``m c``, rotational inertia about the origin, all in the frame's axes). Each joint's placement
+is applied in two steps, the joint's own motion (a rotation about its axis, or a slide along it) and
+then the constant pose of its frame in the parent's, so that a unit axis and a URDF's usual
+quarter-turn rotations cost nothing once CasADi folds the zeros and ones away.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import casadi as ca
+import numpy as np
+
+from models.common.linalg import Sym
+
+#: Constants this close to 0 or +-1 are taken as exactly that (a quarter turn's cosine is 6e-17).
+SNAP = 1e-12
+
+Motion = tuple[Sym, Sym]
+Force = tuple[Sym, Sym]
+Inertia = tuple[Sym, Sym, Sym]
+
+
+def snap(a: np.ndarray) -> np.ndarray:
+    """``a`` with entries within :data:`SNAP` of 0, 1 or -1 replaced by them."""
+    out = np.array(a, dtype=float)
+    for target in (0.0, 1.0, -1.0):
+        out[np.abs(out - target) < SNAP] = target
+    return out
+
+
+def cross(a: Sym, b: Sym) -> Sym:
+    return ca.vertcat(a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0])
+
+
+def dot(a: Sym, b: Sym) -> Sym:
+    return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
+
+
+def axis_rotation(axis: np.ndarray, c: Sym, s: Sym) -> ca.SX:
+    """The rotation by the angle with cosine ``c`` and sine ``s`` about the unit ``axis``.
+
+    About a coordinate axis (either sign) it is written out, so that its zeros and ones stay exact.
+    """
+    k = snap(axis)
+    if np.count_nonzero(k) == 1:
+        i = int(np.flatnonzero(k)[0])
+        s = s * float(k[i])
+        j, l = (i + 1) % 3, (i + 2) % 3
+        r = ca.SX.eye(3)
+        r[j, j], r[j, l], r[l, j], r[l, l] = c, -s, s, c
+        return r
+    kk = ca.DM(k)
+    skew = ca.DM([[0, -k[2], k[1]], [k[2], 0, -k[0]], [-k[1], k[0], 0]])
+    return c * ca.SX.eye(3) + s * skew + (1 - c) * ca.mtimes(kk, kk.T)
+
+
+def rotate_inertia(r: Sym, i_o: Sym) -> ca.SX:
+    """``R I R^T`` for symmetric ``I``, each of the six distinct entries computed once."""
+    t = ca.mtimes(i_o, r.T)
+    out = ca.SX.zeros(3, 3)
+    for a in range(3):
+        for b in range(a, 3):
+            out[a, b] = dot(r[a, :].T, t[:, b])
+            out[b, a] = out[a, b]
+    return out
+
+
+def shift_inertia(inertia: Inertia, p: Sym) -> Inertia:
+    """The inertia of a body whose frame sits at ``p`` (same axes) in the new frame."""
+    m, h, i_o = inertia
+    hp = dot(h, p)
+    pp = dot(p, p)
+    out = ca.SX.zeros(3, 3)
+    for a in range(3):
+        for b in range(a, 3):
+            e = -h[a] * p[b] - p[a] * h[b] - m * p[a] * p[b]
+            if a == b:
+                e = e + 2 * hp + m * pp
+            out[a, b] = i_o[a, b] + e
+            out[b, a] = out[a, b]
+    return m, h + m * p, out
+
+
+def inertia_times(inertia: Inertia, motion: Motion) -> Force:
+    """The momentum ``I v`` of the motion ``(w, v)``."""
+    m, h, i_o = inertia
+    w, v = motion
+    return ca.mtimes(i_o, w) + cross(h, v), m * v - cross(h, w)
+
+
+def cross_motion(a: Motion, b: Motion) -> Motion:
+    """``a x b`` for two motions."""
+    return cross(a[0], b[0]), cross(a[0], b[1]) + cross(a[1], b[0])
+
+
+def cross_force(a: Motion, f: Force) -> Force:
+    """``a x* f``: the rate of a force vector carried by the motion ``a``."""
+    return cross(a[0], f[0]) + cross(a[1], f[1]), cross(a[0], f[1])
+
+
+def add(a: tuple[Sym, Sym], b: tuple[Sym, Sym]) -> tuple[Sym, Sym]:
+    return a[0] + b[0], a[1] + b[1]
+
+
+@dataclass(frozen=True)
+class Placement:
+    """A body frame in its parent's: ``x_parent = R (J(q) x) + p`` with ``J`` the joint's own motion.
+
+    ``rot``/``pos`` are the constant pose of the joint frame; ``turn`` the joint's rotation (revolute)
+    or ``None``; ``slide`` its displacement in the joint frame (prismatic) or ``None``.
+    """
+
+    rot: np.ndarray
+    pos: np.ndarray
+    turn: ca.SX | None = None
+    slide: Sym | None = None
+
+    def _const_rot(self, x: Sym) -> Sym:
+        return ca.mtimes(ca.DM(self.rot), x)
+
+    def _const_rot_t(self, x: Sym) -> Sym:
+        return ca.mtimes(ca.DM(self.rot.T), x)
+
+    def motion_to_child(self, m: Motion) -> Motion:
+        """A motion given in the parent's frame, in the child's."""
+        p = ca.DM(self.pos)
+        w = self._const_rot_t(m[0])
+        v = self._const_rot_t(m[1] + cross(m[0], p))
+        if self.slide is not None:
+            v = v + cross(w, self.slide)
+        if self.turn is not None:
+            w, v = ca.mtimes(self.turn.T, w), ca.mtimes(self.turn.T, v)
+        return w, v
+
+    def force_to_parent(self, f: Force) -> Force:
+        """A force given in the child's frame, in the parent's."""
+        n, fl = f
+        if self.turn is not None:
+            n, fl = ca.mtimes(self.turn, n), ca.mtimes(self.turn, fl)
+        if self.slide is not None:
+            n = n + cross(self.slide, fl)
+        fl = self._const_rot(fl)
+        n = self._const_rot(n) + cross(ca.DM(self.pos), fl)
+        return n, fl
+
+    def inertia_to_parent(self, inertia: Inertia) -> Inertia:
+        """A body's inertia given in the child's frame, in the parent's."""
+        m, h, i_o = inertia
+        if self.turn is not None:
+            h, i_o = ca.mtimes(self.turn, h), rotate_inertia(self.turn, i_o)
+        if self.slide is not None:
+            m, h, i_o = shift_inertia((m, h, i_o), self.slide)
+        r = ca.DM(self.rot)
+        return shift_inertia((m, ca.mtimes(r, h), rotate_inertia(r, i_o)), ca.DM(self.pos))
