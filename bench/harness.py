@@ -33,6 +33,8 @@ import numpy as np
 
 from bench import pinocchio as pin_bench
 from bench import sweep_engine
+from bench.scaling import run_scaling
+from bench.wbc import run_wbc_bench
 from codegen import paths
 from codegen.build import precision_flags, require, run
 from codegen.objcache import compile_many
@@ -253,8 +255,36 @@ def _compiler() -> str:
     return proc.stdout.splitlines()[0] if proc.stdout else CC
 
 
-def run_bench(quick: bool = False, progress: Progress = print, models: list[str] | None = None) -> dict:
-    """Time every generated function in C, CasADi and (where there is one) numpy; write ``out/bench.json``."""
+def _previous(path: Path) -> dict[str, Any]:
+    try:
+        old = json.loads(path.read_text())
+    except (OSError, json.JSONDecodeError):
+        return {}
+    return old if isinstance(old, dict) else {}
+
+
+def _merge(old: dict[str, Any], new: dict[str, Any], models: list[str] | None, scaling: bool) -> dict[str, Any]:
+    """``new`` over ``old``: with ``models`` only those models' entries are replaced; a scaling table
+    from an earlier run is kept unless this run made one."""
+    if models:
+        merged = {k: v for k, v in old.items() if not k.startswith("_") and k.split(".")[0] not in models}
+        merged.update({k: v for k, v in new.items() if k != "pinocchio"})
+        pin = {m: r for m, r in old.get("pinocchio", {}).items() if m not in models}
+        pin.update(new.get("pinocchio", {}))
+        if pin:
+            merged["pinocchio"] = pin
+    else:
+        merged = dict(new)
+    if not scaling and "scaling" in old:
+        merged["scaling"] = old["scaling"]
+    return merged
+
+
+def run_bench(
+    quick: bool = False, progress: Progress = print, models: list[str] | None = None, scaling: bool = False
+) -> dict:
+    """Time every generated function in C, CasADi and (where there is one) numpy, each URDF model's
+    dynamics against Pinocchio and, with ``scaling``, the scaling table; write ``out/bench.json``."""
     mode = "quick" if quick else "full"
     c_samples, py_samples, target_ns = MODES[mode]
     todo = rows(models)
@@ -314,11 +344,14 @@ def run_bench(quick: bool = False, progress: Progress = print, models: list[str]
         progress(f"bench: {m} vs Pinocchio: {pin_bench.summary(pinocchio[m])}")
     if pinocchio:
         result["pinocchio"] = pinocchio
-    from bench.wbc import run_wbc_bench
-
-    result["wbc_tick"] = run_wbc_bench(mode, progress)
-    progress(f"bench: the sweep engine on {sweep_engine.ROWS} rows that do nothing (serial, 1 and 2 local workers)")
-    result["sweep_engine"] = sweep_engine.measure()
+    if not models or "biped" in models:
+        result["wbc_tick"] = run_wbc_bench(mode, progress)
+    if not models:
+        progress(f"bench: the sweep engine on {sweep_engine.ROWS} rows that do nothing (serial, 1 and 2 local workers)")
+        result["sweep_engine"] = sweep_engine.measure()
+    if scaling:
+        progress("bench: the scaling table (robots of 18 to 66 velocities against Pinocchio)")
+        result["scaling"] = run_scaling(progress)
     result["_meta"] = {
         "mode": mode,
         "samples": {"c": c_samples, "casadi": py_samples, "numpy": py_samples},
@@ -344,6 +377,7 @@ def run_bench(quick: bool = False, progress: Progress = print, models: list[str]
         result["_meta"]["pinocchio"] = pin_bench.meta([b for b in pin_built if isinstance(b, pin_bench.Built)])
     out = paths.out_dir() / "bench.json"
     out.parent.mkdir(parents=True, exist_ok=True)
+    result = _merge(_previous(out), result, models, scaling)
     out.write_text(json.dumps(result, indent=2, sort_keys=True) + "\n")
     progress(f"bench: wrote {out}")
     return result

@@ -1,23 +1,35 @@
-"""Generated ``mass_matrix`` + ``bias_forces`` against Pinocchio's ``crba`` + ``rnea``, both timed in native code.
+"""Generated dynamics against Pinocchio at both sides' best, timed in one native program.
 
-For a model with a URDF (``models/<name>/model.urdf``) and generated ``mass_matrix(q)`` and
-``bias_forces(q, v)``, :func:`build` compiles ``bench/pinocchio_harness.cpp`` against the C++ SDK the
-``pin`` wheel ships (headers and shared libraries under ``site-packages/cmeel.prefix``) and links it
-with the generated C; :func:`run` times both sides on the same seeded states with the statistic of
-the C harness and checks that they give the same numbers.
+For a model with a URDF (``models/<name>/model.urdf``) and any of the generated ``mass_matrix``,
+``bias_forces``, ``inverse_dynamics``, ``forward_dynamics``, ``rnea_derivatives``, :func:`build`
+compiles ``bench/pinocchio_harness.cpp`` (once, for every model) against the C++ headers the ``pin``
+wheel ships (``site-packages/cmeel.prefix``) and links it with the generated C through a small table
+of the model's functions; :func:`run` times each quantity on both sides on the same seeded states
+and checks that they give the same numbers.
 
-Same flags on both sides: the generated C gets the bench's C flags (``codegen.targets.host.OPT``),
-the harness, which instantiates Pinocchio's templates itself, gets the same optimisation (plus
-``-DNDEBUG``, which turns off Eigen's and Pinocchio's run-time assertions as in any release build).
+Fair by construction:
 
-The wheel lacks two header-only dependencies: Eigen (the CasADi wheel's copy, or a system one, is
-used) and urdfdom_headers, whose types Pinocchio's URDF header only names in declarations of overloads
-the harness does not call (it loads by file name); without them a two-line stub declares those types.
-Anything missing or failing makes :func:`build` return a :class:`Skip` with the reason.
+- Release flags on both sides, printed in the report: the generated C with ``-O3 -march=native`` and
+  floating-point contraction allowed (``-ffp-contract=fast``: ``-std=c99`` alone turns it off, so no
+  FMA); the harness with ``-O3 -march=native -DNDEBUG`` (Eigen vectorised for this CPU, Pinocchio's
+  and Eigen's run-time checks off, as in any release build).
+- Pinocchio's algorithms are instantiated in the harness with those flags. Its model comes from its
+  own URDF parser (the Python package's ``buildModelFromUrdf``, saved with ``saveToText`` and loaded in
+  the harness), so no precompiled Pinocchio library is linked in (its Eigen layout, built without
+  ``-march=native``, does not match the harness's).
+- Every Pinocchio variant of a quantity is timed (``crba`` in both conventions, ``aba`` in both) and
+  the fastest is the reference.
+- Straight-line code is sensitive to where the linker puts it: each model's harness is linked
+  :data:`N_BUILDS` times in different orders (and with padding that shifts every function), and the
+  report gives the median over the builds with their spread.
+
+The wheel lacks Eigen, which the CasADi wheel (or the system) provides. Anything missing or failing
+makes :func:`build` return a :class:`Skip` with the reason.
 """
 
 from __future__ import annotations
 
+import concurrent.futures
 import hashlib
 import importlib.util
 import json
@@ -26,7 +38,9 @@ import re
 import site
 import subprocess
 import sys
-from dataclasses import dataclass
+import tempfile
+import time
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -40,24 +54,29 @@ from models.common.urdf import URDFError, parse
 HERE = Path(__file__).resolve().parent
 SOURCE = HERE / "pinocchio_harness.cpp"
 CXX = "g++"
-CFLAGS = [*STRICT, *host.OPT, *precision_flags("double")]
-CXXFLAGS = ["-std=c++17", *host.OPT, "-DNDEBUG"]
-#: The definitions every user of the wheel's libraries needs (they size boost variants shared with
-#: the libraries), in case its CMake export cannot be read.
+#: The generated C's release flags (contraction allowed: -std=c99 alone turns it off).
+CFLAGS = [*STRICT, "-O3", "-march=native", "-ffp-contract=fast", *precision_flags("double")]
+CXXFLAGS = ["-std=c++17", "-O3", "-march=native", "-DNDEBUG"]
+#: The definitions every user of the wheel's headers needs (they size boost variants), in case its
+#: CMake export cannot be read.
 DEFAULT_DEFINES = [
     "BOOST_MPL_LIMIT_LIST_SIZE=30",
     "BOOST_MPL_LIMIT_VECTOR_SIZE=30",
     "BOOST_MPL_CFG_NO_PREPROCESSED_HEADERS",
     "BOOST_FUSION_INVOKE_MAX_ARITY=12",
-    "PINOCCHIO_WITH_URDFDOM",
 ]
-LIBS = ["-lpinocchio_parsers", "-lpinocchio_default"]
+LIBS = ["-lboost_serialization"]
+#: The generated functions the harness knows, with their Pinocchio counterparts.
+FUNCTIONS = ("mass_matrix", "bias_forces", "inverse_dynamics", "forward_dynamics", "rnea_derivatives")
+#: The quantity the headline ratio is about.
+HEADLINE = "mass_matrix+bias_forces"
 SEED = 20240611
 N_STATES = 16
+N_BUILDS = 3
+#: Bytes of padding before the harness in each build (shifting every function after it).
+PADDING = (0, 1552, 2960)
 #: Beyond this relative difference the two sides do not compute the same thing (stale generated code?).
 AGREE = 1e-9
-_STUB = "/* roughgen stub: the harness only loads URDF files by name. */\nnamespace urdf {{ class {}; }}\n"
-URDF_STUB = {"model.h": _STUB.format("ModelInterface"), "pose.h": _STUB.format("Pose")}
 
 
 @dataclass(frozen=True)
@@ -69,11 +88,10 @@ class Skip:
 
 @dataclass(frozen=True)
 class SDK:
-    """Pinocchio's C++ headers and libraries, and the header-only dependencies found for them."""
+    """Pinocchio's C++ headers, boost's serialization library and Eigen's headers."""
 
     prefix: Path
     eigen: Path
-    urdf_headers: Path | None  # None: the stub
     defines: tuple[str, ...]
     version: str
 
@@ -82,24 +100,21 @@ class SDK:
         return self.prefix / "lib"
 
     def describe(self) -> dict[str, str]:
-        return {
-            "prefix": str(self.prefix),
-            "eigen": str(self.eigen),
-            "urdf_headers": str(self.urdf_headers) if self.urdf_headers else "stub (the harness loads by file name)",
-            "version": self.version,
-        }
+        return {"prefix": str(self.prefix), "eigen": str(self.eigen), "version": self.version}
 
 
 @dataclass(frozen=True)
 class Built:
-    """A linked harness for one model."""
+    """A model's linked harnesses (one per link order) and what went into them."""
 
     model: str
-    exe: Path
-    urdf: Path
+    exes: tuple[Path, ...]
+    pin_model: Path
     joints: tuple[str, ...]
     sdk: SDK
     commands: tuple[tuple[str, ...], ...]
+    #: Per generated function: its C file's bytes, the compile's wall seconds and gcc's peak memory.
+    compile: dict[str, dict[str, float]] = field(default_factory=dict)
 
 
 # --- the SDK ----------------------------------------------------------------------------------
@@ -127,13 +142,8 @@ def _eigen(prefix: Path) -> Path | None:
     return next((s for s in spots if (s / "Eigen" / "Core").is_file()), None)
 
 
-def _urdf_headers(prefix: Path) -> Path | None:
-    spots = [prefix / "include", Path("/usr/include"), Path("/usr/local/include")]
-    return next((s for s in spots if (s / "urdf_model" / "model.h").is_file()), None)
-
-
 def _defines(prefix: Path) -> tuple[str, ...]:
-    """The interface definitions of the exported ``pinocchio_headers`` and ``pinocchio_parsers`` targets.
+    """The interface definitions of the exported ``pinocchio_headers`` target (those that size types).
 
     ``PINOCCHIO_ENABLE_TEMPLATE_INSTANTIATION`` is dropped: the harness instantiates the algorithms
     itself, with its own flags, instead of calling the wheel's precompiled ones.
@@ -141,17 +151,13 @@ def _defines(prefix: Path) -> tuple[str, ...]:
     cmake = prefix / "lib" / "cmake" / "pinocchio" / "pinocchioTargets.cmake"
     if not cmake.is_file():
         return tuple(DEFAULT_DEFINES)
-    text = cmake.read_text()
-    out: list[str] = []
-    for target in ("pinocchio_headers", "pinocchio_parsers"):
-        m = re.search(
-            rf"set_target_properties\(pinocchio::{target} PROPERTIES.*?INTERFACE_COMPILE_DEFINITIONS \"([^\"]*)\"",
-            text,
-            re.S,
-        )
-        for d in m.group(1).split(";") if m else []:
-            if d and "$<" not in d and d != "PINOCCHIO_ENABLE_TEMPLATE_INSTANTIATION" and d not in out:
-                out.append(d)
+    m = re.search(
+        r"set_target_properties\(pinocchio::pinocchio_headers PROPERTIES.*?INTERFACE_COMPILE_DEFINITIONS \"([^\"]*)\"",
+        cmake.read_text(),
+        re.S,
+    )
+    out = [d for d in (m.group(1).split(";") if m else []) if d and "$<" not in d]
+    out = [d for d in out if d != "PINOCCHIO_ENABLE_TEMPLATE_INSTANTIATION"]
     return tuple(out) if out else tuple(DEFAULT_DEFINES)
 
 
@@ -165,11 +171,11 @@ def find_sdk() -> SDK | Skip:
     need = [
         "include/pinocchio/config.hpp",
         "include/pinocchio/algorithm/crba.hpp",
-        "include/pinocchio/algorithm/rnea.hpp",
-        "include/pinocchio/parsers/urdf.hpp",
+        "include/pinocchio/algorithm/aba.hpp",
+        "include/pinocchio/algorithm/rnea-derivatives.hpp",
+        "include/pinocchio/serialization.hpp",
         "include/boost/version.hpp",
-        "lib/libpinocchio_default.so",
-        "lib/libpinocchio_parsers.so",
+        "lib/libboost_serialization.so",
     ]
     problems = []
     for prefix in prefixes:
@@ -184,7 +190,7 @@ def find_sdk() -> SDK | Skip:
             )
             continue
         m = re.search(r'#\s*define PINOCCHIO_VERSION "([^"]+)"', (prefix / "include/pinocchio/config.hpp").read_text())
-        return SDK(prefix, eigen, _urdf_headers(prefix), _defines(prefix), m.group(1) if m else "?")
+        return SDK(prefix, eigen, _defines(prefix), m.group(1) if m else "?")
     return Skip("no usable Pinocchio C++ SDK: " + "; ".join(problems))
 
 
@@ -200,51 +206,79 @@ def _ports(meta: dict, kind: str) -> list[tuple[str, tuple[int, int]]]:
     return [(p["name"], (int(p["shape"][0]), int(p["shape"][1]))) for p in meta[kind]]
 
 
-def applicable(model: str, manifest: dict | None) -> Skip | tuple[Path, dict, dict]:
-    """The URDF and the two manifest entries, or why this model has no Pinocchio row."""
+def expected_ports(name: str, nq: int, nv: int) -> tuple[list, list]:
+    """The inputs and outputs the harness expects of the generated ``name`` (a floating base)."""
+    q, v = ("q", (nq, 1)), ("v", (nv, 1))
+    vec = (nv, 1)
+    return {
+        "mass_matrix": ([q], [("M", (nv, nv))]),
+        "bias_forces": ([q, v], [("b", vec)]),
+        "inverse_dynamics": ([q, v, ("a", vec)], [("tau", vec)]),
+        "forward_dynamics": ([q, v, ("tau", vec)], [("a", vec)]),
+        "rnea_derivatives": ([q, v, ("a", vec)], [("dtau_dq", (nv, nv)), ("dtau_dv", (nv, nv))]),
+    }[name]
+
+
+def dynamics_functions(model: str, manifest: dict | None) -> dict[str, dict] | Skip:
+    """The manifest entries of the model's functions the harness compares, or why there are none."""
+    funcs = (manifest or {}).get("functions", {})
+    found = {n: funcs[n] for n in FUNCTIONS if n in funcs}
+    if not found:
+        return Skip(f"model '{model}' has none of {', '.join(FUNCTIONS)} generated (run `roughgen generate {model}`)")
+    first = next(iter(found.values()))
+    nq = _ports(first, "inputs")[0][1][0] if first["inputs"] else 0
+    nv = nq - 1
+    for name, meta in found.items():
+        ins, outs = expected_ports(name, nq, nv)
+        for what, got, want in (("inputs", _ports(meta, "inputs"), ins), ("outputs", _ports(meta, "outputs"), outs)):
+            if got != want:
+                return Skip(
+                    f"model '{model}': {name} {what} are {got}, expected {want} (a floating base, q = 7 + joints)"
+                )
+    return found
+
+
+def applicable(model: str, manifest: dict | None) -> Skip | tuple[Path, dict[str, dict]]:
+    """The URDF and the manifest entries to compare, or why this model has no Pinocchio row."""
     urdf = urdf_of(model)
     if urdf is None:
         return Skip(f"model '{model}' has no models/{model}/model.urdf")
-    funcs = (manifest or {}).get("functions", {})
-    if "mass_matrix" not in funcs or "bias_forces" not in funcs:
-        return Skip(f"model '{model}' has no generated mass_matrix and bias_forces (run `roughgen generate {model}`)")
-    mass, bias = funcs["mass_matrix"], funcs["bias_forces"]
-    nq = _ports(mass, "inputs")[0][1][0] if mass["inputs"] else 0
-    nv = nq - 1
-    want = {
-        "mass_matrix inputs": (_ports(mass, "inputs"), [("q", (nq, 1))]),
-        "mass_matrix outputs": (_ports(mass, "outputs"), [("M", (nv, nv))]),
-        "bias_forces inputs": (_ports(bias, "inputs"), [("q", (nq, 1)), ("v", (nv, 1))]),
-        "bias_forces outputs": (_ports(bias, "outputs"), [("b", (nv, 1))]),
-    }
-    for what, (got, expect) in want.items():
-        if got != expect:
-            return Skip(f"model '{model}': {what} are {got}, expected {expect} (a floating base, q = 7 + joints)")
-    return urdf, mass, bias
+    found = dynamics_functions(model, manifest)
+    return found if isinstance(found, Skip) else (urdf, found)
 
 
 def joint_names(urdf: Path) -> tuple[str, ...]:
     """Our joint order (q's joint part): the URDF's moving joints in tree order."""
+    return tuple(j.name for j in parse(urdf, allow_massless=True).moving)
 
-    return tuple(j.name for j in parse(urdf).moving)
 
-
-def states(n_joints: int, n: int = N_STATES, seed: int = SEED) -> list[tuple[np.ndarray, np.ndarray]]:
-    """Seeded ``(q, v)``: normal base position, a unit quaternion, joints over a turn, normal velocities."""
+def states(n_joints: int, n: int = N_STATES, seed: int = SEED) -> list[tuple[np.ndarray, ...]]:
+    """Seeded ``(q, v, a, tau)``: normal base position, a unit quaternion, joints over a turn, normal rest."""
     rng = np.random.default_rng([seed, n_joints])
     out = []
     for _ in range(n):
         quat = rng.normal(size=4)
         q = np.concatenate([rng.normal(size=3), quat / np.linalg.norm(quat), rng.uniform(-np.pi, np.pi, n_joints)])
-        out.append((q, rng.normal(size=6 + n_joints)))
+        out.append((q, *(rng.normal(size=6 + n_joints) for _ in range(3))))
     return out
 
 
-def write_states(path: Path, joints: tuple[str, ...], sets: list[tuple[np.ndarray, np.ndarray]]) -> Path:
+def write_states(path: Path, joints: tuple[str, ...], sets: list[tuple[np.ndarray, ...]]) -> Path:
     lines = [f"{len(joints)} {len(sets)}", " ".join(joints)]
-    lines += [" ".join(repr(float(x)) for x in np.concatenate([q, v])) for q, v in sets]
+    lines += [" ".join(repr(float(x)) for x in np.concatenate(s)) for s in sets]
     path.write_text("\n".join(lines) + "\n")
     return path
+
+
+def pinocchio_model(urdf: Path, out: Path) -> Path:
+    """Pinocchio's own model of ``urdf`` (its URDF parser, a free-flyer root) saved as text at ``out``."""
+    import pinocchio  # the Python package: a third-party dependency of the bench alone
+
+    model = pinocchio.buildModelFromUrdf(str(urdf), pinocchio.JointModelFreeFlyer())
+    tmp = out.with_name(out.name + ".tmp")
+    model.saveToText(str(tmp))
+    tmp.replace(out)
+    return out
 
 
 # --- build ------------------------------------------------------------------------------------
@@ -254,109 +288,194 @@ class NotBuiltError(RuntimeError):
     """A build step is out of date and compiling was not allowed."""
 
 
-def _step(cmd: list[str], inputs: list[Path], out: Path, may_compile: bool = True) -> None:
-    """Run ``cmd`` (which writes ``out``) unless ``out`` is there from the same command and inputs;
-    with ``may_compile`` False an out-of-date step raises :class:`NotBuiltError` instead."""
+def measured(cmd: list[str]) -> tuple[subprocess.CompletedProcess, float, float]:
+    """Run ``cmd``: its result, wall seconds and peak resident memory in MB (``wait4``'s, which covers
+    what it waited for: gcc's cc1)."""
+    with tempfile.TemporaryFile("w+") as out, tempfile.TemporaryFile("w+") as err:
+        t0 = time.perf_counter()
+        proc = subprocess.Popen(cmd, stdin=subprocess.DEVNULL, stdout=out, stderr=err, text=True)
+        _, status, usage = os.wait4(proc.pid, 0)
+        seconds = time.perf_counter() - t0
+        proc.returncode = os.waitstatus_to_exitcode(status)
+        out.seek(0)
+        err.seek(0)
+        done = subprocess.CompletedProcess(cmd, proc.returncode, out.read(), err.read())
+    return done, seconds, usage.ru_maxrss / 1024
+
+
+def _step(cmd: list[str], inputs: list[Path], out: Path, may_compile: bool = True) -> dict[str, float] | None:
+    """Run ``cmd`` (which writes ``out``) unless ``out`` is there from the same command and inputs; with
+    ``may_compile`` False an out-of-date step raises :class:`NotBuiltError` instead. Returns the run's
+    seconds and peak MB (as recorded when it last ran)."""
     h = hashlib.sha256("\0".join(cmd).encode())
     for f in inputs:
         h.update(f.read_bytes())
     stamp = out.with_name(out.name + ".stamp")
-    if out.is_file() and stamp.is_file() and stamp.read_text() == h.hexdigest():
-        return
+    if out.is_file() and stamp.is_file():
+        try:
+            recorded = json.loads(stamp.read_text())
+        except json.JSONDecodeError:
+            recorded = {}
+        if isinstance(recorded, dict) and recorded.get("hash") == h.hexdigest():
+            return recorded.get("cost")
     if not may_compile:
         raise NotBuiltError(out.name)
-    proc = subprocess.run(cmd, capture_output=True, text=True)
+    proc, seconds, peak = measured(cmd)
     if proc.returncode != 0:
         errors = [ln for ln in (proc.stderr or proc.stdout).splitlines() if "error" in ln] or (
             proc.stderr or proc.stdout or "no output"
         ).splitlines()
         raise BuildError(f"{Path(cmd[0]).name} failed on {out.name}: {errors[0].strip()}")
-    stamp.write_text(h.hexdigest())
+    cost = {"seconds": round(seconds, 3), "peak_mb": round(peak, 1)}
+    stamp.write_text(json.dumps({"hash": h.hexdigest(), "cost": cost}))
+    return cost
 
 
-def commands(model: str, sdk: SDK, mass: dict, bias: dict, folder: Path) -> dict[str, list[str]]:
-    """The compile and link commands (``folder`` holds the objects and the executable)."""
-    gen = paths.generated_dir() / model
-    nq = mass["inputs"][0]["shape"][0]
-    nv = bias["inputs"][1]["shape"][0]
-    includes = [f"-I{sdk.prefix / 'include'}", f"-I{sdk.eigen}", f"-I{sdk.urdf_headers or folder / 'stub'}"]
-    cmds = {
-        f"{name}.o": [
-            require(host.CC),
-            *CFLAGS,
-            f"-I{gen}",
-            "-c",
-            str(gen / meta["file"]),
-            "-o",
-            str(folder / f"{name}.o"),
-        ]
-        for name, meta in (("mass_matrix", mass), ("bias_forces", bias))
-    }
-    cmds["harness.o"] = [
+def adapter(prefix: str, header: str, names: list[str]) -> str:
+    """The C table through which the harness calls the generated functions (each struct as doubles)."""
+    lines = [
+        "/* The generated functions as the Pinocchio harness calls them: each input and output struct as",
+        " * an array of doubles (the structs hold doubles only, in order). Written by bench/pinocchio.py. */",
+        f'#include "{header}"',
+        "typedef struct {",
+        "  const char *name;",
+        "  int (*call)(const double *in, double *out);",
+        "} rg_bench_fn;",
+    ]
+    for n in names:
+        c = f"{prefix}_{n}"
+        lines.append(
+            f"static int w_{n}(const double *in, double *out) {{ return {c}((const {c}_in *)(const void *)in, "
+            f"({c}_out *)(void *)out); }}"
+        )
+    lines.append("extern const rg_bench_fn rg_bench_fns[];")
+    lines.append("extern const int rg_bench_n;")
+    lines.append("const rg_bench_fn rg_bench_fns[] = {" + ", ".join(f'{{"{n}", w_{n}}}' for n in names) + "};")
+    lines.append(f"const int rg_bench_n = {len(names)};")
+    return "\n".join(lines) + "\n"
+
+
+def padding(k: int, nbytes: int) -> str:
+    """A function of ``nbytes`` bytes of code, linked before the harness in build ``k`` to move it."""
+    body = f'  __asm__ volatile(".fill {nbytes}, 1, 0x90");\n' if nbytes else ""
+    return f"void rg_bench_pad_{k}(void);\nvoid rg_bench_pad_{k}(void) {{\n{body}}}\n"
+
+
+def harness_object(sdk: SDK, may_compile: bool) -> tuple[Path, list[str]]:
+    """``build/bench/pinocchio/harness.o``, the model-independent half (compiled once; slow)."""
+    folder = paths.build_dir() / "bench" / "pinocchio"
+    folder.mkdir(parents=True, exist_ok=True)
+    obj = folder / "harness.o"
+    cmd = [
         require(CXX),
         *CXXFLAGS,
         *(f"-D{d}" for d in sdk.defines),
-        f"-DRG_NQ={nq}",
-        f"-DRG_NV={nv}",
-        f"-DRG_MASS={mass['c_name']}",
-        f"-DRG_BIAS={bias['c_name']}",
-        *includes,
+        f"-I{sdk.prefix / 'include'}",
+        f"-I{sdk.eigen}",
         "-c",
         str(SOURCE),
         "-o",
-        str(folder / "harness.o"),
+        str(obj),
     ]
-    cmds["bench"] = [
-        require(CXX),
-        *(str(folder / o) for o in ("harness.o", "mass_matrix.o", "bias_forces.o")),
-        f"-L{sdk.libdir}",
-        f"-Wl,-rpath,{sdk.libdir}",
-        *LIBS,
-        "-o",
-        str(folder / "bench"),
-    ]
-    return cmds
+    _step(cmd, [SOURCE, sdk.prefix / "include/pinocchio/config.hpp"], obj, may_compile)
+    return obj, cmd
 
 
-def build(model: str, manifest: dict | None, may_compile: bool = True) -> Built | Skip:
-    """Compile and link ``build/bench/pinocchio/<model>/bench`` (each step redone only when its inputs change).
+def link_orders(harness: Path, adapter_obj: Path, generated: list[Path], pads: list[Path]) -> list[list[Path]]:
+    """The objects of each build, in its link order."""
+    orders = []
+    for k in range(N_BUILDS):
+        gen = generated if k % 2 == 0 else list(reversed(generated))
+        if k == 1:
+            orders.append([pads[k], *gen, adapter_obj, harness])
+        else:
+            orders.append([pads[k], harness, adapter_obj, *gen])
+    return orders
 
-    With ``may_compile`` False nothing is compiled: a harness already built from the same inputs is used,
-    otherwise the row is skipped (the harness takes a minute and a half to compile).
-    """
-    found = applicable(model, manifest)
+
+def build_from(
+    name: str, gen: Path, manifest: dict, urdf: Path, folder: Path, may_compile: bool = True
+) -> Built | Skip:
+    """Harnesses for the generated C in ``gen`` (with its ``manifest``) of the robot in ``urdf``,
+    built in ``folder``: compile each generated function (timed, gcc's memory measured), the table,
+    the paddings, and link :data:`N_BUILDS` executables."""
+    found = dynamics_functions(name, manifest)
     if isinstance(found, Skip):
         return found
-    urdf, mass, bias = found
     sdk = find_sdk()
     if isinstance(sdk, Skip):
         return sdk
-    folder = paths.build_dir() / "bench" / "pinocchio" / model
     folder.mkdir(parents=True, exist_ok=True)
-    if sdk.urdf_headers is None:
-        (folder / "stub" / "urdf_model").mkdir(parents=True, exist_ok=True)
-        for name, text in URDF_STUB.items():
-            f = folder / "stub" / "urdf_model" / name
-            if not f.is_file() or f.read_text() != text:
-                f.write_text(text)
-
-    gen = paths.generated_dir() / model
     try:
         joints = joint_names(urdf)
-        cmds = commands(model, sdk, mass, bias, folder)
-        for name, meta in (("mass_matrix", mass), ("bias_forces", bias)):
-            _step(cmds[f"{name}.o"], [gen / meta["file"], *sorted(gen.glob("*.h"))], folder / f"{name}.o", may_compile)
-        headers = [sdk.prefix / "include/pinocchio/config.hpp"]
-        _step(cmds["harness.o"], [SOURCE, *headers], folder / "harness.o", may_compile)
-        objects = [folder / o for o in ("harness.o", "mass_matrix.o", "bias_forces.o")]
-        _step(cmds["bench"], [*objects, sdk.libdir / "libpinocchio_default.so"], folder / "bench", may_compile)
+        cc = require(host.CC)
+        headers = sorted(gen.glob("*.h"))
+        jobs = {fn: (gen / meta["file"], folder / f"{fn}.o") for fn, meta in found.items()}
+        cmds: list[list[str]] = [
+            [cc, *CFLAGS, f"-I{gen}", "-c", str(src), "-o", str(obj)] for src, obj in jobs.values()
+        ]
+        # the generated functions first (a bad flag fails here, before the slow harness), two at a time
+        with concurrent.futures.ThreadPoolExecutor(max_workers=os.cpu_count() or 1) as pool:
+            done = list(
+                pool.map(
+                    lambda job: _step(job[0], [job[1][0], *headers], job[1][1], may_compile),
+                    zip(cmds, jobs.values(), strict=True),
+                )
+            )
+        costs = {
+            fn: {"c_bytes": src.stat().st_size, "ops": found[fn].get("n_instructions", 0), **(cost or {})}
+            for (fn, (src, _)), cost in zip(jobs.items(), done, strict=True)
+        }
+        objects = [obj for _, obj in jobs.values()]
+        harness, harness_cmd = harness_object(sdk, may_compile)
+        cmds.insert(0, harness_cmd)
+        table = folder / "adapter.c"
+        text = adapter(manifest["model"], f"{manifest['model']}.h", list(found))
+        if not table.is_file() or table.read_text() != text:
+            table.write_text(text)
+        table_obj = folder / "adapter.o"
+        cmd = [cc, *CFLAGS, f"-I{gen}", "-c", str(table), "-o", str(table_obj)]
+        _step(cmd, [table, *sorted(gen.glob("*.h"))], table_obj, may_compile)
+        cmds.append(cmd)
+        pads = []
+        for k, nbytes in enumerate(PADDING):
+            src, obj = folder / f"pad{k}.c", folder / f"pad{k}.o"
+            if not src.is_file() or src.read_text() != padding(k, nbytes):
+                src.write_text(padding(k, nbytes))
+            _step([cc, "-O0", "-c", str(src), "-o", str(obj)], [src], obj, may_compile)
+            pads.append(obj)
+        exes = []
+        for k, order in enumerate(link_orders(harness, table_obj, objects, pads)):
+            exe = folder / f"bench{k}"
+            cmd = [require(CXX), *map(str, order), f"-L{sdk.libdir}", f"-Wl,-rpath,{sdk.libdir}", *LIBS, "-o", str(exe)]
+            _step(cmd, order, exe, may_compile)
+            exes.append(exe)
+            cmds.append(cmd)
+        pin_model = folder / "pinocchio_model.txt"
+        if may_compile or not pin_model.is_file():
+            pinocchio_model(urdf, pin_model)
     except NotBuiltError:
         return Skip("the Pinocchio harness is not built (`roughgen bench --quick` compiles none): run `roughgen bench`")
     except URDFError as exc:
         return Skip(f"{urdf}: {exc}")
     except (BuildError, OSError) as exc:
         return Skip(f"the Pinocchio harness did not build: {exc}")
-    return Built(model, folder / "bench", urdf, joints, sdk, tuple(tuple(c) for c in cmds.values()))
+    except Exception as exc:
+        return Skip(f"Pinocchio could not read {urdf}: {exc}")
+    return Built(name, tuple(exes), pin_model, joints, sdk, tuple(tuple(c) for c in cmds), costs)
+
+
+def build(model: str, manifest: dict | None, may_compile: bool = True) -> Built | Skip:
+    """The harnesses of a project model, in ``build/bench/pinocchio/<model>/`` (each step redone only
+    when its inputs change). With ``may_compile`` False nothing is compiled: harnesses built earlier
+    from the same inputs are used, otherwise the row is skipped (the harness takes minutes to compile)."""
+    found = applicable(model, manifest)
+    if isinstance(found, Skip):
+        return found
+    urdf, _ = found
+    assert manifest is not None
+    folder = paths.build_dir() / "bench" / "pinocchio" / model
+    return build_from(model, paths.generated_dir() / model, manifest, urdf, folder, may_compile)
 
 
 # --- run --------------------------------------------------------------------------------------
@@ -366,71 +485,105 @@ class HarnessError(RuntimeError):
     """The harness exited with an error or printed something that is not its JSON."""
 
 
-def call(built: Built, sets: list[tuple[np.ndarray, np.ndarray]], *args: str) -> dict[str, Any]:
-    """Run the harness on ``sets`` (``check`` or ``time SAMPLES TARGET_NS``) and parse its JSON."""
-    states_file = write_states(built.exe.with_name(f"states-{os.getpid()}.txt"), built.joints, sets)
+def call(built: Built, sets: list[tuple[np.ndarray, ...]], *args: str, exe: Path | None = None) -> dict[str, Any]:
+    """Run a harness (the first build's by default) on ``sets`` (``check`` or ``time SAMPLES TARGET_NS``)."""
+    exe = exe or built.exes[0]
+    states_file = write_states(exe.with_name(f"states-{os.getpid()}.txt"), built.joints, sets)
     try:
-        proc = subprocess.run(
-            [str(built.exe), str(built.urdf), str(states_file), *args], capture_output=True, text=True
-        )
+        proc = subprocess.run([str(exe), str(built.pin_model), str(states_file), *args], capture_output=True, text=True)
     finally:
         states_file.unlink(missing_ok=True)
     if proc.returncode != 0:
-        raise HarnessError(f"{built.exe} exited with {proc.returncode}: {proc.stderr.strip()}")
+        raise HarnessError(f"{exe} exited with {proc.returncode}: {proc.stderr.strip()}")
     try:
         return dict(json.loads(proc.stdout))
     except json.JSONDecodeError as exc:
-        raise HarnessError(f"{built.exe} printed no JSON: {exc}") from None
+        raise HarnessError(f"{exe} printed no JSON: {exc}") from None
 
 
-def _stats(ns: list[float]) -> tuple[float, float]:
-    return round(float(np.median(ns)), 3), round(float(np.percentile(ns, 99)), 3)
+def _median(xs: list[float]) -> float:
+    return round(float(np.median(xs)), 3)
+
+
+def _combine(name: str, per_build: list[dict[str, Any]]) -> dict[str, Any]:
+    """One quantity over the builds: medians of the builds' medians, the spread, the fastest variant."""
+    gen = [_median(b["generated"]["ns"]) for b in per_build]
+    variants = list(per_build[0]["pinocchio"])
+    pin = {v: [_median(b["pinocchio"][v]["ns"]) for b in per_build] for v in variants}
+    fastest = min(variants, key=lambda v: float(np.median(pin[v])))
+    ratios = [g / p for g, p in zip(gen, pin[fastest], strict=True)]
+    return {
+        "generated_calls": per_build[0]["generated_calls"],
+        "generated_ns": _median(gen),
+        "generated_ns_builds": gen,
+        "generated_p99": round(max(float(np.percentile(b["generated"]["ns"], 99)) for b in per_build), 3),
+        "pinocchio": {v: {"ns": _median(pin[v]), "ns_builds": pin[v]} for v in variants},
+        "fastest": fastest,
+        "pinocchio_ns": _median(pin[fastest]),
+        "ratio": round(float(np.median(ratios)), 3),
+        "ratio_builds": [round(r, 3) for r in ratios],
+        "max_rel_diff": float(per_build[0]["max_rel_diff"]),
+    }
 
 
 def run(built: Built, samples: int, target_ns: int) -> dict[str, Any]:
-    """Time both sides on the seeded states: the ``pinocchio.<model>`` entry of ``bench.json``."""
-    res = call(built, states(len(built.joints)), "time", str(samples), str(target_ns))
-    diff = max(float(res["max_rel_diff_M"]), float(res["max_rel_diff_b"]))
-    if res["status"] != 0:
-        return {"skipped": f"the generated functions returned status {res['status']} on the benchmark states"}
-    if diff > AGREE:
+    """Time every quantity on the seeded states in every build: the ``pinocchio.<model>`` entry."""
+    sets = states(len(built.joints))
+    runs = [call(built, sets, "time", str(samples), str(target_ns), exe=exe) for exe in built.exes]
+    first = runs[0]
+    if any(r["status"] != 0 for r in runs):
+        return {"skipped": f"the generated functions returned status {first['status']} on the benchmark states"}
+    quantities = {name: _combine(name, [r["quantities"][name] for r in runs]) for name in first["quantities"]}
+    worst = max((q["max_rel_diff"] for q in quantities.values()), default=0.0)
+    if worst > AGREE:
+        bad = max(quantities, key=lambda n: quantities[n]["max_rel_diff"])
         return {
-            "skipped": f"generated code and Pinocchio disagree (max rel diff {diff:.2e} > {AGREE:g}): the generated "
-            f"code does not match models/{built.model}/model.urdf (run `roughgen generate {built.model}`)",
-            "max_rel_diff": diff,
+            "skipped": f"generated code and Pinocchio disagree on {bad} (max rel diff {worst:.2e} > {AGREE:g}): "
+            f"the generated code does not match the URDF (run `roughgen generate {built.model}`)",
+            "max_rel_diff": worst,
         }
-    (g_med, g_p99), (p_med, p_p99) = _stats(res["generated"]["ns"]), _stats(res["pinocchio"]["ns"])
-    return {
-        "generated_ns_median": g_med,
-        "generated_ns_p99": g_p99,
-        "pinocchio_ns_median": p_med,
-        "pinocchio_ns_p99": p_p99,
-        "ratio": round(g_med / p_med, 3),
-        "max_rel_diff": diff,
-        "max_rel_diff_M": float(res["max_rel_diff_M"]),
-        "max_rel_diff_b": float(res["max_rel_diff_b"]),
-        "states": int(res["states"]),
-        "batch": {"generated": int(res["generated"]["batch"]), "pinocchio": int(res["pinocchio"]["batch"])},
-        "pinocchio_version": res["pinocchio_version"],
-        "eigen_version": res["eigen_version"],
+    row: dict[str, Any] = {
+        "nv": int(first["nv"]),
+        "states": int(first["states"]),
+        "builds": len(runs),
+        "quantities": quantities,
+        "max_rel_diff": worst,
+        "compile": built.compile,
+        "pinocchio_version": first["pinocchio_version"],
+        "eigen_version": first["eigen_version"],
     }
+    if HEADLINE in quantities:
+        row["ratio"] = quantities[HEADLINE]["ratio"]
+    return row
 
 
 def meta(built: list[Built]) -> dict[str, Any]:
     """What ``_meta.pinocchio`` records: the calls timed, flags, SDK and commands."""
     out: dict[str, Any] = {
-        "generated_call": "<model>_mass_matrix(q) then <model>_bias_forces(q, v), one state per call",
-        "pinocchio_call": "crba(model, data, q) then rnea(model, data, q, v, 0), one state per call; "
-        "crba fills only M's upper triangle (the generated M is full)",
-        "pinocchio_model": "urdf::buildModel(path, JointModelFreeFlyer(), model), joints mapped by name",
+        "quantities": {
+            "mass_matrix+bias_forces": "<model>_mass_matrix(q) then <model>_bias_forces(q, v) vs crba(q) then "
+            "nonLinearEffects(q, v), crba in the LOCAL and in the WORLD convention; crba fills only M's upper "
+            "triangle (the generated M is full)",
+            "mass_matrix": "<model>_mass_matrix(q) vs crba(q), LOCAL and WORLD",
+            "bias_forces": "<model>_bias_forces(q, v) vs nonLinearEffects(q, v)",
+            "inverse_dynamics": "<model>_inverse_dynamics(q, v, a) vs rnea(q, v, a)",
+            "forward_dynamics": "<model>_forward_dynamics(q, v, tau) vs aba(q, v, tau), LOCAL and WORLD",
+            "rnea_derivatives": "<model>_rnea_derivatives(q, v, a) (dtau_dq, dtau_dv) vs computeRNEADerivatives(q, "
+            "v, a) (which also fills M)",
+        },
+        "pinocchio_model": "pinocchio.buildModelFromUrdf(path, JointModelFreeFlyer()) saved with saveToText, "
+        "loaded in the harness; joints mapped by name",
         "n_states": N_STATES,
-        "states": f"{N_STATES} seeded (q, v): normal base position, unit quaternion, joints uniform over a turn, "
-        "normal v; the same states for both sides",
+        "states": f"{N_STATES} seeded (q, v, a, tau): normal base position, unit quaternion, joints uniform over a "
+        "turn, normal v, a and tau; the same states for both sides",
         "statistic": "the C harness's: a sample is the mean ns per call over a batch lasting >= sample_target_ns; "
-        "median and p99 over the samples; the two sides' samples alternate",
-        "max_rel_diff": "worst over the states of max|generated - pinocchio| / max|pinocchio|, for M and b",
+        "the sides' samples alternate; per build the median over the samples, then the median over the "
+        f"{N_BUILDS} builds (link orders and padding differ) with every build's figure",
+        "ratio": "generated / Pinocchio's fastest variant, per build; the median over the builds",
+        "max_rel_diff": "worst over the states of max|generated - pinocchio| / max|pinocchio|, per quantity",
         "cflags": CFLAGS,
         "cxxflags": CXXFLAGS,
+        "builds": N_BUILDS,
         "harness": str(SOURCE.relative_to(paths.root())) if SOURCE.is_relative_to(paths.root()) else str(SOURCE),
     }
     if built:
@@ -447,14 +600,15 @@ def summary(row: dict[str, Any]) -> str:
     """One line for the bench's progress output."""
     if "skipped" in row:
         return f"skipped: {row['skipped']}"
-    us = {
-        k: row[k] / 1000 for k in ("generated_ns_median", "generated_ns_p99", "pinocchio_ns_median", "pinocchio_ns_p99")
-    }
-    return (
-        f"generated mass_matrix+bias_forces {us['generated_ns_median']:.3f} us (p99 {us['generated_ns_p99']:.3f})   "
-        f"Pinocchio crba+rnea {us['pinocchio_ns_median']:.3f} us (p99 {us['pinocchio_ns_p99']:.3f})   "
-        f"ratio {row['ratio']:.2f}   max rel diff {row['max_rel_diff']:.1e}"
-    )
+    parts = []
+    for name, q in row["quantities"].items():
+        spread = f"{min(q['ratio_builds']):.2f}-{max(q['ratio_builds']):.2f}"
+        parts.append(f"{name} {q['generated_ns'] / 1000:.3f} vs {q['pinocchio_ns'] / 1000:.3f} us ({spread})")
+    return "; ".join(parts) + f"; max rel diff {row['max_rel_diff']:.1e}"
+
+
+def _ratio_cell(q: dict[str, Any]) -> str:
+    return f"{q['ratio']:.2f} ({min(q['ratio_builds']):.2f}-{max(q['ratio_builds']):.2f})"
 
 
 def markdown(bench: dict[str, Any]) -> list[str]:
@@ -464,25 +618,27 @@ def markdown(bench: dict[str, Any]) -> list[str]:
         return []
     info = bench.get("_meta", {}).get("pinocchio", {})
     flags = " ".join(info.get("cflags", CFLAGS)), " ".join(info.get("cxxflags", CXXFLAGS))
-    lines = ["### Generated C vs Pinocchio (mass_matrix + bias_forces vs crba + rnea, ns per state, same run)", ""]
+    lines = ["### Generated C vs Pinocchio (ns per state, same run, each side at its best)", ""]
     if any("skipped" not in row for row in section.values()):
         lines += [
             f"Both native, on the same {info.get('n_states', N_STATES)} seeded states; generated C `{flags[0]}`, "
-            f"Pinocchio {info.get('sdk', {}).get('version', '')} instantiated in the harness with `{flags[1]}`. "
-            "ratio = generated / Pinocchio (below 1: generated is faster).",
+            f"Pinocchio {info.get('sdk', {}).get('version', '')} instantiated in the harness with `{flags[1]}`, "
+            "its fastest variant per quantity. Each figure is the median over "
+            f"{info.get('builds', N_BUILDS)} builds linked in different orders; the ratio (generated / "
+            "Pinocchio, below 1: generated is faster) is given with its range over the builds.",
             "",
         ]
     lines += [
-        "| model | generated | generated p99 | Pinocchio | Pinocchio p99 | ratio | max rel diff |",
+        "| model | nv | quantity | generated | Pinocchio (fastest variant) | ratio (builds) | max rel diff |",
         "|---|---|---|---|---|---|---|",
     ]
     for model, row in sorted(section.items()):
         if "skipped" in row:
-            lines.append(f"| {model} | skipped: {row['skipped']} | | | | | |")
+            lines.append(f"| {model} | | skipped: {row['skipped']} | | | | |")
             continue
-        lines.append(
-            f"| {model} | {row['generated_ns_median']:.4g} | {row['generated_ns_p99']:.4g} | "
-            f"{row['pinocchio_ns_median']:.4g} | {row['pinocchio_ns_p99']:.4g} | {row['ratio']:.3g} | "
-            f"{row['max_rel_diff']:.2g} |"
-        )
+        for name, q in row["quantities"].items():
+            lines.append(
+                f"| {model} | {row['nv']} | {name} | {q['generated_ns']:.4g} | {q['pinocchio_ns']:.4g} "
+                f"({q['fastest']}) | {_ratio_cell(q)} | {q['max_rel_diff']:.2g} |"
+            )
     return [*lines, ""]

@@ -1,29 +1,30 @@
-/* Generated mass_matrix + bias_forces vs Pinocchio's crba + rnea, timed in one native program.
- * Built and run by bench/pinocchio.py (see there for the compile command).
+/* Generated dynamics vs Pinocchio, timed in one native program. Built and run by bench/pinocchio.py.
  *
- * usage: pinocchio_harness URDF STATES check
- *        pinocchio_harness URDF STATES time SAMPLES TARGET_NS
+ * usage: pinocchio_harness MODEL STATES check
+ *        pinocchio_harness MODEL STATES time SAMPLES TARGET_NS
  *
- * STATES (text): "NJ N" on the first line, then the NJ joint names in our order (the order of q's
- * joint part), then N states, each q (7 + NJ numbers: base position, quaternion x y z w, joint
- * positions) followed by v (6 + NJ numbers, base velocities in the base frame, then joints).
+ * MODEL is Pinocchio's own model of the URDF (urdf::buildModel with a free-flyer root, saved with
+ * saveToText by the pinocchio Python package): loading it here instantiates every algorithm in this
+ * translation unit with this file's flags, with no precompiled Pinocchio library linked in (whose
+ * Eigen layout need not match -march=native's).
  *
- * Pinocchio gets the URDF with a free-flyer root joint (buildModel(path, JointModelFreeFlyer(),
- * model)); its joints are mapped to ours by name (a continuous joint's angle becomes its (cos, sin)).
- * Every state is converted once, before any timing, for both sides: the generated functions get
- * their input structs, Pinocchio its q and v vectors.
+ * STATES (text): "NJ N" on the first line, then the NJ joint names in our order (q's joint part),
+ * then N states, each q (7 + NJ numbers: base position, quaternion x y z w, joint positions), v,
+ * a and tau (6 + NJ numbers each, base entries first, in the base frame). Pinocchio's joints are mapped
+ * to ours by name (a continuous joint's angle becomes its (cos, sin)). Every state is converted once,
+ * before any timing, for both sides.
  *
- * One call of each side is one state: the generated RG_MASS() then RG_BIAS() (<model>_mass_matrix,
- * <model>_bias_forces); Pinocchio crba(model, data, q) then rnea(model, data, q, v, 0), its
- * templates instantiated here, with this file's flags. The statistic is the one of
- * bench/harness.c.jinja: calls run in batches cycling through the states, the batch size is doubled
- * until a batch lasts TARGET_NS, then SAMPLES batches are timed (CLOCK_MONOTONIC) and each sample is
- * the mean ns per call of its batch. The two sides' samples alternate, so drifts hit both alike.
+ * The generated functions are reached through rg_bench_fns (a C table the bench writes per model,
+ * compiled with the generated code's flags): each entry takes its input struct and output struct as
+ * arrays of doubles. A quantity is one or two generated calls against each of Pinocchio's variants
+ * for it; the quantities whose generated functions the model lacks are left out.
  *
- * Both modes first evaluate every state on both sides and compare them, M in full (Pinocchio's crba
- * fills the upper triangle: the lower one is copied from it for the comparison only) and b, as the
- * worst over the states of max|ours - pinocchio| / max|pinocchio| per output. "check" also prints
- * Pinocchio's values in our order; "time" prints the samples. The output is one JSON object. */
+ * Statistic: calls run in batches cycling through the states, a batch's size doubles until it lasts
+ * TARGET_NS, then SAMPLES batches are timed (CLOCK_MONOTONIC) per side, each sample the mean ns per
+ * call of its batch; the sides' samples alternate, so drifts hit all alike. Both modes first compare
+ * every state's outputs (Pinocchio's triangular M completed), as the worst over the states of
+ * max|ours - pinocchio| / max|pinocchio| per quantity. "check" also prints Pinocchio's outputs in our
+ * order. The output is one JSON object. */
 #include <time.h>
 
 #include <algorithm>
@@ -33,52 +34,29 @@
 #include <cstring>
 #include <exception>
 #include <fstream>
+#include <functional>
 #include <string>
 #include <vector>
 
+#include <pinocchio/algorithm/aba.hpp>
 #include <pinocchio/algorithm/crba.hpp>
+#include <pinocchio/algorithm/rnea-derivatives.hpp>
 #include <pinocchio/algorithm/rnea.hpp>
 #include <pinocchio/multibody.hpp>
-#include <pinocchio/parsers/urdf.hpp>
+#include <pinocchio/serialization.hpp>
 
-/* The generated functions' C interface, declared from the manifest's ports (double precision):
- * RG_MASS(const {q[RG_NQ]} *, {M[RG_NV][RG_NV]} *) and RG_BIAS(const {q[RG_NQ], v[RG_NV]} *, {b[RG_NV]} *),
- * the same layout as the generated header's structs. Declaring them here keeps this translation
- * unit (the slow one to compile) independent of the generated code, which is only linked in. */
-typedef double real;
 extern "C" {
 typedef struct {
-  real q[RG_NQ];
-} MassIn;
-typedef struct {
-  real M[RG_NV][RG_NV];
-} MassOut;
-typedef struct {
-  real q[RG_NQ];
-  real v[RG_NV];
-} BiasIn;
-typedef struct {
-  real b[RG_NV];
-} BiasOut;
-int RG_MASS(const MassIn *in, MassOut *out);
-int RG_BIAS(const BiasIn *in, BiasOut *out);
+  const char *name;
+  int (*call)(const double *in, double *out);
+} rg_bench_fn;
+extern const rg_bench_fn rg_bench_fns[];
+extern const int rg_bench_n;
 }
 
-static const int NQ = RG_NQ;
-static const int NV = RG_NV;
+using Eigen::MatrixXd;
+using Eigen::VectorXd;
 
-struct Problem {
-  pinocchio::Model model;
-  pinocchio::Data data;
-  std::vector<MassIn> mass_in;
-  std::vector<BiasIn> bias_in;
-  std::vector<Eigen::VectorXd> q, v;
-  std::vector<int> perm; /* our v index -> Pinocchio's v index */
-  Eigen::VectorXd zero;
-};
-
-static MassOut mass_out;
-static BiasOut bias_out;
 static volatile double sink;
 
 static long long now_ns() {
@@ -92,112 +70,260 @@ static void fail(const std::string &msg) {
   std::exit(2);
 }
 
-static void load(Problem &p, const char *urdf, const char *states) {
-  pinocchio::urdf::buildModel(std::string(urdf), pinocchio::JointModelFreeFlyer(), p.model);
+/* One state in both orders. */
+struct State {
+  VectorXd q, v, a, tau;             /* ours */
+  VectorXd pq, pv, pa, ptau;         /* Pinocchio's */
+};
+
+struct Problem {
+  pinocchio::Model model;
+  pinocchio::Data data;
+  int nq = 0, nv = 0;
+  std::vector<State> states;
+  std::vector<int> perm; /* our v index -> Pinocchio's v index */
+};
+
+static void load(Problem &p, const char *model_file, const char *states_file) {
+  p.model.loadFromText(model_file);
   p.data = pinocchio::Data(p.model);
-  std::ifstream in(states);
+  std::ifstream in(states_file);
   int nj = 0, n = 0;
-  if (!(in >> nj >> n) || nj < 0 || n < 1) fail(std::string("cannot read the header of ") + states);
-  if (7 + nj != NQ || 6 + nj != NV)
-    fail("the states have " + std::to_string(nj) + " joints, the generated code " + std::to_string(NV - 6));
-  if (p.model.nv != NV)
-    fail("Pinocchio's model has nv = " + std::to_string(p.model.nv) + ", ours " + std::to_string(NV));
+  if (!(in >> nj >> n) || nj < 0 || n < 1) fail(std::string("cannot read the header of ") + states_file);
+  p.nq = 7 + nj;
+  p.nv = 6 + nj;
+  if (p.model.nv != p.nv)
+    fail("Pinocchio's model has nv = " + std::to_string(p.model.nv) + ", the states " + std::to_string(p.nv));
+  if (p.model.joints[1].idx_q() != 0 || p.model.joints[1].nq() != 7) fail("Pinocchio's first joint is not the free flyer");
   std::vector<int> q_at(nj), q_len(nj);
-  p.perm.resize(NV);
+  p.perm.resize(p.nv);
   for (int k = 0; k < 6; ++k) p.perm[k] = k;
   for (int k = 0; k < nj; ++k) {
     std::string name;
     if (!(in >> name)) fail("cannot read joint names");
     if (!p.model.existJointName(name)) fail("Pinocchio's model has no joint '" + name + "'");
-    const pinocchio::JointIndex id = p.model.getJointId(name);
-    const auto &joint = p.model.joints[id];
+    const auto &joint = p.model.joints[p.model.getJointId(name)];
     if (joint.nv() != 1 || (joint.nq() != 1 && joint.nq() != 2))
       fail("joint '" + name + "' is not a one-degree-of-freedom joint in Pinocchio");
     p.perm[6 + k] = joint.idx_v();
     q_at[k] = joint.idx_q();
     q_len[k] = joint.nq();
   }
-  if (p.model.joints[1].idx_q() != 0 || p.model.joints[1].nq() != 7) fail("Pinocchio's first joint is not the free flyer");
-  std::vector<double> row(NQ + NV);
   for (int s = 0; s < n; ++s) {
-    for (double &x : row)
-      if (!(in >> x)) fail("state " + std::to_string(s) + " is incomplete");
-    MassIn mi;
-    BiasIn bi;
-    Eigen::VectorXd q(p.model.nq), v(p.model.nv);
-    for (int i = 0; i < NQ; ++i) mi.q[i] = bi.q[i] = (real)row[i];
-    for (int i = 0; i < NV; ++i) bi.v[i] = (real)row[NQ + i];
-    for (int i = 0; i < 7; ++i) q[i] = row[i];
+    State st;
+    st.q.resize(p.nq);
+    for (VectorXd *x : {&st.v, &st.a, &st.tau}) x->resize(p.nv);
+    for (VectorXd *x : {&st.q, &st.v, &st.a, &st.tau})
+      for (int i = 0; i < x->size(); ++i)
+        if (!(in >> (*x)[i])) fail("state " + std::to_string(s) + " is incomplete");
+    st.pq.resize(p.model.nq);
+    st.pq.head<7>() = st.q.head<7>();
     for (int k = 0; k < nj; ++k) {
-      const double angle = row[7 + k];
+      const double angle = st.q[7 + k];
       if (q_len[k] == 2) {
-        q[q_at[k]] = std::cos(angle);
-        q[q_at[k] + 1] = std::sin(angle);
+        st.pq[q_at[k]] = std::cos(angle);
+        st.pq[q_at[k] + 1] = std::sin(angle);
       } else {
-        q[q_at[k]] = angle;
+        st.pq[q_at[k]] = angle;
       }
     }
-    for (int i = 0; i < NV; ++i) v[p.perm[i]] = row[NQ + i];
-    p.mass_in.push_back(mi);
-    p.bias_in.push_back(bi);
-    p.q.push_back(q);
-    p.v.push_back(v);
-  }
-  p.zero = Eigen::VectorXd::Zero(p.model.nv);
-}
-
-/* One state on both sides; Pinocchio's M (symmetrised) and b in our order. */
-static int evaluate(Problem &p, size_t s, Eigen::MatrixXd &m_pin, Eigen::VectorXd &b_pin, Eigen::MatrixXd &m_gen,
-                    Eigen::VectorXd &b_gen) {
-  int status = RG_MASS(&p.mass_in[s], &mass_out) | RG_BIAS(&p.bias_in[s], &bias_out);
-  pinocchio::crba(p.model, p.data, p.q[s]);
-  pinocchio::rnea(p.model, p.data, p.q[s], p.v[s], p.zero);
-  Eigen::MatrixXd full = p.data.M;
-  full.triangularView<Eigen::StrictlyLower>() = full.transpose().triangularView<Eigen::StrictlyLower>();
-  m_pin.resize(NV, NV);
-  b_pin.resize(NV);
-  m_gen.resize(NV, NV);
-  b_gen.resize(NV);
-  for (int i = 0; i < NV; ++i) {
-    b_pin[i] = p.data.tau[p.perm[i]];
-    b_gen[i] = (double)bias_out.b[i];
-    for (int j = 0; j < NV; ++j) {
-      m_pin(i, j) = full(p.perm[i], p.perm[j]);
-      m_gen(i, j) = (double)mass_out.M[i][j];
+    for (VectorXd *x : {&st.pv, &st.pa, &st.ptau}) x->resize(p.nv);
+    for (int i = 0; i < p.nv; ++i) {
+      st.pv[p.perm[i]] = st.v[i];
+      st.pa[p.perm[i]] = st.a[i];
+      st.ptau[p.perm[i]] = st.tau[i];
     }
+    p.states.push_back(st);
   }
-  return status;
 }
 
-static double rel_diff(const Eigen::MatrixXd &ours, const Eigen::MatrixXd &ref) {
+/* --- the generated side ----------------------------------------------------------------------- */
+
+/* A generated function: its inputs packed per state as its input struct, and its output struct. */
+struct Generated {
+  std::string name;
+  int (*call)(const double *, double *) = nullptr;
+  std::vector<std::vector<double>> in; /* per state */
+  std::vector<double> out;
+};
+
+static const rg_bench_fn *find_fn(const char *name) {
+  for (int i = 0; i < rg_bench_n; ++i)
+    if (std::strcmp(rg_bench_fns[i].name, name) == 0) return &rg_bench_fns[i];
+  return nullptr;
+}
+
+static bool make_generated(const Problem &p, const std::string &name, Generated &g) {
+  const rg_bench_fn *fn = find_fn(name.c_str());
+  if (!fn) return false;
+  g.name = name;
+  g.call = fn->call;
+  size_t out = 0;
+  std::vector<const VectorXd State::*> ins;
+  if (name == "mass_matrix") {
+    ins = {&State::q};
+    out = (size_t)(p.nv * p.nv);
+  } else if (name == "bias_forces") {
+    ins = {&State::q, &State::v};
+    out = (size_t)p.nv;
+  } else if (name == "inverse_dynamics") {
+    ins = {&State::q, &State::v, &State::a};
+    out = (size_t)p.nv;
+  } else if (name == "forward_dynamics") {
+    ins = {&State::q, &State::v, &State::tau};
+    out = (size_t)p.nv;
+  } else if (name == "rnea_derivatives") {
+    ins = {&State::q, &State::v, &State::a};
+    out = (size_t)(2 * p.nv * p.nv);
+  } else {
+    return false;
+  }
+  for (const State &st : p.states) {
+    std::vector<double> packed;
+    for (auto member : ins) packed.insert(packed.end(), (st.*member).data(), (st.*member).data() + (st.*member).size());
+    g.in.push_back(packed);
+  }
+  g.out.assign(out, 0.0);
+  return true;
+}
+
+/* --- quantities ------------------------------------------------------------------------------- */
+
+struct Variant {
+  std::string name;
+  std::function<void(Problem &, const State &)> run;
+};
+
+struct Quantity {
+  std::string name;
+  std::vector<Generated> gen;
+  std::vector<Variant> pin;
+  /* Pinocchio's outputs after a variant ran, in our order, as one flat vector (row-major matrices). */
+  std::function<VectorXd(const Problem &)> pin_out;
+};
+
+static MatrixXd full(const MatrixXd &upper) {
+  MatrixXd m = upper;
+  m.triangularView<Eigen::StrictlyLower>() = m.transpose().triangularView<Eigen::StrictlyLower>();
+  return m;
+}
+
+static void append_matrix(const Problem &p, const MatrixXd &m, std::vector<double> &out) {
+  for (int i = 0; i < p.nv; ++i)
+    for (int j = 0; j < p.nv; ++j) out.push_back(m(p.perm[i], p.perm[j]));
+}
+
+static void append_vector(const Problem &p, const VectorXd &x, std::vector<double> &out) {
+  for (int i = 0; i < p.nv; ++i) out.push_back(x[p.perm[i]]);
+}
+
+static VectorXd flat(const std::vector<double> &x) { return Eigen::Map<const VectorXd>(x.data(), (Eigen::Index)x.size()); }
+
+static std::vector<Quantity> quantities(Problem &p) {
+  using pinocchio::Convention;
+  std::vector<Quantity> out;
+  auto crba_local = [](Problem &pr, const State &s) { pinocchio::crba(pr.model, pr.data, s.pq, Convention::LOCAL); };
+  auto crba_world = [](Problem &pr, const State &s) { pinocchio::crba(pr.model, pr.data, s.pq, Convention::WORLD); };
+  auto nle = [](Problem &pr, const State &s) { pinocchio::nonLinearEffects(pr.model, pr.data, s.pq, s.pv); };
+  auto mass_out = [](const Problem &pr) {
+    std::vector<double> o;
+    append_matrix(pr, full(pr.data.M), o);
+    return flat(o);
+  };
+  auto nle_out = [](const Problem &pr) {
+    std::vector<double> o;
+    append_vector(pr, pr.data.nle, o);
+    return flat(o);
+  };
+  auto add = [&](const std::string &name, std::vector<std::string> fns, std::vector<Variant> variants,
+                 std::function<VectorXd(const Problem &)> pin_out) {
+    Quantity q;
+    q.name = name;
+    for (const std::string &f : fns) {
+      Generated g;
+      if (!make_generated(p, f, g)) return;
+      q.gen.push_back(g);
+    }
+    q.pin = variants;
+    q.pin_out = pin_out;
+    out.push_back(q);
+  };
+  add("mass_matrix+bias_forces", {"mass_matrix", "bias_forces"},
+      {{"crba(LOCAL)+nonLinearEffects", [=](Problem &pr, const State &s) { crba_local(pr, s); nle(pr, s); }},
+       {"crba(WORLD)+nonLinearEffects", [=](Problem &pr, const State &s) { crba_world(pr, s); nle(pr, s); }}},
+      [=](const Problem &pr) {
+        VectorXd m = mass_out(pr), b = nle_out(pr), both(m.size() + b.size());
+        both << m, b;
+        return both;
+      });
+  add("mass_matrix", {"mass_matrix"}, {{"crba(LOCAL)", crba_local}, {"crba(WORLD)", crba_world}}, mass_out);
+  add("bias_forces", {"bias_forces"}, {{"nonLinearEffects", nle}}, nle_out);
+  add("inverse_dynamics", {"inverse_dynamics"},
+      {{"rnea", [](Problem &pr, const State &s) { pinocchio::rnea(pr.model, pr.data, s.pq, s.pv, s.pa); }}},
+      [](const Problem &pr) {
+        std::vector<double> o;
+        append_vector(pr, pr.data.tau, o);
+        return flat(o);
+      });
+  add("forward_dynamics", {"forward_dynamics"},
+      {{"aba(LOCAL)",
+        [](Problem &pr, const State &s) { pinocchio::aba(pr.model, pr.data, s.pq, s.pv, s.ptau, Convention::LOCAL); }},
+       {"aba(WORLD)",
+        [](Problem &pr, const State &s) { pinocchio::aba(pr.model, pr.data, s.pq, s.pv, s.ptau, Convention::WORLD); }}},
+      [](const Problem &pr) {
+        std::vector<double> o;
+        append_vector(pr, pr.data.ddq, o);
+        return flat(o);
+      });
+  add("rnea_derivatives", {"rnea_derivatives"},
+      {{"computeRNEADerivatives",
+        [](Problem &pr, const State &s) { pinocchio::computeRNEADerivatives(pr.model, pr.data, s.pq, s.pv, s.pa); }}},
+      [](const Problem &pr) {
+        std::vector<double> o;
+        append_matrix(pr, pr.data.dtau_dq, o);
+        append_matrix(pr, pr.data.dtau_dv, o);
+        return flat(o);
+      });
+  return out;
+}
+
+static VectorXd gen_out(Quantity &q, size_t s, int *status) {
+  std::vector<double> o;
+  for (Generated &g : q.gen) {
+    *status |= g.call(g.in[s].data(), g.out.data());
+    o.insert(o.end(), g.out.begin(), g.out.end());
+  }
+  return flat(o);
+}
+
+static double rel_diff(const VectorXd &ours, const VectorXd &ref) {
   const double scale = ref.cwiseAbs().maxCoeff();
   const double err = (ours - ref).cwiseAbs().maxCoeff();
   return scale > 0 ? err / scale : err;
 }
 
-static double batch_generated(Problem &p, long batch, int *status) {
-  const size_t n = p.mass_in.size();
+static double batch_generated(Problem &p, Quantity &q, long batch, int *status) {
+  const size_t n = p.states.size();
   double acc = 0;
   const long long t0 = now_ns();
   for (long i = 0; i < batch; ++i) {
     const size_t s = (size_t)i % n;
-    *status |= RG_MASS(&p.mass_in[s], &mass_out);
-    *status |= RG_BIAS(&p.bias_in[s], &bias_out);
-    acc += (double)mass_out.M[0][0] + (double)bias_out.b[0];
+    for (Generated &g : q.gen) {
+      *status |= g.call(g.in[s].data(), g.out.data());
+      acc += g.out[0];
+    }
   }
   const long long t1 = now_ns();
   sink = acc;
   return (double)(t1 - t0) / (double)batch;
 }
 
-static double batch_pinocchio(Problem &p, long batch) {
-  const size_t n = p.q.size();
+static double batch_pinocchio(Problem &p, const Variant &v, long batch) {
+  const size_t n = p.states.size();
   double acc = 0;
   const long long t0 = now_ns();
   for (long i = 0; i < batch; ++i) {
-    const size_t s = (size_t)i % n;
-    pinocchio::crba(p.model, p.data, p.q[s]);
-    pinocchio::rnea(p.model, p.data, p.q[s], p.v[s], p.zero);
+    v.run(p, p.states[(size_t)i % n]);
     acc += p.data.M(0, 0) + p.data.tau[0];
   }
   const long long t1 = now_ns();
@@ -205,26 +331,30 @@ static double batch_pinocchio(Problem &p, long batch) {
   return (double)(t1 - t0) / (double)batch;
 }
 
-static void print_samples(const char *key, long batch, std::vector<double> &ns) {
+static long calibrate(const std::function<double(long)> &batch_ns, long target_ns) {
+  batch_ns(8);
+  long batch = 1;
+  while (batch < (1L << 24) && batch_ns(batch) * (double)batch < (double)target_ns) batch *= 2;
+  return batch;
+}
+
+static void print_samples(long batch, std::vector<double> &ns) {
   std::sort(ns.begin(), ns.end());
-  std::printf("\"%s\": {\"batch\": %ld, \"ns\": [", key, batch);
+  std::printf("{\"batch\": %ld, \"ns\": [", batch);
   for (size_t s = 0; s < ns.size(); ++s) std::printf("%s%.3f", s ? ", " : "", ns[s]);
   std::printf("]}");
 }
 
-static void print_values(const Eigen::MatrixXd &m, const Eigen::VectorXd &b) {
-  std::printf("{\"M\": [");
-  for (int i = 0; i < NV; ++i)
-    for (int j = 0; j < NV; ++j) std::printf("%s%.17g", i || j ? ", " : "", m(i, j));
-  std::printf("], \"b\": [");
-  for (int i = 0; i < NV; ++i) std::printf("%s%.17g", i ? ", " : "", b[i]);
-  std::printf("]}");
+static void print_vector(const VectorXd &x) {
+  std::printf("[");
+  for (Eigen::Index i = 0; i < x.size(); ++i) std::printf("%s%.17g", i ? ", " : "", x[i]);
+  std::printf("]");
 }
 
 int main(int argc, char **argv) {
   const bool timing = argc == 6 && std::strcmp(argv[3], "time") == 0;
   if (!timing && !(argc == 4 && std::strcmp(argv[3], "check") == 0)) {
-    std::fprintf(stderr, "usage: %s URDF STATES check | %s URDF STATES time SAMPLES TARGET_NS\n", argv[0], argv[0]);
+    std::fprintf(stderr, "usage: %s MODEL STATES check | %s MODEL STATES time SAMPLES TARGET_NS\n", argv[0], argv[0]);
     return 2;
   }
   long samples = 0, target_ns = 0;
@@ -236,47 +366,56 @@ int main(int argc, char **argv) {
   try {
     load(p, argv[1], argv[2]);
   } catch (const std::exception &e) {
-    fail(std::string("Pinocchio could not load ") + argv[1] + ": " + e.what());
+    fail(std::string("could not load ") + argv[1] + ": " + e.what());
   }
-  const size_t n = p.q.size();
+  std::vector<Quantity> qs = quantities(p);
   int status = 0;
-  double worst_m = 0, worst_b = 0;
-  std::vector<Eigen::MatrixXd> m_pin(n);
-  std::vector<Eigen::VectorXd> b_pin(n);
-  for (size_t s = 0; s < n; ++s) {
-    Eigen::MatrixXd m_gen;
-    Eigen::VectorXd b_gen;
-    status |= evaluate(p, s, m_pin[s], b_pin[s], m_gen, b_gen);
-    worst_m = std::max(worst_m, rel_diff(m_gen, m_pin[s]));
-    worst_b = std::max(worst_b, rel_diff(b_gen, b_pin[s]));
-  }
-  std::printf("{\"states\": %zu, \"nv\": %d, \"pinocchio_version\": \"%s\", \"eigen_version\": \"%d.%d.%d\", ", n, NV,
-              PINOCCHIO_VERSION, EIGEN_WORLD_VERSION, EIGEN_MAJOR_VERSION, EIGEN_MINOR_VERSION);
-  std::printf("\"max_rel_diff_M\": %.3e, \"max_rel_diff_b\": %.3e, ", worst_m, worst_b);
-  if (!timing) {
-    std::printf("\"status\": %d, \"pinocchio\": [", status);
-    for (size_t s = 0; s < n; ++s) {
-      if (s) std::printf(", ");
-      print_values(m_pin[s], b_pin[s]);
+  std::printf("{\"states\": %zu, \"nv\": %d, \"pinocchio_version\": \"%s\", \"eigen_version\": \"%d.%d.%d\", ",
+              p.states.size(), p.nv, PINOCCHIO_VERSION, EIGEN_WORLD_VERSION, EIGEN_MAJOR_VERSION, EIGEN_MINOR_VERSION);
+  std::printf("\"quantities\": {");
+  for (size_t k = 0; k < qs.size(); ++k) {
+    Quantity &q = qs[k];
+    double worst = 0;
+    std::vector<VectorXd> ref;
+    for (size_t s = 0; s < p.states.size(); ++s) {
+      const VectorXd ours = gen_out(q, s, &status);
+      for (const Variant &v : q.pin) {
+        v.run(p, p.states[s]);
+        const VectorXd theirs = q.pin_out(p);
+        worst = std::max(worst, rel_diff(ours, theirs));
+        if (&v == &q.pin.front()) ref.push_back(theirs);
+      }
     }
-    std::printf("]}\n");
-    return 0;
+    std::printf("%s\"%s\": {\"max_rel_diff\": %.3e, \"generated_calls\": [", k ? ", " : "", q.name.c_str(), worst);
+    for (size_t g = 0; g < q.gen.size(); ++g) std::printf("%s\"%s\"", g ? ", " : "", q.gen[g].name.c_str());
+    std::printf("]");
+    if (!timing) {
+      std::printf(", \"pinocchio\": [");
+      for (size_t s = 0; s < ref.size(); ++s) {
+        if (s) std::printf(", ");
+        print_vector(ref[s]);
+      }
+      std::printf("]}");
+      continue;
+    }
+    const long batch_g = calibrate([&](long b) { return batch_generated(p, q, b, &status); }, target_ns);
+    std::vector<long> batch_p;
+    for (const Variant &v : q.pin) batch_p.push_back(calibrate([&](long b) { return batch_pinocchio(p, v, b); }, target_ns));
+    std::vector<double> ns_g((size_t)samples);
+    std::vector<std::vector<double>> ns_p(q.pin.size(), std::vector<double>((size_t)samples));
+    for (long s = 0; s < samples; ++s) {
+      ns_g[(size_t)s] = batch_generated(p, q, batch_g, &status);
+      for (size_t v = 0; v < q.pin.size(); ++v) ns_p[v][(size_t)s] = batch_pinocchio(p, q.pin[v], batch_p[v]);
+    }
+    std::printf(", \"generated\": ");
+    print_samples(batch_g, ns_g);
+    std::printf(", \"pinocchio\": {");
+    for (size_t v = 0; v < q.pin.size(); ++v) {
+      std::printf("%s\"%s\": ", v ? ", " : "", q.pin[v].name.c_str());
+      print_samples(batch_p[v], ns_p[v]);
+    }
+    std::printf("}}");
   }
-  batch_generated(p, 4 * (long)n, &status); /* warm up */
-  batch_pinocchio(p, 4 * (long)n);
-  long batch_g = 1, batch_p = 1;
-  while (batch_g < (1L << 24) && batch_generated(p, batch_g, &status) * (double)batch_g < (double)target_ns)
-    batch_g *= 2;
-  while (batch_p < (1L << 24) && batch_pinocchio(p, batch_p) * (double)batch_p < (double)target_ns) batch_p *= 2;
-  std::vector<double> ns_g((size_t)samples), ns_p((size_t)samples);
-  for (long s = 0; s < samples; ++s) {
-    ns_g[(size_t)s] = batch_generated(p, batch_g, &status);
-    ns_p[(size_t)s] = batch_pinocchio(p, batch_p);
-  }
-  std::printf("\"status\": %d, ", status);
-  print_samples("generated", batch_g, ns_g);
-  std::printf(", ");
-  print_samples("pinocchio", batch_p, ns_p);
-  std::printf("}\n");
+  std::printf("}, \"status\": %d}\n", status);
   return 0;
 }

@@ -13,6 +13,7 @@ from codegen import __version__, paths
 from codegen.owned import OwnershipError, Swap, check_replaceable, foreign_files
 from codegen.render import render, template_files
 from codegen.views import model_views
+from models.common.spec import ModelDef
 from models.registry import load_model
 
 #: Files of the generator whose content changes what it writes.
@@ -112,7 +113,12 @@ def render_model(name: str, digest: str, progress: Progress) -> tuple[dict[str, 
     """Build the model and render all its files (in memory); returns files and manifest."""
 
     progress(f"{name}: building the symbolic model")
-    model = load_model(name)
+    return render_def(load_model(name), digest, progress)
+
+
+def render_def(model: ModelDef, digest: str, progress: Progress) -> tuple[dict[str, str], dict]:
+    """Render every file of ``model`` (in memory); returns files and manifest."""
+    name = model.name
     ctx, fn_views = model_views(model, digest, tools(), progress)
     files: dict[str, str] = {
         f"{name}_real.h": render("real.h.jinja", **ctx, file=f"{name}_real.h", template="real.h.jinja"),

@@ -165,7 +165,14 @@ def cmd_run_target(args: argparse.Namespace) -> int:
 def cmd_bench(args: argparse.Namespace) -> int:
     from bench.harness import run_bench
 
-    result = run_bench(quick=args.quick, progress=_say)
+    if args.model:
+        from models.registry import model_names
+
+        unknown = [m for m in args.model if m not in model_names()]
+        if unknown:
+            _say(f"bench: unknown model '{unknown[0]}' (models: {', '.join(model_names())})")
+            return 2
+    result = run_bench(quick=args.quick, progress=_say, models=args.model, scaling=args.scaling)
     print(json.dumps(result, indent=2, sort_keys=True))
     return 0
 
@@ -329,6 +336,14 @@ def parser() -> argparse.ArgumentParser:
     s.add_argument("--vectors", type=_int_in(1, 500), default=50, help="golden input vectors, 1..500 (default 50)")
     s = add("bench", cmd_bench, "time generated C vs CasADi vs numpy; writes out/bench.json")
     s.add_argument("--quick", action="store_true", help="fewer repetitions; Pinocchio only if its harness is built")
+    s.add_argument(
+        "--model", action="append", help="only this model (repeatable); its entries replace those in out/bench.json"
+    )
+    s.add_argument(
+        "--scaling",
+        action="store_true",
+        help="also the scaling table: robots of 18 to 66 velocities against Pinocchio (about 20 minutes)",
+    )
     s = add(
         "sim", cmd_sim, "run closed-loop scenarios in PyBullet (sixtrack-trench, rover-all, all, sixtrack-spread, ...)"
     )

@@ -8,6 +8,7 @@ import time
 from pathlib import Path
 
 from bench.pinocchio import markdown as pinocchio_markdown
+from bench.scaling import markdown as scaling_markdown
 from bench.sweep_engine import markdown as sweep_markdown
 from bench.wbc import markdown as wbc_markdown
 from codegen import paths
@@ -57,7 +58,7 @@ def summary(out: Path, started: float | None = None) -> dict:
     )
     rows = []
     for k, v in sorted((bench or {}).items()):
-        if k.startswith("_") or k in ("pinocchio", "wbc_tick", "sweep_engine"):
+        if k.startswith("_") or k in ("pinocchio", "scaling", "wbc_tick", "sweep_engine"):
             continue
         rows.append(
             [
@@ -73,7 +74,14 @@ def summary(out: Path, started: float | None = None) -> dict:
             name: None if d is None else {**d, "max_rel_err": _fmt(d["max_rel_err"])} for name, d in deploy.items()
         },
         "bench": rows if bench else None,
-        "bench_more": [*pinocchio_markdown(bench), *wbc_markdown(bench), *sweep_markdown(bench)] if bench else [],
+        "bench_more": [
+            *pinocchio_markdown(bench),
+            *scaling_markdown(bench),
+            *wbc_markdown(bench),
+            *sweep_markdown(bench),
+        ]
+        if bench
+        else [],
         "checks": checks,
         "robots": ["\n".join(robot.section(out)) for robot in ROBOTS.values()],
         "sweeps": {f.parent.name: json.loads(f.read_text()) for f in sorted((out / "sweeps").glob("*/summary.json"))},

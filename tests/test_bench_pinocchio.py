@@ -1,6 +1,7 @@
-"""The bench's Pinocchio harness (bench/pinocchio_harness.cpp): its crba + rnea, mapped to our joint
-order, equal the generated C called through the loader; its quick timing mode runs; a missing SDK or
-an unsuitable model gives a reason, not a crash. No timing is asserted."""
+"""The bench's Pinocchio harness (bench/pinocchio_harness.cpp): each quantity's Pinocchio outputs,
+mapped to our joint order, equal the generated C called through the loader; its timing mode runs in
+every build; a missing SDK, an unsuitable model or a failing compile gives a reason, not a crash.
+No timing is asserted."""
 
 from __future__ import annotations
 
@@ -13,6 +14,21 @@ from tests.conftest import assert_close, library
 
 MODEL = "biped"
 RTOL = 1e-9
+#: Each quantity's generated calls, and which of their outputs the harness concatenates.
+OUTPUTS = {
+    "mass_matrix": ["M"],
+    "bias_forces": ["b"],
+    "inverse_dynamics": ["tau"],
+    "forward_dynamics": ["a"],
+    "rnea_derivatives": ["dtau_dq", "dtau_dv"],
+}
+INPUTS = {
+    "mass_matrix": ("q",),
+    "bias_forces": ("q", "v"),
+    "inverse_dynamics": ("q", "v", "a"),
+    "forward_dynamics": ("q", "v", "tau"),
+    "rnea_derivatives": ("q", "v", "a"),
+}
 
 
 @pytest.fixture(scope="module")
@@ -33,26 +49,40 @@ def test_pinocchio_equals_generated_c(built: pb.Built) -> None:
     sets = pb.states(len(built.joints), n=4, seed=7)
     res = pb.call(built, sets, "check")
     assert res["status"] == 0 and res["states"] == len(sets)
-    assert res["max_rel_diff_M"] <= RTOL and res["max_rel_diff_b"] <= RTOL, res
+    assert set(res["quantities"]) == {"mass_matrix+bias_forces", *OUTPUTS}, res["quantities"].keys()
     fns = library(MODEL).functions
-    nv = 6 + len(built.joints)
-    for k, ((q, v), pin) in enumerate(zip(sets, res["pinocchio"], strict=True)):
-        m_pin, b_pin = np.array(pin["M"]).reshape(nv, nv), np.array(pin["b"])
-        m_gen, b_gen = fns["mass_matrix"](q=q)["M"], fns["bias_forces"](q=q, v=v)["b"]
-        scale_m, scale_b = np.abs(m_pin).max(), np.abs(b_pin).max()
-        assert_close(m_gen, m_pin, rtol=RTOL, atol=RTOL * scale_m, what=f"M, state {k}")
-        assert_close(b_gen, b_pin, rtol=RTOL, atol=RTOL * scale_b, what=f"b, state {k}")
+    for name, quantity in res["quantities"].items():
+        assert quantity["max_rel_diff"] <= RTOL, (name, quantity["max_rel_diff"])
+        for k, (state, pin) in enumerate(zip(sets, quantity["pinocchio"], strict=True)):
+            x = dict(zip(("q", "v", "a", "tau"), state, strict=True))
+            ours = []
+            for fn in quantity["generated_calls"]:
+                out = fns[fn](**{i: x[i] for i in INPUTS[fn]})
+                ours += [np.ravel(out[o]) for o in OUTPUTS[fn]]
+            ref = np.array(pin)
+            assert_close(np.concatenate(ours), ref, rtol=RTOL, atol=RTOL * np.abs(ref).max(), what=f"{name}, state {k}")
 
 
-def test_quick_timing_mode(built: pb.Built) -> None:
+def test_timing_mode_runs_in_every_build(built: pb.Built) -> None:
+    assert len(built.exes) == pb.N_BUILDS
     res = pb.call(built, pb.states(len(built.joints), n=3), "time", "5", "0")
     assert res["status"] == 0
-    for side in ("generated", "pinocchio"):
-        assert res[side]["batch"] >= 1 and len(res[side]["ns"]) == 5 and min(res[side]["ns"]) > 0
+    for name, q in res["quantities"].items():
+        assert q["generated"]["batch"] >= 1 and len(q["generated"]["ns"]) == 5 and min(q["generated"]["ns"]) > 0, name
+        assert q["pinocchio"] and all(len(v["ns"]) == 5 for v in q["pinocchio"].values()), name
     row = pb.run(built, samples=5, target_ns=1000)
     assert "skipped" not in row, row
-    assert row["ratio"] > 0 and row["max_rel_diff"] <= RTOL
-    assert any(line.startswith(f"| {MODEL} | ") for line in pb.markdown({"pinocchio": {MODEL: row}}))
+    assert row["builds"] == pb.N_BUILDS and row["ratio"] > 0 and row["max_rel_diff"] <= RTOL
+    mb = row["quantities"][pb.HEADLINE]
+    assert mb["fastest"] in mb["pinocchio"] and len(mb["ratio_builds"]) == pb.N_BUILDS
+    assert set(row["compile"]) == set(OUTPUTS) and all(c["c_bytes"] > 0 for c in row["compile"].values())
+    lines = pb.markdown({"pinocchio": {MODEL: row}})
+    assert sum(line.startswith(f"| {MODEL} | ") for line in lines) == len(row["quantities"])
+
+
+def test_the_builds_differ_in_link_order(built: pb.Built) -> None:
+    orders = [next(c for c in built.commands if c[-1] == str(exe)) for exe in built.exes]
+    assert len({tuple(o) for o in orders}) == pb.N_BUILDS
 
 
 def test_no_sdk_or_no_urdf_gives_a_reason(tmp_path, monkeypatch) -> None:
@@ -87,4 +117,10 @@ def test_without_compiling_a_missing_harness_is_skipped_with_the_way_to_build_it
 
 def test_without_compiling_a_built_harness_is_used(built: pb.Built) -> None:
     again = pb.build(MODEL, read_manifest(MODEL), may_compile=False)
-    assert isinstance(again, pb.Built) and again.exe == built.exe
+    assert isinstance(again, pb.Built) and again.exes == built.exes
+
+
+def test_measured_reports_the_compilers_memory(tmp_path) -> None:
+    (tmp_path / "a.c").write_text("int f(int x) { return 2 * x; }\n")
+    proc, seconds, peak = pb.measured(["gcc", "-c", "-o", str(tmp_path / "a.o"), str(tmp_path / "a.c")])
+    assert proc.returncode == 0 and seconds > 0 and peak > 1  # gcc's cc1, not only the driver

@@ -159,3 +159,54 @@ def test_frames_and_com_equal_pinocchio(robot):
         worst
     )
     assert worst["jdot_v_fd"] < 1e-6, worst
+
+
+def _larger_robot(name: str, tmp_path: Path) -> Path:
+    """A robot of the scaling table (example-robot-data), prepared as the bench prepares it."""
+    from bench.scaling import ROBOTS as SCALING
+    from bench.scaling import prepare
+
+    robot = next(r for r in SCALING if r.name == name)
+    source = robot.path()
+    if source is None:
+        pytest.skip(f"{robot.source} is not installed (pip install example-robot-data)")
+    prepare(source, tmp_path / "model.urdf")
+    return tmp_path / "model.urdf"
+
+
+@pytest.mark.parametrize("robot", ["biped", "anymal_kinova", "g1"])
+def test_dynamics_functions_equal_pinocchio(robot, tmp_path):
+    """Inverse dynamics, forward dynamics (against aba) and the RNEA derivatives (against
+    computeRNEADerivatives, dq in the tangent space) on 200 random states, within 1e-9 relative."""
+    path = ROBOTS["biped"] if robot == "biped" else _larger_robot(robot, tmp_path)
+    fb = FloatingBase(parse(path, allow_massless=True))
+    q, v, a = ca.SX.sym("q", fb.nq), ca.SX.sym("v", fb.nv), ca.SX.sym("a", fb.nv)
+    inv = ca.Function("id", [q, v, a], [fb.inverse_dynamics(q, v, a)])
+    fwd = ca.Function("fd", [q, v, a], [fb.forward_dynamics(q, v, a)])
+    der = ca.Function("der", [q, v, a], list(fb.rnea_derivatives(q, v, a)))
+    model = pin.buildModelFromUrdf(str(path), pin.JointModelFreeFlyer())
+    data = model.createData()
+    rng = np.random.default_rng(11)
+    worst = {"inverse_dynamics": 0.0, "forward_dynamics": 0.0, "dtau_dq": 0.0, "dtau_dv": 0.0}
+
+    def rel(ours: np.ndarray, ref: np.ndarray) -> float:
+        return float(np.max(np.abs(ours - ref)) / np.max(np.abs(ref)))
+
+    for _ in range(N_STATES):
+        quat = rng.normal(size=4)
+        qq = np.concatenate([rng.normal(size=3), quat / np.linalg.norm(quat), rng.uniform(-np.pi, np.pi, fb.nj)])
+        vv, aa, tt = rng.normal(size=fb.nv), rng.normal(size=fb.nv), rng.normal(size=fb.nv) * 10
+        qp, vp, perm = _pin_config(model, fb.joint_names, qq, vv)
+        ap, tp = aa[perm], tt[perm]
+        worst["inverse_dynamics"] = max(
+            worst["inverse_dynamics"], rel(np.array(inv(qq, vv, aa)).ravel()[perm], pin.rnea(model, data, qp, vp, ap))
+        )
+        worst["forward_dynamics"] = max(
+            worst["forward_dynamics"], rel(np.array(fwd(qq, vv, tt)).ravel()[perm], pin.aba(model, data, qp, vp, tp))
+        )
+        pin.computeRNEADerivatives(model, data, qp, vp, ap)
+        d_q, d_v = (np.array(x)[np.ix_(perm, perm)] for x in der(qq, vv, aa))
+        worst["dtau_dq"] = max(worst["dtau_dq"], rel(d_q, data.dtau_dq))
+        worst["dtau_dv"] = max(worst["dtau_dv"], rel(d_v, data.dtau_dv))
+    record(f"dynamics_vs_pinocchio_{robot}", {"states": N_STATES, "nv": fb.nv, "max_rel_err": worst})
+    assert max(worst.values()) <= 1e-9, worst

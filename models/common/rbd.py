@@ -89,7 +89,15 @@ def merge_bodies(tree: Tree) -> list[Body]:
         else:
             r, p = pose[j.parent]
             out.append(
-                Body(j, index[head_of[j.parent]], sp.snap(r @ rot_rpy_np(j.rpy)), p + r @ j.xyz, m, h, 0.5 * (i_o + i_o.T))
+                Body(
+                    j,
+                    index[head_of[j.parent]],
+                    sp.snap(r @ rot_rpy_np(j.rpy)),
+                    p + r @ j.xyz,
+                    m,
+                    h,
+                    0.5 * (i_o + i_o.T),
+                )
             )
         index[head] = len(out) - 1
     return out
@@ -273,7 +281,9 @@ class FloatingBase:
         force: list[sp.Force] = []
         for k in range(len(self.bodies)):
             inertia = self._inertia(k)
-            force.append(sp.add(sp.inertia_times(inertia, acc[k]), sp.cross_force(vel[k], sp.inertia_times(inertia, vel[k]))))
+            force.append(
+                sp.add(sp.inertia_times(inertia, acc[k]), sp.cross_force(vel[k], sp.inertia_times(inertia, vel[k])))
+            )
         tau: list[Sym] = [ca.SX(0)] * self.nv
         for k in range(len(self.bodies) - 1, 0, -1):
             s = self._subspace(k)
