@@ -39,6 +39,7 @@ import site
 import subprocess
 import sys
 import tempfile
+import threading
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -48,11 +49,13 @@ import numpy as np
 
 from codegen import paths
 from codegen.build import BuildError, precision_flags, require
+from codegen.build import run as run_tool
 from codegen.targets import STRICT, host
 from models.common.urdf import URDFError, parse
 
 HERE = Path(__file__).resolve().parent
 SOURCE = HERE / "pinocchio_harness.cpp"
+PEAK_SOURCE = HERE / "peak.c"
 CXX = "g++"
 #: The generated C's release flags (contraction allowed: -std=c99 alone turns it off).
 CFLAGS = [*STRICT, "-O3", "-march=native", "-ffp-contract=fast", *precision_flags("double")]
@@ -120,7 +123,8 @@ class Built:
 # --- the SDK ----------------------------------------------------------------------------------
 
 
-def _prefixes() -> list[Path]:
+def prefixes() -> list[Path]:
+    """Where a Pinocchio C++ SDK may be: ``$ROUGHGEN_PINOCCHIO_PREFIX``, else every ``cmeel.prefix`` on the path."""
     env = os.environ.get("ROUGHGEN_PINOCCHIO_PREFIX")
     if env:
         return [Path(env)]
@@ -163,8 +167,8 @@ def _defines(prefix: Path) -> tuple[str, ...]:
 
 def find_sdk() -> SDK | Skip:
     """The Pinocchio C++ SDK (``$ROUGHGEN_PINOCCHIO_PREFIX``, else the ``pin`` wheel's ``cmeel.prefix``)."""
-    prefixes = _prefixes()
-    if not prefixes:
+    found = prefixes()
+    if not found:
         return Skip(
             "no Pinocchio C++ SDK: no site-packages/cmeel.prefix (pip install pin) and no $ROUGHGEN_PINOCCHIO_PREFIX"
         )
@@ -178,7 +182,7 @@ def find_sdk() -> SDK | Skip:
         "lib/libboost_serialization.so",
     ]
     problems = []
-    for prefix in prefixes:
+    for prefix in found:
         missing = [n for n in need if not (prefix / n).is_file()]
         if missing:
             problems.append(f"{prefix} lacks {', '.join(missing)}")
@@ -270,13 +274,17 @@ def write_states(path: Path, joints: tuple[str, ...], sets: list[tuple[np.ndarra
     return path
 
 
-def pinocchio_model(urdf: Path, out: Path) -> Path:
+def pinocchio_model(urdf: Path, out: Path) -> Path | Skip:
     """Pinocchio's own model of ``urdf`` (its URDF parser, a free-flyer root) saved as text at ``out``."""
-    import pinocchio  # the Python package: a third-party dependency of the bench alone
-
-    model = pinocchio.buildModelFromUrdf(str(urdf), pinocchio.JointModelFreeFlyer())
-    tmp = out.with_name(out.name + ".tmp")
-    model.saveToText(str(tmp))
+    try:  # a development dependency: `roughgen bench` runs without it, with this row skipped
+        import pinocchio
+    except ImportError:
+        return Skip("the pinocchio Python package is not installed (pip install pin)")
+    tmp = out.with_name(f"{out.name}.{os.getpid()}.tmp")
+    try:
+        pinocchio.buildModelFromUrdf(str(urdf), pinocchio.JointModelFreeFlyer()).saveToText(str(tmp))
+    except Exception as exc:  # its parser raises whatever its C++ throws
+        return Skip(f"Pinocchio could not read {urdf}: {exc}")
     tmp.replace(out)
     return out
 
@@ -288,19 +296,29 @@ class NotBuiltError(RuntimeError):
     """A build step is out of date and compiling was not allowed."""
 
 
+def peak_tool() -> Path:
+    """``build/bench/peak``, compiled from ``bench/peak.c`` when missing or older than its source."""
+    exe = paths.build_dir() / "bench" / "peak"
+    if not exe.is_file() or exe.stat().st_mtime < PEAK_SOURCE.stat().st_mtime:
+        exe.parent.mkdir(parents=True, exist_ok=True)
+        tmp = exe.with_name(f"peak.{os.getpid()}.{threading.get_ident()}.tmp")
+        run_tool([require(host.CC), *STRICT, "-O2", str(PEAK_SOURCE), "-o", str(tmp)])
+        tmp.replace(exe)
+    return exe
+
+
 def measured(cmd: list[str]) -> tuple[subprocess.CompletedProcess, float, float]:
-    """Run ``cmd``: its result, wall seconds and peak resident memory in MB (``wait4``'s, which covers
-    what it waited for: gcc's cc1)."""
-    with tempfile.TemporaryFile("w+") as out, tempfile.TemporaryFile("w+") as err:
+    """Run ``cmd``: its result, wall seconds and peak resident memory in MB, of it and what it waited for
+    (gcc's cc1), spawned through :func:`peak_tool` so that this process's own memory is not counted."""
+    with tempfile.TemporaryDirectory() as tmp:
+        report = Path(tmp) / "peak"
         t0 = time.perf_counter()
-        proc = subprocess.Popen(cmd, stdin=subprocess.DEVNULL, stdout=out, stderr=err, text=True)
-        _, status, usage = os.wait4(proc.pid, 0)
+        proc = subprocess.run(
+            [str(peak_tool()), str(report), *cmd], capture_output=True, text=True, stdin=subprocess.DEVNULL
+        )
         seconds = time.perf_counter() - t0
-        proc.returncode = os.waitstatus_to_exitcode(status)
-        out.seek(0)
-        err.seek(0)
-        done = subprocess.CompletedProcess(cmd, proc.returncode, out.read(), err.read())
-    return done, seconds, usage.ru_maxrss / 1024
+        peak = int(report.read_text()) / 1024 if report.is_file() else 0.0
+    return subprocess.CompletedProcess(cmd, proc.returncode, proc.stdout, proc.stderr), seconds, peak
 
 
 def _step(cmd: list[str], inputs: list[Path], out: Path, may_compile: bool = True) -> dict[str, float] | None:
@@ -409,6 +427,8 @@ def build_from(
     try:
         joints = joint_names(urdf)
         cc = require(host.CC)
+        peak_tool()  # once, before the compiles that run through it in parallel (its source is in their
+        # stamps, so that a changed way of measuring measures again)
         headers = sorted(gen.glob("*.h"))
         jobs = {fn: (gen / meta["file"], folder / f"{fn}.o") for fn, meta in found.items()}
         cmds: list[list[str]] = [
@@ -418,7 +438,7 @@ def build_from(
         with concurrent.futures.ThreadPoolExecutor(max_workers=os.cpu_count() or 1) as pool:
             done = list(
                 pool.map(
-                    lambda job: _step(job[0], [job[1][0], *headers], job[1][1], may_compile),
+                    lambda job: _step(job[0], [job[1][0], *headers, PEAK_SOURCE], job[1][1], may_compile),
                     zip(cmds, jobs.values(), strict=True),
                 )
             )
@@ -451,17 +471,15 @@ def build_from(
             _step(cmd, order, exe, may_compile)
             exes.append(exe)
             cmds.append(cmd)
-        pin_model = folder / "pinocchio_model.txt"
-        if may_compile or not pin_model.is_file():
-            pinocchio_model(urdf, pin_model)
+        pin_model = pinocchio_model(urdf, folder / "pinocchio_model.txt")  # cheap: always from the URDF
+        if isinstance(pin_model, Skip):
+            return pin_model
     except NotBuiltError:
         return Skip("the Pinocchio harness is not built (`roughgen bench --quick` compiles none): run `roughgen bench`")
     except URDFError as exc:
         return Skip(f"{urdf}: {exc}")
     except (BuildError, OSError) as exc:
         return Skip(f"the Pinocchio harness did not build: {exc}")
-    except Exception as exc:
-        return Skip(f"Pinocchio could not read {urdf}: {exc}")
     return Built(name, tuple(exes), pin_model, joints, sdk, tuple(tuple(c) for c in cmds), costs)
 
 
@@ -531,8 +549,9 @@ def run(built: Built, samples: int, target_ns: int) -> dict[str, Any]:
     sets = states(len(built.joints))
     runs = [call(built, sets, "time", str(samples), str(target_ns), exe=exe) for exe in built.exes]
     first = runs[0]
-    if any(r["status"] != 0 for r in runs):
-        return {"skipped": f"the generated functions returned status {first['status']} on the benchmark states"}
+    status = next((r["status"] for r in runs if r["status"] != 0), 0)
+    if status:
+        return {"skipped": f"the generated functions returned status {status} on the benchmark states"}
     quantities = {name: _combine(name, [r["quantities"][name] for r in runs]) for name in first["quantities"]}
     worst = max((q["max_rel_diff"] for q in quantities.values()), default=0.0)
     if worst > AGREE:

@@ -30,7 +30,7 @@ import numpy as np
 from bench import pinocchio as pb
 from codegen import paths
 from codegen.generate import render_def, tools
-from models.common.urdf import parse
+from models.common.urdf import Inertial, URDFError, check_link_inertia, parse
 from models.common.urdf_model import build as urdf_build
 from models.common.urdf_model import leaf_links
 
@@ -52,7 +52,7 @@ class Robot:
 
 def _erd(relative: str) -> Callable[[], Path | None]:
     def find() -> Path | None:
-        for prefix in pb._prefixes():
+        for prefix in pb.prefixes():
             path = prefix / "share" / "example-robot-data" / "robots" / relative
             if path.is_file():
                 return path
@@ -125,13 +125,14 @@ def prepare(source: Path, out: Path) -> list[str]:
         i = np.zeros((3, 3))
         for k, (a, b) in keys.items():
             i[a, b] = i[b, a] = float(el.get(k, "0"))
-        w, v = np.linalg.eigh(i)
-        fixed = np.maximum(w, 0.0)
-        excess = fixed[2] - fixed[0] - fixed[1]
-        if excess > 0:
-            fixed[:2] += excess / 2
-        if np.allclose(fixed, w, rtol=0, atol=1e-12 * max(float(np.abs(w).max()), 1e-30)) and excess <= 0:
+        try:
+            check_link_inertia(str(link.get("name")), Inertial(1.0, np.zeros(3), i))
             continue
+        except URDFError:
+            pass
+        w, v = np.linalg.eigh(i)  # ascending
+        fixed = np.maximum(w, 0.0)
+        fixed[:2] += max(fixed[2] - fixed[0] - fixed[1], 0.0) / 2
         mended = v @ np.diag(fixed) @ v.T
         for k, (a, b) in keys.items():
             el.set(k, repr(float(mended[a, b])))

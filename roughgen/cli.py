@@ -165,14 +165,8 @@ def cmd_run_target(args: argparse.Namespace) -> int:
 def cmd_bench(args: argparse.Namespace) -> int:
     from bench.harness import run_bench
 
-    if args.model:
-        from models.registry import model_names
-
-        unknown = [m for m in args.model if m not in model_names()]
-        if unknown:
-            _say(f"bench: unknown model '{unknown[0]}' (models: {', '.join(model_names())})")
-            return 2
-    result = run_bench(quick=args.quick, progress=_say, models=args.model, scaling=args.scaling)
+    models = [m for name in args.model for m in _models(name)] if args.model else None
+    result = run_bench(quick=args.quick, progress=_say, models=models, scaling=args.scaling)
     print(json.dumps(result, indent=2, sort_keys=True))
     return 0
 
@@ -342,7 +336,7 @@ def parser() -> argparse.ArgumentParser:
     s.add_argument(
         "--scaling",
         action="store_true",
-        help="also the scaling table: robots of 18 to 66 velocities against Pinocchio (about 20 minutes)",
+        help="also the scaling table: robots of 18 to 66 velocities against Pinocchio (tens of minutes)",
     )
     s = add(
         "sim", cmd_sim, "run closed-loop scenarios in PyBullet (sixtrack-trench, rover-all, all, sixtrack-spread, ...)"

@@ -120,7 +120,12 @@ def test_without_compiling_a_built_harness_is_used(built: pb.Built) -> None:
     assert isinstance(again, pb.Built) and again.exes == built.exes
 
 
-def test_measured_reports_the_compilers_memory(tmp_path) -> None:
+def test_measured_counts_the_compiler_not_the_spawner(tmp_path) -> None:
+    """gcc's cc1 (tens of MB) is in the peak; this Python process's memory (copied by a fork) is not."""
     (tmp_path / "a.c").write_text("int f(int x) { return 2 * x; }\n")
     proc, seconds, peak = pb.measured(["gcc", "-c", "-o", str(tmp_path / "a.o"), str(tmp_path / "a.c")])
-    assert proc.returncode == 0 and seconds > 0 and peak > 1  # gcc's cc1, not only the driver
+    assert proc.returncode == 0 and seconds > 0 and peak > 5, peak
+    idle, _, idle_peak = pb.measured(["true"])
+    assert idle.returncode == 0 and idle_peak < 5, idle_peak
+    failed, _, _ = pb.measured(["false"])
+    assert failed.returncode == 1

@@ -9,6 +9,8 @@ import numpy as np
 import pybullet_data
 import pytest
 
+from bench.scaling import ROBOTS as SCALING
+from bench.scaling import prepare
 from models.common.rbd import FloatingBase
 from models.common.urdf import URDFError, parse
 from tests.conftest import record
@@ -163,9 +165,6 @@ def test_frames_and_com_equal_pinocchio(robot):
 
 def _larger_robot(name: str, tmp_path: Path) -> Path:
     """A robot of the scaling table (example-robot-data), prepared as the bench prepares it."""
-    from bench.scaling import ROBOTS as SCALING
-    from bench.scaling import prepare
-
     robot = next(r for r in SCALING if r.name == name)
     source = robot.path()
     if source is None:
@@ -181,7 +180,7 @@ def test_dynamics_functions_equal_pinocchio(robot, tmp_path):
     path = ROBOTS["biped"] if robot == "biped" else _larger_robot(robot, tmp_path)
     fb = FloatingBase(parse(path, allow_massless=True))
     q, v, a = ca.SX.sym("q", fb.nq), ca.SX.sym("v", fb.nv), ca.SX.sym("a", fb.nv)
-    inv = ca.Function("id", [q, v, a], [fb.inverse_dynamics(q, v, a)])
+    inv = ca.Function("id", [q, v, a], [fb.rnea(q, v, a)])
     fwd = ca.Function("fd", [q, v, a], [fb.forward_dynamics(q, v, a)])
     der = ca.Function("der", [q, v, a], list(fb.rnea_derivatives(q, v, a)))
     model = pin.buildModelFromUrdf(str(path), pin.JointModelFreeFlyer())

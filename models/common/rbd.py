@@ -16,8 +16,8 @@ import casadi as ca
 import numpy as np
 
 from models.common import spatial as sp
-from models.common.linalg import Sym, rot_rpy, rot_rpy_np, skew
-from models.common.urdf import Joint, Tree, bodies
+from models.common.linalg import Sym, rot_rpy_np, skew
+from models.common.urdf import Joint, Tree, bodies, placed
 
 GRAVITY = 9.81
 
@@ -32,13 +32,6 @@ def quat_matrix(quat: ca.SX) -> ca.SX:
         ca.horzcat(2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)),
         ca.horzcat(2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)),
     )
-
-
-def _axis_rotation(axis: np.ndarray, angle: ca.SX) -> ca.SX:
-    """Rodrigues: rotation by ``angle`` about the unit ``axis``."""
-    k = ca.DM(axis)
-    c, s = ca.cos(angle), ca.sin(angle)
-    return c * ca.SX.eye(3) + s * skew(k) + (1 - c) * ca.mtimes(k, k.T)
 
 
 @dataclass(frozen=True)
@@ -75,14 +68,10 @@ def merge_bodies(tree: Tree) -> list[Body]:
     index: dict[str, int] = {}
     out: list[Body] = []
     for head in groups:  # in tree order: a body's parent comes first
-        m, h, i_o = 0.0, np.zeros(3), np.zeros((3, 3))
-        for link in groups[head]:
-            ine = tree.inertials[link]
-            r, p = pose[link]
-            c = p + r @ ine.com
-            m += ine.mass
-            h = h + ine.mass * c
-            i_o = i_o + r @ ine.inertia @ r.T + ine.mass * (c @ c * np.eye(3) - np.outer(c, c))
+        parts = [placed(tree.inertials[link], *pose[link]) for link in groups[head]]
+        m = sum(x[0] for x in parts)
+        h = sum((x[1] for x in parts), np.zeros(3))
+        i_o = sum((x[2] for x in parts), np.zeros((3, 3)))
         j = parent_joint.get(head)
         if j is None:
             out.append(Body(None, -1, np.eye(3), np.zeros(3), m, h, 0.5 * (i_o + i_o.T)))
@@ -121,11 +110,12 @@ class FloatingBase:
 
     def _joint_placement(self, j: Joint, q: ca.SX) -> tuple[Sym, Sym, Sym, Sym]:
         """Child frame in the parent's (rotation, origin) at ``q``, and the joint's angular and linear axis."""
-        r: Sym = rot_rpy(ca.DM(j.rpy))
+        r: Sym = ca.DM(sp.snap(rot_rpy_np(j.rpy)))
         p: Sym = ca.DM(j.xyz)
         zero = ca.DM.zeros(3)
         if j.kind in ("revolute", "continuous"):
-            return ca.mtimes(r, _axis_rotation(j.axis, q[7 + self._index[j.name]])), p, ca.DM(j.axis), zero
+            angle = q[7 + self._index[j.name]]
+            return ca.mtimes(r, sp.axis_rotation(j.axis, ca.cos(angle), ca.sin(angle))), p, ca.DM(j.axis), zero
         if j.kind == "prismatic":
             return r, p + ca.mtimes(r, ca.DM(j.axis)) * q[7 + self._index[j.name]], zero, ca.DM(j.axis)
         return r, p, zero, zero
@@ -330,10 +320,6 @@ class FloatingBase:
         """``b(q, v)``: Coriolis, centrifugal and gravity forces."""
         return self.rnea(q, v, ca.SX.zeros(self.nv))
 
-    def inverse_dynamics(self, q: ca.SX, v: ca.SX, dv: ca.SX) -> ca.SX:
-        """``tau = M(q) dv + b(q, v)`` (recursive Newton-Euler)."""
-        return self.rnea(q, v, dv)
-
     def forward_dynamics(self, q: ca.SX, v: ca.SX, tau: ca.SX) -> ca.SX:
         """``dv = M(q)^-1 (tau - b(q, v))``: ``M`` factored as ``L^T D L`` along the tree (no fill-in)."""
         m = self.mass_matrix(q)
@@ -381,5 +367,5 @@ class FloatingBase:
         """``(d tau / dq, d tau / dv)`` of :meth:`rnea`, ``dq`` in the tangent space (Pinocchio's convention)."""
         dq = ca.SX.sym("dq", self.nv)
         tau = self.rnea(self.integrate_first_order(q, dq), v, dv)
-        d_q = ca.substitute(ca.jacobian(tau, dq), dq, ca.DM.zeros(self.nv))
-        return d_q, ca.jacobian(self.rnea(q, v, dv), v)
+        both = ca.substitute(ca.jacobian(tau, ca.vertcat(dq, v)), dq, ca.DM.zeros(self.nv))
+        return both[:, : self.nv], both[:, self.nv :]

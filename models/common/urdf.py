@@ -256,7 +256,7 @@ def _show(values: np.ndarray) -> str:
 def _check_inertials(tree: Tree, with_inertial: set[str], allow_massless: bool = False) -> None:
     """Refuse inertials that no rigid body has or that make the mass matrix singular (see the module doc)."""
     for link in tree.links:
-        _check_link_inertia(link, tree.inertials[link])
+        check_link_inertia(link, tree.inertials[link])
     parent_joint = {j.child: j for j in tree.joints}
     massive: set[str] = set()
     for head, links in bodies(tree).items():
@@ -267,7 +267,7 @@ def _check_inertials(tree: Tree, with_inertial: set[str], allow_massless: bool =
     _check_moved_inertia(tree, massive)
 
 
-def _check_link_inertia(link: str, ine: Inertial) -> None:
+def check_link_inertia(link: str, ine: Inertial) -> None:
     """A physical rotational inertia: positive semi-definite, each principal moment at most the other two's sum."""
     moments = _moments(ine.inertia)
     slack = REL_TOL * float(np.abs(moments).sum())
@@ -301,17 +301,20 @@ def _zero_poses(tree: Tree) -> dict[str, tuple[np.ndarray, np.ndarray]]:
     return out
 
 
+def placed(ine: Inertial, rot: np.ndarray, origin: np.ndarray) -> tuple[float, np.ndarray, np.ndarray]:
+    """A link's mass, first moment and inertia about a frame's origin, the link's frame at
+    ``(rot, origin)`` in it."""
+    c = origin + rot @ ine.com
+    return ine.mass, ine.mass * c, rot @ ine.inertia @ rot.T + ine.mass * (c @ c * np.eye(3) - np.outer(c, c))
+
+
 def _carried(
     tree: Tree, poses: dict[str, tuple[np.ndarray, np.ndarray]]
 ) -> dict[str, tuple[float, np.ndarray, np.ndarray]]:
     """Per link, for it and all it carries at ``q = 0``: mass, first moment and inertia about the root origin."""
     out: dict[str, tuple[float, np.ndarray, np.ndarray]] = {}
     for link in reversed(tree.links):
-        ine = tree.inertials[link]
-        rot, origin = poses[link]
-        c = origin + rot @ ine.com
-        m, h = ine.mass, ine.mass * c
-        i_o = rot @ ine.inertia @ rot.T + ine.mass * (c @ c * np.eye(3) - np.outer(c, c))
+        m, h, i_o = placed(tree.inertials[link], *poses[link])
         for j in tree.children[link]:
             cm, ch, ci = out[j.child]
             m, h, i_o = m + cm, h + ch, i_o + ci

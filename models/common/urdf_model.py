@@ -141,7 +141,7 @@ def _functions(fb: FloatingBase, frames: list[str], wanted: tuple[str, ...]) -> 
             "frame_jdot_v", [q, v], [ca.vertcat(*(fb.frame_motion(q, v, f)[1] for f in frames))], ["q", "v"], ["Jdot_v"]
         ),
         "inverse_dynamics": lambda: ca.Function(
-            "inverse_dynamics", [q, v, a], [fb.inverse_dynamics(q, v, a)], ["q", "v", "a"], ["tau"]
+            "inverse_dynamics", [q, v, a], [fb.rnea(q, v, a)], ["q", "v", "a"], ["tau"]
         ),
         "forward_dynamics": lambda: ca.Function(
             "forward_dynamics", [q, v, tau], [fb.forward_dynamics(q, v, tau)], ["q", "v", "tau"], ["a"]
