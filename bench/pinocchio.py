@@ -307,14 +307,21 @@ def peak_tool() -> Path:
     return exe
 
 
-def measured(cmd: list[str]) -> tuple[subprocess.CompletedProcess, float, float]:
+def measured(
+    cmd: list[str], cwd: Path | None = None, env: dict[str, str] | None = None
+) -> tuple[subprocess.CompletedProcess, float, float]:
     """Run ``cmd``: its result, wall seconds and peak resident memory in MB, of it and what it waited for
     (gcc's cc1), spawned through :func:`peak_tool` so that this process's own memory is not counted."""
     with tempfile.TemporaryDirectory() as tmp:
         report = Path(tmp) / "peak"
         t0 = time.perf_counter()
         proc = subprocess.run(
-            [str(peak_tool()), str(report), *cmd], capture_output=True, text=True, stdin=subprocess.DEVNULL
+            [str(peak_tool()), str(report), *cmd],
+            capture_output=True,
+            text=True,
+            stdin=subprocess.DEVNULL,
+            cwd=cwd,
+            env=env,
         )
         seconds = time.perf_counter() - t0
         peak = int(report.read_text()) / 1024 if report.is_file() else 0.0

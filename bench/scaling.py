@@ -18,6 +18,9 @@ Pinocchio harness of :mod:`bench.pinocchio` times them. ``rnea_derivatives`` is 
 from __future__ import annotations
 
 import json
+import os
+import sys
+import tempfile
 import time
 import xml.etree.ElementTree as ET
 from collections.abc import Callable
@@ -154,6 +157,30 @@ def _write(folder: Path, files: dict[str, str]) -> None:
             path.write_text(text)
 
 
+def pipeline(urdf: Path, name: str) -> dict[str, float | str]:
+    """What a user waits for: ``roughgen init``, ``generate --urdf`` (the default functions) and ``build
+    --target host`` in a fresh project with an empty object cache, each step's wall seconds and its
+    peak memory (the compiler's, for the build)."""
+    out: dict[str, float | str] = {}
+    with tempfile.TemporaryDirectory() as tmp:
+        project = Path(tmp) / "project"
+        env = {**os.environ, "ROUGHGEN_OBJ_CACHE": str(Path(tmp) / "objects")}
+        env.pop("ROUGHGEN_ROOT", None)
+        steps = {
+            "init": [sys.executable, "-m", "roughgen.cli", "init", str(project)],
+            "generate": [sys.executable, "-m", "roughgen.cli", "generate", "--urdf", str(urdf), "--name", name],
+            "build": [sys.executable, "-m", "roughgen.cli", "build", "--target", "host", name],
+        }
+        for step, cmd in steps.items():
+            proc, seconds, peak = pb.measured(cmd, cwd=project if step != "init" else None, env=env)
+            if proc.returncode != 0:
+                return {"failed": f"{step}: {(proc.stderr or proc.stdout).strip().splitlines()[-1:]}"}
+            if step != "init":
+                out[f"{step}_s"], out[f"{step}_peak_mb"] = round(seconds, 2), round(peak, 1)
+    out["total_s"] = round(float(out["generate_s"]) + float(out["build_s"]), 2)
+    return out
+
+
 def measure(robot: Robot, progress: Progress) -> dict[str, Any]:
     """One robot's row (``{"skipped": why}`` when it cannot be measured)."""
     source = robot.path()
@@ -177,6 +204,7 @@ def measure(robot: Robot, progress: Progress) -> dict[str, Any]:
     if isinstance(built, pb.Skip):
         return {**row, "skipped": built.reason}
     timed = pb.run(built, SAMPLES, TARGET_NS)
+    row["pipeline"] = pipeline(urdf, robot.name)
     row["compile"] = built.compile
     row["compile_s"] = round(sum(c.get("seconds", 0.0) for c in built.compile.values()), 2)
     row["gcc_peak_mb"] = max((c.get("peak_mb", 0.0) for c in built.compile.values()), default=0.0)
@@ -242,13 +270,19 @@ def markdown(bench: dict[str, Any]) -> list[str]:
     lines = [
         "### Scaling with the robot's size (generated C vs Pinocchio's fastest, ratio = generated / Pinocchio)",
         "",
-        "| robot | nv | M ops | M + b ratio | forward dynamics ratio | RNEA derivatives ratio | C bytes "
-        "| generate s | compile s | gcc peak MB |",
-        "|---|---|---|---|---|---|---|---|---|---|",
+        "Ratios: the median over the builds (us per call, generated vs Pinocchio). Bench build: every "
+        "dynamics function generated and compiled with the bench's flags (compile seconds summed over "
+        "the functions, the largest gcc peak). User's pipeline: `roughgen generate --urdf` (the default "
+        "functions) then `roughgen build --target host` in a fresh project with an empty object cache, "
+        "wall seconds on this machine's cores and the peak memory of the build and its compilers.",
+        "",
+        "| robot | nv | M ops | M + b | forward dynamics | RNEA derivatives | C bytes | bench generate s "
+        "| bench compile s | bench gcc peak MB | user's generate + build s | its peak MB |",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     for name, r in sorted(section["robots"].items(), key=lambda kv: kv[1].get("nv", 0)):
         if "quantities" not in r:
-            lines.append(f"| {name} | {r.get('nv', '')} | skipped: {r.get('skipped', '')} | | | | | | | |")
+            lines.append(f"| {name} | {r.get('nv', '')} | skipped: {r.get('skipped', '')} |" + " |" * 9)
             continue
         q = r["quantities"]
 
@@ -256,13 +290,19 @@ def markdown(bench: dict[str, Any]) -> list[str]:
             if k not in q:
                 return "not generated"
             x = q[k]
-            return f"{x['ratio']:.2f} ({x['generated_ns'] / 1000:.2f} vs {x['pinocchio_ns'] / 1000:.2f} us)"
+            return f"{x['ratio']:.2f} ({x['generated_ns'] / 1000:.2f} vs {x['pinocchio_ns'] / 1000:.2f})"
 
+        user = r.get("pipeline", {})
+        user_cells = (
+            f"{user['total_s']:.1f} | {max(user['generate_peak_mb'], user['build_peak_mb']):.0f}"
+            if "total_s" in user
+            else f"{user.get('failed', 'not measured')} |"
+        )
         size = sum(c["c_bytes"] for c in r["compile"].values())
         lines.append(
             f"| {name} | {r['nv']} | {r['compile']['mass_matrix']['ops']:,} | {cell('mass_matrix+bias_forces')} | "
             f"{cell('forward_dynamics')} | {cell('rnea_derivatives')} | {size:,} | {r['generate_s']:.1f} | "
-            f"{r['compile_s']:.1f} | {r['gcc_peak_mb']:.0f} |"
+            f"{r['compile_s']:.1f} | {r['gcc_peak_mb']:.0f} | {user_cells} |"
         )
     changed = {n: r["changes"] for n, r in section["robots"].items() if r.get("changes")}
     if changed:

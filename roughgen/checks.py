@@ -89,10 +89,10 @@ def c_vs_casadi(
                 diffs[o].append(float(np.max(np.abs(np.ravel(got[o]) - r))) if r.size else 0.0)
                 sizes[o].append(float(np.max(np.abs(r))) if r.size else 0.0)
         errs[fn_name] = max(scaled_error(diffs[o], sizes[o]) for o in diffs)
-        bound = m.tolerance(fn_name, precision, TOLERANCE[precision])
-        if errs[fn_name] > bound:
+        if errs[fn_name] > TOLERANCE[precision]:
             raise CheckError(
-                f"{model}.{fn_name} ({precision}): C vs CasADi max relative error {errs[fn_name]:.3e} > {bound:.0e}"
+                f"{model}.{fn_name} ({precision}): C vs CasADi max relative error {errs[fn_name]:.3e} "
+                f"> {TOLERANCE[precision]:.0e}"
             )
     return errs
 

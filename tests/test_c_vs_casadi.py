@@ -18,9 +18,7 @@ N = 1000
 @pytest.mark.parametrize("precision", ["double", "single"])
 @pytest.mark.parametrize("name", MODELS)
 def test_generated_c_equals_casadi(name, precision):
-    mdef = model(name)
-    errs = c_vs_casadi(name, precision, n=N, seed=7, mdef=mdef)
-    for fn, err in errs.items():
-        assert err <= mdef.tolerance(fn, precision, TOLERANCE[precision]), (fn, err)
+    errs = c_vs_casadi(name, precision, n=N, seed=7, mdef=model(name))
+    assert max(errs.values()) <= TOLERANCE[precision]
     suffix = "" if name == "sixtrack" else f"_{name}"
     record(f"c_vs_casadi_{precision}{suffix}", {"inputs_per_function": N, "max_rel_err": errs})

@@ -130,7 +130,6 @@ def load() -> ModelDef:
         controllers=[],
         doc=base.doc + "; the whole-body QP's data (wbc_qp), the IK QP's (ik_qp), integrate, joint_servo",
         coordinates=base.coordinates,
-        tolerances=base.tolerances,
         samplers={**base.samplers, "wbc_qp": _wbc_sample, "ik_qp": _ik_sample, "integrate": _integrate_sample},
         c_files=_c_files(controller, ports),
         target_tick=TargetTick(

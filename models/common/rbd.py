@@ -16,7 +16,7 @@ import casadi as ca
 import numpy as np
 
 from models.common import spatial as sp
-from models.common.linalg import Sym, rot_rpy_np, skew
+from models.common.linalg import Sym, cholesky_solve, rot_rpy_np, skew
 from models.common.urdf import Joint, Tree, bodies, placed
 
 GRAVITY = 9.81
@@ -104,9 +104,6 @@ class FloatingBase:
         self.bodies = merge_bodies(tree)
         if [b.joint.name for b in self.bodies[1:] if b.joint] != list(self.joint_names):
             raise AssertionError("the bodies are not in the joints' order")
-        #: Each velocity's parent in the tree (-1: none): the base's six form a chain, each joint hangs
-        #: from its parent body's joint, or from the base's last velocity.
-        self.lam = [-1, 0, 1, 2, 3, 4] + [5 if b.parent == 0 else 5 + b.parent for b in self.bodies[1:]]
 
     def _joint_placement(self, j: Joint, q: ca.SX) -> tuple[Sym, Sym, Sym, Sym]:
         """Child frame in the parent's (rotation, origin) at ``q``, and the joint's angular and linear axis."""
@@ -321,35 +318,52 @@ class FloatingBase:
         return self.rnea(q, v, ca.SX.zeros(self.nv))
 
     def forward_dynamics(self, q: ca.SX, v: ca.SX, tau: ca.SX) -> ca.SX:
-        """``dv = M(q)^-1 (tau - b(q, v))``: ``M`` factored as ``L^T D L`` along the tree (no fill-in)."""
-        m = self.mass_matrix(q)
-        a = [[m[i, j] for j in range(self.nv)] for i in range(self.nv)]
-        lam = self.lam
-        inv_d: list[Sym] = [ca.SX(0)] * self.nv
-        for k in range(self.nv - 1, -1, -1):
-            inv_d[k] = 1 / a[k][k]
-            i = lam[k]
-            while i >= 0:
-                x = a[k][i] * inv_d[k]
-                j = i
-                while j >= 0:
-                    a[i][j] = a[i][j] - x * a[k][j]
-                    j = lam[j]
-                a[k][i] = x
-                i = lam[i]
-        y = [tau[i] - b for i, b in enumerate(ca.vertsplit(self.bias_forces(q, v)))]
-        for k in range(self.nv - 1, -1, -1):  # L^T z = y
-            i = lam[k]
-            while i >= 0:
-                y[i] = y[i] - a[k][i] * y[k]
-                i = lam[i]
-        y = [yk * inv_d[k] for k, yk in enumerate(y)]
-        for k in range(self.nv):  # L x = z
-            i = lam[k]
-            while i >= 0:
-                y[k] = y[k] - a[k][i] * y[i]
-                i = lam[i]
-        return ca.vertcat(*y)
+        """``dv = M(q)^-1 (tau - b(q, v))`` by the articulated-body algorithm (body frames; gravity as an
+        upward acceleration of the base). It takes fewer operations than factoring ``M`` along the tree
+        on every robot measured: 3,778 against 4,375 on the biped, 18,851 against 143,040 on a 60-link
+        chain."""
+        place = self._body_placements(q)
+        nb = len(self.bodies)
+        vel: list[sp.Motion] = [(v[3:6], v[0:3])]
+        bias: list[sp.Motion] = [(ca.DM.zeros(3), ca.DM.zeros(3))]
+        for k, b in enumerate(self.bodies[1:], start=1):
+            s = self._subspace(k)
+            sqd = (s[0] * v[5 + k], s[1] * v[5 + k])
+            vel.append(sp.add(place[k].motion_to_child(vel[b.parent]), sqd))
+            bias.append(sp.cross_motion(vel[k], sqd))
+        art = [sp.articulated(self._inertia(k)) for k in range(nb)]
+        p_a = [sp.cross_force(vel[k], sp.inertia_times(self._inertia(k), vel[k])) for k in range(nb)]
+        big_u: list[sp.Force] = [(ca.DM.zeros(3), ca.DM.zeros(3))] * nb
+        d_inv: list[Sym] = [ca.SX(0)] * nb
+        u: list[Sym] = [ca.SX(0)] * nb
+        for k in range(nb - 1, 0, -1):
+            s = self._subspace(k)
+            big_u[k] = sp.articulated_times(art[k], s)
+            d_inv[k] = 1 / (sp.dot(s[0], big_u[k][0]) + sp.dot(s[1], big_u[k][1]))
+            u[k] = tau[5 + k] - sp.dot(s[0], p_a[k][0]) - sp.dot(s[1], p_a[k][1])
+            reduced = sp.outer_update(art[k], big_u[k], d_inv[k])
+            gain = u[k] * d_inv[k]
+            pa = sp.add(
+                sp.add(p_a[k], sp.articulated_times(reduced, bias[k])), (big_u[k][0] * gain, big_u[k][1] * gain)
+            )
+            parent = self.bodies[k].parent
+            art[parent] = sp.add3(art[parent], place[k].articulated_to_parent(reduced))
+            p_a[parent] = sp.add(p_a[parent], place[k].force_to_parent(pa))
+        # the base: IA a = tau_base - pA, in (w, v) order; tau's base part is (force, moment)
+        big_a, big_b, big_c = art[0]
+        ia = ca.vertcat(ca.horzcat(big_a, big_b), ca.horzcat(big_b.T, big_c))
+        rhs = ca.vertcat(tau[3:6] - p_a[0][0], tau[0:3] - p_a[0][1])
+        a0 = cholesky_solve(ia, rhs)
+        acc: list[sp.Motion] = [(a0[0:3], a0[3:6])]
+        g_base = ca.mtimes(quat_matrix(q[3:7]).T, ca.DM([0.0, 0.0, GRAVITY]))
+        out: list[Sym] = [a0[3] - g_base[0], a0[4] - g_base[1], a0[5] - g_base[2], a0[0], a0[1], a0[2]]
+        for k, b in enumerate(self.bodies[1:], start=1):
+            s = self._subspace(k)
+            a = sp.add(place[k].motion_to_child(acc[b.parent]), bias[k])
+            qdd = (u[k] - sp.dot(big_u[k][0], a[0]) - sp.dot(big_u[k][1], a[1])) * d_inv[k]
+            acc.append(sp.add(a, (s[0] * qdd, s[1] * qdd)))
+            out.append(qdd)
+        return ca.vertcat(*out)
 
     def integrate_first_order(self, q: ca.SX, dq: Sym) -> ca.SX:
         """``q (+) dq`` to first order in the tangent ``dq`` (base displacement and rotation in the base frame)."""

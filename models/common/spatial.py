@@ -15,7 +15,7 @@ from dataclasses import dataclass
 import casadi as ca
 import numpy as np
 
-from models.common.linalg import Sym
+from models.common.linalg import Sym, skew
 
 #: Constants this close to 0 or +-1 are taken as exactly that (a quarter turn's cosine is 6e-17).
 SNAP = 1e-12
@@ -107,6 +107,62 @@ def add(a: tuple[Sym, Sym], b: tuple[Sym, Sym]) -> tuple[Sym, Sym]:
     return a[0] + b[0], a[1] + b[1]
 
 
+#: An articulated-body inertia ``(A, B, C)``: the force ``(A w + B v, B^T w + C v)`` a motion ``(w, v)``
+#: meets, ``A`` and ``C`` symmetric.
+Articulated = tuple[Sym, Sym, Sym]
+
+
+def articulated(inertia: Inertia) -> Articulated:
+    """A rigid body's inertia as an articulated one."""
+    m, h, i_o = inertia
+    return i_o, skew(h), m * ca.SX.eye(3)
+
+
+def articulated_times(a: Articulated, motion: Motion) -> Force:
+    big_a, big_b, big_c = a
+    w, v = motion
+    return ca.mtimes(big_a, w) + ca.mtimes(big_b, v), ca.mtimes(big_b.T, w) + ca.mtimes(big_c, v)
+
+
+def rotate_articulated(r: Sym, a: Articulated) -> Articulated:
+    big_a, big_b, big_c = a
+    return rotate_inertia(r, big_a), ca.mtimes(r, ca.mtimes(big_b, r.T)), rotate_inertia(r, big_c)
+
+
+def _symmetric(x: ca.SX) -> ca.SX:
+    """``x`` whose lower triangle is known to mirror the upper: the upper triangle, mirrored."""
+    out = ca.SX.zeros(3, 3)
+    for a in range(3):
+        for b in range(a, 3):
+            out[a, b] = out[b, a] = x[a, b]
+    return out
+
+
+def shift_articulated(a: Articulated, p: Sym) -> Articulated:
+    """An articulated inertia whose frame sits at ``p`` (same axes) in the new frame."""
+    big_a, big_b, big_c = a
+    px = skew(p)
+    pb = ca.mtimes(px, big_b.T)
+    pc = ca.mtimes(px, big_c)
+    new_a = big_a + _symmetric(pb + pb.T - ca.mtimes(pc, px))
+    return new_a, big_b + pc, big_c
+
+
+def outer_update(a: Articulated, u: Force, d_inv: Sym) -> Articulated:
+    """``a - U U^T / D`` for the force ``U = (n, f)``."""
+    big_a, big_b, big_c = a
+    n, f = u
+    return (
+        _symmetric(big_a - ca.mtimes(n, n.T) * d_inv),
+        big_b - ca.mtimes(n, f.T) * d_inv,
+        _symmetric(big_c - ca.mtimes(f, f.T) * d_inv),
+    )
+
+
+def add3(a: tuple[Sym, Sym, Sym], b: tuple[Sym, Sym, Sym]) -> tuple[Sym, Sym, Sym]:
+    return a[0] + b[0], a[1] + b[1], a[2] + b[2]
+
+
 @dataclass(frozen=True)
 class Placement:
     """A body frame in its parent's: ``x_parent = R (J(q) x) + p`` with ``J`` the joint's own motion.
@@ -147,6 +203,14 @@ class Placement:
         fl = self._const_rot(fl)
         n = self._const_rot(n) + cross(ca.DM(self.pos), fl)
         return n, fl
+
+    def articulated_to_parent(self, a: Articulated) -> Articulated:
+        """An articulated inertia given in the child's frame, in the parent's."""
+        if self.turn is not None:
+            a = rotate_articulated(self.turn, a)
+        if self.slide is not None:
+            a = shift_articulated(a, self.slide)
+        return shift_articulated(rotate_articulated(ca.DM(self.rot), a), ca.DM(self.pos))
 
     def inertia_to_parent(self, inertia: Inertia) -> Inertia:
         """A body's inertia given in the child's frame, in the parent's."""

@@ -72,13 +72,6 @@ class ModelDef:
     #: What each entry of a vector input means, by input name (e.g. ``{"q": ["base_x", ..., "knee"]}``):
     #: written into the manifest and the generated header, printed by ``roughgen list``.
     coordinates: dict[str, list[str]] = field(default_factory=dict)
-    #: Per function and precision, a looser bound for the C-vs-CasADi check than the default, where the
-    #: function itself amplifies rounding (a solve with an ill-conditioned matrix), with the reason.
-    tolerances: dict[str, dict[str, float]] = field(default_factory=dict)
-
-    def tolerance(self, function: str, precision: str, default: float) -> float:
-        """The C-vs-CasADi bound of ``function`` in ``precision``."""
-        return self.tolerances.get(function, {}).get(precision, default)
 
     def all_functions(self) -> list[ca.Function]:
         """Plain functions followed by each controller's function."""

@@ -6,7 +6,7 @@ leaf link) ``frame_pose(q)`` (positions, one row per frame, and rotations, one r
 row), ``frame_jacobian(q)`` (6 rows per frame: linear over angular, world-aligned) and
 ``frame_jdot_v(q, v)``. On request (``frames.toml``: ``functions = [...]``, which replaces the list
 above) also ``inverse_dynamics(q, v, a)`` (``tau``, recursive Newton-Euler), ``forward_dynamics(q, v,
-tau)`` (``a``, through ``M``'s factorisation along the tree) and ``rnea_derivatives(q, v, a)``
+tau)`` (``a``, articulated-body algorithm) and ``rnea_derivatives(q, v, a)``
 (``dtau_dq``, ``dtau_dv``: the derivatives of ``tau``, ``dq`` in the tangent space as Pinocchio's
 ``computeRNEADerivatives``). ``roughgen generate --urdf PATH --name NAME`` creates such a folder.
 
@@ -33,9 +33,6 @@ from models.common.urdf import Tree, URDFError, parse
 URDF_FILE = "model.urdf"
 FRAMES_FILE = "frames.toml"
 SETTINGS_KEYS = ("frames", "allow_massless", "functions")
-#: The forward dynamics solves with ``M``, whose condition number reaches 4e4 on the shipped biped (its
-#: feet against its pelvis): rounding grows by as much, so its C is held to looser bounds than the rest.
-FORWARD_TOLERANCE = {"double": 1e-10, "single": 1e-2}
 #: Every function a URDF model can generate, and those it generates unless ``functions`` says otherwise.
 FUNCTIONS = (
     "mass_matrix",
@@ -162,7 +159,6 @@ def build(name: str, tree: Tree, frames: list[str], functions: tuple[str, ...] =
         doc=f"floating-base dynamics of the URDF robot '{tree.name}' ({fb.nj} joints; frames: {', '.join(frames)})",
         samplers=samplers,
         coordinates={"q": [*BASE_Q, *fb.joint_names], "v": [*BASE_V, *fb.joint_names]},
-        tolerances={"forward_dynamics": FORWARD_TOLERANCE} if "forward_dynamics" in functions else {},
     )
 
 

@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import pytest
 
-from roughgen.checks import c_vs_casadi, cortex_m4_build, cross_compiler, model_names, sanitizer_fuzz
+from roughgen.checks import TOLERANCE, c_vs_casadi, cortex_m4_build, cross_compiler, model_names, sanitizer_fuzz
 
 MODELS = model_names()
 
@@ -13,8 +13,8 @@ MODELS = model_names()
 @pytest.mark.parametrize("precision", ["double", "single"])
 @pytest.mark.parametrize("name", MODELS)
 def test_c_equals_casadi(name, precision):
-    errors = c_vs_casadi(name, precision, n=200)  # raises CheckError naming a function beyond its bound
-    assert errors
+    errors = c_vs_casadi(name, precision, n=200)
+    assert max(errors.values()) <= TOLERANCE[precision]
 
 
 @pytest.mark.parametrize("name", MODELS)
