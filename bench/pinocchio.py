@@ -434,8 +434,8 @@ def build_from(
     try:
         joints = joint_names(urdf)
         cc = require(host.CC)
-        peak_tool()  # once, before the compiles that run through it in parallel (its source is in their
-        # stamps, so that a changed way of measuring measures again)
+        if may_compile:  # once, before the compiles that run through it in parallel (its source is in
+            peak_tool()  # their stamps, so that a changed way of measuring measures again)
         headers = sorted(gen.glob("*.h"))
         jobs = {fn: (gen / meta["file"], folder / f"{fn}.o") for fn, meta in found.items()}
         cmds: list[list[str]] = [
@@ -462,7 +462,7 @@ def build_from(
             table.write_text(text)
         table_obj = folder / "adapter.o"
         cmd = [cc, *CFLAGS, f"-I{gen}", "-c", str(table), "-o", str(table_obj)]
-        _step(cmd, [table, *sorted(gen.glob("*.h"))], table_obj, may_compile)
+        _step(cmd, [table, *headers], table_obj, may_compile)
         cmds.append(cmd)
         pads = []
         for k, nbytes in enumerate(PADDING):
