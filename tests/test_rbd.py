@@ -176,17 +176,23 @@ def _larger_robot(name: str, tmp_path: Path) -> Path:
 @pytest.mark.parametrize("robot", ["biped", "anymal_kinova", "g1"])
 def test_dynamics_functions_equal_pinocchio(robot, tmp_path):
     """Inverse dynamics, forward dynamics (against aba) and the RNEA derivatives (against
-    computeRNEADerivatives, dq in the tangent space) on 200 random states, within 1e-9 relative."""
+    computeRNEADerivatives, dq in the tangent space, and against CasADi's Jacobian of the RNEA) on 200
+    random states, within 1e-9 relative."""
     path = ROBOTS["biped"] if robot == "biped" else _larger_robot(robot, tmp_path)
     fb = FloatingBase(parse(path, allow_massless=True))
     q, v, a = ca.SX.sym("q", fb.nq), ca.SX.sym("v", fb.nv), ca.SX.sym("a", fb.nv)
     inv = ca.Function("id", [q, v, a], [fb.rnea(q, v, a)])
     fwd = ca.Function("fd", [q, v, a], [fb.forward_dynamics(q, v, a)])
     der = ca.Function("der", [q, v, a], list(fb.rnea_derivatives(q, v, a)))
+    # a second reference: CasADi's Jacobian of the RNEA itself at q (+) dq, dq = 0
+    dq = ca.SX.sym("dq", fb.nv)
+    tau = fb.rnea(fb.integrate_first_order(q, dq), v, a)
+    both = ca.substitute(ca.jacobian(tau, ca.vertcat(dq, v)), dq, ca.DM.zeros(fb.nv))
+    ad = ca.Function("ad", [q, v, a], [both[:, : fb.nv], both[:, fb.nv :]])
     model = pin.buildModelFromUrdf(str(path), pin.JointModelFreeFlyer())
     data = model.createData()
     rng = np.random.default_rng(11)
-    worst = {"inverse_dynamics": 0.0, "forward_dynamics": 0.0, "dtau_dq": 0.0, "dtau_dv": 0.0}
+    worst = {"inverse_dynamics": 0.0, "forward_dynamics": 0.0, "dtau_dq": 0.0, "dtau_dv": 0.0, "vs_jacobian": 0.0}
 
     def rel(ours: np.ndarray, ref: np.ndarray) -> float:
         return float(np.max(np.abs(ours - ref)) / np.max(np.abs(ref)))
@@ -207,5 +213,7 @@ def test_dynamics_functions_equal_pinocchio(robot, tmp_path):
         d_q, d_v = (np.array(x)[np.ix_(perm, perm)] for x in der(qq, vv, aa))
         worst["dtau_dq"] = max(worst["dtau_dq"], rel(d_q, data.dtau_dq))
         worst["dtau_dv"] = max(worst["dtau_dv"], rel(d_v, data.dtau_dv))
+        for ours, ref in zip(der(qq, vv, aa), ad(qq, vv, aa), strict=True):
+            worst["vs_jacobian"] = max(worst["vs_jacobian"], rel(np.array(ours), np.array(ref)))
     record(f"dynamics_vs_pinocchio_{robot}", {"states": N_STATES, "nv": fb.nv, "max_rel_err": worst})
     assert max(worst.values()) <= 1e-9, worst

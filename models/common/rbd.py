@@ -378,8 +378,101 @@ class FloatingBase:
         return ca.vertcat(q[0:3] + ca.mtimes(quat_matrix(q[3:7]), dq[0:3]), quat, q[7:] + dq[6:])
 
     def rnea_derivatives(self, q: ca.SX, v: ca.SX, dv: ca.SX) -> tuple[ca.SX, ca.SX]:
-        """``(d tau / dq, d tau / dv)`` of :meth:`rnea`, ``dq`` in the tangent space (Pinocchio's convention)."""
-        dq = ca.SX.sym("dq", self.nv)
-        tau = self.rnea(self.integrate_first_order(q, dq), v, dv)
-        both = ca.substitute(ca.jacobian(tau, ca.vertcat(dq, v)), dq, ca.DM.zeros(self.nv))
-        return both[:, : self.nv], both[:, self.nv :]
+        """``(d tau / dq, d tau / dv)`` of :meth:`rnea`, ``dq`` in the tangent space (Pinocchio's convention).
+
+        Analytic, after Carpentier and Mansard's recursion: every quantity is written in the inertial
+        frame that coincides with the base's at this instant, where a joint's motion ``S_j`` turns its
+        whole subtree (``d X / d q_j = S_j x X`` for the subtree's motions, forces and inertias) and adds
+        one motion to the subtree's velocities (``v_parent x S_j``) and accelerations. The entry of
+        body ``k`` and its ancestor ``j`` then costs a few six-vector dot products, with ``k``'s
+        composite inertia, composite inertia rate and composite force, and no Jacobian of the whole
+        RNEA is taken (that was 16 times RNEA's operations).
+        """
+        nb = len(self.bodies)
+        zero = ca.DM.zeros(3)
+        units: list[Sym] = [ca.DM(np.eye(3)[:, i]) for i in range(3)]
+        gravity: sp.Motion = (zero, ca.mtimes(quat_matrix(q[3:7]).T, ca.DM([0.0, 0.0, GRAVITY])))
+        # per body: its columns' motion S, and for each column the change of the subtree's velocity per
+        # unit q_j (d_vq), of its acceleration per unit q_j (d_aq) and per unit qd_j (d_av)
+        base_cols: list[sp.Motion] = [(zero, e) for e in units] + [(e, zero) for e in units]
+        cols: list[list[sp.Motion]] = [base_cols]
+        vel: list[sp.Motion] = [(v[3:6], v[0:3])]
+        acc: list[sp.Motion] = [sp.add((dv[3:6], dv[0:3]), gravity)]
+        d_vq: list[list[sp.Motion]] = [[(zero, zero)] * 6]
+        d_aq: list[list[sp.Motion]] = [[sp.cross_motion(gravity, s) for s in cols[0]]]
+        d_av: list[list[sp.Motion]] = [[sp.cross_motion(vel[0], s) for s in cols[0]]]
+        rot: list[Sym] = [ca.DM.eye(3)]
+        pos: list[Sym] = [zero]
+        for k, b in enumerate(self.bodies[1:], start=1):
+            j, lam = b.joint, b.parent
+            assert j is not None
+            axis = ca.mtimes(rot[lam], ca.DM(sp.snap(b.rot @ sp.snap(j.axis))))
+            p = pos[lam] + ca.mtimes(rot[lam], ca.DM(b.pos))
+            r = ca.mtimes(rot[lam], ca.DM(b.rot))
+            if j.kind == "prismatic":
+                p = p + axis * q[6 + k]
+                s: sp.Motion = (zero, axis)
+            else:
+                r = ca.mtimes(r, sp.axis_rotation(j.axis, ca.cos(q[6 + k]), ca.sin(q[6 + k])))
+                s = (axis, sp.cross(p, axis))
+            rot.append(r)
+            pos.append(p)
+            qd, qdd = v[5 + k], dv[5 + k]
+            vel.append(sp.add(vel[lam], (s[0] * qd, s[1] * qd)))
+            moving = sp.cross_motion(vel[k], s)
+            acc.append(sp.add(sp.add(acc[lam], (s[0] * qdd, s[1] * qdd)), (moving[0] * qd, moving[1] * qd)))
+            dvq = sp.cross_motion(vel[lam], s)
+            cols.append([s])
+            d_vq.append([dvq])
+            d_aq.append([sp.add(sp.cross_motion(acc[lam], s), sp.cross_motion(vel[lam], dvq))])
+            d_av.append([sp.add(moving, dvq)])
+        # each body's inertia, momentum, force and inertia rate in that frame; summed over subtrees below
+        comp: list[sp.Inertia] = [sp.place_inertia(self._inertia(k), rot[k], pos[k]) for k in range(nb)]
+        mom = [sp.inertia_times(comp[k], vel[k]) for k in range(nb)]
+        force = [sp.add(sp.inertia_times(comp[k], acc[k]), sp.cross_force(vel[k], mom[k])) for k in range(nb)]
+        rate = [sp.inertia_rate(comp[k], vel[k]) for k in range(nb)]
+        d_q = ca.SX.zeros(self.nv, self.nv)
+        d_v = ca.SX.zeros(self.nv, self.nv)
+
+        def rate_times(k: int, m: sp.Motion) -> tuple[sp.Force, sp.Force]:
+            # (D m, D^T m) with D = (the subtree's inertia rate, symmetric) + (m -> m x* momentum,
+            # antisymmetric)
+            sym, extra = sp.matrix_times(rate[k], m), sp.cross_force(m, mom[k])
+            return sp.add(sym, extra), (sym[0] - extra[0], sym[1] - extra[1])
+
+        def column(k: int, c: int) -> int:
+            return c if k == 0 else 5 + k
+
+        for k in range(nb - 1, -1, -1):
+            for c, s in enumerate(cols[k]):
+                row = column(k, c)
+                d_s, psi_v = rate_times(k, s)
+                psi_a = sp.inertia_times(comp[k], s)
+                # this column against itself and every ancestor's columns (the ancestor's q turns k's S)
+                chain = [k]
+                while chain[-1] != 0:
+                    chain.append(self.bodies[chain[-1]].parent)
+                for at in chain:
+                    for c2, s2 in enumerate(cols[at]):
+                        col = column(at, c2)
+                        d_q[row, col] = sp.pair(d_aq[at][c2], psi_a) + sp.pair(d_vq[at][c2], psi_v)
+                        d_v[row, col] = sp.pair(d_av[at][c2], psi_a) + sp.pair(s2, psi_v)
+                if k == 0:
+                    continue
+                # the ancestors' rows for this column: their fixed S against the subtree's change
+                phi_q = sp.add(
+                    sp.add(sp.cross_force(s, force[k]), sp.inertia_times(comp[k], d_aq[k][c])),
+                    rate_times(k, d_vq[k][c])[0],
+                )
+                phi_v = sp.add(sp.inertia_times(comp[k], d_av[k][c]), d_s)
+                for at in chain[1:]:
+                    for c2, s2 in enumerate(cols[at]):
+                        d_q[column(at, c2), row] = sp.pair(s2, phi_q)
+                        d_v[column(at, c2), row] = sp.pair(s2, phi_v)
+            if k > 0:
+                lam = self.bodies[k].parent
+                comp[lam] = sp.add3(comp[lam], comp[k])
+                mom[lam] = sp.add(mom[lam], mom[k])
+                force[lam] = sp.add(force[lam], force[k])
+                rate[lam] = rate[lam] + rate[k]
+        return d_q, d_v

@@ -107,6 +107,40 @@ def add(a: tuple[Sym, Sym], b: tuple[Sym, Sym]) -> tuple[Sym, Sym]:
     return a[0] + b[0], a[1] + b[1]
 
 
+def pair(m: Motion, f: Force) -> Sym:
+    """The power ``m . f`` of a force on a motion."""
+    return dot(m[0], f[0]) + dot(m[1], f[1])
+
+
+def place_inertia(inertia: Inertia, r: Sym, p: Sym) -> Inertia:
+    """The inertia of a body whose frame has axes ``r`` and origin ``p`` in the new frame."""
+    m, h, i_o = inertia
+    return shift_inertia((m, ca.mtimes(r, h), rotate_inertia(r, i_o)), p)
+
+
+def inertia_rate(inertia: Inertia, motion: Motion) -> ca.SX:
+    """``v x* I - I v x`` (6 x 6, symmetric, rows and columns in (w, v) order): how an inertia given in a
+    fixed frame changes while its body moves with ``v``."""
+    m, h, i_o = inertia
+    w, v = motion
+    wx, vx, hx = skew(w), skew(v), skew(h)
+    # P = v x* I = [[wx, vx], [0, wx]] [[I_o, hx], [hx^T, m]]; the rate is P + P^T
+    top = ca.horzcat(ca.mtimes(wx, i_o) + ca.mtimes(vx, hx.T), ca.mtimes(wx, hx) + m * vx)
+    bottom = ca.horzcat(ca.mtimes(wx, hx.T), m * wx)
+    p = ca.vertcat(top, bottom)
+    out = ca.SX.zeros(6, 6)
+    for a in range(6):
+        for b in range(a, 6):
+            out[a, b] = out[b, a] = p[a, b] + p[b, a]
+    return out
+
+
+def matrix_times(x: Sym, motion: Motion) -> Force:
+    """A 6 x 6 matrix (in (w, v) order) applied to a motion."""
+    y = ca.mtimes(x, ca.vertcat(motion[0], motion[1]))
+    return y[0:3], y[3:6]
+
+
 #: An articulated-body inertia ``(A, B, C)``: the force ``(A w + B v, B^T w + C v)`` a motion ``(w, v)``
 #: meets, ``A`` and ``C`` symmetric.
 Articulated = tuple[Sym, Sym, Sym]
