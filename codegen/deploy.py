@@ -70,6 +70,10 @@ def _ctrl_context(manifest: dict, ctrl: str) -> dict:
         init=f"{c_name}_init(&mem_);",
         what=f"{c_name}_step()",
         header="",
+        probe="",
+        probe_what="",
+        probe_decl="",
+        counters=(),
     )
 
 
@@ -87,29 +91,47 @@ def _tick_context(tick: TargetTick) -> dict:
         init=tick.init,
         what=tick.call,
         header=tick.header,
+        probe=tick.probe,
+        probe_what=tick.probe_what,
+        probe_decl=tick.probe_decl,
+        counters=tick.counters,
     )
 
 
-def _app_context(step_in: list[Port], step_out: list[Port], **code: str) -> dict:
+def _app_context(step_in: list[Port], step_out: list[Port], counters: tuple[tuple[str, str], ...], **code: str) -> dict:
     offsets = np.cumsum([0] + [p.size for p in step_in])
     return {
         "inputs": [AppPort(p, int(o)) for p, o in zip(step_in, offsets, strict=False)],
         "outputs": [AppPort(p) for p in step_out],
         "width": int(offsets[-1]),
+        "counters": counters,
         **code,
     }
 
 
-def deploy(model: str, out: str | Path, precision: str = "single", n_vectors: int = 20, force: bool = False) -> Path:
+def deploy(
+    model: str,
+    out: str | Path,
+    precision: str = "single",
+    n_vectors: int = 20,
+    force: bool = False,
+    replay: list[dict[str, np.ndarray]] | None = None,
+    mdef: ModelDef | None = None,
+) -> Path:
     """Write the project folder at ``out``, staged and swapped in (:mod:`codegen.owned`): a folder that
-    exists is replaced only if it is empty or an earlier deploy's, unedited (``force``: edited too)."""
+    exists is replaced only if it is empty or an earlier deploy's, unedited (``force``: edited too).
+
+    ``replay``: logged inputs of consecutive ticks of a run, which the app runs in order after the
+    ``n_vectors`` golden vectors, from a fresh start (the tick's ``init`` again). ``mdef``: the model,
+    if the caller has built it already."""
     why = is_stale(model)
     if why is not None:
         raise DeployError(f"generated/{model} is not up to date ({why}): run `roughgen generate {model}`")
     manifest = read_manifest(model)
     assert manifest is not None
 
-    mdef = load_model(model)  # built once: building the biped's takes seconds
+    if mdef is None:
+        mdef = load_model(model)  # built once: building the biped's takes seconds
     ctrl, vecs = golden_vectors(mdef, n_vectors)
     if ctrl:
         c = _ctrl_context(manifest, ctrl)
@@ -118,7 +140,13 @@ def deploy(model: str, out: str | Path, precision: str = "single", n_vectors: in
         assert tick is not None
         c = _tick_context(tick)
     macro = model.upper()
-    rows = [[c_real(v, macro) for p in c["inputs"] for v in np.ravel(vec[p.name])] for vec in vecs]
+    replay = list(replay or [])
+    for k, vec in enumerate(replay):
+        for p in c["inputs"]:
+            got = np.shape(vec[p.name]) if p.name in vec else None
+            if got is None or int(np.prod(got)) != p.size:
+                raise DeployError(f"replayed tick {k}: input '{p.name}' has shape {got}, the tick takes {p.size}")
+    rows = [[c_real(v, macro) for p in c["inputs"] for v in np.ravel(vec[p.name])] for vec in [*vecs, *replay]]
     out = Path(out)
     how = "give a new or empty folder for --out"
     with replaced(out, "deploy", force=force, how=how, products=BUILD_PRODUCTS) as tmp:
@@ -142,7 +170,15 @@ def deploy(model: str, out: str | Path, precision: str = "single", n_vectors: in
         }
         (tmp / "app" / "main.c").write_text(render("cortex_m4/main.c.jinja", **ctx))
         (tmp / "app" / "golden.h").write_text(
-            render("cortex_m4/golden.h.jinja", **ctx, n=len(rows), width=c["width"], rows=rows, period_us=PERIOD_US)
+            render(
+                "cortex_m4/golden.h.jinja",
+                **ctx,
+                n=len(rows),
+                n_cold=len(vecs),
+                width=c["width"],
+                rows=rows,
+                period_us=PERIOD_US,
+            )
         )
         (tmp / "Makefile").write_text(render("cortex_m4/Makefile.jinja", **ctx))
         (tmp / "CMakeLists.txt").write_text(render("cortex_m4/CMakeLists.txt.jinja", **ctx))

@@ -16,6 +16,7 @@ from codegen.build import BuildError, precision_flags, require, run
 from codegen.deploy import deploy
 from codegen.objcache import compile_many
 from codegen.targets import cortex_m4, host
+from models.registry import load_model
 
 QEMU_TIMEOUT_S = 300
 
@@ -26,11 +27,17 @@ def qemu_cmd(elf: Path) -> list[str]:
 
 
 def parse_output(text: str) -> dict:
-    """Per-tick statuses, cycle counts and outputs (decoded from IEEE bits), plus the summary line."""
-    ticks, summary = [], {}
+    """Per-tick statuses, cycle counts and outputs (decoded from IEEE bits), plus the summary line.
+
+    A tick's ``P`` line (a tick with a probe or counters) adds its ``probe_cycles`` and ``counters``."""
+    ticks: list[dict] = []
+    summary: dict[str, int] = {}
     for line in text.splitlines():
         parts = line.split()
-        if parts and parts[0] == "O":
+        if parts and parts[0] == "P" and ticks and int(parts[1]) == len(ticks) - 1:
+            ticks[-1]["probe_cycles"] = int(parts[2])
+            ticks[-1]["counters"] = [int(w) for w in parts[3:]]
+        elif parts and parts[0] == "O":
             words = parts[4:]
             fmt, width = ("<f", 8) if len(words[0]) == 8 else ("<d", 16)
             vals = [struct.unpack(fmt, int(w, 16).to_bytes(width // 2, "little"))[0] for w in words]
@@ -114,11 +121,49 @@ def compare(target: dict, ref: dict) -> dict:
     return {"max_rel_err": float(np.max(np.abs(got - want) / scale)), "status_mismatches": mismatched}
 
 
-def run_target(model: str, vectors: int = 50, precision: str = "single", progress=lambda s: None) -> dict:
-    """Deploy, cross-build, run under QEMU, run the host double build, compare; writes report.json."""
+def _spread(values: list[float]) -> dict:
+    if not values:
+        return {}
+    a = np.asarray(values, dtype=float)
+    return {"median": round(float(np.median(a))), "mean": round(float(np.mean(a))), "max": round(float(a.max()))}
+
+
+def replayed(target: dict, ref: dict, first: int, insn_per_cycle: float, counters: tuple[str, ...]) -> dict:
+    """The replayed ticks' figures (from tick ``first`` on): instructions per tick and per probe,
+    the counters, statuses and the error against the host, over the ticks whose status is 0."""
+    t_ticks, r_ticks = target["ticks"][first:], ref["ticks"][first:]
+    ok = [t for t in t_ticks if t["status"] == 0]
+    out: dict = {
+        "ticks": len(t_ticks),
+        "ok": len(ok),
+        **compare({"ticks": t_ticks}, {"ticks": r_ticks}),
+        "instr_per_tick": _spread([t["cycles"] * insn_per_cycle for t in ok]),
+    }
+    probes = [t["probe_cycles"] * insn_per_cycle for t in ok if "probe_cycles" in t]
+    if probes:
+        out["probe_instr"] = _spread(probes)
+    for i, name in enumerate(counters):
+        out[name] = _spread([t["counters"][i] for t in ok if len(t.get("counters", ())) > i])
+    return out
+
+
+def run_target(
+    model: str,
+    vectors: int = 50,
+    precision: str = "single",
+    progress=lambda s: None,
+    replay: list[dict[str, np.ndarray]] | None = None,
+) -> dict:
+    """Deploy, cross-build, run under QEMU, run the host double build, compare; writes report.json.
+
+    ``replay``: logged inputs of consecutive ticks of a run, run after the golden vectors from a fresh
+    start; the report's ``replay`` holds their figures (instructions per warm tick)."""
     outdir = paths.out_dir() / "deploy" / model
-    progress(f"deploying {model} ({vectors} golden vectors) to {outdir / 'project'}")
-    project = deploy(model, outdir / "project", precision=precision, n_vectors=vectors)
+    replay = list(replay or [])
+    more = f" and {len(replay)} replayed ticks" if replay else ""
+    progress(f"deploying {model} ({vectors} golden vectors{more}) to {outdir / 'project'}")
+    tick = (mdef := load_model(model)).target_tick  # built once: building the biped's takes seconds
+    project = deploy(model, outdir / "project", precision=precision, n_vectors=vectors, replay=replay, mdef=mdef)
     progress("cross-compiling with arm-none-eabi-gcc (and the host double build beside it)")
     with ThreadPoolExecutor(max_workers=1) as pool:  # the two builds share nothing but the sources
         host_build = pool.submit(host_app, project)
@@ -138,20 +183,29 @@ def run_target(model: str, vectors: int = 50, precision: str = "single", progres
     ref = parse_output(ref_proc.stdout)
     s = target["summary"]
     insn_per_cycle = s["calib_insns"] / s["calib_cycles"]
-    ok_ticks = [t for t in target["ticks"] if t["status"] == 0]
+    cold = {"ticks": target["ticks"][:vectors]}
+    ok_ticks = [t for t in cold["ticks"] if t["status"] == 0]
     flash, ram = _size(elf)
     report = {
         "model": model,
         "precision": precision,
         "machine": cortex_m4.MACHINE,
         "vectors": vectors,
-        **compare(target, ref),
+        **compare(cold, {"ticks": ref["ticks"][:vectors]}),
         "flash_bytes": flash,
         "ram_bytes": ram,
-        "instr_per_step": round(s["step_cycles"] / max(len(ok_ticks), 1) * insn_per_cycle),
+        "instr_per_step": round(sum(t["cycles"] for t in ok_ticks) / max(len(ok_ticks), 1) * insn_per_cycle),
         "instr_per_systick": insn_per_cycle,
-        "statuses_target": {"ok": s["ok"], "bad_input": s["bad_input"], "bad_output": s["bad_output"]},
+        "statuses_target": {
+            name: sum(t["status"] == code for t in cold["ticks"])
+            for code, name in enumerate(("ok", "bad_input", "bad_output"))
+        },
         "deadline_misses": s["misses"],
     }
+    if replay:
+        counters = tuple(name for name, _ in tick.counters) if tick is not None else ()
+        report["replay"] = replayed(target, ref, vectors, insn_per_cycle, counters)
+        if tick is not None and tick.probe:
+            report["replay"]["probe"] = tick.probe_what
     (outdir / "report.json").write_text(json.dumps(report, indent=2, sort_keys=True) + "\n")
     return report

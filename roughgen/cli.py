@@ -14,6 +14,10 @@ from codegen import paths
 from codegen.urdf_import import URDFImportError
 from roughgen.evaluate import EvalError
 
+#: Logged ticks ``run-target`` replays by default: the biped's walk from the drop through the first
+#: touch-down (the warm start's hardest tick).
+REPLAY_TICKS = 400
+
 
 class UserError(Exception):
     """A problem the user can fix; printed as one line, exit status 2."""
@@ -155,9 +159,15 @@ def cmd_deploy(args: argparse.Namespace) -> int:
 
 def cmd_run_target(args: argparse.Namespace) -> int:
     from codegen.run_target import run_target
+    from sim.robots import ROBOTS
 
     (model,) = _models(args.model)
-    report = run_target(model, vectors=args.vectors, progress=_say)
+    robot = ROBOTS.get(model)
+    replay = None
+    if args.replay and robot is not None and robot.replay is not None:
+        _say(f"logging {args.replay} ticks of the {model}'s simulation to replay")
+        replay = robot.replay(args.replay)
+    report = run_target(model, vectors=args.vectors, progress=_say, replay=replay)
     print(json.dumps(report, indent=2, sort_keys=True))
     return 0
 
@@ -328,6 +338,13 @@ def parser() -> argparse.ArgumentParser:
     s = add("run-target", cmd_run_target, "run golden vectors under QEMU and compare with the host")
     s.add_argument("model", help=model_help)
     s.add_argument("--vectors", type=_int_in(1, 500), default=50, help="golden input vectors, 1..500 (default 50)")
+    s.add_argument(
+        "--replay",
+        type=_int_in(0, 2000),
+        default=REPLAY_TICKS,
+        help=f"then this many consecutive ticks logged in the robot's simulation, in order (warm-started as on "
+        f"the robot), 0..2000 (default {REPLAY_TICKS}; robots without such a log: none)",
+    )
     s = add("bench", cmd_bench, "time generated C vs CasADi vs numpy; writes out/bench.json")
     s.add_argument("--quick", action="store_true", help="fewer repetitions; Pinocchio only if its harness is built")
     s.add_argument(

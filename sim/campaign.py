@@ -12,6 +12,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
 
 def cell(v: object, digits: int = 3) -> str:
     """A report table cell: '-' for missing, yes/no for flags, ``digits`` decimals for floats."""
@@ -133,3 +135,7 @@ class SimRobot:
     #: ``sweep_maps(scenario, rows, folder) -> pictures``: the maps of a finished sweep's rows (dicts of
     #: the table). Kept out of the row function's module, so a change of a map does not rerun the rows
     sweep_maps: Callable[[str, list[dict], Path], list[Path]] | None = None
+    #: ``replay(n) -> inputs``: the target tick's inputs of ``n`` consecutive ticks of a run, logged in
+    #: the simulation, which ``roughgen run-target`` replays in order on the target (warm-started as on
+    #: the robot); ``None`` if the robot has none.
+    replay: Callable[[int], list[dict[str, np.ndarray]]] | None = None

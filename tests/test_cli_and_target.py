@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 from codegen import paths
-from codegen.deploy import deploy
+from codegen.deploy import DeployError, deploy
 from codegen.run_target import cross_flags
 from codegen.targets import STRICT, host
 from tests.conftest import CONTROLLED, TICKED, needs_qemu, record
@@ -118,13 +118,28 @@ TICK_BOUND = 5e-2
 def test_run_target_tick_single_within_bound(name):
     """A hand-written tick (the biped's WBC: assembly, solve, torques) on the target against host double;
     the NaN vector takes the fallback (status 5) on both."""
-    r = cli("run-target", name, "--vectors", "20")
+    r = cli("run-target", name, "--vectors", "20", "--replay", "400")
     assert r.returncode == 0, r.stderr
     report = json.loads((paths.out_dir() / "deploy" / name / "report.json").read_text())
     assert report["max_rel_err"] <= TICK_BOUND
     assert report["status_mismatches"] == 0 and report["statuses_target"]["ok"] == 19
     assert report["flash_bytes"] > 0 and report["ram_bytes"] > 0 and report["instr_per_step"] > 1000
+    # the walk's logged ticks, replayed in order: every one solved on both sides, warm-started (one
+    # iteration in the median), the probe (the QP's data) a part of the tick
+    warm = report["replay"]
+    assert warm["ticks"] == 400 and warm["ok"] == 400 and warm["status_mismatches"] == 0
+    assert warm["max_rel_err"] <= TICK_BOUND
+    assert warm["qp_iterations"]["median"] == 1 and warm["qp_iterations"]["max"] > 1
+    assert 1000 < warm["probe_instr"]["median"] < warm["instr_per_tick"]["median"]
     record(f"run_target_{name}", report)
+
+
+def test_replayed_ticks_of_the_wrong_shape_are_refused_before_writing(tmp_path):
+    """A replayed tick whose input has the wrong size is a clear error, and no folder is written."""
+    good = {"q": np.zeros(19), "v": np.zeros(18), "tau_prev": np.zeros(12)}
+    with pytest.raises(DeployError, match="replayed tick 0: input 'ref'"):
+        deploy("biped", tmp_path / "project", n_vectors=2, replay=[{**good, "ref": np.zeros(3)}])
+    assert not (tmp_path / "project").exists()
 
 
 @pytest.mark.parametrize("precision", ["single", "double"])

@@ -30,11 +30,25 @@ static rg_qp_real dot(const rg_qp_real *a, const rg_qp_real *b, int n) {
   return s;
 }
 
+/* Entries of a row of M before its lead are zero (L^-1 is lower triangular): products of two rows,
+ * or of a row and a vector, start at the later lead, so a bound on one variable costs its tail only. */
+static int later(int a, int b) { return a > b ? a : b; }
+
+static rg_qp_real row_dot(const rg_qp_work *w, int a, int b) {
+  int k0 = later(w->lead[a], w->lead[b]);
+  return dot(&w->M[a * N_ + k0], &w->M[b * N_ + k0], w->n - k0);
+}
+
+static rg_qp_real row_vec(const rg_qp_work *w, int a, const rg_qp_real *y) {
+  int k0 = w->lead[a];
+  return dot(&w->M[a * N_ + k0], &y[k0], w->n - k0);
+}
+
 static rg_qp_real row_sign(signed char sgn) { return sgn == -1 ? (rg_qp_real)-1 : (rg_qp_real)1; }
 
 /* Gram entry of active rows a and b: (s_a m_a) . (s_b m_b). */
 static rg_qp_real gram(const rg_qp_work *w, int a, int b) {
-  return row_sign(w->sgn[a]) * row_sign(w->sgn[b]) * dot(&w->M[w->act[a] * N_], &w->M[w->act[b] * N_], w->n);
+  return row_sign(w->sgn[a]) * row_sign(w->sgn[b]) * row_dot(w, w->act[a], w->act[b]);
 }
 
 /* Solve (F D F') y = rhs in place (k active rows). */
@@ -51,9 +65,9 @@ static void gram_solve(const rg_qp_work *w, rg_qp_real *y) {
  * rows (then w->tmp holds the coefficients c with s m_i = sum c_k r_k and nothing is appended). */
 static int add_row(rg_qp_work *w, int i, signed char sgn) {
   int k, p, na = w->n_act;
-  rg_qp_real s = row_sign(sgn), d = dot(&w->M[i * N_], &w->M[i * N_], w->n);
+  rg_qp_real s = row_sign(sgn), d = row_dot(w, i, i);
   rg_qp_real *z = w->tmp;
-  for (k = 0; k < na; ++k) z[k] = s * row_sign(w->sgn[k]) * dot(&w->M[w->act[k] * N_], &w->M[i * N_], w->n);
+  for (k = 0; k < na; ++k) z[k] = s * row_sign(w->sgn[k]) * row_dot(w, w->act[k], i);
   for (k = 0; k < na; ++k)
     for (p = 0; p < k; ++p) z[k] -= w->F[k * N_ + p] * z[p];
   for (k = 0; k < na; ++k) d -= z[k] * z[k] / w->D[k];
@@ -144,22 +158,28 @@ static int setup(rg_qp_work *w, const rg_qp_real *H, const rg_qp_real *g, const 
   }
   for (i = 0; i < w->m; ++i) {
     rg_qp_real *mi = &w->M[i * N_], nrm, mv;
+    int first = n;
     for (j = 0; j < n; ++j) {
+      if (!finite(A[i * n + j])) return RG_QP_NOT_FINITE;
+      if (first == n && A[i * n + j] != 0) first = j;
+    }
+    w->lead[i] = first;
+    for (j = 0; j < first; ++j) mi[j] = 0;
+    for (j = first; j < n; ++j) {
       rg_qp_real s = A[i * n + j];
-      if (!finite(s)) return RG_QP_NOT_FINITE;
-      for (k = 0; k < j; ++k) s -= w->L[j * N_ + k] * mi[k];
+      for (k = first; k < j; ++k) s -= w->L[j * N_ + k] * mi[k];
       mi[j] = s / w->L[j * N_ + j];
     }
     if (lo[i] != lo[i] || hi[i] != hi[i] || lo[i] > hi[i]) return lo[i] > hi[i] ? RG_QP_INFEASIBLE : RG_QP_NOT_FINITE;
-    nrm = QP_SQRT(dot(mi, mi, n));
+    nrm = QP_SQRT(row_dot(w, i, i));
     w->state[i] = 0;
     if (!(nrm > QP_PIVOT_TOL)) { /* 0 in [lo, hi] or nothing can satisfy it */
       if (lo[i] > QP_PRIMAL_TOL || hi[i] < -QP_PRIMAL_TOL) return RG_QP_INFEASIBLE;
       w->state[i] = IGNORED;
       continue;
     }
-    mv = dot(mi, w->v, n);
-    for (j = 0; j < n; ++j) mi[j] /= nrm;
+    mv = row_vec(w, i, w->v);
+    for (j = first; j < n; ++j) mi[j] /= nrm;
     w->dlo[i] = lo[i] <= -RG_QP_INF ? (rg_qp_real)-RG_QP_INF : (lo[i] + mv) / nrm;
     w->dhi[i] = hi[i] >= RG_QP_INF ? (rg_qp_real)RG_QP_INF : (hi[i] + mv) / nrm;
   }
@@ -256,12 +276,12 @@ static int solve_core(rg_qp_work *w, int n, int m, const rg_qp_real *H, const rg
     for (k = 0; k < w->n_act; ++k) {
       const rg_qp_real *mr = &w->M[w->act[k] * N_];
       rg_qp_real c = w->lam[k] * row_sign(w->sgn[k]);
-      for (i = 0; i < n; ++i) w->u[i] -= c * mr[i];
+      for (i = w->lead[w->act[k]]; i < n; ++i) w->u[i] -= c * mr[i];
     }
     for (i = 0; i < m; ++i) { /* the most violated inactive row */
       rg_qp_real mu;
       if (w->state[i] != 0) continue;
-      mu = dot(&w->M[i * N_], w->u, n);
+      mu = row_vec(w, i, w->u);
       if (mu - w->dhi[i] > viol) viol = mu - w->dhi[i], worst = i, wsgn = is_eq(w, i) ? (signed char)EQ : 1;
       if (w->dlo[i] - mu > viol) viol = w->dlo[i] - mu, worst = i, wsgn = is_eq(w, i) ? (signed char)EQ : -1;
     }
@@ -275,7 +295,7 @@ static int solve_core(rg_qp_work *w, int n, int m, const rg_qp_real *H, const rg
         if (!finite(x[i])) return RG_QP_NOT_FINITE;
       return RG_QP_OK;
     }
-    if (wsgn == EQ && w->dlo[worst] - dot(&w->M[worst * N_], w->u, n) > 0) {
+    if (wsgn == EQ && w->dlo[worst] - row_vec(w, worst, w->u) > 0) {
       /* an equality violated from below enters as a lower bound row with a free multiplier: flip */
       for (i = 0; i < n; ++i) w->M[worst * N_ + i] = -w->M[worst * N_ + i];
       w->dlo[worst] = -w->dlo[worst];

@@ -47,6 +47,7 @@ typedef double rg_qp_real;
 typedef struct {
   rg_qp_real L[RG_QP_MAX_N * RG_QP_MAX_N];  /* H = L L' */
   rg_qp_real M[RG_QP_MAX_M * RG_QP_MAX_N];  /* rows (L^-1 a_i)', normalised */
+  int lead[RG_QP_MAX_M];                    /* M's row i is zero before column lead[i] */
   rg_qp_real dlo[RG_QP_MAX_M], dhi[RG_QP_MAX_M];
   rg_qp_real v[RG_QP_MAX_N], u[RG_QP_MAX_N];
   rg_qp_real F[RG_QP_MAX_N * RG_QP_MAX_N];  /* unit lower factor of the active Gram matrix */

@@ -141,5 +141,9 @@ def load() -> ModelDef:
             outputs=[("tau", ports.nj)],
             sample=_wbc_sample,
             header="biped_wbc.h",
+            probe="(void)biped_wbc_qp(&in, &probe_)",
+            probe_what="biped_wbc_qp() (the QP's data: dynamics, Jacobians, costs and constraints)",
+            probe_decl="static biped_wbc_qp_out probe_;",
+            counters=(("qp_iterations", "out.qp_iterations"),),
         ),
     )

@@ -51,6 +51,14 @@ class TargetTick:
     outputs: list[tuple[str, int]]
     sample: Sampler
     header: str = ""  # the tick's own header, included by the app after the model's
+    #: A C statement the app times on its own after each tick (it must not change the tick's state),
+    #: to tell what part of the tick's cost it is; ``probe_what`` names it, ``probe_decl`` declares
+    #: what it writes (file scope).
+    probe: str = ""
+    probe_what: str = ""
+    probe_decl: str = ""
+    #: Per tick counters the app prints after each tick: (name, a C integer expression over ``out``).
+    counters: tuple[tuple[str, str], ...] = ()
 
 
 @dataclass(frozen=True)

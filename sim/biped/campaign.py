@@ -19,7 +19,7 @@ import numpy as np
 from codegen import paths
 from runtime.host import host_library
 from sim.biped.control import WBCController
-from sim.biped.run import SETTLE_S, Scenario, run
+from sim.biped.run import DT, SETTLE_S, Scenario, run
 from sim.campaign import Campaign, atomic_dir, merge_summary, say
 
 PREFIX = "biped-"
@@ -175,3 +175,14 @@ def compare_force_position(root: Path) -> None:
     fig.tight_layout()
     fig.savefig(root / f"{PREFIX}walk-position" / "force_vs_position.png", dpi=90)
     plt.close(fig)
+
+
+def walk_ticks(n: int) -> list[dict[str, np.ndarray]]:
+    """The WBC tick's inputs (``q``, ``v``, ``ref``, ``tau_prev``) of ``n`` consecutive ticks of the flat
+    walk from the end of the drop onto the soles (the first step's single support and touch-down lie
+    in the first 400)."""
+    first = round(SETTLE_S / DT)
+    _, log = run(scenarios()["walk"], WBCController(), t_max=(first + n) * DT)
+    if len(log.inputs) < first + n:
+        raise RuntimeError(f"the walk ended after {len(log.inputs)} ticks, before the {first + n} to replay")
+    return [{k: np.array(x, dtype=float) for k, x in tick.items()} for tick in log.inputs[first : first + n]]

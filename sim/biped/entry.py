@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from sim.biped.campaign import NAMES, campaign
+from sim.biped.campaign import NAMES, campaign, walk_ticks
 from sim.biped.report import section
 from sim.biped.sweep import row
 from sim.biped.sweep_maps import maps
@@ -19,4 +19,4 @@ def _verdict(results: dict[str, dict]) -> tuple[dict, list[str]]:
     return shown, [f"the biped fell in: {', '.join(fell)}"] if fell else []
 
 
-ROBOT = SimRobot("biped", tuple(NAMES), (), _campaign, _verdict, section, sweep=row, sweep_maps=maps)
+ROBOT = SimRobot("biped", tuple(NAMES), (), _campaign, _verdict, section, sweep=row, sweep_maps=maps, replay=walk_ticks)
