@@ -23,10 +23,18 @@
 
 static int finite(rg_qp_real x) { return x == x && x - x == 0; }
 
+/* The solver's inner product, where nearly all its time goes: four products per pass (fewer
+ * instructions per product on a small core), added in order. */
 static rg_qp_real dot(const rg_qp_real *a, const rg_qp_real *b, int n) {
   rg_qp_real s = 0;
-  int k;
-  for (k = 0; k < n; ++k) s += a[k] * b[k];
+  int k = 0;
+  for (; k + 4 <= n; k += 4) {
+    s += a[k] * b[k];
+    s += a[k + 1] * b[k + 1];
+    s += a[k + 2] * b[k + 2];
+    s += a[k + 3] * b[k + 3];
+  }
+  for (; k < n; ++k) s += a[k] * b[k];
   return s;
 }
 
@@ -54,8 +62,7 @@ static rg_qp_real gram(const rg_qp_work *w, int a, int b) {
 /* Solve (F D F') y = rhs in place (k active rows). */
 static void gram_solve(const rg_qp_work *w, rg_qp_real *y) {
   int i, k, na = w->n_act;
-  for (i = 0; i < na; ++i)
-    for (k = 0; k < i; ++k) y[i] -= w->F[i * N_ + k] * y[k];
+  for (i = 0; i < na; ++i) y[i] -= dot(&w->F[i * N_], y, i);
   for (i = 0; i < na; ++i) y[i] /= w->D[i];
   for (i = na - 1; i >= 0; --i)
     for (k = i + 1; k < na; ++k) y[i] -= w->F[k * N_ + i] * y[k];
@@ -68,8 +75,7 @@ static int add_row(rg_qp_work *w, int i, signed char sgn) {
   rg_qp_real s = row_sign(sgn), d = row_dot(w, i, i);
   rg_qp_real *z = w->tmp;
   for (k = 0; k < na; ++k) z[k] = s * row_sign(w->sgn[k]) * row_dot(w, w->act[k], i);
-  for (k = 0; k < na; ++k)
-    for (p = 0; p < k; ++p) z[k] -= w->F[k * N_ + p] * z[p];
+  for (k = 0; k < na; ++k) z[k] -= dot(&w->F[k * N_], z, k);
   for (k = 0; k < na; ++k) d -= z[k] * z[k] / w->D[k];
   if (d <= QP_PIVOT_TOL || na >= w->n) {
     for (k = 0; k < na; ++k) z[k] /= w->D[k];
@@ -134,14 +140,50 @@ static int add_or_exchange(rg_qp_work *w, int i, signed char sgn) {
   return RG_QP_OK;
 }
 
+/* y = L'^-1 b (L's rows read in order). */
+static void back_solve(const rg_qp_work *w, const rg_qp_real *b, rg_qp_real *y) {
+  int i, k, n = w->n;
+  for (i = 0; i < n; ++i) y[i] = b[i];
+  for (i = n - 1; i >= 0; --i) {
+    const rg_qp_real *li = &w->L[i * N_];
+    rg_qp_real yi = y[i] / li[i];
+    y[i] = yi;
+    for (k = 0; k < i; ++k) y[k] -= li[k] * yi;
+  }
+}
+
+/* Make row i of M when a solve first needs it: (L^-1 a_i)' normalised, and its bounds scaled to
+ * match. Returns 0, or 1 if the row is numerically zero (it is then ignored, as setup ignores a zero
+ * row, and must hold as it is). */
+static int make_row(rg_qp_work *w, int i) {
+  rg_qp_real *mi = &w->M[i * N_], nrm;
+  const rg_qp_real *ai = &w->A[i * w->n];
+  int j, n = w->n, first = w->lead[i];
+  if (w->made[i]) return 0;
+  for (j = 0; j < first; ++j) mi[j] = 0;
+  for (j = first; j < n; ++j) mi[j] = (ai[j] - dot(&w->L[j * N_ + first], &mi[first], j - first)) / w->L[j * N_ + j];
+  nrm = QP_SQRT(row_dot(w, i, i));
+  if (!(nrm > QP_PIVOT_TOL)) {
+    w->state[i] = IGNORED;
+    return 1;
+  }
+  for (j = first; j < n; ++j) mi[j] /= nrm;
+  if (w->dlo[i] > -RG_QP_INF) w->dlo[i] /= nrm;
+  if (w->dhi[i] < RG_QP_INF) w->dhi[i] /= nrm;
+  w->made[i] = 1;
+  return 0;
+}
+
+/* H = LL', v = L^-1 g and z = L'^-1 v (so that a_i . z = (L^-1 a_i) . v), and each row's bounds
+ * shifted by it; the rows of M are made only when needed (make_row). */
 static int setup(rg_qp_work *w, const rg_qp_real *H, const rg_qp_real *g, const rg_qp_real *A, const rg_qp_real *lo,
                  const rg_qp_real *hi) {
-  int i, j, k, n = w->n;
+  int i, j, n = w->n;
   for (i = 0; i < n; ++i) {
     for (j = 0; j <= i; ++j) {
       rg_qp_real s = H[i * n + j];
       if (!finite(s)) return RG_QP_NOT_FINITE;
-      for (k = 0; k < j; ++k) s -= w->L[i * N_ + k] * w->L[j * N_ + k];
+      s -= dot(&w->L[i * N_], &w->L[j * N_], j);
       if (i == j) {
         if (!(s > 0)) return RG_QP_NOT_CONVEX;
         w->L[i * N_ + i] = QP_SQRT(s);
@@ -153,35 +195,30 @@ static int setup(rg_qp_work *w, const rg_qp_real *H, const rg_qp_real *g, const 
   for (i = 0; i < n; ++i) { /* v = L^-1 g */
     rg_qp_real s = g[i];
     if (!finite(s)) return RG_QP_NOT_FINITE;
-    for (k = 0; k < i; ++k) s -= w->L[i * N_ + k] * w->v[k];
+    s -= dot(&w->L[i * N_], w->v, i);
     w->v[i] = s / w->L[i * N_ + i];
   }
+  back_solve(w, w->v, w->z);
+  w->A = A;
   for (i = 0; i < w->m; ++i) {
-    rg_qp_real *mi = &w->M[i * N_], nrm, mv;
     int first = n;
+    rg_qp_real mv;
     for (j = 0; j < n; ++j) {
       if (!finite(A[i * n + j])) return RG_QP_NOT_FINITE;
       if (first == n && A[i * n + j] != 0) first = j;
     }
-    w->lead[i] = first;
-    for (j = 0; j < first; ++j) mi[j] = 0;
-    for (j = first; j < n; ++j) {
-      rg_qp_real s = A[i * n + j];
-      for (k = first; k < j; ++k) s -= w->L[j * N_ + k] * mi[k];
-      mi[j] = s / w->L[j * N_ + j];
-    }
     if (lo[i] != lo[i] || hi[i] != hi[i] || lo[i] > hi[i]) return lo[i] > hi[i] ? RG_QP_INFEASIBLE : RG_QP_NOT_FINITE;
-    nrm = QP_SQRT(row_dot(w, i, i));
+    w->lead[i] = first;
+    w->made[i] = 0;
     w->state[i] = 0;
-    if (!(nrm > QP_PIVOT_TOL)) { /* 0 in [lo, hi] or nothing can satisfy it */
+    if (first == n) { /* 0 in [lo, hi] or nothing can satisfy it */
       if (lo[i] > QP_PRIMAL_TOL || hi[i] < -QP_PRIMAL_TOL) return RG_QP_INFEASIBLE;
       w->state[i] = IGNORED;
       continue;
     }
-    mv = row_vec(w, i, w->v);
-    for (j = first; j < n; ++j) mi[j] /= nrm;
-    w->dlo[i] = lo[i] <= -RG_QP_INF ? (rg_qp_real)-RG_QP_INF : (lo[i] + mv) / nrm;
-    w->dhi[i] = hi[i] >= RG_QP_INF ? (rg_qp_real)RG_QP_INF : (hi[i] + mv) / nrm;
+    mv = dot(&A[i * n + first], &w->z[first], n - first);
+    w->dlo[i] = lo[i] <= -RG_QP_INF ? (rg_qp_real)-RG_QP_INF : lo[i] + mv;
+    w->dhi[i] = hi[i] >= RG_QP_INF ? (rg_qp_real)RG_QP_INF : hi[i] + mv;
   }
   return RG_QP_OK;
 }
@@ -192,7 +229,7 @@ static int cold_start(rg_qp_work *w) {
   int i;
   w->n_act = 0;
   for (i = 0; i < w->m; ++i) {
-    if (w->state[i] == 0 && is_eq(w, i)) (void)add_row(w, i, EQ);
+    if (w->state[i] == 0 && is_eq(w, i) && make_row(w, i) == 0) (void)add_row(w, i, EQ);
   }
   return RG_QP_OK;
 }
@@ -229,7 +266,7 @@ static int solve_core(rg_qp_work *w, int n, int m, const rg_qp_real *H, const rg
       signed char s = prev_sgn[k];
       if (w->state[r] != 0 || (s == EQ) != is_eq(w, r)) continue;
       if (s != EQ && ((s == 1 && w->dhi[r] >= RG_QP_INF) || (s == -1 && w->dlo[r] <= -RG_QP_INF))) continue;
-      (void)add_row(w, r, s);
+      if (make_row(w, r) == 0) (void)add_row(w, r, s);
     }
     for (k = 0; k < w->n_act; ++k) {
       int r = w->act[k];
@@ -278,19 +315,25 @@ static int solve_core(rg_qp_work *w, int n, int m, const rg_qp_real *H, const rg
       rg_qp_real c = w->lam[k] * row_sign(w->sgn[k]);
       for (i = w->lead[w->act[k]]; i < n; ++i) w->u[i] -= c * mr[i];
     }
+    back_solve(w, w->u, w->y); /* a row's product with u is a_i . y over its norm */
     for (i = 0; i < m; ++i) { /* the most violated inactive row */
       rg_qp_real mu;
       if (w->state[i] != 0) continue;
+      if (!w->made[i]) { /* its raw violation has the sign of the scaled one: make it only if positive */
+        int k0 = w->lead[i];
+        rg_qp_real r = dot(&A[i * n + k0], &w->y[k0], n - k0);
+        if (!(r - w->dhi[i] > 0 || w->dlo[i] - r > 0)) continue;
+        if (make_row(w, i)) {
+          if (w->dlo[i] > QP_PRIMAL_TOL || w->dhi[i] < -QP_PRIMAL_TOL) return RG_QP_INFEASIBLE;
+          continue;
+        }
+      }
       mu = row_vec(w, i, w->u);
       if (mu - w->dhi[i] > viol) viol = mu - w->dhi[i], worst = i, wsgn = is_eq(w, i) ? (signed char)EQ : 1;
       if (w->dlo[i] - mu > viol) viol = w->dlo[i] - mu, worst = i, wsgn = is_eq(w, i) ? (signed char)EQ : -1;
     }
-    if (worst < 0) { /* optimal: x = L'^-1 (u - v) */
-      for (i = n - 1; i >= 0; --i) {
-        rg_qp_real s = w->u[i] - w->v[i];
-        for (k = i + 1; k < n; ++k) s -= w->L[k * N_ + i] * x[k];
-        x[i] = s / w->L[i * N_ + i];
-      }
+    if (worst < 0) { /* optimal: x = L'^-1 (u - v) = y - z */
+      for (i = 0; i < n; ++i) x[i] = w->y[i] - w->z[i];
       for (i = 0; i < n; ++i)
         if (!finite(x[i])) return RG_QP_NOT_FINITE;
       return RG_QP_OK;
@@ -312,7 +355,7 @@ static rg_qp_real lower(const rg_qp_real *H, int n, int i, int j) { return i >= 
 
 int rg_qp_solve(rg_qp_work *w, int n, int m, const rg_qp_real *H, const rg_qp_real *g, const rg_qp_real *A,
                 const rg_qp_real *lo, const rg_qp_real *hi, int warm, int max_iter, rg_qp_real *x) {
-  int i, j, k, a, nf = 0, mr = 0, prev_n = 0, status;
+  int i, j, k, a, nf = 0, nfix = 0, mr = 0, prev_n = 0, status;
   int prev_act[N_];
   signed char prev_sgn[N_];
   if (n < 1 || n > RG_QP_MAX_N || m < 0 || m > RG_QP_MAX_M) return RG_QP_BAD_SIZE;
@@ -331,26 +374,26 @@ int rg_qp_solve(rg_qp_work *w, int n, int m, const rg_qp_real *H, const rg_qp_re
       w->red_row[i] = -1;
     }
   }
-  for (j = 0; j < n; ++j)
+  for (j = 0; j < n; ++j) {
     if (!w->fixed[j]) w->free_idx[nf++] = j;
+    else w->fixed_idx[nfix++] = j;
+  }
   for (i = 0; i < m; ++i)
     if (w->red_row[i] == 0) w->red_row[i] = mr, w->orig_row[mr++] = i;
   w->n_orig = n;
   w->m_orig = m;
   w->n_act_orig = 0;
-  for (a = 0; a < nf; ++a) { /* the free variables' problem, the fixed ones' terms moved to g and the bounds */
+  for (a = 0; a < nf && nfix > 0; ++a) { /* the free variables' problem, the fixed ones' terms moved to g and the bounds */
     int fa = w->free_idx[a];
     rg_qp_real s = g[fa];
-    for (j = 0; j < n; ++j)
-      if (w->fixed[j]) s += lower(H, n, fa, j) * w->xfix[j];
+    for (j = 0; j < nfix; ++j) s += lower(H, n, fa, w->fixed_idx[j]) * w->xfix[w->fixed_idx[j]];
     w->gr[a] = s;
-    for (k = 0; k <= a; ++k) w->Hr[a * nf + k] = lower(H, n, fa, w->free_idx[k]);
+    for (k = 0; k <= a; ++k) w->Hr[a * nf + k] = H[fa * n + w->free_idx[k]]; /* fa >= free_idx[k]: lower */
   }
-  for (k = 0; k < mr; ++k) {
+  for (k = 0; k < mr && nfix > 0; ++k) {
     int r = w->orig_row[k];
     rg_qp_real shift = 0;
-    for (j = 0; j < n; ++j)
-      if (w->fixed[j]) shift += A[r * n + j] * w->xfix[j];
+    for (j = 0; j < nfix; ++j) shift += A[r * n + w->fixed_idx[j]] * w->xfix[w->fixed_idx[j]];
     for (a = 0; a < nf; ++a) w->Ar[k * nf + a] = A[r * n + w->free_idx[a]];
     w->lor[k] = lo[r] <= -RG_QP_INF ? lo[r] : lo[r] - shift;
     w->hir[k] = hi[r] >= RG_QP_INF ? hi[r] : hi[r] - shift;
@@ -371,7 +414,10 @@ int rg_qp_solve(rg_qp_work *w, int n, int m, const rg_qp_real *H, const rg_qp_re
     }
     prev_n = kept;
   }
-  status = solve_core(w, nf, mr, w->Hr, w->gr, w->Ar, w->lor, w->hir, prev_act, prev_sgn, prev_n, max_iter, w->xr);
+  if (nfix == 0) /* nothing fixed: the problem as given (and every row kept) */
+    status = solve_core(w, n, m, H, g, A, lo, hi, prev_act, prev_sgn, prev_n, max_iter, w->xr);
+  else
+    status = solve_core(w, nf, mr, w->Hr, w->gr, w->Ar, w->lor, w->hir, prev_act, prev_sgn, prev_n, max_iter, w->xr);
   for (k = 0; k < w->n_act; ++k) w->act_orig[k] = w->orig_row[w->act[k]], w->sgn_orig[k] = w->sgn[k];
   w->n_act_orig = status == RG_QP_OK ? w->n_act : 0;
   if (status != RG_QP_OK) return status;

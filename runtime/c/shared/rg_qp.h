@@ -47,7 +47,10 @@ typedef double rg_qp_real;
 typedef struct {
   rg_qp_real L[RG_QP_MAX_N * RG_QP_MAX_N];  /* H = L L' */
   rg_qp_real M[RG_QP_MAX_M * RG_QP_MAX_N];  /* rows (L^-1 a_i)', normalised */
-  int lead[RG_QP_MAX_M];                    /* M's row i is zero before column lead[i] */
+  int lead[RG_QP_MAX_M];                    /* M's row i (and a_i) is zero before column lead[i] */
+  signed char made[RG_QP_MAX_M];            /* M's row i is made (only the rows a solve needs are) */
+  const rg_qp_real *A;                      /* the constraint rows of the solve under way */
+  rg_qp_real y[RG_QP_MAX_N], z[RG_QP_MAX_N]; /* L'^-1 u and L'^-1 v */
   rg_qp_real dlo[RG_QP_MAX_M], dhi[RG_QP_MAX_M];
   rg_qp_real v[RG_QP_MAX_N], u[RG_QP_MAX_N];
   rg_qp_real F[RG_QP_MAX_N * RG_QP_MAX_N];  /* unit lower factor of the active Gram matrix */
@@ -60,7 +63,8 @@ typedef struct {
   /* elimination of fixed variables, and the last active set by original row */
   rg_qp_real Hr[RG_QP_MAX_N * RG_QP_MAX_N], Ar[RG_QP_MAX_M * RG_QP_MAX_N];
   rg_qp_real gr[RG_QP_MAX_N], lor[RG_QP_MAX_M], hir[RG_QP_MAX_M], xr[RG_QP_MAX_N], xfix[RG_QP_MAX_N];
-  int free_idx[RG_QP_MAX_N], red_row[RG_QP_MAX_M], orig_row[RG_QP_MAX_M], act_orig[RG_QP_MAX_N];
+  int free_idx[RG_QP_MAX_N], fixed_idx[RG_QP_MAX_N], red_row[RG_QP_MAX_M], orig_row[RG_QP_MAX_M];
+  int act_orig[RG_QP_MAX_N];
   signed char fixed[RG_QP_MAX_N], sgn_orig[RG_QP_MAX_N];
   int n_act_orig, n_orig, m_orig;
   int iterations; /* of the last solve */
