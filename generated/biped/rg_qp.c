@@ -179,18 +179,41 @@ static int make_row(rg_qp_work *w, int i) {
 static int setup(rg_qp_work *w, const rg_qp_real *H, const rg_qp_real *g, const rg_qp_real *A, const rg_qp_real *lo,
                  const rg_qp_real *hi) {
   int i, j, n = w->n;
-  for (i = 0; i < n; ++i) {
-    for (j = 0; j <= i; ++j) {
+  for (i = 0; i < n; ++i) { /* H = LL', row by row; four entries of a row per pass over it */
+    rg_qp_real *li = &w->L[i * N_], d;
+    for (j = 0; j + 3 < i; j += 4) {
+      const rg_qp_real *l0 = &w->L[j * N_], *l1 = l0 + N_, *l2 = l1 + N_, *l3 = l2 + N_;
+      rg_qp_real s0 = H[i * n + j], s1 = H[i * n + j + 1], s2 = H[i * n + j + 2], s3 = H[i * n + j + 3];
+      int k;
+      if (!finite(s0) || !finite(s1) || !finite(s2) || !finite(s3)) return RG_QP_NOT_FINITE;
+      for (k = 0; k < j; ++k) {
+        rg_qp_real x = li[k];
+        s0 -= x * l0[k];
+        s1 -= x * l1[k];
+        s2 -= x * l2[k];
+        s3 -= x * l3[k];
+      }
+      li[j] = s0 / l0[j];
+      s1 -= li[j] * l1[j];
+      s2 -= li[j] * l2[j];
+      s3 -= li[j] * l3[j];
+      li[j + 1] = s1 / l1[j + 1];
+      s2 -= li[j + 1] * l2[j + 1];
+      s3 -= li[j + 1] * l3[j + 1];
+      li[j + 2] = s2 / l2[j + 2];
+      s3 -= li[j + 2] * l3[j + 2];
+      li[j + 3] = s3 / l3[j + 3];
+    }
+    for (; j < i; ++j) {
       rg_qp_real s = H[i * n + j];
       if (!finite(s)) return RG_QP_NOT_FINITE;
-      s -= dot(&w->L[i * N_], &w->L[j * N_], j);
-      if (i == j) {
-        if (!(s > 0)) return RG_QP_NOT_CONVEX;
-        w->L[i * N_ + i] = QP_SQRT(s);
-      } else {
-        w->L[i * N_ + j] = s / w->L[j * N_ + j];
-      }
+      li[j] = (s - dot(li, &w->L[j * N_], j)) / w->L[j * N_ + j];
     }
+    d = H[i * n + i];
+    if (!finite(d)) return RG_QP_NOT_FINITE;
+    d -= dot(li, li, i);
+    if (!(d > 0)) return RG_QP_NOT_CONVEX;
+    li[i] = QP_SQRT(d);
   }
   for (i = 0; i < n; ++i) { /* v = L^-1 g */
     rg_qp_real s = g[i];
