@@ -23,6 +23,14 @@
 
 static int finite(rg_qp_real x) { return x == x && x - x == 0; }
 
+/* 1 if the n entries from p (stride 1) are all finite: x - x is 0 for a finite x and NaN otherwise. */
+static int all_finite(const rg_qp_real *p, int n) {
+  rg_qp_real s = 0;
+  int k;
+  for (k = 0; k < n; ++k) s += p[k] - p[k];
+  return s == 0;
+}
+
 /* The solver's inner product, where nearly all its time goes: four products per pass (fewer
  * instructions per product on a small core), added in order. */
 static rg_qp_real dot(const rg_qp_real *a, const rg_qp_real *b, int n) {
@@ -179,13 +187,14 @@ static int make_row(rg_qp_work *w, int i) {
 static int setup(rg_qp_work *w, const rg_qp_real *H, const rg_qp_real *g, const rg_qp_real *A, const rg_qp_real *lo,
                  const rg_qp_real *hi) {
   int i, j, n = w->n;
+  for (i = 0; i < n; ++i)
+    if (!all_finite(&H[i * n], i + 1)) return RG_QP_NOT_FINITE;
   for (i = 0; i < n; ++i) { /* H = LL', row by row; four entries of a row per pass over it */
     rg_qp_real *li = &w->L[i * N_], d;
     for (j = 0; j + 3 < i; j += 4) {
       const rg_qp_real *l0 = &w->L[j * N_], *l1 = l0 + N_, *l2 = l1 + N_, *l3 = l2 + N_;
       rg_qp_real s0 = H[i * n + j], s1 = H[i * n + j + 1], s2 = H[i * n + j + 2], s3 = H[i * n + j + 3];
       int k;
-      if (!finite(s0) || !finite(s1) || !finite(s2) || !finite(s3)) return RG_QP_NOT_FINITE;
       for (k = 0; k < j; ++k) {
         rg_qp_real x = li[k];
         s0 -= x * l0[k];
@@ -204,14 +213,8 @@ static int setup(rg_qp_work *w, const rg_qp_real *H, const rg_qp_real *g, const 
       s3 -= li[j + 2] * l3[j + 2];
       li[j + 3] = s3 / l3[j + 3];
     }
-    for (; j < i; ++j) {
-      rg_qp_real s = H[i * n + j];
-      if (!finite(s)) return RG_QP_NOT_FINITE;
-      li[j] = (s - dot(li, &w->L[j * N_], j)) / w->L[j * N_ + j];
-    }
-    d = H[i * n + i];
-    if (!finite(d)) return RG_QP_NOT_FINITE;
-    d -= dot(li, li, i);
+    for (; j < i; ++j) li[j] = (H[i * n + j] - dot(li, &w->L[j * N_], j)) / w->L[j * N_ + j];
+    d = H[i * n + i] - dot(li, li, i);
     if (!(d > 0)) return RG_QP_NOT_CONVEX;
     li[i] = QP_SQRT(d);
   }
@@ -224,12 +227,10 @@ static int setup(rg_qp_work *w, const rg_qp_real *H, const rg_qp_real *g, const 
   back_solve(w, w->v, w->z);
   w->A = A;
   for (i = 0; i < w->m; ++i) {
-    int first = n;
+    int first = 0;
     rg_qp_real mv;
-    for (j = 0; j < n; ++j) {
-      if (!finite(A[i * n + j])) return RG_QP_NOT_FINITE;
-      if (first == n && A[i * n + j] != 0) first = j;
-    }
+    if (!all_finite(&A[i * n], n)) return RG_QP_NOT_FINITE;
+    while (first < n && A[i * n + first] == 0) ++first;
     if (lo[i] != lo[i] || hi[i] != hi[i] || lo[i] > hi[i]) return lo[i] > hi[i] ? RG_QP_INFEASIBLE : RG_QP_NOT_FINITE;
     w->lead[i] = first;
     w->made[i] = 0;
