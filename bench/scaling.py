@@ -12,7 +12,8 @@ Both sides read that same file, so the comparison stays like-for-like.
 For each robot the URDF functions are built, rendered and compiled as ``roughgen generate`` and the
 bench do, into ``build/bench/scaling/<robot>/`` (the project's ``generated/`` is not touched), and the
 Pinocchio harness of :mod:`bench.pinocchio` times them. ``rnea_derivatives`` is left out above
-:data:`DERIVATIVES_MAX_NV` velocities (its C grows with nv^2 times the depth).
+:data:`DERIVATIVES_MAX_NV` velocities (its operations grow with nv times the depth of the tree: the
+60-link chain's are three times the 30-link chain's, whose derivatives alone take gcc minutes).
 """
 
 from __future__ import annotations

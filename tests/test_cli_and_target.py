@@ -115,7 +115,7 @@ TICK_BOUND = 5e-2
 
 @needs_qemu
 @pytest.mark.parametrize("name", TICKED)
-def test_run_target_tick_single_within_bound(name):
+def test_run_target_tick_single_within_bound(name, tmp_path, monkeypatch):
     """A hand-written tick (the biped's WBC: assembly, solve, torques) on the target against host double;
     the NaN vector takes the fallback (status 5) on both."""
     r = cli("run-target", name, "--vectors", "20", "--replay", "400")
@@ -132,6 +132,15 @@ def test_run_target_tick_single_within_bound(name):
     assert warm["qp_iterations"]["median"] == 1 and warm["qp_iterations"]["max"] > 1
     assert 1000 < warm["probe_instr"]["median"] < warm["instr_per_tick"]["median"]
     record(f"run_target_{name}", report)
+    # the report's warm-tick table gives these figures
+    from roughgen import report as write
+
+    (tmp_path / "deploy" / name).mkdir(parents=True)
+    (tmp_path / "deploy" / name / "report.json").write_text(json.dumps(report))
+    monkeypatch.setattr(paths, "out_dir", lambda: tmp_path)
+    text = write.write_report().read_text()
+    row = f"| {warm['instr_per_tick']['median']} / {warm['instr_per_tick']['mean']} / {warm['instr_per_tick']['max']} |"
+    assert f"Warm ticks: the {name}'s 400 consecutive ticks" in text and row in text, text[:1500]
 
 
 def test_replayed_ticks_of_the_wrong_shape_are_refused_before_writing(tmp_path):
