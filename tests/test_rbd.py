@@ -173,12 +173,50 @@ def _larger_robot(name: str, tmp_path: Path) -> Path:
     return tmp_path / "model.urdf"
 
 
-@pytest.mark.parametrize("robot", ["biped", "anymal_kinova", "g1"])
+#: A small tree with every joint kind the dynamics handle: prismatic joints (one on a tilted axis),
+#: a continuous joint, a revolute joint on a skew axis, a fixed link with mass, turned frames.
+MIXED_URDF = """<robot name="mixed">
+  <link name="base"><inertial><origin xyz="0.01 0.02 -0.03"/><mass value="4"/>
+    <inertia ixx="0.05" ixy="0.001" ixz="0" iyy="0.06" iyz="0.002" izz="0.07"/></inertial></link>
+  {links}
+</robot>"""
+
+
+def _mixed_urdf() -> str:
+    joints = [
+        ("a", "base", "prismatic", "1 0 0", "0.1 0 0", "0 0 0"),
+        ("b", "a", "revolute", "0 0.6 0.8", "0 0.2 0.1", "0.3 -0.2 0.5"),
+        ("c", "b", "continuous", "0 0 1", "0.2 0 0", "1.5707963267948966 0 0"),
+        ("d", "base", "prismatic", "0.6 0 0.8", "-0.1 0.1 0", "0 0.4 0"),
+        ("e", "d", "revolute", "0 1 0", "0 0 -0.2", "0 0 0"),
+    ]
+    parts = []
+    for name, parent, kind, axis, xyz, rpy in joints:
+        parts.append(
+            f'<link name="{name}"><inertial><origin xyz="0.05 -0.01 0.02" rpy="0.1 0.2 0.3"/><mass value="1.2"/>'
+            '<inertia ixx="0.01" ixy="0.001" ixz="0" iyy="0.012" iyz="0" izz="0.015"/></inertial></link>'
+            f'<joint name="j{name}" type="{kind}"><parent link="{parent}"/><child link="{name}"/>'
+            f'<origin xyz="{xyz}" rpy="{rpy}"/><axis xyz="{axis}"/>'
+            '<limit effort="10" velocity="1" lower="-1" upper="1"/></joint>'
+        )
+    parts.append(
+        '<link name="tool"><inertial><mass value="0.3"/><inertia ixx="0.001" ixy="0" ixz="0" iyy="0.001" iyz="0"'
+        ' izz="0.001"/></inertial></link><joint name="jtool" type="fixed"><parent link="c"/><child link="tool"/>'
+        '<origin xyz="0 0.1 0" rpy="0 0 1.5707963267948966"/></joint>'
+    )
+    return MIXED_URDF.format(links="\n  ".join(parts))
+
+
+@pytest.mark.parametrize("robot", ["biped", "mixed", "anymal_kinova", "g1"])
 def test_dynamics_functions_equal_pinocchio(robot, tmp_path):
     """Inverse dynamics, forward dynamics (against aba) and the RNEA derivatives (against
     computeRNEADerivatives, dq in the tangent space, and against CasADi's Jacobian of the RNEA) on 200
     random states, within 1e-9 relative."""
-    path = ROBOTS["biped"] if robot == "biped" else _larger_robot(robot, tmp_path)
+    if robot == "mixed":
+        path = tmp_path / "mixed.urdf"
+        path.write_text(_mixed_urdf())
+    else:
+        path = ROBOTS["biped"] if robot == "biped" else _larger_robot(robot, tmp_path)
     fb = FloatingBase(parse(path, allow_massless=True))
     q, v, a = ca.SX.sym("q", fb.nq), ca.SX.sym("v", fb.nv), ca.SX.sym("a", fb.nv)
     inv = ca.Function("id", [q, v, a], [fb.rnea(q, v, a)])
