@@ -18,6 +18,8 @@ import numpy as np
 from codegen import paths
 from codegen.build import build_host, require, run
 from codegen.targets import STRICT, host
+from sim.biped.campaign import walk_ticks
+from sim.biped.run import DT
 
 HERE = Path(__file__).resolve().parent
 WALK_S = {"quick": 2.5, "full": 4.5}
@@ -26,14 +28,10 @@ PASSES = {"quick": 2, "full": 5}
 
 def record_inputs(t_max: float, dest: Path) -> list[dict]:
     """Simulate the walk for ``t_max`` s and write the ticks' inputs (doubles) to ``dest``; returns them."""
-    from sim.biped.control import WBCController
-    from sim.biped.run import Scenario
-    from sim.biped.run import run as walk
-
-    _, log = walk(Scenario("walk"), WBCController(), t_max=t_max)
-    rows = [np.concatenate([d["q"], d["v"], d["ref"], d["tau_prev"]]) for d in log.inputs]
+    inputs = walk_ticks(round(t_max / DT), first=0)
+    rows = [np.concatenate([d["q"], d["v"], d["ref"], d["tau_prev"]]) for d in inputs]
     np.asarray(rows, dtype=np.float64).tofile(dest)
-    return log.inputs
+    return inputs
 
 
 def run_wbc_bench(mode: str, progress) -> dict[str, Any]:

@@ -177,11 +177,10 @@ def compare_force_position(root: Path) -> None:
     plt.close(fig)
 
 
-def walk_ticks(n: int) -> list[dict[str, np.ndarray]]:
+def walk_ticks(n: int, first: int = round(SETTLE_S / DT)) -> list[dict[str, np.ndarray]]:
     """The WBC tick's inputs (``q``, ``v``, ``ref``, ``tau_prev``) of ``n`` consecutive ticks of the flat
-    walk from the end of the drop onto the soles (the first step's single support and touch-down lie
-    in the first 400)."""
-    first = round(SETTLE_S / DT)
+    walk from tick ``first`` (by default the end of the drop onto the soles: the first step's single
+    support and touch-down then lie in the first 400)."""
     _, log = run(scenarios()["walk"], WBCController(), t_max=(first + n) * DT)
     if len(log.inputs) < first + n:
         raise RuntimeError(f"the walk ended after {len(log.inputs)} ticks, before the {first + n} to replay")
