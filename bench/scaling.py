@@ -11,9 +11,7 @@ Both sides read that same file, so the comparison stays like-for-like.
 
 For each robot the URDF functions are built, rendered and compiled as ``roughgen generate`` and the
 bench do, into ``build/bench/scaling/<robot>/`` (the project's ``generated/`` is not touched), and the
-Pinocchio harness of :mod:`bench.pinocchio` times them. ``rnea_derivatives`` is left out above
-:data:`DERIVATIVES_MAX_NV` velocities (its operations grow with nv times the depth of the tree: the
-60-link chain's are three times the 30-link chain's, whose derivatives alone take gcc minutes).
+Pinocchio harness of :mod:`bench.pinocchio` times them.
 """
 
 from __future__ import annotations
@@ -40,9 +38,8 @@ from models.common.urdf_model import leaf_links
 
 Progress = Callable[[str], None]
 
-#: The functions every robot generates; the derivatives only up to DERIVATIVES_MAX_NV.
+#: The functions every robot generates.
 DYNAMICS = ("mass_matrix", "bias_forces", "inverse_dynamics", "forward_dynamics", "rnea_derivatives")
-DERIVATIVES_MAX_NV = 40
 #: Samples per quantity and build, and each sample's target duration (ns).
 SAMPLES, TARGET_NS = 200, 20_000
 
@@ -193,8 +190,7 @@ def measure(robot: Robot, progress: Progress) -> dict[str, Any]:
     t0 = time.perf_counter()
     tree = parse(urdf, allow_massless=True)
     nv = 6 + len(tree.moving)
-    wanted = tuple(f for f in DYNAMICS if f != "rnea_derivatives" or nv <= DERIVATIVES_MAX_NV)
-    mdef = urdf_build(robot.name, tree, leaf_links(tree), wanted)
+    mdef = urdf_build(robot.name, tree, leaf_links(tree), DYNAMICS)
     files, manifest = render_def(mdef, f"scaling:{robot.name}", lambda _msg: None)
     generate_s = time.perf_counter() - t0
     gen = folder / "generated"
@@ -220,7 +216,7 @@ def measure(robot: Robot, progress: Progress) -> dict[str, Any]:
 def run_scaling(progress: Progress = print, robots: tuple[Robot, ...] = ROBOTS) -> dict[str, Any]:
     """Every robot's row, and the plot of time against nv (``out/bench_scaling.png``)."""
     rows = {r.name: measure(r, progress) for r in robots}
-    out: dict[str, Any] = {"robots": rows, "tools": tools(), "derivatives_max_nv": DERIVATIVES_MAX_NV}
+    out: dict[str, Any] = {"robots": rows, "tools": tools()}
     picture = plot(rows, paths.out_dir() / "bench_scaling.png")
     if picture is not None:
         out["plot"] = picture.name
@@ -271,7 +267,8 @@ def markdown(bench: dict[str, Any]) -> list[str]:
     lines = [
         "### Scaling with the robot's size (generated C vs Pinocchio's fastest, ratio = generated / Pinocchio)",
         "",
-        "Ratios: the median over the builds (us per call, generated vs Pinocchio). Bench build: every "
+        "Ratios: the median over the builds, their range, and the us per call (generated vs Pinocchio). "
+        "Bench build: every "
         "dynamics function generated and compiled with the bench's flags (compile seconds summed over "
         "the functions, the largest gcc peak). User's pipeline: `roughgen generate --urdf` (the default "
         "functions) then `roughgen build --target host` in a fresh project with an empty object cache, "
@@ -291,7 +288,11 @@ def markdown(bench: dict[str, Any]) -> list[str]:
             if k not in q:
                 return "not generated"
             x = q[k]
-            return f"{x['ratio']:.2f} ({x['generated_ns'] / 1000:.2f} vs {x['pinocchio_ns'] / 1000:.2f})"
+            spread = x.get("ratio_builds") or [x["ratio"]]
+            return (
+                f"{x['ratio']:.2f} ({min(spread):.2f}-{max(spread):.2f}; "
+                f"{x['generated_ns'] / 1000:.2f} vs {x['pinocchio_ns'] / 1000:.2f})"
+            )
 
         user = r.get("pipeline", {})
         user_cells = (
