@@ -385,8 +385,8 @@ class FloatingBase:
         whole subtree (``d X / d q_j = S_j x X`` for the subtree's motions, forces and inertias) and adds
         one motion to the subtree's velocities (``v_parent x S_j``) and accelerations. The entry of
         body ``k`` and its ancestor ``j`` then costs a few six-vector dot products, with ``k``'s
-        composite inertia, composite inertia rate and composite force, and no Jacobian of the whole
-        RNEA is taken (that was 16 times RNEA's operations).
+        composite inertia, composite inertia rate and composite force; no Jacobian of the whole RNEA
+        is taken. ``tests/test_rbd.py`` checks it against Pinocchio and against that Jacobian.
         """
         nb = len(self.bodies)
         zero = ca.DM.zeros(3)
