@@ -11,7 +11,7 @@ import pytest
 
 from bench.scaling import ROBOTS as SCALING
 from bench.scaling import prepare
-from models.common.rbd import FloatingBase
+from models.common.rbd import FloatingBase, quat_matrix
 from models.common.urdf import URDFError, parse
 from tests.conftest import record
 
@@ -207,6 +207,20 @@ def _mixed_urdf() -> str:
     return MIXED_URDF.format(links="\n  ".join(parts))
 
 
+def _integrate_first_order(q: ca.SX, dq: ca.SX) -> ca.SX:
+    """``q (+) dq`` to first order in the tangent ``dq`` (base displacement and rotation in the base
+    frame: Pinocchio's tangent space, in which the derivatives are taken)."""
+    x, y, z, w = (q[3 + i] for i in range(4))
+    d = dq[3:6] / 2
+    quat = ca.vertcat(
+        x + w * d[0] + y * d[2] - z * d[1],
+        y + w * d[1] + z * d[0] - x * d[2],
+        z + w * d[2] + x * d[1] - y * d[0],
+        w - x * d[0] - y * d[1] - z * d[2],
+    )
+    return ca.vertcat(q[0:3] + ca.mtimes(quat_matrix(q[3:7]), dq[0:3]), quat, q[7:] + dq[6:])
+
+
 @pytest.mark.parametrize("robot", ["biped", "mixed", "anymal_kinova", "g1"])
 def test_dynamics_functions_equal_pinocchio(robot, tmp_path):
     """Inverse dynamics, forward dynamics (against aba) and the RNEA derivatives (against
@@ -224,7 +238,7 @@ def test_dynamics_functions_equal_pinocchio(robot, tmp_path):
     der = ca.Function("der", [q, v, a], list(fb.rnea_derivatives(q, v, a)))
     # a second reference: CasADi's Jacobian of the RNEA itself at q (+) dq, dq = 0
     dq = ca.SX.sym("dq", fb.nv)
-    tau = fb.rnea(fb.integrate_first_order(q, dq), v, a)
+    tau = fb.rnea(_integrate_first_order(q, dq), v, a)
     both = ca.substitute(ca.jacobian(tau, ca.vertcat(dq, v)), dq, ca.DM.zeros(fb.nv))
     ad = ca.Function("ad", [q, v, a], [both[:, : fb.nv], both[:, fb.nv :]])
     model = pin.buildModelFromUrdf(str(path), pin.JointModelFreeFlyer())

@@ -14,7 +14,7 @@ import pytest
 
 from models.common.rbd import FloatingBase
 from models.common.urdf import Tree, URDFError, bodies, parse
-from models.common.urdf_model import BASE_Q, BASE_V, FRAMES_FILE, URDF_FILE, load, read_frames, read_settings
+from models.common.urdf_model import BASE_Q, BASE_V, FRAMES_FILE, URDF_FILE, load, read_settings, select_frames
 
 DATA = Path(pybullet_data.getDataPath())
 BIPED = Path(__file__).resolve().parent.parent / "models" / "biped" / "model.urdf"
@@ -165,7 +165,9 @@ def test_allow_massless_through_frames_toml(tmp_path):
     model = load(folder)
     assert model.function("mass_matrix").size1_out(0) == 7
     alone = _folder(tmp_path / "alone", FIXED_BASE, "allow_massless = true\n")
-    assert read_frames(alone, parse(FIXED_BASE, allow_massless=True)) == ["tool"]  # no list: the leaf links
+    assert select_frames(read_settings(alone), parse(FIXED_BASE, allow_massless=True)) == [
+        "tool"
+    ]  # no list: the leaf links
 
 
 @pytest.mark.parametrize(

@@ -253,18 +253,29 @@ class FloatingBase:
         b = self.bodies[k]
         return ca.DM(b.mass), ca.DM(b.first), ca.DM(b.inertia)
 
-    def rnea(self, q: ca.SX, v: Sym, dv: Sym, gravity: float = GRAVITY) -> ca.SX:
+    def _gravity(self, q: ca.SX) -> Sym:
+        """Gravity's upward acceleration (what the tree algorithms give the base), in the base frame."""
+        return ca.mtimes(quat_matrix(q[3:7]).T, ca.DM([0.0, 0.0, GRAVITY]))
+
+    def _velocities(self, place: list[sp.Placement], v: Sym) -> tuple[list[sp.Motion], list[sp.Motion]]:
+        """Each body's velocity, and the acceleration its own joint's rate adds while it moves
+        (``v_k x S_k qd_k``), in its frame."""
+        vel: list[sp.Motion] = [(v[3:6], v[0:3])]
+        bias: list[sp.Motion] = [(ca.DM.zeros(3), ca.DM.zeros(3))]
+        for k, b in enumerate(self.bodies[1:], start=1):
+            sqd = sp.scale(self._subspace(k), v[5 + k])
+            vel.append(sp.add(place[k].motion_to_child(vel[b.parent]), sqd))
+            bias.append(sp.cross_motion(vel[k], sqd))
+        return vel, bias
+
+    def rnea(self, q: ca.SX, v: Sym, dv: Sym) -> ca.SX:
         """Generalised forces ``tau`` for the motion ``(q, v, dv)`` (recursive Newton-Euler over the bodies)."""
         place = self._body_placements(q)
-        g_base = ca.mtimes(quat_matrix(q[3:7]).T, ca.DM([0.0, 0.0, gravity]))
-        vel: list[sp.Motion] = [(v[3:6], v[0:3])]
-        acc: list[sp.Motion] = [(dv[3:6], dv[0:3] + g_base)]  # gravity as an upward acceleration of the base
+        vel, bias = self._velocities(place, v)
+        acc: list[sp.Motion] = [(dv[3:6], dv[0:3] + self._gravity(q))]
         for k, b in enumerate(self.bodies[1:], start=1):
-            s = self._subspace(k)
-            sqd = (s[0] * v[5 + k], s[1] * v[5 + k])
-            vel.append(sp.add(place[k].motion_to_child(vel[b.parent]), sqd))
-            a = sp.add(place[k].motion_to_child(acc[b.parent]), (s[0] * dv[5 + k], s[1] * dv[5 + k]))
-            acc.append(sp.add(a, sp.cross_motion(vel[k], sqd)))
+            a = sp.add(place[k].motion_to_child(acc[b.parent]), sp.scale(self._subspace(k), dv[5 + k]))
+            acc.append(sp.add(a, bias[k]))
         force: list[sp.Force] = []
         for k in range(len(self.bodies)):
             inertia = self._inertia(k)
@@ -273,8 +284,7 @@ class FloatingBase:
             )
         tau: list[Sym] = [ca.SX(0)] * self.nv
         for k in range(len(self.bodies) - 1, 0, -1):
-            s = self._subspace(k)
-            tau[5 + k] = sp.dot(s[0], force[k][0]) + sp.dot(s[1], force[k][1])
+            tau[5 + k] = sp.pair(self._subspace(k), force[k])
             parent = self.bodies[k].parent
             force[parent] = sp.add(force[parent], place[k].force_to_parent(force[k]))
         n0, f0 = force[0]
@@ -290,21 +300,19 @@ class FloatingBase:
             col = 5 + k
             s = self._subspace(k)
             f = sp.inertia_times(comp[k], s)
-            m[col, col] = sp.dot(s[0], f[0]) + sp.dot(s[1], f[1])
+            m[col, col] = sp.pair(s, f)
             at = k
             while True:
                 f = place[at].force_to_parent(f)
                 at = self.bodies[at].parent
                 if at == 0:
                     break
-                s_up = self._subspace(at)
-                m[5 + at, col] = m[col, 5 + at] = sp.dot(s_up[0], f[0]) + sp.dot(s_up[1], f[1])
+                m[5 + at, col] = m[col, 5 + at] = sp.pair(self._subspace(at), f)
             for r in range(3):
                 m[r, col] = m[col, r] = f[1][r]
                 m[3 + r, col] = m[col, 3 + r] = f[0][r]
             parent = self.bodies[k].parent
-            moved = place[k].inertia_to_parent(comp[k])
-            comp[parent] = (comp[parent][0] + moved[0], comp[parent][1] + moved[1], comp[parent][2] + moved[2])
+            comp[parent] = sp.add3(comp[parent], place[k].inertia_to_parent(comp[k]))
         mass, h, i_o = comp[0]
         hx = skew(h)
         m[0:3, 0:3] = mass * ca.SX.eye(3)
@@ -319,18 +327,11 @@ class FloatingBase:
 
     def forward_dynamics(self, q: ca.SX, v: ca.SX, tau: ca.SX) -> ca.SX:
         """``dv = M(q)^-1 (tau - b(q, v))`` by the articulated-body algorithm (body frames; gravity as an
-        upward acceleration of the base). It takes fewer operations than factoring ``M`` along the tree
-        on every robot measured: 3,778 against 4,375 on the biped, 18,851 against 143,040 on a 60-link
-        chain."""
+        upward acceleration of the base): fewer operations than factoring ``M`` along the tree, and better
+        conditioned."""
         place = self._body_placements(q)
         nb = len(self.bodies)
-        vel: list[sp.Motion] = [(v[3:6], v[0:3])]
-        bias: list[sp.Motion] = [(ca.DM.zeros(3), ca.DM.zeros(3))]
-        for k, b in enumerate(self.bodies[1:], start=1):
-            s = self._subspace(k)
-            sqd = (s[0] * v[5 + k], s[1] * v[5 + k])
-            vel.append(sp.add(place[k].motion_to_child(vel[b.parent]), sqd))
-            bias.append(sp.cross_motion(vel[k], sqd))
+        vel, bias = self._velocities(place, v)
         art = [sp.articulated(self._inertia(k)) for k in range(nb)]
         p_a = [sp.cross_force(vel[k], sp.inertia_times(self._inertia(k), vel[k])) for k in range(nb)]
         big_u: list[sp.Force] = [(ca.DM.zeros(3), ca.DM.zeros(3))] * nb
@@ -339,13 +340,10 @@ class FloatingBase:
         for k in range(nb - 1, 0, -1):
             s = self._subspace(k)
             big_u[k] = sp.articulated_times(art[k], s)
-            d_inv[k] = 1 / (sp.dot(s[0], big_u[k][0]) + sp.dot(s[1], big_u[k][1]))
-            u[k] = tau[5 + k] - sp.dot(s[0], p_a[k][0]) - sp.dot(s[1], p_a[k][1])
+            d_inv[k] = 1 / sp.pair(s, big_u[k])
+            u[k] = tau[5 + k] - sp.pair(s, p_a[k])
             reduced = sp.outer_update(art[k], big_u[k], d_inv[k])
-            gain = u[k] * d_inv[k]
-            pa = sp.add(
-                sp.add(p_a[k], sp.articulated_times(reduced, bias[k])), (big_u[k][0] * gain, big_u[k][1] * gain)
-            )
+            pa = sp.add(sp.add(p_a[k], sp.articulated_times(reduced, bias[k])), sp.scale(big_u[k], u[k] * d_inv[k]))
             parent = self.bodies[k].parent
             art[parent] = sp.add3(art[parent], place[k].articulated_to_parent(reduced))
             p_a[parent] = sp.add(p_a[parent], place[k].force_to_parent(pa))
@@ -355,27 +353,14 @@ class FloatingBase:
         rhs = ca.vertcat(tau[3:6] - p_a[0][0], tau[0:3] - p_a[0][1])
         a0 = cholesky_solve(ia, rhs)
         acc: list[sp.Motion] = [(a0[0:3], a0[3:6])]
-        g_base = ca.mtimes(quat_matrix(q[3:7]).T, ca.DM([0.0, 0.0, GRAVITY]))
+        g_base = self._gravity(q)
         out: list[Sym] = [a0[3] - g_base[0], a0[4] - g_base[1], a0[5] - g_base[2], a0[0], a0[1], a0[2]]
         for k, b in enumerate(self.bodies[1:], start=1):
-            s = self._subspace(k)
             a = sp.add(place[k].motion_to_child(acc[b.parent]), bias[k])
-            qdd = (u[k] - sp.dot(big_u[k][0], a[0]) - sp.dot(big_u[k][1], a[1])) * d_inv[k]
-            acc.append(sp.add(a, (s[0] * qdd, s[1] * qdd)))
+            qdd = (u[k] - sp.pair(a, big_u[k])) * d_inv[k]
+            acc.append(sp.add(a, sp.scale(self._subspace(k), qdd)))
             out.append(qdd)
         return ca.vertcat(*out)
-
-    def integrate_first_order(self, q: ca.SX, dq: Sym) -> ca.SX:
-        """``q (+) dq`` to first order in the tangent ``dq`` (base displacement and rotation in the base frame)."""
-        x, y, z, w = (q[3 + i] for i in range(4))
-        d = dq[3:6] / 2
-        quat = ca.vertcat(
-            x + w * d[0] + y * d[2] - z * d[1],
-            y + w * d[1] + z * d[0] - x * d[2],
-            z + w * d[2] + x * d[1] - y * d[0],
-            w - x * d[0] - y * d[1] - z * d[2],
-        )
-        return ca.vertcat(q[0:3] + ca.mtimes(quat_matrix(q[3:7]), dq[0:3]), quat, q[7:] + dq[6:])
 
     def rnea_derivatives(self, q: ca.SX, v: ca.SX, dv: ca.SX) -> tuple[ca.SX, ca.SX]:
         """``(d tau / dq, d tau / dv)`` of :meth:`rnea`, ``dq`` in the tangent space (Pinocchio's convention).
@@ -391,7 +376,7 @@ class FloatingBase:
         nb = len(self.bodies)
         zero = ca.DM.zeros(3)
         units: list[Sym] = [ca.DM(np.eye(3)[:, i]) for i in range(3)]
-        gravity: sp.Motion = (zero, ca.mtimes(quat_matrix(q[3:7]).T, ca.DM([0.0, 0.0, GRAVITY])))
+        gravity: sp.Motion = (zero, self._gravity(q))
         # per body: its columns' motion S, and for each column the change of the subtree's velocity per
         # unit q_j (d_vq), of its acceleration per unit q_j (d_aq) and per unit qd_j (d_av)
         base_cols: list[sp.Motion] = [(zero, e) for e in units] + [(e, zero) for e in units]
@@ -418,9 +403,9 @@ class FloatingBase:
             rot.append(r)
             pos.append(p)
             qd, qdd = v[5 + k], dv[5 + k]
-            vel.append(sp.add(vel[lam], (s[0] * qd, s[1] * qd)))
+            vel.append(sp.add(vel[lam], sp.scale(s, qd)))
             moving = sp.cross_motion(vel[k], s)
-            acc.append(sp.add(sp.add(acc[lam], (s[0] * qdd, s[1] * qdd)), (moving[0] * qd, moving[1] * qd)))
+            acc.append(sp.add(sp.add(acc[lam], sp.scale(s, qdd)), sp.scale(moving, qd)))
             dvq = sp.cross_motion(vel[lam], s)
             cols.append([s])
             d_vq.append([dvq])
@@ -444,14 +429,14 @@ class FloatingBase:
             return c if k == 0 else 5 + k
 
         for k in range(nb - 1, -1, -1):
+            chain = [k]  # k and its ancestors
+            while chain[-1] != 0:
+                chain.append(self.bodies[chain[-1]].parent)
             for c, s in enumerate(cols[k]):
                 row = column(k, c)
                 d_s, psi_v = rate_times(k, s)
                 psi_a = sp.inertia_times(comp[k], s)
                 # this column against itself and every ancestor's columns (the ancestor's q turns k's S)
-                chain = [k]
-                while chain[-1] != 0:
-                    chain.append(self.bodies[chain[-1]].parent)
                 for at in chain:
                     for c2, s2 in enumerate(cols[at]):
                         col = column(at, c2)

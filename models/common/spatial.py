@@ -107,6 +107,11 @@ def add(a: tuple[Sym, Sym], b: tuple[Sym, Sym]) -> tuple[Sym, Sym]:
     return a[0] + b[0], a[1] + b[1]
 
 
+def scale(a: tuple[Sym, Sym], x: Sym) -> tuple[Sym, Sym]:
+    """A motion or a force times the scalar ``x``."""
+    return a[0] * x, a[1] * x
+
+
 def pair(m: Motion, f: Force) -> Sym:
     """The power ``m . f`` of a force on a motion."""
     return dot(m[0], f[0]) + dot(m[1], f[1])
@@ -253,5 +258,4 @@ class Placement:
             h, i_o = ca.mtimes(self.turn, h), rotate_inertia(self.turn, i_o)
         if self.slide is not None:
             m, h, i_o = shift_inertia((m, h, i_o), self.slide)
-        r = ca.DM(self.rot)
-        return shift_inertia((m, ca.mtimes(r, h), rotate_inertia(r, i_o)), ca.DM(self.pos))
+        return place_inertia((m, h, i_o), ca.DM(self.rot), ca.DM(self.pos))

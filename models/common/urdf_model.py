@@ -107,11 +107,6 @@ def select_frames(settings: Settings, tree: Tree) -> list[str]:
     return settings.frames
 
 
-def read_frames(folder: Path, tree: Tree) -> list[str]:
-    """The frames ``folder``'s ``frames.toml`` names (every leaf link without one), checked against ``tree``."""
-    return select_frames(read_settings(folder), tree)
-
-
 def _functions(fb: FloatingBase, frames: list[str], wanted: tuple[str, ...]) -> list[ca.Function]:
     """The functions named in ``wanted``, in that order."""
     q, v, a, tau = ca.SX.sym("q", fb.nq), ca.SX.sym("v", fb.nv), ca.SX.sym("a", fb.nv), ca.SX.sym("tau", fb.nv)
