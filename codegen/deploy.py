@@ -15,7 +15,7 @@ from codegen.owned import replaced
 from codegen.render import render
 from codegen.targets import cortex_m4
 from codegen.views import PortRef, c_real
-from models.common.spec import ModelDef, TargetTick
+from models.common.spec import ModelDef, Probe, TargetTick
 from models.registry import load_model
 
 PORT_FILES = ("port.c", "startup.c", "mps2_an386.ld")
@@ -70,10 +70,6 @@ def _ctrl_context(manifest: dict, ctrl: str) -> dict:
         init=f"{c_name}_init(&mem_);",
         what=f"{c_name}_step()",
         header="",
-        probe="",
-        probe_what="",
-        probe_decl="",
-        counters=(),
     )
 
 
@@ -92,18 +88,23 @@ def _tick_context(tick: TargetTick) -> dict:
         what=tick.call,
         header=tick.header,
         probe=tick.probe,
-        probe_what=tick.probe_what,
-        probe_decl=tick.probe_decl,
         counters=tick.counters,
     )
 
 
-def _app_context(step_in: list[Port], step_out: list[Port], counters: tuple[tuple[str, str], ...], **code: str) -> dict:
+def _app_context(
+    step_in: list[Port],
+    step_out: list[Port],
+    probe: Probe | None = None,
+    counters: tuple[tuple[str, str], ...] = (),
+    **code: str,
+) -> dict:
     offsets = np.cumsum([0] + [p.size for p in step_in])
     return {
         "inputs": [AppPort(p, int(o)) for p, o in zip(step_in, offsets, strict=False)],
         "outputs": [AppPort(p) for p in step_out],
         "width": int(offsets[-1]),
+        "probe": probe,
         "counters": counters,
         **code,
     }

@@ -162,7 +162,8 @@ def run_target(
     replay = list(replay or [])
     more = f" and {len(replay)} replayed ticks" if replay else ""
     progress(f"deploying {model} ({vectors} golden vectors{more}) to {outdir / 'project'}")
-    tick = (mdef := load_model(model)).target_tick  # built once: building the biped's takes seconds
+    mdef = load_model(model)  # built once (the biped's takes seconds), for the deploy and the report
+    tick = mdef.target_tick
     project = deploy(model, outdir / "project", precision=precision, n_vectors=vectors, replay=replay, mdef=mdef)
     progress("cross-compiling with arm-none-eabi-gcc (and the host double build beside it)")
     with ThreadPoolExecutor(max_workers=1) as pool:  # the two builds share nothing but the sources
@@ -205,7 +206,7 @@ def run_target(
     if replay:
         counters = tuple(name for name, _ in tick.counters) if tick is not None else ()
         report["replay"] = replayed(target, ref, vectors, insn_per_cycle, counters)
-        if tick is not None and tick.probe:
-            report["replay"]["probe"] = tick.probe_what
+        if tick is not None and tick.probe is not None:
+            report["replay"]["probe"] = tick.probe.what
     (outdir / "report.json").write_text(json.dumps(report, indent=2, sort_keys=True) + "\n")
     return report

@@ -20,6 +20,7 @@
 #define N_ RG_QP_MAX_N
 #define EQ 2      /* sgn of an active equality (row sign +1, multiplier free) */
 #define IGNORED 3 /* state of a zero row (checked once, then left out) */
+#define ROW_IGNORED (-1) /* make_row: the row is zero and holds as it is */
 
 static int finite(rg_qp_real x) { return x == x && x - x == 0; }
 
@@ -161,25 +162,25 @@ static void back_solve(const rg_qp_work *w, const rg_qp_real *b, rg_qp_real *y) 
 }
 
 /* Make row i of M when a solve first needs it: (L^-1 a_i)' normalised, and its bounds scaled to
- * match. Returns 0, or 1 if the row is numerically zero (it is then ignored, as setup ignores a zero
- * row, and must hold as it is). */
+ * match. Returns RG_QP_OK; or, for a numerically zero row (then ignored, as setup ignores a zero
+ * row), ROW_IGNORED if it holds as it is and RG_QP_INFEASIBLE if nothing can satisfy it. */
 static int make_row(rg_qp_work *w, int i) {
   rg_qp_real *mi = &w->M[i * N_], nrm;
   const rg_qp_real *ai = &w->A[i * w->n];
   int j, n = w->n, first = w->lead[i];
-  if (w->made[i]) return 0;
+  if (w->made[i]) return RG_QP_OK;
   for (j = 0; j < first; ++j) mi[j] = 0;
   for (j = first; j < n; ++j) mi[j] = (ai[j] - dot(&w->L[j * N_ + first], &mi[first], j - first)) / w->L[j * N_ + j];
   nrm = QP_SQRT(row_dot(w, i, i));
   if (!(nrm > QP_PIVOT_TOL)) {
     w->state[i] = IGNORED;
-    return 1;
+    return w->dlo[i] > QP_PRIMAL_TOL || w->dhi[i] < -QP_PRIMAL_TOL ? RG_QP_INFEASIBLE : ROW_IGNORED;
   }
   for (j = first; j < n; ++j) mi[j] /= nrm;
   if (w->dlo[i] > -RG_QP_INF) w->dlo[i] /= nrm;
   if (w->dhi[i] < RG_QP_INF) w->dhi[i] /= nrm;
   w->made[i] = 1;
-  return 0;
+  return RG_QP_OK;
 }
 
 /* H = LL', v = L^-1 g and z = L'^-1 v (so that a_i . z = (L^-1 a_i) . v), and each row's bounds
@@ -218,12 +219,8 @@ static int setup(rg_qp_work *w, const rg_qp_real *H, const rg_qp_real *g, const 
     if (!(d > 0)) return RG_QP_NOT_CONVEX;
     li[i] = QP_SQRT(d);
   }
-  for (i = 0; i < n; ++i) { /* v = L^-1 g */
-    rg_qp_real s = g[i];
-    if (!finite(s)) return RG_QP_NOT_FINITE;
-    s -= dot(&w->L[i * N_], w->v, i);
-    w->v[i] = s / w->L[i * N_ + i];
-  }
+  if (!all_finite(g, n)) return RG_QP_NOT_FINITE;
+  for (i = 0; i < n; ++i) w->v[i] = (g[i] - dot(&w->L[i * N_], w->v, i)) / w->L[i * N_ + i]; /* v = L^-1 g */
   back_solve(w, w->v, w->z);
   w->A = A;
   for (i = 0; i < w->m; ++i) {
@@ -253,7 +250,11 @@ static int cold_start(rg_qp_work *w) {
   int i;
   w->n_act = 0;
   for (i = 0; i < w->m; ++i) {
-    if (w->state[i] == 0 && is_eq(w, i) && make_row(w, i) == 0) (void)add_row(w, i, EQ);
+    int made;
+    if (w->state[i] != 0 || !is_eq(w, i)) continue;
+    made = make_row(w, i);
+    if (made == RG_QP_INFEASIBLE) return made;
+    if (made == RG_QP_OK) (void)add_row(w, i, EQ);
   }
   return RG_QP_OK;
 }
@@ -290,7 +291,9 @@ static int solve_core(rg_qp_work *w, int n, int m, const rg_qp_real *H, const rg
       signed char s = prev_sgn[k];
       if (w->state[r] != 0 || (s == EQ) != is_eq(w, r)) continue;
       if (s != EQ && ((s == 1 && w->dhi[r] >= RG_QP_INF) || (s == -1 && w->dlo[r] <= -RG_QP_INF))) continue;
-      if (make_row(w, r) == 0) (void)add_row(w, r, s);
+      status = make_row(w, r);
+      if (status == RG_QP_INFEASIBLE) return status;
+      if (status == RG_QP_OK) (void)add_row(w, r, s);
     }
     for (k = 0; k < w->n_act; ++k) {
       int r = w->act[k];
@@ -305,11 +308,12 @@ static int solve_core(rg_qp_work *w, int n, int m, const rg_qp_real *H, const rg
       w->warm_used = 1;
     } else {
       for (k = 0; k < w->n_act; ++k) w->state[w->act[k]] = 0;
-      cold_start(w);
+      status = cold_start(w);
     }
   } else {
-    cold_start(w);
+    status = cold_start(w);
   }
+  if (status != RG_QP_OK) return status;
 
   for (it = 0; it < max_iter; ++it) {
     int j = -1, worst = -1;
@@ -347,10 +351,9 @@ static int solve_core(rg_qp_work *w, int n, int m, const rg_qp_real *H, const rg
         int k0 = w->lead[i];
         rg_qp_real r = dot(&A[i * n + k0], &w->y[k0], n - k0);
         if (!(r - w->dhi[i] > 0 || w->dlo[i] - r > 0)) continue;
-        if (make_row(w, i)) {
-          if (w->dlo[i] > QP_PRIMAL_TOL || w->dhi[i] < -QP_PRIMAL_TOL) return RG_QP_INFEASIBLE;
-          continue;
-        }
+        status = make_row(w, i);
+        if (status == RG_QP_INFEASIBLE) return status;
+        if (status == ROW_IGNORED) continue;
       }
       mu = row_vec(w, i, w->u);
       if (mu - w->dhi[i] > viol) viol = mu - w->dhi[i], worst = i, wsgn = is_eq(w, i) ? (signed char)EQ : 1;

@@ -9,6 +9,10 @@
  * by adding the most violated constraint and dropping blocking multipliers,
  * keeping an LDL' factor of the active rows' Gram matrix up to date.
  *
+ * The rows L^-1 a_i are made only when a solve needs them: the warm start's, the
+ * equalities', and those whose violation is positive at some iterate (its sign does
+ * not depend on the row's scaling), so a row that stays slack costs one product.
+ *
  * Fixed variables (a row with one non-zero coefficient and equal bounds, such
  * as the contact forces of a foot in the air) are eliminated first, so the
  * solve works on the free variables and the remaining rows only.

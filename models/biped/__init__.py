@@ -10,7 +10,7 @@ from models.biped import tick
 from models.biped.ik import DT, IK, IKParams
 from models.biped.wbc import FEET, N_REF, WBC, WBCParams, ref_slices
 from models.common.params import ParamError, fraction, num, read_toml, reject_unknown
-from models.common.spec import Inputs, ModelDef, TargetTick
+from models.common.spec import Inputs, ModelDef, Probe, TargetTick
 from models.common.urdf import parse
 from models.common.urdf_model import URDF_FILE, build, read_settings, select_frames
 
@@ -141,9 +141,11 @@ def load() -> ModelDef:
             outputs=[("tau", ports.nj)],
             sample=_wbc_sample,
             header="biped_wbc.h",
-            probe="(void)biped_wbc_qp(&in, &probe_)",
-            probe_what="biped_wbc_qp() (the QP's data: dynamics, Jacobians, costs and constraints)",
-            probe_decl="static biped_wbc_qp_out probe_;",
+            probe=Probe(
+                "(void)biped_wbc_qp(&in, &probe_)",
+                "biped_wbc_qp() (the QP's data: dynamics, Jacobians, costs and constraints)",
+                "static biped_wbc_qp_out probe_;",
+            ),
             counters=(("qp_iterations", "out.qp_iterations"),),
         ),
     )

@@ -34,6 +34,17 @@ class Controller:
 
 
 @dataclass(frozen=True)
+class Probe:
+    """A C statement over the tick's ``in`` that the target app times on its own after each tick; it
+    must not change the tick's state. ``what`` names it in the report; ``decl`` declares what it
+    writes (at file scope)."""
+
+    call: str
+    what: str
+    decl: str = ""
+
+
+@dataclass(frozen=True)
 class TargetTick:
     """A hand-written C tick (shipped in ``ModelDef.c_files``) that the target app runs per golden vector.
 
@@ -51,12 +62,8 @@ class TargetTick:
     outputs: list[tuple[str, int]]
     sample: Sampler
     header: str = ""  # the tick's own header, included by the app after the model's
-    #: A C statement the app times on its own after each tick (it must not change the tick's state),
-    #: to tell what part of the tick's cost it is; ``probe_what`` names it, ``probe_decl`` declares
-    #: what it writes (file scope).
-    probe: str = ""
-    probe_what: str = ""
-    probe_decl: str = ""
+    #: Timed on its own after each tick, to tell what part of the tick's cost it is.
+    probe: Probe | None = None
     #: Per tick counters the app prints after each tick: (name, a C integer expression over ``out``).
     counters: tuple[tuple[str, str], ...] = ()
 
