@@ -633,7 +633,8 @@ def summary(row: dict[str, Any]) -> str:
     return "; ".join(parts) + f"; max rel diff {row['max_rel_diff']:.1e}"
 
 
-def _ratio_cell(q: dict[str, Any]) -> str:
+def ratio_cell(q: dict[str, Any]) -> str:
+    """A quantity's ratio (generated / Pinocchio's fastest) with its range over the builds."""
     return f"{q['ratio']:.2f} ({min(q['ratio_builds']):.2f}-{max(q['ratio_builds']):.2f})"
 
 
@@ -665,6 +666,6 @@ def markdown(bench: dict[str, Any]) -> list[str]:
         for name, q in row["quantities"].items():
             lines.append(
                 f"| {model} | {row['nv']} | {name} | {q['generated_ns']:.4g} | {q['pinocchio_ns']:.4g} "
-                f"({q['fastest']}) | {_ratio_cell(q)} | {q['max_rel_diff']:.2g} |"
+                f"({q['fastest']}) | {ratio_cell(q)} | {q['max_rel_diff']:.2g} |"
             )
     return [*lines, ""]

@@ -288,11 +288,7 @@ def markdown(bench: dict[str, Any]) -> list[str]:
             if k not in q:
                 return "not generated"
             x = q[k]
-            spread = x.get("ratio_builds") or [x["ratio"]]
-            return (
-                f"{x['ratio']:.2f} ({min(spread):.2f}-{max(spread):.2f}; "
-                f"{x['generated_ns'] / 1000:.2f} vs {x['pinocchio_ns'] / 1000:.2f})"
-            )
+            return f"{pb.ratio_cell(x)}, {x['generated_ns'] / 1000:.2f} vs {x['pinocchio_ns'] / 1000:.2f} us"
 
         user = r.get("pipeline", {})
         user_cells = (
