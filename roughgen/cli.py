@@ -14,8 +14,8 @@ from codegen import paths
 from codegen.urdf_import import URDFImportError
 from roughgen.evaluate import EvalError
 
-#: Logged ticks ``run-target`` replays by default: the biped's walk from the drop through the first
-#: touch-down (the warm start's hardest tick).
+#: Logged ticks ``run-target`` replays by default: the biped's walk from the end of the drop onto its
+#: soles, through the first touch-down (where the warm set changes and the QP iterates most).
 REPLAY_TICKS = 400
 
 
