@@ -9,6 +9,7 @@ single-precision code. An unknown math call is an error, never a silent double.
 
 from __future__ import annotations
 
+import heapq
 import re
 import tempfile
 from dataclasses import dataclass
@@ -55,6 +56,17 @@ _MATH_CALL = re.compile(r"(?<![\w.])(" + "|".join(MATH_FUNCS) + r")\s*\(")
 _ANY_CALL = re.compile(r"(?<![\w.])([a-z_][a-z0-9_]*)\s*\(")
 
 
+#: A kernel of more statements than this is emitted in parts (see :func:`split_kernel`); shorter
+#: kernels stay as CasADi wrote them.
+SPLIT_ABOVE = 4000
+#: The statements in a part of a split kernel (each cut falls within half a part of a multiple of it).
+PART_STATEMENTS = 1000
+
+_DEF = re.compile(r"  (a\d+)=(.*);")
+_STORE = re.compile(r"  if \(res\[\d+\]!=0\) res\[\d+\]\[\d+\]=(.*);")
+_WORK_VAR = re.compile(r"\ba\d+\b")
+
+
 class EmitError(RuntimeError):
     """CasADi produced C that roughgen cannot make precision-neutral."""
 
@@ -65,6 +77,7 @@ class Kernel:
 
     code: str
     entry: str  # name of the static kernel function to call
+    work: int = 0  # reals the kernel keeps in its work array ``w`` (a split kernel's shared values)
 
 
 def casadi_c(fn: ca.Function) -> str:
@@ -153,8 +166,9 @@ def make_kernel(fn: ca.Function, prefix: str, real: str, macro: str) -> Kernel:
         code = re.sub(rf"\b{old}\b", prefix + new, code)
     code = re.sub(r"\bcasadi_real\b", real, code)
     code = re.sub(r"\bcasadi_int\b", "int", code)
+    code, work = split_kernel(code, prefix, real, macro)
     _check_calls(code, fn.name(), prefix, macro)
-    return Kernel(code=code, entry=prefix + "f0")
+    return Kernel(code=code, entry=prefix + "f0", work=work)
 
 
 def _check_calls(code: str, name: str, prefix: str, macro: str) -> None:
@@ -167,3 +181,122 @@ def _check_calls(code: str, name: str, prefix: str, macro: str) -> None:
             raise EmitError(f"function '{name}': CasADi emitted a call to '{callee}' that has no precision macro")
     if re.search(r"\bdouble\b|\bfloat\b", _COMMENT.sub("", code)):
         raise EmitError(f"function '{name}': generated kernel names a concrete floating type")
+
+
+def split_kernel(
+    code: str, prefix: str, real: str, macro: str, above: int = SPLIT_ABOVE, size: int = PART_STATEMENTS
+) -> tuple[str, int]:
+    """A straight-line kernel of more than ``above`` statements as a sequence of parts, each a
+    function of ``size`` statements (the last may be shorter).
+
+    GCC's register allocation and partial redundancy elimination grow faster than linearly with the
+    length of one basic block: a 34,000-statement mass matrix takes -O2 the better part of a minute on
+    its own. Cut into parts that GCC may not inline back (``{MACRO}_NOINLINE``), each part is a small
+    problem. A value computed in one part and read in a later one is kept in the work array ``w``;
+    its slot is reused once the last part that reads it is done. Every other value stays a local of
+    its part under CasADi's name. The statements and their order are CasADi's, so the arithmetic is
+    the same, operation for operation.
+
+    Returns the code and the number of work slots it needs (0 when it is left whole: short, or not
+    of the plain assign-and-store form this splitter understands).
+    """
+    head = f"static int {prefix}f0(const {real}** arg, {real}** res, int* iw, {real}* w, int mem) {{\n"
+    tail = "\n  return 0;\n}\n"
+    start = code.find(head)
+    end = code.find(tail, start)
+    if start < 0 or end < 0:
+        return code, 0
+    decl = re.compile(rf"  {re.escape(real)} a\d+(?:, a\d+)*;")
+    lines = code[start + len(head) : end + 1].splitlines()
+    stmts = [ln for ln in lines if ln != "  (void)iw; (void)w; (void)mem;" and not decl.fullmatch(ln)]
+    if len(stmts) <= max(above, size) or any(re.search(r"\b(?:iw|w|mem)\b", ln) for ln in stmts):
+        return code, 0
+    parsed: list[tuple[str | None, str]] = []  # (the variable assigned, or None for a store; what is read)
+    for ln in stmts:
+        m = _DEF.fullmatch(ln) or _STORE.fullmatch(ln)
+        if m is None:
+            return code, 0
+        parsed.append((m.group(1), m.group(2)) if m.re is _DEF else (None, m.group(1)))
+
+    # Each assignment makes a value; note where it is made and where it is last read.
+    made: list[int] = []  # statement that makes each value
+    last: list[int] = []  # last statement that reads it
+    refs: list[list[int]] = []  # per statement, the value at each work-variable occurrence, in order
+    current: dict[str, int] = {}
+    for n, (lhs, rhs) in enumerate(parsed):
+        used = [current[v] for v in _WORK_VAR.findall(rhs)]
+        for v in used:
+            last[v] = n
+        if lhs is not None:
+            current[lhs] = len(made)
+            made.append(n)
+            last.append(n)
+            used.insert(0, current[lhs])
+        refs.append(used)
+    # Cut where the fewest values are live (made before the cut, read after it), within half a part
+    # of every nominal cut: each of those values must go through memory.
+    live = [0] * (len(stmts) + 1)
+    for first, final in zip(made, last, strict=True):
+        if final > first:  # crosses every cut just before statements first + 1 .. final
+            live[first + 1] += 1
+            live[final + 1] -= 1
+    for n in range(1, len(live)):
+        live[n] += live[n - 1]
+    cuts = [0]
+    while len(stmts) - cuts[-1] > size + size // 2:
+        nominal = cuts[-1] + size
+        cuts.append(min(range(nominal - size // 2, nominal + size // 2 + 1), key=lambda c: (live[c], abs(c - nominal))))
+    cuts.append(len(stmts))
+    part_of = [0] * len(stmts)
+    for k in range(len(cuts) - 1):
+        part_of[cuts[k] : cuts[k + 1]] = [k] * (cuts[k + 1] - cuts[k])
+    made = [part_of[n] for n in made]
+    last = [part_of[n] for n in last]
+    crossing = [v for v in range(len(made)) if last[v] > made[v]]
+    if not crossing:
+        return code, 0
+    # Slots: a value takes the lowest free slot in the part that makes it; a slot is free again
+    # once the last part that reads its value is done.
+    slot: dict[int, int] = {}
+    free: list[int] = []
+    busy: list[tuple[int, int]] = []  # heap of (last reader's part, slot)
+    n_slots = 0
+    for v in crossing:
+        while busy and busy[0][0] < made[v]:
+            heapq.heappush(free, heapq.heappop(busy)[1])
+        if free:
+            slot[v] = heapq.heappop(free)
+        else:
+            slot[v], n_slots = n_slots, n_slots + 1
+        heapq.heappush(busy, (last[v], slot[v]))
+
+    out = []
+    for k in range(len(cuts) - 1):
+        span = slice(cuts[k], cuts[k + 1])
+        body = [_with_slots(ln, used, slot) for ln, used in zip(stmts[span], refs[span], strict=True)]
+        text = "\n".join(body)
+        out.append(
+            f"static {macro}_NOINLINE void {prefix}part{k}(const {real}** arg, {real}** res, {real}* restrict w) {{"
+        )
+        unused = [p for p in ("arg", "res", "w") if not re.search(rf"\b{p}\[", text)]
+        if unused:
+            out.append("  " + " ".join(f"(void){p};" for p in unused))
+        names = sorted(set(_WORK_VAR.findall(text)))  # the part's own values, under CasADi's names
+        out += [f"  {real} {', '.join(names[i : i + 12])};" for i in range(0, len(names), 12)]
+        out += [text, "}", ""]
+    out.append(head.rstrip("\n"))
+    out.append("  (void)iw; (void)mem;")
+    out += [f"  {prefix}part{k}(arg, res, w);" for k in range(len(cuts) - 1)]
+    return code[:start] + "\n".join(out) + code[end:], n_slots
+
+
+def _with_slots(line: str, values: list[int], slot: dict[int, int]) -> str:
+    """``line`` with each work variable whose value crosses parts (``values``: the value at each
+    occurrence, in order) written as its slot in ``w``; the others keep their names."""
+    occurrence = iter(values)
+
+    def one(m: re.Match) -> str:
+        value = next(occurrence)
+        return f"w[{slot[value]}]" if value in slot else m.group(0)
+
+    return _WORK_VAR.sub(one, line)

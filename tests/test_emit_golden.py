@@ -4,13 +4,14 @@ of ``tests/golden/emit/<case>.c`` (accept it with ``make test-update``)."""
 from __future__ import annotations
 
 import os
+import re
 import subprocess
 
 import casadi as ca
 import numpy as np
 import pytest
 
-from codegen.emit import EmitError, _check_calls, make_kernel, precision_neutral
+from codegen.emit import EmitError, _check_calls, make_kernel, precision_neutral, split_kernel
 from codegen.targets import host
 from tests.conftest import ROOT
 
@@ -94,3 +95,60 @@ def test_the_kernel_computes_in_either_precision(tmp_path, precision):
     want = np.array(CASES["literal"](np.array([0.7, -1.3]))).ravel()
     tol = 1e-15 if precision == "double" else 1e-6
     assert np.max(np.abs(got - want) / np.abs(want)) < tol
+
+
+SPLIT_HARNESS = """
+#include <stdio.h>
+#include <math.h>
+typedef double m_real;
+#define M_LIT(x) ((m_real)(x))
+#define M_SIN(x) sin(x)
+#define M_COS(x) cos(x)
+#define M_NOINLINE __attribute__((noinline))
+%s
+int main(void) {
+  const m_real x[3] = {0.7, -1.3, 0.4};
+  m_real y[%d], w[%d];
+  const m_real *arg[1] = {x};
+  m_real *res[1] = {y};
+  int i;
+  if (m_long_f0(arg, res, 0, w, 0) != 0) return 1;
+  for (i = 0; i < %d; ++i) printf("%%.17e\\n", y[i]);
+  return 0;
+}
+"""
+
+
+def test_a_long_kernel_in_parts_computes_the_same_operations(tmp_path):
+    """Split into parts, a kernel whose values are read many parts after they are made gives the
+    whole kernel's numbers bit for bit (same statements, same order) and CasADi's."""
+    x = ca.SX.sym("x", 3)
+    vals = [x[0], x[1], x[2]]
+    for k in range(80):
+        vals.append(ca.sin(vals[-1]) * vals[k // 3] + ca.cos(vals[-3]))
+    out = ca.vertcat(*vals[-5:], vals[12], vals[40])
+    fn = ca.Function("long", [x], [out], ["x"], ["y"])
+    whole = make_kernel(fn, "m_long_", "m_real", "M").code
+    assert "part0" not in whole  # far below the size at which the generator splits
+    split, slots = split_kernel(whole, "m_long_", "m_real", "M", above=20, size=15)
+    n_parts = split.count("static M_NOINLINE void m_long_part")
+    n_stmts = len(re.findall(r"^  (?:a\d+=|if \(res)", whole, flags=re.M))
+    assert n_stmts // 22 <= n_parts <= n_stmts // 7  # 15 statements a part, give or take half a part
+    crossing = len(re.findall(r"^  w\[\d+\]=", split, flags=re.M))  # each value that crosses parts
+    assert 0 < slots < crossing  # a slot is reused once its value's last reader is done
+
+    def run(code: str, name: str) -> np.ndarray:
+        src, exe = tmp_path / f"{name}.c", tmp_path / name
+        src.write_text(SPLIT_HARNESS % (code, out.numel(), max(slots, 1), out.numel()))
+        subprocess.run([host.CC, *host.CFLAGS, str(src), "-o", str(exe), "-lm"], check=True)
+        return np.array([float(v) for v in subprocess.run([str(exe)], capture_output=True, text=True).stdout.split()])
+
+    got_whole, got_split = run(whole, "whole"), run(split, "split")
+    np.testing.assert_array_equal(got_split, got_whole)
+    want = np.array(fn(np.array([0.7, -1.3, 0.4]))).ravel()
+    np.testing.assert_allclose(got_split, want, rtol=1e-14, atol=0)
+
+
+def test_a_kernel_at_or_below_the_limit_stays_whole():
+    code = make_kernel(CASES["literal"], "m_literal_", "m_real", "M").code
+    assert split_kernel(code, "m_literal_", "m_real", "M", above=100, size=1) == (code, 0)
