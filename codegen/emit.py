@@ -77,7 +77,7 @@ class Kernel:
 
     code: str
     entry: str  # name of the static kernel function to call
-    work: int = 0  # reals the kernel keeps in its work array ``w`` (a split kernel's shared values)
+    work: int  # reals of the work array ``w`` the kernel uses (0: it never touches ``w``)
 
 
 def casadi_c(fn: ca.Function) -> str:
@@ -167,6 +167,8 @@ def make_kernel(fn: ca.Function, prefix: str, real: str, macro: str) -> Kernel:
     code = re.sub(r"\bcasadi_real\b", real, code)
     code = re.sub(r"\bcasadi_int\b", "int", code)
     code, work = split_kernel(code, prefix, real, macro)
+    if not work and re.search(r"\bw\b", re.sub(r"\* w, int mem\)|\(void\)w;", "", code)):
+        work = fn.sz_w()  # CasADi's own use of w (an SX kernel keeps its values in locals instead)
     _check_calls(code, fn.name(), prefix, macro)
     return Kernel(code=code, entry=prefix + "f0", work=work)
 

@@ -154,7 +154,7 @@ def model_views(model: ModelDef, digest: str, tools: dict, progress) -> tuple[di
             sz_arg=max(1, rm.sz_arg()),
             sz_res=max(1, rm.sz_res()),
             sz_iw=max(1, rm.sz_iw()),
-            sz_w=max(1, rm.sz_w(), kernel.work),
+            sz_w=max(1, kernel.work),
         )
         ctrl = controllers.get(fn.name())
         cv = _ctrl_view(ctrl, c_name, ins, outs, real, macro) if ctrl else None
@@ -166,7 +166,7 @@ def model_views(model: ModelDef, digest: str, tools: dict, progress) -> tuple[di
                 "sz_arg": rm.sz_arg(),
                 "sz_res": rm.sz_res(),
                 "sz_iw": rm.sz_iw(),
-                "sz_w": max(rm.sz_w(), kernel.work),
+                "sz_w": kernel.work,
             },
             "n_instructions": rm.n_instructions(),
         }
