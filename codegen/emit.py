@@ -188,8 +188,9 @@ def _check_calls(code: str, name: str, prefix: str, macro: str) -> None:
 def split_kernel(
     code: str, prefix: str, real: str, macro: str, above: int = SPLIT_ABOVE, size: int = PART_STATEMENTS
 ) -> tuple[str, int]:
-    """A straight-line kernel of more than ``above`` statements as a sequence of parts, each a
-    function of ``size`` statements (the last may be shorter).
+    """A straight-line kernel of more than ``above`` statements as a sequence of parts, functions of
+    about ``size`` statements each: every cut falls within half a part of where ``size`` would put
+    it, where the fewest values are live across it.
 
     GCC's register allocation and partial redundancy elimination grow faster than linearly with the
     length of one basic block: a 34,000-statement mass matrix takes -O2 the better part of a minute on
