@@ -142,8 +142,10 @@ def replayed(target: dict, ref: dict, first: int, insn_per_cycle: float, counter
     probes = [t["probe_cycles"] * insn_per_cycle for t in ok if "probe_cycles" in t]
     if probes:
         out["probe_instr"] = _spread(probes)
-    for i, name in enumerate(counters):
-        out[name] = _spread([t["counters"][i] for t in ok if len(t.get("counters", ())) > i])
+    out["counters"] = {
+        name: _spread([t["counters"][i] for t in ok if len(t.get("counters", ())) > i])
+        for i, name in enumerate(counters)
+    }
     return out
 
 
@@ -207,6 +209,6 @@ def run_target(
         counters = tuple(name for name, _ in tick.counters) if tick is not None else ()
         report["replay"] = replayed(target, ref, vectors, insn_per_cycle, counters)
         if tick is not None and tick.probe is not None:
-            report["replay"]["probe"] = tick.probe.what
+            report["replay"]["probe"], report["replay"]["rest"] = tick.probe.what, tick.probe.rest
     (outdir / "report.json").write_text(json.dumps(report, indent=2, sort_keys=True) + "\n")
     return report

@@ -14,6 +14,7 @@ from codegen import paths
 from codegen.deploy import DeployError, deploy
 from codegen.run_target import cross_flags
 from codegen.targets import STRICT, host
+from roughgen import report as write
 from tests.conftest import CONTROLLED, TICKED, needs_qemu, record
 
 
@@ -129,18 +130,20 @@ def test_run_target_tick_single_within_bound(name, tmp_path, monkeypatch):
     warm = report["replay"]
     assert warm["ticks"] == 400 and warm["ok"] == 400 and warm["status_mismatches"] == 0
     assert warm["max_rel_err"] <= TICK_BOUND
-    assert warm["qp_iterations"]["median"] == 1 and warm["qp_iterations"]["max"] > 1
+    assert warm["counters"]["qp_iterations"]["median"] == 1 and warm["counters"]["qp_iterations"]["max"] > 1
     assert 1000 < warm["probe_instr"]["median"] < warm["instr_per_tick"]["median"]
     record(f"run_target_{name}", report)
-    # the report's warm-tick table gives these figures
-    from roughgen import report as write
-
+    # the report's warm-tick table gives these figures, and the shares of the tick
     (tmp_path / "deploy" / name).mkdir(parents=True)
     (tmp_path / "deploy" / name / "report.json").write_text(json.dumps(report))
     monkeypatch.setattr(paths, "out_dir", lambda: tmp_path)
     text = write.write_report().read_text()
     row = f"| {warm['instr_per_tick']['median']} / {warm['instr_per_tick']['mean']} / {warm['instr_per_tick']['max']} |"
     assert f"Warm ticks: the {name}'s 400 consecutive ticks" in text and row in text, text[:1500]
+    tick, probe = warm["instr_per_tick"]["median"], warm["probe_instr"]["median"]
+    its = warm["counters"]["qp_iterations"]
+    assert f"| {tick - probe} | {its['median']} / {its['max']} |" in text, text[:1500]
+    assert f"{100 * (tick - probe) / tick:.0f} % of the median tick is rg_qp_solve" in text, text[:1500]
 
 
 def test_replayed_ticks_of_the_wrong_shape_are_refused_before_writing(tmp_path):

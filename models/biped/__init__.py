@@ -145,6 +145,7 @@ def load() -> ModelDef:
                 "(void)biped_wbc_qp(&in, &probe_)",
                 "biped_wbc_qp() (the QP's data: dynamics, Jacobians, costs and constraints)",
                 "static biped_wbc_qp_out probe_;",
+                rest="rg_qp_solve and the torques from its solution",
             ),
             counters=(("qp_iterations", "out.qp_iterations"),),
         ),

@@ -36,12 +36,13 @@ class Controller:
 @dataclass(frozen=True)
 class Probe:
     """A C statement over the tick's ``in`` that the target app times on its own after each tick; it
-    must not change the tick's state. ``what`` names it in the report; ``decl`` declares what it
-    writes (at file scope)."""
+    must not change the tick's state. ``what`` names it in the report, ``rest`` what the tick does
+    besides it; ``decl`` declares what it writes (at file scope)."""
 
     call: str
     what: str
     decl: str = ""
+    rest: str = "the rest of the tick"
 
 
 @dataclass(frozen=True)
