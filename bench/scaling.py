@@ -5,8 +5,9 @@ The robots: the shipped biped, three from ``example-robot-data`` (a dev dependen
 Kinova arm, Unitree G1 with 29 joints, Talos reduced) and synthetic chains of revolute links on a
 floating base (15, 30 and 60 links). A robot from ``example-robot-data`` is copied into
 ``build/bench/scaling/<robot>/model.urdf`` with two changes the generated model needs, both listed in
-the table: ``mimic`` joints become fixed (roughgen does not model them), and a link inertia that
-breaks the triangle inequality (a sensor's, of a few grams) is raised to the nearest that meets it.
+the table: ``mimic`` joints become fixed (the harness times Pinocchio's ABA and RNEA derivatives, which
+refuse a mimic joint), and a link inertia that breaks the triangle inequality (a sensor's, of a few
+grams) is raised to the nearest that meets it.
 Both sides read that same file, so the comparison stays like-for-like.
 
 For each robot the URDF functions are built, rendered and compiled as ``roughgen generate`` and the
@@ -32,9 +33,11 @@ import numpy as np
 from bench import pinocchio as pb
 from codegen import paths
 from codegen.generate import render_def, tools
-from models.common.urdf import Inertial, URDFError, check_link_inertia, parse
+from models.common.inertia import check_link_inertia
+from models.common.urdf import URDFError, parse
 from models.common.urdf_model import build as urdf_build
 from models.common.urdf_model import leaf_links
+from models.common.urdf_tree import Inertial
 
 Progress = Callable[[str], None]
 

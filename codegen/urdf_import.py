@@ -1,6 +1,9 @@
 """``roughgen generate --urdf PATH --name NAME``: a URDF robot as ``models/NAME/``, staged and swapped in.
 
-The folder holds the URDF, ``frames.toml`` and roughgen's marker (:mod:`codegen.owned`). A name is a C
+The folder holds the URDF, ``frames.toml`` (the frames, the base chosen, and the ``--mend-inertia`` and
+``--allow-massless`` flags given, so that every regeneration reads the URDF the same way) and roughgen's
+marker (:mod:`codegen.owned`). What the import decided is said: the base and why, each note on the file,
+each inertia mended. A name is a C
 prefix and a folder name: lowercase letters, digits and ``_``, not a Python keyword, not a folder
 ``models/`` already holds for something else, not the runtime's ``rg`` prefix. An existing URDF model
 of that name is replaced only with ``force``, and only if roughgen wrote it.
@@ -10,6 +13,7 @@ from __future__ import annotations
 
 import keyword
 import re
+from collections.abc import Callable
 from pathlib import Path
 
 from codegen.owned import MARKER, OwnershipError, Swap, write_marker
@@ -53,13 +57,14 @@ def toml_string(text: str) -> str:
     return '"' + "".join(out) + '"'
 
 
-def frames_toml(frames: list[str], allow_massless: bool = False) -> str:
+def frames_toml(frames: list[str], base: str, *, mend_inertia: bool = False, allow_massless: bool = False) -> str:
     text = "frames = [" + ", ".join(toml_string(f) for f in frames) + "]\n"
-    return text + (
-        "allow_massless = true  # bodies without mass accepted: the mass matrix may be singular\n"
-        if allow_massless
-        else ""
-    )
+    text += f"base = {toml_string(base)}\n"
+    if mend_inertia:
+        text += "mend_inertia = true  # unphysical bodies moved to the nearest physical inertia (generate lists them)\n"
+    if allow_massless:
+        text += "allow_massless = true  # bodies without mass accepted: the mass matrix may be singular\n"
+    return text
 
 
 def stage_model(
@@ -70,18 +75,27 @@ def stage_model(
     frames: list[str] | None,
     *,
     force: bool = False,
+    base: str | None = None,
+    mend_inertia: bool = False,
     allow_massless: bool = False,
+    say: Callable[[str], None] = print,
 ) -> Path:
-    """Check the name and the URDF, then stage ``models_dir/name/`` in ``swap`` (not yet swapped in)."""
+    """Check the name and the URDF, then stage ``models_dir/name/`` in ``swap`` (not yet swapped in);
+    ``say`` hears the base chosen, the notes and the mends."""
     check_name(models_dir, name, force)
     try:
         text = urdf.read_text()
     except (OSError, UnicodeDecodeError) as exc:
         raise URDFImportError(f"cannot read {urdf}: {getattr(exc, 'strerror', None) or exc}") from None
     try:
-        tree = parse(text, allow_massless=allow_massless)
+        tree = parse(text, allow_massless=allow_massless, base=base, mend_inertia=mend_inertia)
     except URDFError as exc:
         raise URDFImportError(f"{urdf}: {exc}") from None
+    say(f"{name}: {tree.base} base ({tree.base_why}){'' if base else '; --base fixed|floating chooses'}")
+    for note in tree.notes:
+        say(f"{name}: note: {note}")
+    for mend in tree.mends:
+        say(f"{name}: mended: {mend.line()}")
     unknown = [f for f in frames or [] if f not in tree.inertials]
     if unknown:
         raise URDFImportError(f"--frames: no link named {', '.join(map(repr, unknown))} in {urdf.name}")
@@ -90,6 +104,9 @@ def stage_model(
     except OwnershipError as exc:
         raise URDFImportError(str(exc)) from None
     (folder / URDF_FILE).write_text(text)
-    (folder / FRAMES_FILE).write_text(frames_toml(frames or leaf_links(tree), allow_massless))
+    settings = frames_toml(
+        frames or leaf_links(tree), tree.base, mend_inertia=mend_inertia, allow_massless=allow_massless
+    )
+    (folder / FRAMES_FILE).write_text(settings)
     write_marker(folder, "generate --urdf")
     return folder

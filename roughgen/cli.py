@@ -110,7 +110,18 @@ def _generate_urdf(args: argparse.Namespace) -> list:
     with Swap() as swap:
         urdf = Path(args.urdf)
         folder = registry.models_dir()
-        stage_model(swap, folder, args.name, urdf, frames, force=args.force, allow_massless=args.allow_massless)
+        stage_model(
+            swap,
+            folder,
+            args.name,
+            urdf,
+            frames,
+            force=args.force,
+            base=args.base,
+            mend_inertia=args.mend_inertia,
+            allow_massless=args.allow_massless,
+            say=_say,
+        )
         swap.commit()
         return generate([args.name], force=True, progress=_say)
 
@@ -311,9 +322,20 @@ def parser() -> argparse.ArgumentParser:
         action="store_true",
         help="regenerate even when up to date, replacing files edited by hand; with --urdf, replace models/NAME",
     )
-    s.add_argument("--urdf", help="make models/NAME/ from this URDF (floating-base dynamics) and generate it")
+    s.add_argument("--urdf", help="make models/NAME/ from this URDF (its dynamics, frames and CoM) and generate it")
     s.add_argument("--name", help="the URDF model's name (its C prefix)")
     s.add_argument("--frames", help="comma-separated link names for the frame functions (default: leaf links)")
+    s.add_argument(
+        "--base",
+        choices=["fixed", "floating"],
+        help="with --urdf: the robot's base (default: fixed when the root link is 'world' or has no mass)",
+    )
+    s.add_argument(
+        "--mend-inertia",
+        action="store_true",
+        help="with --urdf: move bodies whose inertia is unphysical beyond rounding to the nearest physical one "
+        "(each change printed; written to frames.toml)",
+    )
     s.add_argument(
         "--allow-massless",
         action="store_true",

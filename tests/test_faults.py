@@ -366,13 +366,31 @@ def test_ctrl_c_mid_swap_exits_130_with_one_line_and_changes_nothing(project):
     assert tree(project) == before  # the model already swapped in was put back
 
 
-def test_a_massless_urdf_is_refused_unless_allowed(project):
-    cartpole = Path(pybullet_data.getDataPath()) / "cartpole.urdf"  # a root of mass 0: PyBullet's static base
+def test_a_singular_urdf_is_refused_unless_allowed(project):
+    rod = Path(pybullet_data.getDataPath()) / "random_urdfs" / "000" / "000.urdf"  # a free rod: no spin about its axis
     before = tree(project)
-    r = roughgen(project, "generate", "--urdf", str(cartpole), "--name", "cart")
-    one_line_error(r, 2, "mass", "--allow-massless")
+    r = roughgen(project, "generate", "--urdf", str(rod), "--name", "rod")
+    one_line_error(r, 2, "the mass matrix is singular", "--allow-massless")
     assert tree(project) == before
-    r = roughgen(project, "generate", "--urdf", str(cartpole), "--name", "cart", "--allow-massless")
+    r = roughgen(project, "generate", "--urdf", str(rod), "--name", "rod", "--allow-massless")
     assert r.returncode == 0, r.stderr
-    assert "allow_massless = true" in (project / "models" / "cart" / "frames.toml").read_text()
+    assert "allow_massless = true" in (project / "models" / "rod" / "frames.toml").read_text()
+    assert roughgen(project, "generate", "--check").returncode == 0
+
+
+def test_a_static_urdf_is_a_fixed_base_and_an_unphysical_one_mends(project):
+    cartpole = Path(pybullet_data.getDataPath()) / "cartpole.urdf"  # a root of mass 0: PyBullet's static base
+    r = roughgen(project, "generate", "--urdf", str(cartpole), "--name", "cart")
+    assert r.returncode == 0, r.stderr
+    assert "cart: fixed base (the root link 'slideBar' and the links fixed to it have no mass)" in r.stderr
+    assert 'base = "fixed"' in (project / "models" / "cart" / "frames.toml").read_text()
+    twojoint = Path(pybullet_data.getDataPath()) / "TwoJointRobot_wo_fixedJoints.urdf"
+    before = tree(project)
+    r = roughgen(project, "generate", "--urdf", str(twojoint), "--name", "two")
+    one_line_error(r, 2, "link 'link_1'", "triangle inequality by", "--mend-inertia")
+    assert tree(project) == before
+    r = roughgen(project, "generate", "--urdf", str(twojoint), "--name", "two", "--mend-inertia")
+    assert r.returncode == 0, r.stderr
+    assert "two: mended: link 'link_1': principal moments [" in r.stderr
+    assert "mend_inertia = true" in (project / "models" / "two" / "frames.toml").read_text()
     assert roughgen(project, "generate", "--check").returncode == 0

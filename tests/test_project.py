@@ -18,6 +18,7 @@ from models.common.project import ProjectError, load_project
 from tests.conftest import CROSS, QEMU, ROOT
 
 A1 = Path(pybullet_data.getDataPath()) / "a1" / "a1.urdf"
+KUKA = Path(pybullet_data.getDataPath()) / "kuka_iiwa" / "model.urdf"
 ROUGHGEN = [sys.executable, "-c", "import sys; from roughgen.cli import main; sys.exit(main())"]
 
 
@@ -46,7 +47,8 @@ def run(cwd: Path, *args: str) -> subprocess.CompletedProcess:
 
 @pytest.fixture(scope="module")
 def user(tmp_path_factory) -> Path:
-    """A new project with the example model, a copy of it under another name, and a1 from its URDF."""
+    """A new project with the example model, a copy of it under another name, a1 and the kuka iiwa arm
+    from their URDFs."""
     before = checkout_state()
     home = tmp_path_factory.mktemp("home")
     run(home, "init", "robots")
@@ -56,6 +58,8 @@ def user(tmp_path_factory) -> Path:
         (proj / "models" / "arm" / "params.toml").read_text().replace("mass_kg = 1.2", "mass_kg = 2.5")
     )
     run(proj, "generate", "--urdf", str(A1), "--name", "dog", "--frames", "FR_toe,FL_toe")
+    arm = run(proj, "generate", "--urdf", str(KUKA), "--name", "myarm")
+    assert "myarm: fixed base (the root link 'lbr_iiwa_link_0' and the links fixed to it have no mass)" in arm.stderr
     run(proj / "models", "generate")  # from a folder inside the project
     yield proj
     assert checkout_state() == before, "a command in the user's project changed the roughgen checkout"
@@ -63,10 +67,16 @@ def user(tmp_path_factory) -> Path:
 
 def test_models_are_discovered_and_generated_in_the_project(user):
     listed = json.loads(run(user, "list", "--json").stdout)
-    assert sorted(listed) == ["arm", "dog", "pendulum"]
+    assert sorted(listed) == ["arm", "dog", "myarm", "pendulum"]
     assert all(listed[m]["generated"] for m in listed)
     assert "2.5 kg" in listed["arm"]["doc"] and "1.2 kg" in listed["pendulum"]["doc"]
     assert listed["dog"]["coordinates"]["q"][7] == "FR_hip_joint"
+    assert listed["dog"]["doc"].startswith("floating-base dynamics")
+    arm = listed["myarm"]
+    assert arm["doc"].startswith("fixed-base dynamics of the URDF robot 'lbr_iiwa' (7 joints")
+    assert arm["coordinates"]["q"] == arm["coordinates"]["v"] == [f"lbr_iiwa_joint_{k}" for k in range(1, 8)]
+    assert arm["functions"]["mass_matrix"]["outputs"][0]["shape"] == [7, 7]
+    assert "fixed-base dynamics" in (user / "generated" / "myarm" / "myarm.h").read_text()
     for m in listed:
         assert (user / "generated" / m / "manifest.json").is_file()
     assert run(user, "generate", "--check").returncode == 0
@@ -75,9 +85,11 @@ def test_models_are_discovered_and_generated_in_the_project(user):
 def test_builds_and_eval_in_the_project(user):
     run(user, "build", "--target", "host")
     assert (user / "build" / "host" / "double" / "libarm.so").is_file()
+    assert (user / "build" / "host" / "double" / "libmyarm.so").is_file()
     if CROSS:
         run(user, "build", "--target", "cortex-m4", "--precision", "single")
         assert (user / "build" / "cortex-m4" / "single" / "libarm.a").is_file()
+        assert (user / "build" / "cortex-m4" / "single" / "libmyarm.a").is_file()
     inputs = json.dumps({"q": 0.3, "dq": -1.0, "q_ref": 0.8, "integral": 0.01})
     c = json.loads(run(user, "eval", "arm", "ctrl", "--inputs", inputs, "--backend", "c").stdout)
     ca = json.loads(run(user, "eval", "arm", "ctrl", "--inputs", inputs).stdout)

@@ -11,7 +11,7 @@ import pytest
 
 from bench.scaling import ROBOTS as SCALING
 from bench.scaling import prepare
-from models.common.rbd import FloatingBase, quat_matrix
+from models.common.rbd import TreeDynamics, quat_matrix
 from models.common.urdf import URDFError, parse
 from tests.conftest import record
 
@@ -40,7 +40,7 @@ def _pin_config(model, ours: tuple[str, ...], q: np.ndarray, v: np.ndarray):
 
 @pytest.mark.parametrize("robot", sorted(ROBOTS))
 def test_mass_matrix_and_bias_forces_equal_pinocchio(robot):
-    fb = FloatingBase(parse(ROBOTS[robot]))
+    fb = TreeDynamics(parse(ROBOTS[robot]))
     q, v = ca.SX.sym("q", fb.nq), ca.SX.sym("v", fb.nv)
     mass = ca.Function("M", [q], [fb.mass_matrix(q)])
     bias = ca.Function("b", [q, v], [fb.bias_forces(q, v)])
@@ -78,7 +78,7 @@ GOOD = """<robot name="r">
     [
         (("revolute", "helical"), "joint 'j1': type 'helical'"),
         (('<parent link="base"/>', '<parent link="nowhere"/>'), "joint 'j1': parent link 'nowhere' does not exist"),
-        (('<mass value="2"/>', '<mass value="two"/>'), "link 'base' inertial mass: 'two' is not 1 numbers"),
+        (('<mass value="2"/>', '<mass value="two"/>'), "link 'base' inertial mass: 'two' is not a number"),
         (('<axis xyz="0 0 1"/>', '<axis xyz="0 0 0"/>'), "joint 'j1' axis: zero vector"),
         (
             ("</robot>", '<joint name="j2" type="fixed"><parent link="arm"/><child link="base"/></joint></robot>'),
@@ -96,7 +96,7 @@ def test_malformed_urdfs_get_one_clear_error(edit, message):
 def test_a_good_urdf_parses():
     tree = parse(GOOD)
     assert tree.root == "base" and [j.name for j in tree.moving] == ["j1"]
-    assert FloatingBase(tree).nv == 7
+    assert TreeDynamics(tree).nv == 7
 
 
 @pytest.mark.parametrize("robot", sorted(ROBOTS))
@@ -104,7 +104,7 @@ def test_frames_and_com_equal_pinocchio(robot):
     """Link frame poses, Jacobians (world-aligned), Jdot v and the CoM against Pinocchio; Jdot v also
     against the finite difference of J v along the motion."""
     tree = parse(ROBOTS[robot])
-    fb = FloatingBase(tree)
+    fb = TreeDynamics(tree)
     links = [tree.links[-1], tree.links[len(tree.links) // 2]]
     q, v = ca.SX.sym("q", fb.nq), ca.SX.sym("v", fb.nv)
     fns = {}
@@ -231,7 +231,7 @@ def test_dynamics_functions_equal_pinocchio(robot, tmp_path):
         path.write_text(_mixed_urdf())
     else:
         path = ROBOTS["biped"] if robot == "biped" else _larger_robot(robot, tmp_path)
-    fb = FloatingBase(parse(path, allow_massless=True))
+    fb = TreeDynamics(parse(path, allow_massless=True))
     q, v, a = ca.SX.sym("q", fb.nq), ca.SX.sym("v", fb.nv), ca.SX.sym("a", fb.nv)
     inv = ca.Function("id", [q, v, a], [fb.rnea(q, v, a)])
     fwd = ca.Function("fd", [q, v, a], [fb.forward_dynamics(q, v, a)])

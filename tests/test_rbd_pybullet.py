@@ -40,8 +40,9 @@ import pybullet as pb
 import pybullet_data
 import pytest
 
-from models.common.rbd import GRAVITY, FloatingBase
-from models.common.urdf import Inertial, Tree, parse
+from models.common.rbd import GRAVITY, TreeDynamics
+from models.common.urdf import parse
+from models.common.urdf_tree import Inertial, Tree
 from tests.conftest import record
 
 DATA = Path(pybullet_data.getDataPath())
@@ -118,7 +119,7 @@ class Robot:
     name: str
     client: int
     body: int
-    fb: FloatingBase
+    fb: TreeDynamics
     perm: np.ndarray  # PyBullet DOF k (after the base) is our joint perm[k]
     base_p: np.ndarray  # PyBullet's base frame C in the URDF base frame: origin ...
     base_quat: np.ndarray  # ... and orientation (x, y, z, w)
@@ -160,7 +161,7 @@ class Robot:
         return self.from_pb_forces(tau)
 
 
-def _base_map(fb: FloatingBase, perm: np.ndarray, p: np.ndarray, r: np.ndarray) -> np.ndarray:
+def _base_map(fb: TreeDynamics, perm: np.ndarray, p: np.ndarray, r: np.ndarray) -> np.ndarray:
     """``T``: our v (base origin velocity and angular velocity in the base frame, joints) to PyBullet's."""
     t = np.zeros((fb.nv, fb.nv))
     t[0:3, 3:6] = r.T  # angular velocity in C's axes
@@ -174,7 +175,7 @@ def _load(name: str, client: int, tree: Tree | None = None) -> Robot:
     """Load ``ROBOTS[name]`` in PyBullet and build our functions once (``tree`` overrides the parsed one)."""
     path = ROBOTS[name]
     tree = tree or parse(path)
-    fb = FloatingBase(tree)
+    fb = TreeDynamics(tree)
     body = pb.loadURDF(str(path), useFixedBase=False, flags=pb.URDF_USE_INERTIA_FROM_FILE, physicsClientId=client)
     links, uindex, limits = {tree.root: -1}, {}, {}
     for i in range(pb.getNumJoints(body, physicsClientId=client)):

@@ -1,6 +1,7 @@
-"""The URDF parser's physics checks (inertials per rigid body, mimic and duplicate joints), the
-``allow_massless`` opt-out through ``frames.toml``, every URDF in pybullet_data, and our joint order
-against Pinocchio's."""
+"""The URDF parser's physics checks (inertia per rigid body, a regular mass matrix, mimic and duplicate
+joints), the base it chooses, the ``base``, ``mend_inertia`` and ``allow_massless`` settings through
+``frames.toml``, and our joint order against Pinocchio's. Every URDF of example-robot-data and
+pybullet_data: ``tests/test_urdf_public.py``."""
 
 from __future__ import annotations
 
@@ -12,9 +13,11 @@ import numpy as np
 import pybullet_data
 import pytest
 
-from models.common.rbd import FloatingBase
-from models.common.urdf import Tree, URDFError, bodies, parse
+from models.common.inertia import BODY_TOL
+from models.common.rbd import TreeDynamics
+from models.common.urdf import URDFError, parse
 from models.common.urdf_model import BASE_Q, BASE_V, FRAMES_FILE, URDF_FILE, load, read_settings, select_frames
+from models.common.urdf_tree import Tree, bodies
 
 DATA = Path(pybullet_data.getDataPath())
 BIPED = Path(__file__).resolve().parent.parent / "models" / "biped" / "model.urdf"
@@ -32,6 +35,12 @@ ROBOT = f"""<robot name="r">
 SECOND_ARM = (
     '<link name="arm2"><inertial><mass value="1"/>' + UNIT + "</inertial></link>"
     '<joint name="{name}" type="revolute"><parent link="arm"/><child link="arm2"/>{extra}</joint></robot>'
+)
+
+
+#: A fixed-base arm in PyBullet's style: the world link has no inertial.
+FIXED_BASE = ROBOT.replace(
+    f'<link name="base"><inertial><mass value="2"/>{UNIT}</inertial></link>', '<link name="base"/>'
 )
 
 
@@ -62,26 +71,16 @@ BAD = {
         _with(_arm(UNIT, mass=0)),
         "link 'arm' (moved by joint 'j1'; fixed to it: tool): mass 0",
     ),
-    "floating base without an inertial": (
-        _with((f'<link name="base"><inertial><mass value="2"/>{UNIT}</inertial></link>', '<link name="base"/>')),
-        "link 'base' (the floating base): no <inertial>",
-    ),
     "indefinite inertia": (
         _with(_arm(_inertia(1, 1, 1, ixy=2))),
-        "link 'arm' inertia: principal moments [-1, 1, 3]: not positive semi-definite",
+        "link 'arm' (moved by joint 'j1'; fixed to it: tool): principal moments [-1, 1, 3] kg m^2 about its "
+        "centre of mass not positive semi-definite (one is negative: -1); tolerance 3.5e-06 kg m^2 (1e-06 of "
+        "the trace of its inertia about its joint); --mend-inertia",
     ),
     "triangle inequality broken": (
         _with(_arm(_inertia(1, 1, 2.5))),
-        "link 'arm' inertia: principal moments [1, 1, 2.5] break the triangle inequality",
-    ),
-    "invalid inertia on a welded link": (
-        _with(
-            (
-                '<link name="tool"/>',
-                f'<link name="tool"><inertial><mass value="0.1"/>{_inertia(1, 2, 4)}</inertial></link>',
-            )
-        ),
-        "link 'tool' inertia: principal moments [1, 2, 4] break the triangle inequality",
+        "link 'arm' (moved by joint 'j1'; fixed to it: tool): principal moments [1, 1, 2.5] kg m^2 about its "
+        "centre of mass break the triangle inequality by 25 %",
     ),
     "rod spun about its own axis": (
         _with(_arm(_inertia(1, 1, 0), origin='xyz="0 0 0"')),
@@ -90,12 +89,25 @@ BAD = {
     "floating rod": (
         '<robot name="rod"><link name="rod"><inertial><mass value="0.1"/>'
         f"{_inertia(1, 1, 0)}</inertial></link></robot>",
-        "link 'rod' (the floating base, with all it carries at q = 0): principal moments [0, 1, 1] about the "
+        "link 'rod' (the floating base, with all it carries): principal moments [0, 1, 1] about the "
         "centre of mass: not positive definite",
     ),
-    "mimic joint": (
-        _with(("</robot>", SECOND_ARM.format(name="j2", extra='<mimic joint="j1" multiplier="-1" offset="0.5"/>'))),
-        "joint 'j2' mimics joint 'j1' (q = -1 * q_j1 + 0.5): mimic joints are not supported",
+    "mimic joint with multiplier 0": (
+        _with(("</robot>", SECOND_ARM.format(name="j2", extra='<mimic joint="j1" multiplier="0"/>'))),
+        "joint 'j2' mimic multiplier: 0",
+    ),
+    "mimic joints in a cycle": (
+        _with(
+            (
+                "</robot>",
+                SECOND_ARM.format(name="j2", extra='<mimic joint="j3"/>').replace("</robot>", "")
+                + '<link name="arm3"><inertial><mass value="1"/>'
+                + UNIT
+                + '</inertial></link><joint name="j3" type="revolute"><parent link="arm2"/><child link="arm3"/>'
+                '<mimic joint="j2"/></joint></robot>',
+            )
+        ),
+        "mimic",
     ),
     "two joints with one name": (
         _with(("</robot>", SECOND_ARM.format(name="j1", extra=""))),
@@ -119,6 +131,67 @@ def test_a_massless_link_welded_to_a_massive_one_is_accepted():
     parse(_with(('<link name="tool"/>', f'<link name="tool">{zero}</link>')))
 
 
+#: A sensor of 0.1 kg welded to the arm whose own inertia breaks the triangle inequality (by 33 %).
+BAD_SENSOR = _with(
+    ('<link name="tool"/>', f'<link name="tool"><inertial><mass value="0.1"/>{_inertia(1, 2, 4)}</inertial></link>')
+)
+
+
+def test_an_unphysical_link_in_a_physical_body_is_a_note():
+    tree = parse(BAD_SENSOR)
+    assert tree.notes == (
+        "link 'tool' inertia: principal moments [1, 2, 4] break the triangle inequality by 33.3 % (each must be "
+        "at most the sum of the other two); harmless: the body of link 'arm', which is physical",
+    )
+    assert np.array_equal(tree.inertials["tool"].inertia, np.diag([1.0, 2.0, 4.0])) and not tree.mends  # as written
+
+
+def test_rounding_noise_in_the_moments_passes_and_a_real_fault_does_not():
+    """Moments a CAD export writes as -2e-22 are zeros; the body tolerance is 1e-6 of its trace about the joint."""
+    parse(_with(_arm(_inertia(-2.46e-22, 1.5e-06, 1.5e-06), mass=1e-3)))  # a thin rod
+    trace = 1e-3 * 0.25 * 2 + 3e-06  # the mass 0.5 m off the joint, and its own moments
+    with pytest.raises(URDFError, match="one is negative"):
+        parse(_with(_arm(_inertia(-2 * BODY_TOL * trace, 1.5e-06, 1.5e-06), mass=1e-3)))
+
+
+def test_mend_inertia_moves_a_body_to_the_nearest_physical_inertia_and_says_so():
+    broken = _with(_arm(_inertia(1, 1, 2.5)))
+    tree = parse(broken, mend_inertia=True)
+    assert [m.line() for m in tree.mends] == [
+        "link 'arm': principal moments [1, 1, 2.5] -> [1.16667, 1.16667, 2.33333] kg m^2"
+    ]
+    lam = np.linalg.eigvalsh(tree.inertials["arm"].inertia)
+    assert np.allclose(lam, [7 / 6, 7 / 6, 7 / 3]) and lam[2] <= lam[0] + lam[1] + 1e-12
+    parse(
+        broken.replace("2.5", str(lam[2])).replace('ixx="1"', f'ixx="{lam[0]}"').replace('iyy="1"', f'iyy="{lam[1]}"')
+    )
+    negative = parse(_with(_arm(_inertia(1, 1, 1, ixy=2))), mend_inertia=True)
+    assert negative.mends[0].after.min() >= 0 and negative.mends[0].link == "arm"
+
+
+def test_the_root_chooses_the_base_and_the_flag_overrides_it():
+    assert (parse(ROBOT).base, parse(ROBOT).base_why) == ("floating", "the root link 'base' has mass")
+    fixed = parse(FIXED_BASE)
+    assert (fixed.base, fixed.base_why) == ("fixed", "the root link 'base' and the links fixed to it have no mass")
+    world = parse(ROBOT.replace('"base"', '"world"'))
+    assert (world.base, world.base_why) == ("fixed", "the root link is 'world'")
+    assert parse(ROBOT, base="fixed").base == "fixed"
+    with pytest.raises(URDFError, match="the mass matrix is singular"):
+        parse(FIXED_BASE, base="floating")  # a massless floating base adds motions that move nothing
+    with pytest.raises(URDFError, match="base 'welded' is not one of fixed, floating"):
+        parse(ROBOT, base="welded")
+
+
+def test_a_mimic_joint_follows_its_joint_and_has_no_coordinate():
+    mimic = _with(("</robot>", SECOND_ARM.format(name="j2", extra='<mimic joint="j1" multiplier="-1" offset="0.5"/>')))
+    tree = parse(mimic)
+    j2 = next(j for j in tree.moving if j.name == "j2")
+    assert j2.mimic is not None and (j2.mimic.joint, j2.mimic.multiplier, j2.mimic.offset) == ("j1", -1.0, 0.5)
+    assert [j.name for j in tree.independent] == ["j1"]
+    dyn = TreeDynamics(tree)
+    assert (dyn.nq, dyn.nv) == (8, 7)
+
+
 @pytest.mark.parametrize(
     ("edit", "what"),
     [
@@ -140,12 +213,10 @@ def test_allow_massless_skips_only_the_mass_checks():
         (ARM_INERTIAL, ""),
         ('<link name="tool"/>', f'<link name="tool"><inertial><mass value="1"/>{_inertia(1, 1, 3)}</inertial></link>'),
     )
-    with pytest.raises(URDFError, match=r"link 'tool' inertia: .* triangle inequality"):
+    with pytest.raises(
+        URDFError, match=r"link 'arm' \(moved by joint 'j1'; fixed to it: tool\): .* triangle inequality"
+    ):
         parse(broken, allow_massless=True)
-
-
-#: A fixed-base arm in PyBullet's style: the world link has no inertial.
-FIXED_BASE = _with((f'<link name="base"><inertial><mass value="2"/>{UNIT}</inertial></link>', '<link name="base"/>'))
 
 
 def _folder(tmp_path: Path, urdf: str, frames_toml: str | None) -> Path:
@@ -157,23 +228,33 @@ def _folder(tmp_path: Path, urdf: str, frames_toml: str | None) -> Path:
     return folder
 
 
-def test_allow_massless_through_frames_toml(tmp_path):
-    with pytest.raises(URDFError, match="link 'base' \\(the floating base\\): no <inertial>"):
-        load(_folder(tmp_path / "strict", FIXED_BASE, 'frames = ["tool"]\n'))
-    folder = _folder(tmp_path / "lenient", FIXED_BASE, 'frames = ["tool"]\nallow_massless = true\n')
-    assert read_settings(folder).allow_massless
+def test_base_mend_and_allow_massless_through_frames_toml(tmp_path):
+    fixed = load(_folder(tmp_path / "fixed", FIXED_BASE, 'frames = ["tool"]\n'))
+    assert fixed.function("mass_matrix").size1_out(0) == 1 and fixed.coordinates == {"q": ["j1"], "v": ["j1"]}
+    assert fixed.doc.startswith("fixed-base dynamics")
+    floating = 'frames = ["tool"]\nbase = "floating"\n'
+    with pytest.raises(URDFError, match="the mass matrix is singular"):
+        load(_folder(tmp_path / "strict", FIXED_BASE, floating))
+    folder = _folder(tmp_path / "lenient", FIXED_BASE, floating + "allow_massless = true\n")
+    assert read_settings(folder).allow_massless and read_settings(folder).base == "floating"
     model = load(folder)
     assert model.function("mass_matrix").size1_out(0) == 7
     alone = _folder(tmp_path / "alone", FIXED_BASE, "allow_massless = true\n")
     assert select_frames(read_settings(alone), parse(FIXED_BASE, allow_massless=True)) == [
         "tool"
     ]  # no list: the leaf links
+    broken = _with(_arm(_inertia(1, 1, 2.5)))
+    with pytest.raises(URDFError, match="--mend-inertia"):
+        load(_folder(tmp_path / "broken", broken, None))
+    assert load(_folder(tmp_path / "mended", broken, "mend_inertia = true\n")).function("mass_matrix").size1_out(0) == 7
 
 
 @pytest.mark.parametrize(
     ("toml", "message"),
     [
         ("allow_massless = 1\n", "'allow_massless' must be true or false, not 1"),
+        ('mend_inertia = "yes"\n', "'mend_inertia' must be true or false, not 'yes'"),
+        ('base = "welded"\n', "'base' must be 'fixed' or 'floating', not 'welded'"),
         ("allow_masless = true\n", "unknown key 'allow_masless'"),
         ("frames = []\n", "'frames' must be a non-empty list"),
     ],
@@ -192,88 +273,6 @@ def test_coordinates_name_every_entry_of_q_and_v(tmp_path):
 
 def test_the_shipped_biped_is_accepted():
     assert len(parse(BIPED).moving) == 12
-
-
-# --- every URDF that ships with pybullet_data -----------------------------------------------------------
-
-#: Refused already before the inertial checks (malformed for any parser, or outside our joint model).
-REJECTED_BEFORE = {
-    "bicycle/bike.urdf": "origin xyz: '0.07, 0, -0.69' is not 3 numbers",  # commas
-    "biped/biped2d_pybullet.urdf": "not well-formed XML",  # XML declaration after a comment
-    "cube_no_rotation.urdf": "lower 1.0 above upper -1.0",
-    "differential/diff_ring.urdf": "not well-formed XML",
-    "humanoid/humanoid.urdf": "not well-formed XML",
-    "husky/husky.urdf": "$(optenv HUSKY_IMU_XYZ",  # an unexpanded xacro expression
-    "quadruped/microtaur/microtaur.urdf": "'-3.14159 1.57079 0 0' is not 3 finite numbers",
-    "spherical_joint_limit.urdf": "type 'spherical'",
-    "torus_deform.urdf": "found none (a cycle)",  # a deformable body: no link at all
-}
-MASSLESS_BASE = "(the floating base"  # PyBullet's fixed bases: a root link of mass 0 or without inertial
-TRIANGLE = "break the triangle inequality"
-#: Refused by the inertial and joint checks: each a singular mass matrix, an inertia no body has, or a mimic.
-REJECTED_NOW = {
-    # root link of mass 0 (PyBullet's "static" convention): the floating base is massless
-    "cartpole.urdf": MASSLESS_BASE,
-    "kuka_iiwa/model.urdf": MASSLESS_BASE,
-    "kuka_iiwa/model_vr_limits.urdf": MASSLESS_BASE,
-    "plane.urdf": MASSLESS_BASE,
-    "plane100.urdf": MASSLESS_BASE,
-    "plane_implicit.urdf": MASSLESS_BASE,
-    "plane_transparent.urdf": MASSLESS_BASE,
-    "samurai.urdf": MASSLESS_BASE,
-    "sphere2red_nocol.urdf": MASSLESS_BASE,
-    "table/table.urdf": MASSLESS_BASE,
-    "table_square/table_square.urdf": MASSLESS_BASE,  # its 'world' root, baseLink fixed to it, both mass 0
-    "toys/concave_box.urdf": MASSLESS_BASE,
-    "tray/tray.urdf": MASSLESS_BASE,
-    "tray/tray_textured2.urdf": MASSLESS_BASE,
-    "tray/traybox.urdf": MASSLESS_BASE,
-    # root link 'world' without an inertial
-    "cube_rotate.urdf": MASSLESS_BASE,
-    "pendulum5.urdf": MASSLESS_BASE,
-    # a link whose largest principal moment exceeds the sum of the other two (by 0.7 % to 16 %)
-    "TwoJointRobot_w_fixedJoints.urdf": TRIANGLE,
-    "TwoJointRobot_wo_fixedJoints.urdf": TRIANGLE,
-    "mini_cheetah/mini_cheetah.urdf": TRIANGLE,
-    "xarm/link2.urdf": TRIANGLE,
-    "xarm/link2_com.urdf": TRIANGLE,
-    "xarm/link3.urdf": TRIANGLE,
-    "xarm/link3_com.urdf": TRIANGLE,
-    "xarm/xarm6_robot.urdf": TRIANGLE,
-    "xarm/xarm6_robot_white.urdf": TRIANGLE,
-    # mimic joints (the gripper fingers); xarm6_with_gripper also breaks the triangle inequality
-    "franka_panda/panda.urdf": "mimics joint 'panda_finger_joint1'",
-    "xarm/xarm6_with_gripper.urdf": "mimics joint 'drive_joint'",
-    # 1000 single free bodies with a rod's inertia (1, 1, 0) and mass 0.1: the floating base cannot spin
-    # about the rod's axis (a zero row in the mass matrix)
-    **{
-        f"random_urdfs/{k:03d}/{k:03d}.urdf": "principal moments [0, 1, 1] about the centre of mass"
-        for k in range(1000)
-    },
-}
-
-
-def test_every_pybullet_urdf_is_accepted_unless_listed():
-    refused: dict[str, str] = {}
-    accepted = []
-    for path in sorted(DATA.rglob("*.urdf")):
-        rel = path.relative_to(DATA).as_posix()
-        try:
-            parse(path)
-            accepted.append(rel)
-        except URDFError as exc:
-            refused[rel] = str(exc)
-    expected = {**REJECTED_BEFORE, **REJECTED_NOW}
-    assert set(refused) == set(expected), (sorted(set(refused) - set(expected)), sorted(set(expected) - set(refused)))
-    wrong = {k: msg for k, msg in refused.items() if expected[k] not in msg}
-    assert not wrong, wrong
-    assert len(accepted) == 58 and {"a1/a1.urdf", "laikago/laikago.urdf", "r2d2.urdf"} <= set(accepted)
-
-
-def test_pybullet_fixed_bases_parse_with_allow_massless():
-    for rel, reason in REJECTED_NOW.items():
-        if reason == MASSLESS_BASE:
-            parse(DATA / rel, allow_massless=True)
 
 
 # --- our joint order against Pinocchio's ----------------------------------------------------------------
@@ -319,7 +318,7 @@ def test_joint_order_maps_to_pinocchio(robot):
     pin = pytest.importorskip("pinocchio")
     path = PIN_ROBOTS[robot]
     tree = parse(path)  # all three pass the checks as they are
-    fb = FloatingBase(tree)
+    fb = TreeDynamics(tree)
     model = pin.buildModelFromUrdf(str(path), pin.JointModelFreeFlyer())
     data = model.createData()
     theirs = list(model.names[2:])

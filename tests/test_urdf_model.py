@@ -40,7 +40,8 @@ def test_generated_function_set(project):
         "frame_jacobian",
         "frame_jdot_v",
     }
-    assert (project / "models" / "a1" / "frames.toml").read_text().count('"') == 2 * len(FEET)
+    settings = (project / "models" / "a1" / "frames.toml").read_text()
+    assert settings.count('"') == 2 * len(FEET) + 2 and 'base = "floating"' in settings
     r = roughgen(project, "generate", "--check")
     assert r.returncode == 0, r.stdout + r.stderr
 

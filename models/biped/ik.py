@@ -21,8 +21,8 @@ import numpy as np
 
 from models.biped.wbc import FEET, N_REF, ref_slices, rot_error
 from models.common.linalg import Sym
-from models.common.rbd import FloatingBase, quat_matrix
-from models.common.urdf import Tree
+from models.common.rbd import TreeDynamics, quat_matrix
+from models.common.urdf_tree import Tree
 
 DT = 1e-3
 
@@ -36,7 +36,7 @@ class IKParams:
 
 class IK:
     def __init__(self, tree: Tree, p: IKParams) -> None:
-        self.fb = FloatingBase(tree)
+        self.fb = TreeDynamics(tree)
         self.p = p
         missing = [j.name for j in tree.moving if j.lower is None or j.upper is None]
         if missing:

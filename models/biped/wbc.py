@@ -23,8 +23,8 @@ import casadi as ca
 import numpy as np
 
 from models.common.linalg import Sym
-from models.common.rbd import GRAVITY, FloatingBase
-from models.common.urdf import Tree
+from models.common.rbd import GRAVITY, TreeDynamics
+from models.common.urdf_tree import Tree
 
 FEET = ("l", "r")
 CORNERS = 4
@@ -85,7 +85,7 @@ class WBC:
     """Symbolic QP data of one control tick."""
 
     def __init__(self, tree: Tree, p: WBCParams) -> None:
-        self.fb = FloatingBase(tree)
+        self.fb = TreeDynamics(tree)
         self.p = p
         self.nv = self.fb.nv
         self.nj = self.fb.nj

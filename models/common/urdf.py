@@ -1,80 +1,30 @@
-"""A URDF tree for symbolic dynamics: links with inertials, joints with their placements and axes.
+"""URDF text to a checked kinematic tree (:class:`models.common.urdf_tree.Tree`).
 
-Meshes, visuals, collisions and velocity limits are ignored. Problems (malformed XML, a
-missing parent or child, a cycle, two roots, an unknown joint type, two joints with one name, a
-``<mimic>`` joint, a bad number) raise one :class:`URDFError` that names the element.
+Meshes, visuals, collisions and velocity limits are ignored. Problems (malformed XML, a missing parent
+or child, a cycle, two roots, an unknown joint type, two joints with one name, a mimic rule naming no
+moving joint, a bad number) raise one :class:`URDFError` that names the element.
 
-The inertials are checked per rigid body, a *body* being a link with every link fixed to it (as
-Pinocchio merges them), and every body moves (the root one on the floating base). Always: each link's
-rotational inertia is physical (positive semi-definite, each principal moment at most the sum of the
-other two), and the mass matrix's diagonal at ``q = 0`` is positive: the whole robot's inertia about
-its centre of mass is positive definite and what each revolute joint moves has inertia about its axis.
-Unless ``allow_massless``: every body has mass > 0 (a massless link fixed to a massive one is fine;
-bodies without mass are skipped by the diagonal checks when it is given). Point masses (mass, zero
-inertia) are physical and accepted: laikago's URDFs are made of them.
+The base is ``fixed`` or ``floating`` as asked; when not asked, a root link named ``world`` or a root
+body without mass (the root link and every link fixed to it) is bolted to the world, and anything else
+floats. A ``<mimic>`` joint keeps its place in the tree but leaves ``q`` and ``v``: it follows the
+joint it names (through any chain of mimics) by ``multiplier * q + offset``, as Pinocchio models it.
+The inertials are then checked on the rigid bodies that move (:mod:`models.common.inertia`).
 """
 
 from __future__ import annotations
 
 import math
 import xml.etree.ElementTree as ET
-from dataclasses import dataclass, field
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
 
+from models.common.inertia import check as check_inertia
 from models.common.linalg import rot_rpy_np
+from models.common.urdf_tree import BASES, Inertial, Joint, Mimic, Tree, URDFError, bodies
 
 JOINT_TYPES = ("revolute", "continuous", "prismatic", "fixed")
-#: Tolerance of the inertia checks, relative to the scale of the principal moments: a thin plate meets
-#: the triangle inequality with equality and must pass despite rounding.
-REL_TOL = 1e-9
-
-
-class URDFError(ValueError):
-    """A URDF that cannot be turned into a kinematic tree, with the element at fault."""
-
-
-@dataclass(frozen=True)
-class Inertial:
-    mass: float
-    com: np.ndarray  # (3,) in the link frame
-    inertia: np.ndarray  # (3, 3) about the CoM, in the link frame
-
-
-@dataclass(frozen=True)
-class Joint:
-    name: str
-    kind: str
-    parent: str
-    child: str
-    xyz: np.ndarray
-    rpy: np.ndarray
-    axis: np.ndarray
-    effort: float | None = None
-    lower: float | None = None  # position limits (revolute and prismatic joints)
-    upper: float | None = None
-
-    @property
-    def moves(self) -> bool:
-        return self.kind != "fixed"
-
-
-@dataclass(frozen=True)
-class Tree:
-    """Links in depth-first order from the root; ``joints[k]`` carries ``links[k + 1]``."""
-
-    name: str
-    root: str
-    links: tuple[str, ...]
-    inertials: dict[str, Inertial]
-    joints: tuple[Joint, ...]
-    children: dict[str, tuple[Joint, ...]] = field(default_factory=dict)
-
-    @property
-    def moving(self) -> tuple[Joint, ...]:
-        """The joints with a degree of freedom, in tree order (the order of ``q``'s joint part)."""
-        return tuple(j for j in self.joints if j.moves)
 
 
 def _floats(text: str | None, n: int, what: str, default: tuple[float, ...] | None = None) -> np.ndarray:
@@ -83,12 +33,15 @@ def _floats(text: str | None, n: int, what: str, default: tuple[float, ...] | No
             raise URDFError(f"{what}: missing")
         return np.array(default, dtype=float)
     parts = text.split()
+    count = "a number" if n == 1 else f"{n} numbers"
     try:
         vals = [float(p) for p in parts]
     except ValueError:
-        raise URDFError(f"{what}: '{text}' is not {n} numbers") from None
-    if len(vals) != n or not all(math.isfinite(v) for v in vals):
-        raise URDFError(f"{what}: '{text}' is not {n} finite numbers")
+        raise URDFError(f"{what}: '{text}' is not {count}") from None
+    if len(vals) != n:
+        raise URDFError(f"{what}: '{text}' has {len(vals)}, not {count}")
+    if not all(math.isfinite(v) for v in vals):
+        raise URDFError(f"{what}: '{text}' is not {count.replace('number', 'finite number')}")
     return np.array(vals)
 
 
@@ -120,11 +73,23 @@ def _limit(limit: ET.Element | None, key: str, where: str) -> float | None:
     return float(_floats(limit.get(key), 1, f"{where} limit {key}")[0])
 
 
-def parse(source: str | Path, *, allow_massless: bool = False) -> Tree:
-    """Parse a URDF file (a path) or URDF text; ``allow_massless`` accepts bodies without mass."""
+def parse(
+    source: str | Path,
+    *,
+    allow_massless: bool = False,
+    base: str | None = None,
+    mend_inertia: bool = False,
+) -> Tree:
+    """Parse and check a URDF file (a path) or URDF text.
+
+    ``base`` is ``"fixed"``, ``"floating"`` or ``None`` (chosen from the root); ``allow_massless`` accepts
+    a singular mass matrix; ``mend_inertia`` mends unphysical bodies instead of refusing them.
+    """
+    if base is not None and base not in BASES:
+        raise URDFError(f"base '{base}' is not one of {', '.join(BASES)}")
     text = Path(source).read_text() if isinstance(source, Path) else source
     try:
-        robot = ET.fromstring(text)
+        robot = ET.fromstring(text.lstrip())  # blank lines before the XML declaration, as urdfdom allows
     except ET.ParseError as exc:
         raise URDFError(f"not well-formed XML: {exc}") from None
     if robot.tag != "robot":
@@ -141,6 +106,7 @@ def parse(source: str | Path, *, allow_massless: bool = False) -> Tree:
         if link.find("inertial") is not None:
             with_inertial.add(name)
     joints: list[Joint] = []
+    notes: list[str] = []
     seen_child: dict[str, str] = {}
     names: set[str] = set()
     for el in robot.findall("joint"):
@@ -150,7 +116,6 @@ def parse(source: str | Path, *, allow_massless: bool = False) -> Tree:
         if name in names:
             raise URDFError(f"{where} is defined twice (joint names must be unique)")
         names.add(name)
-        _refuse_mimic(el, where)
         if kind not in JOINT_TYPES:
             raise URDFError(f"{where}: type '{kind}' is not one of {', '.join(JOINT_TYPES)}")
         parent_el, child_el = el.find("parent"), el.find("child")
@@ -180,8 +145,13 @@ def parse(source: str | Path, *, allow_massless: bool = False) -> Tree:
         else:
             lower, upper = None, None
         if lower is not None and upper is not None and lower > upper:
-            raise URDFError(f"{where} limit: lower {lower} above upper {upper}")
-        joints.append(Joint(name, kind, parent, child, xyz, rpy, axis, effort, lower, upper))  # type: ignore[arg-type]
+            notes.append(f"{where} limit: lower {lower} above upper {upper}: its position limits are ignored")
+            lower, upper = None, None
+        mimic = _mimic(el.find("mimic"), where)
+        if mimic is not None and kind == "fixed":
+            notes.append(f"{where} is fixed: its mimic rule (joint '{mimic.joint}') is ignored")
+            mimic = None
+        joints.append(Joint(name, kind, parent, child, xyz, rpy, axis, effort, lower, upper, mimic))  # type: ignore[arg-type]
     roots = [n for n in links if n not in seen_child]
     if len(roots) != 1:
         raise URDFError(
@@ -207,151 +177,64 @@ def parse(source: str | Path, *, allow_massless: bool = False) -> Tree:
     if len(order) != len(links):
         missing = sorted(set(links) - set(order))
         raise URDFError(f"links {missing} are not connected to the root '{roots[0]}' (a cycle)")
-    tree = Tree(
-        robot.get("name") or "robot",
-        roots[0],
-        tuple(order),
-        links,
-        tuple(ordered),
-        {n: tuple(js) for n, js in by_parent.items()},
-    )
-    _check_inertials(tree, with_inertial, allow_massless)
-    return tree
+    ordered = _resolve_mimics(ordered, notes)
+    children = {n: tuple(j for j in ordered if j.parent == n) for n in links}
+    name = robot.get("name") or "robot"
+    tree = Tree(name, roots[0], tuple(order), links, tuple(ordered), children)
+    chosen, why = choose_base(tree, base)
+    tree = Tree(name, roots[0], tuple(order), links, tuple(ordered), children, chosen, why, tuple(notes))
+    return check_inertia(tree, with_inertial, allow_massless=allow_massless, mend=mend_inertia)
 
 
-def _refuse_mimic(el: ET.Element, where: str) -> None:
-    """A mimic joint would silently become a free degree of freedom: refuse it."""
-    mimic = el.find("mimic")
-    if mimic is None:
-        return
-    rule = f"{mimic.get('multiplier', '1')} * q_{mimic.get('joint')} + {mimic.get('offset', '0')}"
-    raise URDFError(
-        f"{where} mimics joint '{mimic.get('joint')}' (q = {rule}): mimic joints are not supported; "
-        "make it a fixed joint or an independent one"
-    )
+def choose_base(tree: Tree, base: str | None) -> tuple[str, str]:
+    """The base asked for, or the root's: ``world`` or a massless root body is fixed; and why."""
+    if base is not None:
+        return base, "given"
+    if tree.root == "world":
+        return "fixed", "the root link is 'world'"
+    root_body = bodies(tree)[tree.root]
+    if sum(tree.inertials[k].mass for k in root_body) <= 0:
+        return "fixed", f"the root link '{tree.root}' and the links fixed to it have no mass"
+    return "floating", f"the root link '{tree.root}' has mass"
 
 
-def bodies(tree: Tree) -> dict[str, list[str]]:
-    """The links fixed together, by the body's first link (the root or a moving joint's child), in tree order."""
-    parent_joint = {j.child: j for j in tree.joints}
-    head_of: dict[str, str] = {}
-    out: dict[str, list[str]] = {}
-    for link in tree.links:
-        j = parent_joint.get(link)
-        head = link if j is None or j.moves else head_of[j.parent]
-        head_of[link] = head
-        out.setdefault(head, []).append(link)
-    return out
+def _mimic(el: ET.Element | None, where: str) -> Mimic | None:
+    if el is None:
+        return None
+    target = el.get("joint")
+    if not target:
+        raise URDFError(f"{where} mimic: no joint named")
+    multiplier = float(_floats(el.get("multiplier"), 1, f"{where} mimic multiplier", (1.0,))[0])
+    offset = float(_floats(el.get("offset"), 1, f"{where} mimic offset", (0.0,))[0])
+    if multiplier == 0:
+        raise URDFError(f"{where} mimic multiplier: 0 (the joint would be fixed: make it a fixed joint)")
+    return Mimic(target, multiplier, offset)
 
 
-def _moments(inertia: np.ndarray) -> np.ndarray:
-    """Eigenvalues of a symmetric rotational inertia, ascending."""
-    return np.linalg.eigvalsh(0.5 * (inertia + inertia.T))
-
-
-def _show(values: np.ndarray) -> str:
-    return "[" + ", ".join(f"{x:.6g}" for x in values) + "]"
-
-
-def _check_inertials(tree: Tree, with_inertial: set[str], allow_massless: bool = False) -> None:
-    """Refuse inertials that no rigid body has or that make the mass matrix singular (see the module doc)."""
-    for link in tree.links:
-        check_link_inertia(link, tree.inertials[link])
-    parent_joint = {j.child: j for j in tree.joints}
-    massive: set[str] = set()
-    for head, links in bodies(tree).items():
-        if sum(tree.inertials[k].mass for k in links) > 0:
-            massive.add(head)
-        elif not allow_massless:
-            _refuse_massless(head, links, parent_joint.get(head), with_inertial)
-    _check_moved_inertia(tree, massive)
-
-
-def check_link_inertia(link: str, ine: Inertial) -> None:
-    """A physical rotational inertia: positive semi-definite, each principal moment at most the other two's sum."""
-    moments = _moments(ine.inertia)
-    slack = REL_TOL * float(np.abs(moments).sum())
-    where = f"link '{link}' inertia"
-    if moments[0] < -slack:
-        raise URDFError(f"{where}: principal moments {_show(moments)}: not positive semi-definite (one is negative)")
-    if moments[2] > moments[0] + moments[1] + slack:
-        raise URDFError(
-            f"{where}: principal moments {_show(moments)} break the triangle inequality "
-            "(each must be at most the sum of the other two)"
-        )
-
-
-def _refuse_massless(head: str, links: list[str], mover: Joint | None, with_inertial: set[str]) -> None:
-    """A moving body without mass: one line naming its link, what moves it and what is fixed to it."""
-    moved = "the floating base" if mover is None else f"moved by joint '{mover.name}'"
-    fixed = f"; fixed to it: {', '.join(links[1:])}" if len(links) > 1 else ""
-    what = "no <inertial>" if not with_inertial.intersection(links) else "mass 0"
-    raise URDFError(
-        f"link '{head}' ({moved}{fixed}): {what}, but a moving body needs mass > 0 "
-        "(its mass matrix is singular); --allow-massless (allow_massless = true in frames.toml) accepts it"
-    )
-
-
-def _zero_poses(tree: Tree) -> dict[str, tuple[np.ndarray, np.ndarray]]:
-    """Rotation and origin of every link frame in the root's, every joint at 0."""
-    out = {tree.root: (np.eye(3), np.zeros(3))}
-    for j in tree.joints:
-        r_par, p_par = out[j.parent]
-        out[j.child] = (r_par @ rot_rpy_np(j.rpy), p_par + r_par @ j.xyz)
-    return out
-
-
-def placed(ine: Inertial, rot: np.ndarray, origin: np.ndarray) -> tuple[float, np.ndarray, np.ndarray]:
-    """A link's mass, first moment and inertia about a frame's origin, the link's frame at
-    ``(rot, origin)`` in it."""
-    c = origin + rot @ ine.com
-    return ine.mass, ine.mass * c, rot @ ine.inertia @ rot.T + ine.mass * (c @ c * np.eye(3) - np.outer(c, c))
-
-
-def _carried(
-    tree: Tree, poses: dict[str, tuple[np.ndarray, np.ndarray]]
-) -> dict[str, tuple[float, np.ndarray, np.ndarray]]:
-    """Per link, for it and all it carries at ``q = 0``: mass, first moment and inertia about the root origin."""
-    out: dict[str, tuple[float, np.ndarray, np.ndarray]] = {}
-    for link in reversed(tree.links):
-        m, h, i_o = placed(tree.inertials[link], *poses[link])
-        for j in tree.children[link]:
-            cm, ch, ci = out[j.child]
-            m, h, i_o = m + cm, h + ch, i_o + ci
-        out[link] = (m, h, i_o)
-    return out
-
-
-def _about(mass: float, first: np.ndarray, i_o: np.ndarray, point: np.ndarray) -> np.ndarray:
-    """Inertia about ``point`` from the one about the origin (parallel axes, without dividing by the mass)."""
-    shift = (mass * point @ point - 2 * first @ point) * np.eye(3)
-    return i_o + shift + np.outer(first, point) + np.outer(point, first) - mass * np.outer(point, point)
-
-
-def _check_moved_inertia(tree: Tree, massive: set[str]) -> None:
-    """The mass matrix's diagonal at ``q = 0``: the whole robot on the base, and about each revolute axis."""
-    poses = _zero_poses(tree)
-    carried = _carried(tree, poses)
-    if tree.root in massive:
-        _check_base_inertia(tree.root, *carried[tree.root])
-    for j in tree.joints:
-        if j.kind not in ("revolute", "continuous") or j.child not in massive:
+def _resolve_mimics(joints: list[Joint], notes: list[str]) -> list[Joint]:
+    """Each mimic rule rewritten to name an independent moving joint (a chain of mimics composed); a rule
+    naming no joint of the file leaves the joint independent, with a note (as Pinocchio without mimics)."""
+    by_name = {j.name: j for j in joints}
+    out = []
+    for j in joints:
+        if j.mimic is not None and j.mimic.joint not in by_name:
+            notes.append(f"joint '{j.name}' mimics joint '{j.mimic.joint}', which does not exist: kept independent")
+            j = replace(j, mimic=None)
+            by_name[j.name] = j
+        if j.mimic is None:
+            out.append(j)
             continue
-        rot, pivot = poses[j.child]
-        axis = rot @ j.axis
-        i_p = _about(*carried[j.child], pivot)
-        if axis @ i_p @ axis <= REL_TOL * float(np.trace(i_p)):
-            raise URDFError(
-                f"joint '{j.name}': link '{j.child}' and all it carries have no inertia about the joint axis "
-                f"at q = 0 ({axis @ i_p @ axis:.3g} kg m^2; the mass matrix is singular)"
-            )
-
-
-def _check_base_inertia(root: str, mass: float, first: np.ndarray, i_o: np.ndarray) -> None:
-    """The floating base moves the whole robot: its inertia about the centre of mass must be positive definite."""
-    moments = _moments(_about(mass, first, i_o, first / mass))
-    if moments[0] <= REL_TOL * float(np.abs(moments).sum()):
-        raise URDFError(
-            f"link '{root}' (the floating base, with all it carries at q = 0): principal moments "
-            f"{_show(moments)} about the centre of mass: not positive definite (the mass matrix is singular)"
-        )
+        multiplier, offset, at, seen = 1.0, 0.0, j, [j.name]
+        while at.mimic is not None:
+            rule = at.mimic
+            target = by_name.get(rule.joint)
+            if target is None or not target.moves:
+                what = "does not exist" if target is None else "is fixed"
+                raise URDFError(f"joint '{at.name}' mimics joint '{rule.joint}', which {what}")
+            if target.name in seen:
+                raise URDFError(f"joint '{j.name}': its mimic rules form a cycle ({' -> '.join([*seen, target.name])})")
+            multiplier, offset = multiplier * rule.multiplier, multiplier * rule.offset + offset
+            at = target
+            seen.append(at.name)
+        out.append(replace(j, mimic=Mimic(at.name, multiplier, offset)))
+    return out

@@ -10,11 +10,13 @@ tau)`` (``a``, articulated-body algorithm) and ``rnea_derivatives(q, v, a)``
 (``dtau_dq``, ``dtau_dv``: the derivatives of ``tau``, ``dq`` in the tangent space as Pinocchio's
 ``computeRNEADerivatives``). ``roughgen generate --urdf PATH --name NAME`` creates such a folder.
 
-``frames.toml`` may also set ``allow_massless = true``: the URDF is then accepted with bodies that have
-no mass (a fixed-base robot's world link, a massless link moved by a joint), whose mass matrix is
-singular; by default :func:`models.common.urdf.parse` refuses them. The model's ``coordinates`` name
-each entry of ``q`` and ``v``: the base (``base_x`` .. ``base_qw``, ``base_vx`` .. ``base_wz``) then the
-joints in tree order (depth first from the root, children in file order).
+``frames.toml`` may also set ``base = "fixed"`` or ``"floating"`` (by default read off the root link:
+see :func:`models.common.urdf.choose_base`), ``mend_inertia = true`` (bodies whose inertia is unphysical
+beyond rounding moved to the nearest physical one, each change listed by ``generate``) and
+``allow_massless = true`` (bodies without mass accepted, the mass matrix then possibly singular; by
+default :func:`models.common.urdf.parse` refuses them). The model's ``coordinates`` name each entry of
+``q`` and ``v``: on a floating base the base (``base_x`` .. ``base_qw``, ``base_vx`` .. ``base_wz``), then
+the joints in tree order (depth first from the root, children in file order; a mimic joint has none).
 """
 
 from __future__ import annotations
@@ -26,13 +28,14 @@ from pathlib import Path
 import casadi as ca
 import numpy as np
 
-from models.common.rbd import FloatingBase
+from models.common.rbd import TreeDynamics
 from models.common.spec import Inputs, ModelDef, Sampler
-from models.common.urdf import Tree, URDFError, parse
+from models.common.urdf import URDFError, parse
+from models.common.urdf_tree import BASES, Tree
 
 URDF_FILE = "model.urdf"
 FRAMES_FILE = "frames.toml"
-SETTINGS_KEYS = ("frames", "allow_massless", "functions")
+SETTINGS_KEYS = ("frames", "base", "mend_inertia", "allow_massless", "functions")
 #: Every function a URDF model can generate, and those it generates unless ``functions`` says otherwise.
 FUNCTIONS = (
     "mass_matrix",
@@ -54,12 +57,14 @@ BASE_V = ("base_vx", "base_vy", "base_vz", "base_wx", "base_wy", "base_wz")
 
 @dataclass(frozen=True)
 class Settings:
-    """A model folder's ``frames.toml``: the frames (``None``: every leaf link), the massless opt-out and
-    the functions to generate."""
+    """A model folder's ``frames.toml``: the frames (``None``: every leaf link), the base (``None``: read
+    off the root link), the inertia mend, the massless opt-out and the functions to generate."""
 
     frames: list[str] | None = None
     allow_massless: bool = False
     functions: tuple[str, ...] = DEFAULT_FUNCTIONS
+    base: str | None = None
+    mend_inertia: bool = False
 
 
 def leaf_links(tree: Tree) -> list[str]:
@@ -83,9 +88,10 @@ def read_settings(folder: Path) -> Settings:
         not isinstance(frames, list) or not frames or not all(isinstance(f, str) for f in frames)
     ):
         raise URDFError(f"{FRAMES_FILE}: 'frames' must be a non-empty list of link names")
-    allow = table.get("allow_massless", False)
-    if not isinstance(allow, bool):
-        raise URDFError(f"{FRAMES_FILE}: 'allow_massless' must be true or false, not {allow!r}")
+    allow, mend = (_flag(table, key) for key in ("allow_massless", "mend_inertia"))
+    base = table.get("base")
+    if base is not None and base not in BASES:
+        raise URDFError(f"{FRAMES_FILE}: 'base' must be {' or '.join(map(repr, BASES))}, not {base!r}")
     functions = table.get("functions", list(DEFAULT_FUNCTIONS))
     if not isinstance(functions, list) or not functions or not all(isinstance(f, str) for f in functions):
         raise URDFError(f"{FRAMES_FILE}: 'functions' must be a non-empty list of names (known: {', '.join(FUNCTIONS)})")
@@ -94,7 +100,14 @@ def read_settings(folder: Path) -> Settings:
         raise URDFError(f"{FRAMES_FILE}: unknown function '{unknown[0]}' (known: {', '.join(FUNCTIONS)})")
     if len(set(functions)) != len(functions):
         raise URDFError(f"{FRAMES_FILE}: 'functions' names a function twice")
-    return Settings(frames, allow, tuple(functions))
+    return Settings(frames, allow, tuple(functions), base, mend)
+
+
+def _flag(table: dict, key: str) -> bool:
+    value = table.get(key, False)
+    if not isinstance(value, bool):
+        raise URDFError(f"{FRAMES_FILE}: '{key}' must be true or false, not {value!r}")
+    return value
 
 
 def select_frames(settings: Settings, tree: Tree) -> list[str]:
@@ -107,7 +120,7 @@ def select_frames(settings: Settings, tree: Tree) -> list[str]:
     return settings.frames
 
 
-def _functions(fb: FloatingBase, frames: list[str], wanted: tuple[str, ...]) -> list[ca.Function]:
+def _functions(fb: TreeDynamics, frames: list[str], wanted: tuple[str, ...]) -> list[ca.Function]:
     """The functions named in ``wanted``, in that order."""
     q, v, a, tau = ca.SX.sym("q", fb.nq), ca.SX.sym("v", fb.nv), ca.SX.sym("a", fb.nv), ca.SX.sym("tau", fb.nv)
 
@@ -144,25 +157,37 @@ def _functions(fb: FloatingBase, frames: list[str], wanted: tuple[str, ...]) -> 
 
 
 def build(name: str, tree: Tree, frames: list[str], functions: tuple[str, ...] = DEFAULT_FUNCTIONS) -> ModelDef:
-    fb = FloatingBase(tree)
+    fb = TreeDynamics(tree)
     made = _functions(fb, frames, functions)
     samplers = {f.name(): _sampler(fb, f.name_in()) for f in made}
     return ModelDef(
         name=name,
         functions=made,
         controllers=[],
-        doc=f"floating-base dynamics of the URDF robot '{tree.name}' ({fb.nj} joints; frames: {', '.join(frames)})",
+        doc=f"{tree.base}-base dynamics of the URDF robot '{tree.name}' ({_joints(fb)}; frames: {', '.join(frames)})",
         samplers=samplers,
-        coordinates={"q": [*BASE_Q, *fb.joint_names], "v": [*BASE_V, *fb.joint_names]},
+        coordinates={
+            "q": [*(BASE_Q if fb.floating else ()), *fb.joint_names],
+            "v": [*(BASE_V if fb.floating else ()), *fb.joint_names],
+        },
     )
 
 
-def _sampler(fb: FloatingBase, names: list[str]) -> Sampler:
-    """A unit quaternion, joint angles over a turn, standard normal velocities: only the inputs in ``names``."""
+def _joints(fb: TreeDynamics) -> str:
+    mimics = len(fb.tree.moving) - fb.nj
+    return f"{fb.nj} joints" + (f", {mimics} mimic joints following them" if mimics else "")
+
+
+def _sampler(fb: TreeDynamics, names: list[str]) -> Sampler:
+    """On a floating base a unit quaternion; joint angles over a turn, standard normal velocities: only the
+    inputs in ``names``."""
 
     def sample(rng: np.random.Generator) -> Inputs:
-        quat = rng.normal(size=4)
-        q = np.concatenate([rng.normal(size=3), quat / np.linalg.norm(quat), rng.uniform(-np.pi, np.pi, fb.nj)])
+        base = []
+        if fb.floating:
+            quat = rng.normal(size=4)
+            base = [rng.normal(size=3), quat / np.linalg.norm(quat)]
+        q = np.concatenate([*base, rng.uniform(-np.pi, np.pi, fb.nj)])
         both: Inputs = {"q": q, "v": rng.normal(size=fb.nv), "a": rng.normal(size=fb.nv), "tau": rng.normal(size=fb.nv)}
         return {k: both[k] for k in names}
 
@@ -172,5 +197,10 @@ def _sampler(fb: FloatingBase, names: list[str]) -> Sampler:
 def load(folder: Path) -> ModelDef:
     """The model in ``folder``: its URDF parsed once, with ``frames.toml``'s settings."""
     settings = read_settings(folder)
-    tree = parse(folder / URDF_FILE, allow_massless=settings.allow_massless)
+    tree = parse(
+        folder / URDF_FILE,
+        allow_massless=settings.allow_massless,
+        base=settings.base,
+        mend_inertia=settings.mend_inertia,
+    )
     return build(folder.name, tree, select_frames(settings, tree), settings.functions)
