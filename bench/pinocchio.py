@@ -52,6 +52,8 @@ from codegen.build import BuildError, precision_flags, require
 from codegen.build import run as run_tool
 from codegen.targets import STRICT, host
 from models.common.urdf import URDFError, parse
+from models.common.urdf_model import read_settings
+from models.common.urdf_tree import Tree
 
 HERE = Path(__file__).resolve().parent
 SOURCE = HERE / "pinocchio_harness.cpp"
@@ -118,6 +120,9 @@ class Built:
     commands: tuple[tuple[str, ...], ...]
     #: Per generated function: its C file's bytes, the compile's wall seconds and gcc's peak memory.
     compile: dict[str, dict[str, float]] = field(default_factory=dict)
+    floating: bool = True
+    #: The mimic rules (mimicking joint, mimicked joint, multiplier, offset), made in the harness.
+    mimics: tuple[tuple[str, str, float, float], ...] = ()
 
 
 # --- the SDK ----------------------------------------------------------------------------------
@@ -211,7 +216,7 @@ def _ports(meta: dict, kind: str) -> list[tuple[str, tuple[int, int]]]:
 
 
 def expected_ports(name: str, nq: int, nv: int) -> tuple[list, list]:
-    """The inputs and outputs the harness expects of the generated ``name`` (a floating base)."""
+    """The inputs and outputs the harness expects of the generated ``name``."""
     q, v = ("q", (nq, 1)), ("v", (nv, 1))
     vec = (nv, 1)
     return {
@@ -223,6 +228,16 @@ def expected_ports(name: str, nq: int, nv: int) -> tuple[list, list]:
     }[name]
 
 
+def _nv(found: dict[str, dict]) -> int:
+    """The size of ``v``: an input's, else the mass matrix's."""
+    for meta in found.values():
+        for name, shape in _ports(meta, "inputs"):
+            if name == "v":
+                return shape[0]
+    outputs = _ports(found["mass_matrix"], "outputs") if "mass_matrix" in found else []
+    return outputs[0][1][0] if outputs else 0
+
+
 def dynamics_functions(model: str, manifest: dict | None) -> dict[str, dict] | Skip:
     """The manifest entries of the model's functions the harness compares, or why there are none."""
     funcs = (manifest or {}).get("functions", {})
@@ -231,13 +246,14 @@ def dynamics_functions(model: str, manifest: dict | None) -> dict[str, dict] | S
         return Skip(f"model '{model}' has none of {', '.join(FUNCTIONS)} generated (run `roughgen generate {model}`)")
     first = next(iter(found.values()))
     nq = _ports(first, "inputs")[0][1][0] if first["inputs"] else 0
-    nv = nq - 1
+    nv = _nv(found)
     for name, meta in found.items():
         ins, outs = expected_ports(name, nq, nv)
         for what, got, want in (("inputs", _ports(meta, "inputs"), ins), ("outputs", _ports(meta, "outputs"), outs)):
-            if got != want:
+            if got != want or nq - nv not in (0, 1):
                 return Skip(
-                    f"model '{model}': {name} {what} are {got}, expected {want} (a floating base, q = 7 + joints)"
+                    f"model '{model}': {name} {what} are {got}, expected {want} (q = 7 + joints on a floating "
+                    "base, the joints on a fixed one)"
                 )
     return found
 
@@ -251,38 +267,63 @@ def applicable(model: str, manifest: dict | None) -> Skip | tuple[Path, dict[str
     return found if isinstance(found, Skip) else (urdf, found)
 
 
-def joint_names(urdf: Path) -> tuple[str, ...]:
-    """Our joint order (q's joint part): the URDF's moving joints in tree order."""
-    return tuple(j.name for j in parse(urdf, allow_massless=True).moving)
+def robot_tree(urdf: Path) -> Tree:
+    """The URDF as its model reads it: with the ``frames.toml`` beside it (base, mended inertia)."""
+    settings = read_settings(urdf.parent)
+    return parse(urdf, allow_massless=True, base=settings.base, mend_inertia=settings.mend_inertia)
 
 
-def states(n_joints: int, n: int = N_STATES, seed: int = SEED) -> list[tuple[np.ndarray, ...]]:
-    """Seeded ``(q, v, a, tau)``: normal base position, a unit quaternion, joints over a turn, normal rest."""
+def joint_names(tree: Tree) -> tuple[str, ...]:
+    """Our joint order (q's joint part): the tree's moving joints that are not mimic joints, in tree order."""
+    return tuple(j.name for j in tree.independent)
+
+
+def states(n_joints: int, n: int = N_STATES, seed: int = SEED, floating: bool = True) -> list[tuple[np.ndarray, ...]]:
+    """Seeded ``(q, v, a, tau)``: on a floating base a normal base position and a unit quaternion; joints
+    over a turn, normal rest."""
     rng = np.random.default_rng([seed, n_joints])
+    nb = 6 if floating else 0
     out = []
     for _ in range(n):
-        quat = rng.normal(size=4)
-        q = np.concatenate([rng.normal(size=3), quat / np.linalg.norm(quat), rng.uniform(-np.pi, np.pi, n_joints)])
-        out.append((q, *(rng.normal(size=6 + n_joints) for _ in range(3))))
+        base = []
+        if floating:
+            quat = rng.normal(size=4)
+            base = [rng.normal(size=3), quat / np.linalg.norm(quat)]
+        q = np.concatenate([*base, rng.uniform(-np.pi, np.pi, n_joints)])
+        out.append((q, *(rng.normal(size=nb + n_joints) for _ in range(3))))
     return out
 
 
-def write_states(path: Path, joints: tuple[str, ...], sets: list[tuple[np.ndarray, ...]]) -> Path:
-    lines = [f"{len(joints)} {len(sets)}", " ".join(joints)]
+def mimic_rules(tree: Tree) -> tuple[tuple[str, str, float, float], ...]:
+    """The tree's mimic joints as ``(joint, the joint it follows, multiplier, offset)``."""
+    return tuple((j.name, j.mimic.joint, j.mimic.multiplier, j.mimic.offset) for j in tree.moving if j.mimic)
+
+
+def write_states(
+    path: Path,
+    joints: tuple[str, ...],
+    sets: list[tuple[np.ndarray, ...]],
+    mimics: tuple[tuple[str, str, float, float], ...] = (),
+) -> Path:
+    nb = len(sets[0][1]) - len(joints)
+    lines = [f"{len(joints)} {len(sets)} {nb} {len(mimics)}", " ".join(joints)]
+    lines += [f"{a} {b} {m!r} {o!r}" for a, b, m, o in mimics]
     lines += [" ".join(repr(float(x)) for x in np.concatenate(s)) for s in sets]
     path.write_text("\n".join(lines) + "\n")
     return path
 
 
-def pinocchio_model(urdf: Path, out: Path) -> Path | Skip:
-    """Pinocchio's own model of ``urdf`` (its URDF parser, a free-flyer root) saved as text at ``out``."""
+def pinocchio_model(urdf: Path, out: Path, tree: Tree) -> Path | Skip:
+    """Pinocchio's own model of ``urdf`` (its URDF parser: a free-flyer root on a floating base, every
+    joint free; the harness makes the mimic joints) saved as text at ``out``."""
     try:  # a development dependency: `roughgen bench` runs without it, with this row skipped
         import pinocchio
     except ImportError:
         return Skip("the pinocchio Python package is not installed (pip install pin)")
     tmp = out.with_name(f"{out.name}.{os.getpid()}.tmp")
     try:
-        pinocchio.buildModelFromUrdf(str(urdf), pinocchio.JointModelFreeFlyer()).saveToText(str(tmp))
+        root = (pinocchio.JointModelFreeFlyer(),) if tree.floating else ()
+        pinocchio.buildModelFromUrdf(str(urdf), *root).saveToText(str(tmp))
     except Exception as exc:  # its parser raises whatever its C++ throws
         return Skip(f"Pinocchio could not read {urdf}: {exc}")
     tmp.replace(out)
@@ -432,7 +473,8 @@ def build_from(
         return sdk
     folder.mkdir(parents=True, exist_ok=True)
     try:
-        joints = joint_names(urdf)
+        tree = robot_tree(urdf)
+        joints = joint_names(tree)
         cc = require(host.CC)
         if may_compile:  # once, before the compiles that run through it in parallel (its source is in
             peak_tool()  # their stamps, so that a changed way of measuring measures again)
@@ -478,7 +520,7 @@ def build_from(
             _step(cmd, order, exe, may_compile)
             exes.append(exe)
             cmds.append(cmd)
-        pin_model = pinocchio_model(urdf, folder / "pinocchio_model.txt")  # cheap: always from the URDF
+        pin_model = pinocchio_model(urdf, folder / "pinocchio_model.txt", tree)  # cheap: always from the URDF
         if isinstance(pin_model, Skip):
             return pin_model
     except NotBuiltError:
@@ -487,7 +529,17 @@ def build_from(
         return Skip(f"{urdf}: {exc}")
     except (BuildError, OSError) as exc:
         return Skip(f"the Pinocchio harness did not build: {exc}")
-    return Built(name, tuple(exes), pin_model, joints, sdk, tuple(tuple(c) for c in cmds), costs)
+    return Built(
+        name,
+        tuple(exes),
+        pin_model,
+        joints,
+        sdk,
+        tuple(tuple(c) for c in cmds),
+        costs,
+        tree.floating,
+        mimic_rules(tree),
+    )
 
 
 def build(model: str, manifest: dict | None, may_compile: bool = True) -> Built | Skip:
@@ -513,7 +565,7 @@ class HarnessError(RuntimeError):
 def call(built: Built, sets: list[tuple[np.ndarray, ...]], *args: str, exe: Path | None = None) -> dict[str, Any]:
     """Run a harness (the first build's by default) on ``sets`` (``check`` or ``time SAMPLES TARGET_NS``)."""
     exe = exe or built.exes[0]
-    states_file = write_states(exe.with_name(f"states-{os.getpid()}.txt"), built.joints, sets)
+    states_file = write_states(exe.with_name(f"states-{os.getpid()}.txt"), built.joints, sets, built.mimics)
     try:
         proc = subprocess.run([str(exe), str(built.pin_model), str(states_file), *args], capture_output=True, text=True)
     finally:
@@ -553,7 +605,7 @@ def _combine(name: str, per_build: list[dict[str, Any]]) -> dict[str, Any]:
 
 def run(built: Built, samples: int, target_ns: int) -> dict[str, Any]:
     """Time every quantity on the seeded states in every build: the ``pinocchio.<model>`` entry."""
-    sets = states(len(built.joints))
+    sets = states(len(built.joints), floating=built.floating)
     runs = [call(built, sets, "time", str(samples), str(target_ns), exe=exe) for exe in built.exes]
     first = runs[0]
     status = next((r["status"] for r in runs if r["status"] != 0), 0)
@@ -570,6 +622,7 @@ def run(built: Built, samples: int, target_ns: int) -> dict[str, Any]:
         }
     row: dict[str, Any] = {
         "nv": int(first["nv"]),
+        "refused_by_pinocchio": list(first.get("refused", [])),
         "states": int(first["states"]),
         "builds": len(runs),
         "quantities": quantities,
@@ -597,11 +650,14 @@ def meta(built: list[Built]) -> dict[str, Any]:
             "rnea_derivatives": "<model>_rnea_derivatives(q, v, a) (dtau_dq, dtau_dv) vs computeRNEADerivatives(q, "
             "v, a) (which also fills M)",
         },
-        "pinocchio_model": "pinocchio.buildModelFromUrdf(path, JointModelFreeFlyer()) saved with saveToText, "
-        "loaded in the harness; joints mapped by name",
+        "pinocchio_model": "pinocchio.buildModelFromUrdf(path, JointModelFreeFlyer() on a floating base) saved "
+        "with saveToText, loaded in the harness, mimic joints made there with transformJointIntoMimic (as "
+        "mimic=True does; Pinocchio 4.1 cannot load a saved model with mimic joints); joints mapped by name; "
+        "its aba and computeRNEADerivatives refuse mimic joints, so a mimic robot's row lists those "
+        "quantities as refused_by_pinocchio",
         "n_states": N_STATES,
-        "states": f"{N_STATES} seeded (q, v, a, tau): normal base position, unit quaternion, joints uniform over a "
-        "turn, normal v, a and tau; the same states for both sides",
+        "states": f"{N_STATES} seeded (q, v, a, tau): on a floating base normal base position and unit quaternion; "
+        "joints uniform over a turn, normal v, a and tau; the same states for both sides",
         "statistic": "the C harness's: a sample is the mean ns per call over a batch lasting >= sample_target_ns; "
         "the sides' samples alternate; per build the median over the samples, then the median over the "
         f"{N_BUILDS} builds (link orders and padding differ) with every build's figure",

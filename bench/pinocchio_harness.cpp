@@ -3,16 +3,21 @@
  * usage: pinocchio_harness MODEL STATES check
  *        pinocchio_harness MODEL STATES time SAMPLES TARGET_NS
  *
- * MODEL is Pinocchio's own model of the URDF (urdf::buildModel with a free-flyer root, saved with
- * saveToText by the pinocchio Python package): loading it here instantiates every algorithm in this
+ * MODEL is Pinocchio's own model of the URDF (urdf::buildModel, with a free-flyer root on a floating
+ * base, every joint free, saved with saveToText by the pinocchio Python package): loading it here instantiates every algorithm in this
  * translation unit with this file's flags, with no precompiled Pinocchio library linked in (whose
  * Eigen layout need not match -march=native's).
  *
- * STATES (text): "NJ N" on the first line, then the NJ joint names in our order (q's joint part),
- * then N states, each q (7 + NJ numbers: base position, quaternion x y z w, joint positions), v,
- * a and tau (6 + NJ numbers each, base entries first, in the base frame). Pinocchio's joints are mapped
- * to ours by name (a continuous joint's angle becomes its (cos, sin)). Every state is converted once,
- * before any timing, for both sides.
+ * STATES (text): "NJ N NB NM" on the first line (NB: 6 on a floating base, 0 on a fixed one; NM mimic
+ * joints), then the NJ joint names in our order (q's joint part; a mimic joint has none), then NM lines
+ * "MIMICKING MIMICKED MULTIPLIER OFFSET" (made mimic joints here with transformJointIntoMimic, as
+ * buildModelFromUrdf(..., mimic=True) does: Pinocchio 4.1 cannot load a saved model that has them),
+ * then N states, each q (7 + NJ
+ * numbers on a floating base: base position, quaternion x y z w, joint positions; NJ on a fixed one),
+ * v, a and tau (NB + NJ numbers each, base entries first, in the base frame). Pinocchio's joints are
+ * mapped to ours by name (a continuous joint's angle becomes its (cos, sin)). Every state is converted
+ * once, before any timing, for both sides. Pinocchio 4.1's aba and computeRNEADerivatives refuse a
+ * model with mimic joints: there those two quantities are left out (listed as "refused").
  *
  * The generated functions are reached through rg_bench_fns (a C table the bench writes per model,
  * compiled with the generated code's flags): each entry takes its input struct and output struct as
@@ -40,6 +45,7 @@
 
 #include <pinocchio/algorithm/aba.hpp>
 #include <pinocchio/algorithm/crba.hpp>
+#include <pinocchio/algorithm/model.hpp>
 #include <pinocchio/algorithm/rnea-derivatives.hpp>
 #include <pinocchio/algorithm/rnea.hpp>
 #include <pinocchio/multibody.hpp>
@@ -79,33 +85,51 @@ struct State {
 struct Problem {
   pinocchio::Model model;
   pinocchio::Data data;
-  int nq = 0, nv = 0;
+  int nq = 0, nv = 0, nb = 0;
+  bool mimic = false; /* Pinocchio's model has mimic joints */
   std::vector<State> states;
   std::vector<int> perm; /* our v index -> Pinocchio's v index */
 };
 
 static void load(Problem &p, const char *model_file, const char *states_file) {
   p.model.loadFromText(model_file);
-  p.data = pinocchio::Data(p.model);
   std::ifstream in(states_file);
-  int nj = 0, n = 0;
-  if (!(in >> nj >> n) || nj < 0 || n < 1) fail(std::string("cannot read the header of ") + states_file);
-  p.nq = 7 + nj;
-  p.nv = 6 + nj;
+  int nj = 0, n = 0, nm = 0;
+  if (!(in >> nj >> n >> p.nb >> nm) || nj < 0 || n < 1 || (p.nb != 0 && p.nb != 6) || nm < 0)
+    fail(std::string("cannot read the header of ") + states_file);
+  std::vector<std::string> names((size_t)nj);
+  for (std::string &name : names)
+    if (!(in >> name)) fail("cannot read joint names");
+  for (int k = 0; k < nm; ++k) {
+    std::string mimicking, mimicked;
+    double multiplier = 0, offset = 0;
+    if (!(in >> mimicking >> mimicked >> multiplier >> offset)) fail("cannot read mimic rule " + std::to_string(k));
+    if (!p.model.existJointName(mimicking) || !p.model.existJointName(mimicked))
+      fail("Pinocchio's model has no joint '" + mimicking + "' or '" + mimicked + "'");
+    pinocchio::Model out;
+    pinocchio::transformJointIntoMimic(p.model, p.model.getJointId(mimicked), p.model.getJointId(mimicking), multiplier,
+                                       offset, out);
+    p.model = out;
+    p.mimic = true;
+  }
+  p.data = pinocchio::Data(p.model);
+  const int nqb = p.nb ? 7 : 0;
+  p.nq = nqb + nj;
+  p.nv = p.nb + nj;
   if (p.model.nv != p.nv)
     fail("Pinocchio's model has nv = " + std::to_string(p.model.nv) + ", the states " + std::to_string(p.nv));
-  if (p.model.joints[1].idx_q() != 0 || p.model.joints[1].nq() != 7) fail("Pinocchio's first joint is not the free flyer");
+  if (p.nb && (p.model.joints[1].idx_q() != 0 || p.model.joints[1].nq() != 7))
+    fail("Pinocchio's first joint is not the free flyer");
   std::vector<int> q_at(nj), q_len(nj);
   p.perm.resize(p.nv);
-  for (int k = 0; k < 6; ++k) p.perm[k] = k;
+  for (int k = 0; k < p.nb; ++k) p.perm[k] = k;
   for (int k = 0; k < nj; ++k) {
-    std::string name;
-    if (!(in >> name)) fail("cannot read joint names");
+    const std::string &name = names[(size_t)k];
     if (!p.model.existJointName(name)) fail("Pinocchio's model has no joint '" + name + "'");
     const auto &joint = p.model.joints[p.model.getJointId(name)];
     if (joint.nv() != 1 || (joint.nq() != 1 && joint.nq() != 2))
       fail("joint '" + name + "' is not a one-degree-of-freedom joint in Pinocchio");
-    p.perm[6 + k] = joint.idx_v();
+    p.perm[p.nb + k] = joint.idx_v();
     q_at[k] = joint.idx_q();
     q_len[k] = joint.nq();
   }
@@ -117,9 +141,9 @@ static void load(Problem &p, const char *model_file, const char *states_file) {
       for (int i = 0; i < x->size(); ++i)
         if (!(in >> (*x)[i])) fail("state " + std::to_string(s) + " is incomplete");
     st.pq.resize(p.model.nq);
-    st.pq.head<7>() = st.q.head<7>();
+    st.pq.head(nqb) = st.q.head(nqb);
     for (int k = 0; k < nj; ++k) {
-      const double angle = st.q[7 + k];
+      const double angle = st.q[nqb + k];
       if (q_len[k] == 2) {
         st.pq[q_at[k]] = std::cos(angle);
         st.pq[q_at[k] + 1] = std::sin(angle);
@@ -219,6 +243,12 @@ static void append_vector(const Problem &p, const VectorXd &x, std::vector<doubl
 
 static VectorXd flat(const std::vector<double> &x) { return Eigen::Map<const VectorXd>(x.data(), (Eigen::Index)x.size()); }
 
+/* The quantities Pinocchio's model refuses (its aba and RNEA derivatives have no mimic joints). */
+static std::vector<std::string> refused(const Problem &p) {
+  if (!p.mimic) return {};
+  return {"forward_dynamics", "rnea_derivatives"};
+}
+
 static std::vector<Quantity> quantities(Problem &p) {
   using pinocchio::Convention;
   std::vector<Quantity> out;
@@ -239,6 +269,8 @@ static std::vector<Quantity> quantities(Problem &p) {
                  std::function<VectorXd(const Problem &)> pin_out) {
     Quantity q;
     q.name = name;
+    const std::vector<std::string> no = refused(p);
+    if (std::find(no.begin(), no.end(), name) != no.end()) return;
     for (const std::string &f : fns) {
       Generated g;
       if (!make_generated(p, f, g)) return;
@@ -372,7 +404,10 @@ int main(int argc, char **argv) {
   int status = 0;
   std::printf("{\"states\": %zu, \"nv\": %d, \"pinocchio_version\": \"%s\", \"eigen_version\": \"%d.%d.%d\", ",
               p.states.size(), p.nv, PINOCCHIO_VERSION, EIGEN_WORLD_VERSION, EIGEN_MAJOR_VERSION, EIGEN_MINOR_VERSION);
-  std::printf("\"quantities\": {");
+  std::printf("\"refused\": [");
+  const std::vector<std::string> no = refused(p);
+  for (size_t k = 0; k < no.size(); ++k) std::printf("%s\"%s\"", k ? ", " : "", no[k].c_str());
+  std::printf("], \"quantities\": {");
   for (size_t k = 0; k < qs.size(); ++k) {
     Quantity &q = qs[k];
     double worst = 0;

@@ -1,13 +1,14 @@
 """How the generated dynamics scale with the robot: ops, C size, generation and compile cost, and time
-against Pinocchio's, for robots from 18 to 66 velocities.
+against Pinocchio's, for robots from 6 to 66 velocities.
 
-The robots: the shipped biped, three from ``example-robot-data`` (a dev dependency: ANYmal with a
-Kinova arm, Unitree G1 with 29 joints, Talos reduced) and synthetic chains of revolute links on a
-floating base (15, 30 and 60 links). A robot from ``example-robot-data`` is copied into
-``build/bench/scaling/<robot>/model.urdf`` with two changes the generated model needs, both listed in
-the table: ``mimic`` joints become fixed (the harness times Pinocchio's ABA and RNEA derivatives, which
-refuse a mimic joint), and a link inertia that breaks the triangle inequality (a sensor's, of a few
-grams) is raised to the nearest that meets it.
+The robots: the shipped biped, five from ``example-robot-data`` (a dev dependency: UR5 and Panda on
+fixed bases, Panda with its mimic finger; ANYmal with a Kinova arm, Unitree G1 with 29 joints, Talos
+reduced) and synthetic chains of revolute links on a floating base (15, 30 and 60 links). A robot from
+``example-robot-data`` is copied into ``build/bench/scaling/<robot>/model.urdf`` (with a
+``frames.toml`` giving its base where its root has mass) with the changes listed in the table: but on
+Panda, ``mimic`` joints become fixed (the harness times Pinocchio's ABA and RNEA derivatives, which
+refuse a mimic joint; Panda's row has none of those two), and a link inertia that breaks the triangle
+inequality (a sensor's, of a few grams) is raised to the nearest that meets it.
 Both sides read that same file, so the comparison stays like-for-like.
 
 For each robot the URDF functions are built, rendered and compiled as ``roughgen generate`` and the
@@ -34,9 +35,9 @@ from bench import pinocchio as pb
 from codegen import paths
 from codegen.generate import render_def, tools
 from models.common.inertia import check_link_inertia
-from models.common.urdf import URDFError, parse
+from models.common.urdf import URDFError
+from models.common.urdf_model import FRAMES_FILE, leaf_links
 from models.common.urdf_model import build as urdf_build
-from models.common.urdf_model import leaf_links
 from models.common.urdf_tree import Inertial
 
 Progress = Callable[[str], None]
@@ -52,6 +53,8 @@ class Robot:
     name: str
     source: str  # where it comes from, for the table
     path: Callable[[], Path | None]  # the URDF (None: not installed)
+    base: str | None = None  # given where the root link's mass would make it floating
+    mimic: bool = False  # keeps its mimic joints
 
 
 def _erd(relative: str) -> Callable[[], Path | None]:
@@ -97,6 +100,8 @@ def _chain(n: int) -> Callable[[], Path | None]:
 
 
 ROBOTS = (
+    Robot("ur5", "example-robot-data ur5_robot.urdf", _erd("ur_description/urdf/ur5_robot.urdf")),
+    Robot("panda", "example-robot-data panda.urdf", _erd("panda_description/urdf/panda.urdf"), "fixed", True),
     Robot("biped", "shipped", lambda: paths.install_root() / "models" / "biped" / "model.urdf"),
     Robot(
         "anymal_kinova",
@@ -111,13 +116,14 @@ ROBOTS = (
 )
 
 
-def prepare(source: Path, out: Path) -> list[str]:
-    """Copy ``source`` to ``out`` with mimic joints fixed and unphysical inertias mended; the changes."""
+def prepare(source: Path, out: Path, keep_mimic: bool = False) -> list[str]:
+    """Copy ``source`` to ``out`` with mimic joints fixed (unless ``keep_mimic``) and unphysical link
+    inertias mended; the changes."""
     tree = ET.parse(source)
     changes = []
     for joint in tree.getroot().iter("joint"):
         mimic = joint.find("mimic")
-        if mimic is not None:
+        if mimic is not None and not keep_mimic:
             joint.remove(mimic)
             joint.set("type", "fixed")
             changes.append(f"joint {joint.get('name')}: mimic -> fixed")
@@ -158,7 +164,7 @@ def _write(folder: Path, files: dict[str, str]) -> None:
             path.write_text(text)
 
 
-def pipeline(urdf: Path, name: str) -> dict[str, float | str]:
+def pipeline(urdf: Path, name: str, base: str | None = None) -> dict[str, float | str]:
     """What a user waits for: ``roughgen init``, ``generate --urdf`` (the default functions) and ``build
     --target host`` in a fresh project with an empty object cache, each step's wall seconds and its
     peak memory (the compiler's, for the build)."""
@@ -169,7 +175,10 @@ def pipeline(urdf: Path, name: str) -> dict[str, float | str]:
         env.pop("ROUGHGEN_ROOT", None)
         steps = {
             "init": [sys.executable, "-m", "roughgen.cli", "init", str(project)],
-            "generate": [sys.executable, "-m", "roughgen.cli", "generate", "--urdf", str(urdf), "--name", name],
+            "generate": [
+                *(sys.executable, "-m", "roughgen.cli", "generate", "--urdf", str(urdf), "--name", name),
+                *(("--base", base) if base else ()),
+            ],
             "build": [sys.executable, "-m", "roughgen.cli", "build", "--target", "host", name],
         }
         for step, cmd in steps.items():
@@ -189,10 +198,15 @@ def measure(robot: Robot, progress: Progress) -> dict[str, Any]:
         return {"skipped": f"{robot.source} is not installed (pip install example-robot-data)", "source": robot.source}
     folder = paths.build_dir() / "bench" / "scaling" / robot.name
     urdf = folder / "model.urdf"
-    changes = prepare(source, urdf)
+    changes = prepare(source, urdf, keep_mimic=robot.mimic)
+    settings = folder / FRAMES_FILE  # the base, read by both sides
+    if robot.base:
+        settings.write_text(f'base = "{robot.base}"\n')
+    else:
+        settings.unlink(missing_ok=True)
     t0 = time.perf_counter()
-    tree = parse(urdf, allow_massless=True)
-    nv = 6 + len(tree.moving)
+    tree = pb.robot_tree(urdf)
+    nv = (6 if tree.floating else 0) + len(tree.independent)
     mdef = urdf_build(robot.name, tree, leaf_links(tree), DYNAMICS)
     files, manifest = render_def(mdef, f"scaling:{robot.name}", lambda _msg: None)
     generate_s = time.perf_counter() - t0
@@ -200,11 +214,18 @@ def measure(robot: Robot, progress: Progress) -> dict[str, Any]:
     _write(gen, {**files, "manifest.json": json.dumps(manifest, indent=2, sort_keys=True) + "\n"})
     progress(f"bench scaling: {robot.name} (nv {nv}): generated in {generate_s:.1f} s, compiling")
     built = pb.build_from(robot.name, gen, manifest, urdf, folder / "bench")
-    row: dict[str, Any] = {"source": robot.source, "nv": nv, "changes": changes, "generate_s": round(generate_s, 2)}
+    row: dict[str, Any] = {
+        "source": robot.source,
+        "nv": nv,
+        "base": tree.base,
+        "mimic": len(tree.moving) - len(tree.independent),
+        "changes": changes,
+        "generate_s": round(generate_s, 2),
+    }
     if isinstance(built, pb.Skip):
         return {**row, "skipped": built.reason}
     timed = pb.run(built, SAMPLES, TARGET_NS)
-    row["pipeline"] = pipeline(urdf, robot.name)
+    row["pipeline"] = pipeline(urdf, robot.name, robot.base)
     row["compile"] = built.compile
     row["compile_s"] = round(sum(c.get("seconds", 0.0) for c in built.compile.values()), 2)
     row["gcc_peak_mb"] = max((c.get("peak_mb", 0.0) for c in built.compile.values()), default=0.0)
@@ -212,6 +233,7 @@ def measure(robot: Robot, progress: Progress) -> dict[str, Any]:
         return {**row, "skipped": timed["skipped"]}
     row["quantities"] = timed["quantities"]
     row["max_rel_diff"] = timed["max_rel_diff"]
+    row["refused_by_pinocchio"] = timed.get("refused_by_pinocchio", [])
     progress(f"bench scaling: {robot.name}: {pb.summary(timed)}")
     return row
 
@@ -285,9 +307,11 @@ def markdown(bench: dict[str, Any]) -> list[str]:
         if "quantities" not in r:
             lines.append(f"| {name} | {r.get('nv', '')} | skipped: {r.get('skipped', '')} |" + " |" * 9)
             continue
-        q = r["quantities"]
+        q, refused = r["quantities"], r.get("refused_by_pinocchio", [])
 
-        def cell(k: str, q: dict = q) -> str:
+        def cell(k: str, q: dict = q, refused: list = refused) -> str:
+            if k in refused:
+                return "Pinocchio 4.1 has none for mimic joints"
             if k not in q:
                 return "not generated"
             x = q[k]
@@ -300,8 +324,10 @@ def markdown(bench: dict[str, Any]) -> list[str]:
             else f"{user.get('failed', 'not measured')} |"
         )
         size = sum(c["c_bytes"] for c in r["compile"].values())
+        kind = f"{r.get('base', 'floating')}" + (f", {r['mimic']} mimic" if r.get("mimic") else "")
+        ops = r["compile"]["mass_matrix"]["ops"]
         lines.append(
-            f"| {name} | {r['nv']} | {r['compile']['mass_matrix']['ops']:,} | {cell('mass_matrix+bias_forces')} | "
+            f"| {name} ({kind}) | {r['nv']} | {ops:,} | {cell('mass_matrix+bias_forces')} | "
             f"{cell('forward_dynamics')} | {cell('rnea_derivatives')} | {size:,} | {r['generate_s']:.1f} | "
             f"{r['compile_s']:.1f} | {r['gcc_peak_mb']:.0f} | {user_cells} |"
         )

@@ -375,7 +375,7 @@ def parser() -> argparse.ArgumentParser:
     s.add_argument(
         "--scaling",
         action="store_true",
-        help="also the scaling table: robots of 18 to 66 velocities against Pinocchio (minutes)",
+        help="also the scaling table: robots of 6 to 66 velocities against Pinocchio (minutes)",
     )
     s = add(
         "sim", cmd_sim, "run closed-loop scenarios in PyBullet (sixtrack-trench, rover-all, all, sixtrack-spread, ...)"

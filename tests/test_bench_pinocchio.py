@@ -9,7 +9,10 @@ import numpy as np
 import pytest
 
 from bench import pinocchio as pb
-from codegen.generate import read_manifest
+from bench import scaling
+from codegen.generate import read_manifest, render_def
+from models.common.urdf_model import FRAMES_FILE, leaf_links
+from models.common.urdf_model import build as urdf_build
 from tests.conftest import assert_close, library
 
 MODEL = "biped"
@@ -129,3 +132,31 @@ def test_measured_counts_the_compiler_not_the_spawner(tmp_path) -> None:
     assert idle.returncode == 0 and idle_peak < 5, idle_peak
     failed, _, _ = pb.measured(["false"])
     assert failed.returncode == 1
+
+
+def test_a_fixed_base_arm_with_a_mimic_finger_equals_pinocchio(built: pb.Built, tmp_path) -> None:
+    """Panda (fixed base, the second finger mimicking the first) through the same harness: mass matrix,
+    bias forces and RNEA against Pinocchio's model with the mimic joint made, ABA and the RNEA
+    derivatives listed as refused (Pinocchio 4.1 has none for mimic joints)."""
+    panda = next(r for r in scaling.ROBOTS if r.name == "panda")
+    source = panda.path()
+    if source is None:
+        pytest.skip("example-robot-data is not installed")
+    urdf = tmp_path / "model.urdf"
+    scaling.prepare(source, urdf, keep_mimic=True)
+    (tmp_path / FRAMES_FILE).write_text('base = "fixed"\n')
+    tree = pb.robot_tree(urdf)
+    mdef = urdf_build("panda", tree, leaf_links(tree), scaling.DYNAMICS)
+    files, manifest = render_def(mdef, "test:panda", lambda _msg: None)
+    gen = tmp_path / "generated"
+    gen.mkdir()
+    for name, text in files.items():
+        (gen / name).write_text(text)
+    arm = pb.build_from("panda", gen, manifest, urdf, tmp_path / "bench")
+    assert not isinstance(arm, pb.Skip), arm
+    assert not arm.floating and arm.mimics == (("panda_finger_joint2", "panda_finger_joint1", 1.0, 0.0),)
+    res = pb.call(arm, pb.states(len(arm.joints), n=4, floating=False), "check")
+    assert res["status"] == 0 and res["nv"] == 8
+    assert res["refused"] == ["forward_dynamics", "rnea_derivatives"]
+    assert set(res["quantities"]) == {"mass_matrix+bias_forces", "mass_matrix", "bias_forces", "inverse_dynamics"}
+    assert all(q["max_rel_diff"] <= RTOL for q in res["quantities"].values()), res["quantities"]

@@ -35,6 +35,14 @@ def test_prepare_fixes_mimic_joints_and_mends_only_the_inertia_the_parser_refuse
     np.testing.assert_allclose(np.diag(tree.inertials["b"].inertia), [0.01, 0.01, 0.01])  # left as it was
 
 
+def test_prepare_keeps_mimic_joints_when_asked(tmp_path):
+    src = tmp_path / "src.urdf"
+    src.write_text(BROKEN)
+    assert "joint jb: mimic -> fixed" not in prepare(src, tmp_path / "out.urdf", keep_mimic=True)
+    tree = parse(tmp_path / "out.urdf")
+    assert [j.name for j in tree.moving] == ["ja", "jb"] and [j.name for j in tree.independent] == ["ja"]
+
+
 def test_the_synthetic_chain_parses_with_its_links():
     tree = parse(chain_urdf(5))
     assert len(tree.moving) == 5 and [j.axis.tolist() for j in tree.moving[:3]] == [[0, 0, 1], [0, 1, 0], [1, 0, 0]]
@@ -53,6 +61,14 @@ def test_the_table_gives_each_ratio_its_range_and_says_what_was_skipped():
     }
     bench = {"scaling": {"robots": {"biped": row, "g1": {"nv": 35, "skipped": "not installed"}}}}
     text = "\n".join(markdown(bench))
-    assert "| biped | 18 | 1,439 | 0.30 (0.28-0.35), 1.20 vs 4.00 us | 0.30 (0.28-0.35), 1.20 vs 4.00 us |" in text
+    assert (
+        "| biped (floating) | 18 | 1,439 | 0.30 (0.28-0.35), 1.20 vs 4.00 us | 0.30 (0.28-0.35), 1.20 vs 4.00 us |"
+        in text
+    )
     assert "| not generated | 1,500 |" in text and "| 4.0 | 95 |" in text
     assert "| g1 | 35 | skipped: not installed |" in text
+    panda = {**row, "nv": 8, "base": "fixed", "mimic": 1, "refused_by_pinocchio": ["forward_dynamics"]}
+    text = "\n".join(markdown({"scaling": {"robots": {"panda": panda}}}))
+    assert (
+        "| panda (fixed, 1 mimic) | 8 | 1,439 | 0.30 (0.28-0.35), 1.20 vs 4.00 us | Pinocchio 4.1 has none for" in text
+    )
