@@ -22,6 +22,10 @@ Each row is a pure function of (scenario, parameters, seed, code fingerprint): i
 the base seed, its parameters and its draw, so any row replays exactly. The rows are run serially,
 on a local Dask cluster, or on an existing one (:mod:`sim.sweep_run`), and stored one Parquet file
 per row under ``out/sweeps/<name>/rows/`` (:class:`Store`).
+
+A row's key covers everything its result depends on but the code (the robot, the scenario, its
+parameters, drawn ones included, its seed and the metrics kept), so the table holds exactly the rows
+the definition makes: a row whose definition changed is set aside (``aside/``), not mixed in.
 """
 
 from __future__ import annotations
@@ -31,6 +35,7 @@ import itertools
 import json
 import math
 import os
+import time
 import tomllib
 from dataclasses import dataclass
 from pathlib import Path
@@ -86,6 +91,9 @@ def _param(where: str, t: dict) -> Param:
         ok = isinstance(values, list) and values and all(isinstance(v, (int, float, str)) for v in values)
         if not ok or any(isinstance(v, float) and not math.isfinite(v) for v in values) or {"low", "high"} & set(t):
             raise SweepError(f"{where}: param '{name}': values must be a non-empty list of numbers or names")
+        kinds = {"name" if isinstance(v, str) else "number" for v in values}
+        if len(kinds) > 1 or any(isinstance(v, bool) for v in values):
+            raise SweepError(f"{where}: param '{name}': values {values} mix numbers and names (give one kind)")
         return Param(name, tuple(values), unit=str(t.get("unit", "")))
     low, high = t.get("low"), t.get("high")
     if not all(isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v) for v in (low, high)):
@@ -152,7 +160,8 @@ def rows(sweep: Sweep) -> list[Row]:
             seed = row_seed(sweep.seed, at, draw)
             rng = np.random.default_rng(seed)
             params = at | {p.name: float(rng.uniform(p.low or 0.0, p.high or 0.0)) for p in drawn}
-            key = hashlib.sha256(json.dumps([sorted(at.items()), draw]).encode()).hexdigest()[:16]
+            what = [sweep.robot, sweep.scenario, sorted(params.items()), seed, list(sweep.metrics)]
+            key = hashlib.sha256(json.dumps(what).encode()).hexdigest()[:16]
             out.append(Row(key, len(out), params, seed))
     return out
 
@@ -172,12 +181,14 @@ class Store:
         self.folder = folder
         self.rows_dir = folder / "rows"
 
-    def done(self, fingerprint: str) -> set[str]:
-        """Keys of the rows that ran to the end with code of ``fingerprint``."""
-        if not self.rows_dir.is_dir():
-            return set()
+    def _files(self, keys: set[str] | None) -> list[Path]:
+        files = sorted(self.rows_dir.glob("*.parquet")) if self.rows_dir.is_dir() else []
+        return [f for f in files if keys is None or f.stem in keys]
+
+    def done(self, fingerprint: str, keys: set[str] | None = None) -> set[str]:
+        """Keys (of ``keys``, if given) of the rows that ran to the end with code of ``fingerprint``."""
         keep = set()
-        for f in self.rows_dir.glob("*.parquet"):
+        for f in self._files(keys):
             t = pq.read_table(f, columns=["key", "fingerprint", "error"])
             if t["fingerprint"][0].as_py() == fingerprint and t["error"][0].as_py() is None:
                 keep.add(t["key"][0].as_py())
@@ -190,13 +201,29 @@ class Store:
         pq.write_table(pa.Table.from_pylist([record]), tmp)
         tmp.replace(path)
 
-    def table(self) -> pa.Table:
-        """Every row, sorted by its index in the sweep."""
-        files = sorted(self.rows_dir.glob("*.parquet")) if self.rows_dir.is_dir() else []
+    def table(self, current: list[Row] | None = None) -> pa.Table:
+        """Every stored row (of ``current``, if given, with its index there), sorted by its index."""
+        index = {r.key: r.index for r in current} if current is not None else None
+        files = self._files(set(index) if index is not None else None)
         if not files:
             return pa.table({})
         t = pa.concat_tables([pq.read_table(f) for f in files], promote_options="permissive")
+        if index is not None:
+            t = t.set_column(t.column_names.index("index"), "index", pa.array([index[k] for k in t["key"].to_pylist()]))
         return t.sort_by("index")
+
+    def set_aside(self, keys: set[str]) -> tuple[int, Path | None]:
+        """Move the rows that are not of ``keys`` (an earlier definition's) to ``aside/<time>/``; how many
+        and where."""
+        old = [f for f in self._files(None) if f.stem not in keys]
+        if not old:
+            return 0, None
+        aside = self.folder / "aside" / time.strftime("%Y%m%d-%H%M%S")
+        aside = aside.with_name(f"{aside.name}-{os.getpid()}") if aside.exists() else aside
+        aside.mkdir(parents=True)
+        for f in old:
+            f.replace(aside / f.name)
+        return len(old), aside
 
     def consolidate(self, table: pa.Table) -> Path:
         """``table.parquet``: ``table`` (every row, :meth:`table`) in one file, written aside and renamed."""

@@ -8,9 +8,13 @@ are written by this process alone, one file per row, so a row is never lost or w
 
 from __future__ import annotations
 
+import difflib
 import json
 import logging
 import os
+import signal
+import socket
+import threading
 import time
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass
@@ -46,12 +50,34 @@ def sweep_function(robot: str) -> Callable[[str, dict, int], dict]:
 def execute(robot: str, scenario: str, params: dict, seed: int, metrics: tuple[str, ...]) -> dict:
     """One row, where it runs (a worker): the kept metrics and the wall time, or the error's text."""
     t0 = time.perf_counter()
+    checked: dict = {}
     try:
         result = sweep_function(robot)(scenario, params, seed)
         kept, error = {m: result.get(m) for m in metrics}, None
+        if any(m not in result for m in metrics):  # a misspelt metric: the sweep stops (run_sweep)
+            checked = {MISSING: [m for m in metrics if m not in result], RETURNS: sorted(result)}
     except Exception as exc:  # a row that fails is a row of the table, not the end of the sweep
         kept, error = dict.fromkeys(metrics), f"{type(exc).__name__}: {exc}"
-    return {**kept, "error": error, "wall_s": round(time.perf_counter() - t0, 4), "worker_pid": os.getpid()}
+    wall = round(time.perf_counter() - t0, 4)
+    return {**kept, "error": error, "wall_s": wall, "worker_pid": os.getpid(), **checked}
+
+
+#: What :func:`execute` adds when the row returns no value for a metric of the definition.
+MISSING, RETURNS = "_missing_metrics", "_returned"
+
+
+def check_metrics(sweep: Sweep, result: dict) -> None:
+    """Raise :class:`SweepError` naming the first metric the row did not return (and the nearest it did)."""
+    missing = result.get(MISSING)
+    if not missing:
+        return
+    returned = result[RETURNS]
+    close = difflib.get_close_matches(missing[0], returned, n=1, cutoff=0.5)
+    hint = f"did you mean '{close[0]}'?" if close else f"it returns {', '.join(returned)}"
+    raise SweepError(
+        f"sweep '{sweep.name}': metric '{missing[0]}' is not one robot '{sweep.robot}' returns for scenario "
+        f"'{sweep.scenario}' ({hint})"
+    )
 
 
 @dataclass
@@ -90,14 +116,23 @@ def _results(sweep: Sweep, todo: list[Row], workers: int, scheduler: str | None)
         return
     cluster = None
     if scheduler is None:
-        cluster = LocalCluster(
-            n_workers=workers,
-            threads_per_worker=1,
-            processes=True,
-            host="127.0.0.1",
-            dashboard_address="127.0.0.1:0",
-            silence_logs=logging.ERROR,
-        )
+        # the workers start with Ctrl-C ignored (an ignored signal stays ignored in a child): Ctrl-C in the
+        # terminal reaches every process of the group, and only this one should answer it, by closing them
+        previous = signal.signal(signal.SIGINT, signal.SIG_IGN) if _main_thread() else None
+        try:
+            cluster = LocalCluster(
+                n_workers=workers,
+                threads_per_worker=1,
+                processes=True,
+                host="127.0.0.1",
+                dashboard_address="127.0.0.1:0",
+                silence_logs=logging.ERROR,
+            )
+        finally:
+            if previous is not None:
+                signal.signal(signal.SIGINT, previous)
+    else:
+        probe_scheduler(scheduler)
     try:
         with Client(cluster if cluster is not None else scheduler, timeout=30) as client:
             by_key = {f"{sweep.name}-{row.key}": row for row in todo}
@@ -112,6 +147,52 @@ def _results(sweep: Sweep, todo: list[Row], workers: int, scheduler: str | None)
             cluster.close()
 
 
+def _main_thread() -> bool:
+    return threading.current_thread() is threading.main_thread()
+
+
+#: How long a scheduler has to answer: connect, then send Dask's handshake (it speaks first).
+PROBE_S = 5.0
+
+
+def probe_scheduler(address: str, timeout: float = PROBE_S) -> None:
+    """Raise :class:`SweepError` unless a Dask scheduler answers at ``address`` (``tcp://host:port`` or
+    ``host:port``) within ``timeout``: a Dask scheduler sends its handshake first (a length-prefixed
+    message naming its ``compression``); anything else, or silence, is one line."""
+    rest = address.removeprefix("tcp://")
+    if "://" in rest:
+        return  # another transport (tls, ucx): the client's own time-out applies
+    host, _, port = rest.rpartition(":")
+    if not host or not port.isdigit():
+        raise SweepError(f"--scheduler {address}: give tcp://HOST:PORT")
+    try:
+        got = _first_bytes(host.strip("[]"), int(port), timeout)
+    except TimeoutError:
+        raise SweepError(f"no Dask scheduler at {address} (no answer within {timeout:g} s)") from None
+    except OSError as exc:
+        raise SweepError(f"no Dask scheduler at {address} ({exc.strerror or exc})") from None
+    size = int.from_bytes(got[:8], "little") if len(got) >= 8 else 0
+    if not (0 < size < 1 << 20 and b"compression" in got):
+        what = f"it answered {got[:24]!r}" if got else f"it sent nothing within {timeout:g} s"
+        raise SweepError(f"no Dask scheduler at {address} ({what}: not Dask's handshake)")
+
+
+def _first_bytes(host: str, port: int, timeout: float) -> bytes:
+    """Up to 64 bytes the server at ``host:port`` sends unasked within ``timeout``."""
+    data = b""
+    with socket.create_connection((host, port), timeout=timeout) as sock:
+        sock.settimeout(timeout)
+        try:
+            while len(data) < 64:
+                chunk = sock.recv(64 - len(data))
+                if not chunk:
+                    break
+                data += chunk
+        except TimeoutError:
+            pass
+    return data
+
+
 def run_sweep(
     sweep: Sweep, folder: Path, *, workers: int, scheduler: str | None = None, progress: Progress = print
 ) -> Outcome:
@@ -119,13 +200,18 @@ def run_sweep(
     fp = fingerprint(sweep_function(sweep.robot).__module__, sweep.robot)
     store = Store(folder)
     every = rows(sweep)
-    done = store.done(fp)
+    keys = {r.key for r in every}
+    moved, aside = store.set_aside(keys)
+    if moved:
+        progress(f"sweep {sweep.name}: the definition changed: {moved} rows of an earlier one set aside in {aside}")
+    done = store.done(fp, keys)
     todo = [r for r in every if r.key not in done]
     where = scheduler or (f"a local cluster of {workers} workers" if workers else "this process")
     progress(f"sweep {sweep.name}: {len(every)} rows, {len(done)} done before, {len(todo)} to run on {where}")
     t0, ran, failed = time.perf_counter(), 0, 0
     last = 0.0
     for row, result in _results(sweep, todo, workers, scheduler):
+        check_metrics(sweep, result)
         store.write(_record(sweep, row, fp, result))
         ran += 1
         failed += result["error"] is not None
@@ -134,7 +220,7 @@ def run_sweep(
             last = now
             eta = _eta(ran, len(todo), now - t0)
             progress(f"sweep {sweep.name}: {ran}/{len(todo)} done, {failed} failed, ETA {eta}")
-    table = store.table()
+    table = store.table(every)
     path = store.consolidate(table)
     kept = table.to_pylist()
     robot = ROBOTS.get(sweep.robot)
@@ -161,8 +247,9 @@ def replay(sweep: Sweep, folder: Path, index: int) -> tuple[dict, dict | None, b
         raise SweepError(f"sweep '{sweep.name}' has rows 0..{len(every) - 1}, not {index}")
     row = every[index]
     fresh = execute(sweep.robot, sweep.scenario, row.params, row.seed, sweep.metrics)
+    check_metrics(sweep, fresh)
     stored = None
-    table = Store(folder).table()
+    table = Store(folder).table(every)
     if table.num_rows:
         match = [r for r in table.to_pylist() if r["key"] == row.key]
         stored = match[0] if match else None

@@ -17,7 +17,7 @@ import pyarrow.parquet as pq
 import pytest
 
 from sim.sweep import Store, SweepError, load_sweep, rows
-from sim.sweep_run import run_sweep
+from sim.sweep_run import probe_scheduler, run_sweep
 from tests.conftest import ROOT
 
 BIN = Path(sys.executable).parent
@@ -305,3 +305,122 @@ def test_a_rows_fingerprint_covers_the_robots_generated_c_and_the_flags(monkeypa
     assert fingerprint("sim.rover.sweep", "biped") != first  # another model's C
     monkeypatch.setattr(host, "CFLAGS", [*host.CFLAGS, "-ffast-math"])
     assert fingerprint("sim.rover.sweep", "rover") != first
+
+
+# --- the store follows the definition ------------------------------------------------------------------
+
+GRID = """
+[sweep]
+robot = "noop"
+scenario = "noop"
+seed = 3
+metrics = [{metrics}]
+
+[[param]]
+name = "sleep_s"
+values = [0.0]
+
+[[param]]
+name = "label"
+values = [{labels}]
+"""
+
+
+def _run_grid(tmp_path: Path, labels: str, metrics: str = '"value"') -> tuple[list[dict], list[str]]:
+    said: list[str] = []
+    sweep = load_sweep(_write(tmp_path, "grid", GRID.format(labels=labels, metrics=metrics)))
+    outcome = run_sweep(sweep, tmp_path / "out", workers=0, progress=said.append)
+    table = _table(tmp_path / "out")
+    summary = json.loads((tmp_path / "out" / "summary.json").read_text())
+    assert outcome.total == len(rows(sweep)) == len(table) == summary["total"]
+    assert {r["key"] for r in table} == {r.key for r in rows(sweep)}  # exactly the definition's rows
+    assert sorted(r["index"] for r in table) == list(range(len(table)))
+    return table, said
+
+
+def test_the_table_holds_exactly_the_rows_of_the_current_definition(tmp_path):
+    table, _ = _run_grid(tmp_path, "1.0, 2.0, 3.0, 4.0")
+    assert [r["label"] for r in table] == [1.0, 2.0, 3.0, 4.0]
+    table, said = _run_grid(tmp_path, "1.0, 2.0")  # shrinks: the two others set aside, said in one line
+    assert [r["label"] for r in table] == [1.0, 2.0]
+    assert any("the definition changed: 2 rows of an earlier one set aside in" in s for s in said), said
+    assert len(list((tmp_path / "out" / "aside").rglob("*.parquet"))) == 2
+    assert any("2 done before, 0 to run" in s for s in said), said
+    table, said = _run_grid(tmp_path, "1.0, 2.0, 5.0")  # grows: only the new row runs
+    assert [r["label"] for r in table] == [1.0, 2.0, 5.0] and any("2 done before, 1 to run" in s for s in said)
+    table, said = _run_grid(tmp_path, '"a", "b"')  # changes type: no ArrowTypeError, no manual delete
+    assert [r["label"] for r in table] == ["a", "b"]
+    table, said = _run_grid(tmp_path, '"a", "b"', metrics='"value", "scenario_ok"')  # other metrics: rerun
+    assert all(r["scenario_ok"] is True for r in table) and any("0 done before, 2 to run" in s for s in said)
+
+
+def test_values_of_mixed_types_are_refused_when_the_definition_is_read(tmp_path):
+    with pytest.raises(SweepError, match=r"param 'label': values \[0.0, -1.0, 'abc'\] mix numbers and names"):
+        load_sweep(_write(tmp_path, "grid", GRID.format(labels='0.0, -1.0, "abc"', metrics='"value"')))
+
+
+def test_a_misspelt_metric_stops_the_sweep_naming_the_nearest(tmp_path):
+    sweep = load_sweep(_write(tmp_path, "grid", GRID.format(labels="1.0", metrics='"valeu"')))
+    with pytest.raises(SweepError) as info:
+        run_sweep(sweep, tmp_path / "out", workers=0, progress=lambda s: None)
+    assert str(info.value) == (
+        "sweep 'grid': metric 'valeu' is not one robot 'noop' returns for scenario 'noop' (did you mean 'value'?)"
+    )
+    assert not (tmp_path / "out" / "rows").is_dir() or not list((tmp_path / "out" / "rows").glob("*.parquet"))
+
+
+# --- schedulers that are not Dask, and Ctrl-C ---------------------------------------------------------------
+
+
+@pytest.fixture
+def http_server():
+    """An HTTP server on 127.0.0.1: it answers, but it is not Dask."""
+    import http.server
+
+    server = http.server.ThreadingHTTPServer(("127.0.0.1", 0), http.server.SimpleHTTPRequestHandler)
+    thread = threading.Thread(target=server.serve_forever, daemon=True)
+    thread.start()
+    yield f"tcp://127.0.0.1:{server.server_address[1]}"
+    server.shutdown()
+
+
+def test_a_scheduler_that_is_not_dask_is_one_line_within_seconds(tmp_path, http_server):
+    sweep = load_sweep(_write(tmp_path, "grid", GRID.format(labels="1.0", metrics='"value"')))
+    t0 = time.perf_counter()
+    with pytest.raises(SweepError, match=rf"no Dask scheduler at {http_server} \(it sent nothing within 1 s"):
+        probe_scheduler(http_server, timeout=1.0)
+    with pytest.raises(SweepError, match=r"no Dask scheduler at tcp://127\.0\.0\.1:1 "):
+        run_sweep(sweep, tmp_path / "out", workers=0, scheduler="tcp://127.0.0.1:1", progress=lambda s: None)
+    with pytest.raises(SweepError, match="give tcp://HOST:PORT"):
+        probe_scheduler("tcp://nowhere")
+    assert time.perf_counter() - t0 < 30  # not a hang (generous: this only rules out waiting for ever)
+
+
+def test_a_real_scheduler_passes_the_probe(cluster):
+    address, _ = cluster
+    probe_scheduler(address)
+
+
+def test_ctrl_c_to_a_local_cluster_sweep_is_one_line(tmp_path):
+    path = _write(tmp_path, "noop-int", NOOP.format(draws=40, sleep=0.2))
+    env = dict(os.environ, PYTHONPATH=str(ROOT), ROUGHGEN_ROOT=str(tmp_path))
+    code = "import sys; from roughgen.cli import main; sys.exit(main())"
+    proc = subprocess.Popen(
+        [sys.executable, "-c", code, "sweep", str(path), "--workers", "2"],
+        cwd=ROOT,
+        env=env,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        start_new_session=True,  # its own process group, as a terminal's foreground job is
+    )
+    rows_dir = tmp_path / "out" / "sweeps" / "noop-int" / "rows"
+    deadline = time.time() + 120
+    while len(list(rows_dir.glob("*.parquet")) if rows_dir.is_dir() else []) < 2 and time.time() < deadline:
+        time.sleep(0.05)
+    os.killpg(proc.pid, signal.SIGINT)  # what Ctrl-C does: every process of the group gets it
+    _, err = proc.communicate(timeout=120)
+    # progress and PyBullet's banner (printed by its C library in each process on import) aside
+    lines = [ln for ln in err.splitlines() if ln.strip() and not ln.startswith(("sweep noop-int:", "pybullet build"))]
+    assert proc.returncode == 130 and "Traceback" not in err, err
+    assert len(lines) == 1 and "interrupted" in lines[0], err
