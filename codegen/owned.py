@@ -158,14 +158,16 @@ def _put_back(target: Path, old: Path, new: Path) -> None:
     _remove(new)
 
 
-def recover(parent: Path) -> None:
-    """Undo a swap in ``parent`` that was killed before it finished; remove leftovers of finished ones.
+def recover(parent: Path) -> list[str]:
+    """Undo a swap in ``parent`` that was killed before it finished; remove leftovers of finished ones;
+    the names of the folders put back.
 
     A journal still present means the swap did not finish: every target named in it gets its old
     folder back. Hidden new or old folders without a journal are leftovers: removed.
     """
     if not parent.is_dir():
-        return
+        return []
+    restored: list[str] = []
     for journal in sorted(parent.glob(f"{_JOURNAL}*.json")):
         try:
             pairs = json.loads(journal.read_text())
@@ -173,10 +175,24 @@ def recover(parent: Path) -> None:
             pairs = []
         for target, old, new in reversed(pairs):
             _put_back(parent / target, parent / old, parent / new)
+            restored.append(target)
         journal.unlink(missing_ok=True)
     for p in parent.iterdir():
         if p.name.startswith(".") and (_NEW in p.name or _OLD in p.name) and p.is_dir():
             _remove(p)
+    return sorted(restored)
+
+
+def recover_locked(parent: Path) -> list[str]:
+    """:func:`recover` under the folder's lock (a swap running in it is left alone: it holds the lock)."""
+    if not parent.is_dir():
+        return []
+    fd = os.open(parent, os.O_RDONLY)
+    try:
+        fcntl.flock(fd, fcntl.LOCK_EX)
+        return recover(parent)
+    finally:
+        os.close(fd)
 
 
 class Swap:

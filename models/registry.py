@@ -6,8 +6,10 @@ import importlib
 import importlib.util
 import re
 import sys
+import traceback
 from pathlib import Path
 
+from models.common.declare import ModelError, check, returned
 from models.common.project import Project, current
 from models.common.spec import ModelDef
 from models.common.urdf_model import URDF_FILE, load
@@ -67,9 +69,23 @@ def load_model(name: str) -> ModelDef:
         known = ", ".join(sorted(kinds)) or "none"
         raise KeyError(f"unknown model '{name}' in {project.models} (known: {known})")
     if kinds[name] == "urdf":
-        return load(project.models / name)
-    module = importlib.import_module(f"{_package(project)}.{name}")
-    model: ModelDef = module.load()
+        return check(load(project.models / name))
+    try:
+        module = importlib.import_module(f"{_package(project)}.{name}")
+        made = module.load()
+    except Exception as exc:  # the user's code: one line naming where it failed, not a traceback
+        where = _where(exc, project.models / name)
+        raise ModelError(f"models/{name}: load() failed{where}: {type(exc).__name__}: {exc}") from None
+    model = returned(name, made)
     if model.name != name:
-        raise ValueError(f"models/{name}: load() returned a model named '{model.name}'; name it after its folder")
-    return model
+        raise ModelError(f"models/{name}: load() returned a model named '{model.name}'; name it after its folder")
+    return check(model)
+
+
+def _where(exc: BaseException, folder: Path) -> str:
+    """`` at <file>:<line>`` of the innermost frame in the model's folder, if any."""
+    frames = [f for f in traceback.extract_tb(exc.__traceback__) if Path(f.filename).is_relative_to(folder)]
+    if not frames:
+        return ""
+    f = frames[-1]
+    return f" at {Path(f.filename).relative_to(folder.parent)}:{f.lineno}"

@@ -5,7 +5,9 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import signal
 import sys
+import threading
 import time
 from collections.abc import Callable
 from pathlib import Path
@@ -21,6 +23,14 @@ REPLAY_TICKS = 400
 
 class UserError(Exception):
     """A problem the user can fix; printed as one line, exit status 2."""
+
+
+class Terminated(KeyboardInterrupt):
+    """SIGTERM, raised where the program is so that every staged write is undone on the way out."""
+
+
+def _terminate(signum: int, frame: object) -> None:
+    raise Terminated()
 
 
 def _say(msg: str) -> None:
@@ -78,8 +88,15 @@ def cmd_list(args: argparse.Namespace) -> int:
 
 def cmd_generate(args: argparse.Namespace) -> int:
     from codegen.generate import generate
+    from codegen.owned import recover_locked
+    from models import registry
 
     t0 = time.perf_counter()
+    if not args.check:  # an interrupted run left a swap half done: put it back first, and say so
+        for name in recover_locked(registry.models_dir()):
+            _say(f"models/{name}: put back as it was before an interrupted `generate --urdf`")
+        for name in recover_locked(paths.generated_dir()):
+            _say(f"generated/{name}: put back as it was before an interrupted `generate`")
     if args.urdf or args.name:
         if args.model or args.check:
             raise UserError("--urdf makes a model: give it no MODEL and no --check")
@@ -396,14 +413,17 @@ def parser() -> argparse.ArgumentParser:
 
 def main(argv: list[str] | None = None) -> int:
     from codegen.owned import OwnershipError
+    from models.common.declare import ModelError
     from sim.sweep import SweepError
 
     args = parser().parse_args(argv)
+    if threading.current_thread() is threading.main_thread():  # SIGTERM unwinds like Ctrl-C: swaps undone
+        signal.signal(signal.SIGTERM, _terminate)
     try:
         code: int = args.func(args)
         sys.stdout.flush()
         return code
-    except (UserError, OwnershipError, URDFImportError, EvalError, SweepError) as exc:
+    except (UserError, OwnershipError, URDFImportError, EvalError, SweepError, ModelError) as exc:
         _say(f"roughgen: error: {exc}")
         return 2
     except (KeyError, ValueError, RuntimeError, OSError) as exc:
@@ -412,6 +432,9 @@ def main(argv: list[str] | None = None) -> int:
         msg = exc.args[0] if isinstance(exc, KeyError) and exc.args else exc
         _say(f"roughgen: error: {msg}")
         return 1
+    except Terminated:
+        _say("roughgen: terminated (what was being written is left as it was)")
+        return 143
     except KeyboardInterrupt:
         _say("roughgen: interrupted (what was being written is left as it was)")
         return 130

@@ -394,3 +394,44 @@ def test_a_static_urdf_is_a_fixed_base_and_an_unphysical_one_mends(project):
     assert "two: mended: link 'link_1': principal moments [" in r.stderr
     assert "mend_inertia = true" in (project / "models" / "two" / "frames.toml").read_text()
     assert roughgen(project, "generate", "--check").returncode == 0
+
+
+HELD_ARGS = HELD.replace('sys.exit(main(["generate"]))', "sys.exit(main(sys.argv[1:]))")
+
+
+def _held(project: Path, *args: str) -> subprocess.Popen:
+    """``roughgen ARGS`` held at its third rename (a swap begun, not finished) until signalled."""
+    env = dict(os.environ, ROUGHGEN_ROOT=str(project), PYTHONPATH=str(project))
+    proc = subprocess.Popen(
+        [sys.executable, "-c", HELD_ARGS, *args], cwd=project, env=env, stderr=subprocess.PIPE, text=True
+    )
+    assert proc.stderr is not None
+    for line in proc.stderr:
+        if "held mid-swap" in line:
+            return proc
+    raise AssertionError(f"never held: {proc.wait(timeout=60)}")
+
+
+def test_sigterm_mid_urdf_swap_exits_143_and_changes_nothing(project):
+    assert roughgen(project, "generate", "--urdf", str(A1), "--name", "a1").returncode == 0
+    before = tree(project)
+    proc = _held(project, "generate", "--urdf", str(A1), "--name", "a1", "--frames", "FR_toe", "--force")
+    proc.send_signal(signal.SIGTERM)
+    assert proc.stderr is not None
+    rest = proc.stderr.read()
+    assert proc.wait(timeout=60) == 143
+    assert "Traceback" not in rest and "terminated" in rest and len(rest.strip().splitlines()) == 1, rest
+    assert tree(project) == before  # models/a1 put back, no journal, no hidden folder
+
+
+def test_a_killed_urdf_swap_is_put_back_by_the_next_generate(project):
+    assert roughgen(project, "generate", "--urdf", str(A1), "--name", "a1").returncode == 0
+    before = tree(project)
+    proc = _held(project, "generate", "--urdf", str(A1), "--name", "a1", "--frames", "FR_toe", "--force")
+    proc.kill()
+    proc.wait(timeout=60)
+    assert tree(project) != before  # the journal and the half-done swap are there
+    r = roughgen(project, "generate")
+    assert r.returncode == 0, r.stderr
+    assert "models/a1: put back as it was before an interrupted `generate --urdf`" in r.stderr
+    assert tree(project) == before
