@@ -50,7 +50,9 @@ def source_hash(name: str) -> str:
     h = hashlib.sha256()
     h.update(json.dumps(tools(), sort_keys=True).encode())
     gen = [paths.install_root() / "codegen" / f for f in GENERATOR_FILES]
-    for p in [*model_sources(name), *gen, *template_files()]:
+    # in the order of the labels, so that where the project and roughgen sit changes nothing
+    ordered = sorted(model_sources(name), key=lambda p: Path(_label(p)).parts)
+    for p in [*ordered, *gen, *template_files()]:
         h.update(_label(p).encode() + b"\0" + p.read_bytes() + b"\0")
     return h.hexdigest()
 

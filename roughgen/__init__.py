@@ -13,6 +13,8 @@
   ``ParamError``): reading ``params.toml`` with errors that name the section and key, and
   unknown keys refused with the nearest known name.
 - :func:`clip`: a command limited to ``[lo, hi]`` that lets NaN through to the step's finite check.
+- :func:`load_urdf`: the model of a folder's ``model.urdf`` (and ``frames.toml``), as ``generate --urdf``
+  makes it: a model package of your own beside its URDF can return it with a controller added.
 
 The checks a project's tests run are in :mod:`roughgen.checks`; the command line is
 :mod:`roughgen.cli`. Nothing else of roughgen is needed by a model, and nothing else is promised to
@@ -22,5 +24,6 @@ stay.
 from models.common import params
 from models.common.linalg import clip
 from models.common.spec import Controller, Inputs, ModelDef, Sampler
+from models.common.urdf_model import load as load_urdf
 
-__all__ = ["Controller", "Inputs", "ModelDef", "Sampler", "clip", "params"]
+__all__ = ["Controller", "Inputs", "ModelDef", "Sampler", "clip", "load_urdf", "params"]

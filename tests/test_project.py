@@ -103,6 +103,12 @@ def test_deploy_and_run_target_in_the_project(user):
     report = json.loads(run(user, "run-target", "pendulum", "--vectors", "8").stdout)
     assert report["status_mismatches"] == 0 and report["max_rel_err"] < 1e-4
     assert (user / "out" / "deploy" / "pendulum" / "report.json").is_file()
+    # a URDF model is a model like the others: its tick is one call of its bias forces on sampled states
+    run(user, "deploy", "myarm", "--out", "firmware/myarm")
+    assert (user / "firmware" / "myarm" / "Makefile").is_file()
+    report = json.loads(run(user, "run-target", "myarm", "--vectors", "8").stdout)
+    assert report["status_mismatches"] == 0 and report["max_rel_err"] < 1e-4, report
+    assert report["statuses_target"]["ok"] == 7 and report["statuses_target"]["bad_input"] == 1  # tick 3: NaN
 
 
 def test_bench_in_the_project(user):
@@ -152,3 +158,17 @@ def test_a_bad_project_file_names_the_key(tmp_path, text, words):
     (tmp_path / "roughgen.toml").write_text(text)
     with pytest.raises(ProjectError, match=words.replace("[", r"\[").replace("]", r"\]")):
         load_project(tmp_path)
+
+
+@pytest.mark.parametrize("where", ["before", "after"])
+def test_a_moved_project_is_up_to_date_wherever_it_sorts(user, where):
+    """The fingerprints name files relative to the project and to roughgen: a copy of the project in a
+    folder that sorts before the checkout, or after it, is as up to date as the original."""
+    name = f"0{ROOT.name}-copy-{os.getpid()}" if where == "before" else f"{ROOT.name}~copy-{os.getpid()}"
+    copy = ROOT.with_name(name)
+    assert (copy.parts < ROOT.parts) == (where == "before")
+    try:
+        shutil.copytree(user, copy, ignore=shutil.ignore_patterns("build", "out", "__pycache__"))
+        assert "up to date" in run(copy, "generate", "--check").stdout
+    finally:
+        shutil.rmtree(copy, ignore_errors=True)
