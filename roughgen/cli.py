@@ -14,6 +14,7 @@ from pathlib import Path
 
 from codegen import paths
 from codegen.urdf_import import URDFImportError
+from models.common.project import ProjectError, outside_any_project
 from roughgen.evaluate import EvalError
 
 #: Logged ticks ``run-target`` replays by default: the biped's walk from the end of the drop onto its
@@ -154,10 +155,15 @@ def cmd_init(args: argparse.Namespace) -> int:
 
 def cmd_build(args: argparse.Namespace) -> int:
     from codegen.build import build_models
+    from codegen.generate import is_stale
 
     names = _models(args.model)
+    for name in names:
+        why = is_stale(name)
+        if why is not None:
+            _say(f"note: generated/{name} is stale ({why}): building it as it is; `roughgen generate` updates it")
     _say(f"building {', '.join(names)} for {args.target} ({args.precision})")
-    for out in build_models(names, args.target, args.precision):
+    for out in build_models(names, args.target, args.precision, progress=_say):
         print(out)
     return 0
 
@@ -365,7 +371,12 @@ def parser() -> argparse.ArgumentParser:
     s = add("eval", cmd_eval, "evaluate one function (CasADi or generated C)")
     s.add_argument("model", help=model_help)
     s.add_argument("function", help="the function's name (see `roughgen list`)")
-    s.add_argument("--inputs", required=True, help="JSON object of finite numbers, e.g. '{\"theta\": [0, 0, ...]}'")
+    s.add_argument(
+        "--inputs",
+        required=True,
+        help="JSON object of finite numbers, e.g. '{\"theta\": [0, 0, ...]}', or @FILE holding one (a matrix: "
+        "nested rows or flat, row-major)",
+    )
     s.add_argument("--backend", choices=["casadi", "c"], default="casadi", help="default casadi")
     s.add_argument("--precision", choices=["double", "single"], default="double", help="of the C (default double)")
     s = add("deploy", cmd_deploy, "write a self-contained Cortex-M4 project folder")
@@ -419,11 +430,13 @@ def main(argv: list[str] | None = None) -> int:
     args = parser().parse_args(argv)
     if threading.current_thread() is threading.main_thread():  # SIGTERM unwinds like Ctrl-C: swaps undone
         signal.signal(signal.SIGTERM, _terminate)
+    if args.func is not cmd_init and outside_any_project():
+        _say(f"note: no roughgen.toml here or above: working on roughgen's own checkout ({paths.install_root()})")
     try:
         code: int = args.func(args)
         sys.stdout.flush()
         return code
-    except (UserError, OwnershipError, URDFImportError, EvalError, SweepError, ModelError) as exc:
+    except (UserError, OwnershipError, URDFImportError, EvalError, SweepError, ModelError, ProjectError) as exc:
         _say(f"roughgen: error: {exc}")
         return 2
     except (KeyError, ValueError, RuntimeError, OSError) as exc:

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import math
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -33,7 +34,13 @@ def _check_numbers(name: str, value: Any, index: tuple[int, ...] = ()) -> None:
 
 
 def parse_inputs(text: str) -> dict[str, Any]:
-    """The ``--inputs`` JSON object: names to numbers or nested lists of finite numbers, strictly."""
+    """The ``--inputs`` JSON object (or ``@FILE``: the object in that file): names to numbers or nested
+    lists of finite numbers, strictly."""
+    if text.startswith("@"):
+        try:
+            text = Path(text[1:]).read_text()
+        except (OSError, UnicodeDecodeError) as exc:
+            raise EvalError(f"--inputs {text}: cannot read it ({getattr(exc, 'strerror', None) or exc})") from None
     try:
         inputs = json.loads(text, parse_constant=_no_constant)
     except json.JSONDecodeError as exc:
@@ -50,21 +57,37 @@ def _casadi(model: str, function: str, inputs: dict[str, Any]) -> dict[str, np.n
 
     fn = load_model(model).function(function)
     names = fn.name_in()
+    _names(function, list(names), inputs)
+    args = []
+    for i, n in enumerate(names):
+        arr = _shaped(function, n, inputs[n], fn.size_in(i))
+        args.append(arr.reshape(-1, 1) if arr.ndim == 1 else arr)
+    res = fn.call(args)
+    return {fn.name_out(i): np.array(r) for i, r in enumerate(res)}
+
+
+def _names(function: str, names: list[str], inputs: dict[str, Any]) -> None:
     missing = [n for n in names if n not in inputs]
     extra = sorted(set(inputs) - set(names))
     if missing or extra:
-        raise ValueError(f"{function}: missing inputs {missing}, unknown inputs {extra}")
-    args = []
-    for i, n in enumerate(names):
-        arr = np.atleast_1d(np.asarray(inputs[n], dtype=float))
-        want = fn.size_in(i)
-        if arr.ndim == 1:
-            arr = arr.reshape(-1, 1)
-        if arr.shape != want:
-            raise ValueError(f"{function}: input '{n}' has shape {arr.shape}, expected {want}")
-        args.append(arr)
-    res = fn.call(args)
-    return {fn.name_out(i): np.array(r) for i, r in enumerate(res)}
+        raise EvalError(f"--inputs: {function} takes {', '.join(names)}: missing {missing}, unknown {extra}")
+
+
+def _shaped(function: str, name: str, value: Any, shape: tuple[int, int]) -> np.ndarray:
+    """``value`` as an input of ``shape`` (rows, columns): a scalar, a vector, nested rows, or a matrix's
+    entries flat in row-major order; else one line."""
+    arr = np.atleast_1d(np.asarray(value, dtype=float))
+    rows, cols = shape
+    if arr.ndim == 1 and arr.size == rows * cols:
+        return arr.reshape(rows, cols) if min(rows, cols) > 1 else arr
+    if arr.shape == (rows, cols) or (min(rows, cols) == 1 and arr.size == rows * cols):
+        return arr
+    want = (
+        f"{rows * cols} numbers"
+        if min(rows, cols) == 1
+        else f"{rows} rows of {cols} (or {rows * cols} numbers, row-major)"
+    )
+    raise EvalError(f"--inputs: {function}'s input '{name}' has shape {list(arr.shape)}, expected {want}")
 
 
 def _c(model: str, function: str, inputs: dict[str, Any], precision: str) -> dict[str, np.ndarray]:
@@ -76,7 +99,10 @@ def _c(model: str, function: str, inputs: dict[str, Any], precision: str) -> dic
     lib = host_library(model, precision)
     if function not in lib.functions:
         raise KeyError(f"model '{model}' has no function '{function}' (known: {', '.join(lib.functions)})")
-    return lib.functions[function](**inputs)
+    ports = lib.manifest["functions"][function]["inputs"]
+    _names(function, [p["name"] for p in ports], inputs)
+    shaped = {p["name"]: _shaped(function, p["name"], inputs[p["name"]], tuple(p["shape"])) for p in ports}
+    return lib.functions[function](**shaped)
 
 
 def _finite_or_none(x: float) -> float | None:

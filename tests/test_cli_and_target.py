@@ -182,3 +182,30 @@ def test_the_report_tables_the_checks_the_suite_recorded(tmp_path, monkeypatch):
     for row in ("| inputs_per_function | 1000 |", "| max_rel_err.ctrl | 1.5e-13 |", "| max_rel_err.llt | 0 |"):
         assert row in table, table[:500]
     assert "| ticks | 1, 2 |" in table
+
+
+@pytest.mark.parametrize("backend", ["casadi", "c"])
+def test_eval_reads_a_file_and_a_matrix_flat_in_row_major_order(tmp_path, backend):
+    rng = np.random.default_rng(3)
+    jt = rng.normal(size=(18, 8))
+    nested = {"Jt": jt.tolist(), "eps": 1e-3, "lambda_max": 0.1}
+    path = tmp_path / "inputs.json"
+    path.write_text(json.dumps({**nested, "Jt": jt.ravel().tolist()}))  # flat, row-major
+    a = json.loads(cli("eval", "sixtrack", "dls_pinv", "--inputs", json.dumps(nested), "--backend", backend).stdout)
+    b = json.loads(cli("eval", "sixtrack", "dls_pinv", "--inputs", f"@{path}", "--backend", backend).stdout)
+    assert a == b and np.shape(a["Jp"]) == (8, 18)
+
+
+@pytest.mark.parametrize("backend", ["casadi", "c"])
+@pytest.mark.parametrize(
+    ("inputs", "words"),
+    [
+        ('{"theta": [1, 2], "rpy": [0, 0, 0], "rho": [0, 0]}', "input 'theta' has shape [2], expected 12 numbers"),
+        ('{"rpy": [0, 0, 0], "rho": [0, 0]}', "missing ['theta']"),
+        ("@/nonexistent/inputs.json", "cannot read it"),
+    ],
+)
+def test_every_eval_input_error_is_one_line_and_exit_2(backend, inputs, words):
+    r = cli("eval", "sixtrack", "jac_system", "--inputs", inputs, "--backend", backend)
+    lines = r.stderr.strip().splitlines()
+    assert r.returncode == 2 and len(lines) == 1 and words in lines[0], r.stderr

@@ -396,12 +396,14 @@ def test_a_static_urdf_is_a_fixed_base_and_an_unphysical_one_mends(project):
     assert roughgen(project, "generate", "--check").returncode == 0
 
 
-HELD_ARGS = HELD.replace('sys.exit(main(["generate"]))', "sys.exit(main(sys.argv[1:]))")
+HELD_ARGS = HELD.replace('sys.exit(main(["generate"]))', "sys.exit(main(sys.argv[1:]))").replace(
+    "if calls[0] == 3:", "if calls[0] == int(__import__('os').environ.get('HOLD_AT', '3')):"
+)
 
 
-def _held(project: Path, *args: str) -> subprocess.Popen:
-    """``roughgen ARGS`` held at its third rename (a swap begun, not finished) until signalled."""
-    env = dict(os.environ, ROUGHGEN_ROOT=str(project), PYTHONPATH=str(project))
+def _held(project: Path, *args: str, at: int = 3) -> subprocess.Popen:
+    """``roughgen ARGS`` held at its ``at``-th rename (a swap begun, not finished) until signalled."""
+    env = dict(os.environ, ROUGHGEN_ROOT=str(project), PYTHONPATH=str(project), HOLD_AT=str(at))
     proc = subprocess.Popen(
         [sys.executable, "-c", HELD_ARGS, *args], cwd=project, env=env, stderr=subprocess.PIPE, text=True
     )
@@ -435,3 +437,54 @@ def test_a_killed_urdf_swap_is_put_back_by_the_next_generate(project):
     assert r.returncode == 0, r.stderr
     assert "models/a1: put back as it was before an interrupted `generate --urdf`" in r.stderr
     assert tree(project) == before
+
+
+# ---- where the commands work ------------------------------------------------------------------------------
+
+
+def _cli(cwd: Path, *args: str, **env: str) -> subprocess.CompletedProcess:
+    environ = {k: v for k, v in os.environ.items() if k != "ROUGHGEN_ROOT"} | env
+    environ["PYTHONPATH"] = str(ROOT)
+    code = "import sys; from roughgen.cli import main; sys.exit(main())"
+    return subprocess.run([sys.executable, "-c", code, *args], cwd=cwd, env=environ, capture_output=True, text=True)
+
+
+def test_a_command_outside_any_project_says_it_works_on_the_checkout(tmp_path):
+    r = _cli(tmp_path, "list")
+    assert r.returncode == 0 and r.stderr.splitlines()[0] == (
+        f"note: no roughgen.toml here or above: working on roughgen's own checkout ({ROOT})"
+    )
+    assert "note:" not in _cli(ROOT, "list").stderr
+
+
+def test_roughgen_root_at_nothing_is_one_line(tmp_path):
+    r = _cli(tmp_path, "build", ROUGHGEN_ROOT=str(tmp_path / "nowhere"))
+    one_line_error(r, 2, f"ROUGHGEN_ROOT={tmp_path / 'nowhere'}: no such folder")
+
+
+@pytest.mark.parametrize("toml", ['build = "models"', 'out = "generated/out"'])
+def test_project_folders_that_overlap_are_refused(tmp_path, toml):
+    (tmp_path / "roughgen.toml").write_text(f"[project]\n{toml}\n")
+    before = tree(tmp_path)
+    r = _cli(tmp_path, "build")
+    one_line_error(r, 2, "roughgen.toml: [project]", "give each its own folder")
+    assert tree(tmp_path) == before
+
+
+def test_build_says_when_generated_is_stale(project):
+    _edit_params(project)
+    r = roughgen(project, "build", "rover", "--target", "host")
+    assert r.returncode == 0, r.stderr
+    assert "note: generated/rover is stale (" in r.stderr and "`roughgen generate` updates it" in r.stderr
+
+
+def test_sigterm_mid_deploy_leaves_no_hidden_folder(project, tmp_path):
+    fw = tmp_path / "fw"
+    assert roughgen(project, "deploy", "rover", "--out", str(fw)).returncode == 0
+    before, outside = tree(project), tree(tmp_path)
+    proc = _held(project, "deploy", "rover", "--out", str(fw), at=2)  # the old folder set aside, the new not in
+    proc.send_signal(signal.SIGTERM)
+    assert proc.stderr is not None
+    rest = proc.stderr.read()
+    assert proc.wait(timeout=60) == 143 and "terminated" in rest, rest
+    assert tree(project) == before and tree(tmp_path) == outside  # no .fw.rg-new-*, the earlier deploy back

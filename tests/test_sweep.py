@@ -393,6 +393,8 @@ def test_a_scheduler_that_is_not_dask_is_one_line_within_seconds(tmp_path, http_
         run_sweep(sweep, tmp_path / "out", workers=0, scheduler="tcp://127.0.0.1:1", progress=lambda s: None)
     with pytest.raises(SweepError, match="give tcp://HOST:PORT"):
         probe_scheduler("tcp://nowhere")
+    with pytest.raises(SweepError, match=r"no Dask scheduler at tcp://10\.255\.255\.1:8786 \("):
+        probe_scheduler("tcp://10.255.255.1:8786", timeout=1.0)  # unroutable: a time-out or "unreachable"
     assert time.perf_counter() - t0 < 30  # not a hang (generous: this only rules out waiting for ever)
 
 

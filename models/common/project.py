@@ -76,9 +76,15 @@ def load_project(root: Path) -> Project:
             raise ProjectError(f"{path}: [project] {key} = {table[key]!r} leaves the project folder")
         return p
 
-    return Project(
-        root, table.get("name", root.name), folder("models"), folder("generated"), folder("build"), folder("out")
-    )
+    folders = {key: folder(key) for key in ("models", "generated", "build", "out")}
+    for a, pa in folders.items():
+        for b, pb in folders.items():
+            if a < b and (pa.is_relative_to(pb) or pb.is_relative_to(pa)):
+                raise ProjectError(
+                    f"{path}: [project] {a} and {b} are one folder or one holds the other ({pa}, {pb}); "
+                    "give each its own folder"
+                )
+    return Project(root, table.get("name", root.name), **folders)
 
 
 def find_root(start: Path) -> Path | None:
@@ -93,5 +99,13 @@ def current() -> Project:
     """The project in use (see the module's docstring)."""
     env = os.environ.get("ROUGHGEN_ROOT")
     if env:
+        if not Path(env).is_dir():
+            raise ProjectError(f"ROUGHGEN_ROOT={env}: no such folder (unset it, or point it at a project)")
         return load_project(Path(env))
     return load_project(find_root(Path.cwd()) or INSTALL)
+
+
+def outside_any_project() -> bool:
+    """True when neither ``$ROUGHGEN_ROOT`` nor a ``roughgen.toml`` at or above the current folder names a
+    project: the commands then work on roughgen's own checkout."""
+    return not os.environ.get("ROUGHGEN_ROOT") and find_root(Path.cwd()) is None
