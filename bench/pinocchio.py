@@ -369,10 +369,12 @@ def measured(
     return subprocess.CompletedProcess(cmd, proc.returncode, proc.stdout, proc.stderr), seconds, peak
 
 
-def _step(cmd: list[str], inputs: list[Path], out: Path, may_compile: bool = True) -> dict[str, float] | None:
+def _step(
+    cmd: list[str], inputs: list[Path], out: Path, may_compile: bool = True, say: str = ""
+) -> dict[str, float] | None:
     """Run ``cmd`` (which writes ``out``) unless ``out`` is there from the same command and inputs; with
     ``may_compile`` False an out-of-date step raises :class:`NotBuiltError` instead. Returns the run's
-    seconds and peak MB (as recorded when it last ran)."""
+    seconds and peak MB (as recorded when it last ran). ``say``: printed (stderr) before it runs."""
     h = hashlib.sha256("\0".join(cmd).encode())
     for f in inputs:
         h.update(f.read_bytes())
@@ -386,6 +388,8 @@ def _step(cmd: list[str], inputs: list[Path], out: Path, may_compile: bool = Tru
             return recorded.get("cost")
     if not may_compile:
         raise NotBuiltError(out.name)
+    if say:
+        print(say, file=sys.stderr, flush=True)
     proc, seconds, peak = measured(cmd)
     if proc.returncode != 0:
         errors = [ln for ln in (proc.stderr or proc.stdout).splitlines() if "error" in ln] or (
@@ -443,7 +447,8 @@ def harness_object(sdk: SDK, may_compile: bool) -> tuple[Path, list[str]]:
         "-o",
         str(obj),
     ]
-    _step(cmd, [SOURCE, sdk.prefix / "include/pinocchio/config.hpp"], obj, may_compile)
+    say = f"bench: compiling the Pinocchio harness ({obj}: about 3.5 min and 4.6 GB here, once per Pinocchio and flags)"
+    _step(cmd, [SOURCE, sdk.prefix / "include/pinocchio/config.hpp"], obj, may_compile, say)
     return obj, cmd
 
 

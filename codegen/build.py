@@ -107,14 +107,14 @@ def _cortex_m4(model: str, precision: str) -> _Pending:
     return _Pending(lib, stamp, _jobs(cc, flags, srcs, objs), link)
 
 
-def _build(pending: list[_Pending]) -> list[Path]:
+def _build(pending: list[_Pending], progress: Callable[[str], None] | None = None) -> list[Path]:
     """Every stale library of ``pending``: all their sources in one parallel compile (longest first,
-    through the object cache), then each link."""
+    through the object cache; ``progress`` hears each compile), then each link."""
     todo = [p for p in pending if not _fresh(p.out, p.stamp)]
     try:
         for p in todo:
             p.out.parent.mkdir(parents=True, exist_ok=True)
-        compile_each([c for p in todo for c in p.compiles])
+        compile_each([c for p in todo for c in p.compiles], progress)
         for p in todo:
             p.link()
             _mark(p.out, p.stamp)
@@ -150,12 +150,14 @@ def build(model: str, target: str = "host", precision: str = "double") -> Path:
     return build_models([model], target, precision)[0]
 
 
-def build_models(models: list[str], target: str = "host", precision: str = "double") -> list[Path]:
+def build_models(
+    models: list[str], target: str = "host", precision: str = "double", progress: Callable[[str], None] | None = None
+) -> list[Path]:
     """Each model's library for ``target``. The stale models' sources are compiled together, longest
     first, so the biped's long QP source starts at once instead of after the other models."""
     precision_flags(precision)  # an unknown precision fails before anything is compiled
     if target == "host":
-        return _build([_host(m, precision, None, None) for m in models])
+        return _build([_host(m, precision, None, None) for m in models], progress)
     if target == "cortex-m4":
-        return _build([_cortex_m4(m, precision) for m in models])
+        return _build([_cortex_m4(m, precision) for m in models], progress)
     raise BuildError(f"unknown target '{target}' (choose from {', '.join(TARGETS)})")

@@ -48,6 +48,9 @@ MATH_FUNCS = [
     "round",
     "trunc",
     "hypot",
+    "log1p",
+    "expm1",
+    "remainder",
 ]
 
 _COMMENT = re.compile(r"/\*.*?\*/", re.DOTALL)
@@ -180,7 +183,10 @@ def _check_calls(code: str, name: str, prefix: str, macro: str) -> None:
             callee = m.group(1)
             if callee.startswith(prefix) or callee in ("if", "for", "while", "return", "sizeof", "switch"):
                 continue
-            raise EmitError(f"function '{name}': CasADi emitted a call to '{callee}' that has no precision macro")
+            raise EmitError(
+                f"function '{name}': it uses '{callee}', which has no C99 function in both precisions (the "
+                f"operations roughgen emits: {', '.join(MATH_FUNCS)} and arithmetic; see the README)"
+            )
     if re.search(r"\bdouble\b|\bfloat\b", _COMMENT.sub("", code)):
         raise EmitError(f"function '{name}': generated kernel names a concrete floating type")
 

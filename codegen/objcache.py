@@ -29,8 +29,9 @@ import os
 import re
 import shutil
 import subprocess
-from collections.abc import Sequence
-from concurrent.futures import ThreadPoolExecutor
+import time
+from collections.abc import Callable, Sequence
+from concurrent.futures import ThreadPoolExecutor, as_completed
 from functools import cache
 from pathlib import Path
 
@@ -127,13 +128,27 @@ def compile_many(cc: str, flags: Sequence[str], jobs: Sequence[tuple[Path, Path]
     return compile_each([(cc, flags, src, out) for src, out in jobs])
 
 
-def compile_each(jobs: Sequence[tuple[str, Sequence[str], Path, Path]]) -> int:
+def compile_each(
+    jobs: Sequence[tuple[str, Sequence[str], Path, Path]], progress: Callable[[str], None] | None = None
+) -> int:
     """Compile every ``(cc, flags, src, out)`` in parallel (one job per core); returns how many came
-    from the cache.
+    from the cache. ``progress`` hears each compile that was not in the cache, with its time.
 
     The longest sources start first, so one slow file does not finish alone at the end.
     """
     order = sorted(jobs, key=lambda j: -j[2].stat().st_size)
+
+    def one(job: tuple[str, Sequence[str], Path, Path]) -> tuple[bool, float]:
+        t0 = time.perf_counter()
+        return compile_one(*job), time.perf_counter() - t0
+
+    hits = 0
     with ThreadPoolExecutor(max_workers=max(1, min(len(order), os.cpu_count() or 1))) as pool:
-        hits = list(pool.map(lambda j: compile_one(*j), order))
-    return sum(hits)
+        futures = {pool.submit(one, j): j for j in order}
+        for k, fut in enumerate(as_completed(futures), 1):
+            hit, seconds = fut.result()
+            hits += hit
+            if progress is not None and not hit:
+                src = futures[fut][2]
+                progress(f"  [{k}/{len(order)}] {src.name} ({src.stat().st_size // 1024} KB): {seconds:.1f} s")
+    return hits

@@ -5,6 +5,7 @@ and writes nothing."""
 
 from __future__ import annotations
 
+import json
 import math
 import os
 import subprocess
@@ -170,4 +171,43 @@ def test_generate_refuses_a_bad_model_in_one_line_and_writes_nothing(project, bo
     lines = [ln for ln in r.stderr.splitlines() if ln.strip() and not ln.startswith(("cart:", "pendulum:"))]
     assert r.returncode == 2 and len(lines) == 1 and "Traceback" not in r.stderr, r.stderr
     assert message in lines[0], lines[0]
+    assert tree(project) == before
+
+
+# --- the CasADi operations roughgen emits --------------------------------------------------------------------
+
+OPS_MODEL = """
+import casadi as ca
+from roughgen import ModelDef
+
+def load():
+    x = ca.SX.sym("x")
+    y = {expr}
+    return ModelDef("{name}", [ca.Function("f", [x], [y], ["x"], ["y"])], [])
+"""
+
+
+def test_log1p_expm1_and_remainder_are_emitted_and_erfinv_is_named(tmp_path):
+    assert _roughgen(tmp_path, "init", "p").returncode == 0
+    project = tmp_path / "p"
+    ops = project / "models" / "ops"
+    ops.mkdir()
+    (ops / "__init__.py").write_text(
+        OPS_MODEL.format(name="ops", expr="ca.log1p(x) + ca.expm1(0.5 * x) + ca.remainder(7 * x, 2.5)")
+    )
+    r = _roughgen(project, "generate", "ops")
+    assert r.returncode == 0, r.stderr
+    inputs = '{"x": 0.37}'
+    ours = _roughgen(project, "eval", "ops", "f", "--inputs", inputs, "--backend", "c")
+    ref = _roughgen(project, "eval", "ops", "f", "--inputs", inputs)
+    assert ours.returncode == ref.returncode == 0, ours.stderr + ref.stderr
+    assert abs(json.loads(ours.stdout)["y"] - json.loads(ref.stdout)["y"]) <= 1e-15
+    inv = project / "models" / "inv"
+    inv.mkdir()
+    (inv / "__init__.py").write_text(OPS_MODEL.format(name="inv", expr="ca.erfinv(x)"))
+    before = tree(project)
+    r = _roughgen(project, "generate", "inv")
+    lines = [ln for ln in r.stderr.splitlines() if ln.strip() and not ln.startswith("inv:")]
+    assert r.returncode != 0 and len(lines) == 1, r.stderr
+    assert "function 'f': it uses 'erfinv', which has no C99 function in both precisions" in lines[0]
     assert tree(project) == before

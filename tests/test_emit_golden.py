@@ -48,7 +48,11 @@ def test_a_literal_in_a_comment_is_left_alone():
 
 @pytest.mark.parametrize(
     ("code", "words"),
-    [("a0 = frexp(a1);", "call to 'frexp'"), ("double a0;", "concrete floating type"), ("a0 = M_SIN(a1);", None)],
+    [
+        ("a0 = frexp(a1);", "it uses 'frexp', which has no C99 function"),
+        ("double a0;", "concrete floating type"),
+        ("a0 = M_SIN(a1);", None),
+    ],
 )
 def test_an_unknown_call_or_type_is_an_error(code, words):
     if words is None:

@@ -101,7 +101,7 @@ def test_a_build_of_several_models_compiles_their_sources_together(monkeypatch, 
     monkeypatch.setattr(paths, "build_dir", lambda: tmp_path / "build")
     seen: list[list[Path]] = []
 
-    def refuse(jobs):
+    def refuse(jobs, progress=None):
         seen.append([src for _cc, _fl, src, _out in jobs])
         raise BuildError("stop here")
 
@@ -113,3 +113,18 @@ def test_a_build_of_several_models_compiles_their_sources_together(monkeypatch, 
     assert not list((tmp_path / "build").rglob("*.objects.*"))
     with pytest.raises(BuildError, match="unknown target 'gpu'"):
         build.build_models(["rover"], "gpu", "double")
+
+
+def test_a_build_says_each_compile_it_runs_and_none_it_finds_in_the_cache(tmp_path, cache):
+    a, b = _project(tmp_path / "a"), _project(tmp_path / "b")
+    (b / "g.c").write_text('#include "f.h"\ndouble g(double x) { return f(x) + 1.0; }\n')
+    jobs = [
+        (host.CC, [*FLAGS, f"-I{a / 'inc'}"], a / "f.c", a / "f.o"),
+        (host.CC, [*FLAGS, f"-I{b / 'inc'}"], b / "g.c", b / "g.o"),
+    ]
+    said: list[str] = []
+    assert objcache.compile_each(jobs, said.append) == 0
+    assert sorted(s.split("]")[0] for s in said) == ["  [1/2", "  [2/2"]
+    assert {s.split("] ")[1].split(" (")[0] for s in said} == {"f.c", "g.c"} and all(s.endswith(" s") for s in said)
+    said.clear()
+    assert objcache.compile_each(jobs, said.append) == 2 and said == []  # both from the cache: nothing to say
