@@ -5,6 +5,8 @@ No timing is asserted."""
 
 from __future__ import annotations
 
+import subprocess
+
 import numpy as np
 import pytest
 
@@ -160,3 +162,19 @@ def test_a_fixed_base_arm_with_a_mimic_finger_equals_pinocchio(built: pb.Built, 
     assert res["refused"] == ["forward_dynamics", "rnea_derivatives"]
     assert set(res["quantities"]) == {"mass_matrix+bias_forces", "mass_matrix", "bias_forces", "inverse_dynamics"}
     assert all(q["max_rel_diff"] <= RTOL for q in res["quantities"].values()), res["quantities"]
+
+
+def test_a_slow_step_is_announced_before_it_runs_and_not_when_it_is_fresh(tmp_path, monkeypatch, capsys) -> None:
+    """The harness's compile takes minutes: ``_step`` says so before running it, and nothing once built."""
+    src, out = tmp_path / "a.cpp", tmp_path / "a.o"
+    src.write_text("int a;\n")
+
+    def run(cmd, cwd=None, env=None):
+        out.write_bytes(b"object")
+        return subprocess.CompletedProcess(cmd, 0, "", ""), 1.0, 10.0
+
+    monkeypatch.setattr(pb, "measured", run)
+    pb._step(["g++", "-c", str(src)], [src], out, True, "bench: compiling the Pinocchio harness")
+    assert capsys.readouterr().err == "bench: compiling the Pinocchio harness\n"
+    pb._step(["g++", "-c", str(src)], [src], out, True, "bench: compiling the Pinocchio harness")
+    assert capsys.readouterr().err == ""  # fresh: not run, not announced
