@@ -6,6 +6,8 @@ import functools
 import json
 import os
 import shutil
+import subprocess
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -25,6 +27,17 @@ CROSS = shutil.which("arm-none-eabi-gcc") is not None
 QEMU = shutil.which("qemu-system-arm") is not None
 needs_cross = pytest.mark.skipif(not CROSS, reason="arm-none-eabi-gcc not installed (make toolchain, as root)")
 needs_qemu = pytest.mark.skipif(not (CROSS and QEMU), reason="arm-none-eabi-gcc or qemu-system-arm not installed")
+
+
+def roughgen_in(cwd: Path, *args: str, timeout: float = 900, **env: str) -> subprocess.CompletedProcess:
+    """``roughgen ARGS`` as a user types it in ``cwd``: the project found from the folder (no
+    ``ROUGHGEN_ROOT`` unless given in ``env``), this checkout's roughgen."""
+    environ = {k: v for k, v in os.environ.items() if k != "ROUGHGEN_ROOT"} | env
+    environ["PYTHONPATH"] = str(ROOT)
+    code = "import sys; from roughgen.cli import main; sys.exit(main())"
+    return subprocess.run(
+        [sys.executable, "-c", code, *args], cwd=cwd, env=environ, capture_output=True, text=True, timeout=timeout
+    )
 
 
 def assert_close(actual, expected, *, rtol: float = 0.0, atol: float = 0.0, what: str = "") -> float:

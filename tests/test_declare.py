@@ -7,9 +7,6 @@ from __future__ import annotations
 
 import json
 import math
-import os
-import subprocess
-import sys
 from dataclasses import replace
 from pathlib import Path
 
@@ -18,7 +15,7 @@ import pytest
 
 from models.common.declare import ModelError, check, returned
 from models.common.spec import Controller, ModelDef
-from tests.conftest import ROOT
+from tests.conftest import roughgen_in
 from tests.test_faults import tree
 
 X, M = ca.SX.sym("x"), ca.SX.sym("m")
@@ -130,23 +127,10 @@ def load():
 """
 
 
-def _roughgen(cwd: Path, *args: str) -> subprocess.CompletedProcess:
-    env = {k: v for k, v in os.environ.items() if k != "ROUGHGEN_ROOT"}
-    env["PYTHONPATH"] = str(ROOT)
-    return subprocess.run(
-        [sys.executable, "-c", "import sys; from roughgen.cli import main; sys.exit(main())", *args],
-        cwd=cwd,
-        env=env,
-        capture_output=True,
-        text=True,
-        timeout=600,
-    )
-
-
 @pytest.fixture(scope="module")
 def project(tmp_path_factory) -> Path:
     home = tmp_path_factory.mktemp("declare")
-    assert _roughgen(home, "init", "p").returncode == 0
+    assert roughgen_in(home, "init", "p").returncode == 0
     return home / "p"
 
 
@@ -167,7 +151,7 @@ def test_generate_refuses_a_bad_model_in_one_line_and_writes_nothing(project, bo
     folder.mkdir(exist_ok=True)
     (folder / "__init__.py").write_text(BAD_MODEL.format(body=body))
     before = tree(project)
-    r = _roughgen(project, "generate")
+    r = roughgen_in(project, "generate")
     lines = [ln for ln in r.stderr.splitlines() if ln.strip() and not ln.startswith(("cart:", "pendulum:"))]
     assert r.returncode == 2 and len(lines) == 1 and "Traceback" not in r.stderr, r.stderr
     assert message in lines[0], lines[0]
@@ -188,25 +172,25 @@ def load():
 
 
 def test_log1p_expm1_and_remainder_are_emitted_and_erfinv_is_named(tmp_path):
-    assert _roughgen(tmp_path, "init", "p").returncode == 0
+    assert roughgen_in(tmp_path, "init", "p").returncode == 0
     project = tmp_path / "p"
     ops = project / "models" / "ops"
     ops.mkdir()
     (ops / "__init__.py").write_text(
         OPS_MODEL.format(name="ops", expr="ca.log1p(x) + ca.expm1(0.5 * x) + ca.remainder(7 * x, 2.5)")
     )
-    r = _roughgen(project, "generate", "ops")
+    r = roughgen_in(project, "generate", "ops")
     assert r.returncode == 0, r.stderr
     inputs = '{"x": 0.37}'
-    ours = _roughgen(project, "eval", "ops", "f", "--inputs", inputs, "--backend", "c")
-    ref = _roughgen(project, "eval", "ops", "f", "--inputs", inputs)
+    ours = roughgen_in(project, "eval", "ops", "f", "--inputs", inputs, "--backend", "c")
+    ref = roughgen_in(project, "eval", "ops", "f", "--inputs", inputs)
     assert ours.returncode == ref.returncode == 0, ours.stderr + ref.stderr
     assert abs(json.loads(ours.stdout)["y"] - json.loads(ref.stdout)["y"]) <= 1e-15
     inv = project / "models" / "inv"
     inv.mkdir()
     (inv / "__init__.py").write_text(OPS_MODEL.format(name="inv", expr="ca.erfinv(x)"))
     before = tree(project)
-    r = _roughgen(project, "generate", "inv")
+    r = roughgen_in(project, "generate", "inv")
     lines = [ln for ln in r.stderr.splitlines() if ln.strip() and not ln.startswith("inv:")]
     assert r.returncode != 0 and len(lines) == 1, r.stderr
     assert "function 'f': it uses 'erfinv', which has no C99 function in both precisions" in lines[0]

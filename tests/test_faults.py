@@ -19,7 +19,7 @@ import pytest
 
 from codegen import owned
 from roughgen.cli import parser
-from tests.conftest import ROOT
+from tests.conftest import ROOT, roughgen_in
 from tests.test_generate import roughgen
 
 A1 = Path(pybullet_data.getDataPath()) / "a1" / "a1.urdf"
@@ -442,23 +442,16 @@ def test_a_killed_urdf_swap_is_put_back_by_the_next_generate(project):
 # ---- where the commands work ------------------------------------------------------------------------------
 
 
-def _cli(cwd: Path, *args: str, **env: str) -> subprocess.CompletedProcess:
-    environ = {k: v for k, v in os.environ.items() if k != "ROUGHGEN_ROOT"} | env
-    environ["PYTHONPATH"] = str(ROOT)
-    code = "import sys; from roughgen.cli import main; sys.exit(main())"
-    return subprocess.run([sys.executable, "-c", code, *args], cwd=cwd, env=environ, capture_output=True, text=True)
-
-
 def test_a_command_outside_any_project_says_it_works_on_the_checkout(tmp_path):
-    r = _cli(tmp_path, "list")
+    r = roughgen_in(tmp_path, "list")
     assert r.returncode == 0 and r.stderr.splitlines()[0] == (
         f"note: no roughgen.toml here or above: working on roughgen's own checkout ({ROOT})"
     )
-    assert "note:" not in _cli(ROOT, "list").stderr
+    assert "note:" not in roughgen_in(ROOT, "list").stderr
 
 
 def test_roughgen_root_at_nothing_is_one_line(tmp_path):
-    r = _cli(tmp_path, "build", ROUGHGEN_ROOT=str(tmp_path / "nowhere"))
+    r = roughgen_in(tmp_path, "build", ROUGHGEN_ROOT=str(tmp_path / "nowhere"))
     one_line_error(r, 2, f"ROUGHGEN_ROOT={tmp_path / 'nowhere'}: no such folder")
 
 
@@ -466,7 +459,7 @@ def test_roughgen_root_at_nothing_is_one_line(tmp_path):
 def test_project_folders_that_overlap_are_refused(tmp_path, toml):
     (tmp_path / "roughgen.toml").write_text(f"[project]\n{toml}\n")
     before = tree(tmp_path)
-    r = _cli(tmp_path, "build")
+    r = roughgen_in(tmp_path, "build")
     one_line_error(r, 2, "roughgen.toml: [project]", "give each its own folder")
     assert tree(tmp_path) == before
 
