@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import ast
 import hashlib
 import json
 from collections.abc import Callable
@@ -16,8 +17,9 @@ from codegen.views import model_views
 from models.common.spec import ModelDef
 from models.registry import load_model
 
-#: Files of the generator whose content changes what it writes.
-GENERATOR_FILES = ("emit.py", "layout.py", "generate.py", "render.py", "views.py")
+#: The generator's entry module: it and every ``codegen`` module it imports, however deeply, are what
+#: the generator is (:func:`generator_files`).
+GENERATOR_ENTRY = "generate.py"
 MANIFEST = "manifest.json"
 
 Progress = Callable[[str], None]
@@ -26,6 +28,34 @@ Progress = Callable[[str], None]
 def tools() -> dict[str, str]:
     """Pinned tool versions written into every generated file."""
     return {"roughgen": __version__, "casadi": metadata.version("casadi"), "jinja2": metadata.version("jinja2")}
+
+
+def generator_files() -> list[Path]:
+    """``codegen/generate.py`` and every module of ``codegen`` it imports, transitively (read from their
+    import statements, so a new module the generator uses is part of the hash without a list to keep)."""
+    folder = paths.install_root() / "codegen"
+    seen: set[Path] = set()
+    todo = [folder / GENERATOR_ENTRY]
+    while todo:
+        path = todo.pop()
+        if path in seen or not path.is_file():
+            continue
+        seen.add(path)
+        for node in ast.walk(ast.parse(path.read_text(), str(path))):
+            names: list[str] = []
+            if isinstance(node, ast.ImportFrom) and node.level == 0 and node.module:
+                names = [node.module, *(f"{node.module}.{a.name}" for a in node.names)]
+            elif isinstance(node, ast.Import):
+                names = [a.name for a in node.names]
+            for name in names:
+                parts = name.split(".")
+                if parts[0] != "codegen":
+                    continue
+                rel = Path(*parts[1:])
+                todo += [folder / rel.with_suffix(".py"), folder / rel / "__init__.py"] if parts[1:] else []
+        if path.name != "__init__.py":
+            todo.append(path.parent / "__init__.py")
+    return sorted(seen)
 
 
 def model_sources(name: str) -> list[Path]:
@@ -49,7 +79,7 @@ def source_hash(name: str) -> str:
     """SHA-256 over the model's sources, the generator and its templates, and tool versions."""
     h = hashlib.sha256()
     h.update(json.dumps(tools(), sort_keys=True).encode())
-    gen = [paths.install_root() / "codegen" / f for f in GENERATOR_FILES]
+    gen = generator_files()
     # in the order of the labels, so that where the project and roughgen sit changes nothing
     ordered = sorted(model_sources(name), key=lambda p: Path(_label(p)).parts)
     for p in [*ordered, *gen, *template_files()]:

@@ -109,3 +109,37 @@ def test_failure_part_way_leaves_generated_untouched(project):
     assert len(r.stderr.strip().splitlines()[-1]) < 200  # one clear line at the end
     assert snapshot(project / "generated") == before
     assert not list((project / "generated").glob(".staging-*"))
+
+
+def _c_and_h(folder: Path) -> dict[str, str]:
+    return {k: v for k, v in snapshot(folder).items() if k.endswith((".c", ".h"))}
+
+
+def test_reworded_docstrings_rewrite_no_c_or_h_file(project):
+    """The generated files name no source hash (the manifest does): a change that leaves the C as it was
+    makes every model stale and rewrites at most its manifest."""
+    before = _c_and_h(project / "generated")
+    for rel in ("codegen/emit.py", "models/common/spatial.py"):
+        path = project / rel
+        path.write_text(path.read_text().replace('"""', '"""Reworded. ', 1))
+    assert roughgen(project, "generate", "--check").returncode == 1  # stale: the sources changed
+    r = roughgen(project, "generate")
+    assert r.returncode == 0, r.stderr
+    assert _c_and_h(project / "generated") == before
+    assert roughgen(project, "generate", "--check").returncode == 0
+
+
+def test_a_new_module_of_the_generator_is_part_of_the_hash(project):
+    """No hand-kept list: a module the generator starts importing is hashed, so a change to it that
+    changes the C fails ``generate --check``."""
+    (project / "codegen" / "extra.py").write_text('NOTE = "first"\n')
+    emit = project / "codegen" / "emit.py"
+    text = emit.read_text().replace("import heapq\n", "import heapq\n\nfrom codegen.extra import NOTE\n", 1)
+    emit.write_text(text.replace("return Kernel(code=code,", 'return Kernel(code=f"/* {NOTE} */\\n" + code,', 1))
+    assert roughgen(project, "generate").returncode == 0
+    assert roughgen(project, "generate", "--check").returncode == 0
+    (project / "codegen" / "extra.py").write_text('NOTE = "second"\n')
+    r = roughgen(project, "generate", "--check")
+    assert r.returncode == 1 and "stale" in r.stdout, r.stdout
+    assert roughgen(project, "generate").returncode == 0
+    assert "/* second */" in (project / "generated" / "rover" / "rover_llt.c").read_text()
