@@ -334,14 +334,14 @@ def test_a_closed_pipe_ends_quietly(project):
 #: ``roughgen generate`` held in the middle of its swap (one model swapped in, the second not yet), so
 #: that a Ctrl-C lands there every time
 HELD = """
-import sys, time
+import os, sys, time
 from codegen import owned
 from roughgen.cli import main
 calls = [0]
 real = owned._rename
 def rename(src, dst):
     calls[0] += 1
-    if calls[0] == 3:
+    if calls[0] == int(os.environ.get("HOLD_AT", "3")):
         print("held mid-swap", file=sys.stderr, flush=True)
         time.sleep(120)
     real(src, dst)
@@ -396,9 +396,7 @@ def test_a_static_urdf_is_a_fixed_base_and_an_unphysical_one_mends(project):
     assert roughgen(project, "generate", "--check").returncode == 0
 
 
-HELD_ARGS = HELD.replace('sys.exit(main(["generate"]))', "sys.exit(main(sys.argv[1:]))").replace(
-    "if calls[0] == 3:", "if calls[0] == int(__import__('os').environ.get('HOLD_AT', '3')):"
-)
+HELD_ARGS = HELD.replace('sys.exit(main(["generate"]))', "sys.exit(main(sys.argv[1:]))")
 
 
 def _held(project: Path, *args: str, at: int = 3) -> subprocess.Popen:

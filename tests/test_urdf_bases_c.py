@@ -13,7 +13,7 @@ from pathlib import Path
 import pytest
 
 from roughgen.checks import TOLERANCE
-from tests.conftest import ROOT, record
+from tests.conftest import ROOT, record, roughgen_in
 from tests.test_rbd_bases import ROBOTS, erd
 
 pytest.importorskip("pinocchio")  # example-robot-data comes with it
@@ -22,16 +22,19 @@ DYNAMICS = ["mass_matrix", "bias_forces", "inverse_dynamics", "forward_dynamics"
 N = 50
 
 
-def _run(cwd: Path, *args: str) -> subprocess.CompletedProcess:
-    env = {k: v for k, v in os.environ.items() if k != "ROUGHGEN_ROOT"}
-    env["PYTHONPATH"] = str(ROOT)
-    r = subprocess.run([sys.executable, *args], cwd=cwd, env=env, capture_output=True, text=True, timeout=1200)
+def _roughgen(cwd: Path, *args: str) -> subprocess.CompletedProcess:
+    r = roughgen_in(cwd, *args, timeout=1200)
     assert r.returncode == 0, r.stderr[-3000:]
     return r
 
 
-def _roughgen(cwd: Path, *args: str) -> subprocess.CompletedProcess:
-    return _run(cwd, "-c", "import sys; from roughgen.cli import main; sys.exit(main())", *args)
+def _c_vs_casadi(project: Path, robot: str) -> dict[str, float]:
+    """``roughgen.checks.c_vs_casadi`` run inside the project (its models, its generated C)."""
+    env = {k: v for k, v in os.environ.items() if k != "ROUGHGEN_ROOT"} | {"PYTHONPATH": str(ROOT)}
+    code = f"import json; from roughgen.checks import c_vs_casadi; print(json.dumps(c_vs_casadi({robot!r}, n={N})))"
+    r = subprocess.run([sys.executable, "-c", code], cwd=project, env=env, capture_output=True, text=True, timeout=1200)
+    assert r.returncode == 0, r.stderr[-3000:]
+    return json.loads(r.stdout)
 
 
 @pytest.fixture(scope="module")
@@ -52,8 +55,7 @@ def project(tmp_path_factory) -> Path:
 
 @pytest.mark.parametrize("robot", sorted(ROBOTS))
 def test_generated_c_equals_casadi(project, robot):
-    code = f"import json; from roughgen.checks import c_vs_casadi; print(json.dumps(c_vs_casadi({robot!r}, n={N})))"
-    errs = json.loads(_run(project, "-c", code).stdout)
+    errs = _c_vs_casadi(project, robot)
     assert sorted(errs) == sorted(DYNAMICS)
     record(f"c_vs_casadi_urdf_{robot}", {"inputs_per_function": N, "max_rel_err": errs})
     assert max(errs.values()) <= TOLERANCE["double"], errs
