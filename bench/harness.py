@@ -31,16 +31,17 @@ from typing import Any
 
 import numpy as np
 
+from base import paths
+from base.errors import RoughgenError
 from bench import pinocchio as pin_bench
 from bench import sweep_engine
 from bench.scaling import run_scaling
 from bench.wbc import run_wbc_bench
-from codegen import paths
 from codegen.build import precision_flags, require, run
 from codegen.objcache import compile_many
+from codegen.registry import load_model
 from codegen.render import render_from
 from codegen.targets import host
-from models.registry import load_model
 from runtime.loader import port_shape
 
 Progress = Callable[[str], None]
@@ -57,7 +58,7 @@ N_SETS = 16
 MODES = {"quick": (1000, 400, 20_000), "full": (20_000, 5_000, 50_000)}
 
 
-class BenchError(RuntimeError):
+class BenchError(RoughgenError, RuntimeError):
     """A harness failed to build or run, or a call returned a failure status."""
 
 
@@ -115,7 +116,7 @@ def input_sets(row: Row, sampler: Sampler | None, n: int = N_SETS, seed: int = S
 def rows(models: list[str] | None = None) -> list[Row]:
     """Every function of every generated model, in manifest order."""
     from codegen.generate import read_manifest
-    from models.registry import model_names
+    from codegen.registry import model_names
 
     out = []
     for model in models or model_names():

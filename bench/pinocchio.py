@@ -47,7 +47,8 @@ from typing import Any
 
 import numpy as np
 
-from codegen import paths
+from base import paths
+from base.errors import RoughgenError
 from codegen.build import BuildError, precision_flags, require
 from codegen.build import run as run_tool
 from codegen.targets import STRICT, host
@@ -563,7 +564,7 @@ def build(model: str, manifest: dict | None, may_compile: bool = True) -> Built 
 # --- run --------------------------------------------------------------------------------------
 
 
-class HarnessError(RuntimeError):
+class HarnessError(RoughgenError, RuntimeError):
     """The harness exited with an error or printed something that is not its JSON."""
 
 

@@ -31,8 +31,8 @@ from typing import Any
 
 import numpy as np
 
+from base import paths
 from bench import pinocchio as pb
-from codegen import paths
 from codegen.generate import render_def, tools
 from models.common.inertia import check_link_inertia
 from models.common.urdf import URDFError

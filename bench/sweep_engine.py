@@ -9,7 +9,7 @@ import tempfile
 import time
 from pathlib import Path
 
-from codegen import paths
+from base import paths
 from sim.sweep import Param, Sweep
 from sim.sweep_run import run_sweep
 

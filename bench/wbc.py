@@ -15,7 +15,7 @@ from typing import Any
 
 import numpy as np
 
-from codegen import paths
+from base import paths
 from codegen.build import build_host, require, run
 from codegen.targets import STRICT, host
 from sim.biped.campaign import walk_ticks
@@ -124,7 +124,7 @@ def compare_solvers(inputs: list[dict], progress, n_ticks: int = 300) -> dict[st
     import osqp
     import scipy.sparse as sp
 
-    from models.registry import load_model
+    from codegen.registry import load_model
     from runtime.qp import QPSolver, build_solver
 
     wbc = load_model("biped").function("wbc_qp")

@@ -9,9 +9,9 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
-from codegen import paths
+from base import paths
+from base.proc import BuildError, require, run
 from codegen.objcache import compile_each
-from codegen.proc import BuildError, require, run
 from codegen.targets import cortex_m4, host
 
 TARGETS = ("host", "cortex-m4")

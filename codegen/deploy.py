@@ -8,15 +8,16 @@ from pathlib import Path
 
 import numpy as np
 
-from codegen import paths
+from base import paths
+from base.errors import RoughgenError
+from base.owned import replaced
 from codegen.generate import is_stale, read_manifest, tools
 from codegen.layout import Port, split_step
-from codegen.owned import replaced
+from codegen.registry import load_model
 from codegen.render import render
 from codegen.targets import cortex_m4
 from codegen.views import PortRef, c_real
 from models.common.spec import ModelDef, Probe, TargetTick
-from models.registry import load_model
 
 PORT_FILES = ("port.c", "startup.c", "mps2_an386.ld")
 #: What the folder's own builds write (its Makefile, the CMake build, ``run-target``'s host build).
@@ -25,7 +26,7 @@ BUILD_PRODUCTS = ("build/*", "build-host/*", "app.elf")
 PERIOD_US = 5000
 
 
-class DeployError(RuntimeError):
+class DeployError(RoughgenError, RuntimeError):
     """The model is not generated, stale, or has no controller to run."""
 
 
@@ -119,7 +120,7 @@ def deploy(
     replay: list[dict[str, np.ndarray]] | None = None,
     mdef: ModelDef | None = None,
 ) -> Path:
-    """Write the project folder at ``out``, staged and swapped in (:mod:`codegen.owned`): a folder that
+    """Write the project folder at ``out``, staged and swapped in (:mod:`base.owned`): a folder that
     exists is replaced only if it is empty or an earlier deploy's, unedited (``force``: edited too).
 
     ``replay``: logged inputs of consecutive ticks of a run, which the app runs in order after the

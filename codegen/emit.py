@@ -17,6 +17,8 @@ from pathlib import Path
 
 import casadi as ca
 
+from base.errors import RoughgenError
+
 #: C math functions CasADi may emit, mapped to their precision macro suffix.
 MATH_FUNCS = [
     "sin",
@@ -70,7 +72,7 @@ _STORE = re.compile(r"  if \(res\[\d+\]!=0\) res\[\d+\]\[\d+\]=(.*);")
 _WORK_VAR = re.compile(r"\ba\d+\b")
 
 
-class EmitError(RuntimeError):
+class EmitError(RoughgenError, RuntimeError):
     """CasADi produced C that roughgen cannot make precision-neutral."""
 
 

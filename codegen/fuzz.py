@@ -16,13 +16,13 @@ from pathlib import Path
 
 import numpy as np
 
-from codegen import paths
-from codegen.build import require, run
+from base import paths
+from base.proc import BuildError, require, run
 from codegen.generate import read_manifest
+from codegen.registry import load_model
 from codegen.render import render
 from codegen.targets import STRICT, host
 from models.common.spec import ModelDef, TargetTick
-from models.registry import load_model
 
 #: Sampled inputs of the target tick embedded in the harness.
 TICK_ROWS = 16
@@ -43,7 +43,7 @@ def build_fuzzer(
     caller has it built already; it is needed for the target tick's sampler)."""
     manifest = read_manifest(model)
     if manifest is None:
-        raise RuntimeError(f"model '{model}' is not generated")
+        raise BuildError(f"model '{model}' is not generated (run `roughgen generate {model}`)")
     out_dir.mkdir(parents=True, exist_ok=True)
     src = out_dir / "fuzz.c"
     tick = (mdef or load_model(model)).target_tick

@@ -10,12 +10,14 @@ from dataclasses import dataclass, field
 from importlib import metadata
 from pathlib import Path
 
-from codegen import __version__, paths
-from codegen.owned import OwnershipError, Swap, check_replaceable, foreign_files
+from base import paths
+from base.owned import OwnershipError, Swap, check_replaceable, foreign_files
+from codegen import __version__
+from codegen.registry import load_model
 from codegen.render import render, template_files
 from codegen.views import model_views
+from models.common.declare import ModelError
 from models.common.spec import ModelDef
-from models.registry import load_model
 
 #: The generator's entry module: it and every ``codegen`` module it imports, however deeply, are what
 #: the generator is (:func:`generator_files`).
@@ -173,7 +175,7 @@ def render_def(model: ModelDef, digest: str, progress: Progress) -> tuple[dict[s
         functions[fv.name] = {**fv.meta, "file": fname, "hash": _sha(body + json.dumps(fv.meta, sort_keys=True))}
     for fname, text in model.c_files.items():
         if fname in files:
-            raise ValueError(f"model '{name}': hand-written {fname} would overwrite a generated file")
+            raise ModelError(f"model '{name}': hand-written {fname} would overwrite a generated file")
         files[fname] = text
     manifest = {
         "model": name,

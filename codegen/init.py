@@ -2,7 +2,7 @@
 
 It holds ``roughgen.toml``, one example CasADi model with a controller and its parameters
 (``models/pendulum/``), and tests that run roughgen's checks on every model of the project. The
-folder is written staged and swapped in (:mod:`codegen.owned`): it must be new or empty.
+folder is written staged and swapped in (:mod:`base.owned`): it must be new or empty.
 """
 
 from __future__ import annotations
@@ -10,9 +10,9 @@ from __future__ import annotations
 import shutil
 from pathlib import Path
 
-from codegen.owned import OwnershipError, replaced
+from base.owned import OwnershipError, replaced
+from base.project import INSTALL, PROJECT_FILE
 from codegen.urdf_import import toml_string
-from models.common.project import INSTALL, PROJECT_FILE
 
 STARTER = Path(__file__).resolve().parent / "starter"
 

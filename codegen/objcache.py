@@ -35,8 +35,8 @@ from concurrent.futures import ThreadPoolExecutor, as_completed
 from functools import cache
 from pathlib import Path
 
-from codegen import paths
-from codegen.proc import run
+from base import paths
+from base.proc import run
 
 _INCLUDE = re.compile(rb'^\s*#\s*include\s*"([^"]+)"', re.M)
 

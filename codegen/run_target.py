@@ -11,12 +11,12 @@ from pathlib import Path
 
 import numpy as np
 
-from codegen import paths
+from base import paths
 from codegen.build import BuildError, precision_flags, require, run
 from codegen.deploy import deploy
 from codegen.objcache import compile_many
+from codegen.registry import load_model
 from codegen.targets import cortex_m4, host
-from models.registry import load_model
 
 QEMU_TIMEOUT_S = 300
 

@@ -2,7 +2,7 @@
 
 The folder holds the URDF, ``frames.toml`` (the frames, the base chosen, and the ``--mend-inertia`` and
 ``--allow-massless`` flags given, so that every regeneration reads the URDF the same way) and roughgen's
-marker (:mod:`codegen.owned`). What the import decided is said: the base and why, each note on the file,
+marker (:mod:`base.owned`). What the import decided is said: the base and why, each note on the file,
 each inertia mended. A name is a C
 prefix and a folder name: lowercase letters, digits and ``_``, not a Python keyword, not a folder
 ``models/`` already holds for something else, not the runtime's ``rg`` prefix. An existing URDF model
@@ -16,7 +16,8 @@ import re
 from collections.abc import Callable
 from pathlib import Path
 
-from codegen.owned import MARKER, OwnershipError, Swap, write_marker
+from base.errors import RoughgenError
+from base.owned import MARKER, OwnershipError, Swap, write_marker
 from models.common.urdf import URDFError, parse
 from models.common.urdf_model import FRAMES_FILE, URDF_FILE, leaf_links
 
@@ -25,7 +26,7 @@ NAME = re.compile(r"[a-z][a-z0-9_]{0,31}")
 RESERVED = ("rg", "common")
 
 
-class URDFImportError(ValueError):
+class URDFImportError(RoughgenError, ValueError):
     """A name or a URDF that cannot become a model; one line."""
 
 

@@ -1,6 +1,6 @@
-"""Symbolic robot models, found by :mod:`models.registry` in the project's models folder.
+"""Symbolic robot models, found by :mod:`codegen.registry` in the project's models folder.
 
-The project is :mod:`models.common.project`'s.
+The project is :mod:`base.project`'s.
 
 A model is a folder there, named as the model (its C prefix):
 

@@ -18,8 +18,8 @@ import numpy as np
 from codegen.build import BuildError, build_cortex_m4, require
 from codegen.fuzz import build_fuzzer, calls_per_iteration, run_fuzzer
 from codegen.generate import is_stale
+from codegen.registry import load_model, model_names
 from models.common.spec import ModelDef
-from models.registry import load_model, model_names
 from runtime.host import host_library
 from runtime.loader import Library, port_shape
 

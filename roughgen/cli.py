@@ -7,22 +7,26 @@ import json
 import os
 import signal
 import sys
+import tempfile
 import threading
 import time
+import traceback
 from collections.abc import Callable
 from pathlib import Path
 
-from codegen import paths
-from codegen.urdf_import import URDFImportError
-from models.common.project import ProjectError, outside_any_project
-from roughgen.evaluate import EvalError
+from base import paths
+from base.errors import BUG_EXIT, RoughgenError
+from base.project import outside_any_project
+from base.say import say
 
 #: Logged ticks ``run-target`` replays by default: the biped's walk from the end of the drop onto its
 #: soles, through the first touch-down (where the warm set changes and the QP iterates most).
 REPLAY_TICKS = 400
+#: The exit status when the machine refuses (a full disk, a folder not writable): ``EX_IOERR``.
+OS_ERROR_EXIT = 74
 
 
-class UserError(Exception):
+class UserError(RoughgenError):
     """A problem the user can fix; printed as one line, exit status 2."""
 
 
@@ -34,12 +38,8 @@ def _terminate(signum: int, frame: object) -> None:
     raise Terminated()
 
 
-def _say(msg: str) -> None:
-    print(msg, file=sys.stderr, flush=True)
-
-
 def _models(name: str | None) -> list[str]:
-    from models.registry import model_names
+    from codegen.registry import model_names
 
     known = model_names()
     if name is None:
@@ -88,28 +88,28 @@ def cmd_list(args: argparse.Namespace) -> int:
 
 
 def cmd_generate(args: argparse.Namespace) -> int:
+    from base.owned import recover_locked
+    from codegen import registry
     from codegen.generate import generate
-    from codegen.owned import recover_locked
-    from models import registry
 
     t0 = time.perf_counter()
     if not args.check:  # an interrupted run left a swap half done: put it back first, and say so
         for name in recover_locked(registry.models_dir()):
-            _say(f"models/{name}: put back as it was before an interrupted `generate --urdf`")
+            say(f"models/{name}: put back as it was before an interrupted `generate --urdf`")
         for name in recover_locked(paths.generated_dir()):
-            _say(f"generated/{name}: put back as it was before an interrupted `generate`")
+            say(f"generated/{name}: put back as it was before an interrupted `generate`")
     if args.urdf or args.name:
         if args.model or args.check:
             raise UserError("--urdf makes a model: give it no MODEL and no --check")
         reports = _generate_urdf(args)
     else:
-        reports = generate(_models(args.model), check=args.check, force=args.force, progress=_say)
+        reports = generate(_models(args.model), check=args.check, force=args.force, progress=say)
     for r in reports:
         print("\n".join(r.lines()))
     print(f"({time.perf_counter() - t0:.2f} s)")
     stale = [r for r in reports if r.status.startswith("stale")]
     if stale:
-        _say("generated/ is stale: run `roughgen generate`")
+        say("generated/ is stale: run `roughgen generate`")
         return 1
     return 0
 
@@ -117,10 +117,10 @@ def cmd_generate(args: argparse.Namespace) -> int:
 def _generate_urdf(args: argparse.Namespace) -> list:
     """``models/<name>/`` from ``--urdf``, then its ``generated/<name>/``: both or neither (a failure puts
     back the model folder that was there)."""
+    from base.owned import Swap
+    from codegen import registry
     from codegen.generate import generate
-    from codegen.owned import Swap
     from codegen.urdf_import import stage_model
-    from models import registry
 
     if not (args.urdf and args.name):
         raise UserError("--urdf PATH and --name NAME go together")
@@ -138,10 +138,10 @@ def _generate_urdf(args: argparse.Namespace) -> list:
             base=args.base,
             mend_inertia=args.mend_inertia,
             allow_massless=args.allow_massless,
-            say=_say,
+            say=say,
         )
         swap.commit()
-        return generate([args.name], force=True, progress=_say)
+        return generate([args.name], force=True, progress=say)
 
 
 def cmd_init(args: argparse.Namespace) -> int:
@@ -161,9 +161,9 @@ def cmd_build(args: argparse.Namespace) -> int:
     for name in names:
         why = is_stale(name)
         if why is not None:
-            _say(f"note: generated/{name} is stale ({why}): building it as it is; `roughgen generate` updates it")
-    _say(f"building {', '.join(names)} for {args.target} ({args.precision})")
-    for out in build_models(names, args.target, args.precision, progress=_say):
+            say(f"note: generated/{name} is stale ({why}): building it as it is; `roughgen generate` updates it")
+    say(f"building {', '.join(names)} for {args.target} ({args.precision})")
+    for out in build_models(names, args.target, args.precision, progress=say):
         print(out)
     return 0
 
@@ -177,7 +177,7 @@ def cmd_eval(args: argparse.Namespace) -> int:
     print(json.dumps(outputs, allow_nan=False))
     bad = non_finite(outputs)
     if bad:
-        _say(f"roughgen: {', '.join(bad)}: non-finite values (written as null)")
+        say(f"roughgen: {', '.join(bad)}: non-finite values (written as null)")
         return 3
     return 0
 
@@ -199,9 +199,9 @@ def cmd_run_target(args: argparse.Namespace) -> int:
     robot = ROBOTS.get(model)
     replay = None
     if args.replay and robot is not None and robot.replay is not None:
-        _say(f"logging {args.replay} ticks of the {model}'s simulation to replay")
+        say(f"logging {args.replay} ticks of the {model}'s simulation to replay")
         replay = robot.replay(args.replay)
-    report = run_target(model, vectors=args.vectors, progress=_say, replay=replay)
+    report = run_target(model, vectors=args.vectors, progress=say, replay=replay)
     print(json.dumps(report, indent=2, sort_keys=True))
     return 0
 
@@ -210,7 +210,7 @@ def cmd_bench(args: argparse.Namespace) -> int:
     from bench.harness import run_bench
 
     models = [m for name in args.model for m in _models(name)] if args.model else None
-    result = run_bench(quick=args.quick, progress=_say, models=models, scaling=args.scaling)
+    result = run_bench(quick=args.quick, progress=say, models=models, scaling=args.scaling)
     print(json.dumps(result, indent=2, sort_keys=True))
     return 0
 
@@ -243,7 +243,7 @@ def cmd_sim(args: argparse.Namespace) -> int:
         print(json.dumps(shown if len(plans) == 1 else {c.robot: shown}, indent=2))
         failed += bad
     for msg in failed:
-        _say(f"roughgen: {msg}")
+        say(f"roughgen: {msg}")
     return 3 if failed else 0
 
 
@@ -288,12 +288,12 @@ def cmd_sweep(args: argparse.Namespace) -> int:
         fresh, stored, same = replay(sweep, folder, args.replay)
         print(json.dumps({"replayed": fresh, "stored": stored}, indent=2, sort_keys=True, default=str))
         if stored is None:
-            _say(f"roughgen: row {args.replay} was never run: nothing to compare")
+            say(f"roughgen: row {args.replay} was never run: nothing to compare")
             return 0
-        _say(f"roughgen: row {args.replay} {'replays exactly' if same else 'DIFFERS from the stored row'}")
+        say(f"roughgen: row {args.replay} {'replays exactly' if same else 'DIFFERS from the stored row'}")
         return 0 if same else 3
     workers = (os.cpu_count() or 1) if args.workers is None else args.workers
-    outcome = run_sweep(sweep, folder, workers=workers, scheduler=args.scheduler, progress=_say)
+    outcome = run_sweep(sweep, folder, workers=workers, scheduler=args.scheduler, progress=say)
     print(json.dumps(vars(outcome) | {"table": str(outcome.table)}, indent=2))
     return 3 if outcome.failed else 0
 
@@ -324,6 +324,7 @@ def _int_in(lo: int, hi: int) -> Callable[[str], int]:
 
 def parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="roughgen", description=__doc__)
+    p.add_argument("--debug", action="store_true", help="on a bug, print its traceback here too")
     sub = p.add_subparsers(dest="command", required=True)
 
     def add(name: str, fn: Callable[[argparse.Namespace], int], help_: str) -> argparse.ArgumentParser:
@@ -423,34 +424,48 @@ def parser() -> argparse.ArgumentParser:
 
 
 def main(argv: list[str] | None = None) -> int:
-    from codegen.owned import OwnershipError
-    from models.common.declare import ModelError
-    from sim.sweep import SweepError
-
     args = parser().parse_args(argv)
     if threading.current_thread() is threading.main_thread():  # SIGTERM unwinds like Ctrl-C: swaps undone
         signal.signal(signal.SIGTERM, _terminate)
-    if args.func is not cmd_init and outside_any_project():
-        _say(f"note: no roughgen.toml here or above: working on roughgen's own checkout ({paths.install_root()})")
     try:
+        if args.func is not cmd_init and outside_any_project():
+            say(f"note: no roughgen.toml here or above: working on roughgen's own checkout ({paths.install_root()})")
         code: int = args.func(args)
         sys.stdout.flush()
         return code
-    except (UserError, OwnershipError, URDFImportError, EvalError, SweepError, ModelError, ProjectError) as exc:
-        _say(f"roughgen: error: {exc}")
-        return 2
-    except (KeyError, ValueError, RuntimeError, OSError) as exc:
-        if isinstance(exc, BrokenPipeError):
-            return _closed_pipe()
-        msg = exc.args[0] if isinstance(exc, KeyError) and exc.args else exc
-        _say(f"roughgen: error: {msg}")
-        return 1
+    except RoughgenError as exc:
+        say(f"roughgen: error: {exc}")
+        return exc.exit_code
+    except BrokenPipeError:
+        return _closed_pipe()
+    except OSError as exc:  # the machine's answer (a full disk, a folder not writable): the user's to fix
+        say(f"roughgen: error: {exc}")
+        return OS_ERROR_EXIT
     except Terminated:
-        _say("roughgen: terminated (what was being written is left as it was)")
+        say("roughgen: terminated (what was being written is left as it was)")
         return 143
     except KeyboardInterrupt:
-        _say("roughgen: interrupted (what was being written is left as it was)")
+        say("roughgen: interrupted (what was being written is left as it was)")
         return 130
+    except Exception as exc:
+        return _bug(exc, args.debug)
+
+
+def _bug(exc: Exception, debug: bool) -> int:
+    """Anything that is not a :class:`RoughgenError` is roughgen's own fault: one line saying so and where
+    the traceback went (``--debug`` prints it too)."""
+    text = "".join(traceback.format_exception(exc))
+    where = Path(tempfile.gettempdir()) / f"roughgen-bug-{time.strftime('%Y%m%d-%H%M%S')}-{os.getpid()}.txt"
+    try:
+        where.write_text(f"roughgen {' '.join(sys.argv[1:])}\n\n{text}")
+        told = f"traceback in {where}"
+    except OSError as err:
+        told = f"the traceback could not be written ({err})"
+    if debug:
+        sys.stderr.write(text)
+    first = str(exc).splitlines()[0] if str(exc) else ""
+    say(f"roughgen: bug: {type(exc).__name__}: {first} ({told}; please report it; --debug shows it here)")
+    return BUG_EXIT
 
 
 def _closed_pipe() -> int:

@@ -9,10 +9,11 @@ from typing import Any
 
 import numpy as np
 
+from base.errors import RoughgenError, UnknownNameError
 from codegen.generate import is_stale
 
 
-class EvalError(ValueError):
+class EvalError(RoughgenError, ValueError):
     """Inputs that are not strict JSON numbers, or a generated library that is stale; one line."""
 
 
@@ -53,7 +54,7 @@ def parse_inputs(text: str) -> dict[str, Any]:
 
 
 def _casadi(model: str, function: str, inputs: dict[str, Any]) -> dict[str, np.ndarray]:
-    from models.registry import load_model
+    from codegen.registry import load_model
 
     fn = load_model(model).function(function)
     names = fn.name_in()
@@ -98,7 +99,7 @@ def _c(model: str, function: str, inputs: dict[str, Any], precision: str) -> dic
         raise EvalError(f"generated/{model} is stale ({why}): run `roughgen generate {model}` before --backend c")
     lib = host_library(model, precision)
     if function not in lib.functions:
-        raise KeyError(f"model '{model}' has no function '{function}' (known: {', '.join(lib.functions)})")
+        raise UnknownNameError(f"model '{model}' has no function '{function}' (known: {', '.join(lib.functions)})")
     ports = lib.manifest["functions"][function]["inputs"]
     _names(function, [p["name"] for p in ports], inputs)
     shaped = {p["name"]: _shaped(function, p["name"], inputs[p["name"]], tuple(p["shape"])) for p in ports}

@@ -7,13 +7,13 @@ import os
 import time
 from pathlib import Path
 
+from base import paths
 from bench.pinocchio import markdown as pinocchio_markdown
 from bench.scaling import markdown as scaling_markdown
 from bench.sweep_engine import markdown as sweep_markdown
 from bench.wbc import markdown as wbc_markdown
-from codegen import paths
+from codegen.registry import model_names
 from codegen.render import render_from
-from models.registry import model_names
 from sim.robots import ROBOTS
 
 

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from codegen import paths
+from base import paths
 from codegen.build import build_host
 from runtime.loader import Library
 

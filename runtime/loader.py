@@ -16,15 +16,17 @@ from typing import Any
 
 import numpy as np
 
+from base.errors import RoughgenError
+
 #: Status codes of the generated C (``<model>.h``); a controller step can return all of them.
 STATUS = {0: "ok", 1: "bad input", 2: "bad output", 3: "kernel error", 4: "bad memory"}
 
 
-class ShapeError(ValueError):
+class ShapeError(RoughgenError, ValueError):
     """An input array does not have the shape the manifest declares."""
 
 
-class LoadError(RuntimeError):
+class LoadError(RoughgenError, RuntimeError):
     """The library or manifest is missing, or they do not match."""
 
 

@@ -13,9 +13,9 @@ import ast
 import hashlib
 from pathlib import Path
 
+from base.project import INSTALL
 from codegen.objcache import compiler_id
 from codegen.targets import host
-from models.common.project import INSTALL
 
 #: roughgen's own packages: imports of anything else (numpy, pybullet) are pinned in pyproject.toml.
 OURS = ("models", "codegen", "runtime", "sim", "bench", "roughgen")

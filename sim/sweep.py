@@ -44,10 +44,11 @@ import numpy as np
 import pyarrow as pa
 import pyarrow.parquet as pq
 
+from base.errors import RoughgenError
 from sim.fingerprint import run_fingerprint
 
 
-class SweepError(ValueError):
+class SweepError(RoughgenError, ValueError):
     """A sweep definition that cannot be run, named by its file and key."""
 
 

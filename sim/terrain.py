@@ -16,10 +16,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from base.errors import RoughgenError
+
 Point = tuple[float, float]
 
 
-class TerrainError(ValueError):
+class TerrainError(RoughgenError, ValueError):
     """A terrain primitive is malformed (non-convex footprint, top below bottom, ...)."""
 
 

@@ -13,9 +13,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from codegen import paths
+from base import paths
+from codegen.registry import load_model, model_names
 from models.common.spec import ModelDef
-from models.registry import load_model, model_names
 from roughgen import checks
 from runtime.host import host_library
 from runtime.loader import Library
@@ -108,3 +108,13 @@ def lib_single() -> Library:
 
 
 ROOT = Path(__file__).resolve().parent.parent
+#: The parts of the checkout a test copies to break or edit freely: roughgen's own code (what a generate
+#: run imports) and the generated tree.
+SOURCES = ("base", "models", "codegen", "generated", "runtime")
+
+
+def copy_sources(dest: Path, parts: tuple[str, ...] = SOURCES) -> Path:
+    """``parts`` of the checkout copied into ``dest`` (caches and staging leftovers aside); ``dest``."""
+    for d in parts:
+        shutil.copytree(ROOT / d, dest / d, ignore=shutil.ignore_patterns("__pycache__", ".staging-*"))
+    return dest

@@ -12,7 +12,7 @@ import pytest
 
 from bench import numpy_ref
 from bench.harness import time_c
-from models.registry import load_model
+from codegen.registry import load_model
 
 N_CASES = 100
 RTOL = ATOL = 1e-9

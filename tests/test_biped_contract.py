@@ -20,7 +20,7 @@ from pathlib import Path
 
 import pytest
 
-from codegen import paths
+from base import paths
 from codegen.build import run
 from codegen.targets import STRICT, host
 from models.biped import HERE, tick_ports

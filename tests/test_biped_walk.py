@@ -14,7 +14,7 @@ import json
 import numpy as np
 import pytest
 
-from models.registry import load_model
+from codegen.registry import load_model
 from sim.biped.control import WBCController
 from sim.biped.run import Scenario, run
 from tests.conftest import ROOT

@@ -8,7 +8,7 @@ import subprocess
 
 import pytest
 
-from codegen import paths
+from base import paths
 from codegen.build import build_cortex_m4, model_c_files, run
 from codegen.targets import STRICT, cortex_m4, host
 from roughgen.checks import sanitizer_fuzz

@@ -98,9 +98,9 @@ def test_sim_takes_several_robots_in_one_call_and_names_what_it_cannot_run(capsy
     assert main(["sim", "biped-walk", "--controller", "wbc"]) == 2
     assert "--controller does not apply" in capsys.readouterr().err
     # each robot's campaign names the controllers it knows, before it builds anything
-    assert main(["sim", "rover-circles4", "--controller", "joystick"]) == 1
+    assert main(["sim", "rover-circles4", "--controller", "joystick"]) == 2
     assert "unknown variant 'joystick' (known: adaptive" in capsys.readouterr().err
-    assert main(["sim", "sixtrack-trench", "--controller", "joystick"]) == 1
+    assert main(["sim", "sixtrack-trench", "--controller", "joystick"]) == 2
     assert "unknown controller 'joystick' (known: unified" in capsys.readouterr().err
 
 

@@ -10,7 +10,7 @@ import sys
 import numpy as np
 import pytest
 
-from codegen import paths
+from base import paths
 from codegen.deploy import DeployError, deploy
 from codegen.run_target import cross_flags
 from codegen.targets import STRICT, host

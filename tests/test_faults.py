@@ -7,7 +7,6 @@ import hashlib
 import json
 import os
 import re
-import shutil
 import signal
 import subprocess
 import sys
@@ -17,9 +16,10 @@ from pathlib import Path
 import pybullet_data
 import pytest
 
-from codegen import owned
+from base import owned
+from base.errors import BUG_EXIT
 from roughgen.cli import parser
-from tests.conftest import ROOT, roughgen_in
+from tests.conftest import ROOT, copy_sources, roughgen_in
 from tests.test_generate import roughgen
 
 A1 = Path(pybullet_data.getDataPath()) / "a1" / "a1.urdf"
@@ -39,8 +39,7 @@ def tree(folder: Path) -> dict[str, str]:
 def project(tmp_path: Path) -> Path:
     """A copy of the project to break freely; the user's own folder ``notes/`` beside it."""
     root = tmp_path / "project"
-    for d in ("models", "codegen", "generated", "runtime"):
-        shutil.copytree(ROOT / d, root / d, ignore=shutil.ignore_patterns("__pycache__"))
+    copy_sources(root)
     (tmp_path / "notes").mkdir()
     (tmp_path / "notes" / "todo.txt").write_text("the user's own notes\n")
     return root
@@ -201,7 +200,7 @@ def test_a_hand_edit_is_refused_and_force_says_it_is_replaced(project):
 #: killed there, like ``kill -9``: no clean-up runs).
 DRIVER = """
 import os, sys
-from codegen import owned
+from base import owned
 from roughgen.cli import main
 k, how = int(sys.argv[1]), sys.argv[2]
 calls = [0]
@@ -317,6 +316,37 @@ def test_numeric_options_are_checked_before_any_work(project, args):
     assert tree(project) == before
 
 
+def _inject_bug(project: Path) -> None:
+    """A ``KeyError`` in roughgen's own code, where ``roughgen list`` reads each manifest."""
+    gen = project / "codegen" / "generate.py"
+    text = gen.read_text()
+    head = "def read_manifest(name: str) -> dict | None:\n"
+    assert head in text
+    gen.write_text(text.replace(head, head + '    raise KeyError("injected")\n', 1))
+
+
+def test_a_bug_says_it_is_one_and_where_its_traceback_is(project):
+    _inject_bug(project)
+    before = tree(project)
+    r = roughgen(project, "list")
+    line = one_line_error(r, BUG_EXIT, "bug", "KeyError", "injected", "--debug")
+    where = Path(re.search(r"traceback in (\S+?);", line).group(1))
+    text = where.read_text()
+    assert "Traceback" in text and 'raise KeyError("injected")' in text and "read_manifest" in text
+    where.unlink()
+    assert tree(project) == before
+    debug = roughgen(project, "--debug", "list")
+    assert debug.returncode == BUG_EXIT and 'raise KeyError("injected")' in debug.stderr
+    Path(re.search(r"traceback in (\S+?);", debug.stderr).group(1)).unlink()
+
+
+def test_a_user_error_stays_one_line_exit_2(project):
+    one_line_error(roughgen(project, "generate", "nosuchmodel"), 2, "unknown model 'nosuchmodel'", "known:")
+    one_line_error(
+        roughgen(project, "eval", "sixtrack", "nosuchfunction", "--inputs", "{}"), 2, "no function 'nosuchfunction'"
+    )
+
+
 def test_a_closed_pipe_ends_quietly(project):
     env = dict(os.environ, ROUGHGEN_ROOT=str(project), PYTHONPATH=str(project))
     code = "import sys; from roughgen.cli import main; sys.exit(main())"
@@ -335,7 +365,7 @@ def test_a_closed_pipe_ends_quietly(project):
 #: that a Ctrl-C lands there every time
 HELD = """
 import os, sys, time
-from codegen import owned
+from base import owned
 from roughgen.cli import main
 calls = [0]
 real = owned._rename

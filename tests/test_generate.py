@@ -5,7 +5,6 @@ from __future__ import annotations
 import hashlib
 import os
 import re
-import shutil
 import subprocess
 import sys
 import time
@@ -14,7 +13,7 @@ from pathlib import Path
 import pytest
 
 from codegen.generate import is_stale
-from tests.conftest import ROOT, record
+from tests.conftest import copy_sources, record
 
 
 def snapshot(folder: Path) -> dict[str, str]:
@@ -28,9 +27,7 @@ def snapshot(folder: Path) -> dict[str, str]:
 @pytest.fixture
 def project(tmp_path: Path) -> Path:
     """A copy of the project's sources and generated tree, to edit freely."""
-    for d in ("models", "codegen", "generated", "runtime"):
-        shutil.copytree(ROOT / d, tmp_path / d, ignore=shutil.ignore_patterns("__pycache__", ".staging-*"))
-    return tmp_path
+    return copy_sources(tmp_path)
 
 
 def roughgen(root: Path, *args: str) -> subprocess.CompletedProcess:

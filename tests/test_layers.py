@@ -13,7 +13,7 @@ import pytest
 
 from tests.conftest import ROOT
 
-PACKAGES = ("models", "codegen", "runtime", "sim", "bench", "roughgen")
+PACKAGES = ("base", "models", "codegen", "runtime", "sim", "bench", "roughgen")
 LINT = Path(sys.executable).with_name("lint-imports")
 
 

@@ -26,7 +26,7 @@ def test_wrong_shape_is_a_clear_error(lib_double):
 
 def test_runtime_never_imports_casadi():
     code = (
-        "import sys, runtime.loader; from codegen import paths; "
+        "import sys, runtime.loader; from base import paths; "
         "assert 'casadi' not in sys.modules, 'runtime imported casadi'"
     )
     subprocess.run([sys.executable, "-c", code], check=True)

@@ -14,7 +14,7 @@ from pathlib import Path
 import pybullet_data
 import pytest
 
-from models.common.project import ProjectError, load_project
+from base.project import ProjectError, load_project
 from tests.conftest import CROSS, QEMU, ROOT
 
 A1 = Path(pybullet_data.getDataPath()) / "a1" / "a1.urdf"

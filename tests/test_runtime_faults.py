@@ -7,7 +7,7 @@ import re
 import numpy as np
 import pytest
 
-from codegen import paths
+from base import paths
 from models.rover.params import load_params as rover_params
 from models.sixtrack.params import load_params as sixtrack_params
 from runtime.loader import STATUS

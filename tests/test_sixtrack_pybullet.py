@@ -18,7 +18,7 @@ import numpy as np
 import pybullet as pb
 import pytest
 
-from models.registry import load_model
+from codegen.registry import load_model
 from models.sixtrack.params import N_LEGS, PARAMS_FILE, ParamError, load_params
 from sim.sixtrack.urdf import render_urdf, write_urdf
 

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import json
-import shutil
 from pathlib import Path
 
 import numpy as np
@@ -11,7 +10,7 @@ import pybullet_data
 import pytest
 
 from models.common.urdf import parse
-from tests.conftest import ROOT
+from tests.conftest import copy_sources
 from tests.test_generate import roughgen
 
 pin = pytest.importorskip("pinocchio")
@@ -23,8 +22,7 @@ FEET = ["FR_toe", "FL_toe", "RR_toe", "RL_toe"]
 @pytest.fixture(scope="module")
 def project(tmp_path_factory) -> Path:
     root = tmp_path_factory.mktemp("urdfproject")
-    for d in ("models", "codegen", "generated", "runtime"):
-        shutil.copytree(ROOT / d, root / d, ignore=shutil.ignore_patterns("__pycache__", ".staging-*"))
+    copy_sources(root)
     r = roughgen(root, "generate", "--urdf", str(A1), "--name", "a1", "--frames", ",".join(FEET))
     assert r.returncode == 0, r.stderr
     return root

@@ -19,6 +19,7 @@ from dataclasses import dataclass
 import casadi as ca
 import numpy as np
 
+from base.errors import BadValueError
 from models.biped.wbc import FEET, N_REF, ref_slices, rot_error
 from models.common.linalg import Sym
 from models.common.rbd import TreeDynamics, quat_matrix
@@ -40,7 +41,7 @@ class IK:
         self.p = p
         missing = [j.name for j in tree.moving if j.lower is None or j.upper is None]
         if missing:
-            raise ValueError(f"the IK needs position limits on every joint; missing on {', '.join(missing)}")
+            raise BadValueError(f"the IK needs position limits on every joint; missing on {', '.join(missing)}")
         self.lower = np.array([j.lower for j in tree.moving], dtype=float)
         self.tau_max = np.array([j.effort for j in tree.moving], dtype=float)
         self.upper = np.array([j.upper for j in tree.moving], dtype=float)

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+from base.errors import BadValueError
 from models.biped.wbc import WBC
 from models.common.cstruct import INT, REAL, Const, CStruct, Field, render_header
 
@@ -76,7 +77,7 @@ class TickPorts:
         }
         wrong = [f"{k} {v} (the tick declares {self.const(k)})" for k, v in seen.items() if v != self.const(k)]
         if wrong:
-            raise ValueError(f"{manifest['model']}: the generated wbc_qp has {', '.join(wrong)}: regenerate")
+            raise BadValueError(f"{manifest['model']}: the generated wbc_qp has {', '.join(wrong)}: regenerate")
 
 
 def declare(nq: int, nv: int, nj: int, nx: int) -> TickPorts:

@@ -22,6 +22,7 @@ from dataclasses import dataclass
 import casadi as ca
 import numpy as np
 
+from base.errors import BadValueError
 from models.common.linalg import Sym
 from models.common.rbd import GRAVITY, TreeDynamics
 from models.common.urdf_tree import Tree
@@ -94,7 +95,7 @@ class WBC:
         self.m = 6 + self.nj + self.n_rho
         limits = [j.effort for j in tree.moving]
         if any(e is None or e <= 0 for e in limits):
-            raise ValueError("every actuated joint needs a positive effort limit in the URDF")
+            raise BadValueError("every actuated joint needs a positive effort limit in the URDF")
         self.tau_max = np.array(limits, dtype=float)
 
     def function(self) -> ca.Function:

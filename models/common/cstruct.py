@@ -13,13 +13,15 @@ import re
 from collections.abc import Sequence
 from dataclasses import dataclass
 
+from base.errors import RoughgenError
+
 REAL = "real"
 INT = "int"
 KINDS = (REAL, INT)
 _IDENT = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*$")
 
 
-class DeclarationError(ValueError):
+class DeclarationError(RoughgenError, ValueError):
     """A declaration C could not compile: a bad name, kind or size, or a name used twice."""
 
 

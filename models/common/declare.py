@@ -25,6 +25,7 @@ from collections.abc import Iterable
 
 import casadi as ca
 
+from base.errors import RoughgenError
 from models.common.spec import Controller, ModelDef
 
 C_NAME = re.compile(r"[A-Za-z_][A-Za-z0-9_]*")
@@ -74,7 +75,7 @@ FUNCTION_SUFFIXES = ("", "_in", "_out")
 CONTROLLER_SUFFIXES = (*FUNCTION_SUFFIXES, "_step", "_step_in", "_step_out", "_mem", "_init")
 
 
-class ModelError(ValueError):
+class ModelError(RoughgenError, ValueError):
     """A model's declaration that cannot be generated; one line."""
 
 

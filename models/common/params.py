@@ -13,8 +13,10 @@ import tomllib
 from collections.abc import Iterable
 from pathlib import Path
 
+from base.errors import RoughgenError
 
-class ParamError(ValueError):
+
+class ParamError(RoughgenError, ValueError):
     """A missing, unknown or out-of-range parameter, named by its TOML section and key."""
 
 

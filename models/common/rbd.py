@@ -21,6 +21,7 @@ from dataclasses import dataclass
 import casadi as ca
 import numpy as np
 
+from base.errors import BadValueError, UnknownNameError
 from models.common import spatial as sp
 from models.common.linalg import Sym, cholesky_solve, rot_rpy_np, skew
 from models.common.urdf_tree import Joint, Tree, bodies, placed
@@ -229,7 +230,7 @@ class TreeDynamics:
     def frame_pose(self, q: ca.SX, link: str) -> tuple[Sym, Sym]:
         """Position (3) and rotation (3x3) of ``link``'s frame in the world."""
         if link not in self.tree.inertials:
-            raise KeyError(f"no link '{link}' (links: {', '.join(self.tree.links)})")
+            raise UnknownNameError(f"no link '{link}' (links: {', '.join(self.tree.links)})")
         return self.placements(q)[link]
 
     def frame_motion(self, q: ca.SX, v: Sym, link: str) -> tuple[Sym, Sym]:
@@ -285,7 +286,7 @@ class TreeDynamics:
         """Centre of mass in the world."""
         total = sum(self.tree.inertials[k].mass for k in self.tree.links)
         if total <= 0:
-            raise ValueError("the URDF has no mass")
+            raise BadValueError("the URDF has no mass")
         acc_sum: Sym = ca.DM.zeros(3)
         for link, (p, r) in self.placements(q).items():
             ine = self.tree.inertials[link]

@@ -8,6 +8,8 @@ from dataclasses import dataclass, field
 import casadi as ca
 import numpy as np
 
+from base.errors import UnknownNameError
+
 #: One call's inputs by name (arrays, or floats for scalars).
 Inputs = dict[str, np.ndarray | float]
 #: Draws realistic inputs for a function or a controller step.
@@ -99,4 +101,4 @@ class ModelDef:
             if f.name() == name:
                 return f
         known = ", ".join(f.name() for f in self.all_functions())
-        raise KeyError(f"model '{self.name}' has no function '{name}' (known: {known})")
+        raise UnknownNameError(f"model '{self.name}' has no function '{name}' (known: {known})")

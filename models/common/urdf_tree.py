@@ -11,13 +11,14 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from base.errors import RoughgenError
 from models.common.linalg import rot_rpy_np
 
 #: What the base of a robot is: bolted to the world, or free in it (six more coordinates).
 BASES = ("fixed", "floating")
 
 
-class URDFError(ValueError):
+class URDFError(RoughgenError, ValueError):
     """A URDF that cannot be turned into a kinematic tree, with the element at fault."""
 
 

@@ -16,7 +16,8 @@ from typing import Any
 
 import numpy as np
 
-from codegen import paths
+from base import paths
+from base.errors import UnknownNameError
 from runtime.host import host_library
 from sim.biped.control import WBCController
 from sim.biped.run import DT, SETTLE_S, Scenario, run
@@ -96,7 +97,7 @@ def campaign(names: list[str], out_root: Path | None = None) -> Campaign:
 
     for n in names:
         if n not in NAMES:
-            raise ValueError(f"unknown biped scenario '{n}' (known: {', '.join(NAMES)})")
+            raise UnknownNameError(f"unknown biped scenario '{n}' (known: {', '.join(NAMES)})")
     host_library("biped")  # build once, before the workers start
     root = out_root or paths.out_dir()
 

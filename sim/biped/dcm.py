@@ -71,6 +71,8 @@ from pathlib import Path
 import numpy as np
 import numpy.typing as npt
 
+from base.errors import BadValueError
+
 Vec = npt.NDArray[np.float64]
 FootState = tuple[Vec, Vec, Vec]
 
@@ -102,7 +104,7 @@ class Gait:
 
     def __post_init__(self) -> None:
         if isinstance(self.steps, bool) or not isinstance(self.steps, int | np.integer) or self.steps < 1:
-            raise ValueError(f"Gait.steps must be an integer >= 1, got {self.steps!r}")
+            raise BadValueError(f"Gait.steps must be an integer >= 1, got {self.steps!r}")
         positive = {
             "period": self.period,
             "z_com": self.z_com,
@@ -112,13 +114,13 @@ class Gait:
         }
         for name, value in positive.items():
             if not (math.isfinite(value) and value > 0.0):
-                raise ValueError(f"Gait.{name} must be a finite value > 0, got {value!r}")
+                raise BadValueError(f"Gait.{name} must be a finite value > 0, got {value!r}")
         if not (0.0 < self.ds_fraction < 1.0):
-            raise ValueError(f"Gait.ds_fraction must lie strictly between 0 and 1, got {self.ds_fraction!r}")
+            raise BadValueError(f"Gait.ds_fraction must lie strictly between 0 and 1, got {self.ds_fraction!r}")
         if not math.isfinite(self.stride):
-            raise ValueError(f"Gait.stride must be finite, got {self.stride!r}")
+            raise BadValueError(f"Gait.stride must be finite, got {self.stride!r}")
         if not (math.isfinite(self.step_height) and self.step_height >= 0.0):
-            raise ValueError(f"Gait.step_height must be a finite value >= 0, got {self.step_height!r}")
+            raise BadValueError(f"Gait.step_height must be a finite value >= 0, got {self.step_height!r}")
 
     @property
     def t_ss(self) -> float:

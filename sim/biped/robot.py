@@ -16,6 +16,7 @@ from pathlib import Path
 import numpy as np
 import pybullet as pb
 
+from base.errors import BadValueError
 from models.common.urdf import parse
 
 URDF = Path(__file__).resolve().parents[2] / "models" / "biped" / "model.urdf"
@@ -59,7 +60,7 @@ class Biped:
         self.feet = [link_index[f] for f in FOOT_LINKS]
         base_inertial = pb.getDynamicsInfo(self.body, -1, physicsClientId=client)[3]
         if np.linalg.norm(base_inertial) > 1e-12:
-            raise ValueError("the base link's inertial frame must coincide with its link frame")
+            raise BadValueError("the base link's inertial frame must coincide with its link frame")
         for link in [-1, *range(pb.getNumJoints(self.body, physicsClientId=client))]:
             pb.changeDynamics(self.body, link, linearDamping=0.0, angularDamping=0.0, physicsClientId=client)
         for f in self.feet:
@@ -146,7 +147,7 @@ def perturbed_urdf(dest: Path, extra_mass: float = 0.0, com_ahead: float = 0.0, 
     link = next(ln for ln in tree.iter("link") if ln.get("name") == "torso")
     mass_el, origin = link.find("inertial/mass"), link.find("inertial/origin")
     if mass_el is None or origin is None:
-        raise ValueError(f"{urdf}: the torso needs an inertial with mass and origin")
+        raise BadValueError(f"{urdf}: the torso needs an inertial with mass and origin")
     m_torso = float(mass_el.get("value", "0")) + extra_mass
     mass_el.set("value", repr(m_torso))
     xyz = [float(x) for x in origin.get("xyz", "0 0 0").split()]

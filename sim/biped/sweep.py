@@ -5,6 +5,7 @@ from __future__ import annotations
 
 from functools import cache
 
+from base.errors import BadValueError
 from sim.biped.control import WBCController
 from sim.biped.dcm import Gait
 from sim.biped.run import Scenario, run
@@ -18,13 +19,13 @@ def push_start(gait: Gait, phase: str, push_s: float = PUSH_S, after: float = AF
     """When a ``push_s`` push centred in the first ``phase`` ("single" or "double" support) of a step
     after ``after`` starts: steps are a single support then a double support, after the initial one."""
     if phase not in ("single", "double"):
-        raise ValueError(f"phase must be 'single' or 'double', not '{phase}'")
+        raise BadValueError(f"phase must be 'single' or 'double', not '{phase}'")
     for k in range(gait.steps):
         ss = gait.t_start + k * gait.period
         mid = ss + gait.t_ss / 2 if phase == "single" else ss + gait.t_ss + gait.t_ds / 2
         if mid - push_s / 2 >= after:
             return mid - push_s / 2
-    raise ValueError(f"no {phase} support after {after} s in a {gait.steps}-step walk")
+    raise BadValueError(f"no {phase} support after {after} s in a {gait.steps}-step walk")
 
 
 @cache
@@ -36,7 +37,7 @@ def row(scenario: str, params: dict, seed: int) -> dict:
     """One walk: ``params`` ``push_n`` (N), ``direction_deg`` (from forward towards the left) and
     ``phase`` (single or double support). The simulation is deterministic: ``seed`` is not used."""
     if scenario != "walk-push":
-        raise ValueError(f"the biped sweeps scenario 'walk-push', not '{scenario}'")
+        raise BadValueError(f"the biped sweeps scenario 'walk-push', not '{scenario}'")
     gait = Gait()
     sc = Scenario(
         "walk-push",

@@ -16,7 +16,8 @@ from typing import Any
 
 import numpy as np
 
-from codegen import paths
+from base import paths
+from base.errors import UnknownNameError
 from sim.campaign import Campaign, atomic_dir, merge_summary, say
 from sim.rover.run import VARIANTS, load_library, run
 from sim.rover.scenarios import NAMES, SCENARIOS, TRAVERSE
@@ -64,10 +65,10 @@ def campaign(scenarios: list[str], variants: list[str], out_root: Path | None = 
 
     for s in scenarios:
         if s not in NAMES:
-            raise ValueError(f"unknown rover scenario '{s}' (known: {', '.join(NAMES)})")
+            raise UnknownNameError(f"unknown rover scenario '{s}' (known: {', '.join(NAMES)})")
     for v in variants:
         if v not in VARIANTS:
-            raise ValueError(f"unknown variant '{v}' (known: {', '.join(VARIANTS)})")
+            raise UnknownNameError(f"unknown variant '{v}' (known: {', '.join(VARIANTS)})")
     load_library()  # build once, before the workers start
     root = out_root or paths.out_dir()
 

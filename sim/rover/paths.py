@@ -6,8 +6,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from base.errors import RoughgenError
 
-class PathError(ValueError):
+
+class PathError(RoughgenError, ValueError):
     """A path that cannot be built (empty, non-finite, a segment of no length)."""
 
 

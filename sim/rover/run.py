@@ -16,6 +16,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from base.errors import UnknownNameError
 from models.rover.params import RoverParams, load_params
 from runtime.host import host_library
 from runtime.loader import Library
@@ -105,7 +106,7 @@ def run(
 ) -> tuple[dict, Log]:
     """Drive ``scn`` with one controller variant; returns the metrics and the per-tick log."""
     if variant not in VARIANTS:
-        raise ValueError(f"unknown variant '{variant}' (known: {', '.join(VARIANTS)})")
+        raise UnknownNameError(f"unknown variant '{variant}' (known: {', '.join(VARIANTS)})")
     sliding, limiter = VARIANTS[variant]
     p, sp = load_params(), load_sim_params()
     rng = np.random.default_rng(seed)

@@ -6,6 +6,7 @@ from __future__ import annotations
 import dataclasses
 from functools import cache
 
+from base.errors import BadValueError
 from runtime.loader import Library
 from sim.rover.run import Scenario, load_library, run
 from sim.rover.scenarios import circles4, circles_ground
@@ -31,10 +32,10 @@ def circles(params: dict) -> Scenario:
 def row(scenario: str, params: dict, seed: int) -> dict:
     """One run: ``params`` ``v_des_mps``, ``grass_mu``, ``limiter`` (on/off), optionally ``max_time_s``."""
     if scenario != "circles":
-        raise ValueError(f"the rover sweeps scenario 'circles', not '{scenario}'")
+        raise BadValueError(f"the rover sweeps scenario 'circles', not '{scenario}'")
     limiter = str(params.get("limiter", "on"))
     if limiter not in LIMITER:
-        raise ValueError(f"limiter must be one of {', '.join(LIMITER)}, not '{limiter}'")
+        raise BadValueError(f"limiter must be one of {', '.join(LIMITER)}, not '{limiter}'")
     max_time = params.get("max_time_s")
     metrics, _ = run(
         circles(params),

@@ -25,6 +25,7 @@ from dataclasses import dataclass
 import numpy as np
 import pybullet as pb
 
+from base.errors import BadValueError
 from models.common.params import num, read_toml
 from models.rover.params import PARAMS_FILE, G, RoverParams
 from sim.world import cross
@@ -153,14 +154,14 @@ class Rover:
         r, w = sp.wheel_radius, sp.wheel_width
         chassis_mass = p.m_u - 4 * sp.wheel_mass
         if chassis_mass <= 0:
-            raise ValueError("params.toml: [sim] wheel_mass_kg leaves no mass for the chassis frame")
+            raise BadValueError("params.toml: [sim] wheel_mass_kg leaves no mass for the chassis frame")
         # frames: the base (chassis) origin is under the CoM at wheel-centre height
         wheel_xy = [(p.a, p.d / 2), (p.a, -p.d / 2), (-p.b, p.d / 2), (-p.b, -p.d / 2)]
         wheel_iz = sum(sp.wheel_mass * (x**2 + y**2) for x, y in wheel_xy)
         chassis_iz = chassis_mass * (p.L**2 + p.d**2) / 12
         body_iz = p.Iz - wheel_iz - chassis_iz
         if body_iz <= 0:
-            raise ValueError("params.toml: Iz_kgm2 is smaller than the wheels' and chassis's own yaw inertia")
+            raise BadValueError("params.toml: Iz_kgm2 is smaller than the wheels' and chassis's own yaw inertia")
         col_chassis = pb.createCollisionShape(
             pb.GEOM_BOX, halfExtents=[p.L / 2, p.d / 2 - w, 0.04], physicsClientId=cid
         )

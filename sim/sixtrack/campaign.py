@@ -16,7 +16,8 @@ from pathlib import Path
 
 import numpy as np
 
-from codegen import paths
+from base import paths
+from base.errors import UnknownNameError
 from sim.campaign import Campaign, atomic_dir, merge_summary
 from sim.campaign import say as _say
 from sim.sixtrack import plots
@@ -68,7 +69,7 @@ def campaign(
         get_scenario(s)  # unknown names fail before any work starts
     for c in controllers:
         if c not in CONTROLLERS:
-            raise ValueError(f"unknown controller '{c}' (known: {', '.join(CONTROLLERS)})")
+            raise UnknownNameError(f"unknown controller '{c}' (known: {', '.join(CONTROLLERS)})")
     if any(c.startswith("unified") for c in controllers):
         load_library()  # build once, before the workers start
     root = out_root or paths.out_dir()

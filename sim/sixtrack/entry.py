@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import json
 
-from codegen import paths
+from base import paths
 from sim.campaign import Campaign, SimRobot, Standalone, run_campaigns
 from sim.sixtrack import spread
 from sim.sixtrack.campaign import campaign

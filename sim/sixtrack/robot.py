@@ -35,7 +35,7 @@ from pathlib import Path
 import numpy as np
 import pybullet as pb
 
-from codegen import paths
+from base import paths
 from codegen.build import build_shared
 from models.sixtrack.params import N_LEGS, SixTrackParams
 from sim.sixtrack.urdf import write_urdf

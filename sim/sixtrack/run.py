@@ -21,6 +21,7 @@ from pathlib import Path
 
 import numpy as np
 
+from base.errors import UnknownNameError
 from models.sixtrack.params import SixTrackParams, load_params
 from runtime.host import host_library
 from runtime.loader import Library
@@ -100,7 +101,7 @@ def make_controller(
             raise ValueError(f"controller '{name}' needs the compiled library")
         return Unified(lib, plan, slip_gain=1.0 if name == "unified" else 0.0)
     if name not in BASELINES:
-        raise ValueError(f"unknown controller '{name}' (known: {', '.join(CONTROLLERS)})")
+        raise UnknownNameError(f"unknown controller '{name}' (known: {', '.join(CONTROLLERS)})")
     cruise = baseline_speed(name, speed)
     assert cruise is not None  # a baseline always has one: the given speed, or the tune's
     if name == "manual":
@@ -387,7 +388,7 @@ def score(log: Log, plan: Plan, finished_at: float | None, tipped: bool) -> dict
 
 def scenario(name: str) -> Scenario:
     if name not in SCENARIOS:
-        raise ValueError(f"unknown six-track scenario '{name}' (known: {', '.join(SCENARIOS)})")
+        raise UnknownNameError(f"unknown six-track scenario '{name}' (known: {', '.join(SCENARIOS)})")
     return SCENARIOS[name]
 
 

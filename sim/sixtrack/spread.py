@@ -17,7 +17,8 @@ import json
 import math
 from pathlib import Path
 
-from codegen import paths
+from base import paths
+from base.errors import BadValueError
 from sim.campaign import Campaign, atomic_dir
 from sim.campaign import say as _say
 from sim.fingerprint import run_fingerprint
@@ -89,7 +90,7 @@ def campaign(offsets: tuple[float, ...] = OFFSETS_MM, out_root: Path | None = No
     ``out/sixtrack-spread/summary.json``) is the figures by scenario, controller and offset."""
 
     if not offsets or any(not math.isfinite(mm) or abs(mm) > 100.0 for mm in offsets):
-        raise ValueError(f"start offsets must be a few finite millimetres (at most 100), got {offsets!r}")
+        raise BadValueError(f"start offsets must be a few finite millimetres (at most 100), got {offsets!r}")
     load_library()  # build once, before the workers start
     root = out_root or paths.out_dir()
     code = fingerprint()  # of the code the runs start with

@@ -8,6 +8,7 @@ from functools import cache
 
 import numpy as np
 
+from base.errors import BadValueError, UnknownNameError
 from runtime.loader import Library
 from sim.sixtrack.run import CONTROLLERS, load_library, run, scenario
 from sim.sixtrack.scenarios import Scenario
@@ -42,10 +43,10 @@ def row(name: str, params: dict, seed: int) -> dict:
         metrics, _ = run(step(float(params["step_m"])), "unified", _library(), grip=float(params["belt_mu"]))
         return metrics
     if name != "speed":
-        raise ValueError(f"the six-track sweeps scenario 'speed' or 'step', not '{name}'")
+        raise BadValueError(f"the six-track sweeps scenario 'speed' or 'step', not '{name}'")
     controller, v = str(params["controller"]), float(params["speed_mps"])
     if controller not in CONTROLLERS:
-        raise ValueError(f"unknown controller '{controller}' (known: {', '.join(CONTROLLERS)})")
+        raise UnknownNameError(f"unknown controller '{controller}' (known: {', '.join(CONTROLLERS)})")
     scn = scenario(str(params["course"]))
     if controller in PLANNED:
         cfg = dataclasses.replace(scn.plan, v_flat=v, v_obstacle=min(scn.plan.v_obstacle, v))

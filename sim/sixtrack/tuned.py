@@ -6,6 +6,8 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
+from base.errors import RoughgenError
+
 #: The tune's result, read by the runs and the report; rewritten by ``roughgen sim sixtrack-tune``.
 RESULT = Path(__file__).resolve().parent / "tune.json"
 BASELINES = ("decoupled", "manual")
@@ -16,10 +18,10 @@ def chosen_speeds(path: Path = RESULT) -> dict[str, float]:
     try:
         chosen = json.loads(path.read_text())["chosen_speed"]
     except (OSError, ValueError, KeyError) as exc:
-        raise RuntimeError(f"{path}: no baseline tune result ({exc}); run `roughgen sim sixtrack-tune`") from exc
+        raise RoughgenError(f"{path}: no baseline tune result ({exc}); run `roughgen sim sixtrack-tune`") from exc
     missing = [c for c in BASELINES if not isinstance(chosen.get(c), (int, float))]
     if missing:
-        raise RuntimeError(f"{path}: no speed chosen for {', '.join(missing)}; run `roughgen sim sixtrack-tune`")
+        raise RoughgenError(f"{path}: no speed chosen for {', '.join(missing)}; run `roughgen sim sixtrack-tune`")
     return {c: float(chosen[c]) for c in BASELINES}
 
 
@@ -28,7 +30,7 @@ def chosen_lookahead(path: Path = RESULT) -> float:
     try:
         chosen = json.loads(path.read_text())["lookahead"]["chosen"]
     except (OSError, ValueError, KeyError, TypeError) as exc:
-        raise RuntimeError(f"{path}: no look-ahead tune result ({exc}); run `roughgen sim sixtrack-tune`") from exc
+        raise RoughgenError(f"{path}: no look-ahead tune result ({exc}); run `roughgen sim sixtrack-tune`") from exc
     if not isinstance(chosen, (int, float)):
-        raise RuntimeError(f"{path}: no look-ahead chosen for the decoupled tracker; run `roughgen sim sixtrack-tune`")
+        raise RoughgenError(f"{path}: no look-ahead chosen for the decoupled tracker; run `roughgen sim sixtrack-tune`")
     return float(chosen)

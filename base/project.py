@@ -22,13 +22,15 @@ import tomllib
 from dataclasses import dataclass
 from pathlib import Path
 
+from base.errors import RoughgenError
+
 PROJECT_FILE = "roughgen.toml"
 #: The roughgen installation: its shared model code, runtime C and generator.
-INSTALL = Path(__file__).resolve().parents[2]
+INSTALL = Path(__file__).resolve().parents[1]
 _KEYS = ("name", "models", "generated", "build", "out")
 
 
-class ProjectError(ValueError):
+class ProjectError(RoughgenError, ValueError):
     """A ``roughgen.toml`` that cannot be read, named by its path and key."""
 
 

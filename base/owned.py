@@ -28,12 +28,14 @@ import shutil
 from collections.abc import Iterator
 from pathlib import Path
 
+from base.errors import RoughgenError
+
 #: The marker of a folder roughgen writes itself (deploy folders, URDF model folders).
 MARKER = ".roughgen.json"
 _NEW, _OLD, _JOURNAL = ".rg-new-", ".rg-old-", ".rg-swap-"
 
 
-class OwnershipError(RuntimeError):
+class OwnershipError(RoughgenError, RuntimeError):
     """A folder roughgen refuses to replace, or a swap that failed and was undone; one line."""
 
 

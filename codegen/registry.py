@@ -9,8 +9,9 @@ import sys
 import traceback
 from pathlib import Path
 
+from base.errors import UnknownNameError
+from base.project import Project, current
 from models.common.declare import ModelError, check, returned
-from models.common.project import Project, current
 from models.common.spec import ModelDef
 from models.common.urdf_model import URDF_FILE, load
 
@@ -67,7 +68,7 @@ def load_model(name: str) -> ModelDef:
     kinds = discover(project.models)
     if name not in kinds:
         known = ", ".join(sorted(kinds)) or "none"
-        raise KeyError(f"unknown model '{name}' in {project.models} (known: {known})")
+        raise UnknownNameError(f"unknown model '{name}' in {project.models} (known: {known})")
     if kinds[name] == "urdf":
         return check(load(project.models / name))
     try:

@@ -1,10 +1,10 @@
-"""Where things live: the project in use (:mod:`models.common.project`) and the roughgen installation."""
+"""Where things live: the project in use (:mod:`base.project`) and the roughgen installation."""
 
 from __future__ import annotations
 
 from pathlib import Path
 
-from models.common.project import INSTALL, Project, current
+from base.project import INSTALL, Project, current
 
 
 def project() -> Project:

@@ -6,8 +6,10 @@ import shutil
 import subprocess
 from pathlib import Path
 
+from base.errors import RoughgenError
 
-class BuildError(RuntimeError):
+
+class BuildError(RoughgenError, RuntimeError):
     """A compiler is missing or rejected the code; the message says which and why."""
 
 
