@@ -319,3 +319,81 @@ def replaced(
         yield new
         write_marker(new, kind, products)
         swap.commit()
+
+
+#: The part of a folder's hidden name while :func:`filled` fills it (with the filling process's id).
+_FILL = ".rg-fill-"
+
+
+def _alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:
+        return True
+    return True
+
+
+def _drop_dead_fills(parent: Path) -> None:
+    """Folders a killed :func:`filled` left half-filled in ``parent`` (their process is gone): removed."""
+    for p in parent.glob(f".*{_FILL}*"):
+        pid = p.name.rsplit(_FILL, 1)[1].split("-", 1)[0]
+        if p.is_dir() and pid.isdigit() and not _alive(int(pid)):
+            _remove(p)
+
+
+@contextlib.contextmanager
+def filled(target: Path, kind: str, *, how: str = "") -> Iterator[Path]:
+    """A folder to fill for as long as the work takes (the yielded path), then swapped in at ``target``
+    with its marker, as written by roughgen ``kind``.
+
+    ``target`` must be new, empty or a folder roughgen wrote and nobody edited (checked first, and again
+    at the swap). The filling runs in a hidden folder of this process's own beside ``target``, outside
+    the swap's lock, so runs filling sibling folders in parallel wait for each other only while they
+    swap; an error or Ctrl-C removes it and leaves ``target`` as it was, and one a kill leaves behind is
+    removed by the next fill in that folder."""
+    check_not_protected(target, f": {how}" if how else "")
+    check_replaceable(target, how=how)
+    try:
+        target.parent.mkdir(parents=True, exist_ok=True)
+        _drop_dead_fills(target.parent)
+        scratch = target.with_name(f".{target.name}{_FILL}{os.getpid()}-{secrets.token_hex(4)}")
+        scratch.mkdir()
+    except OSError as exc:
+        raise OwnershipError(f"cannot write in {target.parent}: {exc.strerror}") from None
+    try:
+        yield scratch
+        write_marker(scratch, kind)
+        with Swap() as swap:
+            new = swap.stage(target, how=how)
+            new.rmdir()
+            os.rename(scratch, new)  # the filled folder is the staged one
+            swap.commit()
+    finally:
+        _remove(scratch)
+
+
+@contextlib.contextmanager
+def staged_file(path: Path) -> Iterator[Path]:
+    """A hidden file of this process's own beside ``path`` to write (the yielded path), renamed over
+    ``path`` once the block completes: a reader sees the old file or the new one, never half of one,
+    and an error leaves ``path`` as it was. For the files roughgen keeps in its own folders (a report,
+    a summary, a table, a cache)."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_name(f".{path.name}.{os.getpid()}-{secrets.token_hex(4)}.tmp")
+    try:
+        yield tmp
+        os.replace(tmp, path)
+    finally:
+        tmp.unlink(missing_ok=True)
+
+
+def write_file(path: Path, data: str | bytes) -> Path:
+    """``path`` holding ``data``, written through :func:`staged_file`; returns ``path``."""
+    with staged_file(path) as tmp:
+        if isinstance(data, bytes):
+            tmp.write_bytes(data)
+        else:
+            tmp.write_text(data)
+    return path

@@ -33,6 +33,7 @@ import numpy as np
 
 from base import paths
 from base.errors import RoughgenError
+from base.owned import write_file
 from bench import pinocchio as pin_bench
 from bench import sweep_engine
 from bench.scaling import run_scaling
@@ -377,8 +378,7 @@ def run_bench(
     if pin_models:
         result["_meta"]["pinocchio"] = pin_bench.meta([b for b in pin_built if isinstance(b, pin_bench.Built)])
     out = paths.out_dir() / "bench.json"
-    out.parent.mkdir(parents=True, exist_ok=True)
     result = _merge(_previous(out), result, models, scaling)
-    out.write_text(json.dumps(result, indent=2, sort_keys=True) + "\n")
+    write_file(out, json.dumps(result, indent=2, sort_keys=True) + "\n")
     progress(f"bench: wrote {out}")
     return result

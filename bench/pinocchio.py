@@ -39,7 +39,6 @@ import site
 import subprocess
 import sys
 import tempfile
-import threading
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -49,6 +48,7 @@ import numpy as np
 
 from base import paths
 from base.errors import RoughgenError
+from base.owned import staged_file
 from codegen.build import BuildError, precision_flags, require
 from codegen.build import run as run_tool
 from codegen.targets import STRICT, host
@@ -321,13 +321,12 @@ def pinocchio_model(urdf: Path, out: Path, tree: Tree) -> Path | Skip:
         import pinocchio
     except ImportError:
         return Skip("the pinocchio Python package is not installed (pip install pin)")
-    tmp = out.with_name(f"{out.name}.{os.getpid()}.tmp")
+    root = (pinocchio.JointModelFreeFlyer(),) if tree.floating else ()
     try:
-        root = (pinocchio.JointModelFreeFlyer(),) if tree.floating else ()
-        pinocchio.buildModelFromUrdf(str(urdf), *root).saveToText(str(tmp))
+        with staged_file(out) as tmp:
+            pinocchio.buildModelFromUrdf(str(urdf), *root).saveToText(str(tmp))
     except Exception as exc:  # its parser raises whatever its C++ throws
         return Skip(f"Pinocchio could not read {urdf}: {exc}")
-    tmp.replace(out)
     return out
 
 
@@ -342,10 +341,8 @@ def peak_tool() -> Path:
     """``build/bench/peak``, compiled from ``bench/peak.c`` when missing or older than its source."""
     exe = paths.build_dir() / "bench" / "peak"
     if not exe.is_file() or exe.stat().st_mtime < PEAK_SOURCE.stat().st_mtime:
-        exe.parent.mkdir(parents=True, exist_ok=True)
-        tmp = exe.with_name(f"peak.{os.getpid()}.{threading.get_ident()}.tmp")
-        run_tool([require(host.CC), *STRICT, "-O2", str(PEAK_SOURCE), "-o", str(tmp)])
-        tmp.replace(exe)
+        with staged_file(exe) as tmp:
+            run_tool([require(host.CC), *STRICT, "-O2", str(PEAK_SOURCE), "-o", str(tmp)])
     return exe
 
 

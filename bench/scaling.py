@@ -32,6 +32,7 @@ from typing import Any
 import numpy as np
 
 from base import paths
+from base.owned import staged_file
 from bench import pinocchio as pb
 from codegen.generate import render_def, tools
 from models.common.inertia import check_link_inertia
@@ -149,10 +150,8 @@ def prepare(source: Path, out: Path, keep_mimic: bool = False) -> list[str]:
         changes.append(
             f"link {link.get('name')}: inertia moments {np.round(w, 9).tolist()} -> {np.round(fixed, 9).tolist()}"
         )
-    out.parent.mkdir(parents=True, exist_ok=True)
-    tmp = out.with_name(out.name + ".tmp")
-    tree.write(tmp)
-    tmp.replace(out)
+    with staged_file(out) as tmp:
+        tree.write(tmp)
     return changes
 
 

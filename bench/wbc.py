@@ -16,6 +16,7 @@ from typing import Any
 import numpy as np
 
 from base import paths
+from base.contract import QP_INF
 from codegen.build import build_host, require, run
 from codegen.targets import STRICT, host
 from sim.biped.campaign import walk_ticks
@@ -153,7 +154,7 @@ def compare_solvers(inputs: list[dict], progress, n_ticks: int = 300) -> dict[st
         upper = [(i, j) for j in range(n) for i in range(j + 1)]  # CSC order of a dense upper triangle
         p_data = np.array([H[i, j] for i, j in upper])
         a_data = A.ravel(order="F")  # CSC order of a dense matrix
-        lo_o, hi_o = np.maximum(lo, -1e20), np.minimum(hi, 1e20)
+        lo_o, hi_o = np.maximum(lo, -QP_INF), np.minimum(hi, QP_INF)  # rg_qp's 'no bound', as given
         c0 = time.perf_counter_ns()
         if solver is None:  # a dense pattern, so every tick's data fit it: set up once, update after
             rows_p, cols_p = zip(*upper, strict=True)

@@ -9,15 +9,17 @@ from pathlib import Path
 import numpy as np
 
 from base import paths
+from base.contract import LOOP_HEADER
 from base.errors import RoughgenError
 from base.owned import replaced
+from codegen.contract_c import write_header
 from codegen.generate import is_stale, read_manifest, tools
 from codegen.layout import Port, split_step
 from codegen.registry import load_model
 from codegen.render import render
 from codegen.targets import cortex_m4
 from codegen.views import PortRef, c_real
-from models.common.spec import ModelDef, Probe, TargetTick
+from models.common.spec import ModelDef, TargetTick
 
 PORT_FILES = ("port.c", "startup.c", "mps2_an386.ld")
 #: What the folder's own builds write (its Makefile, the CMake build, ``run-target``'s host build).
@@ -74,29 +76,42 @@ def _ctrl_context(manifest: dict, ctrl: str) -> dict:
     )
 
 
-def _tick_context(tick: TargetTick) -> dict:
+def _tick_context(model: str, tick: TargetTick) -> dict:
     """The app context of a hand-written tick (its ports are plain vectors)."""
     ins = [Port(n, size, 1, size) for n, size in tick.inputs]
     outs = [Port(n, size, 1, size) for n, size in tick.outputs]
+    probe = None
+    if tick.probe is not None:
+        fn = f"{model}_{tick.probe.function}"
+        probe = AppProbe(f"(void){fn}(&in, &probe_)", f"static {fn}_out probe_;", tick.probe.what)
     return _app_context(
         ins,
         outs,
         decl="",
         in_type=tick.in_type,
         out_type=tick.out_type,
-        call=tick.call,
-        init=tick.init,
-        what=tick.call,
+        call=f"{tick.step}(&in, &out)",
+        init=f"{tick.reset}();" if tick.reset else "",
+        what=f"{tick.step}()",
         header=tick.header,
-        probe=tick.probe,
-        counters=tick.counters,
+        probe=probe,
+        counters=tuple((c, f"out.{c}") for c in tick.counters),
     )
+
+
+@dataclass(frozen=True)
+class AppProbe:
+    """The probe's C in the app: its call over ``in``, the declaration of what it writes, its name."""
+
+    call: str
+    decl: str
+    what: str
 
 
 def _app_context(
     step_in: list[Port],
     step_out: list[Port],
-    probe: Probe | None = None,
+    probe: AppProbe | None = None,
     counters: tuple[tuple[str, str], ...] = (),
     **code: str,
 ) -> dict:
@@ -140,7 +155,7 @@ def deploy(
     else:
         tick = mdef.target_tick
         assert tick is not None
-        c = _tick_context(tick)
+        c = _tick_context(model, tick)
     macro = model.upper()
     replay = list(replay or [])
     for k, vec in enumerate(replay):
@@ -157,6 +172,7 @@ def deploy(
         (tmp / "runtime").mkdir()
         for f in ("rg_loop.c", "rg_loop.h"):
             shutil.copy(paths.runtime_c_dir() / f, tmp / "runtime" / f)
+        write_header(tmp / "runtime", LOOP_HEADER)
         (tmp / "port").mkdir()
         for f in PORT_FILES:
             shutil.copy(paths.runtime_c_dir() / "cortex_m4" / f, tmp / "port" / f)

@@ -13,9 +13,17 @@ CODEGEN_DIR = Path(__file__).parent
 TEMPLATE_DIRS = (CODEGEN_DIR / "templates", CODEGEN_DIR / "targets")
 
 
+def aligned(rows: list[tuple[str, str]], indent: str = "") -> str:
+    """C lines ``code /* comment */``, one per row, the comments starting in one column (a row without a
+    comment is the code alone)."""
+    width = max((len(code) for code, comment in rows if comment), default=0)
+    lines = [f"{indent}{code:<{width}} /* {comment} */" if comment else f"{indent}{code}" for code, comment in rows]
+    return "".join(line + "\n" for line in lines)
+
+
 @cache
 def _env(dirs: tuple[Path, ...] = TEMPLATE_DIRS) -> jinja2.Environment:
-    return jinja2.Environment(
+    env = jinja2.Environment(
         loader=jinja2.FileSystemLoader([str(d) for d in dirs]),
         undefined=jinja2.StrictUndefined,
         trim_blocks=True,
@@ -23,6 +31,13 @@ def _env(dirs: tuple[Path, ...] = TEMPLATE_DIRS) -> jinja2.Environment:
         keep_trailing_newline=True,
         autoescape=False,
     )
+    env.filters["aligned"] = aligned
+    return env
+
+
+def environment() -> jinja2.Environment:
+    """The generator's environment (its templates, strict undefined names)."""
+    return _env()
 
 
 def render(template_name: str, **context: object) -> str:

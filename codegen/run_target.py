@@ -12,6 +12,7 @@ from pathlib import Path
 import numpy as np
 
 from base import paths
+from base.contract import MODEL_STATUSES
 from codegen.build import BuildError, precision_flags, require, run
 from codegen.deploy import deploy
 from codegen.objcache import compile_many
@@ -47,6 +48,16 @@ def parse_output(text: str) -> dict:
     if not summary:
         raise BuildError("target output has no summary line: the program did not finish")
     return {"ticks": ticks, "summary": summary}
+
+
+def status_counts(ticks: list[dict]) -> dict[str, int]:
+    """Ticks per status, named as the contract names them (``bad_input``); ``own``: any other code (a
+    hand-written tick's own, from :data:`base.contract.FIRST_OWN_STATUS`)."""
+    named = {s.value: s.label.replace(" ", "_") for s in MODEL_STATUSES}
+    counts = dict.fromkeys([*named.values(), "own"], 0)
+    for t in ticks:
+        counts[named.get(t["status"], "own")] += 1
+    return counts
 
 
 def host_app(project: Path) -> Path:
@@ -199,14 +210,11 @@ def run_target(
         "ram_bytes": ram,
         "instr_per_step": round(sum(t["cycles"] for t in ok_ticks) / max(len(ok_ticks), 1) * insn_per_cycle),
         "instr_per_systick": insn_per_cycle,
-        "statuses_target": {
-            name: sum(t["status"] == code for t in cold["ticks"])
-            for code, name in enumerate(("ok", "bad_input", "bad_output"))
-        },
+        "statuses_target": status_counts(cold["ticks"]),
         "deadline_misses": s["misses"],
     }
     if replay:
-        counters = tuple(name for name, _ in tick.counters) if tick is not None else ()
+        counters = tick.counters if tick is not None else ()
         report["replay"] = replayed(target, ref, vectors, insn_per_cycle, counters)
         if tick is not None and tick.probe is not None:
             report["replay"]["probe"], report["replay"]["rest"] = tick.probe.what, tick.probe.rest

@@ -8,6 +8,7 @@ from dataclasses import dataclass
 
 import casadi as ca
 
+from base.contract import MODEL_STATUSES, Status
 from codegen.emit import MATH_FUNCS, make_kernel
 from codegen.layout import Port, ports, row_major, split_step
 from models.common.spec import Controller, ModelDef
@@ -190,5 +191,11 @@ def model_views(model: ModelDef, digest: str, tools: dict, progress) -> tuple[di
         "functions": [v.f for v in views],
         "controllers": [v.c for v in views if v.c],
         "controller_meta": ctrl_meta,
+        "status_rows": [(f"#define {macro}_{s.name} {s.value}", s.comment) for s in statuses(model)],
     }
     return ctx, views
+
+
+def statuses(model: ModelDef) -> tuple[Status, ...]:
+    """The statuses the model's generated code returns: a step's only with a controller."""
+    return tuple(s for s in MODEL_STATUSES if model.controllers or not s.controllers_only)

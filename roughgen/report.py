@@ -8,6 +8,7 @@ import time
 from pathlib import Path
 
 from base import paths
+from base.owned import write_file
 from bench.pinocchio import markdown as pinocchio_markdown
 from bench.scaling import markdown as scaling_markdown
 from bench.sweep_engine import markdown as sweep_markdown
@@ -93,9 +94,4 @@ def write_report(started: float | None = None) -> Path:
     epoch): when ``make demo`` began, for its duration."""
     out = paths.out_dir()
     text = render_from(Path(__file__).resolve().parent, "report.md.jinja", **summary(out, started))
-    out.mkdir(parents=True, exist_ok=True)
-    path = out / "report.md"
-    tmp = path.with_name(path.name + ".tmp")
-    tmp.write_text(text)
-    tmp.replace(path)
-    return path
+    return write_file(out / "report.md", text)

@@ -1,7 +1,7 @@
-"""ctypes twins of the C structs declared once in Python (:mod:`models.common.cstruct`).
+"""ctypes twins of the C structs declared once in Python (:mod:`base.contract`), read from a manifest.
 
-The declaration is read through the small protocol below, not imported: importing anything under
-``models`` would load the model registry and CasADi, which the run-time side never does.
+The manifest holds each header's structs as ``[[field, kind, length], ...]`` (:func:`base.contract.header_view`);
+:func:`from_manifest` turns one into a declaration this module builds the ``ctypes.Structure`` of.
 """
 
 from __future__ import annotations
@@ -9,6 +9,7 @@ from __future__ import annotations
 import ctypes
 import functools
 from collections.abc import Sequence
+from dataclasses import dataclass
 from typing import Any, Protocol
 
 
@@ -26,6 +27,26 @@ class StructDecl(Protocol):
     def name(self) -> str: ...
     @property
     def fields(self) -> Sequence[FieldDecl]: ...
+
+
+@dataclass(frozen=True)
+class FieldView:
+    name: str
+    kind: str
+    length: int | None
+
+
+@dataclass(frozen=True)
+class StructView:
+    """A struct as a manifest declares it."""
+
+    name: str
+    fields: tuple[FieldView, ...]
+
+
+def from_manifest(name: str, fields: Sequence[Sequence[Any]]) -> StructView:
+    """The struct ``name`` from its manifest entry (``[[field, kind, length or null], ...]``)."""
+    return StructView(name, tuple(FieldView(str(f), str(k), None if n is None else int(n)) for f, k, n in fields))
 
 
 @functools.cache

@@ -17,9 +17,7 @@ from typing import Any
 import numpy as np
 
 from base.errors import RoughgenError
-
-#: Status codes of the generated C (``<model>.h``); a controller step can return all of them.
-STATUS = {0: "ok", 1: "bad input", 2: "bad output", 3: "kernel error", 4: "bad memory"}
+from runtime.cstruct import from_manifest, struct_type
 
 
 class ShapeError(RoughgenError, ValueError):
@@ -28,6 +26,10 @@ class ShapeError(RoughgenError, ValueError):
 
 class LoadError(RoughgenError, RuntimeError):
     """The library or manifest is missing, or they do not match."""
+
+
+class CallError(RoughgenError, RuntimeError):
+    """A generated function returned a status other than ok (named as the manifest names it)."""
 
 
 def _struct(name: str, ports: list[dict], real: type) -> type[ctypes.Structure]:
@@ -44,8 +46,9 @@ def port_shape(p: dict) -> tuple[int, ...]:
 class Function:
     """One generated function: ``f(theta=...) -> {"p": array}``."""
 
-    def __init__(self, lib: ctypes.CDLL, meta: dict, real: type, dtype: type) -> None:
+    def __init__(self, lib: ctypes.CDLL, meta: dict, real: type, dtype: type, statuses: dict[int, str]) -> None:
         self.name = meta["c_name"]
+        self.statuses = statuses
         self.inputs = meta["inputs"]
         self.outputs = meta["outputs"]
         self._dtype = dtype
@@ -81,7 +84,7 @@ class Function:
         self.pack(cin, self.inputs, values)
         status = self._fn(ctypes.byref(cin), ctypes.byref(cout))
         if status != 0:
-            raise RuntimeError(f"{self.name} returned status {status} ({STATUS.get(status, '?')})")
+            raise CallError(f"{self.name} returned status {status} ({self.statuses.get(status, '?')})")
         return self.unpack(cout, self.outputs)
 
 
@@ -137,7 +140,15 @@ class Library:
         real, dtype = (ctypes.c_float, np.float32) if precision == "single" else (ctypes.c_double, np.float64)
         self.real: type = real  # the C real of the build, for structs declared beside the manifest's
         self._lib = ctypes.CDLL(str(lib_path))
-        self.functions = {n: Function(self._lib, m, real, dtype) for n, m in self.manifest["functions"].items()}
+        contract = self.manifest.get("contract")
+        if not isinstance(contract, dict):
+            raise LoadError(f"{manifest_path} declares no contract (an older roughgen's): run `roughgen generate`")
+        #: The generated code's status codes by value, as the manifest names them.
+        self.statuses: dict[int, str] = {int(v): k for k, v in contract["statuses"].items()}
+        self._headers: dict[str, dict] = contract["headers"]
+        self.functions = {
+            n: Function(self._lib, m, real, dtype, self.statuses) for n, m in self.manifest["functions"].items()
+        }
         self.controllers = {
             n: Controller(self._lib, self.functions[m["function"]], m, real)
             for n, m in self.manifest["controllers"].items()
@@ -149,3 +160,25 @@ class Library:
             return getattr(self._lib, name)
         except AttributeError:
             raise LoadError(f"the library has no symbol '{name}'") from None
+
+    def status(self, label: str) -> int:
+        """A status code of the generated code by its name in the manifest (``"bad input"``)."""
+        codes = {v: k for k, v in self.statuses.items()}
+        if label not in codes:
+            raise LoadError(f"the manifest declares no status '{label}' (declared: {', '.join(codes)})")
+        return codes[label]
+
+    def _declared(self, kind: str, name: str) -> Any:
+        for h in self._headers.values():
+            if name in h[kind]:
+                return h[kind][name]
+        raise LoadError(f"no header of the manifest declares the {kind[:-1]} '{name}'")
+
+    def const(self, name: str) -> int | float:
+        """A constant a header of the model declares (``BIPED_WBC_FALLBACK``), from the manifest."""
+        value: int | float = self._declared("consts", name)
+        return value
+
+    def struct(self, name: str) -> type[ctypes.Structure]:
+        """The ctypes type of a struct a header of the model declares, with this build's real type."""
+        return struct_type(from_manifest(name, self._declared("structs", name)), self.real)

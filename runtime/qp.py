@@ -1,51 +1,77 @@
-"""The embedded QP solver (``runtime/c/shared/rg_qp.c``) built for the host and called from numpy."""
+"""The embedded QP solver (``runtime/c/shared/rg_qp.c``) built for the host and called from numpy.
+
+The solver's contract (limits, statuses, entry points) is rendered beside the library with its
+manifest, ``rg_qp.json``; the ctypes view below is built from that manifest alone.
+"""
 
 from __future__ import annotations
 
 import ctypes
+import json
 from pathlib import Path
 
 import numpy as np
 
+from base.contract import RG_QP, header_view
+from base.paths import runtime_c_dir
 from codegen.build import precision_flags, require, run
+from codegen.contract_c import write_header
 from codegen.targets import host
 
-SHARED = Path(__file__).resolve().parent / "c" / "shared"
-STATUS = {0: "ok", 1: "infeasible", 2: "iteration limit", 3: "not convex", 4: "bad size", 5: "not finite"}
+MANIFEST = "rg_qp.json"
+
+
+def write_contract(out_dir: Path) -> Path:
+    """The solver's contract header and its manifest in ``out_dir`` (what a build of ``rg_qp.c`` includes
+    with ``-I out_dir``); returns ``out_dir``."""
+    write_header(out_dir, RG_QP.header)
+    (out_dir / MANIFEST).write_text(json.dumps(header_view(RG_QP.header), indent=2, sort_keys=True) + "\n")
+    return out_dir
 
 
 def build_solver(out_dir: Path, precision: str = "double") -> Path:
-    """A shared library of the solver alone, strict flags."""
+    """A shared library of the solver alone, strict flags, its contract header and manifest beside it."""
+    write_contract(out_dir)
     lib = out_dir / f"librg_qp_{precision}.so"
-    run(
-        [
-            require(host.CC),
-            *host.CFLAGS,
-            *precision_flags(precision),
-            str(SHARED / "rg_qp.c"),
-            "-o",
-            str(lib),
-            *host.LDFLAGS,
-        ]
-    )
+    src = runtime_c_dir() / "shared" / "rg_qp.c"
+    cmd = [require(host.CC), *host.CFLAGS, *precision_flags(precision), f"-I{out_dir}", str(src), "-o", str(lib)]
+    run([*cmd, *host.LDFLAGS])
     return lib
 
 
-class QPSolver:
-    """``solve(H, g, A, lo, hi)`` through the C solver, with its warm-start workspace kept between calls."""
+def _ctype(ctype: str, real: type) -> type | None:
+    bare = ctype.removeprefix("const ")
+    types: dict[str, type | None] = {
+        "pointer": ctypes.c_void_p,
+        "real*": ctypes.POINTER(real),
+        "int": ctypes.c_int,
+        "size": ctypes.c_ulong,
+        "void": None,
+    }
+    return types[bare]
 
-    INFEASIBLE, MAX_ITER, NOT_CONVEX, BAD_SIZE, NOT_FINITE = 1, 2, 3, 4, 5
+
+class QPSolver:
+    """``solve(H, g, A, lo, hi)`` through the C solver, with its warm-start workspace kept between calls.
+
+    Its status codes are attributes named as the manifest names them (``solver.INFEASIBLE``) and
+    ``solver.statuses`` maps each code to its label."""
 
     def __init__(self, lib: Path, precision: str = "double") -> None:
         self.precision = precision
         self.real = np.float32 if precision == "single" else np.float64
+        contract = json.loads((lib.parent / MANIFEST).read_text())
+        self.statuses: dict[int, str] = {int(v): k for k, v in contract["statuses"].items()}
+        for code, label in self.statuses.items():
+            setattr(self, label.upper().replace(" ", "_"), code)
+        self.limits = {k: v for k, v in contract["consts"].items()}
         self._lib = ctypes.CDLL(str(lib))
-        ptr = ctypes.POINTER(ctypes.c_float if precision == "single" else ctypes.c_double)
-        self._ptr = ptr
-        self._lib.rg_qp_solve.argtypes = [ctypes.c_void_p, ctypes.c_int, ctypes.c_int, *[ptr] * 5, ctypes.c_int]
-        self._lib.rg_qp_solve.argtypes += [ctypes.c_int, ptr]
-        self._lib.rg_qp_solve.restype = ctypes.c_int
-        self._lib.rg_qp_work_size.restype = ctypes.c_ulong
+        c_real = ctypes.c_float if precision == "single" else ctypes.c_double
+        self._ptr = ctypes.POINTER(c_real)
+        for name, sig in contract["functions"].items():
+            fn = getattr(self._lib, name)
+            fn.argtypes = [_ctype(t, c_real) for _, t in sig["args"]]
+            fn.restype = _ctype(sig["result"], c_real)
         self._work = ctypes.create_string_buffer(self._lib.rg_qp_work_size())
         self._lib.rg_qp_reset(self._work)
 

@@ -3,8 +3,6 @@
 from __future__ import annotations
 
 import json
-import shutil
-import sys
 from collections.abc import Callable, Iterator
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from contextlib import contextmanager
@@ -13,6 +11,9 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+
+from base.owned import filled
+from base.say import say
 
 
 def cell(v: object, digits: int = 3) -> str:
@@ -26,23 +27,12 @@ def cell(v: object, digits: int = 3) -> str:
     return str(v)
 
 
-def say(msg: str) -> None:
-    print(msg, file=sys.stderr, flush=True)
-
-
 @contextmanager
 def atomic_dir(final: Path) -> Iterator[Path]:
-    """A temporary folder beside ``final`` that replaces it only once the block completes."""
-    tmp = final.with_name(f".{final.name}.partial")
-    shutil.rmtree(tmp, ignore_errors=True)
-    tmp.mkdir(parents=True)
-    try:
+    """A folder to fill with a run's files, swapped in at ``final`` only once the block completes
+    (:func:`base.owned.filled`: ``final`` must be new or an earlier run's, marked and unedited)."""
+    with filled(final, "sim", how="move your files out of the run folder, or remove it") as tmp:
         yield tmp
-    except BaseException:
-        shutil.rmtree(tmp, ignore_errors=True)
-        raise
-    shutil.rmtree(final, ignore_errors=True)
-    tmp.rename(final)
 
 
 @dataclass

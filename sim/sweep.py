@@ -45,6 +45,7 @@ import pyarrow as pa
 import pyarrow.parquet as pq
 
 from base.errors import RoughgenError
+from base.owned import staged_file
 from sim.fingerprint import run_fingerprint
 
 
@@ -197,10 +198,8 @@ class Store:
 
     def write(self, record: dict) -> None:
         self.rows_dir.mkdir(parents=True, exist_ok=True)
-        path = self.rows_dir / f"{record['key']}.parquet"
-        tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
-        pq.write_table(pa.Table.from_pylist([record]), tmp)
-        tmp.replace(path)
+        with staged_file(self.rows_dir / f"{record['key']}.parquet") as tmp:
+            pq.write_table(pa.Table.from_pylist([record]), tmp)
 
     def table(self, current: list[Row] | None = None) -> pa.Table:
         """Every stored row (of ``current``, if given, with its index there), sorted by its index."""
@@ -229,7 +228,6 @@ class Store:
     def consolidate(self, table: pa.Table) -> Path:
         """``table.parquet``: ``table`` (every row, :meth:`table`) in one file, written aside and renamed."""
         path = self.folder / "table.parquet"
-        tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
-        pq.write_table(table, tmp)
-        tmp.replace(path)
+        with staged_file(path) as tmp:
+            pq.write_table(table, tmp)
         return path

@@ -23,6 +23,7 @@ from pathlib import Path
 import numpy as np
 from distributed import Client, LocalCluster, as_completed
 
+from base.owned import write_file
 from sim.robots import ROBOTS
 from sim.sweep import Row, Store, Sweep, SweepError, fingerprint, rows
 
@@ -126,7 +127,7 @@ def _results(sweep: Sweep, todo: list[Row], workers: int, scheduler: str | None)
                 processes=True,
                 host="127.0.0.1",
                 dashboard_address="127.0.0.1:0",
-                silence_logs=logging.ERROR,
+                silence_logs=logging.CRITICAL,  # a worker that heartbeats into a closing cluster logs ERROR
             )
         finally:
             if previous is not None:
@@ -233,9 +234,7 @@ def run_sweep(
     summary = vars(outcome) | {"table": path.name, "where": where, "maps": [p.name for p in pictures]}
     summary["rows_failed"] = sum(r["error"] is not None for r in kept)
     summary["rows_compute_s"] = round(sum(r["wall_s"] for r in kept), 1)  # every row's own time, resumed or not
-    tmp = folder / ".summary.json.tmp"
-    tmp.write_text(json.dumps(summary, indent=2, sort_keys=True) + "\n")
-    tmp.replace(folder / "summary.json")
+    write_file(folder / "summary.json", json.dumps(summary, indent=2, sort_keys=True) + "\n")
     return outcome
 
 

@@ -1,5 +1,6 @@
 """The biped tick's ports are declared once (models/biped/tick.py): the generated C header and the
-simulation's ctypes structs both come from that declaration and agree field by field.
+manifest (which the simulation's ctypes structs are built from) both come from that declaration, and
+they agree field by field.
 
 Layouts are compared against the host compiler itself: a small C program includes the header and
 prints ``sizeof``/``offsetof`` of every field, in double and single precision.
@@ -21,14 +22,15 @@ from pathlib import Path
 import pytest
 
 from base import paths
+from base.contract import FIRST_OWN_STATUS, INT, REAL, Const, CStruct, DeclarationError, Field, Header
 from codegen.build import run
+from codegen.contract_c import render_header
 from codegen.targets import STRICT, host
 from models.biped import HERE, tick_ports
-from models.biped.tick import FALLBACK, HEADER, TickPorts, declare
+from models.biped.tick import FALLBACK, HEADER, TickPorts, check, declare
 from models.biped.wbc import CORNERS, EDGES, FEET
-from models.common.cstruct import INT, REAL, Const, CStruct, DeclarationError, Field, render_header
 from models.common.urdf import parse
-from runtime.cstruct import struct_type
+from runtime.cstruct import from_manifest, struct_type
 from tests.conftest import ROOT
 
 REALS = {"double": ctypes.c_double, "single": ctypes.c_float}
@@ -117,11 +119,12 @@ def test_sizes_come_from_the_model(ports):
     assert ports.nj == nj
     assert ports.nx == 6 + nj + len(FEET) * CORNERS * EDGES  # dv and rho, as models/biped/wbc.py defines x
     assert ports.nq == 7 + nj and ports.nv == 6 + nj
-    assert ports.const("FALLBACK") == FALLBACK == 5
+    assert ports.const("FALLBACK") == FALLBACK == FIRST_OWN_STATUS
 
 
 def test_generated_header_is_the_declaration(ports, generated_header):
-    assert generated_header.read_text() == ports.header(), "stale biped_wbc_ports.h: run `roughgen generate biped`"
+    text = render_header(ports.header(), "model 'biped'")
+    assert generated_header.read_text() == text, "stale biped_wbc_ports.h: run `roughgen generate biped`"
     hand = (paths.generated_dir() / "biped" / "biped_wbc.h").read_text()
     assert f'#include "{HEADER}"' in hand
     assert "typedef struct" not in hand and "#define BIPED_WBC_N" not in hand, "biped_wbc.h declares ports again"
@@ -133,6 +136,10 @@ def test_header_and_ctypes_agree_field_by_field(tmp_path, ports, generated_heade
     text = generated_header.read_text()
     c = c_layout(tmp_path, generated_header.parent, HEADER, structs, precision)
     assert_same_layout(text, structs, c, REALS[precision])
+    manifest = json.loads((generated_header.parent / "manifest.json").read_text())
+    declared = manifest["contract"]["headers"][HEADER]["structs"]
+    viewed = [from_manifest(s.name, declared[s.name]) for s in structs]
+    assert ctypes_layout(viewed, REALS[precision]) == ctypes_layout(structs, REALS[precision])
 
 
 @pytest.mark.parametrize("precision", ["double", "single"])
@@ -143,9 +150,16 @@ def test_a_changed_declaration_changes_both_sides(tmp_path, ports, precision):
     tau, rest = grown.wbc_out.fields[0], grown.wbc_out.fields[1:]
     wbc_out = dataclasses.replace(grown.wbc_out, fields=(tau, Field("mode", INT, None, "a new port"), *rest))
     structs = [wbc_out, grown.ik_out]
-    text = render_header(
-        "changed_ports.h", "a changed declaration", "biped_real", ["biped_real.h"], grown.consts, structs
+    header = Header(
+        "changed_ports.h",
+        "a changed declaration",
+        prefix="biped",
+        literal="BIPED_LIT",
+        includes=("biped_real.h",),
+        consts=grown.consts,
+        structs=tuple(structs),
     )
+    text = render_header(header, "a test")
     (tmp_path / "changed_ports.h").write_text(text)
     real = REALS[precision]
     c = c_layout(tmp_path, tmp_path, "changed_ports.h", structs, precision)
@@ -169,12 +183,12 @@ def test_control_declares_no_layout_of_its_own():
 
 def test_the_check_refuses_a_library_of_another_model(ports):
     manifest = json.loads((paths.generated_dir() / "biped" / "manifest.json").read_text())
-    ports.check(manifest)
+    check(manifest)
     for p in manifest["functions"]["wbc_qp"]["inputs"]:
         if p["name"] == "tau_prev":
             p["shape"] = [ports.nj - 1, 1]
     with pytest.raises(ValueError, match=rf"NJ {ports.nj - 1} \(the tick declares {ports.nj}\)"):
-        ports.check(manifest)
+        check(manifest)
 
 
 def test_declarations_refuse_what_c_would():
@@ -186,13 +200,13 @@ def test_declarations_refuse_what_c_would():
         CStruct("s", (Field("a", INT), Field("a", REAL)))
     n = Const("S_N", 4)
     with pytest.raises(DeclarationError, match="S_N"):
-        render_header("s.h", "s", "double", [], [], [CStruct("s", (Field("a", REAL, n),))])
+        Header("s.h", "s", prefix="s", structs=(CStruct("s", (Field("a", REAL, n),)),))
 
 
 def test_the_declarations_need_no_casadi():
-    tree = ast.parse((ROOT / "models" / "common" / "cstruct.py").read_text())
+    tree = ast.parse((ROOT / "base" / "contract.py").read_text())
     imported = {a.name.split(".")[0] for n in ast.walk(tree) if isinstance(n, ast.Import) for a in n.names}
     imported |= {n.module.split(".")[0] for n in ast.walk(tree) if isinstance(n, ast.ImportFrom) and n.module}
-    assert imported <= set(sys.stdlib_module_names) | {"__future__"}, imported
+    assert imported <= set(sys.stdlib_module_names) | {"__future__", "base"}, imported
     code = "import sys, runtime.cstruct; assert not {'casadi', 'models'} & set(sys.modules), sorted(sys.modules)"
     subprocess.run([sys.executable, "-c", code], check=True, cwd=ROOT)

@@ -9,7 +9,9 @@ import subprocess
 import pytest
 
 from base import paths
+from base.contract import LOOP_HEADER
 from codegen.build import build_cortex_m4, model_c_files, run
+from codegen.contract_c import write_header
 from codegen.targets import STRICT, cortex_m4, host
 from roughgen.checks import sanitizer_fuzz
 from tests.conftest import MODELS, model, needs_cross
@@ -58,6 +60,7 @@ def test_host_objects_strict_and_prefixed(tmp_path, name, precision):
                 *single,
                 f"-I{src.parent}",
                 f"-I{paths.runtime_c_dir()}",
+                f"-I{write_header(tmp_path / 'contract', LOOP_HEADER)}",
                 f"-I{paths.generated_dir() / name}",
                 "-c",
                 str(src),
@@ -105,6 +108,7 @@ def test_runtime_port_compiles_for_cortex_m4(tmp_path):
                 cortex_m4.CC,
                 *cortex_m4.CFLAGS,
                 f"-I{paths.runtime_c_dir()}",
+                f"-I{write_header(tmp_path / 'contract', LOOP_HEADER)}",
                 "-c",
                 str(src),
                 "-o",

@@ -11,6 +11,8 @@ import numpy as np
 import pytest
 
 from base import paths
+from base.contract import LOOP_HEADER
+from codegen.contract_c import write_header
 from codegen.deploy import DeployError, deploy
 from codegen.run_target import cross_flags
 from codegen.targets import STRICT, host
@@ -86,6 +88,7 @@ def test_host_loop_counts_deadline_misses(tmp_path):
             host.CC,
             *STRICT,
             f"-I{rt}",
+            f"-I{write_header(tmp_path / 'contract', LOOP_HEADER)}",
             str(src),
             str(rt / "rg_loop.c"),
             str(rt / "host" / "port.c"),

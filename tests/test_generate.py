@@ -114,16 +114,24 @@ def _c_and_h(folder: Path) -> dict[str, str]:
 
 def test_reworded_docstrings_rewrite_no_c_or_h_file(project):
     """The generated files name no source hash (the manifest does): a change that leaves the C as it was
-    makes every model stale and rewrites at most its manifest."""
+    passes ``generate --check`` (built in memory, compared file by file) and ``generate`` rewrites at most
+    the manifests; a parameter's edit still fails the check."""
     before = _c_and_h(project / "generated")
-    for rel in ("codegen/emit.py", "models/common/spatial.py"):
+    for rel in ("codegen/emit.py", "models/common/spatial.py", "base/contract.py"):
         path = project / rel
         path.write_text(path.read_text().replace('"""', '"""Reworded. ', 1))
-    assert roughgen(project, "generate", "--check").returncode == 1  # stale: the sources changed
+    r = roughgen(project, "generate", "--check")
+    assert r.returncode == 0 and r.stdout.count("its sources changed, its C did not") == 3, r.stdout
     r = roughgen(project, "generate")
     assert r.returncode == 0, r.stderr
     assert _c_and_h(project / "generated") == before
-    assert roughgen(project, "generate", "--check").returncode == 0
+    assert roughgen(project, "generate", "--check").stdout.count(": up to date\n") == 3
+    params = project / "models" / "rover" / "params.toml"
+    params.write_text(
+        re.sub(r"^(mass_suspended_kg = )([0-9.]+)", r"\g<1>301.0", params.read_text(), count=1, flags=re.M)
+    )
+    r = roughgen(project, "generate", "--check")
+    assert r.returncode == 1 and "rover: stale" in r.stdout, r.stdout
 
 
 def test_a_new_module_of_the_generator_is_part_of_the_hash(project):

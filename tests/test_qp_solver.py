@@ -8,7 +8,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from runtime.qp import QPSolver, build_solver
+from runtime.qp import QPSolver, build_solver, write_contract
 
 daqp = pytest.importorskip("daqp")
 
@@ -142,8 +142,9 @@ def test_compiles_strict_for_cortex_m4(tmp_path):
     from codegen.targets import cortex_m4
 
     src = Path(__file__).resolve().parents[1] / "runtime" / "c" / "shared" / "rg_qp.c"
+    inc = f"-I{write_contract(tmp_path)}"
     for flags in ([], ["-DROUGHGEN_SINGLE"]):
-        subprocess.run([cc, *cortex_m4.CFLAGS, *flags, "-c", str(src), "-o", str(tmp_path / "qp.o")], check=True)
+        subprocess.run([cc, *cortex_m4.CFLAGS, *flags, inc, "-c", str(src), "-o", str(tmp_path / "qp.o")], check=True)
 
 
 def test_rows_zero_in_the_hessians_metric_hold_or_are_infeasible(solver):

@@ -8,12 +8,12 @@ import numpy as np
 import pytest
 
 from base import paths
+from base.contract import MODEL_STATUSES
 from models.rover.params import load_params as rover_params
 from models.sixtrack.params import load_params as sixtrack_params
-from runtime.loader import STATUS
 from tests.conftest import library, model
 
-CODE = {name: code for code, name in STATUS.items()}
+CODE = {s.label: s.value for s in MODEL_STATUSES}
 OK, BAD_MEMORY = CODE["ok"], CODE["bad memory"]
 ROVER, SIXTRACK = rover_params(), sixtrack_params()
 
@@ -34,7 +34,7 @@ def assert_step_matches_casadi(name: str, inputs: dict) -> dict[str, np.ndarray]
     ctrl = library(name).controllers["ctrl"]
     ctrl.reset()
     status, out = ctrl.step(**inputs)
-    assert status == OK, f"{name}: status {status} ({STATUS[status]})"
+    assert status == OK, f"{name}: status {status} ({library(name).statuses[status]})"
     ref = casadi_step(name, inputs, initial_memory(name))
     spec = model(name).controllers[0]
     for k, v in out.items():

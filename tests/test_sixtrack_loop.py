@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from base.errors import UnknownNameError
 from models.sixtrack.params import load_params
 from sim.sixtrack import run as runner
 from tests.conftest import record
@@ -56,9 +57,9 @@ def test_the_manual_operator_does_not_hang_on_a_short_steps_edge():
 
 
 def test_unknown_scenario_and_controller_are_named():
-    with pytest.raises(ValueError, match="unknown six-track scenario 'moon'"):
+    with pytest.raises(UnknownNameError, match="unknown six-track scenario 'moon'"):
         runner.scenario("moon")
-    with pytest.raises(ValueError, match="unknown controller 'joystick'"):
+    with pytest.raises(UnknownNameError, match="unknown controller 'joystick'"):
         runner.make_controller("joystick", P, None, None)  # type: ignore[arg-type]
 
 

@@ -8,6 +8,7 @@ from dataclasses import replace
 
 import pytest
 
+from base.errors import RoughgenError
 from sim.sixtrack import tune, tuned
 from sim.sixtrack.run import baseline_speed, plan_for, scenario, tracker_lookahead
 
@@ -51,16 +52,16 @@ def test_the_runs_use_the_kept_result_and_it_follows_the_rule():
 
 
 def test_a_missing_or_incomplete_result_says_how_to_make_one(tmp_path):
-    with pytest.raises(RuntimeError, match="sixtrack-tune"):
+    with pytest.raises(RoughgenError, match="sixtrack-tune"):
         tuned.chosen_speeds(tmp_path / "none.json")
     partial = tmp_path / "partial.json"
     partial.write_text(json.dumps({"chosen_speed": {"decoupled": 0.5, "manual": None}}))
-    with pytest.raises(RuntimeError, match="manual"):
+    with pytest.raises(RoughgenError, match="manual"):
         tuned.chosen_speeds(partial)
-    with pytest.raises(RuntimeError, match=r"look-ahead.*sixtrack-tune"):
+    with pytest.raises(RoughgenError, match=r"look-ahead.*sixtrack-tune"):
         tuned.chosen_lookahead(partial)  # a result from before the look-ahead stage
     partial.write_text(json.dumps({"lookahead": {"chosen": None}}))
-    with pytest.raises(RuntimeError, match="no look-ahead chosen"):
+    with pytest.raises(RoughgenError, match="no look-ahead chosen"):
         tuned.chosen_lookahead(partial)
 
 

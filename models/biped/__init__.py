@@ -6,6 +6,7 @@ from pathlib import Path
 
 import numpy as np
 
+from base.contract import Const, Header, Table
 from models.biped import tick
 from models.biped.ik import DT, IK, IKParams
 from models.biped.wbc import FEET, N_REF, WBC, WBCParams, ref_slices
@@ -17,7 +18,6 @@ from models.common.urdf_model import URDF_FILE, build, read_settings, select_fra
 NAME = "biped"
 HERE = Path(__file__).resolve().parent
 PARAMS_FILE = HERE / "params.toml"
-SHARED_C = HERE.parents[1] / "runtime" / "c" / "shared"
 
 GAINS = ("com_z_kp", "com_z_kd", "torso_kp", "torso_kd", "swing_kp", "swing_kd", "stance_kd")
 WEIGHTS = ("com", "torso", "swing", "stance", "cop", "weight_share", "qdd", "rho", "torque_rate")
@@ -86,23 +86,29 @@ def tick_ports() -> tick.TickPorts:
     return tick.ports(WBC(parse(HERE / URDF_FILE), load_params()))
 
 
-def _c_files(wbc: WBC, ports: tick.TickPorts) -> dict[str, str]:
-    """The control tick's C (``c/``), the shared solver, its ports (:mod:`models.biped.tick`) and the
-    constants they need from ``params.toml``."""
+PARAMS_HEADER = "biped_wbc_params.h"
+
+
+def _params_header(wbc: WBC) -> Header:
+    """The constants the tick's fallback reads from ``params.toml`` and the URDF's effort limits."""
     p = wbc.p
-    tau_max = ", ".join(f"BIPED_LIT({float(t)!r})" for t in wbc.tau_max)
-    params_h = (
-        "/* biped_wbc_params.h: written by roughgen from models/biped/params.toml and model.urdf. */\n"
-        '#ifndef BIPED_WBC_PARAMS_H\n#define BIPED_WBC_PARAMS_H\n\n#include "biped_real.h"\n\n'
-        f"#define BIPED_WBC_DECAY BIPED_LIT({p.decay!r})\n"
-        f"#define BIPED_WBC_DAMPING BIPED_LIT({p.damping!r})\n"
-        f"static const biped_real biped_wbc_tau_max[{wbc.nj}] = {{{tau_max}}};\n\n#endif\n"
+    return Header(
+        PARAMS_HEADER,
+        "The tick's fallback constants (models/biped/params.toml) and the joints' effort limits (model.urdf).",
+        prefix="biped",
+        literal="BIPED_LIT",
+        includes=("biped_real.h",),
+        consts=(
+            Const("BIPED_WBC_DECAY", float(p.decay), "the fallback torques' decay per tick"),
+            Const("BIPED_WBC_DAMPING", float(p.damping), "the fallback's joint damping, N m s/rad"),
+        ),
+        tables=(Table("biped_wbc_tau_max", tuple(float(t) for t in wbc.tau_max), "effort limits, N m"),),
     )
-    files = {f.name: f.read_text() for f in sorted((HERE / "c").glob("*.[ch]"))}
-    files.update({f.name: f.read_text() for f in sorted(SHARED_C.glob("rg_qp.[ch]"))})
-    files["biped_wbc_params.h"] = params_h
-    files[tick.HEADER] = ports.header()
-    return files
+
+
+def _c_files() -> dict[str, str]:
+    """The control tick's hand-written C (``c/``)."""
+    return {f.name: f.read_text() for f in sorted((HERE / "c").glob("*.[ch]"))}
 
 
 def _ik_sample(rng: np.random.Generator) -> Inputs:
@@ -131,22 +137,23 @@ def load() -> ModelDef:
         doc=base.doc + "; the whole-body QP's data (wbc_qp), the IK QP's (ik_qp), integrate, joint_servo",
         coordinates=base.coordinates,
         samplers={**base.samplers, "wbc_qp": _wbc_sample, "ik_qp": _ik_sample, "integrate": _integrate_sample},
-        c_files=_c_files(controller, ports),
+        c_files=_c_files(),
+        headers=[_params_header(controller), ports.header()],
+        runtime_parts=("rg_qp",),
         target_tick=TargetTick(
             in_type="biped_wbc_qp_in",
             out_type=ports.wbc_out.name,
-            call="biped_wbc_step(&in, &out)",
-            init="biped_wbc_reset();",
+            step="biped_wbc_step",
+            reset="biped_wbc_reset",
             inputs=[("q", ports.nq), ("v", ports.nv), ("ref", N_REF), ("tau_prev", ports.nj)],
             outputs=[("tau", ports.nj)],
             sample=_wbc_sample,
             header="biped_wbc.h",
             probe=Probe(
-                "(void)biped_wbc_qp(&in, &probe_)",
+                "wbc_qp",
                 "biped_wbc_qp() (the QP's data: dynamics, Jacobians, costs and constraints)",
-                "static biped_wbc_qp_out probe_;",
                 rest="rg_qp_solve and the torques from its solution",
             ),
-            counters=(("qp_iterations", "out.qp_iterations"),),
+            counters=("qp_iterations",),
         ),
     )

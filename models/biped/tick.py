@@ -10,13 +10,13 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+from base.contract import FIRST_OWN_STATUS, INT, REAL, Const, CStruct, Field, Header
 from base.errors import BadValueError
 from models.biped.wbc import WBC
-from models.common.cstruct import INT, REAL, Const, CStruct, Field, render_header
 
 HEADER = "biped_wbc_ports.h"
-#: The tick's own status after a failed solve (above the generated code's 0..4).
-FALLBACK = 5
+#: The tick's own status after a failed solve (the first above the generated code's).
+FALLBACK = FIRST_OWN_STATUS
 #: ``biped_wbc_out.state``: what the tick saw of the state it controlled (CoM, its velocity, the DCM's x and y).
 STATE_LAYOUT: tuple[tuple[str, int], ...] = (("com", 3), ("com_vel", 3), ("dcm", 2))
 
@@ -31,7 +31,7 @@ class TickPorts:
 
     def const(self, name: str) -> int:
         """A constant's value by its C name without the ``BIPED_WBC_`` prefix (``"NX"``)."""
-        return {c.name: c.value for c in self.consts}[f"BIPED_WBC_{name}"]
+        return int({c.name: c.value for c in self.consts}[f"BIPED_WBC_{name}"])
 
     @property
     def nq(self) -> int:
@@ -49,35 +49,38 @@ class TickPorts:
     def nx(self) -> int:
         return self.const("NX")
 
-    def header(self) -> str:
-        return render_header(
+    def header(self) -> Header:
+        return Header(
             HEADER,
-            f"{HEADER}: written by roughgen from models/biped/tick.py and model.urdf; do not edit.\n"
-            "The out structs of the control ticks declared in biped_wbc.h.",
-            "biped_real",
-            ["biped_real.h"],
-            self.consts,
-            [self.wbc_out, self.ik_out],
+            "The out structs of the control ticks declared in biped_wbc.h (models/biped/tick.py, model.urdf).",
+            prefix="biped",
+            literal="BIPED_LIT",
+            includes=("biped_real.h",),
+            consts=self.consts,
+            structs=(self.wbc_out, self.ik_out),
         )
 
-    def check(self, manifest: dict) -> None:
-        """Raise ValueError unless the generated functions of ``manifest`` have these ports' sizes (a
-        library generated from another URDF would write past the ends of the structs)."""
-        fns = manifest["functions"]
 
-        def size(fn: str, kind: str, port: str) -> int:
-            return int(next(p for p in fns[fn][kind] if p["name"] == port)["shape"][0])
+def check(manifest: dict) -> None:
+    """Raise :class:`BadValueError` unless the generated functions of ``manifest`` have the sizes its
+    tick header declares (a library generated from another URDF would write past the structs' ends)."""
+    fns = manifest["functions"]
+    declared = manifest["contract"]["headers"][HEADER]["consts"]
 
-        seen = {
-            "NQ": size("wbc_qp", "inputs", "q"),
-            "NV": size("wbc_qp", "inputs", "v"),
-            "NJ": size("wbc_qp", "inputs", "tau_prev"),
-            "NX": size("wbc_qp", "outputs", "H"),
-            "NSTATE": size("wbc_qp", "outputs", "state"),
-        }
-        wrong = [f"{k} {v} (the tick declares {self.const(k)})" for k, v in seen.items() if v != self.const(k)]
-        if wrong:
-            raise BadValueError(f"{manifest['model']}: the generated wbc_qp has {', '.join(wrong)}: regenerate")
+    def size(fn: str, kind: str, port: str) -> int:
+        return int(next(p for p in fns[fn][kind] if p["name"] == port)["shape"][0])
+
+    seen = {
+        "NQ": size("wbc_qp", "inputs", "q"),
+        "NV": size("wbc_qp", "inputs", "v"),
+        "NJ": size("wbc_qp", "inputs", "tau_prev"),
+        "NX": size("wbc_qp", "outputs", "H"),
+        "NSTATE": size("wbc_qp", "outputs", "state"),
+    }
+    want = {k: declared[f"BIPED_WBC_{k}"] for k in seen}
+    wrong = [f"{k} {v} (the tick declares {want[k]})" for k, v in seen.items() if v != want[k]]
+    if wrong:
+        raise BadValueError(f"{manifest['model']}: the generated wbc_qp has {', '.join(wrong)}: regenerate")
 
 
 def declare(nq: int, nv: int, nj: int, nx: int) -> TickPorts:

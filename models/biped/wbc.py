@@ -22,6 +22,7 @@ from dataclasses import dataclass
 import casadi as ca
 import numpy as np
 
+from base.contract import QP_INF
 from base.errors import BadValueError
 from models.common.linalg import Sym
 from models.common.rbd import GRAVITY, TreeDynamics
@@ -190,7 +191,7 @@ class WBC:
         grad = -ca.mtimes(a_all.T, b_all)
 
         # constraints: base dynamics, torque limits, cone coefficients (zero off contact)
-        big = 1e20
+        big = QP_INF  # rg_qp: no upper bound
         rho_hi = ca.vertcat(*(ca.if_else(r["contact"][k] > 0.5, big, 0.0) * ca.DM.ones(per_foot) for k in range(2)))
         a_con = ca.vertcat(dyn[0:6, :], t_mat, select_rho)
         lo = ca.vertcat(-bias[0:6], -self.tau_max - t0, ca.DM.zeros(self.n_rho))

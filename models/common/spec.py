@@ -8,6 +8,7 @@ from dataclasses import dataclass, field
 import casadi as ca
 import numpy as np
 
+from base.contract import Header
 from base.errors import UnknownNameError
 
 #: One call's inputs by name (arrays, or floats for scalars).
@@ -37,13 +38,12 @@ class Controller:
 
 @dataclass(frozen=True)
 class Probe:
-    """A C statement over the tick's ``in`` that the target app times on its own after each tick; it
-    must not change the tick's state. ``what`` names it in the report, ``rest`` what the tick does
-    besides it; ``decl`` declares what it writes (at file scope)."""
+    """A generated function of the model (``function``, by its name in the model) that the target app
+    calls on the tick's ``in`` and times on its own after each tick; it must not change the tick's
+    state. ``what`` names it in the report, ``rest`` what the tick does besides it."""
 
-    call: str
+    function: str
     what: str
-    decl: str = ""
     rest: str = "the rest of the tick"
 
 
@@ -51,24 +51,29 @@ class Probe:
 class TargetTick:
     """A hand-written C tick (shipped in ``ModelDef.c_files``) that the target app runs per golden vector.
 
-    ``call`` is a C expression returning the status, over ``in`` (of ``in_type``) and ``out`` (of
-    ``out_type``); ``inputs`` are fields of ``in`` filled from each golden row in order and
-    ``outputs`` fields of ``out`` printed per tick (name, size). ``init`` runs once before the loop.
-    Statuses above 4 are the tick's own (the loop counts them in its last slot, with any unknown code).
+    ``step`` is the C function ``int step(const in_type *in, out_type *out)`` returning the tick's
+    status, and ``reset`` a ``void reset(void)`` run once before the loop (both by their C names;
+    ``reset`` empty: none). With ``guards`` (a function of the model) the generator writes the tick
+    itself, ``<model>_tick``: one call of that function, guarded as a controller step is;
+    ``inputs`` are fields of ``in`` filled from each golden row in order and ``outputs`` fields of
+    ``out`` printed per tick (name, size). Statuses from :data:`base.contract.FIRST_OWN_STATUS` up are
+    the tick's own (the loop counts them in its last slot, with any unknown code).
     """
 
     in_type: str
     out_type: str
-    call: str
-    init: str
+    step: str
+    reset: str
     inputs: list[tuple[str, int]]
     outputs: list[tuple[str, int]]
     sample: Sampler
     header: str = ""  # the tick's own header, included by the app after the model's
     #: Timed on its own after each tick, to tell what part of the tick's cost it is.
     probe: Probe | None = None
-    #: Per tick counters the app prints after each tick: (name, a C integer expression over ``out``).
-    counters: tuple[tuple[str, str], ...] = ()
+    #: Integer fields of ``out`` the app prints after each tick (the QP's iterations).
+    counters: tuple[str, ...] = ()
+    #: A function of the model the generated tick ``<model>_tick`` calls, guarded (see above).
+    guards: str = ""
 
 
 @dataclass(frozen=True)
@@ -85,6 +90,12 @@ class ModelDef:
     #: Hand-written C shipped with the generated code (file name -> text), compiled with it: for work
     #: CasADi cannot express, such as a QP solve around a generated function.
     c_files: dict[str, str] = field(default_factory=dict)
+    #: Headers of constants and ports that the hand-written C reads, declared as data: rendered beside
+    #: the generated code and written into the manifest, which the Python side reads them from.
+    headers: list[Header] = field(default_factory=list)
+    #: Parts of roughgen's runtime C the hand-written C needs (keys of
+    #: :data:`base.contract.RUNTIME_PARTS`, such as ``"rg_qp"``), shipped with the generated code.
+    runtime_parts: tuple[str, ...] = ()
     #: For a model without a controller: the tick the Cortex-M4 app runs (``roughgen run-target``).
     target_tick: TargetTick | None = None
     #: What each entry of a vector input means, by input name (e.g. ``{"q": ["base_x", ..., "knee"]}``):

@@ -174,7 +174,6 @@ def build(name: str, tree: Tree, frames: list[str], functions: tuple[str, ...] =
             "v": [*(BASE_V if fb.floating else ()), *fb.joint_names],
         },
         target_tick=_tick(name, made, samplers),
-        c_files=tick_c_files(name, made),
     )
 
 
@@ -185,45 +184,19 @@ def _tick_function(made: list[ca.Function]) -> ca.Function:
 
 def _tick(model: str, made: list[ca.Function], samplers: dict[str, Sampler]) -> TargetTick:
     """The target tick: one call of the tick function (see :data:`TICK_FUNCTIONS`) on sampled inputs,
-    guarded as a controller's step is (:func:`tick_c_files`)."""
+    guarded as a controller's step is (``TargetTick.guards``: the generator writes ``<model>_tick``)."""
     f = _tick_function(made)
     return TargetTick(
         in_type=f"{model}_{f.name()}_in",
         out_type=f"{model}_{f.name()}_out",
-        call=f"{model}_tick(&in, &out)",
-        init="",
+        step=f"{model}_tick",
+        reset="",
         inputs=[(n, f.numel_in(i)) for i, n in enumerate(f.name_in())],
         outputs=[(n, f.numel_out(i)) for i, n in enumerate(f.name_out())],
         sample=samplers[f.name()],
         header=f"{model}_tick.h",
+        guards=f.name(),
     )
-
-
-def tick_c_files(model: str, made: list[ca.Function]) -> dict[str, str]:
-    """``<model>_tick.c`` and ``.h``: the tick function's call, ``BAD_INPUT`` for a non-finite input and
-    ``BAD_OUTPUT`` for a non-finite output (a plain generated function checks neither), the outputs then
-    zeros (the tick's safe output)."""
-    f = _tick_function(made)
-    fn, macro, real = f"{model}_{f.name()}", model.upper(), f"{model}_real"
-    header = (
-        f"/* {model}_tick.h: written by roughgen: the target tick of the URDF model '{model}', one guarded\n"
-        f' * call of {fn}. */\n#ifndef {macro}_TICK_H\n#define {macro}_TICK_H\n\n#include "{model}.h"\n\n'
-        f"int {model}_tick(const {fn}_in *in, {fn}_out *out);\n\n#endif\n"
-    )
-    source = (
-        f"/* {model}_tick.c: written by roughgen (see {model}_tick.h). */\n#include <math.h>\n#include <stddef.h>\n\n"
-        f'#include "{model}_tick.h"\n\n'
-        f"static int finite_(const {real} *x, size_t n) {{\n  size_t i;\n"
-        "  for (i = 0; i < n; ++i)\n    if (!isfinite(x[i])) return 0;\n  return 1;\n}\n\n"
-        f"static int safe_({fn}_out *out, int status) {{\n  size_t i;\n  {real} *x = ({real} *)out;\n"
-        f"  for (i = 0; i < sizeof *out / sizeof({real}); ++i) x[i] = ({real})0;\n  return status;\n}}\n\n"
-        f"int {model}_tick(const {fn}_in *in, {fn}_out *out) {{\n  int status;\n"
-        f"  if (!finite_((const {real} *)in, sizeof *in / sizeof({real}))) return safe_(out, {macro}_BAD_INPUT);\n"
-        f"  status = {fn}(in, out);\n  if (status != {macro}_OK) return safe_(out, status);\n"
-        f"  if (!finite_((const {real} *)out, sizeof *out / sizeof({real}))) return safe_(out, {macro}_BAD_OUTPUT);\n"
-        f"  return {macro}_OK;\n}}\n"
-    )
-    return {f"{model}_tick.h": header, f"{model}_tick.c": source}
 
 
 def _joints(fb: TreeDynamics) -> str:

@@ -9,10 +9,11 @@
 
 #include <stdint.h>
 
-/* The generated controller step's codes: 0 OK, 1 bad input, 2 bad output,
- * 3 kernel error, 4 bad memory (see <model>.h). status_count[k] counts the ticks
- * that returned k; a code outside 0..RG_N_STATUS-1 counts in the last slot. */
-#define RG_N_STATUS 5
+/* RG_N_STATUS, the number of the generated code's status codes (see <model>.h),
+ * comes from roughgen's contract, rendered into rg_loop_contract.h beside this
+ * file. status_count[k] counts the ticks that returned k; a code outside
+ * 0..RG_N_STATUS-1 counts in the last slot. */
+#include "rg_loop_contract.h"
 
 typedef struct {
   uint32_t period_us;       /* loop period */

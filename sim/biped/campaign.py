@@ -18,10 +18,11 @@ import numpy as np
 
 from base import paths
 from base.errors import UnknownNameError
+from base.say import say
 from runtime.host import host_library
 from sim.biped.control import WBCController
 from sim.biped.run import DT, SETTLE_S, Scenario, run
-from sim.campaign import Campaign, atomic_dir, merge_summary, say
+from sim.campaign import Campaign, atomic_dir, merge_summary
 
 PREFIX = "biped-"
 PUSH_MAX = "push-max"

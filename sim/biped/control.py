@@ -8,16 +8,14 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from models.biped import tick_ports
-from models.biped.tick import FALLBACK, STATE_LAYOUT
-from runtime.cstruct import struct_type
+from models.biped.tick import STATE_LAYOUT, check
 from runtime.host import host_library
 from runtime.loader import Library
 
 
 @dataclass(frozen=True)
 class Tick:
-    status: int  # 0 ok, FALLBACK after a failed solve
+    status: int  # 0 ok, BIPED_WBC_FALLBACK after a failed solve
     tau: np.ndarray
     x: np.ndarray
     qp_status: int
@@ -31,18 +29,18 @@ class Tick:
 class WBCController:
     """Calls the generated C tick; keeps the applied torques for the torque-rate cost.
 
-    The out structs are built from the tick's declaration (:mod:`models.biped.tick`), the one the
-    generated ``biped_wbc_ports.h`` is rendered from."""
-
-    FALLBACK = FALLBACK
+    The out structs and the constants come from the library's manifest, which holds the tick's
+    declaration (:mod:`models.biped.tick`) as the generated ``biped_wbc_ports.h`` was rendered from it."""
 
     def __init__(self, precision: str = "double", lib: Library | None = None) -> None:
         self.lib = lib or host_library("biped", precision)
-        self.ports = tick_ports()
-        self.ports.check(self.lib.manifest)
+        check(self.lib.manifest)
+        #: The tick's own status after a failed solve.
+        self.FALLBACK = int(self.lib.const("BIPED_WBC_FALLBACK"))
+        self.nj = int(self.lib.const("BIPED_WBC_NJ"))
         fn = self.lib.functions["wbc_qp"]
         self._fn = fn
-        self.Out = struct_type(self.ports.wbc_out, self.lib.real)
+        self.Out = self.lib.struct("biped_wbc_out")
         self._step = self.lib.symbol("biped_wbc_step")
         self._step.argtypes = [ctypes.POINTER(fn.In), ctypes.POINTER(self.Out)]
         self._step.restype = ctypes.c_int
@@ -50,7 +48,7 @@ class WBCController:
         self._reset.argtypes = []
         self._reset.restype = None
         self._ik_fn = self.lib.functions["ik_qp"]
-        self.IKOut = struct_type(self.ports.ik_out, self.lib.real)
+        self.IKOut = self.lib.struct("biped_ik_out")
         self._ik_step = self.lib.symbol("biped_ik_step")
         self._ik_step.argtypes = [ctypes.POINTER(self._ik_fn.In), ctypes.POINTER(self.IKOut)]
         self._ik_step.restype = ctypes.c_int
@@ -60,12 +58,12 @@ class WBCController:
         for name, n in STATE_LAYOUT:
             self._state[name] = slice(k, k + n)
             k += n
-        self.tau = np.zeros(self.ports.nj)
+        self.tau = np.zeros(self.nj)
         self.reset()
 
     def reset(self) -> None:
         self._reset()
-        self.tau = np.zeros(self.ports.nj)
+        self.tau = np.zeros(self.nj)
 
     def ik(self, q_d: np.ndarray, ref: np.ndarray) -> tuple[int, np.ndarray, np.ndarray]:
         """One IK tick: (status, next planned configuration, planned velocities)."""

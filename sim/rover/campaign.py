@@ -18,7 +18,8 @@ import numpy as np
 
 from base import paths
 from base.errors import UnknownNameError
-from sim.campaign import Campaign, atomic_dir, merge_summary, say
+from base.say import say
+from sim.campaign import Campaign, atomic_dir, merge_summary
 from sim.rover.run import VARIANTS, load_library, run
 from sim.rover.scenarios import NAMES, SCENARIOS, TRAVERSE
 from sim.rover.traverse import plot_traverse, run_traverse

@@ -19,8 +19,8 @@ from pathlib import Path
 
 from base import paths
 from base.errors import BadValueError
+from base.say import say as _say
 from sim.campaign import Campaign, atomic_dir
-from sim.campaign import say as _say
 from sim.fingerprint import run_fingerprint
 from sim.sixtrack.campaign import route_length
 from sim.sixtrack.run import load_library, run

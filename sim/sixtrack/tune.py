@@ -35,6 +35,7 @@ from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import replace
 from pathlib import Path
 
+from base.owned import write_file
 from models.sixtrack.params import load_params
 from sim.sixtrack.run import plan_for, run, scenario
 from sim.sixtrack.scenarios import SCENARIOS
@@ -155,8 +156,5 @@ def tune(
                 "runs": {f"{b:g}": {k: runs[(k, "decoupled", b, reach, b)] for k in courses} for b in faster},
             }
     path = out or RESULT
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(path.name + ".tmp")
-    tmp.write_text(json.dumps(result, indent=2) + "\n")
-    tmp.replace(path)
+    write_file(path, json.dumps(result, indent=2) + "\n")
     return result

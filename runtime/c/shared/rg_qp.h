@@ -32,23 +32,12 @@ typedef float rg_qp_real;
 typedef double rg_qp_real;
 #endif
 
-#ifndef RG_QP_MAX_N
-#define RG_QP_MAX_N 64 /* variables (a build may lower it for a smaller workspace) */
-#endif
-#ifndef RG_QP_MAX_M
-#define RG_QP_MAX_M 96 /* constraint rows */
-#endif
-#define RG_QP_INF ((rg_qp_real)1e20) /* a bound at or beyond this is absent */
+/* The compiled limits (RG_QP_MAX_N, RG_QP_MAX_M), RG_QP_INF, the status codes and
+ * the entry points are declared once in roughgen's contract and rendered into
+ * rg_qp_contract.h, which roughgen writes beside this file. */
+#include "rg_qp_contract.h"
 
-/* Status codes. */
-#define RG_QP_OK 0
-#define RG_QP_INFEASIBLE 1 /* the constraints cannot all hold */
-#define RG_QP_MAX_ITER 2   /* iteration limit reached */
-#define RG_QP_NOT_CONVEX 3 /* H is not positive definite */
-#define RG_QP_BAD_SIZE 4   /* n or m beyond the compiled limits */
-#define RG_QP_NOT_FINITE 5 /* data or result not finite */
-
-typedef struct {
+struct rg_qp_work {
   rg_qp_real L[RG_QP_MAX_N * RG_QP_MAX_N];  /* H = L L' */
   rg_qp_real M[RG_QP_MAX_M * RG_QP_MAX_N];  /* rows (L^-1 a_i)', normalised */
   int lead[RG_QP_MAX_M];                    /* M's row i (and a_i) is zero before column lead[i] */
@@ -73,20 +62,6 @@ typedef struct {
   int n_act_orig, n_orig, m_orig;
   int iterations; /* of the last solve */
   int warm_used;  /* 1 if the last solve kept its warm start */
-} rg_qp_work;
-
-/* Size of the workspace in bytes (for callers that cannot see the struct). */
-unsigned long rg_qp_work_size(void);
-/* Iterations of the last solve and whether it kept its warm start. */
-int rg_qp_iterations(const rg_qp_work *w);
-int rg_qp_warm_used(const rg_qp_work *w);
-
-/* Forget any warm start. */
-void rg_qp_reset(rg_qp_work *w);
-
-/* Solve; x (n) receives the solution. Returns a status code; x is written only
- * when the status is RG_QP_OK. max_iter <= 0 chooses 4 (n + m). */
-int rg_qp_solve(rg_qp_work *w, int n, int m, const rg_qp_real *H, const rg_qp_real *g, const rg_qp_real *A,
-                const rg_qp_real *lo, const rg_qp_real *hi, int warm, int max_iter, rg_qp_real *x);
+};
 
 #endif /* RG_QP_H */
