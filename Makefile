@@ -84,7 +84,8 @@ format: env
 
 test-update: env
 	$(BIN)/roughgen generate
-	ROUGHGEN_UPDATE_GOLDEN=1 $(BIN)/pytest -q tests/test_golden.py tests/test_emit_golden.py
+	ROUGHGEN_UPDATE_GOLDEN=1 $(BIN)/pytest -q tests/test_golden.py tests/test_emit_golden.py \
+	  tests/test_sixtrack_report.py::test_report_section_puts_the_paper_margins_beside_the_runs
 
 clean:
 	rm -rf build out

@@ -17,8 +17,9 @@ import numpy as np
 
 from base import paths
 from base.contract import QP_INF
-from codegen.build import build_host, require, run
+from codegen.build import require, run
 from codegen.targets import STRICT, host
+from codegen.targets.host.build import build_host
 from sim.biped.campaign import walk_ticks
 from sim.biped.run import DT
 

@@ -15,10 +15,11 @@ from pathlib import Path
 
 import numpy as np
 
-from codegen.build import BuildError, build_cortex_m4, require
-from codegen.fuzz import build_fuzzer, calls_per_iteration, run_fuzzer
+from codegen.build import BuildError, require
 from codegen.generate import is_stale
 from codegen.registry import load_model, model_names
+from codegen.targets.cortex_m4.build import build_cortex_m4
+from codegen.targets.host.fuzz import build_fuzzer, calls_per_iteration, run_fuzzer
 from models.common.spec import ModelDef
 from runtime.host import host_library
 from runtime.loader import Library, port_shape

@@ -154,8 +154,8 @@ def cmd_init(args: argparse.Namespace) -> int:
 
 
 def cmd_build(args: argparse.Namespace) -> int:
-    from codegen.build import build_models
     from codegen.generate import is_stale
+    from codegen.targets.registry import build_models
 
     names = _models(args.model)
     for name in names:
@@ -183,16 +183,16 @@ def cmd_eval(args: argparse.Namespace) -> int:
 
 
 def cmd_deploy(args: argparse.Namespace) -> int:
-    from codegen.deploy import deploy
+    from codegen.targets.registry import target
 
     (model,) = _models(args.model)
-    out = deploy(model, args.out, precision=args.precision, force=args.force)
+    out = target(args.target).deploy(model, Path(args.out), precision=args.precision, force=args.force)
     print(out)
     return 0
 
 
 def cmd_run_target(args: argparse.Namespace) -> int:
-    from codegen.run_target import run_target
+    from codegen.targets.registry import target
     from sim.robots import ROBOTS
 
     (model,) = _models(args.model)
@@ -201,7 +201,7 @@ def cmd_run_target(args: argparse.Namespace) -> int:
     if args.replay and robot is not None and robot.replay is not None:
         say(f"logging {args.replay} ticks of the {model}'s simulation to replay")
         replay = robot.replay(args.replay)
-    report = run_target(model, vectors=args.vectors, progress=say, replay=replay)
+    report = target("cortex-m4").run(model, vectors=args.vectors, progress=say, replay=replay)
     print(json.dumps(report, indent=2, sort_keys=True))
     return 0
 
@@ -367,7 +367,7 @@ def parser() -> argparse.ArgumentParser:
     )
     s = add("build", cmd_build, "compile generated C")
     s.add_argument("model", nargs="?", help="only this model (default: every model)")
-    s.add_argument("--target", choices=["host", "cortex-m4"], default="host", help="host or cortex-m4 (default host)")
+    s.add_argument("--target", default="host", help="host, cortex-m4, or any target of the registry (default host)")
     s.add_argument("--precision", choices=["double", "single"], default="double", help="default double")
     s = add("eval", cmd_eval, "evaluate one function (CasADi or generated C)")
     s.add_argument("model", help=model_help)
@@ -382,7 +382,7 @@ def parser() -> argparse.ArgumentParser:
     s.add_argument("--precision", choices=["double", "single"], default="double", help="of the C (default double)")
     s = add("deploy", cmd_deploy, "write a self-contained Cortex-M4 project folder")
     s.add_argument("model", help=model_help)
-    s.add_argument("--target", choices=["cortex-m4"], default="cortex-m4", help="the board (cortex-m4)")
+    s.add_argument("--target", default="cortex-m4", help="a target with deploy folders (default cortex-m4)")
     s.add_argument("--out", required=True, help="a new or empty folder, or an earlier deploy's (replaced)")
     s.add_argument("--precision", choices=["double", "single"], default="single", help="default single")
     s.add_argument("--force", action="store_true", help="replace an earlier deploy's folder even if edited")

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from base import paths
-from codegen.build import build_host
+from codegen.targets.host.build import build_host
 from runtime.loader import Library
 
 

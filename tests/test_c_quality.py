@@ -10,9 +10,10 @@ import pytest
 
 from base import paths
 from base.contract import LOOP_HEADER
-from codegen.build import build_cortex_m4, model_c_files, run
+from codegen.build import model_c_files, run
 from codegen.contract_c import write_header
 from codegen.targets import STRICT, cortex_m4, host
+from codegen.targets.cortex_m4.build import build_cortex_m4
 from roughgen.checks import sanitizer_fuzz
 from tests.conftest import MODELS, model, needs_cross
 

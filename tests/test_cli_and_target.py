@@ -13,11 +13,11 @@ import pytest
 from base import paths
 from base.contract import LOOP_HEADER
 from codegen.contract_c import write_header
-from codegen.deploy import DeployError, deploy
-from codegen.run_target import cross_flags
 from codegen.targets import STRICT, host
+from codegen.targets.cortex_m4.deploy import DeployError, deploy
+from codegen.targets.cortex_m4.run import cross_flags
 from roughgen import report as write
-from tests.conftest import CONTROLLED, TICKED, needs_qemu, record
+from tests.conftest import CONTROLLED, TICKED, needs_qemu, record, roughgen_in
 
 
 def cli(*args: str) -> subprocess.CompletedProcess:
@@ -212,3 +212,18 @@ def test_every_eval_input_error_is_one_line_and_exit_2(backend, inputs, words):
     r = cli("eval", "sixtrack", "jac_system", "--inputs", inputs, "--backend", backend)
     lines = r.stderr.strip().splitlines()
     assert r.returncode == 2 and len(lines) == 1 and words in lines[0], r.stderr
+
+
+def test_targets_are_objects_behind_one_protocol(tmp_path):
+    """Each registered target is a Target under its own name; a step it does not have is one line."""
+    from codegen.targets.registry import TARGETS, target
+    from codegen.targets.target import Target, UnsupportedError
+
+    assert sorted(TARGETS) == ["cortex-m4", "host"]
+    assert all(isinstance(t, Target) and t.name == name for name, t in TARGETS.items())
+    with pytest.raises(UnsupportedError, match="target 'host' has no deploy folder"):
+        target("host").deploy("rover", tmp_path / "d", precision="single")
+    with pytest.raises(UnsupportedError, match="target 'cortex-m4' runs no sanitizer fuzz"):
+        target("cortex-m4").fuzz("rover", tmp_path / "f", iterations=1, seed=1, precision="double", mdef=None)  # type: ignore[arg-type]
+    r = roughgen_in(tmp_path, "deploy", "rover", "--target", "host", "--out", str(tmp_path / "d"))
+    assert r.returncode == 2 and "has no deploy folder" in r.stderr and not (tmp_path / "d").exists(), r.stderr

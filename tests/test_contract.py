@@ -100,7 +100,7 @@ PROBE = """
 import json, sys
 import numpy as np
 from pathlib import Path
-from codegen.build import build_host
+from codegen.targets.host.build import build_host
 from runtime.loader import Library
 from runtime.qp import QPSolver, build_solver
 from base import paths

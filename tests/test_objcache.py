@@ -7,6 +7,7 @@ from pathlib import Path
 
 import pytest
 
+from base.errors import UnknownNameError
 from codegen import objcache
 from codegen.build import BuildError
 from codegen.targets import host
@@ -96,7 +97,9 @@ def test_one_pool_compiles_the_longest_source_first_whatever_its_flags(tmp_path,
 def test_a_build_of_several_models_compiles_their_sources_together(monkeypatch, tmp_path):
     """``roughgen build`` hands every stale model's sources to one compile, so the longest of all starts
     first; a failed compile leaves no scratch folder behind."""
-    from codegen import build, paths
+    from base import paths
+    from codegen import build
+    from codegen.targets import registry
 
     monkeypatch.setattr(paths, "build_dir", lambda: tmp_path / "build")
     seen: list[list[Path]] = []
@@ -107,12 +110,12 @@ def test_a_build_of_several_models_compiles_their_sources_together(monkeypatch, 
 
     monkeypatch.setattr(build, "compile_each", refuse)
     with pytest.raises(BuildError, match="stop here"):
-        build.build_models(["rover", "sixtrack"], "host", "double")
+        registry.build_models(["rover", "sixtrack"], "host", "double")
     assert len(seen) == 1
     assert sorted(seen[0]) == sorted([*build.model_c_files("rover"), *build.model_c_files("sixtrack")])
     assert not list((tmp_path / "build").rglob("*.objects.*"))
-    with pytest.raises(BuildError, match="unknown target 'gpu'"):
-        build.build_models(["rover"], "gpu", "double")
+    with pytest.raises(UnknownNameError, match="unknown target 'gpu'"):
+        registry.build_models(["rover"], "gpu", "double")
 
 
 def test_a_build_says_each_compile_it_runs_and_none_it_finds_in_the_cache(tmp_path, cache):

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import math
+import os
 from dataclasses import replace
 from pathlib import Path
 
@@ -418,4 +419,11 @@ def test_report_section_puts_the_paper_margins_beside_the_runs(tmp_path, monkeyp
         "Chosen by the tuning: decoupled 0.75 m/s, manual 0.5 m/s, decoupled look-ahead 0.65 m; "
         "used in the runs above: decoupled 0.75 m/s, manual 0.5 m/s, decoupled look-ahead 0.65 m." in text
     )
+    # the whole text, once: the template's words and layout (accept a change with `make test-update`)
+    golden = Path(__file__).parent / "golden" / "sixtrack_section.md"
+    if os.environ.get("ROUGHGEN_UPDATE_GOLDEN") == "1":
+        golden.write_text(text)
+    if text != golden.read_text():
+        (Path(os.environ.get("TMPDIR", "/tmp")) / "sixtrack_section.got.md").write_text(text)
+    assert text == golden.read_text(), f"the section differs from {golden}: `make test-update` accepts it"
     assert "circuit 0.18 m (plan 0.16 m)" in text and "s-curve" not in text.split("Skid-steer")[1]

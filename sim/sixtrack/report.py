@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
+from codegen.render import render_from
 from sim.campaign import cell as _f
 from sim.sixtrack.figures import (
     PAPER_MARGINS,
@@ -65,172 +66,105 @@ def _lower_or_higher(percent: float) -> str:
 
 
 def section(out: Path) -> list[str]:
-    lines = ["## Six-track robot in PyBullet (generated controller at 50 Hz)", ""]
+    """The six-track section of the report (``report.md.jinja`` over :func:`section_figures`), its lines."""
+    text = render_from(Path(__file__).resolve().parent, "report.md.jinja", **section_figures(out))
+    return text.removesuffix("\n").split("\n")
+
+
+def _block(lines: list[str]) -> str:
+    """Lines of a part the template places: its own blank lines at the ends are the template's to set."""
+    return "\n".join(lines).strip("\n")
+
+
+def section_figures(out: Path) -> dict:
+    """Every figure of the section, from the runs' summaries in ``out`` and the tune's result."""
     runs = {}
     for name in SCENARIOS:
         f = out / f"sixtrack-{name}" / "summary.json"
         if f.is_file():
             runs[name] = json.loads(f.read_text())
     if not runs:
-        return [*lines, "not run (`roughgen sim sixtrack-all`)", ""]
+        return {"runs": {}}
     claimed = claims(runs)
     tune = tune_result()  # read once: the lap bound's paragraph and the tune's tables
-    lines += [
-        "Errors are measured in space against the plan (CoM projected on the route), the same way for every",
-        "controller. Slip norm: RMS over the six tracks of the distance the belts slip along themselves in a",
-        "1 s window (the slip the ratio rho models); skid norm: the same across the belts (the sideways slide",
-        "of a skid-steered turn). Deadline misses: ticks whose controller call took more CPU time than the",
-        "20 ms period (for the unified controller that is the Python loader's call around the C step).",
-        "",
-        "| scenario | controller | crossed | tipped | time s | mean flipper err m | max err front / middle / rear m "
-        "| mean CoM err m | max slip norm m | max skid norm m | v max m/s | w max rad/s | ticks | deadline misses |",
-        "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|",
-    ]
-    for name, by_ctrl in runs.items():
-        for c in CONTROLLERS:
-            m = by_ctrl.get(c)
-            if m is None:
-                continue
-            mx = m["max_flipper_err_m"]
-            lines.append(
-                f"| {name} | {c} | {_f(m['crossed'])} | {_f(m['tipped'])} | {m['time_s']:.1f} | "
-                f"{_f(m['mean_flipper_err_m'])} | {_f(mx['front'])} / {_f(mx['middle'])} / {_f(mx['rear'])} | "
-                f"{_f(m['mean_com_err_m'])} | {_f(m['max_slip_norm_m'])} | {_f(m.get('max_skid_norm_m'))} | "
-                f"{_f(m['v_max'], 2)} | "
-                f"{_f(m['w_max'], 2)} | {m['ticks']} | {m['deadline_misses']} |"
-            )
-    lines.append("")
-    lines += figure_lines(out, list(runs))
     circ = runs.get("circuit", {})
+    fig: dict = {
+        "runs": runs,
+        "f": _f,
+        "circ": circ,
+        "rows": [(name, c, by_ctrl[c]) for name, by_ctrl in runs.items() for c in CONTROLLERS if c in by_ctrl],
+        "blocks": {"figures": _block(figure_lines(out, list(runs))), "faster": "", "scrub": ""},
+        "table3": None,
+        "tune": tune,
+    }
     if all(c in circ for c in ("unified", "decoupled", "manual")):
-        lines += [
-            "### Circuit: the paper's Table 3 beside ours (same course, same run)",
-            "",
-            "| controller | mean CoM err m (paper / ours) | max slip norm m | v max m/s | w max rad/s | time s |",
-            "|---|---|---|---|---|---|",
+        order = ("manual", "decoupled", "unified")
+        keys = ("mean_com_err_m", "max_slip_norm_m", "v_max", "w_max", "time_s")
+        fig["table3"] = [(c, list(zip(PAPER_TABLE3[c], [circ[c][k] for k in keys], strict=True))) for c in order]
+        labels = (("com", "mean CoM error"), ("slip", "max slip norm"), ("time", "crossing time"))
+        fig["margins"] = [
+            (label, PAPER_MARGINS[key], (claimed[f"{key}_vs_decoupled"], claimed[f"{key}_vs_manual"]))
+            for key, label in labels
         ]
-        for c in ("manual", "decoupled", "unified"):
-            m, p = circ[c], PAPER_TABLE3[c]
-            ours = (m["mean_com_err_m"], m["max_slip_norm_m"], m["v_max"], m["w_max"], m["time_s"])
-            cells = [f"{a:.3g} / {b:.3g}" for a, b in zip(p, ours, strict=True)]
-            lines.append(f"| {c} | " + " | ".join(cells) + " |")
-        u, d = circ["unified"], circ["decoupled"]
-        lines += [
-            "",
-            "| unified lower than (decoupled, manual) by | paper | ours |",
-            "|---|---|---|",
-        ]
-        for key, label in (("com", "mean CoM error"), ("slip", "max slip norm"), ("time", "crossing time")):
-            paper = PAPER_MARGINS[key]
-            lines.append(
-                f"| {label} | {paper[0]:.1f} % / {paper[1]:.1f} % | "
-                f"{claimed[f'{key}_vs_decoupled']:.1f} % / {claimed[f'{key}_vs_manual']:.1f} % |"
-            )
         lap = plan_for(SCENARIOS["circuit"])
-        bound = lap_time_bound_s(lap)
-        room = (
+        fig["bound"] = bound = lap_time_bound_s(lap)
+        d = circ["decoupled"]
+        fig["room"] = (
             f"so no controller can be more than {less(bound, d['time_s']):.1f} % faster than it"
             if d["time_s"] >= bound
             else "under the bound: it cut the route's bends short"
         )
-        lines += [
-            "",
-            f"No controller can lap this route in under {bound:.1f} s: both belts must stay within the belt speed "
-            "limit, and in a bend the outer one runs at v (1 + kappa B / 2) (the route's length over that speed "
-            f"profile, from rest and acceleration aside). The decoupled tracker took {d['time_s']:.1f} s, {room}.",
-        ]
-        lines += faster_lines(tune, bound, lap.p.v_track_max)
-        if (pct := claimed["slip_comp_circuit"]) is not None:
-            off = circ["unified-noslip"]
-            lines += [
-                "",
-                f"Slip compensation on vs off (unified vs unified-noslip, circuit): max slip norm "
-                f"{u['max_slip_norm_m']:.4f} vs {off['max_slip_norm_m']:.4f} m "
-                f"({_lower_or_higher(pct)}), mean CoM error "
-                f"{u['mean_com_err_m']:.3f} vs {off['mean_com_err_m']:.3f} m (whether a difference this size holds "
-                "at other start poses: the spread below).",
-            ]
-        shares = [(c, circ[c]["load_share"]) for c in ("unified", "decoupled", "manual") if "load_share" in circ[c]]
-        if shares:
-            stands = "; ".join(f"{c} {ls['front']:.2f} / {ls['middle']:.2f} / {ls['rear']:.2f}" for c, ls in shares)
-            lines += [
-                "",
-                "What the machine stands on over the lap (mean share of the ground's normal force on the "
-                f"front / middle / rear tracks): {stands}.",
-            ]
-        lines.append("")
+        fig["blocks"]["faster"] = _block(faster_lines(tune, bound, lap.p.v_track_max))
+        pct = claimed["slip_comp_circuit"]
+        fig["slip_comp"] = None if pct is None else _lower_or_higher(pct)
+        fig["shares"] = [(c, circ[c]["load_share"]) for c in order[::-1] if "load_share" in circ[c]]
     comp = {n: pct for n in runs if (pct := claimed[f"slip_comp_{n}"]) is not None}
+    fig["comp"] = [
+        (n, runs[n]["unified"]["max_slip_norm_m"], runs[n]["unified-noslip"]["max_slip_norm_m"], _lower_or_higher(pct))
+        for n, pct in comp.items()
+    ]
     if comp:
-        each = "; ".join(
-            f"{n} {runs[n]['unified']['max_slip_norm_m']:.4f} vs {runs[n]['unified-noslip']['max_slip_norm_m']:.4f} m "
-            f"({_lower_or_higher(pct)})"
-            for n, pct in comp.items()
-        )
-        lines += [f"Slip compensation on vs off, every course (unified vs unified-noslip, max slip norm): {each}.", ""]
-        lines += scrub_lines({n: runs[n] for n in comp})
-    lines += spread_lines(out)
+        fig["blocks"]["scrub"] = _block(scrub_lines({n: runs[n] for n in comp}))
+    fig["blocks"]["spread"] = _block(spread_lines(out))
     if tune is not None:
-        lines += [
-            "### Baseline tune (`roughgen sim sixtrack-tune`, kept in `sim/sixtrack/tune.json`: " + tune["rule"] + ")",
-            "",
-            "| speed m/s | " + " | ".join(tune["runs"]) + " |",
-            "|---|" + "---|" * len(tune["runs"]),
+        fig["tune_rows"] = [
+            (
+                f"{v:g}",
+                [
+                    f"{crossings(by)}/{len(by)} courses"
+                    for by in (tune["runs"][c].get(f"{v:g}", {}) for c in tune["runs"])
+                ],
+            )
+            for v in tune["grid"]
         ]
-        for v in tune["grid"]:
-            cells = []
-            for c in tune["runs"]:
-                by_course = tune["runs"][c].get(f"{v:g}", {})
-                cells.append(f"{crossings(by_course)}/{len(by_course)} courses")
-            lines.append(f"| {v:g} | " + " | ".join(cells) + " |")
         chosen = ", ".join(f"{c} {v} m/s" for c, v in tune["chosen_speed"].items())
         used = ", ".join(f"{c} {circ[c].get('speed_mps')} m/s" for c in tune["chosen_speed"] if c in circ)
         la = tune.get("lookahead")
+        fig["lookahead"] = None
         if la:
-            lines += [
-                "",
-                f"Then the decoupled tracker's pure-pursuit look-ahead, at {la['speed']:g} m/s ({la['rule']}):",
-                "",
-                "| look-ahead m | courses crossed | mean CoM err m over the courses | circuit mean CoM err m |",
-                "|---|---|---|---|",
-            ]
+            rows = []
             for x in la["grid"]:
-                by_course = la["runs"][f"{x:g}"]
-                crossed = f"{crossings(by_course)}/{len(by_course)}"
-                circuit = _f(by_course.get("circuit", {}).get("mean_com_err_m"))
-                lines.append(f"| {x:g} | {crossed} | {mean_com_err(by_course):.3f} | {circuit} |")
+                by = la["runs"][f"{x:g}"]
+                rows.append(
+                    (
+                        f"{x:g}",
+                        f"{crossings(by)}/{len(by)}",
+                        mean_com_err(by),
+                        _f(by.get("circuit", {}).get("mean_com_err_m")),
+                    )
+                )
+            fig["lookahead"] = {"speed": f"{la['speed']:g}", "rule": la["rule"], "rows": rows}
             chosen += f", decoupled look-ahead {la['chosen']} m"
             if "decoupled" in circ:
                 used += f", decoupled look-ahead {circ['decoupled'].get('lookahead_m')} m"
-        lines += ["", f"Chosen by the tuning: {chosen}; used in the runs above: {used}.", ""]
-    single = runs.get("single-step", {}).get("unified")
-    if single:
-        lines += [
-            f"Single-step, unified: mean flipper error {single['mean_flipper_err_m']:.4f} m "
-            f"(paper {PAPER_SINGLE_STEP_MEAN_FLIPPER_M} m), max roll {single['max_roll_deg']:.1f} deg.",
-            "",
-        ]
-    scurve = runs.get("s-curve", {}).get("unified")
-    if scurve:
-        lines += [
-            f"S-curve, unified: converged (all error norms < {CONVERGED_M:g} m for 1 s) at t = "
-            f"{_f(scurve['converged_s'], 1)} s, settled (all flipper errors < {SETTLED_M:g} m for 1 s) at t = "
-            f"{_f(scurve.get('settled_s'), 1)} s; on flat parts after that, flipper error mean "
-            f"{_f(scurve['flat_flipper_err_mean_m'])} m, max {_f(scurve['flat_flipper_err_max_m'], 4)} m "
-            f"(bound {SETTLED_M:g} m).",
-            "",
-        ]
+        fig["chosen"], fig["used"] = chosen, used
+    fig["single"] = runs.get("single-step", {}).get("unified")
+    fig["paper_single"] = PAPER_SINGLE_STEP_MEAN_FLIPPER_M
+    fig["scurve"] = runs.get("s-curve", {}).get("unified")
+    fig["converged"], fig["settled"] = f"{CONVERGED_M:g}", f"{SETTLED_M:g}"
     unified = {name: by_ctrl["unified"] for name, by_ctrl in runs.items() if "unified" in by_ctrl}
-    fitted = {name: m for name, m in unified.items() if m.get("icr_ahead_m") is not None}
-    if fitted:
-        measured = ", ".join(
-            f"{name} {m['icr_ahead_m']:.2f} m (plan {_f(m.get('plan_icr_ahead_m'), 2)} m)" for name, m in fitted.items()
-        )
-        lines += [
-            "Skid-steer sideslip: the plan turns the heading in as if the machine turned about a point ahead of "
-            f"its CoM (`PlanConfig.icr_ahead`); that point fitted from the unified runs' level turns: {measured}.",
-            "",
-        ]
-    return lines
+    fig["fitted"] = [(name, m) for name, m in unified.items() if m.get("icr_ahead_m") is not None]
+    return fig
 
 
 def scrub_lines(runs: dict[str, dict[str, dict]]) -> list[str]:

@@ -36,7 +36,7 @@ import numpy as np
 import pybullet as pb
 
 from base import paths
-from codegen.build import build_shared
+from codegen.targets.host.build import build_shared
 from models.sixtrack.params import N_LEGS, SixTrackParams
 from sim.sixtrack.urdf import write_urdf
 from sim.world import cross

@@ -14,10 +14,10 @@ import numpy as np
 from base import paths
 from base.contract import MODEL_STATUSES
 from codegen.build import BuildError, precision_flags, require, run
-from codegen.deploy import deploy
 from codegen.objcache import compile_many
 from codegen.registry import load_model
 from codegen.targets import cortex_m4, host
+from codegen.targets.cortex_m4.deploy import deploy
 
 QEMU_TIMEOUT_S = 300
 
