@@ -1,3 +1,4 @@
-"""roughgen: CasADi models -> deterministic, allocation-free C, builds, and the CLI."""
+"""CasADi models -> deterministic, allocation-free C: model discovery, the emitter and its templates,
+the manifests, the contracts' headers, and the targets that build, deploy, run and fuzz the C."""
 
 __version__ = "0.1.0"

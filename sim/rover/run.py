@@ -13,6 +13,7 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 
@@ -20,6 +21,7 @@ from base.errors import UnknownNameError
 from models.rover.params import RoverParams, load_params
 from runtime.host import host_library
 from runtime.loader import Library
+from sim.loop import Plant, drive
 from sim.rover.paths import Path
 from sim.rover.traversability import HeightGrid
 from sim.rover.vehicle import Ground, Rover, contact_llt, load_sim_params
@@ -95,6 +97,130 @@ def _wrap(a: float) -> float:
     return float((a + np.pi) % (2 * np.pi) - np.pi)
 
 
+@dataclass
+class _Sensed:
+    """What a tick sees: the truth (for the log), and the path coordinates from the noisy GPS."""
+
+    truth: Any
+    s: float
+    y: float
+    psi_r: float
+    s_true: float
+    y_true: float
+
+
+class _Loop(Plant[_Sensed, dict]):
+    """One run's plant: the rover in its world under the generated controller, logged per tick."""
+
+    def __init__(
+        self,
+        world: World,
+        rover: Rover,
+        ctrl: Any,
+        scn: Scenario,
+        p: RoverParams,
+        rng: np.random.Generator,
+        switches: tuple[float, float],
+        keep_inputs: bool,
+        sub: int,
+    ) -> None:
+        self.world, self.rover, self.ctrl, self.scn, self.p, self.rng = world, rover, ctrl, scn, p, rng
+        self.sliding, self.limiter = switches
+        self.keep_inputs, self.sub = keep_inputs, sub
+        self.log_ = Log()
+        self.lift_steps, self.rolled, self.max_llt = 0, False, 0.0
+        self.finished: float | None = None
+        self.s_hint, self.s_true = 0.0, 0.0
+        self.normal_sum = np.zeros(4)
+
+    def settle(self) -> None:
+        self.rover.pre_step()
+        self.world.step()
+
+    def substep(self) -> None:
+        self.rover.pre_step()
+        self.world.step()
+        self.normal_sum += self.rover.normal
+
+    def sense(self, t: float) -> _Sensed:
+        path, truth = self.scn.path, self.rover.truth()
+        gps = truth.rear + self.rng.normal(0.0, GPS_NOISE_M, 2)
+        s, y, psi_r = path.project(gps, self.s_hint)
+        self.s_hint = s
+        self.s_true, y_true, _ = path.project(truth.rear, self.s_true)
+        return _Sensed(truth, s, y, psi_r, self.s_true, y_true)
+
+    def act(self, t: float, sensed: _Sensed) -> dict:
+        scn, p, path, rover, truth, s = self.scn, self.p, self.scn.path, self.rover, sensed.truth, sensed.s
+        v_meas = rover.wheel_speed
+        ahead = max(v_meas, 0.0) * p.steer_lookahead
+        step_in = {
+            "y": sensed.y,
+            "theta": _wrap(truth.yaw + self.rng.normal(0.0, HEADING_NOISE_RAD) - sensed.psi_r),
+            "c": path.curvature(s),
+            "c_ahead": path.curvature(s + ahead),
+            "c_preview": path.sharpest(s, p.preview_m(v_meas)),
+            "v": v_meas,
+            "omega": truth.yaw_rate + self.rng.normal(0.0, GYRO_NOISE),
+            "delta": rover.delta,
+            # a speed profile is read a metre ahead (it starts at rest; the drive lags)
+            "v_des": (scn.v_des if scn.v_profile is None else float(scn.v_profile[path.index(s + 1.0)]))
+            if s < path.length - 3.0
+            else 0.0,
+            "llt_limit": scn.llt_limit,
+            "sliding": self.sliding,
+            "limiter": self.limiter,
+        }
+        status, out = self.ctrl.step(**step_in)
+        if self.keep_inputs:
+            self.log_.inputs.append(step_in)
+        rover.command(_scalar(out["delta_cmd"]), _scalar(out["v_cmd"]))
+        self.normal_sum = np.zeros(4)
+        return {"status": status, "out": out}
+
+    def log(self, t: float, sensed: _Sensed, cmd: dict) -> None:
+        # the contact forces averaged over the period (a load cell's reading: single physics
+        # steps carry the contact solver's impulses, which chatter on a height field)
+        n = self.normal_sum / self.sub
+        tick_llt = contact_llt(n)
+        if np.any(n < LIFT_N):
+            self.lift_steps += self.sub
+        self.max_llt = max(self.max_llt, abs(tick_llt))
+        self.chassis_roll = self.rover.chassis_roll()
+        log, truth, out = self.log_, sensed.truth, cmd["out"]
+        log.t.append(t)
+        log.s.append(sensed.s_true)
+        log.lat_err.append(sensed.y_true)
+        log.surface.append(truth.surface)
+        log.speed.append(truth.speed)
+        log.v_cmd.append(_scalar(out["v_cmd"]))
+        log.v_max.append(_scalar(out["v_max"]))
+        log.delta_cmd.append(_scalar(out["delta_cmd"]))
+        log.delta.append(truth.delta)
+        log.alpha_true.append(truth.alpha)
+        log.alpha_est.append(np.asarray(out["alpha"], dtype=float).ravel())
+        log.c_est.append(np.asarray(out["C"], dtype=float).ravel())
+        log.llt_contact.append(tick_llt)
+        log.llt_model.append(_scalar(out["llt"]))
+        log.roll.append(truth.roll)
+        log.roll_est.append(_scalar(out["phi"]))
+        log.curvature.append(self.scn.path.curvature(sensed.s_true))
+        log.status.append(int(cmd["status"]))
+
+    def stop(self, t: float, sensed: _Sensed) -> bool:
+        if abs(self.chassis_roll) > ROLLOVER_RAD:
+            self.rolled = True
+            return True
+        length = self.scn.path.length
+        if sensed.s_true >= length - 0.5 or (sensed.s_true >= length - 3.0 and sensed.truth.speed < 0.05):
+            self.finished = t
+            return True
+        return False
+
+    def progress(self, t: float, sensed: _Sensed) -> float:
+        return sensed.s_true / self.scn.path.length
+
+
 def run(
     scn: Scenario,
     variant: str,
@@ -116,9 +242,6 @@ def run(
     ctrl.reset()
     path = scn.path
     limit = max_time if max_time is not None else 2.0 * path.length / max(scn.v_des * 0.5, 0.5) + 10.0
-    log = Log()
-    lift_steps, rolled, finished = 0, False, None
-    max_llt = 0.0
     with World(scn.terrain, dt) as world:
         x0, y0 = path.xy[0]
         z0 = 0.0
@@ -126,82 +249,19 @@ def run(
             scn.grid.add_to(world.client)
             z0 = float(scn.grid.height(x0, y0))
         rover = Rover(world.client, p, sp, scn.ground, (float(x0), float(y0), float(path.psi[0])), dt, z0)
-        for _ in range(int(0.5 * PHYSICS_HZ)):  # settle on the springs
-            rover.pre_step()
-            world.step()
-        s_hint, s_true = 0.0, 0.0
-        next_report = 0.1
-        for tick in range(int(limit / p.Ts)):
-            t = tick * p.Ts
-            truth = rover.truth()
-            gps = truth.rear + rng.normal(0.0, GPS_NOISE_M, 2)
-            s, y, psi_r = path.project(gps, s_hint)
-            s_hint = s
-            s_true, y_true, _ = path.project(truth.rear, s_true)
-            v_meas = rover.wheel_speed
-            ahead = max(v_meas, 0.0) * p.steer_lookahead
-            step_in = {
-                "y": y,
-                "theta": _wrap(truth.yaw + rng.normal(0.0, HEADING_NOISE_RAD) - psi_r),
-                "c": path.curvature(s),
-                "c_ahead": path.curvature(s + ahead),
-                "c_preview": path.sharpest(s, p.preview_m(v_meas)),
-                "v": v_meas,
-                "omega": truth.yaw_rate + rng.normal(0.0, GYRO_NOISE),
-                "delta": rover.delta,
-                # a speed profile is read a metre ahead (it starts at rest; the drive lags)
-                "v_des": (scn.v_des if scn.v_profile is None else float(scn.v_profile[path.index(s + 1.0)]))
-                if s < path.length - 3.0
-                else 0.0,
-                "llt_limit": scn.llt_limit,
-                "sliding": sliding,
-                "limiter": limiter,
-            }
-            status, out = ctrl.step(**step_in)
-            if keep_inputs:
-                log.inputs.append(step_in)
-            rover.command(_scalar(out["delta_cmd"]), _scalar(out["v_cmd"]))
-            normal_sum = np.zeros(4)
-            for _ in range(sub):
-                rover.pre_step()
-                world.step()
-                normal_sum += rover.normal
-            # the contact forces averaged over the period (a load cell's reading: single physics
-            # steps carry the contact solver's impulses, which chatter on a height field)
-            n = normal_sum / sub
-            tick_llt = contact_llt(n)
-            if np.any(n < LIFT_N):
-                lift_steps += sub
-            max_llt = max(max_llt, abs(tick_llt))
-            chassis_roll = rover.chassis_roll()
-            log.t.append(t)
-            log.s.append(s_true)
-            log.lat_err.append(y_true)
-            log.surface.append(truth.surface)
-            log.speed.append(truth.speed)
-            log.v_cmd.append(_scalar(out["v_cmd"]))
-            log.v_max.append(_scalar(out["v_max"]))
-            log.delta_cmd.append(_scalar(out["delta_cmd"]))
-            log.delta.append(truth.delta)
-            log.alpha_true.append(truth.alpha)
-            log.alpha_est.append(np.asarray(out["alpha"], dtype=float).ravel())
-            log.c_est.append(np.asarray(out["C"], dtype=float).ravel())
-            log.llt_contact.append(tick_llt)
-            log.llt_model.append(_scalar(out["llt"]))
-            log.roll.append(truth.roll)
-            log.roll_est.append(_scalar(out["phi"]))
-            log.curvature.append(path.curvature(s_true))
-            log.status.append(int(status))
-            if abs(chassis_roll) > ROLLOVER_RAD:
-                rolled = True
-                break
-            if s_true >= path.length - 0.5 or (s_true >= path.length - 3.0 and truth.speed < 0.05):
-                finished = t
-                break
-            if progress and s_true / path.length >= next_report:
-                progress(f"{scn.name}/{variant}: {100 * next_report:3.0f}% of the path, t = {t:5.1f} s")
-                next_report += 0.1
-    return score(log, scn, p, finished, rolled, lift_steps * dt, max_llt), log
+        loop = _Loop(world, rover, ctrl, scn, p, rng, (sliding, limiter), keep_inputs, sub)
+        drive(
+            loop,
+            settle_steps=int(0.5 * PHYSICS_HZ),  # settle on the springs
+            ticks=int(limit / p.Ts),
+            substeps=sub,
+            tick_time=lambda tick: tick * p.Ts,
+            progress=progress,
+            label=f"{scn.name}/{variant}",
+            of="the path",
+        )
+    log = loop.log_
+    return score(log, scn, p, loop.finished, loop.rolled, loop.lift_steps * dt, loop.max_llt), log
 
 
 def score(

@@ -18,6 +18,7 @@ import time
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -25,9 +26,10 @@ from base.errors import UnknownNameError
 from models.sixtrack.params import SixTrackParams, load_params
 from runtime.host import host_library
 from runtime.loader import Library
-from sim.sixtrack.controllers import Decoupled, Manual, Unified
+from sim.loop import Plant, drive
+from sim.sixtrack.controllers import Command, Decoupled, Manual, Unified
 from sim.sixtrack.planner import Plan
-from sim.sixtrack.robot import Actuation, SixTrackSim
+from sim.sixtrack.robot import Actuation, SixTrackSim, State
 from sim.sixtrack.scenarios import SCENARIOS, Scenario
 from sim.sixtrack.tuned import BASELINES, chosen_lookahead, chosen_speeds
 from sim.world import World
@@ -123,6 +125,96 @@ def plan_for(scn: Scenario, p: SixTrackParams | None = None) -> Plan:
     return Plan(p or load_params(), scn.terrain.height_map(), scn.waypoints, scn.plan)
 
 
+class _Loop(Plant[State, Command]):
+    """One run's plant: the robot in its world under ``ctrl``, logged per tick against ``plan``."""
+
+    def __init__(
+        self,
+        world: World,
+        robot: SixTrackSim,
+        ctrl: Any,
+        plan: Plan,
+        dt: float,
+        keep_inputs: bool,
+        snapshot_dir: Path | None,
+    ) -> None:
+        self.world, self.robot, self.ctrl, self.plan, self.dt = world, robot, ctrl, plan, dt
+        self.keep_inputs, self.snapshot_dir = keep_inputs, snapshot_dir
+        self.snap_at = snapshot_points(plan) if snapshot_dir is not None else []  # route positions to render
+        self.snaps: list[dict] = []
+        self.rows: dict[str, list] = {k: [] for k in Log.__dataclass_fields__ if k != "inputs"}
+        self.inputs: list[dict[str, np.ndarray | float]] = []
+        self.s_idx, self.tipped, self.blowup = 0, False, False
+        self.finished_at: float | None = None
+        self.compute = 0.0
+        self.window = int(len(plan.s) * 0.02)
+
+    def substep(self) -> None:
+        self.robot.pre_step(self.dt)
+        self.world.step()
+
+    def sense(self, t: float) -> State:
+        return self.robot.state(t)
+
+    def act(self, t: float, st: State) -> Command:
+        # CPU time of the controller call (the loader's packing included): what the controller
+        # costs; the host descheduling the simulation is not the controller missing its period
+        t0 = time.thread_time()
+        cmd = self.ctrl.step(st)
+        self.compute = time.thread_time() - t0
+        if self.keep_inputs and isinstance(self.ctrl, Unified):
+            self.inputs.append(self.ctrl.last_inputs)
+        self.robot.command(cmd.vr, cmd.vl, cmd.flipper_rates)
+        return cmd
+
+    def record(self, t: float, st: State, cmd: Command) -> None:
+        plan, rows = self.plan, self.rows
+        # monotone projection of the CoM on the route
+        lo, hi = max(0, self.s_idx - self.window // 4), min(len(plan.s), self.s_idx + self.window + 1)
+        self.s_idx = lo + int(np.argmin(np.sum((plan.xy[lo:hi] - st.pos[None, :2]) ** 2, axis=1)))
+        rows["t"].append(t)
+        rows["pos"].append(st.pos)
+        rows["rpy"].append(st.rpy)
+        rows["vel"].append(st.vel)
+        rows["omega_z"].append(st.omega_body[2])
+        rows["theta"].append(st.theta)
+        rows["cmd"].append(np.concatenate([[cmd.vr, cmd.vl], cmd.flipper_rates]))
+        rows["ends"].append(st.ends)
+        # scored at the CoM's foot between samples: the nearest sample alone would add up to half
+        # a sample spacing of error along the route to every end point
+        k, a = plan.foot(self.s_idx, st.pos)
+        rows["ends_des"].append((1 - a) * plan.ends[k] + a * plan.ends[k + 1])
+        rows["com_des"].append((1 - a) * plan.com[k] + a * plan.com[k + 1])
+        rows["slip"].append(st.slip)
+        rows["scrub"].append(st.scrub)
+        rows["load"].append(st.load)
+        rows["status"].append(cmd.status)
+        rows["compute_s"].append(self.compute)
+        rows["s_route"].append(plan.s[k] + a * (plan.s[k + 1] - plan.s[k]))
+        rows["route_idx"].append(self.s_idx)
+        if self.snapshot_dir is not None and self.snap_at and plan.s[self.s_idx] >= self.snap_at[0]:
+            self.snap_at.pop(0)
+            path = self.snapshot_dir / f"snap_{len(self.snaps):02d}.png"
+            self.world.snapshot(st.pos, math.degrees(st.rpy[2]) - 60.0, path)
+            self.snaps.append({"file": path.name, "t_s": round(t, 2), "s_m": round(float(rows["s_route"][-1]), 2)})
+
+    def stop(self, t: float, st: State) -> bool:
+        if self.robot.tipped(st):
+            self.tipped = True
+            return True
+        if not (np.all(np.isfinite(st.pos)) and float(np.linalg.norm(st.vel)) < BLOWUP_SPEED):
+            self.blowup = self.tipped = True  # the physics diverged: the run is lost, and says so
+            return True
+        end_dist = float(np.linalg.norm(st.pos[:2] - self.plan.xy[-1]))
+        if self.plan.s[self.s_idx] >= self.plan.length - 0.5 and end_dist < 0.6:
+            self.finished_at = t
+            return True
+        return False
+
+    def progress(self, t: float, st: State) -> float:
+        return float(self.plan.s[self.s_idx] / self.plan.length)
+
+
 def run(
     scn: Scenario,
     controller: str,
@@ -146,84 +238,27 @@ def run(
     speed = baseline_speed(controller, speed)
     own = plan.length / speed if speed else plan.duration
     limit = 1.2 * max(plan.duration, own) + scn.timeout_extra_s if max_time is None else max_time
-    snap_at = snapshot_points(plan) if snapshot_dir is not None else []  # route positions still to render
-    snaps: list[dict] = []
     with World(scn.terrain, dt) as world:
         x0, y0, yaw0 = scn.start
         z0 = float(scn.terrain.height(np.array(x0), np.array(y0))) + plan.height + 0.03
         act = None if grip is None else dataclasses.replace(Actuation.for_model(p), mu_long=grip)
         robot = SixTrackSim(world.client, p, (x0, y0, z0), yaw0, plan.theta, act=act)
         ctrl = make_controller(controller, p, plan, lib, speed, lookahead)
-        for _ in range(int(SETTLE_S * PHYSICS_HZ)):
-            robot.pre_step(dt)
-            world.step()
-        rows: dict[str, list] = {k: [] for k in Log.__dataclass_fields__ if k != "inputs"}
-        inputs: list[dict[str, np.ndarray | float]] = []
-        s_idx, finished_at, tipped, blowup = 0, None, False, False
-        window = int(len(plan.s) * 0.02)
-        n_ticks = int(limit * RATE_HZ)
-        next_report = 0.1
-        for tick in range(n_ticks):
-            t = tick / RATE_HZ
-            st = robot.state(t)
-            # CPU time of the controller call (the loader's packing included): what the controller
-            # costs; the host descheduling the simulation is not the controller missing its period
-            t0 = time.thread_time()
-            cmd = ctrl.step(st)
-            compute = time.thread_time() - t0
-            if keep_inputs and isinstance(ctrl, Unified):
-                inputs.append(ctrl.last_inputs)
-            robot.command(cmd.vr, cmd.vl, cmd.flipper_rates)
-            # monotone projection of the CoM on the route
-            lo, hi = max(0, s_idx - window // 4), min(len(plan.s), s_idx + window + 1)
-            s_idx = lo + int(np.argmin(np.sum((plan.xy[lo:hi] - st.pos[None, :2]) ** 2, axis=1)))
-            rows["t"].append(t)
-            rows["pos"].append(st.pos)
-            rows["rpy"].append(st.rpy)
-            rows["vel"].append(st.vel)
-            rows["omega_z"].append(st.omega_body[2])
-            rows["theta"].append(st.theta)
-            rows["cmd"].append(np.concatenate([[cmd.vr, cmd.vl], cmd.flipper_rates]))
-            rows["ends"].append(st.ends)
-            # scored at the CoM's foot between samples: the nearest sample alone would add up to half
-            # a sample spacing of error along the route to every end point
-            k, a = plan.foot(s_idx, st.pos)
-            rows["ends_des"].append((1 - a) * plan.ends[k] + a * plan.ends[k + 1])
-            rows["com_des"].append((1 - a) * plan.com[k] + a * plan.com[k + 1])
-            rows["slip"].append(st.slip)
-            rows["scrub"].append(st.scrub)
-            rows["load"].append(st.load)
-            rows["status"].append(cmd.status)
-            rows["compute_s"].append(compute)
-            rows["s_route"].append(plan.s[k] + a * (plan.s[k + 1] - plan.s[k]))
-            rows["route_idx"].append(s_idx)
-            frac = plan.s[s_idx] / plan.length
-            if snapshot_dir is not None and snap_at and plan.s[s_idx] >= snap_at[0]:
-                snap_at.pop(0)
-                path = snapshot_dir / f"snap_{len(snaps):02d}.png"
-                world.snapshot(st.pos, math.degrees(st.rpy[2]) - 60.0, path)
-                snaps.append({"file": path.name, "t_s": round(t, 2), "s_m": round(float(rows["s_route"][-1]), 2)})
-            if progress is not None and frac >= next_report:
-                progress(f"{scn.name}/{controller}: {100 * frac:3.0f}% of the route, t = {t:5.1f} s")
-                next_report += 0.1
-            if robot.tipped(st):
-                tipped = True
-                break
-            if not (np.all(np.isfinite(st.pos)) and float(np.linalg.norm(st.vel)) < BLOWUP_SPEED):
-                blowup = tipped = True  # the physics diverged: the run is lost, and says so
-                break
-            end_dist = float(np.linalg.norm(st.pos[:2] - plan.xy[-1]))
-            if plan.s[s_idx] >= plan.length - 0.5 and end_dist < 0.6:
-                finished_at = t
-                break
-            for _ in range(sub):
-                robot.pre_step(dt)
-                world.step()
-    log = Log(**{k: np.asarray(v) for k, v in rows.items()}, inputs=inputs)
-    metrics = score(log, plan, finished_at, tipped)
-    metrics["physics_blowup"] = blowup
+        loop = _Loop(world, robot, ctrl, plan, dt, keep_inputs, snapshot_dir)
+        drive(
+            loop,
+            settle_steps=int(SETTLE_S * PHYSICS_HZ),
+            ticks=int(limit * RATE_HZ),
+            substeps=sub,
+            tick_time=lambda tick: tick / RATE_HZ,
+            progress=progress,
+            label=f"{scn.name}/{controller}",
+        )
+    log = Log(**{k: np.asarray(v) for k, v in loop.rows.items()}, inputs=loop.inputs)
+    metrics = score(log, plan, loop.finished_at, loop.tipped)
+    metrics["physics_blowup"] = loop.blowup
     if snapshot_dir is not None:
-        metrics["snapshots"] = snaps
+        metrics["snapshots"] = loop.snaps
     if speed is not None:
         metrics["speed_mps"] = speed
     if isinstance(ctrl, Decoupled):
