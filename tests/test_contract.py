@@ -121,9 +121,10 @@ def test_a_changed_declaration_changes_c_manifest_and_ctypes_together(tmp_path):
         assert text.count(old) == 1, old
         text = text.replace(old, new)
     decl.write_text(text)
-    assert roughgen(project, "generate", "--check").returncode == 1  # the C depends on the declaration
-    r = roughgen(project, "generate")
-    assert r.returncode == 0, r.stderr
+    assert roughgen(project, "generate", "--check", "rover").returncode == 1  # its C depends on the declaration
+    for name in ("rover", "biped"):  # a status every model returns; the solver the biped ships
+        r = roughgen(project, "generate", name)
+        assert r.returncode == 0, r.stderr
     gen = project / "generated"
     assert "#define ROVER_BAD_OUTPUT 7 " in (gen / "rover" / "rover.h").read_text()
     assert "#define RG_QP_MAX_M 80 " in (gen / "biped" / "rg_qp_contract.h").read_text()
