@@ -155,8 +155,9 @@ def cmd_init(args: argparse.Namespace) -> int:
 
 def cmd_build(args: argparse.Namespace) -> int:
     from codegen.generate import is_stale
-    from codegen.targets.registry import build_models
+    from codegen.targets.registry import build_models, target
 
+    target(args.target)  # an unknown target is refused before anything is said or built
     names = _models(args.model)
     for name in names:
         why = is_stale(name)

@@ -227,3 +227,6 @@ def test_targets_are_objects_behind_one_protocol(tmp_path):
         target("cortex-m4").fuzz("rover", tmp_path / "f", iterations=1, seed=1, precision="double", mdef=None)  # type: ignore[arg-type]
     r = roughgen_in(tmp_path, "deploy", "rover", "--target", "host", "--out", str(tmp_path / "d"))
     assert r.returncode == 2 and "has no deploy folder" in r.stderr and not (tmp_path / "d").exists(), r.stderr
+    r = roughgen_in(tmp_path, "build", "--target", "gpu")
+    assert r.returncode == 2 and "unknown target 'gpu' (choose from host, cortex-m4)" in r.stderr, r.stderr
+    assert "building" not in r.stderr  # refused before anything is said or built
