@@ -8,13 +8,13 @@ link, which :func:`build_pending` runs with the other stale ones.
 from __future__ import annotations
 
 import hashlib
-import os
 import shutil
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
 from base import paths
+from base.owned import write_file
 from base.proc import BuildError, require, run
 from codegen.objcache import compile_each
 
@@ -57,9 +57,7 @@ def _fresh(out: Path, stamp: str) -> bool:
 
 
 def _mark(out: Path, stamp: str) -> None:
-    tmp = out.with_name(f"{out.name}.stamp.{os.getpid()}.tmp")  # a reader sees the old stamp or the new one
-    tmp.write_text(stamp)
-    tmp.replace(out.with_name(out.name + ".stamp"))
+    write_file(out.with_name(out.name + ".stamp"), stamp)  # a reader sees the old stamp or the new one
 
 
 @dataclass

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import ast
+import functools
 import hashlib
 import json
 from collections.abc import Callable
@@ -40,6 +41,29 @@ def _module_file(name: str, base_dir: Path) -> list[Path]:
     return [base_dir / rel.with_suffix(".py"), base_dir / rel / "__init__.py"]
 
 
+@functools.cache
+def _imported(path: Path, mtime: int, install: Path) -> tuple[Path, ...]:
+    """The candidate files of the modules ``path`` imports (read once per version of the file: every
+    staleness check asks again)."""
+    todo: list[Path] = []
+    for node in ast.walk(ast.parse(path.read_text(), str(path))):
+        if isinstance(node, ast.ImportFrom) and node.level > 0:  # within the file's own package
+            up = path.parent.parents[node.level - 2] if node.level > 1 else path.parent
+            mods = [node.module or "", *(f"{node.module}.{a.name}" if node.module else a.name for a in node.names)]
+            todo += [f for m in mods if m for f in _module_file(m, up)]
+            continue
+        names: list[str] = []
+        if isinstance(node, ast.ImportFrom) and node.module:
+            names = [node.module, *(f"{node.module}.{a.name}" for a in node.names)]
+        elif isinstance(node, ast.Import):
+            names = [a.name for a in node.names]
+        for name in names:
+            parts = name.split(".")
+            if parts[0] in _PACKAGES:
+                todo += [install / parts[0] / "__init__.py", *_module_file(name, install)]
+    return tuple(todo)
+
+
 def import_closure(entries: list[Path]) -> list[Path]:
     """``entries`` and every module of roughgen's own packages (and of the entries' own folders, by
     relative import) they import, transitively, read from their import statements: what Python runs
@@ -52,21 +76,7 @@ def import_closure(entries: list[Path]) -> list[Path]:
         if path in seen or not path.is_file():
             continue
         seen.add(path)
-        for node in ast.walk(ast.parse(path.read_text(), str(path))):
-            if isinstance(node, ast.ImportFrom) and node.level > 0:  # within the file's own package
-                up = path.parent.parents[node.level - 2] if node.level > 1 else path.parent
-                mods = [node.module or "", *(f"{node.module}.{a.name}" if node.module else a.name for a in node.names)]
-                todo += [f for m in mods if m for f in _module_file(m, up)]
-                continue
-            names: list[str] = []
-            if isinstance(node, ast.ImportFrom) and node.module:
-                names = [node.module, *(f"{node.module}.{a.name}" for a in node.names)]
-            elif isinstance(node, ast.Import):
-                names = [a.name for a in node.names]
-            for name in names:
-                parts = name.split(".")
-                if parts[0] in _PACKAGES:
-                    todo += [install / parts[0] / "__init__.py", *_module_file(name, install)]
+        todo += _imported(path, path.stat().st_mtime_ns, install)
         if path.name != "__init__.py":
             todo.append(path.parent / "__init__.py")
     return sorted(seen)

@@ -2,10 +2,10 @@
 
 from __future__ import annotations
 
-import os
 from pathlib import Path
 
 from base import paths
+from base.owned import staged_file
 from base.proc import require, run
 from codegen.build import Pending, build_pending, compile_jobs, model_c_files, precision_flags, source_stamp
 from codegen.targets import cortex_m4
@@ -22,10 +22,8 @@ def m4_library(model: str, precision: str) -> Pending:
     objs = [outdir / (src.stem + ".o") for src in srcs]
 
     def link() -> None:  # archived under a name of this process's own, then renamed: never half a library
-        tmp = lib.with_name(f"{lib.name}.{os.getpid()}.tmp")
-        tmp.unlink(missing_ok=True)
-        run([ar, "rcs", str(tmp), *map(str, objs)])
-        tmp.replace(lib)
+        with staged_file(lib) as tmp:
+            run([ar, "rcs", str(tmp), *map(str, objs)])
 
     return Pending(lib, stamp, compile_jobs(cc, flags, srcs, objs), link)
 

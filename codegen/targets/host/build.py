@@ -6,6 +6,7 @@ import os
 from pathlib import Path
 
 from base import paths
+from base.owned import staged_file
 from base.proc import require, run
 from codegen.build import Pending, build_pending, compile_jobs, model_c_files, precision_flags, source_stamp
 from codegen.targets import host
@@ -24,11 +25,9 @@ def shared_library(srcs: list[Path], out: Path, extra: list[str]) -> Pending:
     objdir = out.with_name(f"{out.stem}.objects.{os.getpid()}")
     objs = [objdir / (src.stem + ".o") for src in srcs]
 
-    def link() -> None:
-        # a name of this process's own: two processes building at once each rename a whole file
-        tmp = out.with_name(f"{out.name}.{os.getpid()}.tmp")
-        run([cc, *map(str, objs), "-o", str(tmp), *host.LDFLAGS])
-        tmp.replace(out)
+    def link() -> None:  # two processes building at once each rename a whole file in
+        with staged_file(out) as tmp:
+            run([cc, *map(str, objs), "-o", str(tmp), *host.LDFLAGS])
 
     return Pending(out, stamp, compile_jobs(cc, flags, srcs, objs), link, objdir)
 
