@@ -121,8 +121,9 @@ class CStruct:
 
 
 #: The C types a declared function's arguments and result may have, by how ctypes passes them:
-#: ``pointer`` (an opaque workspace), ``real*`` (an array of the header's real), ``int``, ``size``, ``void``.
-C_TYPES = ("pointer", "real*", "int", "size", "void")
+#: ``pointer`` (an opaque workspace), ``real*`` (an array of the header's real), ``real`` (one),
+#: ``int``, ``size``, ``void``.
+C_TYPES = ("pointer", "real*", "real", "int", "size", "void")
 
 
 @dataclass(frozen=True)
@@ -256,6 +257,7 @@ QP_STATUSES: tuple[Status, ...] = (
     Status("NOT_CONVEX", 3, "H is not positive definite"),
     Status("BAD_SIZE", 4, "n or m beyond the compiled limits"),
     Status("NOT_FINITE", 5, "data or result not finite"),
+    Status("NUMERICAL", 6, "beyond the working precision: no answer meets the tolerances, none is claimed"),
 )
 #: A bound at or beyond this magnitude is absent (what a caller writes for "no bound").
 QP_INF = 1e20
@@ -278,8 +280,20 @@ RG_QP = RuntimePart(
         functions=(
             CFunction("rg_qp_work_size", "size", (), "the workspace's size in bytes (for callers that cannot see it)"),
             CFunction("rg_qp_iterations", "int", (("w", "const pointer"),), "iterations of the last solve"),
-            CFunction("rg_qp_warm_used", "int", (("w", "const pointer"),), "1 if the last solve kept its warm start"),
+            CFunction(
+                "rg_qp_warm_used",
+                "int",
+                (("w", "const pointer"),),
+                "active rows the last solve kept from its warm start",
+            ),
             CFunction("rg_qp_reset", "void", (("w", "pointer"),), "forget any warm start"),
+            CFunction(
+                "rg_qp_set_proximal",
+                "void",
+                (("w", "pointer"), ("eps", "real"), ("max_outer", "int")),
+                "proximal steps for a singular or ill-conditioned H: eps relative to H's largest diagonal entry "
+                "(0: off, the default), max_outer <= 0 chooses 1000; kept across solves and resets",
+            ),
             CFunction(
                 "rg_qp_solve",
                 "int",

@@ -50,7 +50,13 @@ def c_type(ctype: str, h: Header) -> str:
         if len(h.opaque) != 1:
             raise ValueError(f"{h.file}: a pointer argument needs exactly one opaque struct, has {h.opaque}")
         return f"{const}{h.opaque[0]} *"
-    return {"real*": f"{const}{h.prefix}_real *", "int": "int", "size": "unsigned long", "void": "void"}[bare]
+    return {
+        "real*": f"{const}{h.prefix}_real *",
+        "real": f"{h.prefix}_real",
+        "int": "int",
+        "size": "unsigned long",
+        "void": "void",
+    }[bare]
 
 
 def c_prototype(f: CFunction, h: Header) -> str:

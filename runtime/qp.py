@@ -44,6 +44,7 @@ def _ctype(ctype: str, real: type) -> type | None:
     types: dict[str, type | None] = {
         "pointer": ctypes.c_void_p,
         "real*": ctypes.POINTER(real),
+        "real": real,
         "int": ctypes.c_int,
         "size": ctypes.c_ulong,
         "void": None,
@@ -78,8 +79,14 @@ class QPSolver:
     def _ints(self) -> tuple[int, int]:
         return self._lib.rg_qp_iterations(self._work), self._lib.rg_qp_warm_used(self._work)
 
-    def warm_used(self) -> bool:
-        return bool(self._ints()[1])
+    def warm_used(self) -> int:
+        """Active rows the last solve kept from its warm start (0: it started cold)."""
+        return self._ints()[1]
+
+    def set_proximal(self, eps: float, max_outer: int = 0) -> None:
+        """Proximal steps for a singular or ill-conditioned H (eps relative to H's largest diagonal
+        entry; 0 turns them off)."""
+        self._lib.rg_qp_set_proximal(self._work, eps, max_outer)
 
     def solve(
         self,

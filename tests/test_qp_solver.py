@@ -145,17 +145,3 @@ def test_compiles_strict_for_cortex_m4(tmp_path):
     inc = f"-I{write_contract(tmp_path)}"
     for flags in ([], ["-DROUGHGEN_SINGLE"]):
         subprocess.run([cc, *cortex_m4.CFLAGS, *flags, inc, "-c", str(src), "-o", str(tmp_path / "qp.o")], check=True)
-
-
-def test_rows_zero_in_the_hessians_metric_hold_or_are_infeasible(solver):
-    """A row that is not zero but vanishes once scaled by H (here ||L^-1 a|| ~ 1e-13) is treated as a
-    zero row, as setup treats an exact one: ignored if 0 meets its bounds, infeasible otherwise, both
-    for an equality (made in the cold start) and an inequality (made when found violated)."""
-    H, g = np.diag([1e12, 1e12, 1.0]), np.array([0.0, 0.0, -1.0])
-    tiny = np.array([[1e-7, 1e-7, 0.0]])
-    for lo, hi in ((1.0, 1.0), (1.0, 1e30)):
-        status, *_ = solver.solve(H, g, tiny, np.array([lo]), np.array([hi]))
-        assert status == solver.INFEASIBLE, (lo, hi, status)
-    status, x, _ = solver.solve(H, g, tiny, np.array([-1.0]), np.array([1.0]))
-    assert status == 0
-    np.testing.assert_allclose(x, [0.0, 0.0, 1.0], atol=1e-6)

@@ -3,26 +3,50 @@
 
 #include <math.h>
 
+/* Tolerances, all relative (a problem and the same problem scaled by 1e-12 take the same path):
+ *   PRIMAL  a row is violated when it misses its bound by more than PRIMAL times the scale of the
+ *           terms that make it (the iterate's norm and the bound's magnitude, in the row's units);
+ *   DUAL    a multiplier is negative below -DUAL times the largest active multiplier;
+ *   PIVOT   a row depends on the active rows when less than PIVOT of its (unit) norm squared is left;
+ *   CHOL    H is not positive definite when a Cholesky pivot falls to CHOL times its diagonal entry;
+ *   CHECK   the answer's final check in x-space: each row within CHECK of its scale;
+ *   PROX    a proximal iteration has converged when x moves by less than PROX of its scale;
+ *   EPS     the unit roundoff. */
 #ifdef ROUGHGEN_SINGLE
 #define QP_SQRT(x) sqrtf(x)
 #define QP_FABS(x) fabsf(x)
-#define QP_PRIMAL_TOL 1e-5f
-#define QP_DUAL_TOL 1e-7f
-#define QP_PIVOT_TOL 1e-6f
+#define QP_PRIMAL 2e-6f
+#define QP_DUAL 1e-6f
+#define QP_PIVOT 1e-6f
+#define QP_CHOL 1e-6f
+#define QP_CHECK 1e-3f
+#define QP_PROX 1e-5f
+#define QP_EPS 6e-8f
 #else
 #define QP_SQRT(x) sqrt(x)
 #define QP_FABS(x) fabs(x)
-#define QP_PRIMAL_TOL 1e-10
-#define QP_DUAL_TOL 1e-14
-#define QP_PIVOT_TOL 1e-12
+#define QP_PRIMAL 1e-12
+#define QP_DUAL 1e-13
+#define QP_PIVOT 1e-12
+#define QP_CHOL 1e-14
+#define QP_CHECK 1e-8
+#define QP_PROX 1e-11
+#define QP_EPS 1.1e-16
 #endif
 
 #define N_ RG_QP_MAX_N
-#define EQ 2      /* sgn of an active equality (row sign +1, multiplier free) */
-#define IGNORED 3 /* state of a zero row (checked once, then left out) */
-#define ROW_IGNORED (-1) /* make_row: the row is zero and holds as it is */
+/* a row's bounds (w->bnd) */
+#define HAS_LO 1
+#define HAS_HI 2
+#define IS_EQ 4
+/* a row's state (w->state): inactive, active at a bound (the active entry's sgn says which),
+ * zero (a_i = 0 and 0 within its bounds), or redundant (it depends on the active rows and holds) */
+#define ACTIVE 1
+#define ZERO 2
+#define REDUNDANT 3
 
-static int finite(rg_qp_real x) { return x == x && x - x == 0; }
+static int qp_finite(rg_qp_real x) { return x == x && x - x == 0; }
+static rg_qp_real qp_max(rg_qp_real a, rg_qp_real b) { return a > b ? a : b; }
 
 /* 1 if the n entries from p (stride 1) are all finite: x - x is 0 for a finite x and NaN otherwise. */
 static int all_finite(const rg_qp_real *p, int n) {
@@ -47,6 +71,20 @@ static rg_qp_real dot(const rg_qp_real *a, const rg_qp_real *b, int n) {
   return s;
 }
 
+static rg_qp_real abs_dot(const rg_qp_real *a, const rg_qp_real *b, int n) {
+  rg_qp_real s = 0;
+  int k;
+  for (k = 0; k < n; ++k) s += QP_FABS(a[k] * b[k]);
+  return s;
+}
+
+static rg_qp_real abs_sum(const rg_qp_real *a, int n) {
+  rg_qp_real s = 0;
+  int k;
+  for (k = 0; k < n; ++k) s += QP_FABS(a[k]);
+  return s;
+}
+
 /* Entries of a row of M before its lead are zero (L^-1 is lower triangular): products of two rows,
  * or of a row and a vector, start at the later lead, so a bound on one variable costs its tail only. */
 static int later(int a, int b) { return a > b ? a : b; }
@@ -61,14 +99,17 @@ static rg_qp_real row_vec(const rg_qp_work *w, int a, const rg_qp_real *y) {
   return dot(&w->M[a * N_ + k0], &y[k0], w->n - k0);
 }
 
-static rg_qp_real row_sign(signed char sgn) { return sgn == -1 ? (rg_qp_real)-1 : (rg_qp_real)1; }
+static rg_qp_real sign_of(signed char sgn) { return sgn < 0 ? (rg_qp_real)-1 : (rg_qp_real)1; }
 
-/* Gram entry of active rows a and b: (s_a m_a) . (s_b m_b). */
-static rg_qp_real gram(const rg_qp_work *w, int a, int b) {
-  return row_sign(w->sgn[a]) * row_sign(w->sgn[b]) * row_dot(w, w->act[a], w->act[b]);
+/* The right-hand side of active entry k in the Gram system: s m.u <= beta, beta = dhi or -dlo. */
+static rg_qp_real beta(const rg_qp_work *w, int k) {
+  int r = w->act[k];
+  return w->sgn[k] < 0 ? -w->dlo[r] : w->dhi[r];
 }
 
-/* Solve (F D F') y = rhs in place (k active rows). */
+static int is_eq(const rg_qp_work *w, int r) { return (w->bnd[r] & IS_EQ) != 0; }
+
+/* Solve (F D F') y = rhs in place (the active entries). */
 static void gram_solve(const rg_qp_work *w, rg_qp_real *y) {
   int i, k, na = w->n_act;
   for (i = 0; i < na; ++i) y[i] -= dot(&w->F[i * N_], y, i);
@@ -77,19 +118,28 @@ static void gram_solve(const rg_qp_work *w, rg_qp_real *y) {
     for (k = i + 1; k < na; ++k) y[i] -= w->F[k * N_ + i] * y[k];
 }
 
+/* lam* = G^-1 (-beta): the multipliers of the active entries held at their bounds. */
+static void active_multipliers(rg_qp_work *w) {
+  int k;
+  for (k = 0; k < w->n_act; ++k) w->lam_star[k] = -beta(w, k);
+  gram_solve(w, w->lam_star);
+}
+
 /* Append row i with sign sgn to the active set. Returns 0, or 1 if the row depends on the active
- * rows (then w->tmp holds the coefficients c with s m_i = sum c_k r_k and nothing is appended). */
+ * rows (then w->tmp holds c with s m_i = sum c_k s_k m_k, w->tmp2[0] what is left of its norm
+ * squared, and nothing is appended). */
 static int add_row(rg_qp_work *w, int i, signed char sgn) {
   int k, p, na = w->n_act;
-  rg_qp_real s = row_sign(sgn), d = row_dot(w, i, i);
+  rg_qp_real s = sign_of(sgn), d = row_dot(w, i, i);
   rg_qp_real *z = w->tmp;
-  for (k = 0; k < na; ++k) z[k] = s * row_sign(w->sgn[k]) * row_dot(w, w->act[k], i);
+  for (k = 0; k < na; ++k) z[k] = s * sign_of(w->sgn[k]) * row_dot(w, w->act[k], i);
   for (k = 0; k < na; ++k) z[k] -= dot(&w->F[k * N_], z, k);
   for (k = 0; k < na; ++k) d -= z[k] * z[k] / w->D[k];
-  if (d <= QP_PIVOT_TOL || na >= w->n) {
+  if (d <= QP_PIVOT || na >= w->n) {
     for (k = 0; k < na; ++k) z[k] /= w->D[k];
     for (k = na - 1; k >= 0; --k)
       for (p = k + 1; p < na; ++p) z[k] -= w->F[p * N_ + k] * z[p];
+    w->tmp2[0] = d > 0 ? d : 0;
     return 1;
   }
   for (k = 0; k < na; ++k) w->F[na * N_ + k] = z[k] / w->D[k];
@@ -97,34 +147,64 @@ static int add_row(rg_qp_work *w, int i, signed char sgn) {
   w->act[na] = i;
   w->sgn[na] = sgn;
   w->lam[na] = 0;
-  w->state[i] = sgn == EQ ? (signed char)EQ : sgn;
+  w->state[i] = ACTIVE;
   w->n_act = na + 1;
   return 0;
 }
 
-/* Remove the active row at position j and refactor the rows after it. */
+/* Remove active entry j: its row and column leave F D F', and the entries after it take a rank-one
+ * update of their factor by d_j f f' (f: F's column j below j), O(k^2) and no Gram entry made again. */
 static void remove_row(rg_qp_work *w, int j) {
-  int i, k, p, na = w->n_act - 1;
+  int i, k, na = w->n_act - 1;
+  rg_qp_real *f = w->tmp2, alpha = w->D[j];
   w->state[w->act[j]] = 0;
+  for (i = j; i < na; ++i) f[i] = w->F[(i + 1) * N_ + j];
   for (i = j; i < na; ++i) {
     w->act[i] = w->act[i + 1];
     w->sgn[i] = w->sgn[i + 1];
     w->lam[i] = w->lam[i + 1];
+    w->D[i] = w->D[i + 1];
     for (k = 0; k < j; ++k) w->F[i * N_ + k] = w->F[(i + 1) * N_ + k];
+    for (k = j; k < i; ++k) w->F[i * N_ + k] = w->F[(i + 1) * N_ + k + 1];
   }
   w->n_act = na;
-  for (i = j; i < na; ++i) {
-    for (k = j; k < i; ++k) {
-      rg_qp_real g = gram(w, i, k);
-      for (p = 0; p < k; ++p) g -= w->F[i * N_ + p] * w->D[p] * w->F[k * N_ + p];
-      w->F[i * N_ + k] = g / w->D[k];
-    }
-    {
-      rg_qp_real d = gram(w, i, i);
-      for (p = 0; p < i; ++p) d -= w->F[i * N_ + p] * w->F[i * N_ + p] * w->D[p];
-      w->D[i] = d > QP_PIVOT_TOL ? d : QP_PIVOT_TOL;
+  for (i = 0; i < w->m; ++i) /* a row held as a combination of active rows is looked at again */
+    if (w->state[i] == REDUNDANT) w->state[i] = 0;
+  for (k = j; k < na; ++k) { /* L D L' + alpha f f' (Gill, Golub, Murray and Saunders, method C1) */
+    rg_qp_real p = f[k], d = w->D[k] + alpha * p * p, b = p * alpha / d;
+    alpha = w->D[k] * alpha / d;
+    w->D[k] = d;
+    for (i = k + 1; i < na; ++i) {
+      f[i] -= p * w->F[i * N_ + k];
+      w->F[i * N_ + k] += b * f[i];
     }
   }
+}
+
+/* Row i (entering with sign s) depends on the active rows with coefficients c = w->tmp and no
+ * inequality can make room: s m_i = sum c_k s_k m_k, so s a_i = sum c'_k s_k a_k with
+ * c'_k = c_k |L^-1 a_i| / |L^-1 a_k|, in the raw rows, where no shift by a.H^-1 g can hide a digit.
+ * It is a Farkas certificate of infeasibility when what the combination asks of row i is beyond its
+ * raw bound by more than the rounding of the terms; the row holds (redundant) when within it; and
+ * the problem is beyond the working precision when the row is only nearly dependent and an iterate
+ * of a reasonable size could close the gap. */
+static rg_qp_real raw_beta(const rg_qp_work *w, int r, signed char s) { return s < 0 ? -w->lo[r] : w->hi[r]; }
+
+static int dependent_row(rg_qp_work *w, int i, signed char s) {
+  int k;
+  rg_qp_real b = raw_beta(w, i, s), gap = b, scale = QP_FABS(b), left = QP_SQRT(w->tmp2[0]);
+  for (k = 0; k < w->n_act; ++k) {
+    int r = w->act[k];
+    rg_qp_real ck = w->tmp[k] * w->nrm[i] / w->nrm[r], bk = raw_beta(w, r, w->sgn[k]);
+    gap -= ck * bk;
+    scale += QP_FABS(ck * bk);
+  }
+  if (-gap <= QP_PRIMAL * 4 * scale) {
+    w->state[i] = REDUNDANT;
+    return RG_QP_OK;
+  }
+  if (left * (w->unorm + w->bscale[i] + scale / w->nrm[i]) * 1e3 > -gap / w->nrm[i]) return RG_QP_NUMERICAL;
+  return RG_QP_INFEASIBLE;
 }
 
 /* Add row i; if it depends on the active rows, move the multipliers along the dual's unbounded
@@ -135,12 +215,12 @@ static int add_or_exchange(rg_qp_work *w, int i, signed char sgn) {
     int k, j = -1;
     rg_qp_real t = 0;
     for (k = 0; k < w->n_act; ++k) {
-      if (w->sgn[k] != EQ && w->tmp[k] > QP_DUAL_TOL) {
+      if (!is_eq(w, w->act[k]) && w->tmp[k] > QP_DUAL) {
         rg_qp_real r = w->lam[k] / w->tmp[k];
         if (j < 0 || r < t) t = r, j = k;
       }
     }
-    if (j < 0) return RG_QP_INFEASIBLE;
+    if (j < 0) return dependent_row(w, i, sgn);
     for (k = 0; k < w->n_act; ++k) w->lam[k] -= t * w->tmp[k];
     t_new += t;
     remove_row(w, j);
@@ -161,9 +241,9 @@ static void back_solve(const rg_qp_work *w, const rg_qp_real *b, rg_qp_real *y) 
   }
 }
 
-/* Make row i of M when a solve first needs it: (L^-1 a_i)' normalised, and its bounds scaled to
- * match. Returns RG_QP_OK; or, for a numerically zero row (then ignored, as setup ignores a zero
- * row), ROW_IGNORED if it holds as it is and RG_QP_INFEASIBLE if nothing can satisfy it. */
+/* Make row i of M when a solve first needs it: (L^-1 a_i)' normalised, its bounds and scale in the
+ * same units. A row that is not zero stays a row however small its image (no row is dropped); one
+ * whose image underflows to zero or overflows is beyond the working precision. */
 static int make_row(rg_qp_work *w, int i) {
   rg_qp_real *mi = &w->M[i * N_], nrm;
   const rg_qp_real *ai = &w->A[i * w->n];
@@ -172,26 +252,24 @@ static int make_row(rg_qp_work *w, int i) {
   for (j = 0; j < first; ++j) mi[j] = 0;
   for (j = first; j < n; ++j) mi[j] = (ai[j] - dot(&w->L[j * N_ + first], &mi[first], j - first)) / w->L[j * N_ + j];
   nrm = QP_SQRT(row_dot(w, i, i));
-  if (!(nrm > QP_PIVOT_TOL)) {
-    w->state[i] = IGNORED;
-    return w->dlo[i] > QP_PRIMAL_TOL || w->dhi[i] < -QP_PRIMAL_TOL ? RG_QP_INFEASIBLE : ROW_IGNORED;
-  }
+  if (!(nrm > 0) || !qp_finite(nrm)) return RG_QP_NUMERICAL;
   for (j = first; j < n; ++j) mi[j] /= nrm;
-  if (w->dlo[i] > -RG_QP_INF) w->dlo[i] /= nrm;
-  if (w->dhi[i] < RG_QP_INF) w->dhi[i] /= nrm;
+  w->nrm[i] = nrm;
+  w->dlo[i] /= nrm;
+  w->dhi[i] /= nrm;
+  w->bscale[i] /= nrm;
   w->made[i] = 1;
   return RG_QP_OK;
 }
 
-/* H = LL', v = L^-1 g and z = L'^-1 v (so that a_i . z = (L^-1 a_i) . v), and each row's bounds
- * shifted by it; the rows of M are made only when needed (make_row). */
-static int setup(rg_qp_work *w, const rg_qp_real *H, const rg_qp_real *g, const rg_qp_real *A, const rg_qp_real *lo,
-                 const rg_qp_real *hi) {
-  int i, j, n = w->n;
-  for (i = 0; i < n; ++i)
-    if (!all_finite(&H[i * n], i + 1)) return RG_QP_NOT_FINITE;
-  for (i = 0; i < n; ++i) { /* H = LL', row by row; four entries of a row per pass over it */
-    rg_qp_real *li = &w->L[i * N_], d;
+/* H = LL' (n x n row-major, lower triangle read, plus eps on the diagonal), row by row, four entries
+ * of a row per pass over it. NOT_CONVEX when a pivot falls to QP_CHOL of its diagonal entry; *ratio
+ * receives the smallest pivot over its diagonal entry. */
+static int factor(rg_qp_work *w, const rg_qp_real *H, int n, rg_qp_real eps, rg_qp_real *ratio) {
+  int i, j;
+  *ratio = 1;
+  for (i = 0; i < n; ++i) {
+    rg_qp_real *li = &w->L[i * N_], d, hii = H[i * n + i] + eps;
     for (j = 0; j + 3 < i; j += 4) {
       const rg_qp_real *l0 = &w->L[j * N_], *l1 = l0 + N_, *l2 = l1 + N_, *l3 = l2 + N_;
       rg_qp_real s0 = H[i * n + j], s1 = H[i * n + j + 1], s2 = H[i * n + j + 2], s3 = H[i * n + j + 3];
@@ -215,48 +293,149 @@ static int setup(rg_qp_work *w, const rg_qp_real *H, const rg_qp_real *g, const 
       li[j + 3] = s3 / l3[j + 3];
     }
     for (; j < i; ++j) li[j] = (H[i * n + j] - dot(li, &w->L[j * N_], j)) / w->L[j * N_ + j];
-    d = H[i * n + i] - dot(li, li, i);
-    if (!(d > 0)) return RG_QP_NOT_CONVEX;
+    d = hii - dot(li, li, i);
+    if (!(hii > 0) || !(d > QP_CHOL * hii)) return RG_QP_NOT_CONVEX;
+    if (d < *ratio * hii) *ratio = d / hii;
     li[i] = QP_SQRT(d);
-  }
-  if (!all_finite(g, n)) return RG_QP_NOT_FINITE;
-  for (i = 0; i < n; ++i) w->v[i] = (g[i] - dot(&w->L[i * N_], w->v, i)) / w->L[i * N_ + i]; /* v = L^-1 g */
-  back_solve(w, w->v, w->z);
-  w->A = A;
-  for (i = 0; i < w->m; ++i) {
-    int first = 0;
-    rg_qp_real mv;
-    if (!all_finite(&A[i * n], n)) return RG_QP_NOT_FINITE;
-    while (first < n && A[i * n + first] == 0) ++first;
-    if (lo[i] != lo[i] || hi[i] != hi[i] || lo[i] > hi[i]) return lo[i] > hi[i] ? RG_QP_INFEASIBLE : RG_QP_NOT_FINITE;
-    w->lead[i] = first;
-    w->made[i] = 0;
-    w->state[i] = 0;
-    if (first == n) { /* 0 in [lo, hi] or nothing can satisfy it */
-      if (lo[i] > QP_PRIMAL_TOL || hi[i] < -QP_PRIMAL_TOL) return RG_QP_INFEASIBLE;
-      w->state[i] = IGNORED;
-      continue;
-    }
-    mv = dot(&A[i * n + first], &w->z[first], n - first);
-    w->dlo[i] = lo[i] <= -RG_QP_INF ? (rg_qp_real)-RG_QP_INF : lo[i] + mv;
-    w->dhi[i] = hi[i] >= RG_QP_INF ? (rg_qp_real)RG_QP_INF : hi[i] + mv;
   }
   return RG_QP_OK;
 }
 
-static int is_eq(const rg_qp_work *w, int i) { return w->dlo[i] == w->dhi[i]; }
+/* v = L^-1 g and z = L'^-1 v (so that a_i . z = (L^-1 a_i) . v), and each row's bounds shifted by
+ * it; the rows of M are made only when needed (make_row). Whether a bound is present is decided on
+ * the raw lo and hi, before any shift. */
+static void setup(rg_qp_work *w, const rg_qp_real *g, const rg_qp_real *A, const rg_qp_real *lo, const rg_qp_real *hi) {
+  int i, n = w->n;
+  for (i = 0; i < n; ++i) w->v[i] = (g[i] - dot(&w->L[i * N_], w->v, i)) / w->L[i * N_ + i];
+  back_solve(w, w->v, w->z);
+  w->A = A;
+  w->lo = lo;
+  w->hi = hi;
+  for (i = 0; i < w->m; ++i) {
+    int first = 0;
+    rg_qp_real mv, b = 0;
+    while (first < n && A[i * n + first] == 0) ++first;
+    w->lead[i] = first;
+    w->made[i] = 0;
+    w->state[i] = 0;
+    w->bnd[i] = (signed char)((lo[i] > -RG_QP_INF ? HAS_LO : 0) | (hi[i] < RG_QP_INF ? HAS_HI : 0));
+    if (lo[i] == hi[i]) w->bnd[i] |= IS_EQ;
+    if (first == n) { /* checked by the caller: 0 within its bounds */
+      w->state[i] = ZERO;
+      continue;
+    }
+    mv = dot(&A[i * n + first], &w->z[first], n - first);
+    w->dlo[i] = lo[i] + mv;
+    w->dhi[i] = hi[i] + mv;
+    if (w->bnd[i] & HAS_LO) b = QP_FABS(lo[i]);
+    if (w->bnd[i] & HAS_HI) b = qp_max(b, QP_FABS(hi[i]));
+    w->bscale[i] = b + abs_dot(&A[i * n + first], &w->z[first], n - first);
+  }
+}
 
 static int cold_start(rg_qp_work *w) {
-  int i;
+  int i, status;
   w->n_act = 0;
   for (i = 0; i < w->m; ++i) {
-    int made;
     if (w->state[i] != 0 || !is_eq(w, i)) continue;
-    made = make_row(w, i);
-    if (made == RG_QP_INFEASIBLE) return made;
-    if (made == RG_QP_OK) (void)add_row(w, i, EQ);
+    status = make_row(w, i);
+    if (status != RG_QP_OK) return status;
+    (void)add_row(w, i, 1); /* one that depends on those before is decided when found violated */
   }
   return RG_QP_OK;
+}
+
+/* The previous active set, kept where its rows still apply; then the inequalities whose multipliers
+ * are negative on the kept set are dropped (the most negative first) until the set is dual
+ * feasible. Returns the number of entries kept. */
+static int warm_start(rg_qp_work *w, const int *prev_act, const signed char *prev_sgn, int prev_n, int *status) {
+  int k;
+  *status = RG_QP_OK;
+  w->n_act = 0;
+  for (k = 0; k < prev_n; ++k) {
+    int r = prev_act[k];
+    signed char s = prev_sgn[k];
+    if (r < 0 || r >= w->m || w->state[r] != 0) continue;
+    if (!is_eq(w, r) && !(w->bnd[r] & (s < 0 ? HAS_LO : HAS_HI))) continue;
+    *status = make_row(w, r);
+    if (*status != RG_QP_OK) return 0;
+    (void)add_row(w, r, s);
+  }
+  for (;;) {
+    int j = -1;
+    rg_qp_real worst = 0, top = 0;
+    active_multipliers(w);
+    for (k = 0; k < w->n_act; ++k) top = qp_max(top, QP_FABS(w->lam_star[k]));
+    for (k = 0; k < w->n_act; ++k)
+      if (!is_eq(w, w->act[k]) && w->lam_star[k] < -QP_DUAL * top && w->lam_star[k] < worst)
+        worst = w->lam_star[k], j = k;
+    if (j < 0) break;
+    remove_row(w, j);
+  }
+  for (k = 0; k < w->n_act; ++k) w->lam[k] = w->lam_star[k];
+  return w->n_act;
+}
+
+/* x = L'^-1 u - z, then refined in x-space on the active rows: the least change of x in H's metric
+ * that puts each active row on its raw bound, repeated (at most three times) while a row misses its
+ * bound by more than the rounding of its terms. */
+static void primal(rg_qp_work *w, rg_qp_real *x) {
+  int i, k, pass, n = w->n;
+  for (i = 0; i < n; ++i) x[i] = w->y[i] - w->z[i];
+  for (pass = 0; pass < 3 && w->n_act > 0; ++pass) {
+    int off = 0;
+    rg_qp_real xmax = 0;
+    for (i = 0; i < n; ++i) xmax = qp_max(xmax, QP_FABS(x[i]));
+    for (k = 0; k < w->n_act; ++k) {
+      int r = w->act[k];
+      const rg_qp_real *ar = &w->A[r * n];
+      rg_qp_real b = w->sgn[k] < 0 ? w->lo[r] : w->hi[r], res = b - dot(ar, x, n);
+      if (QP_FABS(res) > 8 * QP_EPS * (abs_sum(ar, n) * xmax + QP_FABS(b))) off = 1;
+      w->lam_star[k] = sign_of(w->sgn[k]) * res / w->nrm[r];
+    }
+    if (!off) return;
+    gram_solve(w, w->lam_star);
+    for (i = 0; i < n; ++i) w->u[i] = 0;
+    for (k = 0; k < w->n_act; ++k) {
+      const rg_qp_real *mr = &w->M[w->act[k] * N_];
+      rg_qp_real c = w->lam_star[k] * sign_of(w->sgn[k]);
+      for (i = w->lead[w->act[k]]; i < n; ++i) w->u[i] += c * mr[i];
+    }
+    back_solve(w, w->u, w->tmp);
+    for (i = 0; i < n; ++i) x[i] += w->tmp[i];
+  }
+}
+
+/* The answer's check in x-space, on every row with its raw bounds, where no shift by a.H^-1 g can
+ * hide a digit; a row's scale is |a_i|_1 |x|_inf plus its bound's magnitude. Returns RG_QP_OK when every row meets its bounds within QP_CHECK of its scale and no
+ * row the solve may still add (inactive) misses by more than QP_PRIMAL; else the most missed such
+ * row in *worst (its side in *side) and RG_QP_MAX_ITER for the solve to go on, or NUMERICAL when
+ * the miss is on a row the solve cannot add. */
+static int check(const rg_qp_work *w, const rg_qp_real *x, int *worst, signed char *side) {
+  int i, n = w->n, status = RG_QP_OK;
+  rg_qp_real most = 0, xmax = 0;
+  *worst = -1;
+  for (i = 0; i < n; ++i) {
+    if (!qp_finite(x[i])) return RG_QP_NOT_FINITE;
+    xmax = qp_max(xmax, QP_FABS(x[i]));
+  }
+  for (i = 0; i < w->m; ++i) {
+    const rg_qp_real *ai = &w->A[i * n];
+    rg_qp_real ax, scale, over, under;
+    if (w->state[i] == ZERO) continue;
+    ax = dot(ai, x, n);
+    scale = abs_sum(ai, n) * xmax + qp_max(w->bnd[i] & HAS_LO ? QP_FABS(w->lo[i]) : 0,
+                                       w->bnd[i] & HAS_HI ? QP_FABS(w->hi[i]) : 0);
+    over = w->bnd[i] & HAS_HI ? (ax - w->hi[i]) / scale : 0;
+    under = w->bnd[i] & HAS_LO ? (w->lo[i] - ax) / scale : 0;
+    if (w->state[i] == 0 && (over > QP_PRIMAL || under > QP_PRIMAL)) {
+      if (over > most) most = over, *worst = i, *side = 1;
+      if (under > most) most = under, *worst = i, *side = -1;
+    } else if (over > QP_CHECK || under > QP_CHECK) {
+      status = RG_QP_NUMERICAL;
+    }
+  }
+  return *worst >= 0 ? RG_QP_MAX_ITER : status;
 }
 
 unsigned long rg_qp_work_size(void) { return (unsigned long)sizeof(rg_qp_work); }
@@ -270,63 +449,34 @@ void rg_qp_reset(rg_qp_work *w) {
   w->warm_used = 0;
 }
 
-/* The dual active-set solve on contiguous data (n x n, m x n), from the given warm active set. */
-static int solve_core(rg_qp_work *w, int n, int m, const rg_qp_real *H, const rg_qp_real *g, const rg_qp_real *A,
-                      const rg_qp_real *lo, const rg_qp_real *hi, const int *prev_act, const signed char *prev_sgn,
-                      int prev_n, int max_iter, rg_qp_real *x) {
-  int i, k, it, status;
-  w->n = n;
-  w->m = m;
-  w->n_act = 0;
-  w->iterations = 0;
-  w->warm_used = 0;
-  status = setup(w, H, g, A, lo, hi);
-  if (status != RG_QP_OK) return status;
-  if (max_iter <= 0) max_iter = 4 * (n + m);
+void rg_qp_set_proximal(rg_qp_work *w, rg_qp_real eps, int max_outer) {
+  w->prox = eps > 0 && qp_finite(eps) ? eps : 0;
+  w->prox_max = max_outer > 0 ? max_outer : 1000;
+}
 
-  if (prev_n > 0) { /* warm start: the previous active set if it is dual feasible here */
-    int ok = 1;
-    for (k = 0; k < prev_n && ok; ++k) {
-      int r = prev_act[k];
-      signed char s = prev_sgn[k];
-      if (w->state[r] != 0 || (s == EQ) != is_eq(w, r)) continue;
-      if (s != EQ && ((s == 1 && w->dhi[r] >= RG_QP_INF) || (s == -1 && w->dlo[r] <= -RG_QP_INF))) continue;
-      status = make_row(w, r);
-      if (status == RG_QP_INFEASIBLE) return status;
-      if (status == RG_QP_OK) (void)add_row(w, r, s);
-    }
-    for (k = 0; k < w->n_act; ++k) {
-      int r = w->act[k];
-      w->lam_star[k] = w->sgn[k] == -1 ? w->dlo[r] : -w->dhi[r];
-    }
-    gram_solve(w, w->lam_star);
-    for (k = 0; k < w->n_act; ++k) {
-      if (w->sgn[k] != EQ && w->lam_star[k] < 0) ok = 0;
-    }
-    if (ok) {
-      for (k = 0; k < w->n_act; ++k) w->lam[k] = w->lam_star[k];
-      w->warm_used = 1;
-    } else {
-      for (k = 0; k < w->n_act; ++k) w->state[w->act[k]] = 0;
-      status = cold_start(w);
-    }
-  } else {
-    status = cold_start(w);
-  }
+/* The dual active-set solve on contiguous data (n x n, m x n) whose H is factored in w->L, from the
+ * given warm active set. */
+static int solve_core(rg_qp_work *w, const rg_qp_real *g, const rg_qp_real *A, const rg_qp_real *lo,
+                      const rg_qp_real *hi, const int *prev_act, const signed char *prev_sgn, int prev_n, int max_iter,
+                      rg_qp_real *x) {
+  int i, k, it, status, n = w->n, m = w->m;
+  w->n_act = 0;
+  setup(w, g, A, lo, hi);
+  if (max_iter <= 0) max_iter = 4 * (n + m);
+  status = RG_QP_OK;
+  if (prev_n > 0) w->warm_used = warm_start(w, prev_act, prev_sgn, prev_n, &status);
+  if (status == RG_QP_OK && w->warm_used == 0) status = cold_start(w);
   if (status != RG_QP_OK) return status;
 
   for (it = 0; it < max_iter; ++it) {
     int j = -1, worst = -1;
-    rg_qp_real alpha = 1, viol = QP_PRIMAL_TOL;
+    rg_qp_real alpha = 1, viol = 0, top = 0;
     signed char wsgn = 0;
-    w->iterations = it + 1;
-    for (k = 0; k < w->n_act; ++k) { /* lam* = -G^-1 b */
-      int r = w->act[k];
-      w->lam_star[k] = w->sgn[k] == -1 ? w->dlo[r] : -w->dhi[r];
-    }
-    gram_solve(w, w->lam_star);
+    w->iterations += 1;
+    active_multipliers(w);
+    for (k = 0; k < w->n_act; ++k) top = qp_max(top, QP_FABS(w->lam_star[k]));
     for (k = 0; k < w->n_act; ++k) {
-      if (w->sgn[k] != EQ && w->lam_star[k] < -QP_DUAL_TOL) {
+      if (!is_eq(w, w->act[k]) && w->lam_star[k] < -QP_DUAL * top) {
         rg_qp_real a = w->lam[k] / (w->lam[k] - w->lam_star[k]);
         if (j < 0 || a < alpha) alpha = a, j = k;
       }
@@ -336,40 +486,45 @@ static int solve_core(rg_qp_work *w, int n, int m, const rg_qp_real *H, const rg
       remove_row(w, j);
       continue;
     }
-    for (k = 0; k < w->n_act; ++k) w->lam[k] = w->sgn[k] == EQ || w->lam_star[k] > 0 ? w->lam_star[k] : 0;
+    for (k = 0; k < w->n_act; ++k) w->lam[k] = is_eq(w, w->act[k]) || w->lam_star[k] > 0 ? w->lam_star[k] : 0;
     for (i = 0; i < n; ++i) w->u[i] = 0;
     for (k = 0; k < w->n_act; ++k) {
       const rg_qp_real *mr = &w->M[w->act[k] * N_];
-      rg_qp_real c = w->lam[k] * row_sign(w->sgn[k]);
+      rg_qp_real c = w->lam[k] * sign_of(w->sgn[k]);
       for (i = w->lead[w->act[k]]; i < n; ++i) w->u[i] -= c * mr[i];
     }
+    w->unorm = QP_SQRT(dot(w->u, w->u, n));
     back_solve(w, w->u, w->y); /* a row's product with u is a_i . y over its norm */
-    for (i = 0; i < m; ++i) { /* the most violated inactive row */
-      rg_qp_real mu;
+    for (i = 0; i < m; ++i) { /* the most violated row not active, relative to its scale */
+      rg_qp_real mu, tol, over, under;
       if (w->state[i] != 0) continue;
       if (!w->made[i]) { /* its raw violation has the sign of the scaled one: make it only if positive */
         int k0 = w->lead[i];
         rg_qp_real r = dot(&A[i * n + k0], &w->y[k0], n - k0);
-        if (!(r - w->dhi[i] > 0 || w->dlo[i] - r > 0)) continue;
+        if (!((w->bnd[i] & HAS_HI && r - w->dhi[i] > 0) || (w->bnd[i] & HAS_LO && w->dlo[i] - r > 0))) continue;
         status = make_row(w, i);
-        if (status == RG_QP_INFEASIBLE) return status;
-        if (status == ROW_IGNORED) continue;
+        if (status != RG_QP_OK) return status;
       }
       mu = row_vec(w, i, w->u);
-      if (mu - w->dhi[i] > viol) viol = mu - w->dhi[i], worst = i, wsgn = is_eq(w, i) ? (signed char)EQ : 1;
-      if (w->dlo[i] - mu > viol) viol = w->dlo[i] - mu, worst = i, wsgn = is_eq(w, i) ? (signed char)EQ : -1;
+      over = w->bnd[i] & HAS_HI ? mu - w->dhi[i] : 0;
+      under = w->bnd[i] & HAS_LO ? w->dlo[i] - mu : 0;
+      if (over <= 0 && under <= 0) continue;
+      tol = QP_PRIMAL * (w->unorm + w->bscale[i]); /* a bound on the rounding of m.u - bound */
+      if (over <= tol && under <= tol) { /* too close to tell by it: the rounding of this row's own terms */
+        int k0 = w->lead[i];
+        tol = QP_PRIMAL * (abs_dot(&w->M[i * N_ + k0], &w->u[k0], n - k0) + w->bscale[i]);
+      }
+      over -= tol;
+      under -= tol;
+      if (over > viol) viol = over, worst = i, wsgn = 1;
+      if (under > viol) viol = under, worst = i, wsgn = -1;
     }
-    if (worst < 0) { /* optimal: x = L'^-1 (u - v) = y - z */
-      for (i = 0; i < n; ++i) x[i] = w->y[i] - w->z[i];
-      for (i = 0; i < n; ++i)
-        if (!finite(x[i])) return RG_QP_NOT_FINITE;
-      return RG_QP_OK;
-    }
-    if (wsgn == EQ && w->dlo[worst] - row_vec(w, worst, w->u) > 0) {
-      /* an equality violated from below enters as a lower bound row with a free multiplier: flip */
-      for (i = 0; i < n; ++i) w->M[worst * N_ + i] = -w->M[worst * N_ + i];
-      w->dlo[worst] = -w->dlo[worst];
-      w->dhi[worst] = w->dlo[worst];
+    if (worst < 0) { /* optimal in u: x = L'^-1 (u - v) = y - z, refined on the active rows, checked in x */
+      primal(w, x);
+      status = check(w, x, &worst, &wsgn);
+      if (status != RG_QP_MAX_ITER) return status;
+      status = make_row(w, worst); /* a row whose miss the shift hid in u: it enters like any other */
+      if (status != RG_QP_OK) return status;
     }
     status = add_or_exchange(w, worst, wsgn);
     if (status != RG_QP_OK) return status;
@@ -377,27 +532,85 @@ static int solve_core(rg_qp_work *w, int n, int m, const rg_qp_real *H, const rg
   return RG_QP_MAX_ITER;
 }
 
+/* The reduced problem, factored once: plainly, or (when the proximal option is on and H is singular
+ * or ill-conditioned) as a sequence of problems with H + eps I and g - eps x_k, each warm-started
+ * from the last, until x stops moving. */
+static int solve_reduced(rg_qp_work *w, const rg_qp_real *H, const rg_qp_real *g, const rg_qp_real *A,
+                         const rg_qp_real *lo, const rg_qp_real *hi, int *prev_act, signed char *prev_sgn, int prev_n,
+                         int max_iter, rg_qp_real *x) {
+  int i, k, outer, status, n = w->n;
+  rg_qp_real ratio, hmax = 0, eps, scale = 0;
+  status = factor(w, H, n, 0, &ratio);
+  if (w->prox == 0 || (status == RG_QP_OK && ratio > QP_PROX * 1e3))
+    return status == RG_QP_OK ? solve_core(w, g, A, lo, hi, prev_act, prev_sgn, prev_n, max_iter, x) : status;
+  for (i = 0; i < n; ++i) hmax = qp_max(hmax, QP_FABS(H[i * n + i]));
+  eps = w->prox * (hmax > 0 ? hmax : 1);
+  status = factor(w, H, n, eps, &ratio);
+  if (status != RG_QP_OK) return status;
+  for (i = 0; i < n; ++i) x[i] = 0;
+  w->prox_iterations = 0;
+  for (outer = 0; outer < w->prox_max; ++outer) {
+    rg_qp_real move = 0;
+    for (i = 0; i < n; ++i) w->gp[i] = g[i] - eps * x[i];
+    for (i = 0; i < n; ++i) w->xp[i] = x[i];
+    status = solve_core(w, w->gp, A, lo, hi, prev_act, prev_sgn, prev_n, max_iter, x);
+    w->prox_iterations = outer + 1;
+    if (status != RG_QP_OK) return status;
+    for (k = 0; k < w->n_act; ++k) prev_act[k] = w->act[k], prev_sgn[k] = w->sgn[k];
+    prev_n = w->n_act;
+    for (i = 0; i < n; ++i) {
+      move = qp_max(move, QP_FABS(x[i] - w->xp[i]));
+      scale = qp_max(scale, QP_FABS(x[i]));
+    }
+    if (move <= QP_PROX * scale) return RG_QP_OK; /* scale: the largest x seen, so x -> 0 converges too */
+  }
+  return RG_QP_MAX_ITER;
+}
+
 /* H(i, j) from the lower triangle of the n x n row-major H. */
 static rg_qp_real lower(const rg_qp_real *H, int n, int i, int j) { return i >= j ? H[i * n + j] : H[j * n + i]; }
+
+/* Every input finite (the lower triangle of H, g, A) and no bound NaN; the bounds ordered. */
+static int check_data(int n, int m, const rg_qp_real *H, const rg_qp_real *g, const rg_qp_real *A,
+                      const rg_qp_real *lo, const rg_qp_real *hi) {
+  int i;
+  for (i = 0; i < n; ++i)
+    if (!all_finite(&H[i * n], i + 1)) return RG_QP_NOT_FINITE;
+  if (!all_finite(g, n)) return RG_QP_NOT_FINITE;
+  for (i = 0; i < m; ++i) {
+    if (!all_finite(&A[i * n], n) || lo[i] != lo[i] || hi[i] != hi[i]) return RG_QP_NOT_FINITE;
+  }
+  for (i = 0; i < m; ++i) /* a lower bound at +inf (or an upper one at -inf) is present and cannot hold */
+    if (lo[i] > hi[i] || lo[i] >= RG_QP_INF || hi[i] <= -RG_QP_INF) return RG_QP_INFEASIBLE;
+  return RG_QP_OK;
+}
 
 int rg_qp_solve(rg_qp_work *w, int n, int m, const rg_qp_real *H, const rg_qp_real *g, const rg_qp_real *A,
                 const rg_qp_real *lo, const rg_qp_real *hi, int warm, int max_iter, rg_qp_real *x) {
   int i, j, k, a, nf = 0, nfix = 0, mr = 0, prev_n = 0, status;
   int prev_act[N_];
   signed char prev_sgn[N_];
+  rg_qp_real ratio;
   if (n < 1 || n > RG_QP_MAX_N || m < 0 || m > RG_QP_MAX_M) return RG_QP_BAD_SIZE;
+  w->iterations = 0;
+  w->warm_used = 0;
+  w->prox_iterations = 0;
   if (warm && w->n_orig == n && w->m_orig == m) prev_n = w->n_act_orig;
+  w->n_act_orig = 0;
+  status = check_data(n, m, H, g, A, lo, hi);
+  if (status != RG_QP_OK) return status;
   for (j = 0; j < n; ++j) w->fixed[j] = 0;
   for (i = 0; i < m; ++i) { /* a row with one non-zero and equal finite bounds fixes its variable */
     int nz = 0, col = -1;
     w->red_row[i] = 0;
-    if (lo[i] == hi[i] && finite(lo[i])) {
+    if (lo[i] == hi[i] && lo[i] > -RG_QP_INF && hi[i] < RG_QP_INF) {
       for (j = 0; j < n && nz < 2; ++j)
         if (A[i * n + j] != 0) ++nz, col = j;
     }
-    if (nz == 1 && !w->fixed[col] && finite(A[i * n + col])) {
+    if (nz == 1 && !w->fixed[col]) {
       w->fixed[col] = 1;
       w->xfix[col] = lo[i] / A[i * n + col];
+      if (!qp_finite(w->xfix[col])) return RG_QP_NOT_FINITE;
       w->red_row[i] = -1;
     }
   }
@@ -409,7 +622,6 @@ int rg_qp_solve(rg_qp_work *w, int n, int m, const rg_qp_real *H, const rg_qp_re
     if (w->red_row[i] == 0) w->red_row[i] = mr, w->orig_row[mr++] = i;
   w->n_orig = n;
   w->m_orig = m;
-  w->n_act_orig = 0;
   for (a = 0; a < nf && nfix > 0; ++a) { /* the free variables' problem, the fixed ones' terms moved to g and the bounds */
     int fa = w->free_idx[a];
     rg_qp_real s = g[fa];
@@ -425,12 +637,19 @@ int rg_qp_solve(rg_qp_work *w, int n, int m, const rg_qp_real *H, const rg_qp_re
     w->lor[k] = lo[r] <= -RG_QP_INF ? lo[r] : lo[r] - shift;
     w->hir[k] = hi[r] >= RG_QP_INF ? hi[r] : hi[r] - shift;
   }
-  if (nf == 0) { /* everything fixed: the other rows must hold as they are */
-    for (k = 0; k < mr; ++k)
-      if (w->lor[k] > QP_PRIMAL_TOL || w->hir[k] < -QP_PRIMAL_TOL) return RG_QP_INFEASIBLE;
+  if (nf == 0) { /* everything fixed: H must still be positive definite, and the other rows hold */
+    w->n = n;
+    w->m = 0;
+    status = w->prox > 0 ? RG_QP_OK : factor(w, H, n, 0, &ratio); /* semidefinite allowed with the proximal option */
+    if (status != RG_QP_OK) return status;
+    for (k = 0; k < mr; ++k) {
+      int r = w->orig_row[k];
+      rg_qp_real ax = dot(&A[r * n], w->xfix, n), tol = QP_CHECK * abs_dot(&A[r * n], w->xfix, n);
+      if ((lo[r] > -RG_QP_INF && lo[r] - ax > tol + QP_CHECK * QP_FABS(lo[r])) ||
+          (hi[r] < RG_QP_INF && ax - hi[r] > tol + QP_CHECK * QP_FABS(hi[r])))
+        return RG_QP_INFEASIBLE;
+    }
     for (j = 0; j < n; ++j) x[j] = w->xfix[j];
-    w->iterations = 0;
-    w->warm_used = 0;
     return RG_QP_OK;
   }
   {
@@ -441,13 +660,23 @@ int rg_qp_solve(rg_qp_work *w, int n, int m, const rg_qp_real *H, const rg_qp_re
     }
     prev_n = kept;
   }
-  if (nfix == 0) /* nothing fixed: the problem as given (and every row kept) */
-    status = solve_core(w, n, m, H, g, A, lo, hi, prev_act, prev_sgn, prev_n, max_iter, w->xr);
-  else
-    status = solve_core(w, nf, mr, w->Hr, w->gr, w->Ar, w->lor, w->hir, prev_act, prev_sgn, prev_n, max_iter, w->xr);
-  for (k = 0; k < w->n_act; ++k) w->act_orig[k] = w->orig_row[w->act[k]], w->sgn_orig[k] = w->sgn[k];
-  w->n_act_orig = status == RG_QP_OK ? w->n_act : 0;
+  for (k = 0; k < (nfix == 0 ? m : mr); ++k) { /* a zero row holds when 0 is within its bounds */
+    const rg_qp_real *ak = nfix == 0 ? &A[k * n] : &w->Ar[k * nf];
+    rg_qp_real lk = nfix == 0 ? lo[k] : w->lor[k], hk = nfix == 0 ? hi[k] : w->hir[k];
+    int c = 0;
+    while (c < nf && ak[c] == 0) ++c;
+    if (c == nf && ((lk > -RG_QP_INF && lk > 0) || (hk < RG_QP_INF && hk < 0))) return RG_QP_INFEASIBLE;
+  }
+  w->n = nf;
+  w->m = nfix == 0 ? m : mr;
+  if (nfix == 0) { /* nothing fixed: the problem as given (and every row kept) */
+    status = solve_reduced(w, H, g, A, lo, hi, prev_act, prev_sgn, prev_n, max_iter, w->xr);
+  } else {
+    status = solve_reduced(w, w->Hr, w->gr, w->Ar, w->lor, w->hir, prev_act, prev_sgn, prev_n, max_iter, w->xr);
+  }
   if (status != RG_QP_OK) return status;
+  for (k = 0; k < w->n_act; ++k) w->act_orig[k] = w->orig_row[w->act[k]], w->sgn_orig[k] = w->sgn[k];
+  w->n_act_orig = w->n_act;
   for (a = 0; a < nf; ++a) x[w->free_idx[a]] = w->xr[a];
   for (j = 0; j < n; ++j)
     if (w->fixed[j]) x[j] = w->xfix[j];

@@ -20,6 +20,7 @@
 #define RG_QP_NOT_CONVEX 3 /* H is not positive definite */
 #define RG_QP_BAD_SIZE 4   /* n or m beyond the compiled limits */
 #define RG_QP_NOT_FINITE 5 /* data or result not finite */
+#define RG_QP_NUMERICAL 6  /* beyond the working precision: no answer meets the tolerances, none is claimed */
 
 typedef struct rg_qp_work rg_qp_work;
 
@@ -29,11 +30,14 @@ unsigned long rg_qp_work_size(void);
 /* rg_qp_iterations: iterations of the last solve. */
 int rg_qp_iterations(const rg_qp_work *w);
 
-/* rg_qp_warm_used: 1 if the last solve kept its warm start. */
+/* rg_qp_warm_used: active rows the last solve kept from its warm start. */
 int rg_qp_warm_used(const rg_qp_work *w);
 
 /* rg_qp_reset: forget any warm start. */
 void rg_qp_reset(rg_qp_work *w);
+
+/* rg_qp_set_proximal: proximal steps for a singular or ill-conditioned H: eps relative to H's largest diagonal entry (0: off, the default), max_outer <= 0 chooses 1000; kept across solves and resets. */
+void rg_qp_set_proximal(rg_qp_work *w, rg_qp_real eps, int max_outer);
 
 /* rg_qp_solve: solve; x (n) receives the solution, written only when the status is RG_QP_OK; max_iter <= 0 chooses 4 (n + m). */
 int rg_qp_solve(rg_qp_work *w, int n, int m, const rg_qp_real *H, const rg_qp_real *g, const rg_qp_real *A, const rg_qp_real *lo, const rg_qp_real *hi, int warm, int max_iter, rg_qp_real *x);

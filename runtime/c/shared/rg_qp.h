@@ -3,11 +3,26 @@
  *   minimise  1/2 x'Hx + g'x   subject to  lo <= A x <= hi
  *
  * H (n x n, symmetric positive definite, only its lower triangle is read) and
- * A (m x n) are dense and row-major. A row with lo == hi is an equality; an
- * infinite bound (beyond +-RG_QP_INF) is absent. The problem is turned into a
- * least-distance problem (u = L'x + L^-1 g with H = LL') and its dual is solved
- * by adding the most violated constraint and dropping blocking multipliers,
- * keeping an LDL' factor of the active rows' Gram matrix up to date.
+ * A (m x n) are dense and row-major. A row with lo == hi is an equality. A
+ * bound beyond +-RG_QP_INF is absent (decided on the raw lo and hi); a lower
+ * bound at or above +RG_QP_INF, or an upper one at or below -RG_QP_INF, cannot
+ * hold (INFEASIBLE). A zero row holds when 0 is within its bounds.
+ *
+ * The problem is turned into a least-distance problem (u = L'x + L^-1 g with
+ * H = LL') and its dual is solved by adding the most violated constraint and
+ * dropping blocking multipliers, keeping an LDL' factor of the active rows' Gram
+ * matrix up to date (a row leaving is a rank-one update, O(k^2)). The answer is
+ * refined once in x-space on the active rows and checked on every row against
+ * its raw bounds before OK is returned.
+ *
+ * Every tolerance is relative: to the iterate and each row's bound magnitude in
+ * the row's own units (primal), to the largest multiplier (dual), to H's
+ * diagonal (a Cholesky pivot at or below 1e-14 of its diagonal entry is
+ * NOT_CONVEX, so a singular H scaled by any diagonal is still refused). A row
+ * that depends on the active rows and cannot enter is decided by a Farkas
+ * certificate: INFEASIBLE only when the certificate holds beyond rounding,
+ * redundant (it holds) when its gap is within rounding, NUMERICAL when neither
+ * can be told at the working precision. No row is dropped without a status.
  *
  * The rows L^-1 a_i are made only when a solve needs them: the warm start's, the
  * equalities', and those whose violation is positive at some iterate (its sign does
@@ -15,14 +30,26 @@
  *
  * Fixed variables (a row with one non-zero coefficient and equal bounds, such
  * as the contact forces of a foot in the air) are eliminated first, so the
- * solve works on the free variables and the remaining rows only.
+ * solve works on the free variables and the remaining rows only. With every
+ * variable fixed, H must still be positive definite (unless the proximal option
+ * is on) and the other rows must hold.
  *
- * Warm start: the active set of the previous solve is kept in the workspace and
- * tried first (rg_qp_solve with warm != 0); if it is not dual feasible for the
- * new data, the solve starts again from the equalities alone.
+ * Warm start (rg_qp_solve with warm != 0): the previous solve's active rows are
+ * kept where they still apply, and those whose multipliers turn negative on the
+ * new data are dropped, the most negative first, until the kept set is dual
+ * feasible; the solve goes on from there. rg_qp_warm_used tells how many were kept.
+ *
+ * Proximal option (rg_qp_set_proximal(w, eps, max_outer), off by default): when H
+ * is singular or ill-conditioned (a pivot below 1e-8 of its diagonal entry), the
+ * solve iterates x_{k+1} = argmin of the problem with H + e I and g - e x_k
+ * (e = eps times H's largest diagonal entry), each warm-started from the last,
+ * until x moves by less than 1e-11 of its size (MAX_ITER after max_outer).
+ * A well-conditioned H is solved directly either way.
  *
  * C99, no allocation, no I/O. Precision follows ROUGHGEN_SINGLE like the
- * generated code. The workspace is large: give it static storage. */
+ * generated code. The workspace is large: give it static storage. Its size
+ * follows RG_QP_MAX_N and RG_QP_MAX_M, which a build may set (-D) to fit its
+ * problems: about 8 (3 N^2 + 2 M N) bytes in double precision. */
 #ifndef RG_QP_H
 #define RG_QP_H
 
@@ -40,9 +67,13 @@ typedef double rg_qp_real;
 struct rg_qp_work {
   rg_qp_real L[RG_QP_MAX_N * RG_QP_MAX_N];  /* H = L L' */
   rg_qp_real M[RG_QP_MAX_M * RG_QP_MAX_N];  /* rows (L^-1 a_i)', normalised */
+  rg_qp_real nrm[RG_QP_MAX_M];              /* ||L^-1 a_i|| of each made row */
+  rg_qp_real bscale[RG_QP_MAX_M];           /* the scale of a row's bound and shift, in its units */
+  signed char bnd[RG_QP_MAX_M];             /* which bounds a row has, and if it is an equality */
   int lead[RG_QP_MAX_M];                    /* M's row i (and a_i) is zero before column lead[i] */
   signed char made[RG_QP_MAX_M];            /* M's row i is made (only the rows a solve needs are) */
-  const rg_qp_real *A;                      /* the constraint rows of the solve under way */
+  const rg_qp_real *A, *lo, *hi;            /* the constraint rows of the solve under way */
+  rg_qp_real unorm;                         /* ||u|| at the last iterate */
   rg_qp_real y[RG_QP_MAX_N], z[RG_QP_MAX_N]; /* L'^-1 u and L'^-1 v */
   rg_qp_real dlo[RG_QP_MAX_M], dhi[RG_QP_MAX_M];
   rg_qp_real v[RG_QP_MAX_N], u[RG_QP_MAX_N];
@@ -60,8 +91,11 @@ struct rg_qp_work {
   int act_orig[RG_QP_MAX_N];
   signed char fixed[RG_QP_MAX_N], sgn_orig[RG_QP_MAX_N];
   int n_act_orig, n_orig, m_orig;
-  int iterations; /* of the last solve */
-  int warm_used;  /* 1 if the last solve kept its warm start */
+  int iterations; /* of the last solve (all its proximal steps) */
+  int warm_used;  /* active rows the last solve kept from its warm start */
+  /* the proximal option: relative eps (0: off), outer limit, outer steps of the last solve */
+  rg_qp_real prox, gp[RG_QP_MAX_N], xp[RG_QP_MAX_N];
+  int prox_max, prox_iterations;
 };
 
 #endif /* RG_QP_H */
