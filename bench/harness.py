@@ -35,6 +35,7 @@ from base import paths
 from base.errors import RoughgenError
 from base.owned import write_file
 from bench import pinocchio as pin_bench
+from bench import qp as qp_bench
 from bench import sweep_engine
 from bench.scaling import run_scaling
 from bench.wbc import run_wbc_bench
@@ -351,6 +352,8 @@ def run_bench(
     if not models:
         progress(f"bench: the sweep engine on {sweep_engine.ROWS} rows that do nothing (serial, 1 and 2 local workers)")
         result["sweep_engine"] = sweep_engine.measure()
+        progress("bench: the QP solver against its peers (Maros-Meszaros n <= 200, random dense QPs)")
+        result["qp"] = qp_bench.run(progress, quick=quick)
     if scaling:
         progress("bench: the scaling table (robots of 18 to 66 velocities against Pinocchio)")
         result["scaling"] = run_scaling(progress)

@@ -19,7 +19,8 @@ from base.contract import QP_INF
 @dataclass(frozen=True)
 class KKT:
     primal: float  #: the largest miss of a bound, relative to |a_i|_1 |x|_inf + |bound|
-    dual: float  #: what is left of Hx + g + A'y at the best multipliers, relative to its terms
+    dual: float  #: what is left of Hx + g + A'y at the best multipliers, relative to the largest of
+    #: |H|_inf |x|_inf, |g|_inf and |A'y|
 
     def holds(self, tol: float) -> bool:
         return self.primal <= tol and self.dual <= tol
@@ -57,8 +58,14 @@ def kkt(H, g, A, lo, hi, x, active_tol: float = 1e-7) -> KKT:
         y = lsq_linear(A[rows].T, -r, bounds=(lb, ub), method="bvls", lsq_solver="exact", tol=1e-15).x
     aty = A[rows].T @ y
     left = r + aty
-    terms = np.abs(hx) + np.abs(g) + np.abs(A[rows].T) @ np.abs(y)
-    dual = float(np.max(np.abs(left)) / max(float(np.max(terms, initial=0.0)), np.finfo(float).tiny))
+    xmax = float(np.max(np.abs(x), initial=0.0))
+    terms = max(
+        float(np.max(np.abs(H).sum(axis=1), initial=0.0)) * xmax,  # |H|_inf |x|_inf
+        float(np.max(np.abs(g), initial=0.0)),
+        float(np.max(np.abs(A[rows].T) @ np.abs(y), initial=0.0)),
+        np.finfo(float).tiny,
+    )
+    dual = float(np.max(np.abs(left), initial=0.0) / terms)
     return KKT(primal, dual)
 
 

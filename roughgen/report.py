@@ -10,6 +10,7 @@ from pathlib import Path
 from base import paths
 from base.owned import write_file
 from bench.pinocchio import markdown as pinocchio_markdown
+from bench.qp import markdown as qp_markdown
 from bench.scaling import markdown as scaling_markdown
 from bench.sweep_engine import markdown as sweep_markdown
 from bench.wbc import markdown as wbc_markdown
@@ -79,6 +80,7 @@ def summary(out: Path, started: float | None = None) -> dict:
             *pinocchio_markdown(bench),
             *scaling_markdown(bench),
             *wbc_markdown(bench),
+            *qp_markdown(bench),
             *sweep_markdown(bench),
         ]
         if bench

@@ -29,14 +29,28 @@ def write_contract(out_dir: Path) -> Path:
     return out_dir
 
 
-def build_solver(out_dir: Path, precision: str = "double") -> Path:
-    """A shared library of the solver alone, strict flags, its contract header and manifest beside it."""
+def build_solver(out_dir: Path, precision: str = "double", max_n: int | None = None, max_m: int | None = None) -> Path:
+    """A shared library of the solver alone, strict flags, its contract header and manifest beside it;
+    ``max_n``/``max_m`` set its compiled limits (``RG_QP_MAX_N``/``RG_QP_MAX_M``) for larger problems."""
     write_contract(out_dir)
-    lib = out_dir / f"librg_qp_{precision}.so"
+    limits = {"RG_QP_MAX_N": max_n, "RG_QP_MAX_M": max_m}
+    defines = [f"-D{k}={v}" for k, v in limits.items() if v is not None]
+    tag = "" if not defines else f"_{max_n or 'n'}x{max_m or 'm'}"
+    lib = out_dir / f"librg_qp_{precision}{tag}.so"
+    lib.with_suffix(".json").write_text(json.dumps(_with_limits(out_dir, limits), indent=2, sort_keys=True) + "\n")
     src = runtime_c_dir() / "shared" / "rg_qp.c"
-    cmd = [require(host.CC), *host.CFLAGS, *precision_flags(precision), f"-I{out_dir}", str(src), "-o", str(lib)]
+    cmd = [require(host.CC), *host.CFLAGS, *precision_flags(precision), *defines, f"-I{out_dir}", str(src)]
+    cmd += ["-o", str(lib)]
     run([*cmd, *host.LDFLAGS])
     return lib
+
+
+def _with_limits(out_dir: Path, limits: dict[str, int | None]) -> dict:
+    view = json.loads((out_dir / MANIFEST).read_text())
+    for k, v in limits.items():
+        if v is not None:
+            view["consts"][k] = v
+    return view
 
 
 def _ctype(ctype: str, real: type) -> type | None:
@@ -61,7 +75,8 @@ class QPSolver:
     def __init__(self, lib: Path, precision: str = "double") -> None:
         self.precision = precision
         self.real = np.float32 if precision == "single" else np.float64
-        contract = json.loads((lib.parent / MANIFEST).read_text())
+        own = lib.with_suffix(".json")  # the build's own limits, else the folder's contract
+        contract = json.loads((own if own.exists() else lib.parent / MANIFEST).read_text())
         self.statuses: dict[int, str] = {int(v): k for k, v in contract["statuses"].items()}
         for code, label in self.statuses.items():
             setattr(self, label.upper().replace(" ", "_"), code)

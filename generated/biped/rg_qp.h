@@ -43,7 +43,8 @@
  * is singular or ill-conditioned (a pivot below 1e-8 of its diagonal entry), the
  * solve iterates x_{k+1} = argmin of the problem with H + e I and g - e x_k
  * (e = eps times H's largest diagonal entry), each warm-started from the last,
- * until x moves by less than 1e-11 of its size (MAX_ITER after max_outer).
+ * until what a step leaves of the stationarity of the problem as given,
+ * e |x_k+1 - x_k|, is within 1e-12 of |H||x| + |g| (MAX_ITER after max_outer).
  * A well-conditioned H is solved directly either way.
  *
  * C99, no allocation, no I/O. Precision follows ROUGHGEN_SINGLE like the
@@ -81,9 +82,13 @@ struct rg_qp_work {
   rg_qp_real D[RG_QP_MAX_N];
   rg_qp_real lam[RG_QP_MAX_N], lam_star[RG_QP_MAX_N], tmp[RG_QP_MAX_N], tmp2[RG_QP_MAX_N];
   int act[RG_QP_MAX_N];       /* active rows, in order of addition */
-  signed char sgn[RG_QP_MAX_N]; /* +1: upper bound active, -1: lower bound, 0: equality */
+  signed char sgn[RG_QP_MAX_N]; /* +1: upper bound active, -1: lower (an equality's multiplier is free) */
+  signed char marg[RG_QP_MAX_N]; /* 1: it entered on a miss of rounding size */
   signed char state[RG_QP_MAX_M];
   int n_act, n, m;
+  int n_unmade; /* rows of the solve under way whose M row is not made yet */
+  int todo[RG_QP_MAX_M];        /* the rows an iteration tests */
+  rg_qp_real mu[RG_QP_MAX_M];   /* and their products with u */
   /* elimination of fixed variables, and the last active set by original row */
   rg_qp_real Hr[RG_QP_MAX_N * RG_QP_MAX_N], Ar[RG_QP_MAX_M * RG_QP_MAX_N];
   rg_qp_real gr[RG_QP_MAX_N], lor[RG_QP_MAX_M], hir[RG_QP_MAX_M], xr[RG_QP_MAX_N], xfix[RG_QP_MAX_N];

@@ -10,7 +10,9 @@
  *   PIVOT   a row depends on the active rows when less than PIVOT of its (unit) norm squared is left;
  *   CHOL    H is not positive definite when a Cholesky pivot falls to CHOL times its diagonal entry;
  *   CHECK   the answer's final check in x-space: each row within CHECK of its scale;
- *   PROX    a proximal iteration has converged when x moves by less than PROX of its scale;
+ *   PROX    the proximal iteration has converged when what its step leaves of the original problem's
+ *           stationarity, eps |x_k+1 - x_k|, is within PROX of the gradient's terms, |H||x| + |g|;
+ *   ILL     H is ill-conditioned (the proximal option takes over) below a pivot of ILL of its diagonal;
  *   EPS     the unit roundoff. */
 #ifdef ROUGHGEN_SINGLE
 #define QP_SQRT(x) sqrtf(x)
@@ -20,17 +22,19 @@
 #define QP_PIVOT 1e-6f
 #define QP_CHOL 1e-6f
 #define QP_CHECK 1e-3f
-#define QP_PROX 1e-5f
+#define QP_PROX 1e-6f
+#define QP_ILL 1e-5f
 #define QP_EPS 6e-8f
 #else
 #define QP_SQRT(x) sqrt(x)
 #define QP_FABS(x) fabs(x)
-#define QP_PRIMAL 1e-12
+#define QP_PRIMAL 1e-9
 #define QP_DUAL 1e-13
 #define QP_PIVOT 1e-12
 #define QP_CHOL 1e-14
 #define QP_CHECK 1e-8
-#define QP_PROX 1e-11
+#define QP_PROX 1e-12
+#define QP_ILL 1e-8
 #define QP_EPS 1.1e-16
 #endif
 
@@ -40,10 +44,12 @@
 #define HAS_HI 2
 #define IS_EQ 4
 /* a row's state (w->state): inactive, active at a bound (the active entry's sgn says which),
- * zero (a_i = 0 and 0 within its bounds), or redundant (it depends on the active rows and holds) */
+ * zero (a_i = 0 and 0 within its bounds), redundant (it depends on the active rows and holds), or
+ * settled; the final check in x-space holds every row to its bounds whatever its state */
 #define ACTIVE 1
 #define ZERO 2
 #define REDUNDANT 3
+#define SETTLED 4 /* entered on a miss of rounding size and left with a negative multiplier: out for the solve */
 
 static int qp_finite(rg_qp_real x) { return x == x && x - x == 0; }
 static rg_qp_real qp_max(rg_qp_real a, rg_qp_real b) { return a > b ? a : b; }
@@ -56,19 +62,47 @@ static int all_finite(const rg_qp_real *p, int n) {
   return s == 0;
 }
 
-/* The solver's inner product, where nearly all its time goes: four products per pass (fewer
- * instructions per product on a small core), added in order. */
+/* The solver's inner product, where nearly all its time goes: four products per pass into four
+ * sums (a core that pipelines its adds keeps four in flight; a small core spends fewer
+ * instructions per product), added pairwise at the end. */
 static rg_qp_real dot(const rg_qp_real *a, const rg_qp_real *b, int n) {
-  rg_qp_real s = 0;
+  rg_qp_real s0 = 0, s1 = 0, s2 = 0, s3 = 0;
   int k = 0;
   for (; k + 4 <= n; k += 4) {
-    s += a[k] * b[k];
-    s += a[k + 1] * b[k + 1];
-    s += a[k + 2] * b[k + 2];
-    s += a[k + 3] * b[k + 3];
+    s0 += a[k] * b[k];
+    s1 += a[k + 1] * b[k + 1];
+    s2 += a[k + 2] * b[k + 2];
+    s3 += a[k + 3] * b[k + 3];
   }
-  for (; k < n; ++k) s += a[k] * b[k];
-  return s;
+  for (; k < n; ++k) s0 += a[k] * b[k];
+  return (s0 + s1) + (s2 + s3);
+}
+
+/* The products of four rows with one vector over n entries: y is read once for all four. */
+static void dot4(const rg_qp_real *a, const rg_qp_real *b, const rg_qp_real *c, const rg_qp_real *d,
+                 const rg_qp_real *y, int n, rg_qp_real *out) {
+  rg_qp_real s0 = 0, s1 = 0, s2 = 0, s3 = 0;
+  int k;
+  for (k = 0; k < n; ++k) {
+    rg_qp_real yk = y[k];
+    s0 += a[k] * yk;
+    s1 += b[k] * yk;
+    s2 += c[k] * yk;
+    s3 += d[k] * yk;
+  }
+  out[0] = s0, out[1] = s1, out[2] = s2, out[3] = s3;
+}
+
+/* y += a x over n entries (y and x do not overlap), four per pass. */
+static void axpy(rg_qp_real *restrict y, rg_qp_real a, const rg_qp_real *restrict x, int n) {
+  int k = 0;
+  for (; k + 4 <= n; k += 4) {
+    y[k] += a * x[k];
+    y[k + 1] += a * x[k + 1];
+    y[k + 2] += a * x[k + 2];
+    y[k + 3] += a * x[k + 3];
+  }
+  for (; k < n; ++k) y[k] += a * x[k];
 }
 
 static rg_qp_real abs_dot(const rg_qp_real *a, const rg_qp_real *b, int n) {
@@ -111,11 +145,13 @@ static int is_eq(const rg_qp_work *w, int r) { return (w->bnd[r] & IS_EQ) != 0; 
 
 /* Solve (F D F') y = rhs in place (the active entries). */
 static void gram_solve(const rg_qp_work *w, rg_qp_real *y) {
-  int i, k, na = w->n_act;
+  int i, na = w->n_act;
   for (i = 0; i < na; ++i) y[i] -= dot(&w->F[i * N_], y, i);
   for (i = 0; i < na; ++i) y[i] /= w->D[i];
-  for (i = na - 1; i >= 0; --i)
-    for (k = i + 1; k < na; ++k) y[i] -= w->F[k * N_ + i] * y[k];
+  for (i = na - 1; i > 0; --i) { /* F' y = rhs by columns of F', F's rows read in order */
+    const rg_qp_real *fi = &w->F[i * N_], yi = y[i];
+    axpy(y, -yi, fi, i);
+  }
 }
 
 /* lam* = G^-1 (-beta): the multipliers of the active entries held at their bounds. */
@@ -146,6 +182,7 @@ static int add_row(rg_qp_work *w, int i, signed char sgn) {
   w->D[na] = d;
   w->act[na] = i;
   w->sgn[na] = sgn;
+  w->marg[na] = 0;
   w->lam[na] = 0;
   w->state[i] = ACTIVE;
   w->n_act = na + 1;
@@ -162,6 +199,7 @@ static void remove_row(rg_qp_work *w, int j) {
   for (i = j; i < na; ++i) {
     w->act[i] = w->act[i + 1];
     w->sgn[i] = w->sgn[i + 1];
+    w->marg[i] = w->marg[i + 1];
     w->lam[i] = w->lam[i + 1];
     w->D[i] = w->D[i + 1];
     for (k = 0; k < j; ++k) w->F[i * N_ + k] = w->F[(i + 1) * N_ + k];
@@ -208,11 +246,18 @@ static int dependent_row(rg_qp_work *w, int i, signed char s) {
 }
 
 /* Add row i; if it depends on the active rows, move the multipliers along the dual's unbounded
- * direction until an inequality's multiplier reaches zero, drop that one and retry. */
-static int add_or_exchange(rg_qp_work *w, int i, signed char sgn) {
+ * direction until an inequality's multiplier reaches zero, drop that one and retry. A marginal row
+ * (its miss within the rounding of the iterate, though beyond that of its own terms) that depends
+ * on the active rows is held redundant instead: exchanging rows over a miss of rounding size is
+ * what makes a degenerate vertex cycle. */
+static int add_or_exchange(rg_qp_work *w, int i, signed char sgn, int marginal) {
   rg_qp_real t_new = 0;
   while (add_row(w, i, sgn)) {
     int k, j = -1;
+    if (marginal) { /* missed by less than the rounding of the iterate, and dependent: it holds */
+      w->state[i] = REDUNDANT;
+      return RG_QP_OK;
+    }
     rg_qp_real t = 0;
     for (k = 0; k < w->n_act; ++k) {
       if (!is_eq(w, w->act[k]) && w->tmp[k] > QP_DUAL) {
@@ -231,13 +276,13 @@ static int add_or_exchange(rg_qp_work *w, int i, signed char sgn) {
 
 /* y = L'^-1 b (L's rows read in order). */
 static void back_solve(const rg_qp_work *w, const rg_qp_real *b, rg_qp_real *y) {
-  int i, k, n = w->n;
+  int i, n = w->n;
   for (i = 0; i < n; ++i) y[i] = b[i];
   for (i = n - 1; i >= 0; --i) {
     const rg_qp_real *li = &w->L[i * N_];
     rg_qp_real yi = y[i] / li[i];
     y[i] = yi;
-    for (k = 0; k < i; ++k) y[k] -= li[k] * yi;
+    axpy(y, -yi, li, i);
   }
 }
 
@@ -259,6 +304,7 @@ static int make_row(rg_qp_work *w, int i) {
   w->dhi[i] /= nrm;
   w->bscale[i] /= nrm;
   w->made[i] = 1;
+  w->n_unmade -= 1;
   return RG_QP_OK;
 }
 
@@ -311,6 +357,7 @@ static void setup(rg_qp_work *w, const rg_qp_real *g, const rg_qp_real *A, const
   w->A = A;
   w->lo = lo;
   w->hi = hi;
+  w->n_unmade = 0;
   for (i = 0; i < w->m; ++i) {
     int first = 0;
     rg_qp_real mv, b = 0;
@@ -324,6 +371,7 @@ static void setup(rg_qp_work *w, const rg_qp_real *g, const rg_qp_real *A, const
       w->state[i] = ZERO;
       continue;
     }
+    w->n_unmade += 1;
     mv = dot(&A[i * n + first], &w->z[first], n - first);
     w->dlo[i] = lo[i] + mv;
     w->dhi[i] = hi[i] + mv;
@@ -399,7 +447,8 @@ static void primal(rg_qp_work *w, rg_qp_real *x) {
     for (k = 0; k < w->n_act; ++k) {
       const rg_qp_real *mr = &w->M[w->act[k] * N_];
       rg_qp_real c = w->lam_star[k] * sign_of(w->sgn[k]);
-      for (i = w->lead[w->act[k]]; i < n; ++i) w->u[i] += c * mr[i];
+      int k0 = w->lead[w->act[k]];
+      axpy(&w->u[k0], c, &mr[k0], n - k0);
     }
     back_solve(w, w->u, w->tmp);
     for (i = 0; i < n; ++i) x[i] += w->tmp[i];
@@ -408,7 +457,7 @@ static void primal(rg_qp_work *w, rg_qp_real *x) {
 
 /* The answer's check in x-space, on every row with its raw bounds, where no shift by a.H^-1 g can
  * hide a digit; a row's scale is |a_i|_1 |x|_inf plus its bound's magnitude. Returns RG_QP_OK when every row meets its bounds within QP_CHECK of its scale and no
- * row the solve may still add (inactive) misses by more than QP_PRIMAL; else the most missed such
+ * row the solve may still add (any not active) misses by more than QP_PRIMAL; else the most missed such
  * row in *worst (its side in *side) and RG_QP_MAX_ITER for the solve to go on, or NUMERICAL when
  * the miss is on a row the solve cannot add. */
 static int check(const rg_qp_work *w, const rg_qp_real *x, int *worst, signed char *side) {
@@ -428,7 +477,7 @@ static int check(const rg_qp_work *w, const rg_qp_real *x, int *worst, signed ch
                                        w->bnd[i] & HAS_HI ? QP_FABS(w->hi[i]) : 0);
     over = w->bnd[i] & HAS_HI ? (ax - w->hi[i]) / scale : 0;
     under = w->bnd[i] & HAS_LO ? (w->lo[i] - ax) / scale : 0;
-    if (w->state[i] == 0 && (over > QP_PRIMAL || under > QP_PRIMAL)) {
+    if (w->state[i] != ACTIVE && (over > QP_PRIMAL || under > QP_PRIMAL)) { /* inactive, redundant or settled */
       if (over > most) most = over, *worst = i, *side = 1;
       if (under > most) most = under, *worst = i, *side = -1;
     } else if (over > QP_CHECK || under > QP_CHECK) {
@@ -469,7 +518,7 @@ static int solve_core(rg_qp_work *w, const rg_qp_real *g, const rg_qp_real *A, c
   if (status != RG_QP_OK) return status;
 
   for (it = 0; it < max_iter; ++it) {
-    int j = -1, worst = -1;
+    int j = -1, worst = -1, marginal = 0, fresh, nb, b;
     rg_qp_real alpha = 1, viol = 0, top = 0;
     signed char wsgn = 0;
     w->iterations += 1;
@@ -482,8 +531,10 @@ static int solve_core(rg_qp_work *w, const rg_qp_real *g, const rg_qp_real *A, c
       }
     }
     if (j >= 0) { /* step towards lam* until a multiplier reaches zero; drop it */
+      int r = w->act[j], settle = w->marg[j];
       for (k = 0; k < w->n_act; ++k) w->lam[k] += alpha * (w->lam_star[k] - w->lam[k]);
       remove_row(w, j);
+      if (settle) w->state[r] = SETTLED; /* else it would enter and leave again on the same rounding */
       continue;
     }
     for (k = 0; k < w->n_act; ++k) w->lam[k] = is_eq(w, w->act[k]) || w->lam_star[k] > 0 ? w->lam_star[k] : 0;
@@ -491,12 +542,14 @@ static int solve_core(rg_qp_work *w, const rg_qp_real *g, const rg_qp_real *A, c
     for (k = 0; k < w->n_act; ++k) {
       const rg_qp_real *mr = &w->M[w->act[k] * N_];
       rg_qp_real c = w->lam[k] * sign_of(w->sgn[k]);
-      for (i = w->lead[w->act[k]]; i < n; ++i) w->u[i] -= c * mr[i];
+      int k0 = w->lead[w->act[k]];
+      axpy(&w->u[k0], -c, &mr[k0], n - k0);
     }
     w->unorm = QP_SQRT(dot(w->u, w->u, n));
-    back_solve(w, w->u, w->y); /* a row's product with u is a_i . y over its norm */
-    for (i = 0; i < m; ++i) { /* the most violated row not active, relative to its scale */
-      rg_qp_real mu, tol, over, under;
+    fresh = w->n_unmade > 0; /* y only to test rows not yet made (a made row is tested with u) */
+    if (fresh) back_solve(w, w->u, w->y); /* a row's product with u is a_i . y over its norm */
+    nb = 0;
+    for (i = 0; i < m; ++i) { /* the rows not active to test, their products with u four at a time */
       if (w->state[i] != 0) continue;
       if (!w->made[i]) { /* its raw violation has the sign of the scaled one: make it only if positive */
         int k0 = w->lead[i];
@@ -505,29 +558,46 @@ static int solve_core(rg_qp_work *w, const rg_qp_real *g, const rg_qp_real *A, c
         status = make_row(w, i);
         if (status != RG_QP_OK) return status;
       }
-      mu = row_vec(w, i, w->u);
+      w->todo[nb++] = i;
+    }
+    for (b = 0; b + 4 <= nb; b += 4) {
+      const int *t = &w->todo[b];
+      int k0 = w->lead[t[0]];
+      for (k = 1; k < 4; ++k) k0 = w->lead[t[k]] < k0 ? w->lead[t[k]] : k0; /* M is zero before each lead */
+      dot4(&w->M[t[0] * N_ + k0], &w->M[t[1] * N_ + k0], &w->M[t[2] * N_ + k0], &w->M[t[3] * N_ + k0], &w->u[k0],
+           n - k0, &w->mu[b]);
+    }
+    for (; b < nb; ++b) w->mu[b] = row_vec(w, w->todo[b], w->u);
+    for (b = 0; b < nb; ++b) { /* the most violated row not active, relative to its scale */
+      rg_qp_real mu = w->mu[b], tol, over, under;
+      int close;
+      i = w->todo[b];
       over = w->bnd[i] & HAS_HI ? mu - w->dhi[i] : 0;
       under = w->bnd[i] & HAS_LO ? w->dlo[i] - mu : 0;
       if (over <= 0 && under <= 0) continue;
       tol = QP_PRIMAL * (w->unorm + w->bscale[i]); /* a bound on the rounding of m.u - bound */
-      if (over <= tol && under <= tol) { /* too close to tell by it: the rounding of this row's own terms */
+      close = over <= tol && under <= tol;
+      if (close) { /* too close to tell by it: the rounding of this row's own terms */
         int k0 = w->lead[i];
         tol = QP_PRIMAL * (abs_dot(&w->M[i * N_ + k0], &w->u[k0], n - k0) + w->bscale[i]);
       }
       over -= tol;
       under -= tol;
-      if (over > viol) viol = over, worst = i, wsgn = 1;
-      if (under > viol) viol = under, worst = i, wsgn = -1;
+      if (over > viol) viol = over, worst = i, wsgn = 1, marginal = close;
+      if (under > viol) viol = under, worst = i, wsgn = -1, marginal = close;
     }
     if (worst < 0) { /* optimal in u: x = L'^-1 (u - v) = y - z, refined on the active rows, checked in x */
+      if (!fresh) back_solve(w, w->u, w->y);
       primal(w, x);
       status = check(w, x, &worst, &wsgn);
       if (status != RG_QP_MAX_ITER) return status;
-      status = make_row(w, worst); /* a row whose miss the shift hid in u: it enters like any other */
+      w->state[worst] = 0; /* a row whose miss the shift hid in u, or held on a rounding: it enters as any */
+      status = make_row(w, worst);
       if (status != RG_QP_OK) return status;
     }
-    status = add_or_exchange(w, worst, wsgn);
+    status = add_or_exchange(w, worst, wsgn, marginal);
     if (status != RG_QP_OK) return status;
+    if (w->state[worst] == ACTIVE) w->marg[w->n_act - 1] = (signed char)marginal;
   }
   return RG_QP_MAX_ITER;
 }
@@ -539,11 +609,11 @@ static int solve_reduced(rg_qp_work *w, const rg_qp_real *H, const rg_qp_real *g
                          const rg_qp_real *lo, const rg_qp_real *hi, int *prev_act, signed char *prev_sgn, int prev_n,
                          int max_iter, rg_qp_real *x) {
   int i, k, outer, status, n = w->n;
-  rg_qp_real ratio, hmax = 0, eps, scale = 0;
+  rg_qp_real ratio, hmax = 0, gmax = 0, eps, scale = 0;
   status = factor(w, H, n, 0, &ratio);
-  if (w->prox == 0 || (status == RG_QP_OK && ratio > QP_PROX * 1e3))
+  if (w->prox == 0 || (status == RG_QP_OK && ratio > QP_ILL))
     return status == RG_QP_OK ? solve_core(w, g, A, lo, hi, prev_act, prev_sgn, prev_n, max_iter, x) : status;
-  for (i = 0; i < n; ++i) hmax = qp_max(hmax, QP_FABS(H[i * n + i]));
+  for (i = 0; i < n; ++i) hmax = qp_max(hmax, QP_FABS(H[i * n + i])), gmax = qp_max(gmax, QP_FABS(g[i]));
   eps = w->prox * (hmax > 0 ? hmax : 1);
   status = factor(w, H, n, eps, &ratio);
   if (status != RG_QP_OK) return status;
@@ -562,7 +632,7 @@ static int solve_reduced(rg_qp_work *w, const rg_qp_real *H, const rg_qp_real *g
       move = qp_max(move, QP_FABS(x[i] - w->xp[i]));
       scale = qp_max(scale, QP_FABS(x[i]));
     }
-    if (move <= QP_PROX * scale) return RG_QP_OK; /* scale: the largest x seen, so x -> 0 converges too */
+    if (eps * move <= QP_PROX * (hmax * scale + gmax)) return RG_QP_OK; /* scale: the largest |x| seen */
   }
   return RG_QP_MAX_ITER;
 }
