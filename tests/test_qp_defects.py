@@ -196,8 +196,10 @@ def test_d7_rows_small_in_the_hessians_metric_are_kept(qp):
 
 
 def test_every_status_is_declared_on_random_bad_problems(qp):
-    """Random mixtures of the above: whatever comes back is declared, and an OK answer meets its rows."""
+    """Random mixtures of the above: whatever comes back is declared, an OK answer meets its rows, and
+    INFEASIBLE is said only where a linear program finds no feasible point either."""
     rng = np.random.default_rng(0)
+    claimed: dict[int, int] = {}
     for trial in range(300):
         n, m = int(rng.integers(1, 12)), int(rng.integers(0, 16))
         B = rng.normal(size=(n, n)) * 10.0 ** rng.uniform(-6, 6, n)
@@ -206,10 +208,46 @@ def test_every_status_is_declared_on_random_bad_problems(qp):
         A = rng.normal(size=(m, n)) * 10.0 ** rng.uniform(-8, 8, (m, 1))
         A[rng.random((m, n)) < 0.3] = 0
         c = A @ rng.normal(size=n)
-        lo, hi = c - rng.uniform(-0.5, 1, m), c + rng.uniform(-0.5, 1, m)
+        lo, hi = c - rng.uniform(0, 1, m), c + rng.uniform(0, 1, m)
+        shifted = rng.random(m) < 0.15  # rows moved off the point: some problems become infeasible
+        lo[shifted] += rng.uniform(0, 2, shifted.sum())
+        hi = np.maximum(hi, lo - (rng.random(m) < 0.05))  # and a few with crossed bounds
         lo[rng.random(m) < 0.3] = -NO
         eq = rng.random(m) < 0.2
         lo[eq] = hi[eq]
         status, x = solve(qp, H, g, A, lo, hi, warm=bool(trial % 2))
         if status == qp.OK:
             assert violation(A, lo, hi, x) <= 1e-7, trial
+        if status == qp.INFEASIBLE:  # no point meets the rows: an LP finds none either
+            assert not feasible(A, lo, hi), trial
+        claimed[status] = claimed.get(status, 0) + 1
+    assert claimed.get(qp.INFEASIBLE, 0) >= 20 and claimed.get(qp.OK, 0) >= 30, claimed
+
+
+def feasible(A, lo, hi) -> bool:
+    """Whether some x meets lo <= Ax <= hi to 1e-9 (relative), by linear programming."""
+    from scipy.optimize import linprog
+
+    if np.any(lo > hi):
+        return False
+    scale = np.maximum(np.abs(A).sum(axis=1), 1e-300)
+    with np.errstate(over="ignore"):  # a huge bound over a tiny row is +-inf: absent or unmeetable alike
+        An, lon, hin = A / scale[:, None], lo / scale, hi / scale  # rows of unit 1-norm
+    up, down = hi < 1e20, lo > -1e20
+    r = linprog(np.zeros(A.shape[1]), A_ub=np.vstack([An[up], -An[down]]), b_ub=np.concatenate([hin[up], -lon[down]]),
+                bounds=(None, None), method="highs")  # fmt: skip
+    if r.status != 0:
+        return False
+    return violation(A, lo, hi, r.x) <= 1e-7
+
+
+@pytest.mark.parametrize("precision", ["double", "single"])
+def test_sanitizer_fuzz_of_the_solver(tmp_path, precision):
+    """The solver alone under ASan and UBSan: hostile problems of every kind, cold and warm, proximal on
+    and off; every status declared, x untouched unless OK, every OK answer meeting its rows."""
+    from codegen.targets.host.fuzz import qp_fuzz
+
+    summary = qp_fuzz(tmp_path, iterations=6000, seed=7, precision=precision)
+    solves = int(summary.split()[0])
+    assert solves >= 6000, summary
+    assert "status 0 " in summary and "status 1 " in summary, summary

@@ -39,6 +39,9 @@
 #endif
 
 #define N_ RG_QP_MAX_N
+/* "far": a factor beyond which one magnitude dwarfs another (an iterate that could close a gap, a
+ * fixed variable's terms against a row's bounds) */
+#define QP_FAR ((rg_qp_real)1e3)
 /* a row's bounds (w->bnd) */
 #define HAS_LO 1
 #define HAS_HI 2
@@ -91,6 +94,21 @@ static void dot4(const rg_qp_real *a, const rg_qp_real *b, const rg_qp_real *c, 
     s3 += d[k] * yk;
   }
   out[0] = s0, out[1] = s1, out[2] = s2, out[3] = s3;
+}
+
+/* a.z, with |a|_1 in *asum and sum |a_k z_k| in *terms, in one pass over the row. */
+static rg_qp_real row_terms(const rg_qp_real *a, const rg_qp_real *z, int n, rg_qp_real *asum, rg_qp_real *terms) {
+  rg_qp_real s = 0, t = 0, u = 0;
+  int k;
+  for (k = 0; k < n; ++k) {
+    rg_qp_real p = a[k] * z[k];
+    s += p;
+    t += QP_FABS(p);
+    u += QP_FABS(a[k]);
+  }
+  *asum = u;
+  *terms = t;
+  return s;
 }
 
 /* y += a x over n entries (y and x do not overlap), four per pass. */
@@ -241,7 +259,7 @@ static int dependent_row(rg_qp_work *w, int i, signed char s) {
     w->state[i] = REDUNDANT;
     return RG_QP_OK;
   }
-  if (left * (w->unorm + w->bscale[i] + scale / w->nrm[i]) * 1e3 > -gap / w->nrm[i]) return RG_QP_NUMERICAL;
+  if (left * (w->unorm + w->bscale[i] + scale / w->nrm[i]) * QP_FAR > -gap / w->nrm[i]) return RG_QP_NUMERICAL;
   return RG_QP_INFEASIBLE;
 }
 
@@ -340,6 +358,7 @@ static int factor(rg_qp_work *w, const rg_qp_real *H, int n, rg_qp_real eps, rg_
     }
     for (; j < i; ++j) li[j] = (H[i * n + j] - dot(li, &w->L[j * N_], j)) / w->L[j * N_ + j];
     d = hii - dot(li, li, i);
+    if (!qp_finite(d)) return RG_QP_NOT_FINITE; /* a NaN or an infinity in H's row i (or an overflow) */
     if (!(hii > 0) || !(d > QP_CHOL * hii)) return RG_QP_NOT_CONVEX;
     if (d < *ratio * hii) *ratio = d / hii;
     li[i] = QP_SQRT(d);
@@ -350,7 +369,7 @@ static int factor(rg_qp_work *w, const rg_qp_real *H, int n, rg_qp_real eps, rg_
 /* v = L^-1 g and z = L'^-1 v (so that a_i . z = (L^-1 a_i) . v), and each row's bounds shifted by
  * it; the rows of M are made only when needed (make_row). Whether a bound is present is decided on
  * the raw lo and hi, before any shift. */
-static void setup(rg_qp_work *w, const rg_qp_real *g, const rg_qp_real *A, const rg_qp_real *lo, const rg_qp_real *hi) {
+static int setup(rg_qp_work *w, const rg_qp_real *g, const rg_qp_real *A, const rg_qp_real *lo, const rg_qp_real *hi) {
   int i, n = w->n;
   for (i = 0; i < n; ++i) w->v[i] = (g[i] - dot(&w->L[i * N_], w->v, i)) / w->L[i * N_ + i];
   back_solve(w, w->v, w->z);
@@ -360,25 +379,28 @@ static void setup(rg_qp_work *w, const rg_qp_real *g, const rg_qp_real *A, const
   w->n_unmade = 0;
   for (i = 0; i < w->m; ++i) {
     int first = 0;
-    rg_qp_real mv, b = 0;
+    rg_qp_real mv, b = 0, zterms;
     while (first < n && A[i * n + first] == 0) ++first;
     w->lead[i] = first;
     w->made[i] = 0;
     w->state[i] = 0;
     w->bnd[i] = (signed char)((lo[i] > -RG_QP_INF ? HAS_LO : 0) | (hi[i] < RG_QP_INF ? HAS_HI : 0));
     if (lo[i] == hi[i]) w->bnd[i] |= IS_EQ;
-    if (first == n) { /* checked by the caller: 0 within its bounds */
+    if (first == n) { /* a zero row holds when 0 is within its bounds, and nothing can satisfy it else */
+      if ((w->bnd[i] & HAS_LO && lo[i] > 0) || (w->bnd[i] & HAS_HI && hi[i] < 0)) return RG_QP_INFEASIBLE;
       w->state[i] = ZERO;
       continue;
     }
     w->n_unmade += 1;
-    mv = dot(&A[i * n + first], &w->z[first], n - first);
+    mv = row_terms(&A[i * n + first], &w->z[first], n - first, &w->asum[i], &zterms);
     w->dlo[i] = lo[i] + mv;
     w->dhi[i] = hi[i] + mv;
     if (w->bnd[i] & HAS_LO) b = QP_FABS(lo[i]);
     if (w->bnd[i] & HAS_HI) b = qp_max(b, QP_FABS(hi[i]));
-    w->bscale[i] = b + abs_dot(&A[i * n + first], &w->z[first], n - first);
+    w->bscale[i] = b + zterms;
+    if (!qp_finite(w->asum[i]) || !qp_finite(mv)) return RG_QP_NOT_FINITE;
   }
+  return RG_QP_OK;
 }
 
 static int cold_start(rg_qp_work *w) {
@@ -426,22 +448,24 @@ static int warm_start(rg_qp_work *w, const int *prev_act, const signed char *pre
 
 /* x = L'^-1 u - z, then refined in x-space on the active rows: the least change of x in H's metric
  * that puts each active row on its raw bound, repeated (at most three times) while a row misses its
- * bound by more than the rounding of its terms. */
+ * bound by more than the rounding of its terms and each pass at least halves the largest miss. */
 static void primal(rg_qp_work *w, rg_qp_real *x) {
   int i, k, pass, n = w->n;
+  rg_qp_real before = 0;
   for (i = 0; i < n; ++i) x[i] = w->y[i] - w->z[i];
   for (pass = 0; pass < 3 && w->n_act > 0; ++pass) {
-    int off = 0;
-    rg_qp_real xmax = 0;
+    rg_qp_real xmax = 0, worst = 0;
     for (i = 0; i < n; ++i) xmax = qp_max(xmax, QP_FABS(x[i]));
     for (k = 0; k < w->n_act; ++k) {
       int r = w->act[k];
       const rg_qp_real *ar = &w->A[r * n];
       rg_qp_real b = w->sgn[k] < 0 ? w->lo[r] : w->hi[r], res = b - dot(ar, x, n);
-      if (QP_FABS(res) > 8 * QP_EPS * (abs_sum(ar, n) * xmax + QP_FABS(b))) off = 1;
+      rg_qp_real scale = w->asum[r] * xmax + QP_FABS(b);
+      if (QP_FABS(res) > worst * scale) worst = scale > 0 ? QP_FABS(res) / scale : worst;
       w->lam_star[k] = sign_of(w->sgn[k]) * res / w->nrm[r];
     }
-    if (!off) return;
+    if (worst <= 8 * QP_EPS || (pass > 0 && worst > before / 2)) return;
+    before = worst;
     gram_solve(w, w->lam_star);
     for (i = 0; i < n; ++i) w->u[i] = 0;
     for (k = 0; k < w->n_act; ++k) {
@@ -473,7 +497,7 @@ static int check(const rg_qp_work *w, const rg_qp_real *x, int *worst, signed ch
     rg_qp_real ax, scale, over, under;
     if (w->state[i] == ZERO) continue;
     ax = dot(ai, x, n);
-    scale = abs_sum(ai, n) * xmax + qp_max(w->bnd[i] & HAS_LO ? QP_FABS(w->lo[i]) : 0,
+    scale = w->asum[i] * xmax + qp_max(w->bnd[i] & HAS_LO ? QP_FABS(w->lo[i]) : 0,
                                        w->bnd[i] & HAS_HI ? QP_FABS(w->hi[i]) : 0);
     over = w->bnd[i] & HAS_HI ? (ax - w->hi[i]) / scale : 0;
     under = w->bnd[i] & HAS_LO ? (w->lo[i] - ax) / scale : 0;
@@ -510,7 +534,8 @@ static int solve_core(rg_qp_work *w, const rg_qp_real *g, const rg_qp_real *A, c
                       rg_qp_real *x) {
   int i, k, it, status, n = w->n, m = w->m;
   w->n_act = 0;
-  setup(w, g, A, lo, hi);
+  status = setup(w, g, A, lo, hi);
+  if (status != RG_QP_OK) return status;
   if (max_iter <= 0) max_iter = 4 * (n + m);
   status = RG_QP_OK;
   if (prev_n > 0) w->warm_used = warm_start(w, prev_act, prev_sgn, prev_n, &status);
@@ -522,7 +547,7 @@ static int solve_core(rg_qp_work *w, const rg_qp_real *g, const rg_qp_real *A, c
     rg_qp_real alpha = 1, viol = 0, top = 0;
     signed char wsgn = 0;
     w->iterations += 1;
-    active_multipliers(w);
+    if (it > 0 || w->warm_used == 0) active_multipliers(w); /* a warm start leaves them made */
     for (k = 0; k < w->n_act; ++k) top = qp_max(top, QP_FABS(w->lam_star[k]));
     for (k = 0; k < w->n_act; ++k) {
       if (!is_eq(w, w->act[k]) && w->lam_star[k] < -QP_DUAL * top) {
@@ -637,19 +662,35 @@ static int solve_reduced(rg_qp_work *w, const rg_qp_real *H, const rg_qp_real *g
   return RG_QP_MAX_ITER;
 }
 
+/* 1 if x meets every row of the problem as given within QP_CHECK of |a_i|_1 |x|_inf + |bound|: the
+ * check of an answer found with fixed variables eliminated, on the rows before elimination. */
+static int holds(int n, int m, const rg_qp_real *A, const rg_qp_real *lo, const rg_qp_real *hi, const rg_qp_real *x) {
+  int i, k;
+  rg_qp_real xmax = 0;
+  for (k = 0; k < n; ++k) xmax = qp_max(xmax, QP_FABS(x[k]));
+  for (i = 0; i < m; ++i) {
+    const rg_qp_real *ai = &A[i * n];
+    rg_qp_real ax = dot(ai, x, n), b = 0, tol;
+    int has_lo = lo[i] > -RG_QP_INF, has_hi = hi[i] < RG_QP_INF;
+    if (has_lo) b = QP_FABS(lo[i]);
+    if (has_hi) b = qp_max(b, QP_FABS(hi[i]));
+    tol = QP_CHECK * (abs_sum(ai, n) * xmax + b);
+    if ((has_lo && lo[i] - ax > tol) || (has_hi && ax - hi[i] > tol)) return 0;
+  }
+  return 1;
+}
+
 /* H(i, j) from the lower triangle of the n x n row-major H. */
 static rg_qp_real lower(const rg_qp_real *H, int n, int i, int j) { return i >= j ? H[i * n + j] : H[j * n + i]; }
 
-/* Every input finite (the lower triangle of H, g, A) and no bound NaN; the bounds ordered. */
-static int check_data(int n, int m, const rg_qp_real *H, const rg_qp_real *g, const rg_qp_real *A,
-                      const rg_qp_real *lo, const rg_qp_real *hi) {
+/* g finite and no bound NaN; the bounds ordered. H and A are checked where they are read (a
+ * non-finite entry makes the Cholesky factor, a row's norm or a shift non-finite), and the entries
+ * no solve reads (between fixed variables) apart. */
+static int check_data(int n, int m, const rg_qp_real *g, const rg_qp_real *lo, const rg_qp_real *hi) {
   int i;
-  for (i = 0; i < n; ++i)
-    if (!all_finite(&H[i * n], i + 1)) return RG_QP_NOT_FINITE;
   if (!all_finite(g, n)) return RG_QP_NOT_FINITE;
-  for (i = 0; i < m; ++i) {
-    if (!all_finite(&A[i * n], n) || lo[i] != lo[i] || hi[i] != hi[i]) return RG_QP_NOT_FINITE;
-  }
+  for (i = 0; i < m; ++i)
+    if (lo[i] != lo[i] || hi[i] != hi[i]) return RG_QP_NOT_FINITE;
   for (i = 0; i < m; ++i) /* a lower bound at +inf (or an upper one at -inf) is present and cannot hold */
     if (lo[i] > hi[i] || lo[i] >= RG_QP_INF || hi[i] <= -RG_QP_INF) return RG_QP_INFEASIBLE;
   return RG_QP_OK;
@@ -657,7 +698,7 @@ static int check_data(int n, int m, const rg_qp_real *H, const rg_qp_real *g, co
 
 int rg_qp_solve(rg_qp_work *w, int n, int m, const rg_qp_real *H, const rg_qp_real *g, const rg_qp_real *A,
                 const rg_qp_real *lo, const rg_qp_real *hi, int warm, int max_iter, rg_qp_real *x) {
-  int i, j, k, a, nf = 0, nfix = 0, mr = 0, prev_n = 0, status;
+  int i, j, k, a, nf = 0, nfix = 0, mr = 0, prev_n = 0, status, big_shift = 0;
   int prev_act[N_];
   signed char prev_sgn[N_];
   rg_qp_real ratio;
@@ -667,7 +708,7 @@ int rg_qp_solve(rg_qp_work *w, int n, int m, const rg_qp_real *H, const rg_qp_re
   w->prox_iterations = 0;
   if (warm && w->n_orig == n && w->m_orig == m) prev_n = w->n_act_orig;
   w->n_act_orig = 0;
-  status = check_data(n, m, H, g, A, lo, hi);
+  status = check_data(n, m, g, lo, hi);
   if (status != RG_QP_OK) return status;
   for (j = 0; j < n; ++j) w->fixed[j] = 0;
   for (i = 0; i < m; ++i) { /* a row with one non-zero and equal finite bounds fixes its variable */
@@ -680,7 +721,7 @@ int rg_qp_solve(rg_qp_work *w, int n, int m, const rg_qp_real *H, const rg_qp_re
     if (nz == 1 && !w->fixed[col]) {
       w->fixed[col] = 1;
       w->xfix[col] = lo[i] / A[i * n + col];
-      if (!qp_finite(w->xfix[col])) return RG_QP_NOT_FINITE;
+      if (!qp_finite(w->xfix[col]) || !qp_finite(A[i * n + col])) return RG_QP_NOT_FINITE;
       w->red_row[i] = -1;
     }
   }
@@ -692,10 +733,14 @@ int rg_qp_solve(rg_qp_work *w, int n, int m, const rg_qp_real *H, const rg_qp_re
     if (w->red_row[i] == 0) w->red_row[i] = mr, w->orig_row[mr++] = i;
   w->n_orig = n;
   w->m_orig = m;
+  for (a = 0; a < nfix; ++a) /* H between fixed variables, which no solve reads */
+    for (k = 0; k <= a; ++k)
+      if (!qp_finite(H[w->fixed_idx[a] * n + w->fixed_idx[k]])) return RG_QP_NOT_FINITE;
   for (a = 0; a < nf && nfix > 0; ++a) { /* the free variables' problem, the fixed ones' terms moved to g and the bounds */
     int fa = w->free_idx[a];
     rg_qp_real s = g[fa];
     for (j = 0; j < nfix; ++j) s += lower(H, n, fa, w->fixed_idx[j]) * w->xfix[w->fixed_idx[j]];
+    if (!qp_finite(s)) return RG_QP_NOT_FINITE; /* H between a free and a fixed variable */
     w->gr[a] = s;
     for (k = 0; k <= a; ++k) w->Hr[a * nf + k] = H[fa * n + w->free_idx[k]]; /* fa >= free_idx[k]: lower */
   }
@@ -703,15 +748,20 @@ int rg_qp_solve(rg_qp_work *w, int n, int m, const rg_qp_real *H, const rg_qp_re
     int r = w->orig_row[k];
     rg_qp_real shift = 0;
     for (j = 0; j < nfix; ++j) shift += A[r * n + w->fixed_idx[j]] * w->xfix[w->fixed_idx[j]];
+    if (!qp_finite(shift)) return RG_QP_NOT_FINITE;
     for (a = 0; a < nf; ++a) w->Ar[k * nf + a] = A[r * n + w->free_idx[a]];
     w->lor[k] = lo[r] <= -RG_QP_INF ? lo[r] : lo[r] - shift;
     w->hir[k] = hi[r] >= RG_QP_INF ? hi[r] : hi[r] - shift;
+    if (QP_FABS(shift) > QP_FAR * qp_max(lo[r] > -RG_QP_INF ? QP_FABS(lo[r]) : 0, hi[r] < RG_QP_INF ? QP_FABS(hi[r]) : 0))
+      big_shift = 1; /* the fixed terms dwarf the bounds: the answer is checked on the rows as given */
   }
   if (nf == 0) { /* everything fixed: H must still be positive definite, and the other rows hold */
     w->n = n;
     w->m = 0;
     status = w->prox > 0 ? RG_QP_OK : factor(w, H, n, 0, &ratio); /* semidefinite allowed with the proximal option */
     if (status != RG_QP_OK) return status;
+    for (i = 0; i < n; ++i)
+      if (!all_finite(&H[i * n], i + 1)) return RG_QP_NOT_FINITE;
     for (k = 0; k < mr; ++k) {
       int r = w->orig_row[k];
       rg_qp_real ax = dot(&A[r * n], w->xfix, n), tol = QP_CHECK * abs_dot(&A[r * n], w->xfix, n);
@@ -730,13 +780,6 @@ int rg_qp_solve(rg_qp_work *w, int n, int m, const rg_qp_real *H, const rg_qp_re
     }
     prev_n = kept;
   }
-  for (k = 0; k < (nfix == 0 ? m : mr); ++k) { /* a zero row holds when 0 is within its bounds */
-    const rg_qp_real *ak = nfix == 0 ? &A[k * n] : &w->Ar[k * nf];
-    rg_qp_real lk = nfix == 0 ? lo[k] : w->lor[k], hk = nfix == 0 ? hi[k] : w->hir[k];
-    int c = 0;
-    while (c < nf && ak[c] == 0) ++c;
-    if (c == nf && ((lk > -RG_QP_INF && lk > 0) || (hk < RG_QP_INF && hk < 0))) return RG_QP_INFEASIBLE;
-  }
   w->n = nf;
   w->m = nfix == 0 ? m : mr;
   if (nfix == 0) { /* nothing fixed: the problem as given (and every row kept) */
@@ -747,8 +790,16 @@ int rg_qp_solve(rg_qp_work *w, int n, int m, const rg_qp_real *H, const rg_qp_re
   if (status != RG_QP_OK) return status;
   for (k = 0; k < w->n_act; ++k) w->act_orig[k] = w->orig_row[w->act[k]], w->sgn_orig[k] = w->sgn[k];
   w->n_act_orig = w->n_act;
-  for (a = 0; a < nf; ++a) x[w->free_idx[a]] = w->xr[a];
-  for (j = 0; j < n; ++j)
-    if (w->fixed[j]) x[j] = w->xfix[j];
+  if (nfix == 0) {
+    for (j = 0; j < n; ++j) x[j] = w->xr[j];
+    return RG_QP_OK;
+  }
+  for (a = 0; a < nf; ++a) w->xo[w->free_idx[a]] = w->xr[a];
+  for (j = 0; j < nfix; ++j) w->xo[w->fixed_idx[j]] = w->xfix[w->fixed_idx[j]];
+  if (big_shift && !holds(n, m, A, lo, hi, w->xo)) { /* the fixed terms swallowed the free part's digits */
+    w->n_act_orig = 0;
+    return RG_QP_NUMERICAL;
+  }
+  for (j = 0; j < n; ++j) x[j] = w->xo[j];
   return RG_QP_OK;
 }

@@ -70,6 +70,7 @@ struct rg_qp_work {
   rg_qp_real M[RG_QP_MAX_M * RG_QP_MAX_N];  /* rows (L^-1 a_i)', normalised */
   rg_qp_real nrm[RG_QP_MAX_M];              /* ||L^-1 a_i|| of each made row */
   rg_qp_real bscale[RG_QP_MAX_M];           /* the scale of a row's bound and shift, in its units */
+  rg_qp_real asum[RG_QP_MAX_M];             /* |a_i|_1 */
   signed char bnd[RG_QP_MAX_M];             /* which bounds a row has, and if it is an equality */
   int lead[RG_QP_MAX_M];                    /* M's row i (and a_i) is zero before column lead[i] */
   signed char made[RG_QP_MAX_M];            /* M's row i is made (only the rows a solve needs are) */
@@ -92,6 +93,7 @@ struct rg_qp_work {
   /* elimination of fixed variables, and the last active set by original row */
   rg_qp_real Hr[RG_QP_MAX_N * RG_QP_MAX_N], Ar[RG_QP_MAX_M * RG_QP_MAX_N];
   rg_qp_real gr[RG_QP_MAX_N], lor[RG_QP_MAX_M], hir[RG_QP_MAX_M], xr[RG_QP_MAX_N], xfix[RG_QP_MAX_N];
+  rg_qp_real xo[RG_QP_MAX_N]; /* the answer in the original variables, checked on the original rows */
   int free_idx[RG_QP_MAX_N], fixed_idx[RG_QP_MAX_N], red_row[RG_QP_MAX_M], orig_row[RG_QP_MAX_M];
   int act_orig[RG_QP_MAX_N];
   signed char fixed[RG_QP_MAX_N], sgn_orig[RG_QP_MAX_N];

@@ -17,7 +17,9 @@ from pathlib import Path
 import numpy as np
 
 from base import paths
+from base.contract import RG_QP
 from base.proc import BuildError, require, run
+from codegen.contract_c import write_header
 from codegen.generate import read_manifest
 from codegen.registry import load_model
 from codegen.render import render
@@ -99,3 +101,26 @@ def calls_per_iteration(model: str, mdef: ModelDef) -> int:
 def run_fuzzer(exe: Path) -> subprocess.CompletedProcess:
     env = dict(os.environ, ASAN_OPTIONS="abort_on_error=1:detect_leaks=1", UBSAN_OPTIONS="print_stacktrace=1")
     return subprocess.run([str(exe)], capture_output=True, text=True, env=env, timeout=600)
+
+
+#: The solver's limits in its fuzz build: small problems, many of them.
+QP_FUZZ_N, QP_FUZZ_M = 12, 24
+
+
+def qp_fuzz(out_dir: Path, iterations: int, seed: int = 1, precision: str = "double") -> str:
+    """The embedded QP solver alone under ASan and UBSan on ``iterations`` hostile problems
+    (``qp_fuzz.c``); returns its summary line, raises :class:`BuildError` on a broken promise."""
+    out_dir.mkdir(parents=True, exist_ok=True)
+    inc = write_header(out_dir, RG_QP.header)
+    exe = out_dir / f"qp_fuzz_{precision}"
+    single = ["-DROUGHGEN_SINGLE"] if precision == "single" else []
+    limits = [f"-DRG_QP_MAX_N={QP_FUZZ_N}", f"-DRG_QP_MAX_M={QP_FUZZ_M}"]
+    shared = paths.runtime_c_dir() / "shared"
+    src = [str(Path(__file__).with_name("qp_fuzz.c")), str(shared / "rg_qp.c")]
+    cmd = [require(host.CC), *STRICT, *single, *SANITIZE, *limits, f"-I{inc}", f"-I{shared}", *src, "-o", str(exe)]
+    run([*cmd, "-lm"])
+    env = {**os.environ, "ASAN_OPTIONS": "detect_leaks=0", "UBSAN_OPTIONS": "print_stacktrace=1"}
+    r = subprocess.run([str(exe), str(iterations), str(seed)], capture_output=True, text=True, env=env)
+    if r.returncode != 0:
+        raise BuildError(f"the QP solver's fuzz failed: {(r.stdout + r.stderr).strip()[-2000:]}")
+    return r.stdout.strip()
