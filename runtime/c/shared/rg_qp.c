@@ -174,9 +174,14 @@ static void gram_solve(const rg_qp_work *w, rg_qp_real *y) {
 
 /* lam* = G^-1 (-beta): the multipliers of the active entries held at their bounds. */
 static void active_multipliers(rg_qp_work *w) {
-  int k;
-  for (k = 0; k < w->n_act; ++k) w->lam_star[k] = -beta(w, k);
-  gram_solve(w, w->lam_star);
+  int i, k, na = w->n_act;
+  /* F fw = -beta is kept between calls: appending an entry leaves the first ones as they are, and
+   * removing entry j changes F from row j only (w->fw_ok: how many entries hold), so an iteration
+   * that added a row solves one new entry here instead of all of them */
+  for (k = w->fw_ok; k < na; ++k) w->fw[k] = -beta(w, k) - dot(&w->F[k * N_], w->fw, k);
+  w->fw_ok = na;
+  for (k = 0; k < na; ++k) w->lam_star[k] = w->fw[k] / w->D[k];
+  for (i = na - 1; i > 0; --i) axpy(w->lam_star, -w->lam_star[i], &w->F[i * N_], i);
 }
 
 /* Append row i with sign sgn to the active set. Returns 0, or 1 if the row depends on the active
@@ -224,6 +229,7 @@ static void remove_row(rg_qp_work *w, int j) {
     for (k = j; k < i; ++k) w->F[i * N_ + k] = w->F[(i + 1) * N_ + k + 1];
   }
   w->n_act = na;
+  if (w->fw_ok > j) w->fw_ok = j;
   for (i = 0; i < w->m; ++i) /* a row held as a combination of active rows is looked at again */
     if (w->state[i] == REDUNDANT) w->state[i] = 0;
   for (k = j; k < na; ++k) { /* L D L' + alpha f f' (Gill, Golub, Murray and Saunders, method C1) */
@@ -298,7 +304,7 @@ static void back_solve(const rg_qp_work *w, const rg_qp_real *b, rg_qp_real *y) 
   for (i = 0; i < n; ++i) y[i] = b[i];
   for (i = n - 1; i >= 0; --i) {
     const rg_qp_real *li = &w->L[i * N_];
-    rg_qp_real yi = y[i] / li[i];
+    rg_qp_real yi = y[i] * w->rd[i];
     y[i] = yi;
     axpy(y, -yi, li, i);
   }
@@ -313,7 +319,7 @@ static int make_row(rg_qp_work *w, int i) {
   int j, n = w->n, first = w->lead[i];
   if (w->made[i]) return RG_QP_OK;
   for (j = 0; j < first; ++j) mi[j] = 0;
-  for (j = first; j < n; ++j) mi[j] = (ai[j] - dot(&w->L[j * N_ + first], &mi[first], j - first)) / w->L[j * N_ + j];
+  for (j = first; j < n; ++j) mi[j] = (ai[j] - dot(&w->L[j * N_ + first], &mi[first], j - first)) * w->rd[j];
   nrm = QP_SQRT(row_dot(w, i, i));
   if (!(nrm > 0) || !qp_finite(nrm)) return RG_QP_NUMERICAL;
   for (j = first; j < n; ++j) mi[j] /= nrm;
@@ -345,23 +351,24 @@ static int factor(rg_qp_work *w, const rg_qp_real *H, int n, rg_qp_real eps, rg_
         s2 -= x * l2[k];
         s3 -= x * l3[k];
       }
-      li[j] = s0 / l0[j];
+      li[j] = s0 * w->rd[j];
       s1 -= li[j] * l1[j];
       s2 -= li[j] * l2[j];
       s3 -= li[j] * l3[j];
-      li[j + 1] = s1 / l1[j + 1];
+      li[j + 1] = s1 * w->rd[j + 1];
       s2 -= li[j + 1] * l2[j + 1];
       s3 -= li[j + 1] * l3[j + 1];
-      li[j + 2] = s2 / l2[j + 2];
+      li[j + 2] = s2 * w->rd[j + 2];
       s3 -= li[j + 2] * l3[j + 2];
-      li[j + 3] = s3 / l3[j + 3];
+      li[j + 3] = s3 * w->rd[j + 3];
     }
-    for (; j < i; ++j) li[j] = (H[i * n + j] - dot(li, &w->L[j * N_], j)) / w->L[j * N_ + j];
+    for (; j < i; ++j) li[j] = (H[i * n + j] - dot(li, &w->L[j * N_], j)) * w->rd[j];
     d = hii - dot(li, li, i);
     if (!qp_finite(d)) return RG_QP_NOT_FINITE; /* a NaN or an infinity in H's row i (or an overflow) */
     if (!(hii > 0) || !(d > QP_CHOL * hii)) return RG_QP_NOT_CONVEX;
     if (d < *ratio * hii) *ratio = d / hii;
     li[i] = QP_SQRT(d);
+    w->rd[i] = 1 / li[i]; /* divisions by the pivots become products (a division is ~14 cycles on a small core) */
   }
   return RG_QP_OK;
 }
@@ -371,7 +378,7 @@ static int factor(rg_qp_work *w, const rg_qp_real *H, int n, rg_qp_real eps, rg_
  * the raw lo and hi, before any shift. */
 static int setup(rg_qp_work *w, const rg_qp_real *g, const rg_qp_real *A, const rg_qp_real *lo, const rg_qp_real *hi) {
   int i, n = w->n;
-  for (i = 0; i < n; ++i) w->v[i] = (g[i] - dot(&w->L[i * N_], w->v, i)) / w->L[i * N_ + i];
+  for (i = 0; i < n; ++i) w->v[i] = (g[i] - dot(&w->L[i * N_], w->v, i)) * w->rd[i];
   back_solve(w, w->v, w->z);
   w->A = A;
   w->lo = lo;
@@ -406,6 +413,7 @@ static int setup(rg_qp_work *w, const rg_qp_real *g, const rg_qp_real *A, const 
 static int cold_start(rg_qp_work *w) {
   int i, status;
   w->n_act = 0;
+  w->fw_ok = 0;
   for (i = 0; i < w->m; ++i) {
     if (w->state[i] != 0 || !is_eq(w, i)) continue;
     status = make_row(w, i);
@@ -422,6 +430,7 @@ static int warm_start(rg_qp_work *w, const int *prev_act, const signed char *pre
   int k;
   *status = RG_QP_OK;
   w->n_act = 0;
+  w->fw_ok = 0;
   for (k = 0; k < prev_n; ++k) {
     int r = prev_act[k];
     signed char s = prev_sgn[k];
@@ -517,6 +526,7 @@ int rg_qp_warm_used(const rg_qp_work *w) { return w->warm_used; }
 
 void rg_qp_reset(rg_qp_work *w) {
   w->n_act = 0;
+  w->fw_ok = 0;
   w->n_act_orig = 0;
   w->iterations = 0;
   w->warm_used = 0;
@@ -534,6 +544,7 @@ static int solve_core(rg_qp_work *w, const rg_qp_real *g, const rg_qp_real *A, c
                       rg_qp_real *x) {
   int i, k, it, status, n = w->n, m = w->m;
   w->n_act = 0;
+  w->fw_ok = 0;
   status = setup(w, g, A, lo, hi);
   if (status != RG_QP_OK) return status;
   if (max_iter <= 0) max_iter = 4 * (n + m);

@@ -67,6 +67,7 @@ typedef double rg_qp_real;
 
 struct rg_qp_work {
   rg_qp_real L[RG_QP_MAX_N * RG_QP_MAX_N];  /* H = L L' */
+  rg_qp_real rd[RG_QP_MAX_N];               /* 1 / L's diagonal */
   rg_qp_real M[RG_QP_MAX_M * RG_QP_MAX_N];  /* rows (L^-1 a_i)', normalised */
   rg_qp_real nrm[RG_QP_MAX_M];              /* ||L^-1 a_i|| of each made row */
   rg_qp_real bscale[RG_QP_MAX_M];           /* the scale of a row's bound and shift, in its units */
@@ -81,6 +82,8 @@ struct rg_qp_work {
   rg_qp_real v[RG_QP_MAX_N], u[RG_QP_MAX_N];
   rg_qp_real F[RG_QP_MAX_N * RG_QP_MAX_N];  /* unit lower factor of the active Gram matrix */
   rg_qp_real D[RG_QP_MAX_N];
+  rg_qp_real fw[RG_QP_MAX_N];               /* F fw = -beta, its first fw_ok entries current */
+  int fw_ok;
   rg_qp_real lam[RG_QP_MAX_N], lam_star[RG_QP_MAX_N], tmp[RG_QP_MAX_N], tmp2[RG_QP_MAX_N];
   int act[RG_QP_MAX_N];       /* active rows, in order of addition */
   signed char sgn[RG_QP_MAX_N]; /* +1: upper bound active, -1: lower (an equality's multiplier is free) */
