@@ -270,7 +270,13 @@ def maros_meszaros(progress: Callable[[str], None], repeats: int = 3) -> dict[st
             ),
             "median_right_s": float(np.median(right)) if right else None,
         }
-    return {"problems": rows, "summary": summary, "settings": {k: SETTINGS[k] for k in solvers}, "tol": TOL}
+    return {
+        "problems": rows,
+        "summary": summary,
+        "settings": {k: SETTINGS[k] for k in solvers},
+        "order": list(solvers),  # ours first, then the peers (the result's keys are written sorted)
+        "tol": TOL,
+    }
 
 
 def shifted_geomean(seconds: list[float]) -> float:
@@ -393,7 +399,7 @@ def markdown(bench: dict) -> list[str]:
     if not q:
         return []
     mm, rd = q["maros_meszaros"], q["random_dense"]
-    solvers = list(mm["summary"])
+    solvers = mm.get("order") or list(mm["summary"])
     n_probs = len(mm["problems"])
     lines = [
         f"### The QP solver on Maros-Meszaros (the {n_probs} problems with n <= 200)",

@@ -60,7 +60,7 @@ def summary(out: Path, started: float | None = None) -> dict:
     )
     rows = []
     for k, v in sorted((bench or {}).items()):
-        if k.startswith("_") or k in ("pinocchio", "scaling", "wbc_tick", "sweep_engine"):
+        if "." not in k:  # a function's row is "model.function"; the other keys are the bench's sections
             continue
         rows.append(
             [

@@ -313,22 +313,63 @@ static void back_solve(const rg_qp_work *w, const rg_qp_real *b, rg_qp_real *y) 
 /* Make row i of M when a solve first needs it: (L^-1 a_i)' normalised, its bounds and scale in the
  * same units. A row that is not zero stays a row however small its image (no row is dropped); one
  * whose image underflows to zero or overflows is beyond the working precision. */
+static int finish_row(rg_qp_work *w, int i) {
+  rg_qp_real *mi = &w->M[i * N_], nrm, inv;
+  int j, n = w->n, first = w->lead[i];
+  nrm = QP_SQRT(row_dot(w, i, i));
+  if (!(nrm > 0) || !qp_finite(nrm)) return RG_QP_NUMERICAL;
+  inv = 1 / nrm;
+  for (j = first; j < n; ++j) mi[j] *= inv;
+  w->nrm[i] = nrm;
+  w->dlo[i] *= inv;
+  w->dhi[i] *= inv;
+  w->bscale[i] *= inv;
+  w->made[i] = 1;
+  w->n_unmade -= 1;
+  return RG_QP_OK;
+}
+
 static int make_row(rg_qp_work *w, int i) {
-  rg_qp_real *mi = &w->M[i * N_], nrm;
+  rg_qp_real *mi = &w->M[i * N_];
   const rg_qp_real *ai = &w->A[i * w->n];
   int j, n = w->n, first = w->lead[i];
   if (w->made[i]) return RG_QP_OK;
   for (j = 0; j < first; ++j) mi[j] = 0;
   for (j = first; j < n; ++j) mi[j] = (ai[j] - dot(&w->L[j * N_ + first], &mi[first], j - first)) * w->rd[j];
-  nrm = QP_SQRT(row_dot(w, i, i));
-  if (!(nrm > 0) || !qp_finite(nrm)) return RG_QP_NUMERICAL;
-  for (j = first; j < n; ++j) mi[j] /= nrm;
-  w->nrm[i] = nrm;
-  w->dlo[i] /= nrm;
-  w->dhi[i] /= nrm;
-  w->bscale[i] /= nrm;
-  w->made[i] = 1;
-  w->n_unmade -= 1;
+  return finish_row(w, i);
+}
+
+/* make_row for count rows at once (rows is reordered): rows of one lead, four at a time, share
+ * each row of L they read; the others are made one by one. */
+static int make_rows(rg_qp_work *w, int *rows, int count) {
+  int b, j, r, n = w->n, status;
+  for (b = 1; b < count; ++b) { /* by lead (insertion: the lists are short) */
+    int t = rows[b], k = b;
+    for (; k > 0 && w->lead[rows[k - 1]] > w->lead[t]; --k) rows[k] = rows[k - 1];
+    rows[k] = t;
+  }
+  for (b = 0; b + 4 <= count; b += 4) {
+    const int *t = &rows[b];
+    rg_qp_real *m[4], sums[4];
+    int f = w->lead[t[0]];
+    if (w->lead[t[3]] != f) { /* not one lead: the first alone, then the next four */
+      if ((status = make_row(w, t[0])) != RG_QP_OK) return status;
+      b -= 3;
+      continue;
+    }
+    for (r = 0; r < 4; ++r) {
+      m[r] = &w->M[t[r] * N_];
+      for (j = 0; j < f; ++j) m[r][j] = 0;
+    }
+    for (j = f; j < n; ++j) {
+      dot4(&m[0][f], &m[1][f], &m[2][f], &m[3][f], &w->L[j * N_ + f], j - f, sums);
+      for (r = 0; r < 4; ++r) m[r][j] = (w->A[t[r] * n + j] - sums[r]) * w->rd[j];
+    }
+    for (r = 0; r < 4; ++r)
+      if ((status = finish_row(w, t[r])) != RG_QP_OK) return status;
+  }
+  for (; b < count; ++b)
+    if ((status = make_row(w, rows[b])) != RG_QP_OK) return status;
   return RG_QP_OK;
 }
 
@@ -431,14 +472,19 @@ static int warm_start(rg_qp_work *w, const int *prev_act, const signed char *pre
   *status = RG_QP_OK;
   w->n_act = 0;
   w->fw_ok = 0;
-  for (k = 0; k < prev_n; ++k) {
+  int nk = 0;
+  for (k = 0; k < prev_n; ++k) { /* the rows that still apply, made together */
     int r = prev_act[k];
     signed char s = prev_sgn[k];
-    if (r < 0 || r >= w->m || w->state[r] != 0) continue;
+    if (r < 0 || r >= w->m || w->state[r] != 0 || w->made[r]) continue;
     if (!is_eq(w, r) && !(w->bnd[r] & (s < 0 ? HAS_LO : HAS_HI))) continue;
-    *status = make_row(w, r);
-    if (*status != RG_QP_OK) return 0;
-    (void)add_row(w, r, s);
+    w->todo[nk++] = r;
+  }
+  *status = make_rows(w, w->todo, nk);
+  if (*status != RG_QP_OK) return 0;
+  for (k = 0; k < prev_n; ++k) {
+    int r = prev_act[k];
+    if (r >= 0 && r < w->m && w->state[r] == 0 && w->made[r]) (void)add_row(w, r, prev_sgn[k]);
   }
   for (;;) {
     int j = -1;
@@ -554,7 +600,7 @@ static int solve_core(rg_qp_work *w, const rg_qp_real *g, const rg_qp_real *A, c
   if (status != RG_QP_OK) return status;
 
   for (it = 0; it < max_iter; ++it) {
-    int j = -1, worst = -1, marginal = 0, fresh, nb, b;
+    int j = -1, worst = -1, marginal = 0, fresh, nb, nn, b;
     rg_qp_real alpha = 1, viol = 0, top = 0;
     signed char wsgn = 0;
     w->iterations += 1;
@@ -585,17 +631,21 @@ static int solve_core(rg_qp_work *w, const rg_qp_real *g, const rg_qp_real *A, c
     fresh = w->n_unmade > 0; /* y only to test rows not yet made (a made row is tested with u) */
     if (fresh) back_solve(w, w->u, w->y); /* a row's product with u is a_i . y over its norm */
     nb = 0;
+    nn = 0;
     for (i = 0; i < m; ++i) { /* the rows not active to test, their products with u four at a time */
       if (w->state[i] != 0) continue;
       if (!w->made[i]) { /* its raw violation has the sign of the scaled one: make it only if positive */
         int k0 = w->lead[i];
         rg_qp_real r = dot(&A[i * n + k0], &w->y[k0], n - k0);
-        if (!((w->bnd[i] & HAS_HI && r - w->dhi[i] > 0) || (w->bnd[i] & HAS_LO && w->dlo[i] - r > 0))) continue;
-        status = make_row(w, i);
-        if (status != RG_QP_OK) return status;
+        if ((w->bnd[i] & HAS_HI && r - w->dhi[i] > 0) || (w->bnd[i] & HAS_LO && w->dlo[i] - r > 0))
+          w->fresh_rows[nn++] = i;
+        continue;
       }
       w->todo[nb++] = i;
     }
+    status = make_rows(w, w->fresh_rows, nn); /* the rows found violated, made together */
+    if (status != RG_QP_OK) return status;
+    for (k = 0; k < nn; ++k) w->todo[nb++] = w->fresh_rows[k];
     for (b = 0; b + 4 <= nb; b += 4) {
       const int *t = &w->todo[b];
       int k0 = w->lead[t[0]];

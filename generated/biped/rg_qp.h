@@ -92,6 +92,7 @@ struct rg_qp_work {
   int n_act, n, m;
   int n_unmade; /* rows of the solve under way whose M row is not made yet */
   int todo[RG_QP_MAX_M];        /* the rows an iteration tests */
+  int fresh_rows[RG_QP_MAX_M];  /* the rows it found violated before they were made */
   rg_qp_real mu[RG_QP_MAX_M];   /* and their products with u */
   /* elimination of fixed variables, and the last active set by original row */
   rg_qp_real Hr[RG_QP_MAX_N * RG_QP_MAX_N], Ar[RG_QP_MAX_M * RG_QP_MAX_N];
