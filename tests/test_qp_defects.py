@@ -123,6 +123,29 @@ def test_d4_bounds_are_absent_only_when_given_absent(qp, shift):
     assert status == qp.INFEASIBLE
 
 
+def test_d4_a_far_off_minimum_among_many_rows_is_solved_or_declined(qp):
+    """D4 at large: random rows around a point and an unconstrained minimum 1e15-1e25 away. With an
+    ordinary H every answer meets its rows; with H scaled by 1e-30 (the minimum 1e55 away) the digits
+    the solve needs are gone, and it says NUMERICAL rather than running out of iterations or
+    answering wrongly."""
+    rng = np.random.default_rng(9)
+    said = {}
+    for t in range(60):
+        n, m = 8, 14
+        B = rng.normal(size=(n, n))
+        H = (B @ B.T + 1e-3 * np.eye(n)) * (1e-30 if t % 2 else 1.0)
+        A = rng.normal(size=(m, n))
+        ax = A @ (0.3 * rng.normal(size=n))
+        lo, hi = ax - rng.uniform(0, 1, m), ax + rng.uniform(0, 1, m)
+        g = rng.normal(size=n) * 10.0 ** rng.uniform(15, 25)
+        status, x = solve(qp, H, g, A, lo, hi)
+        said.setdefault(t % 2, set()).add(status)
+        if status == qp.OK:
+            assert violation(A, lo, hi, x) <= 1e-9, t
+    assert said[0] == {qp.OK}, said
+    assert said[1] <= {qp.OK, qp.NUMERICAL}, said
+
+
 def test_d5_tolerances_follow_the_problems_scale(qp):
     """D5: ill-conditioned and tiny or huge H solve to their own precision; consistent redundant
     equalities and a degenerate vertex are not called infeasible."""

@@ -588,7 +588,7 @@ void rg_qp_set_proximal(rg_qp_work *w, rg_qp_real eps, int max_outer) {
 static int solve_core(rg_qp_work *w, const rg_qp_real *g, const rg_qp_real *A, const rg_qp_real *lo,
                       const rg_qp_real *hi, const int *prev_act, const signed char *prev_sgn, int prev_n, int max_iter,
                       rg_qp_real *x) {
-  int i, k, it, status, n = w->n, m = w->m;
+  int i, k, it, status, n = w->n, m = w->m, hidden = 0;
   w->n_act = 0;
   w->fw_ok = 0;
   status = setup(w, g, A, lo, hi);
@@ -678,6 +678,7 @@ static int solve_core(rg_qp_work *w, const rg_qp_real *g, const rg_qp_real *A, c
       status = check(w, x, &worst, &wsgn);
       if (status != RG_QP_MAX_ITER) return status;
       w->state[worst] = 0; /* a row whose miss the shift hid in u, or held on a rounding: it enters as any */
+      hidden += 1;
       status = make_row(w, worst);
       if (status != RG_QP_OK) return status;
     }
@@ -685,7 +686,10 @@ static int solve_core(rg_qp_work *w, const rg_qp_real *g, const rg_qp_real *A, c
     if (status != RG_QP_OK) return status;
     if (w->state[worst] == ACTIVE) w->marg[w->n_act - 1] = (signed char)marginal;
   }
-  return RG_QP_MAX_ITER;
+  /* out of iterations: when x kept finding misses that u could not see, the shift by a.H^-1 g has
+   * swallowed the digits the iterations need (a far-off unconstrained minimum): beyond the working
+   * precision, not a matter of more iterations */
+  return hidden > 1 ? RG_QP_NUMERICAL : RG_QP_MAX_ITER;
 }
 
 /* The reduced problem, factored once: plainly, or (when the proximal option is on and H is singular

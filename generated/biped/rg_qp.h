@@ -13,7 +13,9 @@
  * dropping blocking multipliers, keeping an LDL' factor of the active rows' Gram
  * matrix up to date (a row leaving is a rank-one update, O(k^2)). The answer is
  * refined once in x-space on the active rows and checked on every row against
- * its raw bounds before OK is returned.
+ * its raw bounds before OK is returned. A solve that runs out of iterations while
+ * x keeps finding misses u cannot see (the shift by a.H^-1 g has swallowed the
+ * digits: an unconstrained minimum far beyond the rows) says NUMERICAL.
  *
  * Every tolerance is relative: to the iterate and each row's bound magnitude in
  * the row's own units (primal), to the largest multiplier (dual), to H's
