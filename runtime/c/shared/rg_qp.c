@@ -191,7 +191,17 @@ static int add_row(rg_qp_work *w, int i, signed char sgn) {
   int k, p, na = w->n_act;
   rg_qp_real s = sign_of(sgn), d = row_dot(w, i, i);
   rg_qp_real *z = w->tmp;
-  for (k = 0; k < na; ++k) z[k] = s * sign_of(w->sgn[k]) * row_dot(w, w->act[k], i);
+  const rg_qp_real *mi = &w->M[i * N_];
+  for (k = 0; k + 4 <= na; k += 4) { /* the Gram column, four active rows per pass over row i */
+    const int *a = &w->act[k];
+    int q, k0 = w->lead[a[0]];
+    for (q = 1; q < 4; ++q) k0 = w->lead[a[q]] < k0 ? w->lead[a[q]] : k0;
+    k0 = later(k0, w->lead[i]); /* M's rows are zero before their leads */
+    dot4(&w->M[a[0] * N_ + k0], &w->M[a[1] * N_ + k0], &w->M[a[2] * N_ + k0], &w->M[a[3] * N_ + k0], &mi[k0],
+         w->n - k0, &z[k]);
+  }
+  for (; k < na; ++k) z[k] = row_dot(w, w->act[k], i);
+  for (k = 0; k < na; ++k) z[k] *= s * sign_of(w->sgn[k]);
   for (k = 0; k < na; ++k) z[k] -= dot(&w->F[k * N_], z, k);
   for (k = 0; k < na; ++k) d -= z[k] * z[k] / w->D[k];
   if (d <= QP_PIVOT || na >= w->n) {
