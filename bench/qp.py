@@ -10,7 +10,6 @@ data, each at the settings that serve it best on this set (listed in the result'
 from __future__ import annotations
 
 import contextlib
-import ctypes
 import os
 import sys
 import time
@@ -296,24 +295,6 @@ def random_qp(rng: np.random.Generator, n: int, m: int):
     return H, g, A, lo, hi
 
 
-class _Direct:
-    """rg_qp called straight through ctypes on prepared arrays (no conversion inside the timing)."""
-
-    def __init__(self, solver: QPSolver) -> None:
-        self.s = solver
-
-    def prepare(self, H, g, A, lo, hi):
-        arrays = [np.ascontiguousarray(a, dtype=np.float64) for a in (H, g, A, lo, hi)]
-        x = np.zeros(g.size)
-        ptr = ctypes.POINTER(ctypes.c_double)
-        return arrays, x, [a.ctypes.data_as(ptr) for a in (*arrays, x)]
-
-    def __call__(self, prepared, warm: bool) -> int:
-        arrays, _, p = prepared
-        n, m = arrays[1].size, arrays[3].size
-        return self.s._lib.rg_qp_solve(self.s._work, n, m, *p[:5], int(warm), 0, p[5])
-
-
 def random_dense(
     progress: Callable[[str], None],
     n: int = 34,
@@ -328,7 +309,7 @@ def random_dense(
     import daqp
 
     rng = np.random.default_rng(seed)
-    ours = _Direct(QPSolver(build_solver(paths.build_dir() / "bench" / "qp")))
+    ours = QPSolver(build_solver(paths.build_dir() / "bench" / "qp"))
     t: dict[str, list[float]] = {"rg_qp_cold": [], "daqp_cold": [], "rg_qp_warm": [], "daqp_warm": []}
     worst = 0.0
 
@@ -341,24 +322,24 @@ def random_dense(
         H, g, A, lo, hi = random_qp(rng, n, m)
         prep = ours.prepare(H, g, A, lo, hi)
         t0 = time.perf_counter_ns()
-        status = ours(prep, warm=False)
+        status = ours.solve_prepared(prep, warm=False)
         t["rg_qp_cold"].append((time.perf_counter_ns() - t0) / 1e3)
         us, ref, flag, _ = daqp_solve(H, g, A, lo, hi, np.zeros(m, dtype=np.int32))
         t["daqp_cold"].append(us)
         if status != 0 or flag != 1:
             raise RuntimeError(f"random dense QP: rg_qp status {status}, DAQP flag {flag}")
-        worst = max(worst, float(np.max(np.abs(prep[1] - ref))))
+        worst = max(worst, float(np.max(np.abs(prep.x - ref))))
     for _ in range(sequences):
         H, g, A, lo, hi = random_qp(rng, n, m)
         sense = np.zeros(m, dtype=np.int32)
-        ours.s._lib.rg_qp_reset(ours.s._work)
+        ours.reset()
         for k in range(ticks):
             g = g + 0.05 * rng.normal(size=n)
             shift = 0.01 * rng.normal(size=m)
             lo, hi = np.where(lo > -QP_INF, lo + shift, lo), hi + shift
             prep = ours.prepare(H, g, A, lo, hi)
             t0 = time.perf_counter_ns()
-            status = ours(prep, warm=True)
+            status = ours.solve_prepared(prep, warm=True)
             us_ours = (time.perf_counter_ns() - t0) / 1e3
             us, ref, flag, info = daqp_solve(H, g, A, lo, hi, sense)
             if status != 0 or flag != 1:
@@ -368,7 +349,7 @@ def random_dense(
             if k > 0:  # the first tick of a sequence is cold for both
                 t["rg_qp_warm"].append(us_ours)
                 t["daqp_warm"].append(us)
-            worst = max(worst, float(np.max(np.abs(prep[1] - ref))))
+            worst = max(worst, float(np.max(np.abs(prep.x - ref))))
     stats = {k: {"us_median": float(np.median(v)), "us_p99": float(np.percentile(v, 99))} for k, v in t.items()}
     out = {
         "n": n,
@@ -430,7 +411,8 @@ def markdown(bench: dict) -> list[str]:
         lines.append(f"| {name} | {row['n']} | {row['m']} | {cells} |")
     lines += [
         "",
-        f"Random dense QPs, n {rd['n']}, m {rd['m']} (rg_qp called on prepared arrays, DAQP through its binding; "
+        f"Random dense QPs, n {rd['n']}, m {rd['m']} (rg_qp: the C call alone (QPSolver.solve_prepared), "
+        f"DAQP through its binding; "
         f"warm: {rd['sequences']} sequences of {rd['ticks']} drifting ticks, DAQP warm-started with the last "
         f"active set):",
         "",

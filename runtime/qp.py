@@ -8,7 +8,9 @@ from __future__ import annotations
 
 import ctypes
 import json
+from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -66,6 +68,15 @@ def _ctype(ctype: str, real: type) -> type | None:
     return types[bare]
 
 
+@dataclass(frozen=True)
+class Prepared:
+    """A problem's arrays as the C solver reads them (``x`` receives the solution) and their pointers."""
+
+    arrays: list[np.ndarray]
+    x: np.ndarray
+    pointers: list[Any]
+
+
 class QPSolver:
     """``solve(H, g, A, lo, hi)`` through the C solver, with its warm-start workspace kept between calls.
 
@@ -103,6 +114,22 @@ class QPSolver:
         entry; 0 turns them off)."""
         self._lib.rg_qp_set_proximal(self._work, eps, max_outer)
 
+    def reset(self) -> None:
+        """Forget the warm start."""
+        self._lib.rg_qp_reset(self._work)
+
+    def prepare(self, H, g, A, lo, hi, x_init: np.ndarray | None = None) -> Prepared:
+        """The problem's arrays in the solver's precision and their pointers, for :meth:`solve_prepared`
+        (a caller that times the solver alone converts outside its timing)."""
+        arrays = [np.ascontiguousarray(a, dtype=self.real) for a in (H, g, A, lo, hi)]
+        x = np.array(x_init if x_init is not None else np.zeros(arrays[1].size), dtype=self.real)
+        return Prepared(arrays, x, [a.ctypes.data_as(self._ptr) for a in (*arrays, x)])
+
+    def solve_prepared(self, p: Prepared, warm: bool = True) -> int:
+        """The C call alone on prepared data: its status; the solution is in ``p.x``."""
+        n, m = p.arrays[1].size, p.arrays[3].size
+        return int(self._lib.rg_qp_solve(self._work, n, m, *p.pointers[:5], int(warm), 0, p.pointers[5]))
+
     def solve(
         self,
         H: np.ndarray,
@@ -114,9 +141,6 @@ class QPSolver:
         x_init: np.ndarray | None = None,
     ) -> tuple[int, np.ndarray, int]:
         """(status, x, iterations); x is ``x_init`` (zeros) unless the status is ok."""
-        n, m = int(np.size(g)), int(np.size(lo))
-        arrays = [np.ascontiguousarray(a, dtype=self.real) for a in (H, g, A, lo, hi)]
-        x = np.array(x_init if x_init is not None else np.zeros(n), dtype=self.real)
-        ptrs = [a.ctypes.data_as(self._ptr) for a in arrays]
-        status = self._lib.rg_qp_solve(self._work, n, m, *ptrs, int(warm), 0, x.ctypes.data_as(self._ptr))
-        return int(status), x.astype(np.float64), self._ints()[0]
+        p = self.prepare(H, g, A, lo, hi, x_init)
+        status = self.solve_prepared(p, warm)
+        return status, p.x.astype(np.float64), self._ints()[0]
