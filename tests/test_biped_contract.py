@@ -26,9 +26,9 @@ from base.contract import FIRST_OWN_STATUS, INT, REAL, Const, CStruct, Declarati
 from codegen.build import run
 from codegen.contract_c import render_header
 from codegen.targets import STRICT, host
-from models.biped import HERE, tick_ports
+from models.biped import HERE, load_params, tick_ports
 from models.biped.tick import FALLBACK, HEADER, TickPorts, check, declare
-from models.biped.wbc import CORNERS, EDGES, FEET
+from models.biped.wbc import FEET, WBC
 from models.common.urdf import parse
 from runtime.cstruct import from_manifest, struct_type
 from tests.conftest import ROOT
@@ -117,7 +117,9 @@ def assert_same_layout(text: str, structs: list[CStruct], c: dict, real: type) -
 def test_sizes_come_from_the_model(ports):
     nj = len(parse(HERE / "model.urdf").moving)
     assert ports.nj == nj
-    assert ports.nx == 6 + nj + len(FEET) * CORNERS * EDGES  # dv and rho, as models/biped/wbc.py defines x
+    assert ports.nx == 6 + nj + 6 * len(FEET)  # dv and the soles' wrenches, as models/biped/wbc.py defines x
+    faces = sum(len(f) for f in WBC(parse(HERE / "model.urdf"), load_params()).faces)
+    assert ports.nm == 6 + nj + faces + 6 * len(FEET)
     assert ports.nq == 7 + nj and ports.nv == 6 + nj
     assert ports.const("FALLBACK") == FALLBACK == FIRST_OWN_STATUS
 
@@ -146,7 +148,7 @@ def test_header_and_ctypes_agree_field_by_field(tmp_path, ports, generated_heade
 def test_a_changed_declaration_changes_both_sides(tmp_path, ports, precision):
     """Two joints more and a new int between two real arrays (padding in double): the header and the
     ctypes type follow the declaration with no other edit."""
-    grown = declare(ports.nq + 2, ports.nv + 2, ports.nj + 2, ports.nx + 2)
+    grown = declare(ports.nq + 2, ports.nv + 2, ports.nj + 2, ports.nx + 2, ports.nm + 4)
     tau, rest = grown.wbc_out.fields[0], grown.wbc_out.fields[1:]
     wbc_out = dataclasses.replace(grown.wbc_out, fields=(tau, Field("mode", INT, None, "a new port"), *rest))
     structs = [wbc_out, grown.ik_out]

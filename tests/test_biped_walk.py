@@ -57,7 +57,8 @@ def test_logged_qp_solutions_are_feasible_and_equal_daqp(walk):
         ax = A @ x
         worst["x"] = max(worst["x"], np.max(np.abs(x - ref)) / max(1.0, np.max(np.abs(ref))))
         worst["dyn"] = max(worst["dyn"], np.max(np.abs(ax[:6] - lo[:6])))
-        worst["cone"] = max(worst["cone"], max(0.0, -np.min(x[18:])))
+        faces = slice(18, len(hi) - 12)  # between the base (6) and torque (12) rows and the wrenches (12)
+        worst["cone"] = max(worst["cone"], max(0.0, np.max(ax[faces] - hi[faces])) / max(1.0, np.max(np.abs(ax))))
         worst["tau_lim"] = max(worst["tau_lim"], max(0.0, np.max(ax[6:18] - hi[6:18]), np.max(lo[6:18] - ax[6:18])))
         tau = d["T"] @ x + d["t0"].ravel()
         worst["tau"] = max(worst["tau"], np.max(np.abs(tau - log.tau[k])))

@@ -172,7 +172,7 @@ typedef struct {
 
 int biped_rnea_derivatives(const biped_rnea_derivatives_in *in, biped_rnea_derivatives_out *out);
 
-/* biped_wbc_qp: (q[19], v[18], ref[34], tau_prev[12]) -> (H[50x50], g[50], A[50x50], lo[50], hi[50], T[12x50], t0[12], state[8]) */
+/* biped_wbc_qp: (q[19], v[18], ref[34], tau_prev[12]) -> (H[30x30], g[30], A[62x30], lo[62], hi[62], T[12x30], t0[12], state[8]) */
 typedef struct {
   biped_real q[19];
   biped_real v[18];
@@ -181,12 +181,12 @@ typedef struct {
 } biped_wbc_qp_in;
 
 typedef struct {
-  biped_real H[50][50];
-  biped_real g[50];
-  biped_real A[50][50];
-  biped_real lo[50];
-  biped_real hi[50];
-  biped_real T[12][50];
+  biped_real H[30][30];
+  biped_real g[30];
+  biped_real A[62][30];
+  biped_real lo[62];
+  biped_real hi[62];
+  biped_real T[12][30];
   biped_real t0[12];
   biped_real state[8];
 } biped_wbc_qp_out;

@@ -10,7 +10,8 @@
 #define BIPED_WBC_NQ 19      /* configuration: base position (3), quaternion (4), joints (12) */
 #define BIPED_WBC_NV 18      /* velocities: base twist (6), joint rates (12) */
 #define BIPED_WBC_NJ 12      /* actuated joints */
-#define BIPED_WBC_NX 50      /* QP variables: dv (18) and rho (32) */
+#define BIPED_WBC_NX 30      /* QP variables: dv (18) and the soles' wrenches (12) */
+#define BIPED_WBC_NM 62      /* QP rows: base dynamics (6), torques, cone faces, wrenches */
 #define BIPED_WBC_NSTATE 8   /* com (3), com_vel (3), dcm (2) */
 #define BIPED_WBC_FALLBACK 5 /* the QP failed: fallback torques written */
 

@@ -2,6 +2,8 @@
 #include "rg_qp.h"
 
 #include <math.h>
+#include <stdint.h>
+#include <string.h>
 
 /* Tolerances, all relative (a problem and the same problem scaled by 1e-12 take the same path):
  *   PRIMAL  a row is violated when it misses its bound by more than PRIMAL times the scale of the
@@ -25,6 +27,7 @@
 #define QP_PROX 1e-6f
 #define QP_ILL 1e-5f
 #define QP_EPS 6e-8f
+typedef uint32_t qp_bits;
 #else
 #define QP_SQRT(x) sqrt(x)
 #define QP_FABS(x) fabs(x)
@@ -36,6 +39,7 @@
 #define QP_PROX 1e-12
 #define QP_ILL 1e-8
 #define QP_EPS 1.1e-16
+typedef uint64_t qp_bits;
 #endif
 
 #define N_ RG_QP_MAX_N
@@ -94,6 +98,19 @@ static void dot4(const rg_qp_real *a, const rg_qp_real *b, const rg_qp_real *c, 
     s3 += d[k] * yk;
   }
   out[0] = s0, out[1] = s1, out[2] = s2, out[3] = s3;
+}
+
+/* The first entry of a (n entries) that is not zero (n if none): four at a time on the raw bits,
+ * where a zero of either sign is all zeros but for the sign bit (a NaN is not zero). */
+static int lead_of(const rg_qp_real *a, int n) {
+  int k = 0;
+  for (; k + 4 <= n; k += 4) {
+    qp_bits b[4];
+    memcpy(b, &a[k], sizeof b);
+    if (((b[0] | b[1] | b[2] | b[3]) << 1) != 0) break;
+  }
+  while (k < n && a[k] == 0) ++k;
+  return k;
 }
 
 /* a.z, with |a|_1 in *asum and sum |a_k z_k| in *terms, in one pass over the row. */
@@ -300,6 +317,10 @@ static int add_or_exchange(rg_qp_work *w, int i, signed char sgn, int marginal) 
       }
     }
     if (j < 0) return dependent_row(w, i, sgn);
+    if (t <= 0 && w->swaps[i]++ > 0) { /* its second exchange that moves nothing: a degenerate vertex */
+      w->state[i] = SETTLED;              /* cycles on rounding; it is held to its bound in x-space */
+      return RG_QP_OK;
+    }
     for (k = 0; k < w->n_act; ++k) w->lam[k] -= t * w->tmp[k];
     t_new += t;
     remove_row(w, j);
@@ -324,8 +345,15 @@ static void back_solve(const rg_qp_work *w, const rg_qp_real *b, rg_qp_real *y) 
  * same units. A row that is not zero stays a row however small its image (no row is dropped); one
  * whose image underflows to zero or overflows is beyond the working precision. */
 static int finish_row(rg_qp_work *w, int i) {
-  rg_qp_real *mi = &w->M[i * N_], nrm, inv;
+  rg_qp_real *mi = &w->M[i * N_], nrm, inv, mv, b = 0, zterms;
   int j, n = w->n, first = w->lead[i];
+  mv = row_terms(&w->A[i * n + first], &w->z[first], n - first, &w->asum[i], &zterms);
+  if (!qp_finite(w->asum[i]) || !qp_finite(mv)) return RG_QP_NOT_FINITE;
+  w->dlo[i] = w->lo[i] + mv;
+  w->dhi[i] = w->hi[i] + mv;
+  if (w->bnd[i] & HAS_LO) b = QP_FABS(w->lo[i]);
+  if (w->bnd[i] & HAS_HI) b = qp_max(b, QP_FABS(w->hi[i]));
+  w->bscale[i] = b + zterms;
   nrm = QP_SQRT(row_dot(w, i, i));
   if (!(nrm > 0) || !qp_finite(nrm)) return RG_QP_NUMERICAL;
   inv = 1 / nrm;
@@ -436,27 +464,25 @@ static int setup(rg_qp_work *w, const rg_qp_real *g, const rg_qp_real *A, const 
   w->hi = hi;
   w->n_unmade = 0;
   for (i = 0; i < w->m; ++i) {
-    int first = 0;
-    rg_qp_real mv, b = 0, zterms;
-    while (first < n && A[i * n + first] == 0) ++first;
+    int first = lead_of(&A[i * n], n);
     w->lead[i] = first;
     w->made[i] = 0;
     w->state[i] = 0;
+    w->swaps[i] = 0;
+    w->again[i] = 0;
     w->bnd[i] = (signed char)((lo[i] > -RG_QP_INF ? HAS_LO : 0) | (hi[i] < RG_QP_INF ? HAS_HI : 0));
     if (lo[i] == hi[i]) w->bnd[i] |= IS_EQ;
+    if (w->bnd[i] == 0) { /* no bound: nothing can miss it (its entries must still be numbers) */
+      if (!all_finite(&A[i * n + first], n - first)) return RG_QP_NOT_FINITE;
+      w->state[i] = ZERO;
+      continue;
+    }
     if (first == n) { /* a zero row holds when 0 is within its bounds, and nothing can satisfy it else */
       if ((w->bnd[i] & HAS_LO && lo[i] > 0) || (w->bnd[i] & HAS_HI && hi[i] < 0)) return RG_QP_INFEASIBLE;
       w->state[i] = ZERO;
       continue;
     }
-    w->n_unmade += 1;
-    mv = row_terms(&A[i * n + first], &w->z[first], n - first, &w->asum[i], &zterms);
-    w->dlo[i] = lo[i] + mv;
-    w->dhi[i] = hi[i] + mv;
-    if (w->bnd[i] & HAS_LO) b = QP_FABS(lo[i]);
-    if (w->bnd[i] & HAS_HI) b = qp_max(b, QP_FABS(hi[i]));
-    w->bscale[i] = b + zterms;
-    if (!qp_finite(w->asum[i]) || !qp_finite(mv)) return RG_QP_NOT_FINITE;
+    w->n_unmade += 1; /* its shift, norm and scale when it is made (shift_row) */
   }
   return RG_QP_OK;
 }
@@ -513,8 +539,9 @@ static int warm_start(rg_qp_work *w, const int *prev_act, const signed char *pre
 
 /* x = L'^-1 u - z, then refined in x-space on the active rows: the least change of x in H's metric
  * that puts each active row on its raw bound, repeated (at most three times) while a row misses its
- * bound by more than the rounding of its terms and each pass at least halves the largest miss. */
-static void primal(rg_qp_work *w, rg_qp_real *x) {
+ * bound by more than the rounding of its terms and each pass at least halves the largest miss.
+ * Returns the number of passes that moved x. */
+static int primal(rg_qp_work *w, rg_qp_real *x) {
   int i, k, pass, n = w->n;
   rg_qp_real before = 0;
   for (i = 0; i < n; ++i) x[i] = w->y[i] - w->z[i];
@@ -524,12 +551,12 @@ static void primal(rg_qp_work *w, rg_qp_real *x) {
     for (k = 0; k < w->n_act; ++k) {
       int r = w->act[k];
       const rg_qp_real *ar = &w->A[r * n];
-      rg_qp_real b = w->sgn[k] < 0 ? w->lo[r] : w->hi[r], res = b - dot(ar, x, n);
+      rg_qp_real b = w->sgn[k] < 0 ? w->lo[r] : w->hi[r], res = b - dot(&ar[w->lead[r]], &x[w->lead[r]], n - w->lead[r]);
       rg_qp_real scale = w->asum[r] * xmax + QP_FABS(b);
       if (QP_FABS(res) > worst * scale) worst = scale > 0 ? QP_FABS(res) / scale : worst;
       w->lam_star[k] = sign_of(w->sgn[k]) * res / w->nrm[r];
     }
-    if (worst <= 8 * QP_EPS || (pass > 0 && worst > before / 2)) return;
+    if (worst <= 8 * QP_EPS || (pass > 0 && worst > before / 2)) return pass;
     before = worst;
     gram_solve(w, w->lam_star);
     for (i = 0; i < n; ++i) w->u[i] = 0;
@@ -542,14 +569,17 @@ static void primal(rg_qp_work *w, rg_qp_real *x) {
     back_solve(w, w->u, w->tmp);
     for (i = 0; i < n; ++i) x[i] += w->tmp[i];
   }
+  return pass;
 }
 
 /* The answer's check in x-space, on every row with its raw bounds, where no shift by a.H^-1 g can
- * hide a digit; a row's scale is |a_i|_1 |x|_inf plus its bound's magnitude. Returns RG_QP_OK when every row meets its bounds within QP_CHECK of its scale and no
+ * hide a digit; a row's scale is |a_i|_1 |x|_inf plus its bound's magnitude (tested: x is the
+ * iterate at which the rows not made were just tested on their raw bounds, so only the made ones are
+ * looked at again). Returns RG_QP_OK when every row meets its bounds within QP_CHECK of its scale and no
  * row the solve may still add (any not active) misses by more than QP_PRIMAL; else the most missed such
  * row in *worst (its side in *side) and RG_QP_MAX_ITER for the solve to go on, or NUMERICAL when
  * the miss is on a row the solve cannot add. */
-static int check(const rg_qp_work *w, const rg_qp_real *x, int *worst, signed char *side) {
+static int check(const rg_qp_work *w, const rg_qp_real *x, int tested, int *worst, signed char *side) {
   int i, n = w->n, status = RG_QP_OK;
   rg_qp_real most = 0, xmax = 0;
   *worst = -1;
@@ -559,14 +589,22 @@ static int check(const rg_qp_work *w, const rg_qp_real *x, int *worst, signed ch
   }
   for (i = 0; i < w->m; ++i) {
     const rg_qp_real *ai = &w->A[i * n];
-    rg_qp_real ax, scale, over, under;
+    rg_qp_real ax, scale, over, under, asum, terms;
     if (w->state[i] == ZERO) continue;
-    ax = dot(ai, x, n);
-    scale = w->asum[i] * xmax + qp_max(w->bnd[i] & HAS_LO ? QP_FABS(w->lo[i]) : 0,
+    if (w->made[i]) {
+      ax = dot(&ai[w->lead[i]], &x[w->lead[i]], n - w->lead[i]);
+      asum = w->asum[i];
+    } else if (tested) { /* x is the iterate its raw bounds were just tested at */
+      continue;
+    } else {
+      ax = row_terms(&ai[w->lead[i]], &x[w->lead[i]], n - w->lead[i], &asum, &terms);
+    }
+    scale = asum * xmax + qp_max(w->bnd[i] & HAS_LO ? QP_FABS(w->lo[i]) : 0,
                                        w->bnd[i] & HAS_HI ? QP_FABS(w->hi[i]) : 0);
     over = w->bnd[i] & HAS_HI ? (ax - w->hi[i]) / scale : 0;
     under = w->bnd[i] & HAS_LO ? (w->lo[i] - ax) / scale : 0;
-    if (w->state[i] != ACTIVE && (over > QP_PRIMAL || under > QP_PRIMAL)) { /* inactive, redundant or settled */
+    if (w->state[i] != ACTIVE && (w->state[i] != SETTLED || w->again[i] == 0) &&
+        (over > QP_PRIMAL || under > QP_PRIMAL)) { /* a settled row is taken back once */
       if (over > most) most = over, *worst = i, *side = 1;
       if (under > most) most = under, *worst = i, *side = -1;
     } else if (over > QP_CHECK || under > QP_CHECK) {
@@ -610,8 +648,8 @@ static int solve_core(rg_qp_work *w, const rg_qp_real *g, const rg_qp_real *A, c
   if (status != RG_QP_OK) return status;
 
   for (it = 0; it < max_iter; ++it) {
-    int j = -1, worst = -1, marginal = 0, fresh, nb, nn, b;
-    rg_qp_real alpha = 1, viol = 0, top = 0;
+    int j = -1, worst = -1, marginal = 0, found = 0, fresh, nb, nn, b, moved;
+    rg_qp_real alpha = 1, viol = 0, top = 0, uterms;
     signed char wsgn = 0;
     w->iterations += 1;
     if (it > 0 || w->warm_used == 0) active_multipliers(w); /* a warm start leaves them made */
@@ -631,24 +669,30 @@ static int solve_core(rg_qp_work *w, const rg_qp_real *g, const rg_qp_real *A, c
     }
     for (k = 0; k < w->n_act; ++k) w->lam[k] = is_eq(w, w->act[k]) || w->lam_star[k] > 0 ? w->lam_star[k] : 0;
     for (i = 0; i < n; ++i) w->u[i] = 0;
+    uterms = 0;
     for (k = 0; k < w->n_act; ++k) {
       const rg_qp_real *mr = &w->M[w->act[k] * N_];
       rg_qp_real c = w->lam[k] * sign_of(w->sgn[k]);
       int k0 = w->lead[w->act[k]];
       axpy(&w->u[k0], -c, &mr[k0], n - k0);
+      uterms += QP_FABS(c);
     }
     w->unorm = QP_SQRT(dot(w->u, w->u, n));
     fresh = w->n_unmade > 0; /* y only to test rows not yet made (a made row is tested with u) */
-    if (fresh) back_solve(w, w->u, w->y); /* a row's product with u is a_i . y over its norm */
+    if (fresh) { /* a row's product with u is a_i . y over its norm: a row not made is missed when
+                  * a_i . (y - z), the iterate in x, is beyond its raw bound */
+      back_solve(w, w->u, w->y);
+      for (i = 0; i < n; ++i) w->xt[i] = w->y[i] - w->z[i];
+    }
     nb = 0;
     nn = 0;
     for (i = 0; i < m; ++i) { /* the rows not active to test, their products with u four at a time */
       if (w->state[i] != 0) continue;
       if (!w->made[i]) { /* its raw violation has the sign of the scaled one: make it only if positive */
         int k0 = w->lead[i];
-        rg_qp_real r = dot(&A[i * n + k0], &w->y[k0], n - k0);
-        if ((w->bnd[i] & HAS_HI && r - w->dhi[i] > 0) || (w->bnd[i] & HAS_LO && w->dlo[i] - r > 0))
-          w->fresh_rows[nn++] = i;
+        rg_qp_real r = dot(&A[i * n + k0], &w->xt[k0], n - k0);
+        if (!qp_finite(r)) return RG_QP_NOT_FINITE; /* a NaN or an infinity in the row */
+        if ((w->bnd[i] & HAS_HI && r > w->hi[i]) || (w->bnd[i] & HAS_LO && r < w->lo[i])) w->fresh_rows[nn++] = i;
         continue;
       }
       w->todo[nb++] = i;
@@ -671,7 +715,9 @@ static int solve_core(rg_qp_work *w, const rg_qp_real *g, const rg_qp_real *A, c
       over = w->bnd[i] & HAS_HI ? mu - w->dhi[i] : 0;
       under = w->bnd[i] & HAS_LO ? w->dlo[i] - mu : 0;
       if (over <= 0 && under <= 0) continue;
-      tol = QP_PRIMAL * (w->unorm + w->bscale[i]); /* a bound on the rounding of m.u - bound */
+      /* a bound on the rounding of m.u - bound: of the iterate's size, and of the terms of u (unit rows
+       * times the multipliers, which may cancel to far below them) */
+      tol = QP_PRIMAL * (w->unorm + w->bscale[i]) + 16 * QP_EPS * uterms;
       close = over <= tol && under <= tol;
       if (close) { /* too close to tell by it: the rounding of this row's own terms */
         int k0 = w->lead[i];
@@ -684,17 +730,20 @@ static int solve_core(rg_qp_work *w, const rg_qp_real *g, const rg_qp_real *A, c
     }
     if (worst < 0) { /* optimal in u: x = L'^-1 (u - v) = y - z, refined on the active rows, checked in x */
       if (!fresh) back_solve(w, w->u, w->y);
-      primal(w, x);
-      status = check(w, x, &worst, &wsgn);
+      moved = primal(w, x);
+      status = check(w, x, fresh && !moved, &worst, &wsgn);
       if (status != RG_QP_MAX_ITER) return status;
-      w->state[worst] = 0; /* a row whose miss the shift hid in u, or held on a rounding: it enters as any */
+      w->state[worst] = 0; /* a row whose miss the shift hid in u, or held on a rounding: it enters as any
+                            * and is settled if it leaves (its miss is below what u can see) */
       hidden += 1;
+      found = 1;
+      w->again[worst] += 1;
       status = make_row(w, worst);
       if (status != RG_QP_OK) return status;
     }
     status = add_or_exchange(w, worst, wsgn, marginal);
     if (status != RG_QP_OK) return status;
-    if (w->state[worst] == ACTIVE) w->marg[w->n_act - 1] = (signed char)marginal;
+    if (w->state[worst] == ACTIVE) w->marg[w->n_act - 1] = (signed char)(marginal || found);
   }
   /* out of iterations: when x kept finding misses that u could not see, the shift by a.H^-1 g has
    * swallowed the digits the iterations need (a far-off unconstrained minimum): beyond the working
@@ -755,6 +804,19 @@ static int holds(int n, int m, const rg_qp_real *A, const rg_qp_real *lo, const 
   return 1;
 }
 
+/* dst[a] = src[idx[a]] for a < count, idx ascending in runs of consecutive entries (run r from
+ * run_at[r] to run_at[r + 1]): one plain copy loop per run. */
+static void gather(rg_qp_real *dst, const rg_qp_real *src, const int *idx, const int *run_at, int nrun, int count) {
+  int r;
+  for (r = 0; r < nrun && run_at[r] < count; ++r) {
+    int a = run_at[r], end = run_at[r + 1] < count ? run_at[r + 1] : count;
+    const rg_qp_real *from = &src[idx[a]];
+    rg_qp_real *to = &dst[a];
+    int k;
+    for (k = 0; k < end - a; ++k) to[k] = from[k];
+  }
+}
+
 /* H(i, j) from the lower triangle of the n x n row-major H. */
 static rg_qp_real lower(const rg_qp_real *H, int n, int i, int j) { return i >= j ? H[i * n + j] : H[j * n + i]; }
 
@@ -773,7 +835,7 @@ static int check_data(int n, int m, const rg_qp_real *g, const rg_qp_real *lo, c
 
 int rg_qp_solve(rg_qp_work *w, int n, int m, const rg_qp_real *H, const rg_qp_real *g, const rg_qp_real *A,
                 const rg_qp_real *lo, const rg_qp_real *hi, int warm, int max_iter, rg_qp_real *x) {
-  int i, j, k, a, nf = 0, nfix = 0, mr = 0, prev_n = 0, status, big_shift = 0;
+  int i, j, k, a, nf = 0, nfix = 0, mr = 0, prev_n = 0, status, big_shift = 0, nrun;
   int prev_act[N_];
   signed char prev_sgn[N_];
   rg_qp_real ratio;
@@ -804,6 +866,9 @@ int rg_qp_solve(rg_qp_work *w, int n, int m, const rg_qp_real *H, const rg_qp_re
     if (!w->fixed[j]) w->free_idx[nf++] = j;
     else w->fixed_idx[nfix++] = j;
   }
+  for (a = 0, nrun = 0; a < nf; ++a) /* the free variables as runs of consecutive columns */
+    if (a == 0 || w->free_idx[a] != w->free_idx[a - 1] + 1) w->run_at[nrun++] = a;
+  w->run_at[nrun] = nf;
   for (i = 0; i < m; ++i)
     if (w->red_row[i] == 0) w->red_row[i] = mr, w->orig_row[mr++] = i;
   w->n_orig = n;
@@ -817,14 +882,14 @@ int rg_qp_solve(rg_qp_work *w, int n, int m, const rg_qp_real *H, const rg_qp_re
     for (j = 0; j < nfix; ++j) s += lower(H, n, fa, w->fixed_idx[j]) * w->xfix[w->fixed_idx[j]];
     if (!qp_finite(s)) return RG_QP_NOT_FINITE; /* H between a free and a fixed variable */
     w->gr[a] = s;
-    for (k = 0; k <= a; ++k) w->Hr[a * nf + k] = H[fa * n + w->free_idx[k]]; /* fa >= free_idx[k]: lower */
+    gather(&w->Hr[a * nf], &H[fa * n], w->free_idx, w->run_at, nrun, a + 1); /* fa >= free_idx[k]: lower */
   }
   for (k = 0; k < mr && nfix > 0; ++k) {
     int r = w->orig_row[k];
     rg_qp_real shift = 0;
     for (j = 0; j < nfix; ++j) shift += A[r * n + w->fixed_idx[j]] * w->xfix[w->fixed_idx[j]];
     if (!qp_finite(shift)) return RG_QP_NOT_FINITE;
-    for (a = 0; a < nf; ++a) w->Ar[k * nf + a] = A[r * n + w->free_idx[a]];
+    gather(&w->Ar[k * nf], &A[r * n], w->free_idx, w->run_at, nrun, nf);
     w->lor[k] = lo[r] <= -RG_QP_INF ? lo[r] : lo[r] - shift;
     w->hir[k] = hi[r] >= RG_QP_INF ? hi[r] : hi[r] - shift;
     if (QP_FABS(shift) > QP_FAR * qp_max(lo[r] > -RG_QP_INF ? QP_FABS(lo[r]) : 0, hi[r] < RG_QP_INF ? QP_FABS(hi[r]) : 0))

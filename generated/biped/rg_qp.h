@@ -80,6 +80,7 @@ struct rg_qp_work {
   const rg_qp_real *A, *lo, *hi;            /* the constraint rows of the solve under way */
   rg_qp_real unorm;                         /* ||u|| at the last iterate */
   rg_qp_real y[RG_QP_MAX_N], z[RG_QP_MAX_N]; /* L'^-1 u and L'^-1 v */
+  rg_qp_real xt[RG_QP_MAX_N];                /* y - z: the iterate in x, for the rows not made */
   rg_qp_real dlo[RG_QP_MAX_M], dhi[RG_QP_MAX_M];
   rg_qp_real v[RG_QP_MAX_N], u[RG_QP_MAX_N];
   rg_qp_real F[RG_QP_MAX_N * RG_QP_MAX_N];  /* unit lower factor of the active Gram matrix */
@@ -91,6 +92,8 @@ struct rg_qp_work {
   signed char sgn[RG_QP_MAX_N]; /* +1: upper bound active, -1: lower (an equality's multiplier is free) */
   signed char marg[RG_QP_MAX_N]; /* 1: it entered on a miss of rounding size */
   signed char state[RG_QP_MAX_M];
+  signed char swaps[RG_QP_MAX_M]; /* exchanges a row has entered by that moved no multiplier */
+  signed char again[RG_QP_MAX_M]; /* times the check in x-space has taken the row back */
   int n_act, n, m;
   int n_unmade; /* rows of the solve under way whose M row is not made yet */
   int todo[RG_QP_MAX_M];        /* the rows an iteration tests */
@@ -101,6 +104,7 @@ struct rg_qp_work {
   rg_qp_real gr[RG_QP_MAX_N], lor[RG_QP_MAX_M], hir[RG_QP_MAX_M], xr[RG_QP_MAX_N], xfix[RG_QP_MAX_N];
   rg_qp_real xo[RG_QP_MAX_N]; /* the answer in the original variables, checked on the original rows */
   int free_idx[RG_QP_MAX_N], fixed_idx[RG_QP_MAX_N], red_row[RG_QP_MAX_M], orig_row[RG_QP_MAX_M];
+  int run_at[RG_QP_MAX_N + 1]; /* where each run of consecutive free variables starts in free_idx */
   int act_orig[RG_QP_MAX_N];
   signed char fixed[RG_QP_MAX_N], sgn_orig[RG_QP_MAX_N];
   int n_act_orig, n_orig, m_orig;

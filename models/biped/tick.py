@@ -3,7 +3,7 @@
 Generation renders them into ``biped_wbc_ports.h`` (the out structs and the sizes, included by
 ``biped_wbc.h``), and the simulation builds its ctypes structs from the same declaration. The sizes
 come from the model: the joints from the URDF, the QP's variables as the whole-body QP defines them
-(:class:`models.biped.wbc.WBC`: ``dv`` and the friction-cone coefficients ``rho``).
+(:class:`models.biped.wbc.WBC`: ``dv`` and the soles' contact wrenches).
 """
 
 from __future__ import annotations
@@ -49,6 +49,10 @@ class TickPorts:
     def nx(self) -> int:
         return self.const("NX")
 
+    @property
+    def nm(self) -> int:
+        return self.const("NM")
+
     def header(self) -> Header:
         return Header(
             HEADER,
@@ -75,6 +79,7 @@ def check(manifest: dict) -> None:
         "NV": size("wbc_qp", "inputs", "v"),
         "NJ": size("wbc_qp", "inputs", "tau_prev"),
         "NX": size("wbc_qp", "outputs", "H"),
+        "NM": size("wbc_qp", "outputs", "A"),
         "NSTATE": size("wbc_qp", "outputs", "state"),
     }
     want = {k: declared[f"BIPED_WBC_{k}"] for k in seen}
@@ -83,15 +88,16 @@ def check(manifest: dict) -> None:
         raise BadValueError(f"{manifest['model']}: the generated wbc_qp has {', '.join(wrong)}: regenerate")
 
 
-def declare(nq: int, nv: int, nj: int, nx: int) -> TickPorts:
+def declare(nq: int, nv: int, nj: int, nx: int, nm: int) -> TickPorts:
     """The ports for a biped of ``nj`` joints (``nq``, ``nv`` its configuration and velocity sizes) whose
-    whole-body QP has ``nx`` variables."""
+    whole-body QP has ``nx`` variables and ``nm`` constraint rows."""
     n_state = sum(n for _, n in STATE_LAYOUT)
     c = {
         "NQ": Const("BIPED_WBC_NQ", nq, f"configuration: base position (3), quaternion (4), joints ({nj})"),
         "NV": Const("BIPED_WBC_NV", nv, f"velocities: base twist (6), joint rates ({nj})"),
         "NJ": Const("BIPED_WBC_NJ", nj, "actuated joints"),
-        "NX": Const("BIPED_WBC_NX", nx, f"QP variables: dv ({nv}) and rho ({nx - nv})"),
+        "NX": Const("BIPED_WBC_NX", nx, f"QP variables: dv ({nv}) and the soles' wrenches ({nx - nv})"),
+        "NM": Const("BIPED_WBC_NM", nm, "QP rows: base dynamics (6), torques, cone faces, wrenches"),
         "NSTATE": Const("BIPED_WBC_NSTATE", n_state, ", ".join(f"{k} ({n})" for k, n in STATE_LAYOUT)),
         "FALLBACK": Const("BIPED_WBC_FALLBACK", FALLBACK, "the QP failed: fallback torques written"),
     }
@@ -121,4 +127,4 @@ def declare(nq: int, nv: int, nj: int, nx: int) -> TickPorts:
 
 def ports(wbc: WBC) -> TickPorts:
     """The ports of the tick that solves ``wbc``'s QP."""
-    return declare(wbc.fb.nq, wbc.nv, wbc.nj, wbc.n)
+    return declare(wbc.fb.nq, wbc.nv, wbc.nj, wbc.n, wbc.m)

@@ -20,7 +20,7 @@ int biped_wbc_step(const biped_wbc_qp_in *in, biped_wbc_out *out) {
   out->qp_iterations = 0;
   for (k = 0; k < BIPED_WBC_NSTATE; ++k) out->state[k] = qp.state[k];
   if (status == BIPED_OK) {
-    out->qp_status = rg_qp_solve(&work, BIPED_WBC_NX, BIPED_WBC_NX, &qp.H[0][0], qp.g, &qp.A[0][0], qp.lo, qp.hi, 1,
+    out->qp_status = rg_qp_solve(&work, BIPED_WBC_NX, BIPED_WBC_NM, &qp.H[0][0], qp.g, &qp.A[0][0], qp.lo, qp.hi, 1,
                                  0, out->x);
     out->qp_iterations = rg_qp_iterations(&work);
     if (out->qp_status == RG_QP_OK) {
