@@ -18,6 +18,7 @@ import numpy as np
 
 from base import paths
 from base.errors import UnknownNameError
+from base.owned import staged_file
 from base.say import say
 from runtime.host import host_library
 from sim.biped.control import WBCController
@@ -175,7 +176,10 @@ def compare_force_position(root: Path) -> None:
     ax[1].set(ylabel="CoP y [m]", xlabel="t [s]")
     ax[0].legend()
     fig.tight_layout()
-    fig.savefig(root / f"{PREFIX}walk-position" / "force_vs_position.png", dpi=90)
+    # beside the summary: the scenarios' own folders hold only what their run wrote and marked, so
+    # the next run may replace them
+    with staged_file(root / "biped" / "force_vs_position.png") as tmp:
+        fig.savefig(tmp, dpi=90, format="png")
     plt.close(fig)
 
 

@@ -51,7 +51,7 @@ def section(out: Path) -> list[str]:
             f"Force vs position control, same plan: peak foot force {f['peak_foot_force_n']:.0f} vs "
             f"{p['peak_foot_force_n']:.0f} N, CoP rate rms {f['cop_rate_rms_m_s']:.2f} vs "
             f"{p['cop_rate_rms_m_s']:.2f} m/s "
-            "(`out/biped-walk-position/force_vs_position.png`).",
+            "(`out/biped/force_vs_position.png`).",
             "",
         ]
     return lines
