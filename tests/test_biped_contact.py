@@ -8,10 +8,11 @@ from __future__ import annotations
 import casadi as ca
 import numpy as np
 import pytest
+from scipy.linalg import lstsq
 from scipy.optimize import nnls
 
 from models.biped import HERE, load_params, standing_q
-from models.biped.wbc import EDGES, FEET, FORCE_UNIT, TORQUE_UNIT, WBC, cone_edges, sole_frames
+from models.biped.wbc import EDGES, FEET, WBC, WRENCH_UNIT, cone_edges, sole_frames
 from models.common.urdf import parse
 
 
@@ -61,7 +62,7 @@ def test_wrench_maps_to_the_corners_generalised_force(wbc):
         q0[3:7] += rng.normal(scale=0.1, size=4)
         q0[3:7] /= np.linalg.norm(q0[3:7])
         rho = rng.uniform(0, 1, len(corners) * EDGES)
-        unit = np.array([FORCE_UNIT] * 3 + [TORQUE_UNIT] * 3)
+        unit = WRENCH_UNIT
         edge_force = np.array(dyn(q0)) @ rho
         x = np.zeros(wbc.n)
         for k in range(len(FEET)):
@@ -81,14 +82,12 @@ def test_wrench_maps_to_the_corners_generalised_force(wbc):
 
 
 def test_regularisation_is_that_of_the_least_edge_coefficients(wbc):
-    """|least x_w|^2 = |rho_min|^2, rho_min the least-norm edge forces (N) making the wrench: FORCE_UNIT^2
-    times the squared coefficients in units of FORCE_UNIT, as the QP once had them."""
+    """The model's |least x_w|^2 = |rho_min|^2, rho_min the least-norm edge forces (N) making the wrench
+    (scipy's lstsq on the generators): FORCE_UNIT^2 times the squared coefficients in units of
+    FORCE_UNIT, as the QP once had them."""
     rng = np.random.default_rng(7)
-    unit = np.array([FORCE_UNIT] * 3 + [TORQUE_UNIT] * 3)
-    for gens in wbc.generators:
-        gens_x = gens / unit[:, None]
-        least = np.linalg.cholesky(np.linalg.inv(gens_x @ gens_x.T)).T
+    for gens, least in zip(wbc.generators, wbc.least, strict=True):
         for _ in range(20):
             x_w = rng.normal(size=6)
-            rho_min = np.linalg.pinv(gens_x) @ x_w
+            rho_min = lstsq(gens, WRENCH_UNIT * x_w)[0]
             assert np.linalg.norm(least @ x_w) ** 2 == pytest.approx(np.linalg.norm(rho_min) ** 2, rel=1e-9)

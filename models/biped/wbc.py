@@ -16,7 +16,7 @@ The joint torques are eliminated with the actuated rows of the dynamics,
 Costs (weights in ``params.toml``): CoM acceleration from the DCM law (P feedback on the DCM error,
 horizontal) and a PD on height; torso orientation PD; swing-foot pose PD or stance-foot zero
 acceleration, chosen per foot by its contact flag; CoP at the sole centre; the weight share in
-double support; regularisation of ``dv`` and ``rho``; torque rate ``|tau - tau_prev|^2``.
+double support; regularisation of ``dv`` and the wrenches; torque rate ``|tau - tau_prev|^2``.
 """
 
 from __future__ import annotations
@@ -40,6 +40,8 @@ EDGES = 4
 #: (forces, moments and accelerations alike near 1).
 FORCE_UNIT = 100.0
 TORQUE_UNIT = 10.0
+#: A sole's wrench (force, moment) per unit of its six variables.
+WRENCH_UNIT = np.array([FORCE_UNIT] * 3 + [TORQUE_UNIT] * 3)
 
 #: The packed reference vector: name -> size, in order.
 REF_LAYOUT: tuple[tuple[str, int], ...] = (
@@ -139,6 +141,11 @@ class WBC:
         self.centres = [c for c, _ in geometry]
         self.generators = [wrench_generators(p.mu, corners) for _, corners in geometry]
         self.faces = [contact_faces(gens) for gens in self.generators]
+        # a sole's wrench costs what the least edge coefficients that make it cost: |least x_w| = |G^+ W|
+        # (G: the wrench of a unit force along each corner edge, in newtons; W = WRENCH_UNIT x_w)
+        self.least = [
+            np.linalg.cholesky(np.linalg.inv(g @ g.T)).T for g in (gn / WRENCH_UNIT[:, None] for gn in self.generators)
+        ]
         self.m = 6 + self.nj + sum(len(f) for f in self.faces) + self.n_w
         limits = [j.effort for j in tree.moving]
         if any(e is None or e <= 0 for e in limits):
@@ -158,7 +165,7 @@ class WBC:
 
         mass = fb.mass_matrix(q)
         bias = fb.bias_forces(q, v)
-        unit = ca.DM(np.diag([FORCE_UNIT] * 3 + [TORQUE_UNIT] * 3))
+        unit = ca.DM(np.diag(WRENCH_UNIT))
         # generalised force per unit of each sole's wrench (at its centre, in the foot's axes)
         maps = []
         for k, foot in enumerate(feet):
@@ -225,15 +232,12 @@ class WBC:
         # regularisation and torque rate
         task(w["qdd"], ca.horzcat(ca.SX.eye(nv), ca.SX.zeros(nv, self.n_w)), ca.SX.zeros(nv))
         select_w = ca.horzcat(ca.SX.zeros(self.n_w, nv), ca.SX.eye(self.n_w))
-        # a sole's wrench costs what the least edge coefficients that make it cost: w_rho |rho|^2 with
-        # rho = G^+ W (G: the wrench of a unit force along each corner edge, in newtons), a constant
-        # quadratic in x; a foot off the ground has its wrench held at zero by the bounds, where a unit
-        # weight changes no solution but keeps the Hessian well conditioned (single precision needs it)
+        # a sole's wrench: w_rho |least x_w|^2 (self.least); a foot off the ground has its wrench held at
+        # zero by the bounds, where a unit weight changes no solution but keeps the Hessian well
+        # conditioned (single precision needs it)
         for k in range(len(FEET)):
-            gens = np.linalg.solve(np.diag([FORCE_UNIT] * 3 + [TORQUE_UNIT] * 3), self.generators[k])
-            least = np.linalg.cholesky(np.linalg.inv(gens @ gens.T)).T  # |least x_w| = FORCE_UNIT |rho|
             rows = select_w[6 * k : 6 * k + 6, :]
-            task(w["rho"] * r["contact"][k], ca.mtimes(ca.DM(least), rows), ca.SX.zeros(6))
+            task(w["rho"] * r["contact"][k], ca.mtimes(ca.DM(self.least[k]), rows), ca.SX.zeros(6))
             task(1 - r["contact"][k], rows, ca.SX.zeros(6))
         task(w["torque_rate"], t_mat, tau_prev - t0)
 
