@@ -482,7 +482,7 @@ static int setup(rg_qp_work *w, const rg_qp_real *g, const rg_qp_real *A, const 
       w->state[i] = ZERO;
       continue;
     }
-    w->n_unmade += 1; /* its shift, norm and scale when it is made (shift_row) */
+    w->n_unmade += 1; /* its shift, norm and scale when it is made (finish_row) */
   }
   return RG_QP_OK;
 }
@@ -504,11 +504,10 @@ static int cold_start(rg_qp_work *w) {
  * are negative on the kept set are dropped (the most negative first) until the set is dual
  * feasible. Returns the number of entries kept. */
 static int warm_start(rg_qp_work *w, const int *prev_act, const signed char *prev_sgn, int prev_n, int *status) {
-  int k;
+  int k, nk = 0;
   *status = RG_QP_OK;
   w->n_act = 0;
   w->fw_ok = 0;
-  int nk = 0;
   for (k = 0; k < prev_n; ++k) { /* the rows that still apply, made together */
     int r = prev_act[k];
     signed char s = prev_sgn[k];
@@ -804,19 +803,6 @@ static int holds(int n, int m, const rg_qp_real *A, const rg_qp_real *lo, const 
   return 1;
 }
 
-/* dst[a] = src[idx[a]] for a < count, idx ascending in runs of consecutive entries (run r from
- * run_at[r] to run_at[r + 1]): one plain copy loop per run. */
-static void gather(rg_qp_real *dst, const rg_qp_real *src, const int *idx, const int *run_at, int nrun, int count) {
-  int r;
-  for (r = 0; r < nrun && run_at[r] < count; ++r) {
-    int a = run_at[r], end = run_at[r + 1] < count ? run_at[r + 1] : count;
-    const rg_qp_real *from = &src[idx[a]];
-    rg_qp_real *to = &dst[a];
-    int k;
-    for (k = 0; k < end - a; ++k) to[k] = from[k];
-  }
-}
-
 /* H(i, j) from the lower triangle of the n x n row-major H. */
 static rg_qp_real lower(const rg_qp_real *H, int n, int i, int j) { return i >= j ? H[i * n + j] : H[j * n + i]; }
 
@@ -835,7 +821,7 @@ static int check_data(int n, int m, const rg_qp_real *g, const rg_qp_real *lo, c
 
 int rg_qp_solve(rg_qp_work *w, int n, int m, const rg_qp_real *H, const rg_qp_real *g, const rg_qp_real *A,
                 const rg_qp_real *lo, const rg_qp_real *hi, int warm, int max_iter, rg_qp_real *x) {
-  int i, j, k, a, nf = 0, nfix = 0, mr = 0, prev_n = 0, status, big_shift = 0, nrun;
+  int i, j, k, a, nf = 0, nfix = 0, mr = 0, prev_n = 0, status, big_shift = 0;
   int prev_act[N_];
   signed char prev_sgn[N_];
   rg_qp_real ratio;
@@ -866,9 +852,6 @@ int rg_qp_solve(rg_qp_work *w, int n, int m, const rg_qp_real *H, const rg_qp_re
     if (!w->fixed[j]) w->free_idx[nf++] = j;
     else w->fixed_idx[nfix++] = j;
   }
-  for (a = 0, nrun = 0; a < nf; ++a) /* the free variables as runs of consecutive columns */
-    if (a == 0 || w->free_idx[a] != w->free_idx[a - 1] + 1) w->run_at[nrun++] = a;
-  w->run_at[nrun] = nf;
   for (i = 0; i < m; ++i)
     if (w->red_row[i] == 0) w->red_row[i] = mr, w->orig_row[mr++] = i;
   w->n_orig = n;
@@ -882,14 +865,14 @@ int rg_qp_solve(rg_qp_work *w, int n, int m, const rg_qp_real *H, const rg_qp_re
     for (j = 0; j < nfix; ++j) s += lower(H, n, fa, w->fixed_idx[j]) * w->xfix[w->fixed_idx[j]];
     if (!qp_finite(s)) return RG_QP_NOT_FINITE; /* H between a free and a fixed variable */
     w->gr[a] = s;
-    gather(&w->Hr[a * nf], &H[fa * n], w->free_idx, w->run_at, nrun, a + 1); /* fa >= free_idx[k]: lower */
+    for (k = 0; k <= a; ++k) w->Hr[a * nf + k] = H[fa * n + w->free_idx[k]]; /* fa >= free_idx[k]: lower */
   }
   for (k = 0; k < mr && nfix > 0; ++k) {
     int r = w->orig_row[k];
     rg_qp_real shift = 0;
     for (j = 0; j < nfix; ++j) shift += A[r * n + w->fixed_idx[j]] * w->xfix[w->fixed_idx[j]];
     if (!qp_finite(shift)) return RG_QP_NOT_FINITE;
-    gather(&w->Ar[k * nf], &A[r * n], w->free_idx, w->run_at, nrun, nf);
+    for (a = 0; a < nf; ++a) w->Ar[k * nf + a] = A[r * n + w->free_idx[a]];
     w->lor[k] = lo[r] <= -RG_QP_INF ? lo[r] : lo[r] - shift;
     w->hir[k] = hi[r] >= RG_QP_INF ? hi[r] : hi[r] - shift;
     if (QP_FABS(shift) > QP_FAR * qp_max(lo[r] > -RG_QP_INF ? QP_FABS(lo[r]) : 0, hi[r] < RG_QP_INF ? QP_FABS(hi[r]) : 0))

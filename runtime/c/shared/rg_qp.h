@@ -104,7 +104,6 @@ struct rg_qp_work {
   rg_qp_real gr[RG_QP_MAX_N], lor[RG_QP_MAX_M], hir[RG_QP_MAX_M], xr[RG_QP_MAX_N], xfix[RG_QP_MAX_N];
   rg_qp_real xo[RG_QP_MAX_N]; /* the answer in the original variables, checked on the original rows */
   int free_idx[RG_QP_MAX_N], fixed_idx[RG_QP_MAX_N], red_row[RG_QP_MAX_M], orig_row[RG_QP_MAX_M];
-  int run_at[RG_QP_MAX_N + 1]; /* where each run of consecutive free variables starts in free_idx */
   int act_orig[RG_QP_MAX_N];
   signed char fixed[RG_QP_MAX_N], sgn_orig[RG_QP_MAX_N];
   int n_act_orig, n_orig, m_orig;
