@@ -300,17 +300,20 @@ def random_dense(
     n: int = 34,
     m: int = 80,
     cold: int = 200,
+    repeats: int = 5,
     sequences: int = 20,
     ticks: int = 100,
     seed: int = 36,
 ) -> dict[str, Any]:
-    """Cold solves of ``cold`` random problems, and warm solves along ``sequences`` drifting sequences
-    (g and the bounds move a little each tick, as a controller's do): rg_qp and DAQP, same data."""
+    """Cold solves of ``cold`` random problems, each ``repeats`` times with rg_qp and DAQP taking turns
+    to go first (a problem's time: the median of its repeats), and warm solves along ``sequences``
+    drifting sequences (g and the bounds move a little each tick, as a controller's do): same data."""
     import daqp
 
     rng = np.random.default_rng(seed)
     ours = QPSolver(build_solver(paths.build_dir() / "bench" / "qp"))
     t: dict[str, list[float]] = {"rg_qp_cold": [], "daqp_cold": [], "rg_qp_warm": [], "daqp_warm": []}
+    ratios = []
     worst = 0.0
 
     def daqp_solve(H, g, A, lo, hi, sense):
@@ -318,16 +321,30 @@ def random_dense(
         x, _, flag, info = daqp.solve(H, g, A, hi, lo, sense)
         return (time.perf_counter_ns() - t0) / 1e3, np.asarray(x), flag, info
 
+    def ours_cold(prep) -> tuple[float, int]:
+        t0 = time.perf_counter_ns()
+        status = ours.solve_prepared(prep, warm=False)
+        return (time.perf_counter_ns() - t0) / 1e3, status
+
     for _ in range(cold):
         H, g, A, lo, hi = random_qp(rng, n, m)
         prep = ours.prepare(H, g, A, lo, hi)
-        t0 = time.perf_counter_ns()
-        status = ours.solve_prepared(prep, warm=False)
-        t["rg_qp_cold"].append((time.perf_counter_ns() - t0) / 1e3)
-        us, ref, flag, _ = daqp_solve(H, g, A, lo, hi, np.zeros(m, dtype=np.int32))
-        t["daqp_cold"].append(us)
-        if status != 0 or flag != 1:
-            raise RuntimeError(f"random dense QP: rg_qp status {status}, DAQP flag {flag}")
+        sense = np.zeros(m, dtype=np.int32)
+        mine, theirs = [], []
+        for r in range(repeats):
+            if r % 2 == 0:
+                us, status = ours_cold(prep)
+                us_d, ref, flag, _ = daqp_solve(H, g, A, lo, hi, sense)
+            else:
+                us_d, ref, flag, _ = daqp_solve(H, g, A, lo, hi, sense)
+                us, status = ours_cold(prep)
+            if status != 0 or flag != 1:
+                raise RuntimeError(f"random dense QP: rg_qp status {status}, DAQP flag {flag}")
+            mine.append(us)
+            theirs.append(us_d)
+        t["rg_qp_cold"].append(float(np.median(mine)))
+        t["daqp_cold"].append(float(np.median(theirs)))
+        ratios.append(t["rg_qp_cold"][-1] / t["daqp_cold"][-1])
         worst = max(worst, float(np.max(np.abs(prep.x - ref))))
     for _ in range(sequences):
         H, g, A, lo, hi = random_qp(rng, n, m)
@@ -351,10 +368,13 @@ def random_dense(
                 t["daqp_warm"].append(us)
             worst = max(worst, float(np.max(np.abs(prep.x - ref))))
     stats = {k: {"us_median": float(np.median(v)), "us_p99": float(np.percentile(v, 99))} for k, v in t.items()}
+    ratio = {q: float(np.percentile(ratios, p)) for q, p in (("p10", 10), ("median", 50), ("p90", 90))}
     out = {
         "n": n,
         "m": m,
         "cold_problems": cold,
+        "cold_repeats": repeats,
+        "cold_ratio": ratio,
         "sequences": sequences,
         "ticks": ticks,
         **stats,
@@ -362,8 +382,9 @@ def random_dense(
     }
     progress(
         f"bench: random dense QPs n {n} m {m}: cold rg_qp {stats['rg_qp_cold']['us_median']:.1f} us, "
-        f"DAQP {stats['daqp_cold']['us_median']:.1f} us; warm p99 rg_qp {stats['rg_qp_warm']['us_p99']:.1f} us, "
-        f"DAQP {stats['daqp_warm']['us_p99']:.1f} us"
+        f"DAQP {stats['daqp_cold']['us_median']:.1f} us (per problem rg_qp / DAQP {ratio['median']:.2f}, "
+        f"p10 {ratio['p10']:.2f}, p90 {ratio['p90']:.2f}); "
+        f"warm p99 rg_qp {stats['rg_qp_warm']['us_p99']:.1f} us, DAQP {stats['daqp_warm']['us_p99']:.1f} us"
     )
     return out
 
@@ -409,10 +430,16 @@ def markdown(bench: dict) -> list[str]:
     for name, row in mm["problems"].items():
         cells = " | ".join(mark(row[s]) for s in solvers)
         lines.append(f"| {name} | {row['n']} | {row['m']} | {cells} |")
+    cold_how = (
+        f"cold: {rd['cold_problems']} problems, each solved {rd['cold_repeats']} times by both in turn, a "
+        "problem's time the median of its repeats"
+        if "cold_repeats" in rd
+        else f"cold: {rd['cold_problems']} problems"
+    )
     lines += [
         "",
         f"Random dense QPs, n {rd['n']}, m {rd['m']} (rg_qp: the C call alone (QPSolver.solve_prepared), "
-        f"DAQP through its binding; "
+        f"DAQP through its binding; {cold_how}; "
         f"warm: {rd['sequences']} sequences of {rd['ticks']} drifting ticks, DAQP warm-started with the last "
         f"active set):",
         "",
@@ -425,4 +452,11 @@ def markdown(bench: dict) -> list[str]:
             f"| {kind} | {o['us_median']:.1f} | {o['us_p99']:.1f} | {d['us_median']:.1f} | {d['us_p99']:.1f} "
             f"| {o['us_median'] / d['us_median']:.2f} |"
         )
+    if "cold_ratio" in rd:
+        r = rd["cold_ratio"]
+        lines += [
+            "",
+            f"Cold, problem by problem: rg_qp / DAQP median {r['median']:.2f} (p10 {r['p10']:.2f}, "
+            f"p90 {r['p90']:.2f}).",
+        ]
     return [*lines, "", f"Largest difference of x between the two: {rd['max_abs_x_diff']:.1g}.", ""]

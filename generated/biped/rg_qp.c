@@ -69,9 +69,93 @@ static int all_finite(const rg_qp_real *p, int n) {
   return s == 0;
 }
 
-/* The solver's inner product, where nearly all its time goes: four products per pass into four
- * sums (a core that pipelines its adds keeps four in flight; a small core spends fewer
- * instructions per product), added pairwise at the end. */
+/* The kernels where nearly all the solver's time goes: inner products (one row, or two or four
+ * rows with one vector, the vector read once) and updates y += sum c_r x_r (one, two or four rows,
+ * y read and written once). On a core with SSE2 (every x86-64) the double build works on pairs of
+ * entries; elsewhere (the Cortex-M4F, single precision) the same loops are scalar. dot keeps four
+ * sums, added pairwise at the end, in both: a core that pipelines its adds keeps four in flight. */
+#if defined(__SSE2__) && !defined(ROUGHGEN_SINGLE)
+#include <emmintrin.h>
+
+static rg_qp_real dot(const rg_qp_real *a, const rg_qp_real *b, int n) {
+  __m128d s01 = _mm_setzero_pd(), s23 = _mm_setzero_pd();
+  double h[2], q[2];
+  int k = 0;
+  for (; k + 4 <= n; k += 4) {
+    s01 = _mm_add_pd(s01, _mm_mul_pd(_mm_loadu_pd(&a[k]), _mm_loadu_pd(&b[k])));
+    s23 = _mm_add_pd(s23, _mm_mul_pd(_mm_loadu_pd(&a[k + 2]), _mm_loadu_pd(&b[k + 2])));
+  }
+  _mm_storeu_pd(h, s01);
+  _mm_storeu_pd(q, s23);
+  for (; k < n; ++k) h[0] += a[k] * b[k];
+  return (h[0] + h[1]) + (q[0] + q[1]);
+}
+
+static void dot2(const rg_qp_real *a, const rg_qp_real *b, const rg_qp_real *y, int n, rg_qp_real *out) {
+  __m128d sa = _mm_setzero_pd(), sb = sa;
+  double h[4];
+  int k = 0;
+  for (; k + 2 <= n; k += 2) {
+    __m128d yk = _mm_loadu_pd(&y[k]);
+    sa = _mm_add_pd(sa, _mm_mul_pd(_mm_loadu_pd(&a[k]), yk));
+    sb = _mm_add_pd(sb, _mm_mul_pd(_mm_loadu_pd(&b[k]), yk));
+  }
+  _mm_storeu_pd(&h[0], sa), _mm_storeu_pd(&h[2], sb);
+  if (k < n) h[0] += a[k] * y[k], h[2] += b[k] * y[k];
+  out[0] = h[0] + h[1], out[1] = h[2] + h[3];
+}
+
+static void dot4(const rg_qp_real *a, const rg_qp_real *b, const rg_qp_real *c, const rg_qp_real *d,
+                 const rg_qp_real *y, int n, rg_qp_real *out) {
+  __m128d sa = _mm_setzero_pd(), sb = sa, sc = sa, sd = sa;
+  double h[8];
+  int k = 0;
+  for (; k + 2 <= n; k += 2) {
+    __m128d yk = _mm_loadu_pd(&y[k]);
+    sa = _mm_add_pd(sa, _mm_mul_pd(_mm_loadu_pd(&a[k]), yk));
+    sb = _mm_add_pd(sb, _mm_mul_pd(_mm_loadu_pd(&b[k]), yk));
+    sc = _mm_add_pd(sc, _mm_mul_pd(_mm_loadu_pd(&c[k]), yk));
+    sd = _mm_add_pd(sd, _mm_mul_pd(_mm_loadu_pd(&d[k]), yk));
+  }
+  _mm_storeu_pd(&h[0], sa), _mm_storeu_pd(&h[2], sb), _mm_storeu_pd(&h[4], sc), _mm_storeu_pd(&h[6], sd);
+  if (k < n) h[0] += a[k] * y[k], h[2] += b[k] * y[k], h[4] += c[k] * y[k], h[6] += d[k] * y[k];
+  out[0] = h[0] + h[1], out[1] = h[2] + h[3], out[2] = h[4] + h[5], out[3] = h[6] + h[7];
+}
+
+/* y += a x over n entries (y does not overlap the rows it is updated by, here and below) */
+static void axpy(rg_qp_real *restrict y, rg_qp_real a, const rg_qp_real *restrict x, int n) {
+  __m128d av = _mm_set1_pd(a);
+  int k = 0;
+  for (; k + 2 <= n; k += 2) _mm_storeu_pd(&y[k], _mm_add_pd(_mm_loadu_pd(&y[k]), _mm_mul_pd(av, _mm_loadu_pd(&x[k]))));
+  if (k < n) y[k] += a * x[k];
+}
+
+/* y += a x + b v */
+static void axpy2(rg_qp_real *restrict y, rg_qp_real a, const rg_qp_real *restrict x, rg_qp_real b,
+                  const rg_qp_real *restrict v, int n) {
+  __m128d av = _mm_set1_pd(a), bv = _mm_set1_pd(b);
+  int k = 0;
+  for (; k + 2 <= n; k += 2) {
+    __m128d s = _mm_add_pd(_mm_mul_pd(av, _mm_loadu_pd(&x[k])), _mm_mul_pd(bv, _mm_loadu_pd(&v[k])));
+    _mm_storeu_pd(&y[k], _mm_add_pd(_mm_loadu_pd(&y[k]), s));
+  }
+  if (k < n) y[k] += a * x[k] + b * v[k];
+}
+
+/* y += sum_r c[r] x[r] over four rows */
+static void axpy4(rg_qp_real *restrict y, const rg_qp_real *c, const rg_qp_real *const *x, int n) {
+  __m128d c0 = _mm_set1_pd(c[0]), c1 = _mm_set1_pd(c[1]), c2 = _mm_set1_pd(c[2]), c3 = _mm_set1_pd(c[3]);
+  int k = 0;
+  for (; k + 2 <= n; k += 2) {
+    __m128d s = _mm_add_pd(_mm_mul_pd(c0, _mm_loadu_pd(&x[0][k])), _mm_mul_pd(c1, _mm_loadu_pd(&x[1][k])));
+    __m128d t = _mm_add_pd(_mm_mul_pd(c2, _mm_loadu_pd(&x[2][k])), _mm_mul_pd(c3, _mm_loadu_pd(&x[3][k])));
+    _mm_storeu_pd(&y[k], _mm_add_pd(_mm_loadu_pd(&y[k]), _mm_add_pd(s, t)));
+  }
+  if (k < n) y[k] += (c[0] * x[0][k] + c[1] * x[1][k]) + (c[2] * x[2][k] + c[3] * x[3][k]);
+}
+
+#else /* scalar */
+
 static rg_qp_real dot(const rg_qp_real *a, const rg_qp_real *b, int n) {
   rg_qp_real s0 = 0, s1 = 0, s2 = 0, s3 = 0;
   int k = 0;
@@ -85,7 +169,13 @@ static rg_qp_real dot(const rg_qp_real *a, const rg_qp_real *b, int n) {
   return (s0 + s1) + (s2 + s3);
 }
 
-/* The products of four rows with one vector over n entries: y is read once for all four. */
+static void dot2(const rg_qp_real *a, const rg_qp_real *b, const rg_qp_real *y, int n, rg_qp_real *out) {
+  rg_qp_real s0 = 0, s1 = 0;
+  int k;
+  for (k = 0; k < n; ++k) s0 += a[k] * y[k], s1 += b[k] * y[k];
+  out[0] = s0, out[1] = s1;
+}
+
 static void dot4(const rg_qp_real *a, const rg_qp_real *b, const rg_qp_real *c, const rg_qp_real *d,
                  const rg_qp_real *y, int n, rg_qp_real *out) {
   rg_qp_real s0 = 0, s1 = 0, s2 = 0, s3 = 0;
@@ -99,6 +189,29 @@ static void dot4(const rg_qp_real *a, const rg_qp_real *b, const rg_qp_real *c, 
   }
   out[0] = s0, out[1] = s1, out[2] = s2, out[3] = s3;
 }
+
+static void axpy(rg_qp_real *restrict y, rg_qp_real a, const rg_qp_real *restrict x, int n) {
+  int k = 0;
+  for (; k + 4 <= n; k += 4) {
+    y[k] += a * x[k];
+    y[k + 1] += a * x[k + 1];
+    y[k + 2] += a * x[k + 2];
+    y[k + 3] += a * x[k + 3];
+  }
+  for (; k < n; ++k) y[k] += a * x[k];
+}
+
+static void axpy2(rg_qp_real *restrict y, rg_qp_real a, const rg_qp_real *restrict x, rg_qp_real b,
+                  const rg_qp_real *restrict v, int n) {
+  int k;
+  for (k = 0; k < n; ++k) y[k] += a * x[k] + b * v[k];
+}
+
+static void axpy4(rg_qp_real *restrict y, const rg_qp_real *c, const rg_qp_real *const *x, int n) {
+  int k;
+  for (k = 0; k < n; ++k) y[k] += (c[0] * x[0][k] + c[1] * x[1][k]) + (c[2] * x[2][k] + c[3] * x[3][k]);
+}
+#endif
 
 /* The first entry of a (n entries) that is not zero (n if none): four at a time on the raw bits,
  * where a zero of either sign is all zeros but for the sign bit (a NaN is not zero). */
@@ -128,16 +241,41 @@ static rg_qp_real row_terms(const rg_qp_real *a, const rg_qp_real *z, int n, rg_
   return s;
 }
 
-/* y += a x over n entries (y and x do not overlap), four per pass. */
-static void axpy(rg_qp_real *restrict y, rg_qp_real a, const rg_qp_real *restrict x, int n) {
-  int k = 0;
-  for (; k + 4 <= n; k += 4) {
-    y[k] += a * x[k];
-    y[k + 1] += a * x[k + 1];
-    y[k + 2] += a * x[k + 2];
-    y[k + 3] += a * x[k + 3];
+/* y = T^-1 y for T lower triangular (rows at stride N_ from T), unit diagonal when rd is null, else
+ * 1/rd: by rows, two per pass over y. */
+static void row_solve(rg_qp_real *y, const rg_qp_real *T, int n, const rg_qp_real *rd) {
+  int i = 0;
+  for (; i + 2 <= n; i += 2) {
+    const rg_qp_real *ti = &T[i * N_], *tj = ti + N_;
+    rg_qp_real s[2], yi, yj;
+    dot2(ti, tj, y, i, s);
+    yi = y[i] - s[0];
+    if (rd) yi *= rd[i];
+    y[i] = yi;
+    yj = y[i + 1] - s[1] - tj[i] * yi;
+    if (rd) yj *= rd[i + 1];
+    y[i + 1] = yj;
   }
-  for (; k < n; ++k) y[k] += a * x[k];
+  if (i < n) {
+    y[i] -= dot(&T[i * N_], y, i);
+    if (rd) y[i] *= rd[i];
+  }
+}
+
+/* y = T'^-1 y for T lower triangular (rows at stride N_), unit diagonal when rd is null, else
+ * 1/rd: by columns of T' (T's rows read in order), two per pass over y. */
+static void column_solve(rg_qp_real *y, const rg_qp_real *T, int n, const rg_qp_real *rd) {
+  int i = n - 1;
+  for (; i >= 1; i -= 2) {
+    const rg_qp_real *ti = &T[i * N_], *tj = ti - N_;
+    rg_qp_real yi = rd ? y[i] * rd[i] : y[i], yj;
+    y[i] = yi;
+    yj = y[i - 1] - yi * ti[i - 1];
+    if (rd) yj *= rd[i - 1];
+    y[i - 1] = yj;
+    axpy2(y, -yi, ti, -yj, tj, i - 1);
+  }
+  if (i == 0 && rd) y[0] *= rd[0];
 }
 
 static rg_qp_real abs_dot(const rg_qp_real *a, const rg_qp_real *b, int n) {
@@ -160,15 +298,15 @@ static int later(int a, int b) { return a > b ? a : b; }
 
 static rg_qp_real row_dot(const rg_qp_work *w, int a, int b) {
   int k0 = later(w->lead[a], w->lead[b]);
-  return dot(&w->M[a * N_ + k0], &w->M[b * N_ + k0], w->n - k0);
+  return dot(&w->M[a * w->n + k0], &w->M[b * w->n + k0], w->n - k0);
 }
 
 static rg_qp_real row_vec(const rg_qp_work *w, int a, const rg_qp_real *y) {
   int k0 = w->lead[a];
-  return dot(&w->M[a * N_ + k0], &y[k0], w->n - k0);
+  return dot(&w->M[a * w->n + k0], &y[k0], w->n - k0);
 }
 
-static rg_qp_real sign_of(signed char sgn) { return sgn < 0 ? (rg_qp_real)-1 : (rg_qp_real)1; }
+static rg_qp_real sign_of(signed char sgn) { return (rg_qp_real)(1 - 2 * (sgn < 0)); } /* no branch on the sign */
 
 /* The right-hand side of active entry k in the Gram system: s m.u <= beta, beta = dhi or -dlo. */
 static rg_qp_real beta(const rg_qp_work *w, int k) {
@@ -181,24 +319,21 @@ static int is_eq(const rg_qp_work *w, int r) { return (w->bnd[r] & IS_EQ) != 0; 
 /* Solve (F D F') y = rhs in place (the active entries). */
 static void gram_solve(const rg_qp_work *w, rg_qp_real *y) {
   int i, na = w->n_act;
-  for (i = 0; i < na; ++i) y[i] -= dot(&w->F[i * N_], y, i);
-  for (i = 0; i < na; ++i) y[i] /= w->D[i];
-  for (i = na - 1; i > 0; --i) { /* F' y = rhs by columns of F', F's rows read in order */
-    const rg_qp_real *fi = &w->F[i * N_], yi = y[i];
-    axpy(y, -yi, fi, i);
-  }
+  row_solve(y, w->F, na, 0);
+  for (i = 0; i < na; ++i) y[i] *= w->rD[i];
+  column_solve(y, w->F, na, 0);
 }
 
 /* lam* = G^-1 (-beta): the multipliers of the active entries held at their bounds. */
 static void active_multipliers(rg_qp_work *w) {
-  int i, k, na = w->n_act;
+  int k, na = w->n_act;
   /* F fw = -beta is kept between calls: appending an entry leaves the first ones as they are, and
    * removing entry j changes F from row j only (w->fw_ok: how many entries hold), so an iteration
    * that added a row solves one new entry here instead of all of them */
   for (k = w->fw_ok; k < na; ++k) w->fw[k] = -beta(w, k) - dot(&w->F[k * N_], w->fw, k);
   w->fw_ok = na;
-  for (k = 0; k < na; ++k) w->lam_star[k] = w->fw[k] / w->D[k];
-  for (i = na - 1; i > 0; --i) axpy(w->lam_star, -w->lam_star[i], &w->F[i * N_], i);
+  for (k = 0; k < na; ++k) w->lam_star[k] = w->fw[k] * w->rD[k];
+  column_solve(w->lam_star, w->F, na, 0);
 }
 
 /* Append row i with sign sgn to the active set. Returns 0, or 1 if the row depends on the active
@@ -208,28 +343,32 @@ static int add_row(rg_qp_work *w, int i, signed char sgn) {
   int k, p, na = w->n_act;
   rg_qp_real s = sign_of(sgn), d = row_dot(w, i, i);
   rg_qp_real *z = w->tmp;
-  const rg_qp_real *mi = &w->M[i * N_];
+  const rg_qp_real *mi = &w->M[i * w->n];
   for (k = 0; k + 4 <= na; k += 4) { /* the Gram column, four active rows per pass over row i */
     const int *a = &w->act[k];
     int q, k0 = w->lead[a[0]];
     for (q = 1; q < 4; ++q) k0 = w->lead[a[q]] < k0 ? w->lead[a[q]] : k0;
     k0 = later(k0, w->lead[i]); /* M's rows are zero before their leads */
-    dot4(&w->M[a[0] * N_ + k0], &w->M[a[1] * N_ + k0], &w->M[a[2] * N_ + k0], &w->M[a[3] * N_ + k0], &mi[k0],
+    dot4(&w->M[a[0] * w->n + k0], &w->M[a[1] * w->n + k0], &w->M[a[2] * w->n + k0], &w->M[a[3] * w->n + k0], &mi[k0],
          w->n - k0, &z[k]);
   }
   for (; k < na; ++k) z[k] = row_dot(w, w->act[k], i);
   for (k = 0; k < na; ++k) z[k] *= s * sign_of(w->sgn[k]);
-  for (k = 0; k < na; ++k) z[k] -= dot(&w->F[k * N_], z, k);
-  for (k = 0; k < na; ++k) d -= z[k] * z[k] / w->D[k];
+  row_solve(z, w->F, na, 0);
+  for (k = 0; k < na; ++k) { /* z becomes D^-1 F^-1 (the Gram column), F's new row */
+    rg_qp_real f = z[k] * w->rD[k];
+    d -= f * z[k];
+    z[k] = f;
+  }
   if (d <= QP_PIVOT || na >= w->n) {
-    for (k = 0; k < na; ++k) z[k] /= w->D[k];
     for (k = na - 1; k >= 0; --k)
       for (p = k + 1; p < na; ++p) z[k] -= w->F[p * N_ + k] * z[p];
     w->tmp2[0] = d > 0 ? d : 0;
     return 1;
   }
-  for (k = 0; k < na; ++k) w->F[na * N_ + k] = z[k] / w->D[k];
+  for (k = 0; k < na; ++k) w->F[na * N_ + k] = z[k];
   w->D[na] = d;
+  w->rD[na] = 1 / d;
   w->act[na] = i;
   w->sgn[na] = sgn;
   w->marg[na] = 0;
@@ -252,6 +391,7 @@ static void remove_row(rg_qp_work *w, int j) {
     w->marg[i] = w->marg[i + 1];
     w->lam[i] = w->lam[i + 1];
     w->D[i] = w->D[i + 1];
+    w->rD[i] = w->rD[i + 1];
     for (k = 0; k < j; ++k) w->F[i * N_ + k] = w->F[(i + 1) * N_ + k];
     for (k = j; k < i; ++k) w->F[i * N_ + k] = w->F[(i + 1) * N_ + k + 1];
   }
@@ -260,9 +400,10 @@ static void remove_row(rg_qp_work *w, int j) {
   for (i = 0; i < w->m; ++i) /* a row held as a combination of active rows is looked at again */
     if (w->state[i] == REDUNDANT) w->state[i] = 0;
   for (k = j; k < na; ++k) { /* L D L' + alpha f f' (Gill, Golub, Murray and Saunders, method C1) */
-    rg_qp_real p = f[k], d = w->D[k] + alpha * p * p, b = p * alpha / d;
-    alpha = w->D[k] * alpha / d;
+    rg_qp_real p = f[k], d = w->D[k] + alpha * p * p, inv = 1 / d, b = p * alpha * inv;
+    alpha = w->D[k] * alpha * inv;
     w->D[k] = d;
+    w->rD[k] = inv;
     for (i = k + 1; i < na; ++i) {
       f[i] -= p * w->F[i * N_ + k];
       w->F[i * N_ + k] += b * f[i];
@@ -333,19 +474,14 @@ static int add_or_exchange(rg_qp_work *w, int i, signed char sgn, int marginal) 
 static void back_solve(const rg_qp_work *w, const rg_qp_real *b, rg_qp_real *y) {
   int i, n = w->n;
   for (i = 0; i < n; ++i) y[i] = b[i];
-  for (i = n - 1; i >= 0; --i) {
-    const rg_qp_real *li = &w->L[i * N_];
-    rg_qp_real yi = y[i] * w->rd[i];
-    y[i] = yi;
-    axpy(y, -yi, li, i);
-  }
+  column_solve(y, w->L, n, w->rd);
 }
 
 /* Make row i of M when a solve first needs it: (L^-1 a_i)' normalised, its bounds and scale in the
  * same units. A row that is not zero stays a row however small its image (no row is dropped); one
  * whose image underflows to zero or overflows is beyond the working precision. */
 static int finish_row(rg_qp_work *w, int i) {
-  rg_qp_real *mi = &w->M[i * N_], nrm, inv, mv, b = 0, zterms;
+  rg_qp_real *mi = &w->M[i * w->n], nrm, inv, mv, b = 0, zterms;
   int j, n = w->n, first = w->lead[i];
   mv = row_terms(&w->A[i * n + first], &w->z[first], n - first, &w->asum[i], &zterms);
   if (!qp_finite(w->asum[i]) || !qp_finite(mv)) return RG_QP_NOT_FINITE;
@@ -359,8 +495,8 @@ static int finish_row(rg_qp_work *w, int i) {
   inv = 1 / nrm;
   for (j = first; j < n; ++j) mi[j] *= inv;
   w->nrm[i] = nrm;
-  w->dlo[i] *= inv;
-  w->dhi[i] *= inv;
+  w->dlo[i] = w->bnd[i] & HAS_LO ? w->dlo[i] * inv : -INFINITY; /* an absent bound cannot be missed: */
+  w->dhi[i] = w->bnd[i] & HAS_HI ? w->dhi[i] * inv : INFINITY;   /* the test needs no branch on it */
   w->bscale[i] *= inv;
   w->made[i] = 1;
   w->n_unmade -= 1;
@@ -368,12 +504,13 @@ static int finish_row(rg_qp_work *w, int i) {
 }
 
 static int make_row(rg_qp_work *w, int i) {
-  rg_qp_real *mi = &w->M[i * N_];
+  rg_qp_real *mi = &w->M[i * w->n];
   const rg_qp_real *ai = &w->A[i * w->n];
   int j, n = w->n, first = w->lead[i];
   if (w->made[i]) return RG_QP_OK;
   for (j = 0; j < first; ++j) mi[j] = 0;
-  for (j = first; j < n; ++j) mi[j] = (ai[j] - dot(&w->L[j * N_ + first], &mi[first], j - first)) * w->rd[j];
+  for (j = first; j < n; ++j) mi[j] = ai[j];
+  row_solve(&mi[first], &w->L[first * N_ + first], n - first, &w->rd[first]);
   return finish_row(w, i);
 }
 
@@ -396,7 +533,7 @@ static int make_rows(rg_qp_work *w, int *rows, int count) {
       continue;
     }
     for (r = 0; r < 4; ++r) {
-      m[r] = &w->M[t[r] * N_];
+      m[r] = &w->M[t[r] * w->n];
       for (j = 0; j < f; ++j) m[r][j] = 0;
     }
     for (j = f; j < n; ++j) {
@@ -457,7 +594,8 @@ static int factor(rg_qp_work *w, const rg_qp_real *H, int n, rg_qp_real eps, rg_
  * the raw lo and hi, before any shift. */
 static int setup(rg_qp_work *w, const rg_qp_real *g, const rg_qp_real *A, const rg_qp_real *lo, const rg_qp_real *hi) {
   int i, n = w->n;
-  for (i = 0; i < n; ++i) w->v[i] = (g[i] - dot(&w->L[i * N_], w->v, i)) * w->rd[i];
+  for (i = 0; i < n; ++i) w->v[i] = g[i];
+  row_solve(w->v, w->L, n, w->rd);
   back_solve(w, w->v, w->z);
   w->A = A;
   w->lo = lo;
@@ -560,7 +698,7 @@ static int primal(rg_qp_work *w, rg_qp_real *x) {
     gram_solve(w, w->lam_star);
     for (i = 0; i < n; ++i) w->u[i] = 0;
     for (k = 0; k < w->n_act; ++k) {
-      const rg_qp_real *mr = &w->M[w->act[k] * N_];
+      const rg_qp_real *mr = &w->M[w->act[k] * w->n];
       rg_qp_real c = w->lam_star[k] * sign_of(w->sgn[k]);
       int k0 = w->lead[w->act[k]];
       axpy(&w->u[k0], c, &mr[k0], n - k0);
@@ -641,13 +779,14 @@ static int solve_core(rg_qp_work *w, const rg_qp_real *g, const rg_qp_real *A, c
   status = setup(w, g, A, lo, hi);
   if (status != RG_QP_OK) return status;
   if (max_iter <= 0) max_iter = 4 * (n + m);
+  w->lazy_its = 0;
   status = RG_QP_OK;
   if (prev_n > 0) w->warm_used = warm_start(w, prev_act, prev_sgn, prev_n, &status);
   if (status == RG_QP_OK && w->warm_used == 0) status = cold_start(w);
   if (status != RG_QP_OK) return status;
 
   for (it = 0; it < max_iter; ++it) {
-    int j = -1, worst = -1, marginal = 0, found = 0, fresh, nb, nn, b, moved;
+    int j = -1, worst = -1, marginal = 0, found = 0, fresh, nb, nn, nu, b, moved;
     rg_qp_real alpha = 1, viol = 0, top = 0, uterms;
     signed char wsgn = 0;
     w->iterations += 1;
@@ -669,14 +808,37 @@ static int solve_core(rg_qp_work *w, const rg_qp_real *g, const rg_qp_real *A, c
     for (k = 0; k < w->n_act; ++k) w->lam[k] = is_eq(w, w->act[k]) || w->lam_star[k] > 0 ? w->lam_star[k] : 0;
     for (i = 0; i < n; ++i) w->u[i] = 0;
     uterms = 0;
-    for (k = 0; k < w->n_act; ++k) {
-      const rg_qp_real *mr = &w->M[w->act[k] * N_];
+    for (k = 0; k + 4 <= w->n_act; k += 4) { /* four active rows per pass over u, from their first lead */
+      const rg_qp_real *rows[4];
+      rg_qp_real c[4];
+      int q, k0 = n;
+      for (q = 0; q < 4; ++q) {
+        int r = w->act[k + q];
+        c[q] = -w->lam[k + q] * sign_of(w->sgn[k + q]);
+        uterms += QP_FABS(c[q]);
+        k0 = w->lead[r] < k0 ? w->lead[r] : k0;
+      }
+      for (q = 0; q < 4; ++q) rows[q] = &w->M[w->act[k + q] * w->n + k0];
+      axpy4(&w->u[k0], c, rows, n - k0);
+    }
+    for (; k < w->n_act; ++k) {
+      const rg_qp_real *mr = &w->M[w->act[k] * w->n];
       rg_qp_real c = w->lam[k] * sign_of(w->sgn[k]);
       int k0 = w->lead[w->act[k]];
       axpy(&w->u[k0], -c, &mr[k0], n - k0);
       uterms += QP_FABS(c);
     }
     w->unorm = QP_SQRT(dot(w->u, w->u, n));
+    /* testing rows not made costs each iteration a solve with L' (about what making one row costs):
+     * once such iterations outnumber the rows left, all are made (rent or buy: at most twice the
+     * cheaper of the two, whatever the number of iterations to come) */
+    if (w->n_unmade > 0 && ++w->lazy_its >= w->n_unmade) {
+      int nk = 0;
+      for (i = 0; i < m; ++i)
+        if (w->state[i] == 0 && !w->made[i]) w->todo[nk++] = i;
+      status = make_rows(w, w->todo, nk);
+      if (status != RG_QP_OK) return status;
+    }
     fresh = w->n_unmade > 0; /* y only to test rows not yet made (a made row is tested with u) */
     if (fresh) { /* a row's product with u is a_i . y over its norm: a row not made is missed when
                   * a_i . (y - z), the iterate in x, is beyond its raw bound */
@@ -684,17 +846,22 @@ static int solve_core(rg_qp_work *w, const rg_qp_real *g, const rg_qp_real *A, c
       for (i = 0; i < n; ++i) w->xt[i] = w->y[i] - w->z[i];
     }
     nb = 0;
+    nu = 0;
+    for (i = 0; i < m; ++i) { /* the rows not active to test, made or not (listed without a branch) */
+      int idle = w->state[i] == 0, made = w->made[i] != 0;
+      w->todo[nb] = i, nb += idle & made;
+      w->fresh_rows[nu] = i, nu += idle & !made;
+    }
     nn = 0;
-    for (i = 0; i < m; ++i) { /* the rows not active to test, their products with u four at a time */
-      if (w->state[i] != 0) continue;
-      if (!w->made[i]) { /* its raw violation has the sign of the scaled one: make it only if positive */
-        int k0 = w->lead[i];
-        rg_qp_real r = dot(&A[i * n + k0], &w->xt[k0], n - k0);
-        if (!qp_finite(r)) return RG_QP_NOT_FINITE; /* a NaN or an infinity in the row */
-        if ((w->bnd[i] & HAS_HI && r > w->hi[i]) || (w->bnd[i] & HAS_LO && r < w->lo[i])) w->fresh_rows[nn++] = i;
-        continue;
-      }
-      w->todo[nb++] = i;
+    for (b = 0; b < nu; ++b) { /* a row not made: its raw violation has the sign of the scaled one, and it
+                                * is made only if positive */
+      int k0, r0 = w->fresh_rows[b];
+      rg_qp_real r;
+      i = r0;
+      k0 = w->lead[i];
+      r = dot(&A[i * n + k0], &w->xt[k0], n - k0);
+      if (!qp_finite(r)) return RG_QP_NOT_FINITE; /* a NaN or an infinity in the row */
+      if ((w->bnd[i] & HAS_HI && r > w->hi[i]) || (w->bnd[i] & HAS_LO && r < w->lo[i])) w->fresh_rows[nn++] = r0;
     }
     status = make_rows(w, w->fresh_rows, nn); /* the rows found violated, made together */
     if (status != RG_QP_OK) return status;
@@ -703,7 +870,7 @@ static int solve_core(rg_qp_work *w, const rg_qp_real *g, const rg_qp_real *A, c
       const int *t = &w->todo[b];
       int k0 = w->lead[t[0]];
       for (k = 1; k < 4; ++k) k0 = w->lead[t[k]] < k0 ? w->lead[t[k]] : k0; /* M is zero before each lead */
-      dot4(&w->M[t[0] * N_ + k0], &w->M[t[1] * N_ + k0], &w->M[t[2] * N_ + k0], &w->M[t[3] * N_ + k0], &w->u[k0],
+      dot4(&w->M[t[0] * w->n + k0], &w->M[t[1] * w->n + k0], &w->M[t[2] * w->n + k0], &w->M[t[3] * w->n + k0], &w->u[k0],
            n - k0, &w->mu[b]);
     }
     for (; b < nb; ++b) w->mu[b] = row_vec(w, w->todo[b], w->u);
@@ -711,16 +878,16 @@ static int solve_core(rg_qp_work *w, const rg_qp_real *g, const rg_qp_real *A, c
       rg_qp_real mu = w->mu[b], tol, over, under;
       int close;
       i = w->todo[b];
-      over = w->bnd[i] & HAS_HI ? mu - w->dhi[i] : 0;
-      under = w->bnd[i] & HAS_LO ? w->dlo[i] - mu : 0;
-      if (over <= 0 && under <= 0) continue;
+      over = mu - w->dhi[i];
+      under = w->dlo[i] - mu;
+      if (qp_max(over, under) <= 0) continue;
       /* a bound on the rounding of m.u - bound: of the iterate's size, and of the terms of u (unit rows
        * times the multipliers, which may cancel to far below them) */
       tol = QP_PRIMAL * (w->unorm + w->bscale[i]) + 16 * QP_EPS * uterms;
       close = over <= tol && under <= tol;
       if (close) { /* too close to tell by it: the rounding of this row's own terms */
         int k0 = w->lead[i];
-        tol = QP_PRIMAL * (abs_dot(&w->M[i * N_ + k0], &w->u[k0], n - k0) + w->bscale[i]);
+        tol = QP_PRIMAL * (abs_dot(&w->M[i * w->n + k0], &w->u[k0], n - k0) + w->bscale[i]);
       }
       over -= tol;
       under -= tol;

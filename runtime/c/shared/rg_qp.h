@@ -70,7 +70,7 @@ typedef double rg_qp_real;
 struct rg_qp_work {
   rg_qp_real L[RG_QP_MAX_N * RG_QP_MAX_N];  /* H = L L' */
   rg_qp_real rd[RG_QP_MAX_N];               /* 1 / L's diagonal */
-  rg_qp_real M[RG_QP_MAX_M * RG_QP_MAX_N];  /* rows (L^-1 a_i)', normalised */
+  rg_qp_real M[RG_QP_MAX_M * RG_QP_MAX_N];  /* rows (L^-1 a_i)', normalised, row i at M + i n (packed) */
   rg_qp_real nrm[RG_QP_MAX_M];              /* ||L^-1 a_i|| of each made row */
   rg_qp_real bscale[RG_QP_MAX_M];           /* the scale of a row's bound and shift, in its units */
   rg_qp_real asum[RG_QP_MAX_M];             /* |a_i|_1 */
@@ -84,7 +84,7 @@ struct rg_qp_work {
   rg_qp_real dlo[RG_QP_MAX_M], dhi[RG_QP_MAX_M];
   rg_qp_real v[RG_QP_MAX_N], u[RG_QP_MAX_N];
   rg_qp_real F[RG_QP_MAX_N * RG_QP_MAX_N];  /* unit lower factor of the active Gram matrix */
-  rg_qp_real D[RG_QP_MAX_N];
+  rg_qp_real D[RG_QP_MAX_N], rD[RG_QP_MAX_N]; /* and 1 / D */
   rg_qp_real fw[RG_QP_MAX_N];               /* F fw = -beta, its first fw_ok entries current */
   int fw_ok;
   rg_qp_real lam[RG_QP_MAX_N], lam_star[RG_QP_MAX_N], tmp[RG_QP_MAX_N], tmp2[RG_QP_MAX_N];
@@ -96,6 +96,7 @@ struct rg_qp_work {
   signed char again[RG_QP_MAX_M]; /* times the check in x-space has taken the row back */
   int n_act, n, m;
   int n_unmade; /* rows of the solve under way whose M row is not made yet */
+  int lazy_its; /* its iterations that tested rows not made in x */
   int todo[RG_QP_MAX_M];        /* the rows an iteration tests */
   int fresh_rows[RG_QP_MAX_M];  /* the rows it found violated before they were made */
   rg_qp_real mu[RG_QP_MAX_M];   /* and their products with u */
