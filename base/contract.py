@@ -261,6 +261,15 @@ QP_STATUSES: tuple[Status, ...] = (
 )
 #: A bound at or beyond this magnitude is absent (what a caller writes for "no bound").
 QP_INF = 1e20
+#: The parts of a solve that a build with a cycle counter times (``RG_QP_CLOCK``, see rg_qp.h), by name
+#: and what each holds; ``rg_qp_part_cycles`` reads the last solve's.
+QP_PARTS: tuple[tuple[str, str], ...] = (
+    ("SETUP", "checks, fixed variables, H's factor, the shift and each row's bounds"),
+    ("ROWS", "rows of L^-1 A made"),
+    ("START", "the warm (or cold) start: active rows added again, negative multipliers dropped"),
+    ("ITER", "the iterations: multipliers, steps, u, the rows' tests, rows added and removed"),
+    ("FINISH", "the answer refined and checked in x, and put back in the original variables"),
+)
 _QP_REALS = (("H", "n x n, lower triangle read"), ("g", "n"), ("A", "m x n"), ("lo", "m"), ("hi", "m"))
 RG_QP = RuntimePart(
     "rg_qp",
@@ -273,6 +282,8 @@ RG_QP = RuntimePart(
             Const("RG_QP_MAX_N", 64, "variables (a build may lower it for a smaller workspace)", overridable=True),
             Const("RG_QP_MAX_M", 96, "constraint rows", overridable=True),
             Const("RG_QP_INF", QP_INF, "a bound at or beyond this is absent"),
+            *(Const(f"RG_QP_PART_{name}", k, what) for k, (name, what) in enumerate(QP_PARTS)),
+            Const("RG_QP_N_PARTS", len(QP_PARTS), "parts of a solve timed"),
         ),
         statuses=QP_STATUSES,
         status_prefix="RG_QP",
@@ -285,6 +296,12 @@ RG_QP = RuntimePart(
                 "int",
                 (("w", "const pointer"),),
                 "active rows the last solve kept from its warm start",
+            ),
+            CFunction(
+                "rg_qp_part_cycles",
+                "int",
+                (("w", "const pointer"), ("part", "int")),
+                "the last solve's cycles in part (RG_QP_PART_...) by the build's RG_QP_CLOCK (0 without one)",
             ),
             CFunction("rg_qp_reset", "void", (("w", "pointer"),), "forget any warm start"),
             CFunction(

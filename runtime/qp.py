@@ -109,6 +109,13 @@ class QPSolver:
         """Active rows the last solve kept from its warm start (0: it started cold)."""
         return self._ints()[1]
 
+    def part_cycles(self) -> dict[str, int]:
+        """The last solve's cycles per part (``setup``, ``rows``, ...: the contract's ``RG_QP_PART_...``), by
+        the build's clock; all 0 in a build without one (as this package's own builds are)."""
+        prefix = "RG_QP_PART_"
+        parts = sorted((v, k.removeprefix(prefix).lower()) for k, v in self.limits.items() if k.startswith(prefix))
+        return {name: int(self._lib.rg_qp_part_cycles(self._work, code)) for code, name in parts}
+
     def set_proximal(self, eps: float, max_outer: int = 0) -> None:
         """Proximal steps for a singular or ill-conditioned H (eps relative to H's largest diagonal
         entry; 0 turns them off)."""

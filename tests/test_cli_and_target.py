@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 from base import paths
-from base.contract import LOOP_HEADER
+from base.contract import LOOP_HEADER, QP_PARTS
 from codegen.contract_c import write_header
 from codegen.targets import STRICT, host
 from codegen.targets.cortex_m4.deploy import DeployError, deploy
@@ -135,6 +135,14 @@ def test_run_target_tick_single_within_bound(name, tmp_path, monkeypatch):
     assert warm["max_rel_err"] <= TICK_BOUND
     assert warm["counters"]["qp_iterations"]["median"] == 1 and warm["counters"]["qp_iterations"]["max"] > 1
     assert 1000 < warm["probe_instr"]["median"] < warm["instr_per_tick"]["median"]
+    # the solver's parts, timed inside the tick: each took time, the iterations and the setup ran on
+    # every tick, and the parts with the probe and the rest make the tick (medians of parts need not add
+    # up exactly: within a tenth)
+    parts = {p["part"]: p for p in warm["parts_instr"]}
+    assert [p["part"] for p in warm["parts_instr"]] == [f"rg_qp {n.lower()}" for n, _ in QP_PARTS] + ["rest"]
+    assert all(p["median"] > 0 for p in parts.values()), parts
+    whole = warm["probe_instr"]["median"] + sum(p["median"] for p in parts.values())
+    assert abs(whole - warm["instr_per_tick"]["median"]) <= 0.1 * warm["instr_per_tick"]["median"], parts
     record(f"run_target_{name}", report)
     # the report's warm-tick table gives these figures, and the shares of the tick
     (tmp_path / "deploy" / name).mkdir(parents=True)
@@ -147,6 +155,8 @@ def test_run_target_tick_single_within_bound(name, tmp_path, monkeypatch):
     its = warm["counters"]["qp_iterations"]
     assert f"| {tick - probe} | {its['median']} / {its['max']} |" in text, text[:1500]
     assert f"{100 * (tick - probe) / tick:.0f} % of the median tick is rg_qp_solve" in text, text[:1500]
+    it = parts["rg_qp iter"]
+    assert f"| rg_qp iter | {it['median']} | {it['mean']} | {it['max']} |" in text, text[:3000]
 
 
 def test_replayed_ticks_of_the_wrong_shape_are_refused_before_writing(tmp_path):

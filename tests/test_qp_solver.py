@@ -2,12 +2,15 @@
 
 from __future__ import annotations
 
+import ctypes
 import subprocess
 from pathlib import Path
 
 import numpy as np
 import pytest
 
+from base.contract import QP_PARTS
+from codegen.targets import host
 from runtime.qp import QPSolver, build_solver, write_contract
 
 daqp = pytest.importorskip("daqp")
@@ -145,3 +148,46 @@ def test_compiles_strict_for_cortex_m4(tmp_path):
     inc = f"-I{write_contract(tmp_path)}"
     for flags in ([], ["-DROUGHGEN_SINGLE"]):
         subprocess.run([cc, *cortex_m4.CFLAGS, *flags, inc, "-c", str(src), "-o", str(tmp_path / "qp.o")], check=True)
+
+
+def test_parts_are_timed_only_with_a_clock(tmp_path):
+    """Without RG_QP_CLOCK every part reads 0; with one (here a counter that ticks once per read) a cold
+    solve passes through every part, and the parts add up to the reads the solve made."""
+    PARTS = [name.lower() for name, _ in QP_PARTS]
+    H, g, A, lo, hi = random_qp(np.random.default_rng(5))
+    plain = QPSolver(build_solver(tmp_path / "plain"))
+    prep = plain.prepare(H, g, A, lo, hi)
+    assert plain.solve_prepared(prep, warm=False) == plain.OK
+    assert plain.part_cycles() == dict.fromkeys(PARTS, 0)
+
+    out = tmp_path / "clocked"
+    lib = build_solver(out)
+    clock = out / "clock.c"
+    clock.write_text(
+        "#include <stdint.h>\nuint32_t reads;\nuint32_t test_clock(void);\n"
+        "uint32_t test_clock(void) { return ++reads; }\n"
+    )
+    src = Path(__file__).resolve().parents[1] / "runtime" / "c" / "shared" / "rg_qp.c"
+    subprocess.run(
+        [
+            host.CC,
+            *host.CFLAGS,
+            "-DRG_QP_CLOCK=test_clock",
+            f"-I{out}",
+            str(src),
+            str(clock),
+            "-o",
+            str(lib),
+            *host.LDFLAGS,
+        ],
+        check=True,
+    )
+    timed = QPSolver(lib)
+    reads = ctypes.c_uint32.in_dll(timed._lib, "reads")
+    prep = timed.prepare(H, g, A, lo, hi)
+    before = reads.value
+    assert timed.solve_prepared(prep, warm=False) == timed.OK
+    parts = timed.part_cycles()
+    assert all(parts[p] > 0 for p in PARTS), parts
+    assert sum(parts.values()) == reads.value - before - 1  # the first read starts the solve's clock
+    np.testing.assert_allclose(prep.x, reference(H, g, A, lo, hi), atol=1e-8)

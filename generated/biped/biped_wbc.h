@@ -13,11 +13,15 @@
 
 #include "biped.h"
 #include "biped_wbc_ports.h" /* the out structs and sizes, generated from models/biped/tick.py */
+#include "rg_qp.h"           /* the solver's parts, RG_QP_PART_... */
 
 /* One tick. in->tau_prev must hold the torques applied at the previous tick. */
 int biped_wbc_step(const biped_wbc_qp_in *in, biped_wbc_out *out);
 /* Forget the solvers' warm starts (at a new run). */
 void biped_wbc_reset(void);
+/* The last whole-body solve's cycles in one of its parts (RG_QP_PART_...), by the build's RG_QP_CLOCK
+ * (0 in a build without one; see rg_qp.h). */
+int biped_wbc_qp_part_cycles(int part);
 
 /* One IK tick from the planned configuration in->q_d: the IK QP's velocities (within the joint
  * limits over the tick) and the configuration they lead to. On a failed solve: BIPED_WBC_FALLBACK,

@@ -58,6 +58,22 @@ typedef uint64_t qp_bits;
 #define REDUNDANT 3
 #define SETTLED 4 /* entered on a miss of rounding size and left with a negative multiplier: out for the solve */
 
+/* The parts of a solve: qp_part(w, p) says that what follows is part p, and, with a clock, adds the
+ * cycles since the last mark to the part that ends. */
+#ifdef RG_QP_CLOCK
+uint32_t RG_QP_CLOCK(void);
+static void qp_part(rg_qp_work *w, int part) {
+  uint32_t now = RG_QP_CLOCK();
+  w->part_cycles[w->part] += now - w->mark;
+  w->mark = now;
+  w->part = part;
+}
+#define QP_NOW() RG_QP_CLOCK()
+#else
+static void qp_part(rg_qp_work *w, int part) { w->part = part; }
+#define QP_NOW() 0u
+#endif
+
 static int qp_finite(rg_qp_real x) { return x == x && x - x == 0; }
 static rg_qp_real qp_max(rg_qp_real a, rg_qp_real b) { return a > b ? a : b; }
 
@@ -503,7 +519,7 @@ static int finish_row(rg_qp_work *w, int i) {
   return RG_QP_OK;
 }
 
-static int make_row(rg_qp_work *w, int i) {
+static int build_row(rg_qp_work *w, int i) {
   rg_qp_real *mi = &w->M[i * w->n];
   const rg_qp_real *ai = &w->A[i * w->n];
   int j, n = w->n, first = w->lead[i];
@@ -516,7 +532,7 @@ static int make_row(rg_qp_work *w, int i) {
 
 /* make_row for count rows at once (rows is reordered): rows of one lead, four at a time, share
  * each row of L they read; the others are made one by one. */
-static int make_rows(rg_qp_work *w, int *rows, int count) {
+static int build_rows(rg_qp_work *w, int *rows, int count) {
   int b, j, r, n = w->n, status;
   for (b = 1; b < count; ++b) { /* by lead (insertion: the lists are short) */
     int t = rows[b], k = b;
@@ -528,7 +544,7 @@ static int make_rows(rg_qp_work *w, int *rows, int count) {
     rg_qp_real *m[4], sums[4];
     int f = w->lead[t[0]];
     if (w->lead[t[3]] != f) { /* not one lead: the first alone, then the next four */
-      if ((status = make_row(w, t[0])) != RG_QP_OK) return status;
+      if ((status = build_row(w, t[0])) != RG_QP_OK) return status;
       b -= 3;
       continue;
     }
@@ -544,8 +560,27 @@ static int make_rows(rg_qp_work *w, int *rows, int count) {
       if ((status = finish_row(w, t[r])) != RG_QP_OK) return status;
   }
   for (; b < count; ++b)
-    if ((status = make_row(w, rows[b])) != RG_QP_OK) return status;
+    if ((status = build_row(w, rows[b])) != RG_QP_OK) return status;
   return RG_QP_OK;
+}
+
+/* make_row and make_rows, timed as the part that makes rows */
+static int make_row(rg_qp_work *w, int i) {
+  int was = w->part, status;
+  if (w->made[i]) return RG_QP_OK;
+  qp_part(w, RG_QP_PART_ROWS);
+  status = build_row(w, i);
+  qp_part(w, was);
+  return status;
+}
+
+static int make_rows(rg_qp_work *w, int *rows, int count) {
+  int was = w->part, status;
+  if (count == 0) return RG_QP_OK;
+  qp_part(w, RG_QP_PART_ROWS);
+  status = build_rows(w, rows, count);
+  qp_part(w, was);
+  return status;
 }
 
 /* H = LL' (n x n row-major, lower triangle read, plus eps on the diagonal), row by row, four entries
@@ -778,12 +813,14 @@ static int solve_core(rg_qp_work *w, const rg_qp_real *g, const rg_qp_real *A, c
   w->fw_ok = 0;
   status = setup(w, g, A, lo, hi);
   if (status != RG_QP_OK) return status;
+  qp_part(w, RG_QP_PART_START);
   if (max_iter <= 0) max_iter = 4 * (n + m);
   w->lazy_its = 0;
   status = RG_QP_OK;
   if (prev_n > 0) w->warm_used = warm_start(w, prev_act, prev_sgn, prev_n, &status);
   if (status == RG_QP_OK && w->warm_used == 0) status = cold_start(w);
   if (status != RG_QP_OK) return status;
+  qp_part(w, RG_QP_PART_ITER);
 
   for (it = 0; it < max_iter; ++it) {
     int j = -1, worst = -1, marginal = 0, found = 0, fresh, nb, nn, nu, b, moved;
@@ -896,9 +933,11 @@ static int solve_core(rg_qp_work *w, const rg_qp_real *g, const rg_qp_real *A, c
     }
     if (worst < 0) { /* optimal in u: x = L'^-1 (u - v) = y - z, refined on the active rows, checked in x */
       if (!fresh) back_solve(w, w->u, w->y);
+      qp_part(w, RG_QP_PART_FINISH);
       moved = primal(w, x);
       status = check(w, x, fresh && !moved, &worst, &wsgn);
       if (status != RG_QP_MAX_ITER) return status;
+      qp_part(w, RG_QP_PART_ITER);
       w->state[worst] = 0; /* a row whose miss the shift hid in u, or held on a rounding: it enters as any
                             * and is settled if it leaves (its miss is below what u can see) */
       hidden += 1;
@@ -986,8 +1025,8 @@ static int check_data(int n, int m, const rg_qp_real *g, const rg_qp_real *lo, c
   return RG_QP_OK;
 }
 
-int rg_qp_solve(rg_qp_work *w, int n, int m, const rg_qp_real *H, const rg_qp_real *g, const rg_qp_real *A,
-                const rg_qp_real *lo, const rg_qp_real *hi, int warm, int max_iter, rg_qp_real *x) {
+static int solve(rg_qp_work *w, int n, int m, const rg_qp_real *H, const rg_qp_real *g, const rg_qp_real *A,
+                 const rg_qp_real *lo, const rg_qp_real *hi, int warm, int max_iter, rg_qp_real *x) {
   int i, j, k, a, nf = 0, nfix = 0, mr = 0, prev_n = 0, status, big_shift = 0;
   int prev_act[N_];
   signed char prev_sgn[N_];
@@ -1092,4 +1131,19 @@ int rg_qp_solve(rg_qp_work *w, int n, int m, const rg_qp_real *H, const rg_qp_re
   }
   for (j = 0; j < n; ++j) x[j] = w->xo[j];
   return RG_QP_OK;
+}
+
+int rg_qp_solve(rg_qp_work *w, int n, int m, const rg_qp_real *H, const rg_qp_real *g, const rg_qp_real *A,
+                const rg_qp_real *lo, const rg_qp_real *hi, int warm, int max_iter, rg_qp_real *x) {
+  int k, status;
+  for (k = 0; k < RG_QP_N_PARTS; ++k) w->part_cycles[k] = 0;
+  w->part = RG_QP_PART_SETUP;
+  w->mark = QP_NOW();
+  status = solve(w, n, m, H, g, A, lo, hi, warm, max_iter, x);
+  qp_part(w, RG_QP_PART_SETUP); /* the part under way ends */
+  return status;
+}
+
+int rg_qp_part_cycles(const rg_qp_work *w, int part) {
+  return part >= 0 && part < RG_QP_N_PARTS ? (int)w->part_cycles[part] : 0;
 }

@@ -28,7 +28,14 @@
  *
  * The rows L^-1 a_i are made only when a solve needs them: the warm start's, the
  * equalities', and those whose violation is positive at some iterate (its sign does
- * not depend on the row's scaling), so a row that stays slack costs one product.
+ * not depend on the row's scaling), so a row that stays slack costs one product per
+ * iteration, until the iterations that tested rows not made outnumber them: then
+ * all are made (an iteration's test in x costs about what making a row does).
+ *
+ * A build that defines RG_QP_CLOCK as the name of a cycle counter, a function
+ * uint32_t RG_QP_CLOCK(void) (the Cortex-M4 app: rg_port_cycles), times the parts
+ * of each solve (RG_QP_PART_...): rg_qp_part_cycles reads the last solve's. Other
+ * builds read 0.
  *
  * Fixed variables (a row with one non-zero coefficient and equal bounds, such
  * as the contact forces of a foot in the air) are eliminated first, so the
@@ -66,6 +73,8 @@ typedef double rg_qp_real;
  * the entry points are declared once in roughgen's contract and rendered into
  * rg_qp_contract.h, which roughgen writes beside this file. */
 #include "rg_qp_contract.h"
+
+#include <stdint.h>
 
 struct rg_qp_work {
   rg_qp_real L[RG_QP_MAX_N * RG_QP_MAX_N];  /* H = L L' */
@@ -113,6 +122,10 @@ struct rg_qp_work {
   /* the proximal option: relative eps (0: off), outer limit, outer steps of the last solve */
   rg_qp_real prox, gp[RG_QP_MAX_N], xp[RG_QP_MAX_N];
   int prox_max, prox_iterations;
+  /* the parts' cycles of the last solve (with RG_QP_CLOCK), the clock at the last mark, the part
+   * under way */
+  uint32_t part_cycles[RG_QP_N_PARTS], mark;
+  int part;
 };
 
 #endif /* RG_QP_H */

@@ -12,6 +12,12 @@
 #define RG_QP_MAX_M 96                /* constraint rows */
 #endif
 #define RG_QP_INF ((rg_qp_real)1e+20) /* a bound at or beyond this is absent */
+#define RG_QP_PART_SETUP 0            /* checks, fixed variables, H's factor, the shift and each row's bounds */
+#define RG_QP_PART_ROWS 1             /* rows of L^-1 A made */
+#define RG_QP_PART_START 2            /* the warm (or cold) start: active rows added again, negative multipliers dropped */
+#define RG_QP_PART_ITER 3             /* the iterations: multipliers, steps, u, the rows' tests, rows added and removed */
+#define RG_QP_PART_FINISH 4           /* the answer refined and checked in x, and put back in the original variables */
+#define RG_QP_N_PARTS 5               /* parts of a solve timed */
 
 /* Status codes. */
 #define RG_QP_OK 0
@@ -32,6 +38,9 @@ int rg_qp_iterations(const rg_qp_work *w);
 
 /* rg_qp_warm_used: active rows the last solve kept from its warm start. */
 int rg_qp_warm_used(const rg_qp_work *w);
+
+/* rg_qp_part_cycles: the last solve's cycles in part (RG_QP_PART_...) by the build's RG_QP_CLOCK (0 without one). */
+int rg_qp_part_cycles(const rg_qp_work *w, int part);
 
 /* rg_qp_reset: forget any warm start. */
 void rg_qp_reset(rg_qp_work *w);

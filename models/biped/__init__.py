@@ -6,7 +6,7 @@ from pathlib import Path
 
 import numpy as np
 
-from base.contract import Const, Header, Table
+from base.contract import QP_PARTS, Const, Header, Table
 from models.biped import tick
 from models.biped.ik import DT, IK, IKParams
 from models.biped.wbc import FEET, N_REF, WBC, WBCParams, ref_slices
@@ -155,5 +155,8 @@ def load() -> ModelDef:
                 rest="rg_qp_solve and the torques from its solution",
             ),
             counters=("qp_iterations",),
+            parts=tuple(
+                (f"rg_qp {name.lower()}", f"biped_wbc_qp_part_cycles(RG_QP_PART_{name})") for name, _ in QP_PARTS
+            ),
         ),
     )

@@ -72,6 +72,10 @@ class TargetTick:
     probe: Probe | None = None
     #: Integer fields of ``out`` the app prints after each tick (the QP's iterations).
     counters: tuple[str, ...] = ()
+    #: Parts of the tick timed inside it, by name and the C expression of the part's cycles in the tick
+    #: just run (the QP solver's parts, with the target's cycle counter); the report gives them beside
+    #: the probe.
+    parts: tuple[tuple[str, str], ...] = ()
     #: A function of the model the generated tick ``<model>_tick`` calls, guarded (see above).
     guards: str = ""
 

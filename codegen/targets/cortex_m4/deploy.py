@@ -96,6 +96,7 @@ def _tick_context(model: str, tick: TargetTick) -> dict:
         header=tick.header,
         probe=probe,
         counters=tuple((c, f"out.{c}") for c in tick.counters),
+        parts=tick.parts,
     )
 
 
@@ -113,6 +114,7 @@ def _app_context(
     step_out: list[Port],
     probe: AppProbe | None = None,
     counters: tuple[tuple[str, str], ...] = (),
+    parts: tuple[tuple[str, str], ...] = (),
     **code: str,
 ) -> dict:
     offsets = np.cumsum([0] + [p.size for p in step_in])
@@ -122,6 +124,7 @@ def _app_context(
         "width": int(offsets[-1]),
         "probe": probe,
         "counters": counters,
+        "parts": parts,
         **code,
     }
 
@@ -182,7 +185,7 @@ def deploy(
             "tools": tools(),
             "precision": precision,
             "c": c,
-            "cflags": cortex_m4.CFLAGS,
+            "cflags": cortex_m4.APP_CFLAGS,
             "ldflags": cortex_m4.LDFLAGS,
             "qemu": [cortex_m4.QEMU, *cortex_m4.QEMU_ARGS],
         }

@@ -89,7 +89,7 @@ def _includes(project: Path) -> list[str]:
 
 def cross_flags(project: Path, precision: str) -> list[str]:
     """The flags the deploy folder's Makefile compiles its sources with (``Makefile.jinja``)."""
-    return [*cortex_m4.CFLAGS, *_includes(project), *precision_flags(precision)]
+    return [*cortex_m4.APP_CFLAGS, *_includes(project), *precision_flags(precision)]
 
 
 def seed_cross_objects(project: Path, precision: str) -> int:
@@ -139,9 +139,13 @@ def _spread(values: list[float]) -> dict:
     return {"median": round(float(np.median(a))), "mean": round(float(np.mean(a))), "max": round(float(a.max()))}
 
 
-def replayed(target: dict, ref: dict, first: int, insn_per_cycle: float, counters: tuple[str, ...]) -> dict:
-    """The replayed ticks' figures (from tick ``first`` on): instructions per tick and per probe,
-    the counters, statuses and the error against the host, over the ticks whose status is 0."""
+def replayed(
+    target: dict, ref: dict, first: int, insn_per_cycle: float, counters: tuple[str, ...], parts: tuple[str, ...] = ()
+) -> dict:
+    """The replayed ticks' figures (from tick ``first`` on): instructions per tick, per probe and per
+    timed part (``parts``, printed after the counters, in their order, then ``rest``: what the tick
+    spends outside them and the probe, tick by tick), the counters, statuses and the error against the
+    host, over the ticks whose status is 0."""
     t_ticks, r_ticks = target["ticks"][first:], ref["ticks"][first:]
     ok = [t for t in t_ticks if t["status"] == 0]
     out: dict = {
@@ -157,6 +161,12 @@ def replayed(target: dict, ref: dict, first: int, insn_per_cycle: float, counter
         name: _spread([t["counters"][i] for t in ok if len(t.get("counters", ())) > i])
         for i, name in enumerate(counters)
     }
+    if parts:
+        timed = [t for t in ok if len(t.get("counters", ())) == len(counters) + len(parts) and "probe_cycles" in t]
+        cycles = np.array([t["counters"][len(counters) :] for t in timed], dtype=float).reshape(-1, len(parts))
+        rest = np.array([t["cycles"] - t["probe_cycles"] for t in timed], dtype=float) - cycles.sum(axis=1)
+        spreads = [(name, cycles[:, j]) for j, name in enumerate(parts)] + [("rest", rest)]
+        out["parts_instr"] = [{"part": name, **_spread(list(c * insn_per_cycle))} for name, c in spreads]
     return out
 
 
@@ -215,7 +225,8 @@ def run_target(
     }
     if replay:
         counters = tick.counters if tick is not None else ()
-        report["replay"] = replayed(target, ref, vectors, insn_per_cycle, counters)
+        parts = tuple(name for name, _ in tick.parts) if tick is not None else ()
+        report["replay"] = replayed(target, ref, vectors, insn_per_cycle, counters, parts)
         if tick is not None and tick.probe is not None:
             report["replay"]["probe"], report["replay"]["rest"] = tick.probe.what, tick.probe.rest
     (outdir / "report.json").write_text(json.dumps(report, indent=2, sort_keys=True) + "\n")

@@ -13,6 +13,8 @@ void biped_wbc_reset(void) {
   rg_qp_reset(&ik_work);
 }
 
+int biped_wbc_qp_part_cycles(int part) { return rg_qp_part_cycles(&work, part); }
+
 static biped_real clamp(biped_real x, biped_real lim) { return x > lim ? lim : (x < -lim ? -lim : x); }
 
 int biped_wbc_step(const biped_wbc_qp_in *in, biped_wbc_out *out) {
