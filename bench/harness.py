@@ -41,6 +41,7 @@ from bench.scaling import run_scaling
 from bench.wbc import run_wbc_bench
 from codegen.build import precision_flags, require, run
 from codegen.objcache import compile_many
+from codegen.objstats import library_figures
 from codegen.registry import load_model
 from codegen.render import render_from
 from codegen.targets import host
@@ -323,7 +324,11 @@ def run_bench(
         if row.name in refs:
             np_ns, batches[row.key]["numpy"] = time_python(refs[row.name], row_sets, py_samples, target_ns)
             np_med, np_p99 = _stats(np_ns)
+        c_name = row.meta["c_name"]
+        fig = library_figures([exe], [c_name])[c_name]  # the code just timed, as its harness links it
         result[row.key] = {
+            "fp_instructions": fig.fp,
+            "libm_calls": fig.libm,
             "c_ns_median": c_med,
             "c_ns_p99": c_p99,
             "casadi_ns_median": ca_med,

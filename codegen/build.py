@@ -70,6 +70,10 @@ class Pending:
     link: Callable[[], None]
     scratch: Path | None = None  # removed once built or failed
 
+    def fresh(self) -> bool:
+        """Whether the library is built from the sources and command it would be built from now."""
+        return _fresh(self.out, self.stamp)
+
 
 def build_pending(pending: list[Pending], progress: Callable[[str], None] | None = None) -> list[Path]:
     """Every stale library of ``pending``: all their sources in one parallel compile (longest first,

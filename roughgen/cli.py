@@ -49,20 +49,52 @@ def _models(name: str | None) -> list[str]:
     return [name]
 
 
+#: The builds whose code ``roughgen list`` reads its floating-point figures from, when built and fresh.
+FIGURE_BUILDS = (("host", "double", False), ("cortex-m4", "single", True))
+
+
+def _built_figures(model: str, c_names: list[str]) -> dict[str, dict]:
+    """Per build of :data:`FIGURE_BUILDS` that is built from the current sources: each function's
+    floating-point instructions and maths library calls (:mod:`codegen.objstats`)."""
+    from codegen.build import BuildError
+    from codegen.objstats import library_figures
+    from codegen.targets.cortex_m4.build import m4_library
+    from codegen.targets.host.build import host_library
+
+    out: dict[str, dict] = {}
+    for label, precision, arm in FIGURE_BUILDS:
+        try:
+            lib = m4_library(model, precision) if arm else host_library(model, precision)
+            if lib.fresh():
+                out[label] = library_figures([lib.out], c_names, arm=arm)
+        except BuildError:  # a missing tool: no figures from that build
+            continue
+    return out
+
+
 def cmd_list(args: argparse.Namespace) -> int:
     from codegen.generate import read_manifest
 
     data: dict[str, dict] = {}
+    unbuilt: set[str] = set()
     for name in _models(None):
         manifest = read_manifest(name)
         if manifest is None:
             data[name] = {"generated": False}
             continue
+        c_names = {fn: m["c_name"] for fn, m in manifest["functions"].items()}
+        built = _built_figures(name, list(c_names.values()))
+        unbuilt |= {label for label, _, _ in FIGURE_BUILDS if label not in built}
         data[name] = {
             "generated": True,
             "doc": manifest["doc"],
             "functions": {
-                fn: {"inputs": m["inputs"], "outputs": m["outputs"], "ops": m["n_instructions"]}
+                fn: {
+                    "inputs": m["inputs"],
+                    "outputs": m["outputs"],
+                    "ops": m["n_instructions"],
+                    "fp": {label: {"fp": f[c_names[fn]].fp, "libm": f[c_names[fn]].libm} for label, f in built.items()},
+                }
                 for fn, m in manifest["functions"].items()
             },
             "controllers": manifest["controllers"],
@@ -79,11 +111,21 @@ def cmd_list(args: argparse.Namespace) -> int:
         for fn, m in d["functions"].items():
             ins = ", ".join(f"{p['name']}[{p['shape'][0]}x{p['shape'][1]}]" for p in m["inputs"])
             outs = ", ".join(f"{p['name']}[{p['shape'][0]}x{p['shape'][1]}]" for p in m["outputs"])
-            print(f"  {fn}({ins}) -> ({outs})  ops={m['ops']}")
+            figures = "".join(
+                f"  {label} fp={f['fp']}" + "".join(f" {k}={v}" for k, v in sorted(f["libm"].items()))
+                for label, f in m["fp"].items()
+            )
+            print(f"  {fn}({ins}) -> ({outs})  ops={m['ops']}{figures}")
         for c, m in d["controllers"].items():
             print(f"  controller {c}: {m['c_step']}() memory={list(m['memory'])}")
         for port, names in d["coordinates"].items():
             print(f"  {port} = [{', '.join(names)}]")
+    print(
+        "ops: the CasADi graph's instructions; fp: floating-point instructions in the built code of "
+        + ", ".join(f"{label} ({precision})" for label, precision, _ in FIGURE_BUILDS)
+        + ", with its calls into the maths library"
+        + (f"; not built from the current sources: {', '.join(sorted(unbuilt))} (`roughgen build`)" if unbuilt else "")
+    )
     return 0
 
 

@@ -23,6 +23,14 @@ def _load(path: Path) -> dict | None:
     return json.loads(path.read_text()) if path.is_file() else None
 
 
+def _figures(row: dict) -> str:
+    """A benchmark row's static figures: floating-point instructions, and its maths library calls."""
+    if row.get("fp_instructions") is None:
+        return "-"
+    calls = ", ".join(f"{k} {v}" for k, v in sorted(row.get("libm_calls", {}).items()))
+    return f"{row['fp_instructions']}" + (f" ({calls})" if calls else "")
+
+
 def _fmt(v: object) -> str:
     if isinstance(v, float):
         return f"{v:.3g}"
@@ -68,6 +76,7 @@ def summary(out: Path, started: float | None = None) -> dict:
                 *(_fmt(v.get(f)) for f in ("c_ns_median", "c_ns_p99", "casadi_ns_median", "numpy_ns_median")),
                 _fmt(v.get("speedup_vs_numpy")),
                 _fmt(v.get("speedup_vs_casadi")),
+                _figures(v),
             ]
         )
     return {

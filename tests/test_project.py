@@ -116,6 +116,10 @@ def test_bench_in_the_project(user):
     bench = json.loads((user / "out" / "bench.json").read_text())
     assert {"arm.ctrl", "pendulum.ctrl", "dog.mass_matrix"} <= set(bench)
     assert bench["arm.ctrl"]["c_ns_median"] > 0
+    # the static figures beside the timings: the dog's mass matrix is floating-point arithmetic and
+    # trigonometry of its joint angles
+    mm = bench["dog.mass_matrix"]
+    assert mm["fp_instructions"] > 100 and mm["libm_calls"], mm
 
 
 def test_the_projects_own_tests_pass(user):
