@@ -125,7 +125,7 @@ def precision_neutral(code: str, macro: str) -> str:
     return _map_code(code, rewrite)
 
 
-def make_kernel(fn: ca.Function, prefix: str, real: str, macro: str) -> Kernel:
+def make_kernel(fn: ca.Function, prefix: str, real: str, macro: str, pair: bool = True) -> Kernel:
     """Extract and rewrite the kernel of ``fn``.
 
     Args:
@@ -133,6 +133,8 @@ def make_kernel(fn: ca.Function, prefix: str, real: str, macro: str) -> Kernel:
         prefix: prefix for the file's private symbols (``sixtrack_end_points_body_``).
         real: the model's real type (``sixtrack_real``).
         macro: the model's macro prefix (``SIXTRACK``): ``SIXTRACK_LIT(x)``, ``SIXTRACK_SIN(x)``.
+        pair: each sine and cosine of one value as one ``{MACRO}_SINCOS`` (:func:`pair_sincos`), after
+            the split into parts; off, CasADi's statements as they are.
     """
     raw = casadi_c(fn)
     renames = dict(re.findall(r"#define (casadi_\w+) CASADI_PREFIX\((\w+)\)", raw))
@@ -172,6 +174,8 @@ def make_kernel(fn: ca.Function, prefix: str, real: str, macro: str) -> Kernel:
     code = re.sub(r"\bcasadi_real\b", real, code)
     code = re.sub(r"\bcasadi_int\b", "int", code)
     code, work = split_kernel(code, prefix, real, macro)
+    if pair:
+        code = pair_sincos(code, real, macro)
     if not work and re.search(r"\bw\b", re.sub(r"\* w, int mem\)|\(void\)w;", "", code)):
         work = fn.sz_w()  # CasADi's own use of w (an SX kernel keeps its values in locals instead)
     _check_calls(code, fn.name(), prefix, macro)
@@ -299,6 +303,57 @@ def split_kernel(
     out.append("  (void)iw; (void)mem;")
     out += [f"  {prefix}part{k}(arg, res, w);" for k in range(len(cuts) - 1)]
     return code[:start] + "\n".join(out) + code[end:], n_slots
+
+
+def pair_sincos(code: str, real: str, macro: str) -> str:
+    """In each function of ``code``, the sine and the cosine of one value computed by one call,
+    ``{MACRO}_SINCOS`` (one argument reduction for both where the C library has ``sincos``).
+
+    CasADi writes ``aX={M}_COS(aY);`` and, later, ``aZ={M}_SIN(aY);`` as two statements; GCC merges
+    such a pair only sometimes (in the biped's mass matrix, 4 of 12). Where ``aY`` keeps its value
+    from the first statement to the second, the first becomes ``{M}_SINCOS(aY, &s, &c)`` with the
+    other result in a local of its own (``scN``), and the second reads that local. The values are
+    the same: sin and cos of the same argument, correctly rounded or not as the library's are.
+    """
+    trig = re.compile(rf"  ((?:a\d+)|(?:w\[\d+\]))={macro}_(SIN|COS)\(((?:a\d+)|(?:w\[\d+\]))\);")
+    assign = re.compile(r"  ((?:a\d+)|(?:w\[\d+\]))=")
+    lines = code.split("\n")
+    out: list[str] = []
+    k = 0
+    while k < len(lines):  # one function at a time: its body runs to the closing brace at column 0
+        if not (lines[k].startswith("static ") and lines[k].endswith("{")):
+            out.append(lines[k])
+            k += 1
+            continue
+        end = lines.index("}", k)
+        body = lines[k + 1 : end]
+        n_pairs = 0
+        for i, line in enumerate(body):
+            m = trig.fullmatch(line)
+            if m is None or m.group(1) == m.group(3):  # not a trig statement, or it overwrites its argument
+                continue
+            lhs, kind, arg = m.groups()
+            other = "COS" if kind == "SIN" else "SIN"
+            for j in range(i + 1, len(body)):
+                n = trig.fullmatch(body[j])
+                if n is not None and n.group(2) == other and n.group(3) == arg:
+                    local = f"sc{n_pairs}"
+                    s, c_ = (lhs, local) if kind == "SIN" else (local, lhs)
+                    body[i] = f"  {macro}_SINCOS({arg}, &{s}, &{c_});"
+                    body[j] = f"  {n.group(1)}={local};"
+                    n_pairs += 1
+                    break
+                a = assign.match(body[j])
+                if a is not None and a.group(1) == arg:  # the argument changes: no pair
+                    break
+        out.append(lines[k])
+        if n_pairs:
+            names = [f"sc{q}" for q in range(n_pairs)]
+            out += [f"  {real} {', '.join(names[q : q + 12])};" for q in range(0, n_pairs, 12)]
+        out += body
+        out.append("}")
+        k = end + 1
+    return "\n".join(out)
 
 
 def _with_slots(line: str, values: list[int], slot: dict[int, int]) -> str:

@@ -52,8 +52,9 @@ class Figures:
 
 
 def _base(name: str) -> str:
-    """A symbol without its linker and clone suffixes: ``sin@plt`` -> ``sin``, ``f.constprop.0`` -> ``f``."""
-    return name.split("@")[0].split(".")[0]
+    """A symbol without its linker and clone suffixes and a relocation's addend: ``sin@plt`` -> ``sin``,
+    ``f.constprop.0`` -> ``f``, ``sincos-0x4`` -> ``sincos``."""
+    return re.split(r"[@+\-]", name)[0].split(".")[0]
 
 
 def parse(disassembly: str, fp: re.Pattern[str]) -> tuple[dict[str, Symbol], dict[tuple[str, str], int]]:

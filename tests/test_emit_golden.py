@@ -132,7 +132,7 @@ def test_a_long_kernel_in_parts_computes_the_same_operations(tmp_path):
         vals.append(ca.sin(vals[-1]) * vals[k // 3] + ca.cos(vals[-3]))
     out = ca.vertcat(*vals[-5:], vals[12], vals[40])
     fn = ca.Function("long", [x], [out], ["x"], ["y"])
-    whole = make_kernel(fn, "m_long_", "m_real", "M").code
+    whole = make_kernel(fn, "m_long_", "m_real", "M", pair=False).code  # split as CasADi wrote it
     assert "part0" not in whole  # far below the size at which the generator splits
     split, slots = split_kernel(whole, "m_long_", "m_real", "M", above=20, size=15)
     n_parts = split.count("static M_NOINLINE void m_long_part")

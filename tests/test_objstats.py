@@ -101,3 +101,20 @@ def test_list_gives_the_host_figures():
     assert ctrl["fp"] > 100 and ctrl["libm"].get("atan2", 0) > 0, ctrl
     text = subprocess.run([sys.executable, "-m", "roughgen.cli", "list"], capture_output=True, text=True).stdout
     assert f"ops={fns['ctrl']['ops']}  host fp={ctrl['fp']}" in text, text[:2000]
+
+
+def test_an_objects_call_is_named_by_its_relocation():
+    """In an object not yet linked a call's target is its relocation's symbol (with an addend)."""
+    text = "\n".join(
+        [
+            "0000000000000000 <f>:",
+            "   0:\tmulsd  %xmm1,%xmm0",
+            "   4:\tcall   9 <f+0x9>",
+            "\t\t\t5: R_X86_64_PLT32\tsincos-0x4",
+            "   9:\tcall   e <f+0xe>",
+            "\t\t\ta: R_X86_64_PLT32\tg-0x4",
+            "0000000000000010 <g>:",
+            "  10:\tdivsd  %xmm1,%xmm0",
+        ]
+    )
+    assert figures(*parse(text, X86_FP), ["f"])["f"] == Figures(2, {"sincos": 1})

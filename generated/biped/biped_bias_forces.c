@@ -7,6 +7,7 @@ static biped_real biped_bias_forces_sq(biped_real x) { return x*x;}
 
 /* bias_forces:(q[19],v[18])->(b[18]) */
 static int biped_bias_forces_f0(const biped_real** arg, biped_real** res, int* iw, biped_real* w, int mem) {
+  biped_real sc0, sc1, sc2, sc3, sc4, sc5, sc6, sc7, sc8, sc9, sc10, sc11;
   (void)iw; (void)w; (void)mem;
   biped_real a000, a001, a002, a003, a004, a005, a006, a007, a008, a009, a010, a011;
   biped_real a012, a013, a014, a015, a016, a017, a018, a019, a020, a021, a022, a023;
@@ -65,12 +66,12 @@ static int biped_bias_forces_f0(const biped_real** arg, biped_real** res, int* i
   a011=(a011-a017);
   a002=(a002+a011);
   a011=arg[0]? arg[0][13] : 0;
-  a017=BIPED_COS(a011);
+  BIPED_SINCOS(a011, &sc0, &a017);
   a018=BIPED_LIT(1.5000000000000000e+00);
   a019=BIPED_LIT(1.9620000000000001e+01);
   a020=(a019*a006);
   a021=(a017*a020);
-  a011=BIPED_SIN(a011);
+  a011=sc0;
   a004=(a003*a004);
   a005=(a001*a005);
   a004=(a004+a005);
@@ -118,9 +119,9 @@ static int biped_bias_forces_f0(const biped_real** arg, biped_real** res, int* i
   a036=(a021-a036);
   a039=(a018*a036);
   a040=arg[0]? arg[0][14] : 0;
-  a041=BIPED_COS(a040);
+  BIPED_SINCOS(a040, &sc1, &a041);
   a042=(a041*a033);
-  a040=BIPED_SIN(a040);
+  a040=sc1;
   a043=(a040*a037);
   a042=(a042+a043);
   a043=(a041*a034);
@@ -141,10 +142,10 @@ static int biped_bias_forces_f0(const biped_real** arg, biped_real** res, int* i
   a046=(a046-a049);
   a039=(a039+a046);
   a046=arg[0]? arg[0][15] : 0;
-  a049=BIPED_COS(a046);
+  BIPED_SINCOS(a046, &sc2, &a049);
   a050=BIPED_LIT(6.);
   a051=(a049*a036);
-  a046=BIPED_SIN(a046);
+  a046=sc2;
   a052=BIPED_LIT(9.8100000000000005e+00);
   a053=BIPED_LIT(1.);
   a001=biped_bias_forces_sq(a001);
@@ -204,13 +205,13 @@ static int biped_bias_forces_f0(const biped_real** arg, biped_real** res, int* i
   a064=(a064-a069);
   a059=(a059+a064);
   a064=arg[0]? arg[0][16] : 0;
-  a069=BIPED_COS(a064);
+  BIPED_SINCOS(a064, &sc3, &a069);
   a070=BIPED_LIT(3.5000000000000000e+00);
   a071=-BIPED_LIT(4.0000000000000002e-01);
   a072=(a071*a061);
   a073=(a051+a072);
   a074=(a069*a073);
-  a064=BIPED_SIN(a064);
+  a064=sc3;
   a036=(a046*a036);
   a075=(a049*a001);
   a036=(a036+a075);
@@ -251,11 +252,11 @@ static int biped_bias_forces_f0(const biped_real** arg, biped_real** res, int* i
   a083=(a083-a088);
   a079=(a079+a083);
   a083=arg[0]? arg[0][17] : 0;
-  a088=BIPED_COS(a083);
+  BIPED_SINCOS(a083, &sc4, &a088);
   a089=BIPED_LIT(5.0000000000000000e-01);
   a072=(a074+a072);
   a090=(a088*a072);
-  a083=BIPED_SIN(a083);
+  a083=sc4;
   a073=(a064*a073);
   a091=(a069*a036);
   a073=(a073+a091);
@@ -291,9 +292,9 @@ static int biped_bias_forces_f0(const biped_real** arg, biped_real** res, int* i
   a101=(a097*a090);
   a102=-BIPED_LIT(7.5300000000000034e-02);
   a103=arg[0]? arg[0][18] : 0;
-  a104=BIPED_COS(a103);
+  BIPED_SINCOS(a103, &sc5, &a104);
   a105=(a104*a061);
-  a103=BIPED_SIN(a103);
+  a103=sc5;
   a106=(a049*a028);
   a107=(a040*a032);
   a108=(a042*a055);
@@ -522,9 +523,9 @@ static int biped_bias_forces_f0(const biped_real** arg, biped_real** res, int* i
   a117=(a117-a036);
   a002=(a002+a117);
   a036=arg[0]? arg[0][7] : 0;
-  a059=BIPED_COS(a036);
+  BIPED_SINCOS(a036, &sc6, &a059);
   a124=(a059*a020);
-  a036=BIPED_SIN(a036);
+  a036=sc6;
   a112=(a036*a019);
   a124=(a124+a112);
   a112=(a059*a022);
@@ -562,9 +563,9 @@ static int biped_bias_forces_f0(const biped_real** arg, biped_real** res, int* i
   a141=(a124-a141);
   a144=(a018*a141);
   a145=arg[0]? arg[0][8] : 0;
-  a146=BIPED_COS(a145);
+  BIPED_SINCOS(a145, &sc7, &a146);
   a147=(a146*a138);
-  a145=BIPED_SIN(a145);
+  a145=sc7;
   a148=(a145*a142);
   a147=(a147+a148);
   a148=(a146*a139);
@@ -585,9 +586,9 @@ static int biped_bias_forces_f0(const biped_real** arg, biped_real** res, int* i
   a151=(a151-a154);
   a144=(a144+a151);
   a151=arg[0]? arg[0][9] : 0;
-  a154=BIPED_COS(a151);
+  BIPED_SINCOS(a151, &sc8, &a154);
   a155=(a154*a141);
-  a151=BIPED_SIN(a151);
+  a151=sc8;
   a156=(a146*a052);
   a019=(a059*a019);
   a020=(a036*a020);
@@ -638,11 +639,11 @@ static int biped_bias_forces_f0(const biped_real** arg, biped_real** res, int* i
   a164=(a164-a169);
   a160=(a160+a164);
   a164=arg[0]? arg[0][10] : 0;
-  a169=BIPED_COS(a164);
+  BIPED_SINCOS(a164, &sc9, &a169);
   a170=(a071*a161);
   a171=(a155+a170);
   a172=(a169*a171);
-  a164=BIPED_SIN(a164);
+  a164=sc9;
   a141=(a151*a141);
   a173=(a154*a156);
   a141=(a141+a173);
@@ -682,10 +683,10 @@ static int biped_bias_forces_f0(const biped_real** arg, biped_real** res, int* i
   a180=(a180-a185);
   a177=(a177+a180);
   a180=arg[0]? arg[0][11] : 0;
-  a185=BIPED_COS(a180);
+  BIPED_SINCOS(a180, &sc10, &a185);
   a170=(a172+a170);
   a186=(a185*a170);
-  a180=BIPED_SIN(a180);
+  a180=sc10;
   a171=(a164*a171);
   a187=(a169*a141);
   a171=(a171+a187);
@@ -719,9 +720,9 @@ static int biped_bias_forces_f0(const biped_real** arg, biped_real** res, int* i
   a190=(a190+a193);
   a193=(a097*a186);
   a197=arg[0]? arg[0][12] : 0;
-  a198=BIPED_COS(a197);
+  BIPED_SINCOS(a197, &sc11, &a198);
   a199=(a198*a161);
-  a197=BIPED_SIN(a197);
+  a197=sc11;
   a200=(a154*a134);
   a201=(a145*a137);
   a202=(a147*a020);

@@ -7,6 +7,7 @@ static biped_real biped_forward_dynamics_sq(biped_real x) { return x*x;}
 
 /* forward_dynamics:(q[19],v[18],tau[18])->(a[18]) */
 static int biped_forward_dynamics_f0(const biped_real** arg, biped_real** res, int* iw, biped_real* w, int mem) {
+  biped_real sc0, sc1, sc2, sc3, sc4, sc5, sc6, sc7, sc8, sc9, sc10, sc11;
   (void)iw; (void)w; (void)mem;
   biped_real a000, a001, a002, a003, a004, a005, a006, a007, a008, a009, a010, a011;
   biped_real a012, a013, a014, a015, a016, a017, a018, a019, a020, a021, a022, a023;
@@ -49,9 +50,9 @@ static int biped_forward_dynamics_f0(const biped_real** arg, biped_real** res, i
   a011=(a006*a008);
   a005=(a005-a011);
   a011=arg[0]? arg[0][13] : 0;
-  a012=BIPED_COS(a011);
+  BIPED_SINCOS(a011, &sc0, &a012);
   a013=(a012*a001);
-  a011=BIPED_SIN(a011);
+  a011=sc0;
   a014=(a011*a010);
   a013=(a013-a014);
   a014=BIPED_LIT(1.5000000000000000e+00);
@@ -83,9 +84,9 @@ static int biped_forward_dynamics_f0(const biped_real** arg, biped_real** res, i
   a030=(a020*a027);
   a018=(a018-a030);
   a030=arg[0]? arg[0][14] : 0;
-  a031=BIPED_COS(a030);
+  BIPED_SINCOS(a030, &sc1, &a031);
   a032=(a031*a013);
-  a030=BIPED_SIN(a030);
+  a030=sc1;
   a033=(a030*a020);
   a032=(a032+a033);
   a033=(a031*a016);
@@ -105,11 +106,11 @@ static int biped_forward_dynamics_f0(const biped_real** arg, biped_real** res, i
   a039=(a037*a038);
   a036=(a036-a039);
   a039=arg[0]? arg[0][15] : 0;
-  a040=BIPED_COS(a039);
+  BIPED_SINCOS(a039, &sc2, &a040);
   a041=arg[1]? arg[1][14] : 0;
   a042=(a032+a041);
   a043=BIPED_LIT(6.);
-  a039=BIPED_SIN(a039);
+  a039=sc2;
   a026=(a012*a026);
   a044=(a011*a022);
   a026=(a026+a044);
@@ -135,11 +136,11 @@ static int biped_forward_dynamics_f0(const biped_real** arg, biped_real** res, i
   a054=(a050*a051);
   a047=(a047-a054);
   a054=arg[0]? arg[0][16] : 0;
-  a055=BIPED_COS(a054);
+  BIPED_SINCOS(a054, &sc3, &a055);
   a056=arg[1]? arg[1][15] : 0;
   a057=(a042+a056);
   a058=BIPED_LIT(3.5000000000000000e+00);
-  a054=BIPED_SIN(a054);
+  a054=sc3;
   a059=(a040*a044);
   a060=(a039*a033);
   a059=(a059-a060);
@@ -166,11 +167,11 @@ static int biped_forward_dynamics_f0(const biped_real** arg, biped_real** res, i
   a070=(a065*a067);
   a064=(a064-a070);
   a070=arg[0]? arg[0][17] : 0;
-  a071=BIPED_COS(a070);
+  BIPED_SINCOS(a070, &sc4, &a071);
   a072=arg[1]? arg[1][16] : 0;
   a073=(a057+a072);
   a074=BIPED_LIT(5.0000000000000000e-01);
-  a070=BIPED_SIN(a070);
+  a070=sc4;
   a061=(a055*a061);
   a075=(a054*a045);
   a061=(a061-a075);
@@ -190,9 +191,9 @@ static int biped_forward_dynamics_f0(const biped_real** arg, biped_real** res, i
   a082=(a079*a081);
   a078=(a078-a082);
   a082=arg[0]? arg[0][18] : 0;
-  a083=BIPED_COS(a082);
+  BIPED_SINCOS(a082, &sc5, &a083);
   a084=(a083*a073);
-  a082=BIPED_SIN(a082);
+  a082=sc5;
   a085=(a082*a079);
   a084=(a084+a085);
   a085=BIPED_LIT(1.5039999999999996e+00);
@@ -1326,9 +1327,9 @@ static int biped_forward_dynamics_f0(const biped_real** arg, biped_real** res, i
   a084=(a084-a032);
   a005=(a005+a084);
   a032=arg[0]? arg[0][7] : 0;
-  a038=BIPED_COS(a032);
+  BIPED_SINCOS(a032, &sc6, &a038);
   a069=(a038*a001);
-  a032=BIPED_SIN(a032);
+  a032=sc6;
   a151=(a032*a010);
   a069=(a069-a151);
   a151=BIPED_LIT(1.0000000000000001e-01);
@@ -1353,9 +1354,9 @@ static int biped_forward_dynamics_f0(const biped_real** arg, biped_real** res, i
   a129=(a167*a103);
   a053=(a053-a129);
   a129=arg[0]? arg[0][8] : 0;
-  a119=BIPED_COS(a129);
+  BIPED_SINCOS(a129, &sc7, &a119);
   a107=(a119*a069);
-  a129=BIPED_SIN(a129);
+  a129=sc7;
   a116=(a129*a167);
   a107=(a107+a116);
   a116=(a119*a147);
@@ -1375,10 +1376,10 @@ static int biped_forward_dynamics_f0(const biped_real** arg, biped_real** res, i
   a062=(a073*a100);
   a081=(a081-a062);
   a062=arg[0]? arg[0][9] : 0;
-  a076=BIPED_COS(a062);
+  BIPED_SINCOS(a062, &sc8, &a076);
   a188=arg[1]? arg[1][8] : 0;
   a189=(a107+a188);
-  a062=BIPED_SIN(a062);
+  a062=sc8;
   a025=(a038*a025);
   a022=(a032*a022);
   a025=(a025+a022);
@@ -1403,10 +1404,10 @@ static int biped_forward_dynamics_f0(const biped_real** arg, biped_real** res, i
   a198=(a195*a196);
   a192=(a192-a198);
   a198=arg[0]? arg[0][10] : 0;
-  a199=BIPED_COS(a198);
+  BIPED_SINCOS(a198, &sc9, &a199);
   a200=arg[1]? arg[1][9] : 0;
   a201=(a189+a200);
-  a198=BIPED_SIN(a198);
+  a198=sc9;
   a202=(a076*a022);
   a203=(a062*a116);
   a202=(a202-a203);
@@ -1431,10 +1432,10 @@ static int biped_forward_dynamics_f0(const biped_real** arg, biped_real** res, i
   a211=(a207*a209);
   a206=(a206-a211);
   a211=arg[0]? arg[0][11] : 0;
-  a212=BIPED_COS(a211);
+  BIPED_SINCOS(a211, &sc10, &a212);
   a213=arg[1]? arg[1][10] : 0;
   a214=(a201+a213);
-  a211=BIPED_SIN(a211);
+  a211=sc10;
   a203=(a199*a203);
   a215=(a198*a190);
   a203=(a203-a215);
@@ -1454,9 +1455,9 @@ static int biped_forward_dynamics_f0(const biped_real** arg, biped_real** res, i
   a222=(a219*a221);
   a218=(a218-a222);
   a222=arg[0]? arg[0][12] : 0;
-  a223=BIPED_COS(a222);
+  BIPED_SINCOS(a222, &sc11, &a223);
   a224=(a223*a214);
-  a222=BIPED_SIN(a222);
+  a222=sc11;
   a225=(a222*a219);
   a224=(a224+a225);
   a225=(a223*a216);

@@ -7,6 +7,7 @@ static biped_real biped_integrate_sq(biped_real x) { return x*x;}
 
 /* integrate:(q[19],v[18])->(q_next[19]) */
 static int biped_integrate_f0(const biped_real** arg, biped_real** res, int* iw, biped_real* w, int mem) {
+  biped_real sc0;
   (void)iw; (void)w; (void)mem;
   biped_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
   biped_real a12, a13, a14, a15, a16, a17;
@@ -103,7 +104,7 @@ static int biped_integrate_f0(const biped_real** arg, biped_real** res, int* iw,
   a17=(a17+a09);
   a09=BIPED_SQRT(a17);
   a00=(a00<a09);
-  a14=BIPED_SIN(a09);
+  BIPED_SINCOS(a09, &a14, &sc0);
   a10=BIPED_LIT(1.0000000000000001e-30);
   a10=(a09+a10);
   a14=(a14/a10);
@@ -116,7 +117,7 @@ static int biped_integrate_f0(const biped_real** arg, biped_real** res, int* iw,
   a14=(a14+a00);
   a05=(a14*a05);
   a00=(a07*a05);
-  a09=BIPED_COS(a09);
+  a09=sc0;
   a02=(a04*a09);
   a00=(a00+a02);
   a13=(a14*a13);

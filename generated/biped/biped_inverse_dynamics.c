@@ -7,6 +7,7 @@ static biped_real biped_inverse_dynamics_sq(biped_real x) { return x*x;}
 
 /* inverse_dynamics:(q[19],v[18],a[18])->(tau[18]) */
 static int biped_inverse_dynamics_f0(const biped_real** arg, biped_real** res, int* iw, biped_real* w, int mem) {
+  biped_real sc0, sc1, sc2, sc3, sc4, sc5, sc6, sc7, sc8, sc9, sc10, sc11;
   (void)iw; (void)w; (void)mem;
   biped_real a000, a001, a002, a003, a004, a005, a006, a007, a008, a009, a010, a011;
   biped_real a012, a013, a014, a015, a016, a017, a018, a019, a020, a021, a022, a023;
@@ -72,7 +73,7 @@ static int biped_inverse_dynamics_f0(const biped_real** arg, biped_real** res, i
   a013=(a013-a018);
   a008=(a008+a013);
   a013=arg[0]? arg[0][13] : 0;
-  a018=BIPED_COS(a013);
+  BIPED_SINCOS(a013, &sc0, &a018);
   a019=BIPED_LIT(1.5000000000000000e+00);
   a020=-BIPED_LIT(8.0000000000000002e-02);
   a021=(a020*a009);
@@ -82,7 +83,7 @@ static int biped_inverse_dynamics_f0(const biped_real** arg, biped_real** res, i
   a024=(a021-a024);
   a024=(a001+a024);
   a025=(a018*a024);
-  a013=BIPED_SIN(a013);
+  a013=sc0;
   a026=arg[2]? arg[2][1] : 0;
   a006=(a005*a006);
   a007=(a003*a007);
@@ -137,9 +138,9 @@ static int biped_inverse_dynamics_f0(const biped_real** arg, biped_real** res, i
   a039=(a025+a039);
   a042=(a019*a039);
   a043=arg[0]? arg[0][14] : 0;
-  a044=BIPED_COS(a043);
+  BIPED_SINCOS(a043, &sc1, &a044);
   a045=(a044*a036);
-  a043=BIPED_SIN(a043);
+  a043=sc1;
   a046=(a043*a040);
   a045=(a045+a046);
   a046=(a044*a037);
@@ -160,10 +161,10 @@ static int biped_inverse_dynamics_f0(const biped_real** arg, biped_real** res, i
   a049=(a049-a052);
   a042=(a042+a049);
   a049=arg[0]? arg[0][15] : 0;
-  a052=BIPED_COS(a049);
+  BIPED_SINCOS(a049, &sc2, &a052);
   a053=BIPED_LIT(6.);
   a054=(a052*a039);
-  a049=BIPED_SIN(a049);
+  a049=sc2;
   a055=arg[2]? arg[2][2] : 0;
   a056=BIPED_LIT(9.8100000000000005e+00);
   a057=BIPED_LIT(1.);
@@ -237,13 +238,13 @@ static int biped_inverse_dynamics_f0(const biped_real** arg, biped_real** res, i
   a068=(a068-a073);
   a061=(a061+a068);
   a068=arg[0]? arg[0][16] : 0;
-  a073=BIPED_COS(a068);
+  BIPED_SINCOS(a068, &sc3, &a073);
   a074=BIPED_LIT(3.5000000000000000e+00);
   a075=-BIPED_LIT(4.0000000000000002e-01);
   a076=(a075*a065);
   a076=(a054+a076);
   a077=(a073*a076);
-  a068=BIPED_SIN(a068);
+  a068=sc3;
   a039=(a049*a039);
   a078=(a052*a057);
   a039=(a039+a078);
@@ -286,12 +287,12 @@ static int biped_inverse_dynamics_f0(const biped_real** arg, biped_real** res, i
   a087=(a087-a092);
   a082=(a082+a087);
   a087=arg[0]? arg[0][17] : 0;
-  a092=BIPED_COS(a087);
+  BIPED_SINCOS(a087, &sc4, &a092);
   a093=BIPED_LIT(5.0000000000000000e-01);
   a094=(a075*a084);
   a094=(a077+a094);
   a095=(a092*a094);
-  a087=BIPED_SIN(a087);
+  a087=sc4;
   a076=(a068*a076);
   a096=(a073*a039);
   a076=(a076+a096);
@@ -327,11 +328,11 @@ static int biped_inverse_dynamics_f0(const biped_real** arg, biped_real** res, i
   a106=(a102*a095);
   a107=-BIPED_LIT(7.5300000000000034e-02);
   a108=arg[0]? arg[0][18] : 0;
-  a109=BIPED_COS(a108);
+  BIPED_SINCOS(a108, &sc5, &a109);
   a110=arg[2]? arg[2][16] : 0;
   a110=(a084+a110);
   a111=(a109*a110);
-  a108=BIPED_SIN(a108);
+  a108=sc5;
   a112=arg[2]? arg[2][13] : 0;
   a112=(a024+a112);
   a113=(a052*a112);
@@ -566,13 +567,13 @@ static int biped_inverse_dynamics_f0(const biped_real** arg, biped_real** res, i
   a124=(a124-a039);
   a008=(a008+a124);
   a039=arg[0]? arg[0][7] : 0;
-  a061=BIPED_COS(a039);
+  BIPED_SINCOS(a039, &sc6, &a061);
   a131=BIPED_LIT(1.0000000000000001e-01);
   a119=(a131*a023);
   a021=(a021-a119);
   a021=(a001+a021);
   a119=(a061*a021);
-  a039=BIPED_SIN(a039);
+  a039=sc6;
   a141=(a039*a006);
   a119=(a119+a141);
   a141=(a061*a007);
@@ -613,9 +614,9 @@ static int biped_inverse_dynamics_f0(const biped_real** arg, biped_real** res, i
   a149=(a119+a149);
   a152=(a019*a149);
   a153=arg[0]? arg[0][8] : 0;
-  a154=BIPED_COS(a153);
+  BIPED_SINCOS(a153, &sc7, &a154);
   a155=(a154*a146);
-  a153=BIPED_SIN(a153);
+  a153=sc7;
   a156=(a153*a150);
   a155=(a155+a156);
   a156=(a154*a147);
@@ -636,9 +637,9 @@ static int biped_inverse_dynamics_f0(const biped_real** arg, biped_real** res, i
   a159=(a159-a162);
   a152=(a152+a159);
   a159=arg[0]? arg[0][9] : 0;
-  a162=BIPED_COS(a159);
+  BIPED_SINCOS(a159, &sc8, &a162);
   a163=(a162*a149);
-  a159=BIPED_SIN(a159);
+  a159=sc8;
   a164=(a131*a002);
   a164=(a055+a164);
   a165=(a154*a164);
@@ -701,11 +702,11 @@ static int biped_inverse_dynamics_f0(const biped_real** arg, biped_real** res, i
   a175=(a175-a180);
   a169=(a169+a175);
   a175=arg[0]? arg[0][10] : 0;
-  a180=BIPED_COS(a175);
+  BIPED_SINCOS(a175, &sc9, &a180);
   a181=(a075*a172);
   a181=(a163+a181);
   a182=(a180*a181);
-  a175=BIPED_SIN(a175);
+  a175=sc9;
   a149=(a159*a149);
   a183=(a162*a165);
   a149=(a149+a183);
@@ -747,11 +748,11 @@ static int biped_inverse_dynamics_f0(const biped_real** arg, biped_real** res, i
   a191=(a191-a196);
   a187=(a187+a191);
   a191=arg[0]? arg[0][11] : 0;
-  a196=BIPED_COS(a191);
+  BIPED_SINCOS(a191, &sc10, &a196);
   a197=(a075*a188);
   a197=(a182+a197);
   a198=(a196*a197);
-  a191=BIPED_SIN(a191);
+  a191=sc10;
   a181=(a175*a181);
   a199=(a180*a149);
   a181=(a181+a199);
@@ -785,11 +786,11 @@ static int biped_inverse_dynamics_f0(const biped_real** arg, biped_real** res, i
   a202=(a202+a205);
   a205=(a102*a198);
   a209=arg[0]? arg[0][12] : 0;
-  a210=BIPED_COS(a209);
+  BIPED_SINCOS(a209, &sc11, &a210);
   a211=arg[2]? arg[2][10] : 0;
   a211=(a188+a211);
   a212=(a210*a211);
-  a209=BIPED_SIN(a209);
+  a209=sc11;
   a213=arg[2]? arg[2][7] : 0;
   a213=(a007+a213);
   a214=(a162*a213);

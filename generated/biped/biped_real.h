@@ -80,6 +80,17 @@ typedef double biped_real;
 #define BIPED_REMAINDER(...) remainder(__VA_ARGS__)
 #endif
 
+/* The sine and cosine of one angle in one call where that is cheaper: glibc's sincos (one argument
+ * reduction for both), through the compiler's builtin; elsewhere the two calls (newlib's sincosf on
+ * the Cortex-M4 costs more than its sinf and cosf). */
+#if defined(__GNUC__) && defined(__GLIBC__) && defined(ROUGHGEN_SINGLE)
+#define BIPED_SINCOS(x, s, c) __builtin_sincosf(x, s, c)
+#elif defined(__GNUC__) && defined(__GLIBC__)
+#define BIPED_SINCOS(x, s, c) __builtin_sincos(x, s, c)
+#else
+#define BIPED_SINCOS(x, s, c) (*(s) = BIPED_SIN(x), *(c) = BIPED_COS(x))
+#endif
+
 /* A long kernel is emitted in parts; GCC must not inline them back into one basic block. */
 #if defined(__GNUC__)
 #define BIPED_NOINLINE __attribute__((noinline))

@@ -7,6 +7,7 @@ static biped_real biped_rnea_derivatives_sq(biped_real x) { return x*x;}
 
 /* rnea_derivatives:(q[19],v[18],a[18])->(dtau_dq[18x18],dtau_dv[18x18]) */
 static BIPED_NOINLINE void biped_rnea_derivatives_part0(const biped_real** arg, biped_real** res, biped_real* restrict w) {
+  biped_real sc0, sc1, sc2, sc3, sc4, sc5;
   biped_real a001, a002, a003, a004, a005, a006, a007, a008, a009, a011, a019, a021;
   biped_real a023, a026, a028, a029, a030, a031, a034, a035, a036, a037, a038, a039;
   biped_real a040, a043, a047, a050, a051, a053, a054, a056, a057, a059, a061, a069;
@@ -81,15 +82,15 @@ static BIPED_NOINLINE void biped_rnea_derivatives_part0(const biped_real** arg, 
   w[23]=BIPED_LIT(1.5000000000000002e-01);
   w[24]=-BIPED_LIT(1.2000000000000002e+00);
   a026=arg[0]? arg[0][7] : 0;
-  w[25]=BIPED_SIN(a026);
+  BIPED_SINCOS(a026, &w[25], &sc0);
   a028=arg[0]? arg[0][9] : 0;
-  a029=BIPED_SIN(a028);
+  BIPED_SINCOS(a028, &a029, &sc1);
   a030=(w[25]*a029);
-  w[26]=BIPED_COS(a026);
+  w[26]=sc0;
   a031=arg[0]? arg[0][8] : 0;
-  w[27]=BIPED_SIN(a031);
+  BIPED_SINCOS(a031, &w[27], &sc2);
   w[28]=(w[26]*w[27]);
-  a028=BIPED_COS(a028);
+  a028=sc1;
   a034=(w[28]*a028);
   w[29]=(a030-a034);
   a034=(w[24]*w[29]);
@@ -100,9 +101,9 @@ static BIPED_NOINLINE void biped_rnea_derivatives_part0(const biped_real** arg, 
   a037=(w[28]*a029);
   w[32]=(a036+a037);
   a037=arg[0]? arg[0][10] : 0;
-  a038=BIPED_SIN(a037);
+  BIPED_SINCOS(a037, &a038, &sc3);
   a039=(w[32]*a038);
-  a037=BIPED_COS(a037);
+  a037=sc3;
   a040=(w[29]*a037);
   w[33]=(a039+a040);
   w[34]=(w[31]*w[33]);
@@ -121,9 +122,9 @@ static BIPED_NOINLINE void biped_rnea_derivatives_part0(const biped_real** arg, 
   a051=(w[29]*a038);
   w[44]=(a050-a051);
   a051=arg[0]? arg[0][11] : 0;
-  w[45]=BIPED_COS(a051);
+  BIPED_SINCOS(a051, &sc4, &w[45]);
   a053=(w[44]*w[45]);
-  w[46]=BIPED_SIN(a051);
+  w[46]=sc4;
   a054=(w[33]*w[46]);
   w[47]=(a053-a054);
   a054=(w[43]*w[47]);
@@ -132,11 +133,11 @@ static BIPED_NOINLINE void biped_rnea_derivatives_part0(const biped_real** arg, 
   a057=(w[33]*w[45]);
   w[49]=(a056+a057);
   a057=arg[0]? arg[0][12] : 0;
-  w[50]=BIPED_COS(a057);
+  BIPED_SINCOS(a057, &sc5, &w[50]);
   a059=(w[49]*w[50]);
-  w[51]=BIPED_COS(a031);
+  w[51]=sc2;
   w[52]=(w[26]*w[51]);
-  w[53]=BIPED_SIN(a057);
+  w[53]=sc5;
   a061=(w[52]*w[53]);
   w[54]=(a059-a061);
   a061=(w[48]*w[54]);
@@ -1060,6 +1061,7 @@ static BIPED_NOINLINE void biped_rnea_derivatives_part1(const biped_real** arg, 
 }
 
 static BIPED_NOINLINE void biped_rnea_derivatives_part2(const biped_real** arg, biped_real** res, biped_real* restrict w) {
+  biped_real sc0, sc1, sc2, sc3, sc4, sc5;
   biped_real a015, a042, a075, a079, a176, a354, a359, a361, a362, a363, a364, a365;
   biped_real a366, a367, a368, a369, a370, a371, a372, a373, a374, a376, a377, a378;
   biped_real a379, a382, a383, a384, a385, a386, a387, a388, a391, a393, a394, a396;
@@ -1182,15 +1184,15 @@ static BIPED_NOINLINE void biped_rnea_derivatives_part2(const biped_real** arg, 
   w[374]=(w[12]+a015);
   a372=(w[9]*w[374]);
   a374=arg[0]? arg[0][13] : 0;
-  w[375]=BIPED_SIN(a374);
+  BIPED_SINCOS(a374, &w[375], &sc0);
   a376=arg[0]? arg[0][15] : 0;
-  a377=BIPED_SIN(a376);
+  BIPED_SINCOS(a376, &a377, &sc1);
   a378=(w[375]*a377);
-  w[376]=BIPED_COS(a374);
+  w[376]=sc0;
   a379=arg[0]? arg[0][14] : 0;
-  w[377]=BIPED_SIN(a379);
+  BIPED_SINCOS(a379, &w[377], &sc2);
   w[378]=(w[376]*w[377]);
-  a376=BIPED_COS(a376);
+  a376=sc1;
   a382=(w[378]*a376);
   w[379]=(a378-a382);
   a382=(w[24]*w[379]);
@@ -1200,9 +1202,9 @@ static BIPED_NOINLINE void biped_rnea_derivatives_part2(const biped_real** arg, 
   a384=(w[378]*a377);
   w[381]=(a383+a384);
   a384=arg[0]? arg[0][16] : 0;
-  a385=BIPED_SIN(a384);
+  BIPED_SINCOS(a384, &a385, &sc3);
   a386=(w[381]*a385);
-  a384=BIPED_COS(a384);
+  a384=sc3;
   a387=(w[379]*a384);
   w[382]=(a386+a387);
   w[383]=(w[31]*w[382]);
@@ -1217,9 +1219,9 @@ static BIPED_NOINLINE void biped_rnea_derivatives_part2(const biped_real** arg, 
   a394=(w[379]*a385);
   w[389]=(a393-a394);
   a394=arg[0]? arg[0][17] : 0;
-  w[390]=BIPED_COS(a394);
+  BIPED_SINCOS(a394, &sc4, &w[390]);
   a396=(w[389]*w[390]);
-  w[391]=BIPED_SIN(a394);
+  w[391]=sc4;
   a397=(w[382]*w[391]);
   w[392]=(a396-a397);
   a397=(w[43]*w[392]);
@@ -1227,11 +1229,11 @@ static BIPED_NOINLINE void biped_rnea_derivatives_part2(const biped_real** arg, 
   a399=(w[382]*w[390]);
   w[393]=(a398+a399);
   a399=arg[0]? arg[0][18] : 0;
-  w[394]=BIPED_COS(a399);
+  BIPED_SINCOS(a399, &sc5, &w[394]);
   a401=(w[393]*w[394]);
-  w[395]=BIPED_COS(a379);
+  w[395]=sc2;
   w[396]=(w[376]*w[395]);
-  w[397]=BIPED_SIN(a399);
+  w[397]=sc5;
   a403=(w[396]*w[397]);
   w[398]=(a401-a403);
   a403=(w[48]*w[398]);

@@ -21,6 +21,8 @@ static rover_real rover_ctrl_sign(rover_real x) { return x<0 ? -1 : x>0 ? 1 : x;
 
 /* ctrl:(y,theta,c,c_ahead,c_preview,v,omega,delta,v_des,llt_limit,sliding,limiter,obs1[4],obs2[6],obs3[2],roll[2],roll_lin[2],delta_m,started)->(delta_cmd,v_cmd,v_max,alpha[2],beta,C[2],phi,llt,obs1_next[4],obs2_next[6],obs3_next[2],roll_next[2],roll_lin_next[2],delta_m_next,started_next) */
 static int rover_ctrl_f0(const rover_real** arg, rover_real** res, int* iw, rover_real* w, int mem) {
+  rover_real sc0, sc1, sc2, sc3, sc4, sc5, sc6, sc7, sc8, sc9, sc10, sc11;
+  rover_real sc12;
   (void)iw; (void)w; (void)mem;
   rover_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
   rover_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23;
@@ -101,7 +103,7 @@ static int rover_ctrl_f0(const rover_real** arg, rover_real** res, int* iw, rove
   a30=(a25+a30);
   a33=(a03*a26);
   a34=(a31+a13);
-  a35=ROVER_COS(a34);
+  ROVER_SINCOS(a34, &sc0, &a35);
   a35=(a33*a35);
   a36=(a26*a18);
   a36=(a06-a36);
@@ -272,10 +274,10 @@ static int rover_ctrl_f0(const rover_real** arg, rover_real** res, int* iw, rove
   a16=(a30-a19);
   a16=(a07*a16);
   a19=(a19+a16);
-  a16=ROVER_SIN(a19);
+  ROVER_SINCOS(a19, &a16, &sc1);
   a37=(a05*a16);
   a40=rover_ctrl_sq(a22);
-  a36=ROVER_COS(a19);
+  a36=sc1;
   a14=(a05*a36);
   a14=rover_ctrl_sq(a14);
   a14=(a40-a14);
@@ -368,7 +370,7 @@ static int rover_ctrl_f0(const rover_real** arg, rover_real** res, int* iw, rove
   a32=ROVER_LIT(1.0000000000000000e-02);
   a26=arg[15]? arg[15][1] : 0;
   a28=ROVER_LIT(1.1772000000000000e+03);
-  a15=ROVER_SIN(a29);
+  ROVER_SINCOS(a29, &a15, &sc2);
   a45=(a28*a15);
   a48=ROVER_LIT(120.);
   a17=(a19-a17);
@@ -380,7 +382,7 @@ static int rover_ctrl_f0(const rover_real** arg, rover_real** res, int* iw, rove
   a04=ROVER_COS(a04);
   a17=(a17*a04);
   a49=(a48*a17);
-  a50=ROVER_COS(a29);
+  a50=sc2;
   a51=(a49*a50);
   a45=(a45+a51);
   a51=ROVER_LIT(4.8000000000000007e+01);
@@ -401,9 +403,9 @@ static int rover_ctrl_f0(const rover_real** arg, rover_real** res, int* iw, rove
   a26=(a26+a45);
   a45=(a32*a26);
   a29=(a29+a45);
-  a45=ROVER_SIN(a29);
+  ROVER_SINCOS(a29, &a45, &sc3);
   a53=(a28*a45);
-  a54=ROVER_COS(a29);
+  a54=sc3;
   a55=(a49*a54);
   a53=(a53+a55);
   a45=(a51*a45);
@@ -418,9 +420,9 @@ static int rover_ctrl_f0(const rover_real** arg, rover_real** res, int* iw, rove
   a26=(a26+a53);
   a53=(a32*a26);
   a29=(a29+a53);
-  a53=ROVER_SIN(a29);
+  ROVER_SINCOS(a29, &a53, &sc4);
   a45=(a28*a53);
-  a54=ROVER_COS(a29);
+  a54=sc4;
   a55=(a49*a54);
   a45=(a45+a55);
   a53=(a51*a53);
@@ -435,9 +437,9 @@ static int rover_ctrl_f0(const rover_real** arg, rover_real** res, int* iw, rove
   a26=(a26+a45);
   a45=(a32*a26);
   a29=(a29+a45);
-  a45=ROVER_SIN(a29);
+  ROVER_SINCOS(a29, &a45, &sc5);
   a53=(a28*a45);
-  a54=ROVER_COS(a29);
+  a54=sc5;
   a55=(a49*a54);
   a53=(a53+a55);
   a45=(a51*a45);
@@ -452,9 +454,9 @@ static int rover_ctrl_f0(const rover_real** arg, rover_real** res, int* iw, rove
   a26=(a26+a53);
   a53=(a32*a26);
   a29=(a29+a53);
-  a53=ROVER_SIN(a29);
+  ROVER_SINCOS(a29, &a53, &sc6);
   a45=(a28*a53);
-  a54=ROVER_COS(a29);
+  a54=sc6;
   a55=(a49*a54);
   a45=(a45+a55);
   a53=(a51*a53);
@@ -469,9 +471,9 @@ static int rover_ctrl_f0(const rover_real** arg, rover_real** res, int* iw, rove
   a26=(a26+a45);
   a45=(a32*a26);
   a29=(a29+a45);
-  a45=ROVER_SIN(a29);
+  ROVER_SINCOS(a29, &a45, &sc7);
   a53=(a28*a45);
-  a54=ROVER_COS(a29);
+  a54=sc7;
   a55=(a49*a54);
   a53=(a53+a55);
   a45=(a51*a45);
@@ -486,9 +488,9 @@ static int rover_ctrl_f0(const rover_real** arg, rover_real** res, int* iw, rove
   a26=(a26+a53);
   a53=(a32*a26);
   a29=(a29+a53);
-  a53=ROVER_SIN(a29);
+  ROVER_SINCOS(a29, &a53, &sc8);
   a45=(a28*a53);
-  a54=ROVER_COS(a29);
+  a54=sc8;
   a55=(a49*a54);
   a45=(a45+a55);
   a53=(a51*a53);
@@ -503,9 +505,9 @@ static int rover_ctrl_f0(const rover_real** arg, rover_real** res, int* iw, rove
   a26=(a26+a45);
   a45=(a32*a26);
   a29=(a29+a45);
-  a45=ROVER_SIN(a29);
+  ROVER_SINCOS(a29, &a45, &sc9);
   a53=(a28*a45);
-  a54=ROVER_COS(a29);
+  a54=sc9;
   a55=(a49*a54);
   a53=(a53+a55);
   a45=(a51*a45);
@@ -520,9 +522,9 @@ static int rover_ctrl_f0(const rover_real** arg, rover_real** res, int* iw, rove
   a26=(a26+a53);
   a53=(a32*a26);
   a29=(a29+a53);
-  a53=ROVER_SIN(a29);
+  ROVER_SINCOS(a29, &a53, &sc10);
   a45=(a28*a53);
-  a54=ROVER_COS(a29);
+  a54=sc10;
   a55=(a49*a54);
   a45=(a45+a55);
   a53=(a51*a53);
@@ -537,9 +539,9 @@ static int rover_ctrl_f0(const rover_real** arg, rover_real** res, int* iw, rove
   a26=(a26+a45);
   a45=(a32*a26);
   a29=(a29+a45);
-  a45=ROVER_SIN(a29);
+  ROVER_SINCOS(a29, &a45, &sc11);
   a53=(a28*a45);
-  a54=ROVER_COS(a29);
+  a54=sc11;
   a55=(a49*a54);
   a53=(a53+a55);
   a45=(a51*a45);
@@ -697,11 +699,11 @@ static int rover_ctrl_f0(const rover_real** arg, rover_real** res, int* iw, rove
   if (res[5]!=0) res[5][0]=a39;
   if (res[5]!=0) res[5][1]=a25;
   if (res[6]!=0) res[6][0]=a29;
-  a05=ROVER_SIN(a29);
+  ROVER_SINCOS(a29, &a05, &sc12);
   a28=(a28*a05);
   a48=(a48*a05);
   a16=-ROVER_LIT(4.0000000000000002e-01);
-  a37=ROVER_COS(a29);
+  a37=sc12;
   a49=(a49*a37);
   a49=(a28+a49);
   a51=(a51*a05);
@@ -744,7 +746,7 @@ static int rover_ctrl_f0(const rover_real** arg, rover_real** res, int* iw, rove
   a48=(a48+a49);
   a28=(a28/a48);
   if (res[7]!=0) res[7][0]=a28;
-  a34=ROVER_SIN(a34);
+  a34=sc0;
   a22=(a22*a34);
   a34=ROVER_LIT(3.3999999999999999e+00);
   a34=(a34*a20);

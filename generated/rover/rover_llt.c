@@ -7,11 +7,12 @@ static rover_real rover_llt_sq(rover_real x) { return x*x;}
 
 /* llt:(phi,phid,phidd,a_lat)->(llt) */
 static int rover_llt_f0(const rover_real** arg, rover_real** res, int* iw, rover_real* w, int mem) {
+  rover_real sc0;
   (void)iw; (void)w; (void)mem;
   rover_real a0, a1, a2, a3, a4, a5, a6, a7, a8, a9;
   a0=ROVER_LIT(1.1772000000000000e+03);
   a1=arg[0]? arg[0][0] : 0;
-  a2=ROVER_SIN(a1);
+  ROVER_SINCOS(a1, &a2, &sc0);
   a0=(a0*a2);
   a3=ROVER_LIT(120.);
   a3=(a3*a2);
@@ -20,7 +21,7 @@ static int rover_llt_f0(const rover_real** arg, rover_real** res, int* iw, rover
   a6=(a5*a2);
   a7=arg[1]? arg[1][0] : 0;
   a7=rover_llt_sq(a7);
-  a1=ROVER_COS(a1);
+  a1=sc0;
   a8=(a7*a1);
   a6=(a6+a8);
   a8=(a4*a6);

@@ -19,6 +19,7 @@ static rover_real rover_observer_step_sq(rover_real x) { return x*x;}
 
 /* observer_step:(y,theta,c,v,omega,delta,m1[4],m2[6],m3[2],started)->(alpha[2],beta,C[2],m1_next[4],m2_next[6],m3_next[2]) */
 static int rover_observer_step_f0(const rover_real** arg, rover_real** res, int* iw, rover_real* w, int mem) {
+  rover_real sc0, sc1;
   (void)iw; (void)w; (void)mem;
   rover_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
   rover_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23;
@@ -81,7 +82,7 @@ static int rover_observer_step_f0(const rover_real** arg, rover_real** res, int*
   a10=(a20+a10);
   a26=(a21*a22);
   a27=(a25+a08);
-  a28=ROVER_COS(a27);
+  ROVER_SINCOS(a27, &sc0, &a28);
   a26=(a26*a28);
   a22=(a22*a13);
   a22=(a01-a22);
@@ -252,10 +253,10 @@ static int rover_observer_step_f0(const rover_real** arg, rover_real** res, int*
   a11=(a10-a24);
   a11=(a02*a11);
   a24=(a24+a11);
-  a11=ROVER_SIN(a24);
+  ROVER_SINCOS(a24, &a11, &sc1);
   a22=(a00*a11);
   a30=rover_observer_step_sq(a17);
-  a12=ROVER_COS(a24);
+  a12=sc1;
   a09=(a00*a12);
   a09=rover_observer_step_sq(a09);
   a30=(a30-a09);
@@ -277,7 +278,7 @@ static int rover_observer_step_f0(const rover_real** arg, rover_real** res, int*
   if (res[1]!=0) res[1][0]=a24;
   if (res[2]!=0) res[2][0]=a29;
   if (res[2]!=0) res[2][1]=a21;
-  a27=ROVER_SIN(a27);
+  a27=sc0;
   a17=(a17*a27);
   a27=ROVER_LIT(3.3999999999999999e+00);
   a27=(a27*a15);

@@ -80,6 +80,17 @@ typedef double rover_real;
 #define ROVER_REMAINDER(...) remainder(__VA_ARGS__)
 #endif
 
+/* The sine and cosine of one angle in one call where that is cheaper: glibc's sincos (one argument
+ * reduction for both), through the compiler's builtin; elsewhere the two calls (newlib's sincosf on
+ * the Cortex-M4 costs more than its sinf and cosf). */
+#if defined(__GNUC__) && defined(__GLIBC__) && defined(ROUGHGEN_SINGLE)
+#define ROVER_SINCOS(x, s, c) __builtin_sincosf(x, s, c)
+#elif defined(__GNUC__) && defined(__GLIBC__)
+#define ROVER_SINCOS(x, s, c) __builtin_sincos(x, s, c)
+#else
+#define ROVER_SINCOS(x, s, c) (*(s) = ROVER_SIN(x), *(c) = ROVER_COS(x))
+#endif
+
 /* A long kernel is emitted in parts; GCC must not inline them back into one basic block. */
 #if defined(__GNUC__)
 #define ROVER_NOINLINE __attribute__((noinline))

@@ -11,6 +11,7 @@ static rover_real rover_yaw_dyn_fmax(rover_real x, rover_real y) {
 
 /* yaw_dyn:(x[2],delta,v,C[2])->(x_dot[2],alpha[2]) */
 static int rover_yaw_dyn_f0(const rover_real** arg, rover_real** res, int* iw, rover_real* w, int mem) {
+  rover_real sc0;
   (void)iw; (void)w; (void)mem;
   rover_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
   rover_real a12;
@@ -21,11 +22,11 @@ static int rover_yaw_dyn_f0(const rover_real** arg, rover_real** res, int* iw, r
   a03=arg[0]? arg[0][0] : 0;
   a04=(a02*a03);
   a05=arg[0]? arg[0][1] : 0;
-  a06=ROVER_SIN(a05);
+  ROVER_SINCOS(a05, &a06, &sc0);
   a07=(a04*a06);
   a08=arg[2]? arg[2][0] : 0;
   a08=rover_yaw_dyn_sq(a08);
-  a09=ROVER_COS(a05);
+  a09=sc0;
   a10=(a04*a09);
   a10=rover_yaw_dyn_sq(a10);
   a08=(a08-a10);

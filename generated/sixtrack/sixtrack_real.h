@@ -80,6 +80,17 @@ typedef double sixtrack_real;
 #define SIXTRACK_REMAINDER(...) remainder(__VA_ARGS__)
 #endif
 
+/* The sine and cosine of one angle in one call where that is cheaper: glibc's sincos (one argument
+ * reduction for both), through the compiler's builtin; elsewhere the two calls (newlib's sincosf on
+ * the Cortex-M4 costs more than its sinf and cosf). */
+#if defined(__GNUC__) && defined(__GLIBC__) && defined(ROUGHGEN_SINGLE)
+#define SIXTRACK_SINCOS(x, s, c) __builtin_sincosf(x, s, c)
+#elif defined(__GNUC__) && defined(__GLIBC__)
+#define SIXTRACK_SINCOS(x, s, c) __builtin_sincos(x, s, c)
+#else
+#define SIXTRACK_SINCOS(x, s, c) (*(s) = SIXTRACK_SIN(x), *(c) = SIXTRACK_COS(x))
+#endif
+
 /* A long kernel is emitted in parts; GCC must not inline them back into one basic block. */
 #if defined(__GNUC__)
 #define SIXTRACK_NOINLINE __attribute__((noinline))
