@@ -172,6 +172,22 @@ typedef struct {
 
 int biped_rnea_derivatives(const biped_rnea_derivatives_in *in, biped_rnea_derivatives_out *out);
 
+/* biped_whole_body_terms: (q[19], v[18]) -> (M[18x18], b[18], J[66x18], Jdot_v[66], com[3]) */
+typedef struct {
+  biped_real q[19];
+  biped_real v[18];
+} biped_whole_body_terms_in;
+
+typedef struct {
+  biped_real M[18][18];
+  biped_real b[18];
+  biped_real J[66][18];
+  biped_real Jdot_v[66];
+  biped_real com[3];
+} biped_whole_body_terms_out;
+
+int biped_whole_body_terms(const biped_whole_body_terms_in *in, biped_whole_body_terms_out *out);
+
 /* biped_wbc_qp: (q[19], v[18], ref[34], tau_prev[12]) -> (H[30x30], g[30], A[62x30], lo[62], hi[62], T[12x30], t0[12], state[8]) */
 typedef struct {
   biped_real q[19];

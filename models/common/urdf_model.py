@@ -8,7 +8,8 @@ row), ``frame_jacobian(q)`` (6 rows per frame: linear over angular, world-aligne
 above) also ``inverse_dynamics(q, v, a)`` (``tau``, recursive Newton-Euler), ``forward_dynamics(q, v,
 tau)`` (``a``, articulated-body algorithm) and ``rnea_derivatives(q, v, a)``
 (``dtau_dq``, ``dtau_dv``: the derivatives of ``tau``, ``dq`` in the tangent space as Pinocchio's
-``computeRNEADerivatives``). ``roughgen generate --urdf PATH --name NAME`` creates such a folder.
+``computeRNEADerivatives``) and ``whole_body_terms(q, v)`` (``M``, ``b``, ``J``, ``Jdot_v``, ``com`` in one
+function, sharing their kinematics). ``roughgen generate --urdf PATH --name NAME`` creates such a folder.
 
 ``frames.toml`` may also set ``base = "fixed"`` or ``"floating"`` (by default read off the root link:
 see :func:`models.common.urdf.choose_base`), ``mend_inertia = true`` (bodies whose inertia is unphysical
@@ -47,8 +48,17 @@ FUNCTIONS = (
     "inverse_dynamics",
     "forward_dynamics",
     "rnea_derivatives",
+    "whole_body_terms",
 )
 DEFAULT_FUNCTIONS = FUNCTIONS[:6]
+#: ``whole_body_terms(q, v)``'s outputs: the separate function each equals, and its output's name there.
+WHOLE_BODY_TERMS = {
+    "mass_matrix": "M",
+    "bias_forces": "b",
+    "frame_jacobian": "J",
+    "frame_jdot_v": "Jdot_v",
+    "com": "com",
+}
 #: The function the Cortex-M4 app runs per golden vector (``deploy``, ``run-target``): the first of these
 #: the model generates, else its first function.
 TICK_FUNCTIONS = ("forward_dynamics", "inverse_dynamics", "bias_forces")
@@ -133,6 +143,19 @@ def _functions(fb: TreeDynamics, frames: list[str], wanted: tuple[str, ...]) -> 
         rotations = ca.vertcat(*(ca.reshape(r.T, 1, 9) for _, r in both))  # row-major per frame
         return ca.Function("frame_pose", [q], [positions, rotations], ["q"], ["p", "R"])
 
+    def whole_body() -> ca.Function:
+        """What a whole-body controller reads each tick, from one state in one function: the terms share
+        the kinematics (the generator's common subexpressions), where the separate functions each make
+        them again."""
+        terms = [
+            fb.mass_matrix(q),
+            fb.bias_forces(q, v),
+            ca.vertcat(*(fb.frame_jacobian(q, f) for f in frames)),
+            ca.vertcat(*(fb.frame_motion(q, v, f)[1] for f in frames)),
+            fb.com(q),
+        ]
+        return ca.Function("whole_body_terms", [q, v], terms, ["q", "v"], list(WHOLE_BODY_TERMS.values()))
+
     def derivatives() -> ca.Function:
         d_q, d_v = fb.rnea_derivatives(q, v, a)
         return ca.Function("rnea_derivatives", [q, v, a], [d_q, d_v], ["q", "v", "a"], ["dtau_dq", "dtau_dv"])
@@ -155,6 +178,7 @@ def _functions(fb: TreeDynamics, frames: list[str], wanted: tuple[str, ...]) -> 
             "forward_dynamics", [q, v, tau], [fb.forward_dynamics(q, v, tau)], ["q", "v", "tau"], ["a"]
         ),
         "rnea_derivatives": derivatives,
+        "whole_body_terms": whole_body,
     }
     return [makers[name]() for name in wanted]
 
