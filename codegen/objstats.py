@@ -46,10 +46,6 @@ class Figures:
     fp: int
     libm: dict[str, int]
 
-    def text(self) -> str:
-        calls = " ".join(f"{k} {v}" for k, v in sorted(self.libm.items()))
-        return f"fp={self.fp}" + (f" ({calls})" if calls else "")
-
 
 def _base(name: str) -> str:
     """A symbol without its linker and clone suffixes and a relocation's addend: ``sin@plt`` -> ``sin``,

@@ -75,7 +75,7 @@ def test_wrench_maps_to_the_corners_generalised_force(wbc):
         contact = -np.concatenate([a_dyn[:, nv:] @ x[nv:], t_mat[:, nv:] @ x[nv:]])
         np.testing.assert_allclose(contact, edge_force, rtol=1e-9, atol=1e-9 * np.max(np.abs(edge_force)))
         # the QP's face rows, on the scaled variables, are the faces on the wrench in N and N m
-        a_faces = np.array(out[2])[6 + wbc.nj : 6 + wbc.nj + 32, :]
+        a_faces = np.array(out[2])[wbc.rows["faces"], :]
         faces = np.concatenate([f @ (x[nv + 6 * k : nv + 6 * k + 6] * unit) for k, f in enumerate(wbc.faces)])
         np.testing.assert_allclose(a_faces @ x, faces, atol=1e-12)
         assert np.max(faces) <= 1e-9  # made by non-negative edge forces: inside

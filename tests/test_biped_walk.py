@@ -15,6 +15,9 @@ import numpy as np
 import pytest
 
 from codegen.registry import load_model
+from models.biped import HERE, load_params
+from models.biped.wbc import WBC
+from models.common.urdf import parse
 from sim.biped.control import WBCController
 from sim.biped.run import Scenario, run
 from tests.conftest import ROOT
@@ -45,6 +48,7 @@ def test_walks_two_steps_without_falling(walk):
 def test_logged_qp_solutions_are_feasible_and_equal_daqp(walk):
     _, log = walk
     wbc = load_model("biped").function("wbc_qp")
+    rows = WBC(parse(HERE / "model.urdf"), load_params()).rows
     ticks = np.linspace(10, len(log.t) - 1, 40).astype(int)
     worst = {"x": 0.0, "dyn": 0.0, "cone": 0.0, "tau_lim": 0.0, "tau": 0.0}
     for k in ticks:
@@ -56,10 +60,11 @@ def test_logged_qp_solutions_are_feasible_and_equal_daqp(walk):
         assert flag == 1, f"DAQP failed on tick {k}"
         ax = A @ x
         worst["x"] = max(worst["x"], np.max(np.abs(x - ref)) / max(1.0, np.max(np.abs(ref))))
-        worst["dyn"] = max(worst["dyn"], np.max(np.abs(ax[:6] - lo[:6])))
-        faces = slice(18, len(hi) - 12)  # between the base (6) and torque (12) rows and the wrenches (12)
+        assert len(hi) == rows["wrench"].stop
+        dyn, faces, tq = rows["dynamics"], rows["faces"], rows["torque"]
+        worst["dyn"] = max(worst["dyn"], np.max(np.abs(ax[dyn] - lo[dyn])))
         worst["cone"] = max(worst["cone"], max(0.0, np.max(ax[faces] - hi[faces])) / max(1.0, np.max(np.abs(ax))))
-        worst["tau_lim"] = max(worst["tau_lim"], max(0.0, np.max(ax[6:18] - hi[6:18]), np.max(lo[6:18] - ax[6:18])))
+        worst["tau_lim"] = max(worst["tau_lim"], max(0.0, np.max(ax[tq] - hi[tq]), np.max(lo[tq] - ax[tq])))
         tau = d["T"] @ x + d["t0"].ravel()
         worst["tau"] = max(worst["tau"], np.max(np.abs(tau - log.tau[k])))
     (ROOT / "out" / "checks" / "biped_qp_vs_daqp.json").write_text(json.dumps(worst, indent=2) + "\n")

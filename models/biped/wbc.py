@@ -146,7 +146,16 @@ class WBC:
         self.least = [
             np.linalg.cholesky(np.linalg.inv(g @ g.T)).T for g in (gn / WRENCH_UNIT[:, None] for gn in self.generators)
         ]
-        self.m = 6 + self.nj + sum(len(f) for f in self.faces) + self.n_w
+        n_faces = sum(len(f) for f in self.faces)
+        #: the QP's rows by kind, in their order: the base's dynamics, the torque limits, the cone faces
+        #: of both soles, the wrenches held at zero off contact
+        self.rows = {
+            "dynamics": slice(0, 6),
+            "torque": slice(6, 6 + self.nj),
+            "faces": slice(6 + self.nj, 6 + self.nj + n_faces),
+            "wrench": slice(6 + self.nj + n_faces, 6 + self.nj + n_faces + self.n_w),
+        }
+        self.m = self.rows["wrench"].stop
         limits = [j.effort for j in tree.moving]
         if any(e is None or e <= 0 for e in limits):
             raise BadValueError("every actuated joint needs a positive effort limit in the URDF")

@@ -1091,13 +1091,7 @@ static int solve(rg_qp_work *w, int n, int m, const rg_qp_real *H, const rg_qp_r
     if (status != RG_QP_OK) return status;
     for (i = 0; i < n; ++i)
       if (!all_finite(&H[i * n], i + 1)) return RG_QP_NOT_FINITE;
-    for (k = 0; k < mr; ++k) {
-      int r = w->orig_row[k];
-      rg_qp_real ax = dot(&A[r * n], w->xfix, n), tol = QP_CHECK * abs_dot(&A[r * n], w->xfix, n);
-      if ((lo[r] > -RG_QP_INF && lo[r] - ax > tol + QP_CHECK * QP_FABS(lo[r])) ||
-          (hi[r] < RG_QP_INF && ax - hi[r] > tol + QP_CHECK * QP_FABS(hi[r])))
-        return RG_QP_INFEASIBLE;
-    }
+    if (!holds(n, m, A, lo, hi, w->xfix)) return RG_QP_INFEASIBLE; /* the rows as given, as any answer's */
     for (j = 0; j < n; ++j) x[j] = w->xfix[j];
     return RG_QP_OK;
   }
