@@ -307,13 +307,13 @@ def split_kernel(
 
 def pair_sincos(code: str, real: str, macro: str) -> str:
     """In each function of ``code``, the sine and the cosine of one value computed by one call,
-    ``{MACRO}_SINCOS`` (one argument reduction for both where the C library has ``sincos``).
+    ``{MACRO}_SINCOS`` (the header's inline kernel: one argument reduction and two polynomials).
 
     CasADi writes ``aX={M}_COS(aY);`` and, later, ``aZ={M}_SIN(aY);`` as two statements; GCC merges
     such a pair only sometimes (in the biped's mass matrix, 4 of 12). Where ``aY`` keeps its value
     from the first statement to the second, the first becomes ``{M}_SINCOS(aY, &s, &c)`` with the
     other result in a local of its own (``scN``), and the second reads that local. The values are
-    the same: sin and cos of the same argument, correctly rounded or not as the library's are.
+    within an ulp or two of the library's (``real.h``).
     """
     trig = re.compile(rf"  ((?:a\d+)|(?:w\[\d+\]))={macro}_(SIN|COS)\(((?:a\d+)|(?:w\[\d+\]))\);")
     assign = re.compile(r"  ((?:a\d+)|(?:w\[\d+\]))=")

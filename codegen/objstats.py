@@ -55,15 +55,21 @@ def _base(name: str) -> str:
 
 def parse(disassembly: str, fp: re.Pattern[str]) -> tuple[dict[str, Symbol], dict[tuple[str, str], int]]:
     """Per symbol its floating-point instructions and the symbols it calls; and the maths library
-    calls by (caller, callee), each call site once."""
+    calls by (caller, callee), each call site once. A static function that several objects each
+    have under one name (the header's ``<model>_sincos_far``) is read once: its first copy."""
     symbols: dict[str, Symbol] = {}
     libm: dict[tuple[str, str], int] = {}
     current: str | None = None
+    copies: set[str] = set()  # the symbols read (by their full name)
     pending: str | None = None  # a call whose target a relocation line names
     for line in disassembly.splitlines():
         m = _SYMBOL.match(line.strip())
         if m:
             current = _base(m.group(1))
+            if m.group(1) in copies:  # another object's copy of a static function
+                current = None
+                continue
+            copies.add(m.group(1))
             symbols.setdefault(current, Symbol())
             continue
         if current is None:

@@ -269,3 +269,22 @@ def test_dynamics_functions_equal_pinocchio(robot, tmp_path):
             worst["vs_jacobian"] = max(worst["vs_jacobian"], rel(np.array(ours), np.array(ref)))
     record(f"dynamics_vs_pinocchio_{robot}", {"states": N_STATES, "nv": fb.nv, "max_rel_err": worst})
     assert max(worst.values()) <= 1e-9, worst
+
+
+def test_the_rotation_of_a_quaternion_is_that_of_its_unit_multiple():
+    """quat_matrix takes no square root: on any non-zero quaternion (scaled from 1e-3 to 1e3) it equals
+    Pinocchio's rotation of the normalised one, and it is orthonormal with determinant 1."""
+    quat = ca.SX.sym("quat", 4)
+    rot = ca.Function("rot", [quat], [quat_matrix(quat)])
+    rng = np.random.default_rng(7)
+    worst = 0.0
+    for _ in range(200):
+        x = rng.normal(size=4)
+        unit = x / np.linalg.norm(x)
+        ref = pin.Quaternion(unit[3], *unit[:3]).toRotationMatrix()  # (w, x, y, z)
+        for scale in (1e-3, 1.0, 1e3):
+            r = np.array(rot(scale * x))
+            worst = max(worst, np.abs(r - ref).max(), np.abs(r @ r.T - np.eye(3)).max())
+            assert np.linalg.det(r) == pytest.approx(1.0, abs=1e-12)
+    assert worst < 1e-13, worst
+    assert not np.isfinite(np.array(rot(np.zeros(4)))).all()  # no rotation: not a silent identity

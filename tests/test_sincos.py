@@ -1,12 +1,15 @@
 """The emitter's sine and cosine pairs (``codegen.emit.pair_sincos``): one call where the argument
-keeps its value between the two, never where it does not; and every biped kernel's pairs found."""
+keeps its value between the two, never where it does not; every biped kernel's pairs found; and the
+header's kernel that computes them as accurate as libm's calls."""
 
 from __future__ import annotations
 
 import re
+import subprocess
 
 from base import paths
 from codegen.emit import pair_sincos
+from codegen.targets import STRICT
 
 KERNEL = """static int m_f0(const m_real** arg, m_real** res, int* iw, m_real* w, int mem) {
   m_real a0, a1, a2, a3, a4, a5;
@@ -53,3 +56,56 @@ def test_every_biped_joint_angle_is_paired():
         text = (paths.generated_dir() / "biped" / f"biped_{name}.c").read_text()
         assert len(re.findall(r"BIPED_SINCOS\(", text)) == 12, name
         assert not re.search(r"BIPED_(SIN|COS)\(", text), name
+
+
+PROBE = r"""
+#include <float.h>
+#include <math.h>
+#include <stdio.h>
+#include "biped_real.h"
+/* The header's sine and cosine against libm's (double) on angles spread over the reduced range, at
+ * and next to multiples of pi/2, beyond the range and non-finite: the worst error in units of the
+ * last place of the precision's epsilon, and whether the non-finite ones give NaN. */
+int main(void) {
+  double worst = 0.0;
+  int nan_ok = 1;
+  const double unit = (double)(sizeof(biped_real) == sizeof(float) ? FLT_EPSILON : DBL_EPSILON);
+  const double span = sizeof(biped_real) == sizeof(float) ? 600.0 : 9000.0;
+  for (long i = 0; i <= 400000; ++i) {
+    double x = -span + 2.0 * span * (double)i / 400000.0;
+    if (i % 4 == 1) x = (double)(i - 200000) * 1.5707963267948966;    /* k pi/2 */
+    if (i % 4 == 2) x = (double)(i % 1000) * 1e-3 - 0.5;               /* small */
+    const biped_real xr = (biped_real)x;
+    biped_real s, c;
+    biped_sincos(xr, &s, &c);
+    const double es = fabs((double)s - sin((double)xr)), ec = fabs((double)c - cos((double)xr));
+    if (es / unit > worst) worst = es / unit;
+    if (ec / unit > worst) worst = ec / unit;
+  }
+  const biped_real odd[3] = {(biped_real)NAN, (biped_real)INFINITY, -(biped_real)INFINITY};
+  for (int k = 0; k < 3; ++k) {
+    biped_real s, c;
+    biped_sincos(odd[k], &s, &c);
+    nan_ok &= (s != s) && (c != c);
+  }
+  printf("%.3f %d\n", worst, nan_ok);
+  return 0;
+}
+"""
+
+
+def test_the_header_sine_and_cosine_are_within_an_ulp_or_two_of_libm(tmp_path):
+    """``<model>_sincos`` (real.h) in double and in single, built with the strict flags: its worst
+    error against libm on 400,001 angles (over the reduced range, at multiples of pi/2, small ones and
+    beyond the range where it calls libm) is at most two units of the precision's epsilon, and a NaN
+    or an infinity gives NaN."""
+    src = tmp_path / "probe.c"
+    src.write_text(PROBE)
+    for flags, bound in (([], 2.0), (["-DROUGHGEN_SINGLE"], 2.0)):
+        exe = tmp_path / ("probe" + "".join(flags))
+        subprocess.run(
+            ["gcc", *STRICT, "-O2", *flags, f"-I{paths.generated_dir() / 'biped'}", str(src), "-o", str(exe), "-lm"],
+            check=True,
+        )
+        worst, nan_ok = subprocess.run([str(exe)], capture_output=True, text=True, check=True).stdout.split()
+        assert float(worst) <= bound and nan_ok == "1", (flags, worst, nan_ok)

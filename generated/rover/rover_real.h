@@ -80,22 +80,81 @@ typedef double rover_real;
 #define ROVER_REMAINDER(...) remainder(__VA_ARGS__)
 #endif
 
-/* The sine and cosine of one angle in one call where that is cheaper: glibc's sincos (one argument
- * reduction for both), through the compiler's builtin; elsewhere the two calls (newlib's sincosf on
- * the Cortex-M4 costs more than its sinf and cosf). */
-#if defined(__GNUC__) && defined(__GLIBC__) && defined(ROUGHGEN_SINGLE)
-#define ROVER_SINCOS(x, s, c) __builtin_sincosf(x, s, c)
-#elif defined(__GNUC__) && defined(__GLIBC__)
-#define ROVER_SINCOS(x, s, c) __builtin_sincos(x, s, c)
-#else
-#define ROVER_SINCOS(x, s, c) (*(s) = ROVER_SIN(x), *(c) = ROVER_COS(x))
-#endif
-
 /* A long kernel is emitted in parts; GCC must not inline them back into one basic block. */
 #if defined(__GNUC__)
 #define ROVER_NOINLINE __attribute__((noinline))
 #else
 #define ROVER_NOINLINE
 #endif
+
+/* The sine and cosine of one angle (each pair the emitter finds): one argument reduction and two
+ * polynomials, inline and without a branch on the data, instead of libm's calls. The angle is
+ * x = k pi/2 + r with |r| <= pi/4 (pi/2 in three parts, each product with k exact); sin r and cos r
+ * are least-squares fits on that interval (relative error below 2.1e-17 in double, 1.3e-8 in single:
+ * the result is within an ulp or two of libm's); the quadrant k mod 4 swaps them and sets their signs
+ * through their bits. Beyond |x| <= 8192 (single: 512), or for a NaN, libm's sin and cos are called
+ * (one call site for the whole file, rover_sincos_far). */
+#include <stdint.h>
+#include <string.h>
+#if defined(__GNUC__)
+#define ROVER_COLD __attribute__((noinline, cold, unused))
+#else
+#define ROVER_COLD
+#endif
+static ROVER_COLD void rover_sincos_far(rover_real x, rover_real *s, rover_real *c) {
+  *s = ROVER_SIN(x);
+  *c = ROVER_COS(x);
+}
+#ifdef ROUGHGEN_SINGLE
+static inline void rover_sincos(float x, float *s, float *c) {
+  if (!(fabsf(x) <= 512.0f)) {
+    rover_sincos_far(x, s, c);
+    return;
+  }
+  const int32_t k = (int32_t)(x * 0x1.45f306p-1f + copysignf(0.5f, x));
+  const float kf = (float)k;
+  const float r = ((x - kf * 0x1.92p+0f) - kf * 0x1.fb4p-12f) - kf * 0x1.4442d2p-24f;
+  const float t = r * r;
+  const float sp = r + (r * t) * (-0x1.555552p-3f + t * (0x1.110c2ap-7f + t * -0x1.9aca02p-13f));
+  const float cp = (1.0f - 0.5f * t) + (t * t) * (0x1.555554p-5f + t * (-0x1.6c12d4p-10f + t * 0x1.9bd8d2p-16f));
+  const uint32_t q = (uint32_t)k;
+  uint32_t bs, bc;
+  memcpy(&bs, &sp, sizeof bs);
+  memcpy(&bc, &cp, sizeof bc);
+  const uint32_t swap = (bs ^ bc) & (0u - (q & 1u));
+  bs ^= swap ^ ((q & 2u) << 30);
+  bc ^= swap ^ (((q + 1u) & 2u) << 30);
+  memcpy(s, &bs, sizeof bs);
+  memcpy(c, &bc, sizeof bc);
+}
+#else
+static inline void rover_sincos(double x, double *s, double *c) {
+  if (!(fabs(x) <= 8192.0)) {
+    rover_sincos_far(x, s, c);
+    return;
+  }
+  const int64_t k = (int64_t)(x * 0x1.45f306dc9c883p-1 + copysign(0.5, x));
+  const double kf = (double)k;
+  const double r = ((x - kf * 0x1.921fb544p+0) - kf * 0x1.0b4611a6p-34) - kf * 0x1.3198a2e037073p-69;
+  const double t = r * r, t2 = t * t, t4 = t2 * t2;
+  const double ps = (-0x1.5555555555555p-3 + t * 0x1.1111111110bb3p-7) +
+                    t2 * (-0x1.a01a019e83c6fp-13 + t * 0x1.71de3796a9ea9p-19) +
+                    t4 * (-0x1.ae600b2037cb1p-26 + t * 0x1.5e0b2389aef17p-33);
+  const double pc = (0x1.5555555555555p-5 + t * -0x1.6c16c16c16967p-10) +
+                    t2 * (0x1.a01a019f4ebc8p-16 + t * -0x1.27e4fa17e834bp-22) +
+                    t4 * (0x1.1eeb68f65afa5p-29 + t * -0x1.907dabea175ddp-37);
+  const double sp = r + (r * t) * ps, cp = (1.0 - 0.5 * t) + t2 * pc;
+  const uint64_t q = (uint64_t)k;
+  uint64_t bs, bc;
+  memcpy(&bs, &sp, sizeof bs);
+  memcpy(&bc, &cp, sizeof bc);
+  const uint64_t swap = (bs ^ bc) & (0u - (q & 1u));
+  bs ^= swap ^ ((q & 2u) << 62);
+  bc ^= swap ^ (((q + 1u) & 2u) << 62);
+  memcpy(s, &bs, sizeof bs);
+  memcpy(c, &bc, sizeof bc);
+}
+#endif
+#define ROVER_SINCOS(x, s, c) rover_sincos(x, s, c)
 
 #endif /* ROVER_REAL_H */

@@ -30,14 +30,18 @@ GRAVITY = 9.81
 
 
 def quat_matrix(quat: ca.SX) -> ca.SX:
-    """Rotation matrix of the unit quaternion ``(x, y, z, w)`` (normalised here)."""
+    """Rotation matrix of the quaternion ``(x, y, z, w)``, that of its unit multiple.
+
+    The homogeneous form: with ``s = 2 / |quat|^2`` each product of two components is scaled by ``s``,
+    which equals normalising first (``2 x' y' = s x y``) for one division and no square root. A unit
+    quaternion gives the usual matrix; the zero quaternion has no rotation (its entries are not finite).
+    """
     x, y, z, w = (quat[i] for i in range(4))
-    n = ca.sqrt(x * x + y * y + z * z + w * w)
-    x, y, z, w = x / n, y / n, z / n, w / n
+    s = 2 / (x * x + y * y + z * z + w * w)
     return ca.vertcat(
-        ca.horzcat(1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)),
-        ca.horzcat(2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)),
-        ca.horzcat(2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)),
+        ca.horzcat(1 - s * (y * y + z * z), s * (x * y - z * w), s * (x * z + y * w)),
+        ca.horzcat(s * (x * y + z * w), 1 - s * (x * x + z * z), s * (y * z - x * w)),
+        ca.horzcat(s * (x * z - y * w), s * (y * z + x * w), 1 - s * (x * x + y * y)),
     )
 
 
