@@ -134,7 +134,8 @@ def make_kernel(fn: ca.Function, prefix: str, real: str, macro: str, pair: bool 
         real: the model's real type (``sixtrack_real``).
         macro: the model's macro prefix (``SIXTRACK``): ``SIXTRACK_LIT(x)``, ``SIXTRACK_SIN(x)``.
         pair: each sine and cosine of one value as one ``{MACRO}_SINCOS`` (:func:`pair_sincos`), after
-            the split into parts; off, CasADi's statements as they are.
+            the split into parts, and those of the inputs all at once (:func:`hoist_sincos`); off,
+            CasADi's statements as they are.
     """
     raw = casadi_c(fn)
     renames = dict(re.findall(r"#define (casadi_\w+) CASADI_PREFIX\((\w+)\)", raw))
@@ -175,7 +176,7 @@ def make_kernel(fn: ca.Function, prefix: str, real: str, macro: str, pair: bool 
     code = re.sub(r"\bcasadi_int\b", "int", code)
     code, work = split_kernel(code, prefix, real, macro)
     if pair:
-        code = pair_sincos(code, real, macro)
+        code = hoist_sincos(pair_sincos(code, real, macro), real, macro)
     if not work and re.search(r"\bw\b", re.sub(r"\* w, int mem\)|\(void\)w;", "", code)):
         work = fn.sz_w()  # CasADi's own use of w (an SX kernel keeps its values in locals instead)
     _check_calls(code, fn.name(), prefix, macro)
@@ -354,6 +355,91 @@ def pair_sincos(code: str, real: str, macro: str) -> str:
         out.append("}")
         k = end + 1
     return "\n".join(out)
+
+
+def hoist_sincos(code: str, real: str, macro: str) -> str:
+    """In each function of ``code``, the ``{MACRO}_SINCOS`` pairs of input elements (a kernel's joint
+    angles) computed together, first, by one ``{MACRO}_SINCOS_N`` over an array, which the compiler
+    vectorises; each pair then reads its two values.
+
+    A pair qualifies when its argument ``aY`` holds an input element (``aY=arg[i]? arg[i][j] : 0;``,
+    not assigned since); reading that element earlier gives the same value. A function with fewer
+    than two such pairs is left as it is.
+    """
+    load = re.compile(r"  ((?:a\d+)|(?:w\[\d+\]))=(arg\[\d+\]\? arg\[\d+\]\[\d+\] : 0);")
+    call = re.compile(rf"  {macro}_SINCOS\(((?:a\d+)|(?:w\[\d+\])), &([\w\[\]]+), &([\w\[\]]+)\);")
+    assign = re.compile(r"  ((?:a\d+)|(?:w\[\d+\]))=")
+    declaration = re.compile(rf"  (?:{real} [^=]*;|\(void\).*)")
+    lines = code.split("\n")
+    out: list[str] = []
+    k = 0
+    while k < len(lines):
+        if not (lines[k].startswith("static ") and lines[k].endswith("{")):
+            out.append(lines[k])
+            k += 1
+            continue
+        end = lines.index("}", k)
+        body = lines[k + 1 : end]
+        holds: dict[str, str] = {}  # variable -> the input element it holds
+        found: list[tuple[int, str, str, str]] = []  # (line, element, sine, cosine)
+        for i, line in enumerate(body):
+            c = call.fullmatch(line)
+            if c is not None:
+                if c.group(1) in holds:
+                    found.append((i, holds[c.group(1)], c.group(2), c.group(3)))
+                for name in (c.group(2), c.group(3)):
+                    holds.pop(name, None)
+                continue
+            a = assign.match(line)
+            if a is None:
+                continue
+            m = load.fullmatch(line)
+            if m is not None:
+                holds[m.group(1)] = m.group(2)
+            else:
+                holds.pop(a.group(1), None)
+        out.append(lines[k])
+        if len(found) >= 2:
+            elements = sorted(
+                dict.fromkeys(e for _, e, _, _ in found), key=lambda e: [int(x) for x in re.findall(r"\d+", e)]
+            )
+            n = len(elements)
+            for i, element, sine, cosine in found:
+                slot = elements.index(element)
+                body[i] = f"  {sine}=hs[{slot}]; {cosine}=hc[{slot}];"
+            body = _drop_unread(body, real, load)
+            first = next(i for i, line in enumerate(body) if not declaration.fullmatch(line))
+            head = [f"  {real} hx[{n}], hs[{n}], hc[{n}];"]
+            head += [f"  hx[{slot}]={element};" for slot, element in enumerate(elements)]
+            head.append(f"  {macro}_SINCOS_N(hx, hs, hc, {n});")
+            body[first:first] = head
+        out += body
+        out.append("}")
+        k = end + 1
+    return "\n".join(out)
+
+
+def _drop_unread(body: list[str], real: str, load: re.Pattern[str]) -> list[str]:
+    """``body`` without the input loads into locals nothing reads any more (their pairs hoisted), and
+    without those locals' declarations (the compiler would warn of both)."""
+    text = "\n".join(body)
+    gone = set()
+    for line in body:
+        m = load.fullmatch(line)
+        if m is not None and m.group(1).startswith("a") and len(re.findall(rf"\b{m.group(1)}\b", text)) == 2:
+            gone.add(m.group(1))  # its declaration and this load: nothing reads it
+    out = []
+    for line in body:
+        m = load.fullmatch(line)
+        if m is not None and m.group(1) in gone:
+            continue
+        if line.startswith(f"  {real} ") and gone:
+            names = [n for n in line[len(real) + 3 : -1].split(", ") if n not in gone]
+            if not names:
+                continue
+            line = f"  {real} {', '.join(names)};"
+        out.append(line)
+    return out
 
 
 def _with_slots(line: str, values: list[int], slot: dict[int, int]) -> str:

@@ -8,7 +8,7 @@ import re
 import subprocess
 
 from base import paths
-from codegen.emit import pair_sincos
+from codegen.emit import hoist_sincos, pair_sincos
 from codegen.targets import STRICT
 
 KERNEL = """static int m_f0(const m_real** arg, m_real** res, int* iw, m_real* w, int mem) {
@@ -51,11 +51,43 @@ def test_split_parts_and_slots_are_paired_in_their_own_function():
 
 def test_every_biped_joint_angle_is_paired():
     """The biped's twelve joints: each kernel that needs both the sine and the cosine of its joint
-    angles makes one call per joint, and no lone sine or cosine of them is left."""
+    angles computes them together, all twelve in one call where the kernel is one function, and no
+    lone sine or cosine of them is left."""
     for name in ("mass_matrix", "bias_forces", "inverse_dynamics", "rnea_derivatives", "wbc_qp"):
         text = (paths.generated_dir() / "biped" / f"biped_{name}.c").read_text()
-        assert len(re.findall(r"BIPED_SINCOS\(", text)) == 12, name
+        hoisted = [int(n) for n in re.findall(r"BIPED_SINCOS_N\(hx, hs, hc, (\d+)\);", text)]
+        assert hoisted and min(hoisted) >= 2 and sum(hoisted) + len(re.findall(r"BIPED_SINCOS\(", text)) >= 12, name
+        if "_part1(" not in text:
+            assert hoisted == [12], (name, hoisted)
         assert not re.search(r"BIPED_(SIN|COS)\(", text), name
+
+
+HOIST = """static int m_f0(const m_real** arg, m_real** res, int* iw, m_real* w, int mem) {
+  m_real sc0, sc1, sc2;
+  (void)iw; (void)w; (void)mem;
+  m_real a0, a1, a2, a3, a4, a5;
+  a0=arg[0]? arg[0][3] : 0;
+  M_SINCOS(a0, &sc0, &a1);
+  a2=arg[0]? arg[0][1] : 0;
+  M_SINCOS(a2, &a3, &sc1);
+  a4=(a2*a3);
+  M_SINCOS(a4, &a5, &sc2);
+  if (res[0]!=0) res[0][0]=(sc0+a1+sc1+a5+sc2);
+  return 0;
+}"""
+
+
+def test_the_pairs_of_inputs_are_computed_first_and_together():
+    out = hoist_sincos(HOIST, "m_real", "M").splitlines()
+    at = out.index("  M_SINCOS_N(hx, hs, hc, 2);")
+    assert out[at - 2 : at] == ["  hx[0]=arg[0]? arg[0][1] : 0;", "  hx[1]=arg[0]? arg[0][3] : 0;"]  # in input order
+    assert "  sc0=hs[1]; a1=hc[1];" in out and "  a3=hs[0]; sc1=hc[0];" in out
+    assert "  M_SINCOS(a4, &a5, &sc2);" in out  # a computed value: left in place
+    assert "  a2=arg[0]? arg[0][1] : 0;" in out  # still read (a4=a2*a3)
+    assert not any("a0" in line for line in out)  # read by its pair only: its load and declaration go
+    assert "  m_real a1, a2, a3, a4, a5;" in out
+    single = HOIST.replace("  a2=arg[0]? arg[0][1] : 0;\n", "  a2=(a1*a1);\n")
+    assert hoist_sincos(single, "m_real", "M") == single  # one pair of an input: nothing to gain
 
 
 PROBE = r"""

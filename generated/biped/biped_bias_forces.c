@@ -29,6 +29,20 @@ static int biped_bias_forces_f0(const biped_real** arg, biped_real** res, int* i
   biped_real a204, a205, a206, a207, a208, a209, a210, a211, a212, a213, a214, a215;
   biped_real a216, a217, a218, a219, a220, a221, a222, a223, a224, a225, a226, a227;
   biped_real a228, a229, a230, a231, a232, a233, a234, a235, a236, a237;
+  biped_real hx[12], hs[12], hc[12];
+  hx[0]=arg[0]? arg[0][7] : 0;
+  hx[1]=arg[0]? arg[0][8] : 0;
+  hx[2]=arg[0]? arg[0][9] : 0;
+  hx[3]=arg[0]? arg[0][10] : 0;
+  hx[4]=arg[0]? arg[0][11] : 0;
+  hx[5]=arg[0]? arg[0][12] : 0;
+  hx[6]=arg[0]? arg[0][13] : 0;
+  hx[7]=arg[0]? arg[0][14] : 0;
+  hx[8]=arg[0]? arg[0][15] : 0;
+  hx[9]=arg[0]? arg[0][16] : 0;
+  hx[10]=arg[0]? arg[0][17] : 0;
+  hx[11]=arg[0]? arg[0][18] : 0;
+  BIPED_SINCOS_N(hx, hs, hc, 12);
   a000=BIPED_LIT(3.2373000000000002e+02);
   a001=BIPED_LIT(2.);
   a002=arg[0]? arg[0][3] : 0;
@@ -64,7 +78,7 @@ static int biped_bias_forces_f0(const biped_real** arg, biped_real** res, int* i
   a013=(a013-a019);
   a008=(a008+a013);
   a013=arg[0]? arg[0][13] : 0;
-  BIPED_SINCOS(a013, &sc0, &a019);
+  sc0=hs[6]; a019=hc[6];
   a020=BIPED_LIT(1.5000000000000000e+00);
   a021=BIPED_LIT(9.8100000000000005e+00);
   a022=(a021*a006);
@@ -118,7 +132,7 @@ static int biped_bias_forces_f0(const biped_real** arg, biped_real** res, int* i
   a037=(a023-a037);
   a040=(a020*a037);
   a041=arg[0]? arg[0][14] : 0;
-  BIPED_SINCOS(a041, &sc1, &a042);
+  sc1=hs[7]; a042=hc[7];
   a043=(a042*a034);
   a041=sc1;
   a044=(a041*a038);
@@ -141,7 +155,7 @@ static int biped_bias_forces_f0(const biped_real** arg, biped_real** res, int* i
   a047=(a047-a050);
   a040=(a040+a047);
   a047=arg[0]? arg[0][15] : 0;
-  BIPED_SINCOS(a047, &sc2, &a050);
+  sc2=hs[8]; a050=hc[8];
   a051=BIPED_LIT(6.);
   a052=(a050*a037);
   a047=sc2;
@@ -200,7 +214,7 @@ static int biped_bias_forces_f0(const biped_real** arg, biped_real** res, int* i
   a064=(a064-a069);
   a059=(a059+a064);
   a064=arg[0]? arg[0][16] : 0;
-  BIPED_SINCOS(a064, &sc3, &a069);
+  sc3=hs[9]; a069=hc[9];
   a070=BIPED_LIT(3.5000000000000000e+00);
   a071=-BIPED_LIT(4.0000000000000002e-01);
   a072=(a071*a061);
@@ -247,7 +261,7 @@ static int biped_bias_forces_f0(const biped_real** arg, biped_real** res, int* i
   a083=(a083-a088);
   a079=(a079+a083);
   a083=arg[0]? arg[0][17] : 0;
-  BIPED_SINCOS(a083, &sc4, &a088);
+  sc4=hs[10]; a088=hc[10];
   a089=BIPED_LIT(5.0000000000000000e-01);
   a072=(a074+a072);
   a090=(a088*a072);
@@ -287,7 +301,7 @@ static int biped_bias_forces_f0(const biped_real** arg, biped_real** res, int* i
   a101=(a097*a090);
   a102=-BIPED_LIT(7.5300000000000034e-02);
   a103=arg[0]? arg[0][18] : 0;
-  BIPED_SINCOS(a103, &sc5, &a104);
+  sc5=hs[11]; a104=hc[11];
   a105=(a104*a061);
   a103=sc5;
   a106=(a050*a029);
@@ -518,7 +532,7 @@ static int biped_bias_forces_f0(const biped_real** arg, biped_real** res, int* i
   a117=(a117-a037);
   a008=(a008+a117);
   a037=arg[0]? arg[0][7] : 0;
-  BIPED_SINCOS(a037, &sc6, &a059);
+  sc6=hs[0]; a059=hc[0];
   a124=(a059*a022);
   a037=sc6;
   a112=(a037*a002);
@@ -558,7 +572,7 @@ static int biped_bias_forces_f0(const biped_real** arg, biped_real** res, int* i
   a141=(a124-a141);
   a144=(a020*a141);
   a145=arg[0]? arg[0][8] : 0;
-  BIPED_SINCOS(a145, &sc7, &a146);
+  sc7=hs[1]; a146=hc[1];
   a147=(a146*a138);
   a145=sc7;
   a148=(a145*a142);
@@ -581,7 +595,7 @@ static int biped_bias_forces_f0(const biped_real** arg, biped_real** res, int* i
   a151=(a151-a154);
   a144=(a144+a151);
   a151=arg[0]? arg[0][9] : 0;
-  BIPED_SINCOS(a151, &sc8, &a154);
+  sc8=hs[2]; a154=hc[2];
   a155=(a154*a141);
   a151=sc8;
   a156=(a146*a021);
@@ -634,7 +648,7 @@ static int biped_bias_forces_f0(const biped_real** arg, biped_real** res, int* i
   a164=(a164-a169);
   a160=(a160+a164);
   a164=arg[0]? arg[0][10] : 0;
-  BIPED_SINCOS(a164, &sc9, &a169);
+  sc9=hs[3]; a169=hc[3];
   a170=(a071*a161);
   a171=(a155+a170);
   a172=(a169*a171);
@@ -678,7 +692,7 @@ static int biped_bias_forces_f0(const biped_real** arg, biped_real** res, int* i
   a180=(a180-a185);
   a177=(a177+a180);
   a180=arg[0]? arg[0][11] : 0;
-  BIPED_SINCOS(a180, &sc10, &a185);
+  sc10=hs[4]; a185=hc[4];
   a170=(a172+a170);
   a186=(a185*a170);
   a180=sc10;
@@ -715,7 +729,7 @@ static int biped_bias_forces_f0(const biped_real** arg, biped_real** res, int* i
   a190=(a190+a193);
   a193=(a097*a186);
   a197=arg[0]? arg[0][12] : 0;
-  BIPED_SINCOS(a197, &sc11, &a198);
+  sc11=hs[5]; a198=hc[5];
   a199=(a198*a161);
   a197=sc11;
   a200=(a154*a134);

@@ -34,6 +34,20 @@ static int biped_forward_dynamics_f0(const biped_real** arg, biped_real** res, i
   biped_real a264, a265, a266, a267, a268, a269, a270, a271, a272, a273, a274, a275;
   biped_real a276, a277, a278, a279, a280, a281, a282, a283, a284, a285, a286, a287;
   biped_real a288, a289, a290, a291, a292, a293;
+  biped_real hx[12], hs[12], hc[12];
+  hx[0]=arg[0]? arg[0][7] : 0;
+  hx[1]=arg[0]? arg[0][8] : 0;
+  hx[2]=arg[0]? arg[0][9] : 0;
+  hx[3]=arg[0]? arg[0][10] : 0;
+  hx[4]=arg[0]? arg[0][11] : 0;
+  hx[5]=arg[0]? arg[0][12] : 0;
+  hx[6]=arg[0]? arg[0][13] : 0;
+  hx[7]=arg[0]? arg[0][14] : 0;
+  hx[8]=arg[0]? arg[0][15] : 0;
+  hx[9]=arg[0]? arg[0][16] : 0;
+  hx[10]=arg[0]? arg[0][17] : 0;
+  hx[11]=arg[0]? arg[0][18] : 0;
+  BIPED_SINCOS_N(hx, hs, hc, 12);
   a000=arg[2]? arg[2][0] : 0;
   a001=arg[1]? arg[1][4] : 0;
   a002=BIPED_LIT(33.);
@@ -50,7 +64,7 @@ static int biped_forward_dynamics_f0(const biped_real** arg, biped_real** res, i
   a011=(a006*a008);
   a005=(a005-a011);
   a011=arg[0]? arg[0][13] : 0;
-  BIPED_SINCOS(a011, &sc0, &a012);
+  sc0=hs[6]; a012=hc[6];
   a013=(a012*a001);
   a011=sc0;
   a014=(a011*a010);
@@ -84,7 +98,7 @@ static int biped_forward_dynamics_f0(const biped_real** arg, biped_real** res, i
   a030=(a020*a027);
   a018=(a018-a030);
   a030=arg[0]? arg[0][14] : 0;
-  BIPED_SINCOS(a030, &sc1, &a031);
+  sc1=hs[7]; a031=hc[7];
   a032=(a031*a013);
   a030=sc1;
   a033=(a030*a020);
@@ -106,7 +120,7 @@ static int biped_forward_dynamics_f0(const biped_real** arg, biped_real** res, i
   a039=(a037*a038);
   a036=(a036-a039);
   a039=arg[0]? arg[0][15] : 0;
-  BIPED_SINCOS(a039, &sc2, &a040);
+  sc2=hs[8]; a040=hc[8];
   a041=arg[1]? arg[1][14] : 0;
   a042=(a032+a041);
   a043=BIPED_LIT(6.);
@@ -136,7 +150,7 @@ static int biped_forward_dynamics_f0(const biped_real** arg, biped_real** res, i
   a054=(a050*a051);
   a047=(a047-a054);
   a054=arg[0]? arg[0][16] : 0;
-  BIPED_SINCOS(a054, &sc3, &a055);
+  sc3=hs[9]; a055=hc[9];
   a056=arg[1]? arg[1][15] : 0;
   a057=(a042+a056);
   a058=BIPED_LIT(3.5000000000000000e+00);
@@ -167,7 +181,7 @@ static int biped_forward_dynamics_f0(const biped_real** arg, biped_real** res, i
   a070=(a065*a067);
   a064=(a064-a070);
   a070=arg[0]? arg[0][17] : 0;
-  BIPED_SINCOS(a070, &sc4, &a071);
+  sc4=hs[10]; a071=hc[10];
   a072=arg[1]? arg[1][16] : 0;
   a073=(a057+a072);
   a074=BIPED_LIT(5.0000000000000000e-01);
@@ -191,7 +205,7 @@ static int biped_forward_dynamics_f0(const biped_real** arg, biped_real** res, i
   a082=(a079*a081);
   a078=(a078-a082);
   a082=arg[0]? arg[0][18] : 0;
-  BIPED_SINCOS(a082, &sc5, &a083);
+  sc5=hs[11]; a083=hc[11];
   a084=(a083*a073);
   a082=sc5;
   a085=(a082*a079);
@@ -1327,7 +1341,7 @@ static int biped_forward_dynamics_f0(const biped_real** arg, biped_real** res, i
   a084=(a084-a032);
   a005=(a005+a084);
   a032=arg[0]? arg[0][7] : 0;
-  BIPED_SINCOS(a032, &sc6, &a038);
+  sc6=hs[0]; a038=hc[0];
   a069=(a038*a001);
   a032=sc6;
   a151=(a032*a010);
@@ -1354,7 +1368,7 @@ static int biped_forward_dynamics_f0(const biped_real** arg, biped_real** res, i
   a129=(a167*a103);
   a053=(a053-a129);
   a129=arg[0]? arg[0][8] : 0;
-  BIPED_SINCOS(a129, &sc7, &a119);
+  sc7=hs[1]; a119=hc[1];
   a107=(a119*a069);
   a129=sc7;
   a116=(a129*a167);
@@ -1376,7 +1390,7 @@ static int biped_forward_dynamics_f0(const biped_real** arg, biped_real** res, i
   a062=(a073*a100);
   a081=(a081-a062);
   a062=arg[0]? arg[0][9] : 0;
-  BIPED_SINCOS(a062, &sc8, &a076);
+  sc8=hs[2]; a076=hc[2];
   a188=arg[1]? arg[1][8] : 0;
   a189=(a107+a188);
   a062=sc8;
@@ -1404,7 +1418,7 @@ static int biped_forward_dynamics_f0(const biped_real** arg, biped_real** res, i
   a198=(a195*a196);
   a192=(a192-a198);
   a198=arg[0]? arg[0][10] : 0;
-  BIPED_SINCOS(a198, &sc9, &a199);
+  sc9=hs[3]; a199=hc[3];
   a200=arg[1]? arg[1][9] : 0;
   a201=(a189+a200);
   a198=sc9;
@@ -1432,7 +1446,7 @@ static int biped_forward_dynamics_f0(const biped_real** arg, biped_real** res, i
   a211=(a207*a209);
   a206=(a206-a211);
   a211=arg[0]? arg[0][11] : 0;
-  BIPED_SINCOS(a211, &sc10, &a212);
+  sc10=hs[4]; a212=hc[4];
   a213=arg[1]? arg[1][10] : 0;
   a214=(a201+a213);
   a211=sc10;
@@ -1455,7 +1469,7 @@ static int biped_forward_dynamics_f0(const biped_real** arg, biped_real** res, i
   a222=(a219*a221);
   a218=(a218-a222);
   a222=arg[0]? arg[0][12] : 0;
-  BIPED_SINCOS(a222, &sc11, &a223);
+  sc11=hs[5]; a223=hc[5];
   a224=(a223*a214);
   a222=sc11;
   a225=(a222*a219);

@@ -30,6 +30,20 @@ static int biped_inverse_dynamics_f0(const biped_real** arg, biped_real** res, i
   biped_real a216, a217, a218, a219, a220, a221, a222, a223, a224, a225, a226, a227;
   biped_real a228, a229, a230, a231, a232, a233, a234, a235, a236, a237, a238, a239;
   biped_real a240, a241, a242, a243, a244, a245, a246, a247, a248, a249, a250, a251;
+  biped_real hx[12], hs[12], hc[12];
+  hx[0]=arg[0]? arg[0][7] : 0;
+  hx[1]=arg[0]? arg[0][8] : 0;
+  hx[2]=arg[0]? arg[0][9] : 0;
+  hx[3]=arg[0]? arg[0][10] : 0;
+  hx[4]=arg[0]? arg[0][11] : 0;
+  hx[5]=arg[0]? arg[0][12] : 0;
+  hx[6]=arg[0]? arg[0][13] : 0;
+  hx[7]=arg[0]? arg[0][14] : 0;
+  hx[8]=arg[0]? arg[0][15] : 0;
+  hx[9]=arg[0]? arg[0][16] : 0;
+  hx[10]=arg[0]? arg[0][17] : 0;
+  hx[11]=arg[0]? arg[0][18] : 0;
+  BIPED_SINCOS_N(hx, hs, hc, 12);
   a000=BIPED_LIT(33.);
   a001=arg[2]? arg[2][0] : 0;
   a002=BIPED_LIT(9.8100000000000005e+00);
@@ -71,7 +85,7 @@ static int biped_inverse_dynamics_f0(const biped_real** arg, biped_real** res, i
   a015=(a015-a020);
   a008=(a008+a015);
   a015=arg[0]? arg[0][13] : 0;
-  BIPED_SINCOS(a015, &sc0, &a020);
+  sc0=hs[6]; a020=hc[6];
   a021=BIPED_LIT(1.5000000000000000e+00);
   a022=-BIPED_LIT(8.0000000000000002e-02);
   a023=(a022*a011);
@@ -137,7 +151,7 @@ static int biped_inverse_dynamics_f0(const biped_real** arg, biped_real** res, i
   a040=(a027+a040);
   a043=(a021*a040);
   a044=arg[0]? arg[0][14] : 0;
-  BIPED_SINCOS(a044, &sc1, &a045);
+  sc1=hs[7]; a045=hc[7];
   a046=(a045*a037);
   a044=sc1;
   a047=(a044*a041);
@@ -160,7 +174,7 @@ static int biped_inverse_dynamics_f0(const biped_real** arg, biped_real** res, i
   a050=(a050-a053);
   a043=(a043+a050);
   a050=arg[0]? arg[0][15] : 0;
-  BIPED_SINCOS(a050, &sc2, &a053);
+  sc2=hs[8]; a053=hc[8];
   a054=BIPED_LIT(6.);
   a055=(a053*a040);
   a050=sc2;
@@ -233,7 +247,7 @@ static int biped_inverse_dynamics_f0(const biped_real** arg, biped_real** res, i
   a068=(a068-a073);
   a061=(a061+a068);
   a068=arg[0]? arg[0][16] : 0;
-  BIPED_SINCOS(a068, &sc3, &a073);
+  sc3=hs[9]; a073=hc[9];
   a074=BIPED_LIT(3.5000000000000000e+00);
   a075=-BIPED_LIT(4.0000000000000002e-01);
   a076=(a075*a065);
@@ -282,7 +296,7 @@ static int biped_inverse_dynamics_f0(const biped_real** arg, biped_real** res, i
   a087=(a087-a092);
   a082=(a082+a087);
   a087=arg[0]? arg[0][17] : 0;
-  BIPED_SINCOS(a087, &sc4, &a092);
+  sc4=hs[10]; a092=hc[10];
   a093=BIPED_LIT(5.0000000000000000e-01);
   a094=(a075*a084);
   a094=(a077+a094);
@@ -323,7 +337,7 @@ static int biped_inverse_dynamics_f0(const biped_real** arg, biped_real** res, i
   a106=(a102*a095);
   a107=-BIPED_LIT(7.5300000000000034e-02);
   a108=arg[0]? arg[0][18] : 0;
-  BIPED_SINCOS(a108, &sc5, &a109);
+  sc5=hs[11]; a109=hc[11];
   a110=arg[2]? arg[2][16] : 0;
   a110=(a084+a110);
   a111=(a109*a110);
@@ -562,7 +576,7 @@ static int biped_inverse_dynamics_f0(const biped_real** arg, biped_real** res, i
   a124=(a124-a040);
   a008=(a008+a124);
   a040=arg[0]? arg[0][7] : 0;
-  BIPED_SINCOS(a040, &sc6, &a061);
+  sc6=hs[0]; a061=hc[0];
   a131=BIPED_LIT(1.0000000000000001e-01);
   a119=(a131*a025);
   a023=(a023-a119);
@@ -609,7 +623,7 @@ static int biped_inverse_dynamics_f0(const biped_real** arg, biped_real** res, i
   a149=(a119+a149);
   a152=(a021*a149);
   a153=arg[0]? arg[0][8] : 0;
-  BIPED_SINCOS(a153, &sc7, &a154);
+  sc7=hs[1]; a154=hc[1];
   a155=(a154*a146);
   a153=sc7;
   a156=(a153*a150);
@@ -632,7 +646,7 @@ static int biped_inverse_dynamics_f0(const biped_real** arg, biped_real** res, i
   a159=(a159-a162);
   a152=(a152+a159);
   a159=arg[0]? arg[0][9] : 0;
-  BIPED_SINCOS(a159, &sc8, &a162);
+  sc8=hs[2]; a162=hc[2];
   a163=(a162*a149);
   a159=sc8;
   a164=(a131*a006);
@@ -697,7 +711,7 @@ static int biped_inverse_dynamics_f0(const biped_real** arg, biped_real** res, i
   a175=(a175-a180);
   a169=(a169+a175);
   a175=arg[0]? arg[0][10] : 0;
-  BIPED_SINCOS(a175, &sc9, &a180);
+  sc9=hs[3]; a180=hc[3];
   a181=(a075*a172);
   a181=(a163+a181);
   a182=(a180*a181);
@@ -743,7 +757,7 @@ static int biped_inverse_dynamics_f0(const biped_real** arg, biped_real** res, i
   a191=(a191-a196);
   a187=(a187+a191);
   a191=arg[0]? arg[0][11] : 0;
-  BIPED_SINCOS(a191, &sc10, &a196);
+  sc10=hs[4]; a196=hc[4];
   a197=(a075*a188);
   a197=(a182+a197);
   a198=(a196*a197);
@@ -781,7 +795,7 @@ static int biped_inverse_dynamics_f0(const biped_real** arg, biped_real** res, i
   a202=(a202+a205);
   a205=(a102*a198);
   a209=arg[0]? arg[0][12] : 0;
-  BIPED_SINCOS(a209, &sc11, &a210);
+  sc11=hs[5]; a210=hc[5];
   a211=arg[2]? arg[2][10] : 0;
   a211=(a188+a211);
   a212=(a210*a211);

@@ -87,13 +87,15 @@ typedef double biped_real;
 #define BIPED_NOINLINE
 #endif
 
-/* The sine and cosine of one angle (each pair the emitter finds): one argument reduction and two
- * polynomials, inline and without a branch on the data, instead of libm's calls. The angle is
- * x = k pi/2 + r with |r| <= pi/4 (pi/2 in three parts, each product with k exact); sin r and cos r
- * are least-squares fits on that interval (relative error below 2.1e-17 in double, 1.3e-8 in single:
- * the result is within an ulp or two of libm's); the quadrant k mod 4 swaps them and sets their signs
- * through their bits. Beyond |x| <= 8192 (single: 512), or for a NaN, libm's sin and cos are called
- * (one call site for the whole file, biped_sincos_far). */
+/* The sines and cosines of n angles (the emitter's pairs; a kernel's joint angles all at once, which
+ * the compiler vectorises): one argument reduction and two polynomials each, without a branch on the
+ * data, instead of libm's calls. The angle is x = k pi/2 + r with |r| <= pi/4 (k rounded by adding
+ * 1.5 2^52, 1.5 2^23 in single, whose last bits then hold k mod 4; pi/2 in three parts, each product
+ * with k exact); sin r and cos r are least-squares fits on that interval (relative error below
+ * 2.1e-17 in double, 1.3e-8 in single: within an ulp or two of libm's); k mod 4 swaps them and sets
+ * their signs through their bits. Beyond |x| <= 8192 (single: 512), or for a NaN, libm's sin and cos
+ * give the result (one call site per file, biped_sincos_far). Built with -ffast-math, which
+ * may reorder the rounding, it is libm's throughout. */
 #include <stdint.h>
 #include <string.h>
 #if defined(__GNUC__)
@@ -105,56 +107,68 @@ static BIPED_COLD void biped_sincos_far(biped_real x, biped_real *s, biped_real 
   *s = BIPED_SIN(x);
   *c = BIPED_COS(x);
 }
-#ifdef ROUGHGEN_SINGLE
-static inline void biped_sincos(float x, float *s, float *c) {
-  if (!(fabsf(x) <= 512.0f)) {
-    biped_sincos_far(x, s, c);
-    return;
+#if defined(__FAST_MATH__)
+static inline void biped_sincos_n(const biped_real *x, biped_real *s, biped_real *c, int n) {
+  for (int i = 0; i < n; ++i) biped_sincos_far(x[i], &s[i], &c[i]);
+}
+#elif defined(ROUGHGEN_SINGLE)
+static inline void biped_sincos_n(const float *x, float *s, float *c, int n) {
+  int far = 0;
+  for (int i = 0; i < n; ++i) {
+    far |= !(fabsf(x[i]) <= 512.0f);
+    const float t = x[i] * 0x1.45f306p-1f + 0x1.8p23f, kf = t - 0x1.8p23f;
+    const float r = ((x[i] - kf * 0x1.92p+0f) - kf * 0x1.fb4p-12f) - kf * 0x1.4442d2p-24f;
+    const float u = r * r;
+    const float sp = r + (r * u) * (-0x1.555552p-3f + u * (0x1.110c2ap-7f + u * -0x1.9aca02p-13f));
+    const float cp = (1.0f - 0.5f * u) + (u * u) * (0x1.555554p-5f + u * (-0x1.6c12d4p-10f + u * 0x1.9bd8d2p-16f));
+    uint32_t q, bs, bc;
+    memcpy(&q, &t, sizeof q);
+    memcpy(&bs, &sp, sizeof bs);
+    memcpy(&bc, &cp, sizeof bc);
+    const uint32_t swap = (bs ^ bc) & (0u - (q & 1u));
+    bs ^= swap ^ ((q & 2u) << 30);
+    bc ^= swap ^ (((q + 1u) & 2u) << 30);
+    memcpy(&s[i], &bs, sizeof bs);
+    memcpy(&c[i], &bc, sizeof bc);
   }
-  const int32_t k = (int32_t)(x * 0x1.45f306p-1f + copysignf(0.5f, x));
-  const float kf = (float)k;
-  const float r = ((x - kf * 0x1.92p+0f) - kf * 0x1.fb4p-12f) - kf * 0x1.4442d2p-24f;
-  const float t = r * r;
-  const float sp = r + (r * t) * (-0x1.555552p-3f + t * (0x1.110c2ap-7f + t * -0x1.9aca02p-13f));
-  const float cp = (1.0f - 0.5f * t) + (t * t) * (0x1.555554p-5f + t * (-0x1.6c12d4p-10f + t * 0x1.9bd8d2p-16f));
-  const uint32_t q = (uint32_t)k;
-  uint32_t bs, bc;
-  memcpy(&bs, &sp, sizeof bs);
-  memcpy(&bc, &cp, sizeof bc);
-  const uint32_t swap = (bs ^ bc) & (0u - (q & 1u));
-  bs ^= swap ^ ((q & 2u) << 30);
-  bc ^= swap ^ (((q + 1u) & 2u) << 30);
-  memcpy(s, &bs, sizeof bs);
-  memcpy(c, &bc, sizeof bc);
+  if (far)
+    for (int i = 0; i < n; ++i)
+      if (!(fabsf(x[i]) <= 512.0f)) biped_sincos_far(x[i], &s[i], &c[i]);
 }
 #else
-static inline void biped_sincos(double x, double *s, double *c) {
-  if (!(fabs(x) <= 8192.0)) {
-    biped_sincos_far(x, s, c);
-    return;
+static inline void biped_sincos_n(const double *x, double *s, double *c, int n) {
+  int far = 0;
+  for (int i = 0; i < n; ++i) {
+    far |= !(fabs(x[i]) <= 8192.0);
+    const double t = x[i] * 0x1.45f306dc9c883p-1 + 0x1.8p52, kf = t - 0x1.8p52;
+    const double r = ((x[i] - kf * 0x1.921fb544p+0) - kf * 0x1.0b4611a6p-34) - kf * 0x1.3198a2e037073p-69;
+    const double u = r * r, u2 = u * u, u4 = u2 * u2;
+    const double ps = (-0x1.5555555555555p-3 + u * 0x1.1111111110bb3p-7) +
+                      u2 * (-0x1.a01a019e83c6fp-13 + u * 0x1.71de3796a9ea9p-19) +
+                      u4 * (-0x1.ae600b2037cb1p-26 + u * 0x1.5e0b2389aef17p-33);
+    const double pc = (0x1.5555555555555p-5 + u * -0x1.6c16c16c16967p-10) +
+                      u2 * (0x1.a01a019f4ebc8p-16 + u * -0x1.27e4fa17e834bp-22) +
+                      u4 * (0x1.1eeb68f65afa5p-29 + u * -0x1.907dabea175ddp-37);
+    const double sp = r + (r * u) * ps, cp = (1.0 - 0.5 * u) + u2 * pc;
+    uint64_t q, bs, bc;
+    memcpy(&q, &t, sizeof q);
+    memcpy(&bs, &sp, sizeof bs);
+    memcpy(&bc, &cp, sizeof bc);
+    const uint64_t swap = (bs ^ bc) & (0u - (q & 1u));
+    bs ^= swap ^ ((q & 2u) << 62);
+    bc ^= swap ^ (((q + 1u) & 2u) << 62);
+    memcpy(&s[i], &bs, sizeof bs);
+    memcpy(&c[i], &bc, sizeof bc);
   }
-  const int64_t k = (int64_t)(x * 0x1.45f306dc9c883p-1 + copysign(0.5, x));
-  const double kf = (double)k;
-  const double r = ((x - kf * 0x1.921fb544p+0) - kf * 0x1.0b4611a6p-34) - kf * 0x1.3198a2e037073p-69;
-  const double t = r * r, t2 = t * t, t4 = t2 * t2;
-  const double ps = (-0x1.5555555555555p-3 + t * 0x1.1111111110bb3p-7) +
-                    t2 * (-0x1.a01a019e83c6fp-13 + t * 0x1.71de3796a9ea9p-19) +
-                    t4 * (-0x1.ae600b2037cb1p-26 + t * 0x1.5e0b2389aef17p-33);
-  const double pc = (0x1.5555555555555p-5 + t * -0x1.6c16c16c16967p-10) +
-                    t2 * (0x1.a01a019f4ebc8p-16 + t * -0x1.27e4fa17e834bp-22) +
-                    t4 * (0x1.1eeb68f65afa5p-29 + t * -0x1.907dabea175ddp-37);
-  const double sp = r + (r * t) * ps, cp = (1.0 - 0.5 * t) + t2 * pc;
-  const uint64_t q = (uint64_t)k;
-  uint64_t bs, bc;
-  memcpy(&bs, &sp, sizeof bs);
-  memcpy(&bc, &cp, sizeof bc);
-  const uint64_t swap = (bs ^ bc) & (0u - (q & 1u));
-  bs ^= swap ^ ((q & 2u) << 62);
-  bc ^= swap ^ (((q + 1u) & 2u) << 62);
-  memcpy(s, &bs, sizeof bs);
-  memcpy(c, &bc, sizeof bc);
+  if (far)
+    for (int i = 0; i < n; ++i)
+      if (!(fabs(x[i]) <= 8192.0)) biped_sincos_far(x[i], &s[i], &c[i]);
 }
 #endif
+static inline void biped_sincos(biped_real x, biped_real *s, biped_real *c) {
+  biped_sincos_n(&x, s, c, 1);
+}
 #define BIPED_SINCOS(x, s, c) biped_sincos(x, s, c)
+#define BIPED_SINCOS_N(x, s, c, n) biped_sincos_n(x, s, c, n)
 
 #endif /* BIPED_REAL_H */

@@ -8,8 +8,8 @@ static biped_real biped_rnea_derivatives_sq(biped_real x) { return x*x;}
 /* rnea_derivatives:(q[19],v[18],a[18])->(dtau_dq[18x18],dtau_dv[18x18]) */
 static BIPED_NOINLINE void biped_rnea_derivatives_part0(const biped_real** arg, biped_real** res, biped_real* restrict w) {
   biped_real sc0, sc1, sc2, sc3, sc4, sc5;
-  biped_real a002, a003, a005, a007, a008, a010, a012, a020, a022, a024, a027, a029;
-  biped_real a030, a031, a032, a035, a036, a037, a038, a039, a040, a041, a044, a048;
+  biped_real a002, a003, a005, a007, a008, a010, a012, a020, a022, a024, a029;
+  biped_real a030, a031, a035, a036, a037, a038, a039, a040, a041, a044, a048;
   biped_real a051, a052, a054, a055, a057, a058, a060, a062, a070, a071, a075, a077;
   biped_real a079, a081, a084, a086, a087, a088, a089, a090, a091, a098, a100, a102;
   biped_real a103, a104, a105, a106, a107, a110, a111, a115, a116, a118, a120, a123;
@@ -20,6 +20,14 @@ static BIPED_NOINLINE void biped_rnea_derivatives_part0(const biped_real** arg, 
   biped_real a189, a190, a191, a193, a194, a195, a196, a198, a199, a200, a201, a202;
   biped_real a203, a204, a205, a206, a207, a208, a209, a211, a212, a213, a214, a216;
   biped_real a217, a218, a219, a220, a221, a222, a223, a224, a225, a226, a227, a228;
+  biped_real hx[6], hs[6], hc[6];
+  hx[0]=arg[0]? arg[0][7] : 0;
+  hx[1]=arg[0]? arg[0][8] : 0;
+  hx[2]=arg[0]? arg[0][9] : 0;
+  hx[3]=arg[0]? arg[0][10] : 0;
+  hx[4]=arg[0]? arg[0][11] : 0;
+  hx[5]=arg[0]? arg[0][12] : 0;
+  BIPED_SINCOS_N(hx, hs, hc, 6);
   w[0]=BIPED_LIT(0.);
   if (res[0]!=0) res[0][0]=w[0];
   if (res[0]!=0) res[0][1]=w[0];
@@ -74,14 +82,12 @@ static BIPED_NOINLINE void biped_rnea_derivatives_part0(const biped_real** arg, 
   a024=(w[10]*w[23]);
   w[24]=BIPED_LIT(1.5000000000000002e-01);
   w[25]=-BIPED_LIT(1.2000000000000002e+00);
-  a027=arg[0]? arg[0][7] : 0;
-  BIPED_SINCOS(a027, &w[26], &sc0);
+  w[26]=hs[0]; sc0=hc[0];
   a029=arg[0]? arg[0][9] : 0;
-  BIPED_SINCOS(a029, &a030, &sc1);
+  a030=hs[2]; sc1=hc[2];
   a031=(w[26]*a030);
   w[27]=sc0;
-  a032=arg[0]? arg[0][8] : 0;
-  BIPED_SINCOS(a032, &w[28], &sc2);
+  w[28]=hs[1]; sc2=hc[1];
   w[29]=(w[27]*w[28]);
   a029=sc1;
   a035=(w[29]*a029);
@@ -94,7 +100,7 @@ static BIPED_NOINLINE void biped_rnea_derivatives_part0(const biped_real** arg, 
   a038=(w[29]*a030);
   w[33]=(a037+a038);
   a038=arg[0]? arg[0][10] : 0;
-  BIPED_SINCOS(a038, &a039, &sc3);
+  a039=hs[3]; sc3=hc[3];
   a040=(w[33]*a039);
   a038=sc3;
   a041=(w[30]*a038);
@@ -115,7 +121,7 @@ static BIPED_NOINLINE void biped_rnea_derivatives_part0(const biped_real** arg, 
   a052=(w[30]*a039);
   w[45]=(a051-a052);
   a052=arg[0]? arg[0][11] : 0;
-  BIPED_SINCOS(a052, &sc4, &w[46]);
+  sc4=hs[4]; w[46]=hc[4];
   a054=(w[45]*w[46]);
   w[47]=sc4;
   a055=(w[34]*w[47]);
@@ -126,7 +132,7 @@ static BIPED_NOINLINE void biped_rnea_derivatives_part0(const biped_real** arg, 
   a058=(w[34]*w[46]);
   w[50]=(a057+a058);
   a058=arg[0]? arg[0][12] : 0;
-  BIPED_SINCOS(a058, &sc5, &w[51]);
+  sc5=hs[5]; w[51]=hc[5];
   a060=(w[50]*w[51]);
   w[52]=sc2;
   w[53]=(w[27]*w[52]);
@@ -1056,7 +1062,7 @@ static BIPED_NOINLINE void biped_rnea_derivatives_part2(const biped_real** arg, 
   biped_real sc0, sc1, sc2, sc3, sc4, sc5;
   biped_real a016, a043, a076, a080, a177, a355, a360, a362, a363, a364, a365, a366;
   biped_real a367, a368, a369, a370, a371, a372, a373, a374, a375, a377, a378, a379;
-  biped_real a380, a383, a384, a385, a386, a387, a388, a389, a392, a394, a395, a397;
+  biped_real a383, a384, a385, a386, a387, a388, a389, a392, a394, a395, a397;
   biped_real a398, a399, a400, a402, a404, a411, a413, a415, a416, a419, a421, a422;
   biped_real a423, a424, a425, a426, a433, a434, a435, a436, a437, a439, a440, a441;
   biped_real a442, a444, a446, a449, a450, a451, a453, a455, a457, a458, a460, a461;
@@ -1066,6 +1072,14 @@ static BIPED_NOINLINE void biped_rnea_derivatives_part2(const biped_real** arg, 
   biped_real a505, a506, a507, a508, a509, a510, a512, a513, a514, a516, a517, a518;
   biped_real a519, a520, a521, a522, a523, a524, a525, a526, a527, a529, a530, a531;
   biped_real a532, a534, a535;
+  biped_real hx[6], hs[6], hc[6];
+  hx[0]=arg[0]? arg[0][13] : 0;
+  hx[1]=arg[0]? arg[0][14] : 0;
+  hx[2]=arg[0]? arg[0][15] : 0;
+  hx[3]=arg[0]? arg[0][16] : 0;
+  hx[4]=arg[0]? arg[0][17] : 0;
+  hx[5]=arg[0]? arg[0][18] : 0;
+  BIPED_SINCOS_N(hx, hs, hc, 6);
   a360=(w[371]*w[374]);
   a177=(w[177]*w[53]);
   a362=(w[306]*w[131]);
@@ -1176,13 +1190,12 @@ static BIPED_NOINLINE void biped_rnea_derivatives_part2(const biped_real** arg, 
   w[375]=(w[13]+a016);
   a373=(w[10]*w[375]);
   a375=arg[0]? arg[0][13] : 0;
-  BIPED_SINCOS(a375, &w[376], &sc0);
+  w[376]=hs[0]; sc0=hc[0];
   a377=arg[0]? arg[0][15] : 0;
-  BIPED_SINCOS(a377, &a378, &sc1);
+  a378=hs[2]; sc1=hc[2];
   a379=(w[376]*a378);
   w[377]=sc0;
-  a380=arg[0]? arg[0][14] : 0;
-  BIPED_SINCOS(a380, &w[378], &sc2);
+  w[378]=hs[1]; sc2=hc[1];
   w[379]=(w[377]*w[378]);
   a377=sc1;
   a383=(w[379]*a377);
@@ -1194,7 +1207,7 @@ static BIPED_NOINLINE void biped_rnea_derivatives_part2(const biped_real** arg, 
   a385=(w[379]*a378);
   w[382]=(a384+a385);
   a385=arg[0]? arg[0][16] : 0;
-  BIPED_SINCOS(a385, &a386, &sc3);
+  a386=hs[3]; sc3=hc[3];
   a387=(w[382]*a386);
   a385=sc3;
   a388=(w[380]*a385);
@@ -1211,7 +1224,7 @@ static BIPED_NOINLINE void biped_rnea_derivatives_part2(const biped_real** arg, 
   a395=(w[380]*a386);
   w[390]=(a394-a395);
   a395=arg[0]? arg[0][17] : 0;
-  BIPED_SINCOS(a395, &sc4, &w[391]);
+  sc4=hs[4]; w[391]=hc[4];
   a397=(w[390]*w[391]);
   w[392]=sc4;
   a398=(w[383]*w[392]);
@@ -1221,7 +1234,7 @@ static BIPED_NOINLINE void biped_rnea_derivatives_part2(const biped_real** arg, 
   a400=(w[383]*w[391]);
   w[394]=(a399+a400);
   a400=arg[0]? arg[0][18] : 0;
-  BIPED_SINCOS(a400, &sc5, &w[395]);
+  sc5=hs[5]; w[395]=hc[5];
   a402=(w[394]*w[395]);
   w[396]=sc2;
   w[397]=(w[377]*w[396]);

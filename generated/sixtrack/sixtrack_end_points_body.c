@@ -8,10 +8,18 @@ static int sixtrack_end_points_body_f0(const sixtrack_real** arg, sixtrack_real*
   sixtrack_real sc0, sc1, sc2, sc3, sc4, sc5, sc6, sc7, sc8, sc9, sc10, sc11;
   (void)iw; (void)w; (void)mem;
   sixtrack_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10;
+  sixtrack_real hx[6], hs[6], hc[6];
+  hx[0]=arg[0]? arg[0][0] : 0;
+  hx[1]=arg[0]? arg[0][2] : 0;
+  hx[2]=arg[0]? arg[0][4] : 0;
+  hx[3]=arg[0]? arg[0][6] : 0;
+  hx[4]=arg[0]? arg[0][8] : 0;
+  hx[5]=arg[0]? arg[0][10] : 0;
+  SIXTRACK_SINCOS_N(hx, hs, hc, 6);
   a00=SIXTRACK_LIT(6.9999999999999996e-01);
   a01=SIXTRACK_LIT(3.4999999999999998e-01);
   a02=arg[0]? arg[0][0] : 0;
-  SIXTRACK_SINCOS(a02, &sc0, &a03);
+  sc0=hs[0]; a03=hc[0];
   a03=(a01*a03);
   a04=SIXTRACK_LIT(4.5000000000000001e-01);
   a05=arg[0]? arg[0][1] : 0;
@@ -34,7 +42,7 @@ static int sixtrack_end_points_body_f0(const sixtrack_real** arg, sixtrack_real*
   a02=(a07-a02);
   if (res[0]!=0) res[0][2]=a02;
   a02=arg[0]? arg[0][2] : 0;
-  SIXTRACK_SINCOS(a02, &sc2, &a05);
+  sc2=hs[1]; a05=hc[1];
   a05=(a01*a05);
   a08=arg[0]? arg[0][3] : 0;
   a08=(a02+a08);
@@ -54,7 +62,7 @@ static int sixtrack_end_points_body_f0(const sixtrack_real** arg, sixtrack_real*
   a02=(a07-a02);
   if (res[0]!=0) res[0][5]=a02;
   a02=arg[0]? arg[0][4] : 0;
-  SIXTRACK_SINCOS(a02, &sc4, &a08);
+  sc4=hs[2]; a08=hc[2];
   a08=(a01*a08);
   a05=arg[0]? arg[0][5] : 0;
   a05=(a02+a05);
@@ -72,7 +80,7 @@ static int sixtrack_end_points_body_f0(const sixtrack_real** arg, sixtrack_real*
   a02=(a07-a02);
   if (res[0]!=0) res[0][8]=a02;
   a02=arg[0]? arg[0][6] : 0;
-  SIXTRACK_SINCOS(a02, &sc6, &a05);
+  sc6=hs[3]; a05=hc[3];
   a05=(a01*a05);
   a08=arg[0]? arg[0][7] : 0;
   a08=(a02+a08);
@@ -91,7 +99,7 @@ static int sixtrack_end_points_body_f0(const sixtrack_real** arg, sixtrack_real*
   if (res[0]!=0) res[0][11]=a02;
   a02=-SIXTRACK_LIT(6.9999999999999996e-01);
   a08=arg[0]? arg[0][8] : 0;
-  SIXTRACK_SINCOS(a08, &sc8, &a05);
+  sc8=hs[4]; a05=hc[4];
   a05=(a01*a05);
   a09=arg[0]? arg[0][9] : 0;
   a09=(a08+a09);
@@ -110,7 +118,7 @@ static int sixtrack_end_points_body_f0(const sixtrack_real** arg, sixtrack_real*
   a08=(a07-a08);
   if (res[0]!=0) res[0][14]=a08;
   a08=arg[0]? arg[0][10] : 0;
-  SIXTRACK_SINCOS(a08, &sc10, &a09);
+  sc10=hs[5]; a09=hc[5];
   a09=(a01*a09);
   a03=arg[0]? arg[0][11] : 0;
   a03=(a08+a03);

@@ -8,9 +8,17 @@ static int sixtrack_leg_jacobians_f0(const sixtrack_real** arg, sixtrack_real** 
   sixtrack_real sc0, sc1, sc2, sc3, sc4, sc5, sc6, sc7, sc8, sc9, sc10, sc11;
   (void)iw; (void)w; (void)mem;
   sixtrack_real a0, a1, a2, a3, a4, a5, a6, a7;
+  sixtrack_real hx[6], hs[6], hc[6];
+  hx[0]=arg[0]? arg[0][0] : 0;
+  hx[1]=arg[0]? arg[0][2] : 0;
+  hx[2]=arg[0]? arg[0][4] : 0;
+  hx[3]=arg[0]? arg[0][6] : 0;
+  hx[4]=arg[0]? arg[0][8] : 0;
+  hx[5]=arg[0]? arg[0][10] : 0;
+  SIXTRACK_SINCOS_N(hx, hs, hc, 6);
   a0=SIXTRACK_LIT(3.4999999999999998e-01);
   a1=arg[0]? arg[0][0] : 0;
-  SIXTRACK_SINCOS(a1, &a2, &sc0);
+  a2=hs[0]; sc0=hc[0];
   a2=(a0*a2);
   a3=SIXTRACK_LIT(4.5000000000000001e-01);
   a4=arg[0]? arg[0][1] : 0;
@@ -37,7 +45,7 @@ static int sixtrack_leg_jacobians_f0(const sixtrack_real** arg, sixtrack_real** 
   a4=(-a4);
   if (res[0]!=0) res[0][5]=a4;
   a4=arg[0]? arg[0][2] : 0;
-  SIXTRACK_SINCOS(a4, &a1, &sc2);
+  a1=hs[1]; sc2=hc[1];
   a1=(a0*a1);
   a2=arg[0]? arg[0][3] : 0;
   a2=(a4+a2);
@@ -61,7 +69,7 @@ static int sixtrack_leg_jacobians_f0(const sixtrack_real** arg, sixtrack_real** 
   a2=(-a2);
   if (res[0]!=0) res[0][11]=a2;
   a2=arg[0]? arg[0][4] : 0;
-  SIXTRACK_SINCOS(a2, &a4, &sc4);
+  a4=hs[2]; sc4=hc[2];
   a4=(a0*a4);
   a7=arg[0]? arg[0][5] : 0;
   a7=(a2+a7);
@@ -85,7 +93,7 @@ static int sixtrack_leg_jacobians_f0(const sixtrack_real** arg, sixtrack_real** 
   a7=(-a7);
   if (res[0]!=0) res[0][17]=a7;
   a7=arg[0]? arg[0][6] : 0;
-  SIXTRACK_SINCOS(a7, &a2, &sc6);
+  a2=hs[3]; sc6=hc[3];
   a2=(a0*a2);
   a1=arg[0]? arg[0][7] : 0;
   a1=(a7+a1);
@@ -109,7 +117,7 @@ static int sixtrack_leg_jacobians_f0(const sixtrack_real** arg, sixtrack_real** 
   a1=(-a1);
   if (res[0]!=0) res[0][23]=a1;
   a1=arg[0]? arg[0][8] : 0;
-  SIXTRACK_SINCOS(a1, &a7, &sc8);
+  a7=hs[4]; sc8=hc[4];
   a7=(a0*a7);
   a4=arg[0]? arg[0][9] : 0;
   a4=(a1+a4);
@@ -133,7 +141,7 @@ static int sixtrack_leg_jacobians_f0(const sixtrack_real** arg, sixtrack_real** 
   a4=(-a4);
   if (res[0]!=0) res[0][29]=a4;
   a4=arg[0]? arg[0][10] : 0;
-  SIXTRACK_SINCOS(a4, &a1, &sc10);
+  a1=hs[5]; sc10=hc[5];
   a1=(a0*a1);
   a2=arg[0]? arg[0][11] : 0;
   a2=(a4+a2);
