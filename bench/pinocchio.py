@@ -30,7 +30,6 @@ makes :func:`build` return a :class:`Skip` with the reason.
 from __future__ import annotations
 
 import concurrent.futures
-import hashlib
 import importlib.util
 import json
 import os
@@ -38,8 +37,6 @@ import re
 import site
 import subprocess
 import sys
-import tempfile
-import time
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -49,8 +46,9 @@ import numpy as np
 from base import paths
 from base.errors import RoughgenError
 from base.owned import staged_file
+from bench import pinocchio_codegen as pcg
+from bench.native import PEAK_SOURCE, SDK, NotBuiltError, Skip, peak_tool, step
 from codegen.build import BuildError, precision_flags, require
-from codegen.build import run as run_tool
 from codegen.targets import STRICT, host
 from models.common.urdf import URDFError, parse
 from models.common.urdf_model import read_settings
@@ -58,7 +56,6 @@ from models.common.urdf_tree import Tree
 
 HERE = Path(__file__).resolve().parent
 SOURCE = HERE / "pinocchio_harness.cpp"
-PEAK_SOURCE = HERE / "peak.c"
 CXX = "g++"
 #: The generated C's release flags (contraction allowed: -std=c99 alone turns it off).
 CFLAGS = [*STRICT, "-O3", "-march=native", "-ffp-contract=fast", *precision_flags("double")]
@@ -86,30 +83,6 @@ AGREE = 1e-9
 
 
 @dataclass(frozen=True)
-class Skip:
-    """Why the Pinocchio row cannot be measured."""
-
-    reason: str
-
-
-@dataclass(frozen=True)
-class SDK:
-    """Pinocchio's C++ headers, boost's serialization library and Eigen's headers."""
-
-    prefix: Path
-    eigen: Path
-    defines: tuple[str, ...]
-    version: str
-
-    @property
-    def libdir(self) -> Path:
-        return self.prefix / "lib"
-
-    def describe(self) -> dict[str, str]:
-        return {"prefix": str(self.prefix), "eigen": str(self.eigen), "version": self.version}
-
-
-@dataclass(frozen=True)
 class Built:
     """A model's linked harnesses (one per link order) and what went into them."""
 
@@ -124,6 +97,8 @@ class Built:
     floating: bool = True
     #: The mimic rules (mimicking joint, mimicked joint, multiplier, offset), made in the harness.
     mimics: tuple[tuple[str, str, float, float], ...] = ()
+    #: Pinocchio's generated code linked in, or why there is none (None: not tried).
+    codegen: pcg.Built | Skip | None = None
 
 
 # --- the SDK ----------------------------------------------------------------------------------
@@ -333,72 +308,6 @@ def pinocchio_model(urdf: Path, out: Path, tree: Tree) -> Path | Skip:
 # --- build ------------------------------------------------------------------------------------
 
 
-class NotBuiltError(RuntimeError):
-    """A build step is out of date and compiling was not allowed."""
-
-
-def peak_tool() -> Path:
-    """``build/bench/peak``, compiled from ``bench/peak.c`` when missing or older than its source."""
-    exe = paths.build_dir() / "bench" / "peak"
-    if not exe.is_file() or exe.stat().st_mtime < PEAK_SOURCE.stat().st_mtime:
-        with staged_file(exe) as tmp:
-            run_tool([require(host.CC), *STRICT, "-O2", str(PEAK_SOURCE), "-o", str(tmp)])
-    return exe
-
-
-def measured(
-    cmd: list[str], cwd: Path | None = None, env: dict[str, str] | None = None
-) -> tuple[subprocess.CompletedProcess, float, float]:
-    """Run ``cmd``: its result, wall seconds and peak resident memory in MB, of it and what it waited for
-    (gcc's cc1), spawned through :func:`peak_tool` so that this process's own memory is not counted."""
-    with tempfile.TemporaryDirectory() as tmp:
-        report = Path(tmp) / "peak"
-        t0 = time.perf_counter()
-        proc = subprocess.run(
-            [str(peak_tool()), str(report), *cmd],
-            capture_output=True,
-            text=True,
-            stdin=subprocess.DEVNULL,
-            cwd=cwd,
-            env=env,
-        )
-        seconds = time.perf_counter() - t0
-        peak = int(report.read_text()) / 1024 if report.is_file() else 0.0
-    return subprocess.CompletedProcess(cmd, proc.returncode, proc.stdout, proc.stderr), seconds, peak
-
-
-def _step(
-    cmd: list[str], inputs: list[Path], out: Path, may_compile: bool = True, say: str = ""
-) -> dict[str, float] | None:
-    """Run ``cmd`` (which writes ``out``) unless ``out`` is there from the same command and inputs; with
-    ``may_compile`` False an out-of-date step raises :class:`NotBuiltError` instead. Returns the run's
-    seconds and peak MB (as recorded when it last ran). ``say``: printed (stderr) before it runs."""
-    h = hashlib.sha256("\0".join(cmd).encode())
-    for f in inputs:
-        h.update(f.read_bytes())
-    stamp = out.with_name(out.name + ".stamp")
-    if out.is_file() and stamp.is_file():
-        try:
-            recorded = json.loads(stamp.read_text())
-        except json.JSONDecodeError:
-            recorded = {}
-        if isinstance(recorded, dict) and recorded.get("hash") == h.hexdigest():
-            return recorded.get("cost")
-    if not may_compile:
-        raise NotBuiltError(out.name)
-    if say:
-        print(say, file=sys.stderr, flush=True)
-    proc, seconds, peak = measured(cmd)
-    if proc.returncode != 0:
-        errors = [ln for ln in (proc.stderr or proc.stdout).splitlines() if "error" in ln] or (
-            proc.stderr or proc.stdout or "no output"
-        ).splitlines()
-        raise BuildError(f"{Path(cmd[0]).name} failed on {out.name}: {errors[0].strip()}")
-    cost = {"seconds": round(seconds, 3), "peak_mb": round(peak, 1)}
-    stamp.write_text(json.dumps({"hash": h.hexdigest(), "cost": cost}))
-    return cost
-
-
 def adapter(prefix: str, header: str, names: list[str]) -> str:
     """The C table through which the harness calls the generated functions (each struct as doubles)."""
     lines = [
@@ -446,7 +355,7 @@ def harness_object(sdk: SDK, may_compile: bool) -> tuple[Path, list[str]]:
         str(obj),
     ]
     say = f"bench: compiling the Pinocchio harness ({obj}: about 3.5 min and 4.6 GB here, once per Pinocchio and flags)"
-    _step(cmd, [SOURCE, sdk.prefix / "include/pinocchio/config.hpp"], obj, may_compile, say)
+    step(cmd, [SOURCE, sdk.prefix / "include/pinocchio/config.hpp"], obj, may_compile, say)
     return obj, cmd
 
 
@@ -463,11 +372,18 @@ def link_orders(harness: Path, adapter_obj: Path, generated: list[Path], pads: l
 
 
 def build_from(
-    name: str, gen: Path, manifest: dict, urdf: Path, folder: Path, may_compile: bool = True
+    name: str,
+    gen: Path,
+    manifest: dict,
+    urdf: Path,
+    folder: Path,
+    may_compile: bool = True,
+    codegen_only: tuple[str, ...] = (),
 ) -> Built | Skip:
     """Harnesses for the generated C in ``gen`` (with its ``manifest``) of the robot in ``urdf``,
-    built in ``folder``: compile each generated function (timed, gcc's memory measured), the table,
-    the paddings, and link :data:`N_BUILDS` executables."""
+    built in ``folder``: compile each generated function (timed, gcc's memory measured), Pinocchio's
+    generated code (every variant, or those in ``codegen_only``), the table, the paddings, and link
+    :data:`N_BUILDS` executables."""
     found = dynamics_functions(name, manifest)
     if isinstance(found, Skip):
         return found
@@ -490,7 +406,7 @@ def build_from(
         with concurrent.futures.ThreadPoolExecutor(max_workers=os.cpu_count() or 1) as pool:
             done = list(
                 pool.map(
-                    lambda job: _step(job[0], [job[1][0], *headers, PEAK_SOURCE], job[1][1], may_compile),
+                    lambda job: step(job[0], [job[1][0], *headers, PEAK_SOURCE], job[1][1], may_compile),
                     zip(cmds, jobs.values(), strict=True),
                 )
             )
@@ -501,31 +417,34 @@ def build_from(
         objects = [obj for _, obj in jobs.values()]
         harness, harness_cmd = harness_object(sdk, may_compile)
         cmds.insert(0, harness_cmd)
+        pin_model = pinocchio_model(urdf, folder / "pinocchio_model.txt", tree)  # cheap: always from the URDF
+        if isinstance(pin_model, Skip):
+            return pin_model
+        codegen = codegen_of(sdk, pin_model, tree, folder, cc, may_compile, codegen_only)
+        variants = codegen.variants if isinstance(codegen, pcg.Built) else ()
+        objects += [obj for v in variants for obj in v.objs]
         table = folder / "adapter.c"
-        text = adapter(manifest["model"], f"{manifest['model']}.h", list(found))
+        text = adapter(manifest["model"], f"{manifest['model']}.h", list(found)) + pcg.table(variants)
         if not table.is_file() or table.read_text() != text:
             table.write_text(text)
         table_obj = folder / "adapter.o"
         cmd = [cc, *CFLAGS, f"-I{gen}", "-c", str(table), "-o", str(table_obj)]
-        _step(cmd, [table, *headers], table_obj, may_compile)
+        step(cmd, [table, *headers], table_obj, may_compile)
         cmds.append(cmd)
         pads = []
         for k, nbytes in enumerate(PADDING):
             src, obj = folder / f"pad{k}.c", folder / f"pad{k}.o"
             if not src.is_file() or src.read_text() != padding(k, nbytes):
                 src.write_text(padding(k, nbytes))
-            _step([cc, "-O0", "-c", str(src), "-o", str(obj)], [src], obj, may_compile)
+            step([cc, "-O0", "-c", str(src), "-o", str(obj)], [src], obj, may_compile)
             pads.append(obj)
         exes = []
         for k, order in enumerate(link_orders(harness, table_obj, objects, pads)):
             exe = folder / f"bench{k}"
             cmd = [require(CXX), *map(str, order), f"-L{sdk.libdir}", f"-Wl,-rpath,{sdk.libdir}", *LIBS, "-o", str(exe)]
-            _step(cmd, order, exe, may_compile)
+            step(cmd, order, exe, may_compile)
             exes.append(exe)
             cmds.append(cmd)
-        pin_model = pinocchio_model(urdf, folder / "pinocchio_model.txt", tree)  # cheap: always from the URDF
-        if isinstance(pin_model, Skip):
-            return pin_model
     except NotBuiltError:
         return Skip("the Pinocchio harness is not built (`roughgen bench --quick` compiles none): run `roughgen bench`")
     except URDFError as exc:
@@ -542,7 +461,22 @@ def build_from(
         costs,
         tree.floating,
         mimic_rules(tree),
+        codegen,
     )
+
+
+def codegen_of(
+    sdk: SDK, pin_model: Path, tree: Tree, folder: Path, cc: str, may_compile: bool, only: tuple[str, ...] = ()
+) -> pcg.Built | Skip:
+    """Pinocchio's generated code for the model, or why there is none (the other two columns stay)."""
+    if mimic_rules(tree):
+        return Skip("Pinocchio's saved model cannot hold mimic joints, which its code generator would need")
+    try:
+        return pcg.build(sdk, pin_model, folder, cc, may_compile, only)
+    except NotBuiltError:
+        return Skip("Pinocchio's generated code is not built (`roughgen bench --quick` compiles none): run `bench`")
+    except (BuildError, OSError) as exc:
+        return Skip(f"Pinocchio's code generation failed: {exc}")
 
 
 def build(model: str, manifest: dict | None, may_compile: bool = True) -> Built | Skip:
@@ -592,7 +526,7 @@ def _combine(name: str, per_build: list[dict[str, Any]]) -> dict[str, Any]:
     pin = {v: [_median(b["pinocchio"][v]["ns"]) for b in per_build] for v in variants}
     fastest = min(variants, key=lambda v: float(np.median(pin[v])))
     ratios = [g / p for g, p in zip(gen, pin[fastest], strict=True)]
-    return {
+    out = {
         "generated_calls": per_build[0]["generated_calls"],
         "generated_ns": _median(gen),
         "generated_ns_builds": gen,
@@ -604,6 +538,20 @@ def _combine(name: str, per_build: list[dict[str, Any]]) -> dict[str, Any]:
         "ratio_builds": [round(r, 3) for r in ratios],
         "max_rel_diff": float(per_build[0]["max_rel_diff"]),
     }
+    made = list(per_build[0].get("codegen", {}))
+    if made:  # Pinocchio's generated code: its fastest variant, the ratio against it likewise
+        cg = {v: [_median(b["codegen"][v]["ns"]) for b in per_build] for v in made}
+        best = min(made, key=lambda v: float(np.median(cg[v])))
+        against = [g / c for g, c in zip(gen, cg[best], strict=True)]
+        out |= {
+            "codegen": {v: {"ns": _median(cg[v]), "ns_builds": cg[v]} for v in made},
+            "codegen_fastest": best,
+            "codegen_ns": _median(cg[best]),
+            "ratio_codegen": round(float(np.median(against)), 3),
+            "ratio_codegen_builds": [round(r, 3) for r in against],
+            "max_rel_diff_codegen": float(per_build[0]["max_rel_diff_codegen"]),
+        }
+    return out
 
 
 def run(built: Built, samples: int, target_ns: int) -> dict[str, Any]:
@@ -634,6 +582,17 @@ def run(built: Built, samples: int, target_ns: int) -> dict[str, Any]:
         "pinocchio_version": first["pinocchio_version"],
         "eigen_version": first["eigen_version"],
     }
+    if isinstance(built.codegen, Skip):
+        row["codegen_skipped"] = built.codegen.reason
+    elif built.codegen is not None:
+        row["codegen_cost"] = built.codegen.cost
+        off = {n: q["max_rel_diff_codegen"] for n, q in quantities.items() if q.get("max_rel_diff_codegen", 0) > AGREE}
+        if off:  # not the same numbers: no timing of it is shown
+            bad = max(off, key=lambda n: off[n])
+            row["codegen_skipped"] = f"Pinocchio's generated code disagrees on {bad} (max rel diff {off[bad]:.2e})"
+            for q in quantities.values():
+                for k in ("codegen", "codegen_fastest", "codegen_ns", "ratio_codegen", "ratio_codegen_builds"):
+                    q.pop(k, None)
     if HEADLINE in quantities:
         row["ratio"] = quantities[HEADLINE]["ratio"]
     return row
@@ -665,9 +624,16 @@ def meta(built: list[Built]) -> dict[str, Any]:
         "the sides' samples alternate; per build the median over the samples, then the median over the "
         f"{N_BUILDS} builds (link orders and padding differ) with every build's figure",
         "ratio": "generated / Pinocchio's fastest variant, per build; the median over the builds",
+        "ratio_codegen": "generated / Pinocchio codegen's fastest variant, likewise",
         "max_rel_diff": "worst over the states of max|generated - pinocchio| / max|pinocchio|, per quantity",
         "cflags": CFLAGS,
         "cxxflags": CXXFLAGS,
+        "codegen_cflags": pcg.CFLAGS,
+        "codegen": "Pinocchio's CodeGenBase classes (bench/pinocchio_codegen.cpp): CodeGenCRBA (WORLD), CodeGenRNEA, "
+        "CodeGenABA (WORLD), CodeGenRNEADerivatives as shipped; crba and aba in the LOCAL convention, "
+        "nonLinearEffects and the RNEA derivatives without dtau_da written the same way; each <variant>_forward_zero "
+        "C file compiled in a wrapper rg_pcg_<variant>(x, y) and called directly; its outputs in Pinocchio's "
+        "order converted to ours after the timing",
         "builds": N_BUILDS,
         "harness": str(SOURCE.relative_to(paths.root())) if SOURCE.is_relative_to(paths.root()) else str(SOURCE),
     }
@@ -688,13 +654,19 @@ def summary(row: dict[str, Any]) -> str:
     parts = []
     for name, q in row["quantities"].items():
         spread = f"{min(q['ratio_builds']):.2f}-{max(q['ratio_builds']):.2f}"
-        parts.append(f"{name} {q['generated_ns'] / 1000:.3f} vs {q['pinocchio_ns'] / 1000:.3f} us ({spread})")
+        cg = f", codegen {q['codegen_ns'] / 1000:.3f} us ({q['ratio_codegen']:.2f})" if "codegen_ns" in q else ""
+        parts.append(f"{name} {q['generated_ns'] / 1000:.3f} vs {q['pinocchio_ns'] / 1000:.3f} us ({spread}){cg}")
     return "; ".join(parts) + f"; max rel diff {row['max_rel_diff']:.1e}"
 
 
 def ratio_cell(q: dict[str, Any]) -> str:
     """A quantity's ratio (generated / Pinocchio's fastest) with its range over the builds."""
     return f"{q['ratio']:.2f} ({min(q['ratio_builds']):.2f}-{max(q['ratio_builds']):.2f})"
+
+
+def codegen_ratio_cell(q: dict[str, Any]) -> str:
+    """A quantity's ratio against Pinocchio's generated code (fastest variant), with its range."""
+    return f"{q['ratio_codegen']:.2f} ({min(q['ratio_codegen_builds']):.2f}-{max(q['ratio_codegen_builds']):.2f})"
 
 
 def markdown(bench: dict[str, Any]) -> list[str]:
@@ -709,22 +681,35 @@ def markdown(bench: dict[str, Any]) -> list[str]:
         lines += [
             f"Both native, on the same {info.get('n_states', N_STATES)} seeded states; generated C `{flags[0]}`, "
             f"Pinocchio {info.get('sdk', {}).get('version', '')} instantiated in the harness with `{flags[1]}`, "
-            "its fastest variant per quantity. Each figure is the median over "
+            "its fastest variant per quantity; Pinocchio's own generated code (CppADCodeGen, each quantity's "
+            f"variants in both conventions) compiled with `{' '.join(info.get('codegen_cflags', pcg.CFLAGS))}` and "
+            "called directly, its fastest variant. Each figure is the median over "
             f"{info.get('builds', N_BUILDS)} builds linked in different orders; the ratio (generated / "
             "Pinocchio, below 1: generated is faster) is given with its range over the builds.",
             "",
         ]
     lines += [
-        "| model | nv | quantity | generated | Pinocchio (fastest variant) | ratio (builds) | max rel diff |",
-        "|---|---|---|---|---|---|---|",
+        "| model | nv | quantity | generated | Pinocchio codegen (fastest variant) | ratio (builds) | Pinocchio "
+        "(fastest variant) | ratio (builds) | max rel diff |",
+        "|---|---|---|---|---|---|---|---|---|",
     ]
+    notes = []
     for model, row in sorted(section.items()):
         if "skipped" in row:
-            lines.append(f"| {model} | | skipped: {row['skipped']} | | | | |")
+            lines.append(f"| {model} | | skipped: {row['skipped']} | | | | | | |")
             continue
+        if row.get("codegen_skipped"):
+            notes.append(f"- {model}: no Pinocchio codegen column: {row['codegen_skipped']}")
         for name, q in row["quantities"].items():
-            lines.append(
-                f"| {model} | {row['nv']} | {name} | {q['generated_ns']:.4g} | {q['pinocchio_ns']:.4g} "
-                f"({q['fastest']}) | {ratio_cell(q)} | {q['max_rel_diff']:.2g} |"
+            cg = (
+                (f"{q['codegen_ns']:.4g} ({q['codegen_fastest']})", codegen_ratio_cell(q))
+                if "codegen_ns" in q
+                else ("", "")
             )
+            lines.append(
+                f"| {model} | {row['nv']} | {name} | {q['generated_ns']:.4g} | {cg[0]} | {cg[1]} | "
+                f"{q['pinocchio_ns']:.4g} ({q['fastest']}) | {ratio_cell(q)} | {q['max_rel_diff']:.2g} |"
+            )
+    if notes:
+        lines += ["", *notes]
     return [*lines, ""]

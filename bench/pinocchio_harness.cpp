@@ -29,7 +29,13 @@
  * call of its batch; the sides' samples alternate, so drifts hit all alike. Both modes first compare
  * every state's outputs (Pinocchio's triangular M completed), as the worst over the states of
  * max|ours - pinocchio| / max|pinocchio| per quantity. "check" also prints Pinocchio's outputs in our
- * order. The output is one JSON object. */
+ * order. The output is one JSON object.
+ *
+ * Pinocchio's generated code (CppADCodeGen, bench/pinocchio_codegen.py) is the third side, through
+ * rg_pcg_fns (empty when it could not be built): each entry is one quantity's variant, taking its
+ * inputs in Pinocchio's order (q, then v, then a or tau) and giving its outputs in Pinocchio's order
+ * (mass_matrix: M's upper triangle row by row; the RNEA derivatives: dtau_dq then dtau_dv row-major).
+ * Every variant is checked against ours on every state and timed in the same alternation. */
 #include <time.h>
 
 #include <algorithm>
@@ -58,6 +64,12 @@ typedef struct {
 } rg_bench_fn;
 extern const rg_bench_fn rg_bench_fns[];
 extern const int rg_bench_n;
+typedef struct {
+  const char *quantity, *name, *label;
+  int (*call)(const double *x, double *y);
+} rg_pcg_fn;
+extern const rg_pcg_fn rg_pcg_fns[];
+extern const int rg_pcg_n;
 }
 
 using Eigen::MatrixXd;
@@ -218,10 +230,25 @@ struct Variant {
   std::function<void(Problem &, const State &)> run;
 };
 
+/* One call of Pinocchio's generated code: its inputs packed per state, its output buffer. */
+struct CgCall {
+  std::string quantity;
+  int (*call)(const double *, double *) = nullptr;
+  std::vector<std::vector<double>> in; /* per state */
+  std::vector<double> out;
+};
+
+/* A quantity's variant of Pinocchio's generated code (M + bias: one mass and one bias variant). */
+struct CgVariant {
+  std::string name;
+  std::vector<CgCall> calls;
+};
+
 struct Quantity {
   std::string name;
   std::vector<Generated> gen;
   std::vector<Variant> pin;
+  std::vector<CgVariant> cg;
   /* Pinocchio's outputs after a variant ran, in our order, as one flat vector (row-major matrices). */
   std::function<VectorXd(const Problem &)> pin_out;
 };
@@ -247,6 +274,74 @@ static VectorXd flat(const std::vector<double> &x) { return Eigen::Map<const Vec
 static std::vector<std::string> refused(const Problem &p) {
   if (!p.mimic) return {};
   return {"forward_dynamics", "rnea_derivatives"};
+}
+
+/* The variants of Pinocchio's generated code for one quantity (one function each). */
+static std::vector<CgVariant> codegen_for(const Problem &p, const std::string &quantity) {
+  std::vector<const VectorXd State::*> ins;
+  if (quantity == "mass_matrix")
+    ins = {&State::pq};
+  else if (quantity == "bias_forces")
+    ins = {&State::pq, &State::pv};
+  else if (quantity == "inverse_dynamics" || quantity == "rnea_derivatives")
+    ins = {&State::pq, &State::pv, &State::pa};
+  else if (quantity == "forward_dynamics")
+    ins = {&State::pq, &State::pv, &State::ptau};
+  std::vector<CgVariant> out;
+  for (int k = 0; k < rg_pcg_n; ++k) {
+    if (quantity != rg_pcg_fns[k].quantity) continue;
+    CgCall c;
+    c.quantity = quantity;
+    c.call = rg_pcg_fns[k].call;
+    for (const State &st : p.states) {
+      std::vector<double> packed;
+      for (auto m : ins) packed.insert(packed.end(), (st.*m).data(), (st.*m).data() + (st.*m).size());
+      c.in.push_back(packed);
+    }
+    c.out.assign((size_t)(3 * p.nv * p.nv + p.nv), 0.0); /* the largest output: three nv x nv */
+    out.push_back({rg_pcg_fns[k].label, {c}});
+  }
+  return out;
+}
+
+/* The variants for a quantity that may be two ("a+b"): every pair of the parts' variants. */
+static std::vector<CgVariant> codegen_variants(const Problem &p, const std::string &name) {
+  const size_t plus = name.find('+');
+  if (plus == std::string::npos) return codegen_for(p, name);
+  std::vector<CgVariant> out;
+  for (const CgVariant &a : codegen_for(p, name.substr(0, plus)))
+    for (const CgVariant &b : codegen_for(p, name.substr(plus + 1))) {
+      CgVariant both{a.name + "+" + b.name, a.calls};
+      both.calls.insert(both.calls.end(), b.calls.begin(), b.calls.end());
+      out.push_back(both);
+    }
+  return out;
+}
+
+/* A generated call's output in our order (row-major matrices), as the generated side gives it. */
+static void append_codegen(const Problem &p, const CgCall &c, std::vector<double> &o) {
+  const int nv = p.nv;
+  if (c.quantity == "mass_matrix") {
+    MatrixXd m = MatrixXd::Zero(nv, nv);
+    size_t k = 0;
+    for (int i = 0; i < nv; ++i)
+      for (int j = i; j < nv; ++j) m(i, j) = c.out[k++];
+    append_matrix(p, full(m), o);
+  } else if (c.quantity == "rnea_derivatives") {
+    typedef Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor> Row;
+    for (int k = 0; k < 2; ++k) append_matrix(p, Eigen::Map<const Row>(c.out.data() + k * nv * nv, nv, nv), o);
+  } else {
+    append_vector(p, Eigen::Map<const VectorXd>(c.out.data(), nv), o);
+  }
+}
+
+static VectorXd codegen_out(const Problem &p, CgVariant &v, size_t s) {
+  std::vector<double> o;
+  for (CgCall &c : v.calls) {
+    c.call(c.in[s].data(), c.out.data());
+    append_codegen(p, c, o);
+  }
+  return flat(o);
 }
 
 static std::vector<Quantity> quantities(Problem &p) {
@@ -278,6 +373,7 @@ static std::vector<Quantity> quantities(Problem &p) {
     }
     q.pin = variants;
     q.pin_out = pin_out;
+    q.cg = codegen_variants(p, name);
     out.push_back(q);
   };
   add("mass_matrix+bias_forces", {"mass_matrix", "bias_forces"},
@@ -363,6 +459,22 @@ static double batch_pinocchio(Problem &p, const Variant &v, long batch) {
   return (double)(t1 - t0) / (double)batch;
 }
 
+static double batch_codegen(Problem &p, CgVariant &v, long batch) {
+  const size_t n = p.states.size();
+  double acc = 0;
+  const long long t0 = now_ns();
+  for (long i = 0; i < batch; ++i) {
+    const size_t s = (size_t)i % n;
+    for (CgCall &c : v.calls) {
+      c.call(c.in[s].data(), c.out.data());
+      acc += c.out[0];
+    }
+  }
+  const long long t1 = now_ns();
+  sink = acc;
+  return (double)(t1 - t0) / (double)batch;
+}
+
 static long calibrate(const std::function<double(long)> &batch_ns, long target_ns) {
   batch_ns(8);
   long batch = 1;
@@ -410,10 +522,11 @@ int main(int argc, char **argv) {
   std::printf("], \"quantities\": {");
   for (size_t k = 0; k < qs.size(); ++k) {
     Quantity &q = qs[k];
-    double worst = 0;
+    double worst = 0, worst_cg = 0;
     std::vector<VectorXd> ref;
     for (size_t s = 0; s < p.states.size(); ++s) {
       const VectorXd ours = gen_out(q, s, &status);
+      for (CgVariant &v : q.cg) worst_cg = std::max(worst_cg, rel_diff(codegen_out(p, v, s), ours));
       for (const Variant &v : q.pin) {
         v.run(p, p.states[s]);
         const VectorXd theirs = q.pin_out(p);
@@ -421,7 +534,8 @@ int main(int argc, char **argv) {
         if (&v == &q.pin.front()) ref.push_back(theirs);
       }
     }
-    std::printf("%s\"%s\": {\"max_rel_diff\": %.3e, \"generated_calls\": [", k ? ", " : "", q.name.c_str(), worst);
+    std::printf("%s\"%s\": {\"max_rel_diff\": %.3e, \"max_rel_diff_codegen\": %.3e, \"generated_calls\": [",
+                k ? ", " : "", q.name.c_str(), worst, worst_cg);
     for (size_t g = 0; g < q.gen.size(); ++g) std::printf("%s\"%s\"", g ? ", " : "", q.gen[g].name.c_str());
     std::printf("]");
     if (!timing) {
@@ -436,11 +550,15 @@ int main(int argc, char **argv) {
     const long batch_g = calibrate([&](long b) { return batch_generated(p, q, b, &status); }, target_ns);
     std::vector<long> batch_p;
     for (const Variant &v : q.pin) batch_p.push_back(calibrate([&](long b) { return batch_pinocchio(p, v, b); }, target_ns));
+    std::vector<long> batch_c;
+    for (CgVariant &v : q.cg) batch_c.push_back(calibrate([&](long b) { return batch_codegen(p, v, b); }, target_ns));
     std::vector<double> ns_g((size_t)samples);
     std::vector<std::vector<double>> ns_p(q.pin.size(), std::vector<double>((size_t)samples));
+    std::vector<std::vector<double>> ns_c(q.cg.size(), std::vector<double>((size_t)samples));
     for (long s = 0; s < samples; ++s) {
       ns_g[(size_t)s] = batch_generated(p, q, batch_g, &status);
       for (size_t v = 0; v < q.pin.size(); ++v) ns_p[v][(size_t)s] = batch_pinocchio(p, q.pin[v], batch_p[v]);
+      for (size_t v = 0; v < q.cg.size(); ++v) ns_c[v][(size_t)s] = batch_codegen(p, q.cg[v], batch_c[v]);
     }
     std::printf(", \"generated\": ");
     print_samples(batch_g, ns_g);
@@ -448,6 +566,11 @@ int main(int argc, char **argv) {
     for (size_t v = 0; v < q.pin.size(); ++v) {
       std::printf("%s\"%s\": ", v ? ", " : "", q.pin[v].name.c_str());
       print_samples(batch_p[v], ns_p[v]);
+    }
+    std::printf("}, \"codegen\": {");
+    for (size_t v = 0; v < q.cg.size(); ++v) {
+      std::printf("%s\"%s\": ", v ? ", " : "", q.cg[v].name.c_str());
+      print_samples(batch_c[v], ns_c[v]);
     }
     std::printf("}}");
   }

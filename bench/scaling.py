@@ -13,7 +13,9 @@ Both sides read that same file, so the comparison stays like-for-like.
 
 For each robot the URDF functions are built, rendered and compiled as ``roughgen generate`` and the
 bench do, into ``build/bench/scaling/<robot>/`` (the project's ``generated/`` is not touched), and the
-Pinocchio harness of :mod:`bench.pinocchio` times them.
+Pinocchio harness of :mod:`bench.pinocchio` times them beside plain Pinocchio and Pinocchio's own
+generated code (:mod:`bench.pinocchio_codegen`; here only each quantity's variant that was fastest on
+the biped, :data:`~bench.pinocchio_codegen.FASTEST`: the others take minutes to compile at nv 66).
 """
 
 from __future__ import annotations
@@ -33,7 +35,9 @@ import numpy as np
 
 from base import paths
 from base.owned import staged_file
+from bench import native
 from bench import pinocchio as pb
+from bench import pinocchio_codegen as pcg
 from codegen.generate import render_def, tools
 from models.common.inertia import check_link_inertia
 from models.common.urdf import URDFError
@@ -181,7 +185,7 @@ def pipeline(urdf: Path, name: str, base: str | None = None) -> dict[str, float 
             "build": [sys.executable, "-m", "roughgen.cli", "build", "--target", "host", name],
         }
         for step, cmd in steps.items():
-            proc, seconds, peak = pb.measured(cmd, cwd=project if step != "init" else None, env=env)
+            proc, seconds, peak = native.measured(cmd, cwd=project if step != "init" else None, env=env)
             if proc.returncode != 0:
                 return {"failed": f"{step}: {(proc.stderr or proc.stdout).strip().splitlines()[-1:]}"}
             if step != "init":
@@ -212,7 +216,7 @@ def measure(robot: Robot, progress: Progress) -> dict[str, Any]:
     gen = folder / "generated"
     _write(gen, {**files, "manifest.json": json.dumps(manifest, indent=2, sort_keys=True) + "\n"})
     progress(f"bench scaling: {robot.name} (nv {nv}): generated in {generate_s:.1f} s, compiling")
-    built = pb.build_from(robot.name, gen, manifest, urdf, folder / "bench")
+    built = pb.build_from(robot.name, gen, manifest, urdf, folder / "bench", codegen_only=pcg.FASTEST)
     row: dict[str, Any] = {
         "source": robot.source,
         "nv": nv,
@@ -233,6 +237,9 @@ def measure(robot: Robot, progress: Progress) -> dict[str, Any]:
     row["quantities"] = timed["quantities"]
     row["max_rel_diff"] = timed["max_rel_diff"]
     row["refused_by_pinocchio"] = timed.get("refused_by_pinocchio", [])
+    for key in ("codegen_skipped", "codegen_cost"):
+        if key in timed:
+            row[key] = timed[key]
     progress(f"bench scaling: {robot.name}: {pb.summary(timed)}")
     return row
 
@@ -267,6 +274,9 @@ def plot(rows: dict[str, Any], path: Path) -> Path | None:
         nv = [p[0] for p in pts]
         ax.plot(nv, [p[1]["generated_ns"] / 1000 for p in pts], "o-", label="generated C")
         ax.plot(nv, [p[1]["pinocchio_ns"] / 1000 for p in pts], "s--", label="Pinocchio (fastest variant)")
+        made = [(x, p["codegen_ns"] / 1000) for x, p in pts if "codegen_ns" in p]
+        if made:
+            ax.plot(*zip(*made, strict=True), "^:", label="Pinocchio codegen (fastest variant)")
         for x, p in pts:
             lo, hi = min(p["generated_ns_builds"]) / 1000, max(p["generated_ns_builds"]) / 1000
             ax.vlines(x, lo, hi, color="C0", alpha=0.5)
@@ -289,7 +299,8 @@ def markdown(bench: dict[str, Any]) -> list[str]:
     if not section:
         return []
     lines = [
-        "### Scaling with the robot's size (generated C vs Pinocchio's fastest, ratio = generated / Pinocchio)",
+        "### Scaling with the robot's size (generated C vs Pinocchio's generated code and plain Pinocchio, each "
+        "at its fastest; ratio = generated / peer)",
         "",
         "Ratios: the median over the builds, their range, and the us per call (generated vs Pinocchio). "
         "Bench build: every "
@@ -314,7 +325,10 @@ def markdown(bench: dict[str, Any]) -> list[str]:
             if k not in q:
                 return "not generated"
             x = q[k]
-            return f"{pb.ratio_cell(x)}, {x['generated_ns'] / 1000:.2f} vs {x['pinocchio_ns'] / 1000:.2f} us"
+            plain = f"{pb.ratio_cell(x)}, {x['generated_ns'] / 1000:.2f} vs {x['pinocchio_ns'] / 1000:.2f} us"
+            if "codegen_ns" not in x:
+                return f"codegen -; plain {plain}"
+            return f"codegen {pb.codegen_ratio_cell(x)}, {x['codegen_ns'] / 1000:.2f} us; plain {plain}"
 
         user = r.get("pipeline", {})
         user_cells = (

@@ -10,8 +10,8 @@ import subprocess
 import numpy as np
 import pytest
 
+from bench import native, scaling
 from bench import pinocchio as pb
-from bench import scaling
 from codegen.generate import read_manifest, render_def
 from models.common.urdf_model import FRAMES_FILE, leaf_links
 from models.common.urdf_model import build as urdf_build
@@ -68,6 +68,41 @@ def test_pinocchio_equals_generated_c(built: pb.Built) -> None:
             assert_close(np.concatenate(ours), ref, rtol=RTOL, atol=RTOL * np.abs(ref).max(), what=f"{name}, state {k}")
 
 
+def test_pinocchio_generated_code_equals_ours(built: pb.Built) -> None:
+    """Pinocchio's generated code (CppADCodeGen), every variant of every quantity, equals our generated C
+    on every state (its outputs mapped to our order in the harness), and is timed beside both."""
+    if isinstance(built.codegen, pb.Skip):
+        pytest.skip(f"Pinocchio's code generation is not available: {built.codegen.reason}")
+    assert built.codegen is not None
+    made = {v.quantity for v in built.codegen.variants}
+    assert made == set(OUTPUTS), made
+    assert {v.label for v in built.codegen.variants} >= {"crba(LOCAL)", "CodeGenCRBA (crba WORLD)", "aba(LOCAL)"}
+    res = pb.call(built, pb.states(len(built.joints), n=4, seed=11), "check")
+    for name, q in res["quantities"].items():
+        assert q["max_rel_diff_codegen"] <= RTOL, (name, q["max_rel_diff_codegen"])
+    res = pb.call(built, pb.states(len(built.joints), n=3), "time", "3", "0")
+    for name, q in res["quantities"].items():
+        assert q["codegen"] and all(len(v["ns"]) == 3 and min(v["ns"]) > 0 for v in q["codegen"].values()), name
+    both = res["quantities"]["mass_matrix+bias_forces"]["codegen"]
+    assert "crba(LOCAL)+nonLinearEffects" in both and len(both) == 2, both.keys()
+
+
+def test_a_sdk_without_code_generation_keeps_the_other_columns(built: pb.Built, monkeypatch, tmp_path) -> None:
+    """Without CppADCodeGen the harness still builds (here, in a folder of its own, with the compiled
+    harness object) and times ours against plain Pinocchio; the codegen column says why it is empty."""
+    monkeypatch.setattr(pb.pcg, "NEED", (*pb.pcg.NEED, "include/no/such/header.hpp"))
+    found = pb.applicable(MODEL, read_manifest(MODEL))
+    assert not isinstance(found, pb.Skip)
+    urdf, _ = found
+    row = pb.build_from(MODEL, pb.paths.generated_dir() / MODEL, read_manifest(MODEL), urdf, tmp_path)
+    assert isinstance(row, pb.Built) and isinstance(row.codegen, pb.Skip), row
+    assert "cmeel-cppadcodegen" in row.codegen.reason and "no/such/header" in row.codegen.reason
+    timed = pb.run(row, samples=3, target_ns=0)
+    assert "skipped" not in timed and "codegen_skipped" in timed
+    assert all("codegen_ns" not in q for q in timed["quantities"].values())
+    assert any("no Pinocchio codegen column" in line for line in pb.markdown({"pinocchio": {MODEL: timed}}))
+
+
 def test_timing_mode_runs_in_every_build(built: pb.Built) -> None:
     assert len(built.exes) == pb.N_BUILDS
     res = pb.call(built, pb.states(len(built.joints), n=3), "time", "5", "0")
@@ -80,6 +115,8 @@ def test_timing_mode_runs_in_every_build(built: pb.Built) -> None:
     assert row["builds"] == pb.N_BUILDS and row["ratio"] > 0 and row["max_rel_diff"] <= RTOL
     mb = row["quantities"][pb.HEADLINE]
     assert mb["fastest"] in mb["pinocchio"] and len(mb["ratio_builds"]) == pb.N_BUILDS
+    if isinstance(built.codegen, pb.Built):
+        assert mb["codegen_fastest"] in mb["codegen"] and len(mb["ratio_codegen_builds"]) == pb.N_BUILDS
     assert set(row["compile"]) == set(OUTPUTS) and all(c["c_bytes"] > 0 for c in row["compile"].values())
     lines = pb.markdown({"pinocchio": {MODEL: row}})
     assert sum(line.startswith(f"| {MODEL} | ") for line in lines) == len(row["quantities"])
@@ -128,11 +165,11 @@ def test_without_compiling_a_built_harness_is_used(built: pb.Built) -> None:
 def test_measured_counts_the_compiler_not_the_spawner(tmp_path) -> None:
     """gcc's cc1 (tens of MB) is in the peak; this Python process's memory (copied by a fork) is not."""
     (tmp_path / "a.c").write_text("int f(int x) { return 2 * x; }\n")
-    proc, seconds, peak = pb.measured(["gcc", "-c", "-o", str(tmp_path / "a.o"), str(tmp_path / "a.c")])
+    proc, seconds, peak = native.measured(["gcc", "-c", "-o", str(tmp_path / "a.o"), str(tmp_path / "a.c")])
     assert proc.returncode == 0 and seconds > 0 and peak > 5, peak
-    idle, _, idle_peak = pb.measured(["true"])
+    idle, _, idle_peak = native.measured(["true"])
     assert idle.returncode == 0 and idle_peak < 5, idle_peak
-    failed, _, _ = pb.measured(["false"])
+    failed, _, _ = native.measured(["false"])
     assert failed.returncode == 1
 
 
@@ -165,7 +202,7 @@ def test_a_fixed_base_arm_with_a_mimic_finger_equals_pinocchio(built: pb.Built, 
 
 
 def test_a_slow_step_is_announced_before_it_runs_and_not_when_it_is_fresh(tmp_path, monkeypatch, capsys) -> None:
-    """The harness's compile takes minutes: ``_step`` says so before running it, and nothing once built."""
+    """The harness's compile takes minutes: ``step`` says so before running it, and nothing once built."""
     src, out = tmp_path / "a.cpp", tmp_path / "a.o"
     src.write_text("int a;\n")
 
@@ -173,8 +210,8 @@ def test_a_slow_step_is_announced_before_it_runs_and_not_when_it_is_fresh(tmp_pa
         out.write_bytes(b"object")
         return subprocess.CompletedProcess(cmd, 0, "", ""), 1.0, 10.0
 
-    monkeypatch.setattr(pb, "measured", run)
-    pb._step(["g++", "-c", str(src)], [src], out, True, "bench: compiling the Pinocchio harness")
+    monkeypatch.setattr(native, "measured", run)
+    native.step(["g++", "-c", str(src)], [src], out, True, "bench: compiling the Pinocchio harness")
     assert capsys.readouterr().err == "bench: compiling the Pinocchio harness\n"
-    pb._step(["g++", "-c", str(src)], [src], out, True, "bench: compiling the Pinocchio harness")
+    native.step(["g++", "-c", str(src)], [src], out, True, "bench: compiling the Pinocchio harness")
     assert capsys.readouterr().err == ""  # fresh: not run, not announced
