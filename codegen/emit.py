@@ -12,6 +12,7 @@ from __future__ import annotations
 import heapq
 import re
 import tempfile
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -318,16 +319,8 @@ def pair_sincos(code: str, real: str, macro: str) -> str:
     """
     trig = re.compile(rf"  ((?:a\d+)|(?:w\[\d+\]))={macro}_(SIN|COS)\(((?:a\d+)|(?:w\[\d+\]))\);")
     assign = re.compile(r"  ((?:a\d+)|(?:w\[\d+\]))=")
-    lines = code.split("\n")
-    out: list[str] = []
-    k = 0
-    while k < len(lines):  # one function at a time: its body runs to the closing brace at column 0
-        if not (lines[k].startswith("static ") and lines[k].endswith("{")):
-            out.append(lines[k])
-            k += 1
-            continue
-        end = lines.index("}", k)
-        body = lines[k + 1 : end]
+
+    def rewrite(body: list[str]) -> list[str]:
         n_pairs = 0
         for i, line in enumerate(body):
             m = trig.fullmatch(line)
@@ -347,12 +340,25 @@ def pair_sincos(code: str, real: str, macro: str) -> str:
                 a = assign.match(body[j])
                 if a is not None and a.group(1) == arg:  # the argument changes: no pair
                     break
-        out.append(lines[k])
-        if n_pairs:
-            names = [f"sc{q}" for q in range(n_pairs)]
-            out += [f"  {real} {', '.join(names[q : q + 12])};" for q in range(0, n_pairs, 12)]
-        out += body
-        out.append("}")
+        names = [f"sc{q}" for q in range(n_pairs)]
+        return [f"  {real} {', '.join(names[q : q + 12])};" for q in range(0, n_pairs, 12)] + body
+
+    return _each_function(code, rewrite)
+
+
+def _each_function(code: str, rewrite: Callable[[list[str]], list[str]]) -> str:
+    """``code`` with the body of each function (from its ``static ...{`` line to the closing brace at
+    column 0) replaced by ``rewrite(body)``."""
+    lines = code.split("\n")
+    out: list[str] = []
+    k = 0
+    while k < len(lines):
+        if not (lines[k].startswith("static ") and lines[k].endswith("{")):
+            out.append(lines[k])
+            k += 1
+            continue
+        end = lines.index("}", k)
+        out += [lines[k], *rewrite(lines[k + 1 : end]), "}"]
         k = end + 1
     return "\n".join(out)
 
@@ -370,16 +376,8 @@ def hoist_sincos(code: str, real: str, macro: str) -> str:
     call = re.compile(rf"  {macro}_SINCOS\(((?:a\d+)|(?:w\[\d+\])), &([\w\[\]]+), &([\w\[\]]+)\);")
     assign = re.compile(r"  ((?:a\d+)|(?:w\[\d+\]))=")
     declaration = re.compile(rf"  (?:{real} [^=]*;|\(void\).*)")
-    lines = code.split("\n")
-    out: list[str] = []
-    k = 0
-    while k < len(lines):
-        if not (lines[k].startswith("static ") and lines[k].endswith("{")):
-            out.append(lines[k])
-            k += 1
-            continue
-        end = lines.index("}", k)
-        body = lines[k + 1 : end]
+
+    def rewrite(body: list[str]) -> list[str]:
         holds: dict[str, str] = {}  # variable -> the input element it holds
         found: list[tuple[int, str, str, str]] = []  # (line, element, sine, cosine)
         for i, line in enumerate(body):
@@ -398,25 +396,23 @@ def hoist_sincos(code: str, real: str, macro: str) -> str:
                 holds[m.group(1)] = m.group(2)
             else:
                 holds.pop(a.group(1), None)
-        out.append(lines[k])
-        if len(found) >= 2:
-            elements = sorted(
-                dict.fromkeys(e for _, e, _, _ in found), key=lambda e: [int(x) for x in re.findall(r"\d+", e)]
-            )
-            n = len(elements)
-            for i, element, sine, cosine in found:
-                slot = elements.index(element)
-                body[i] = f"  {sine}=hs[{slot}]; {cosine}=hc[{slot}];"
-            body = _drop_unread(body, real, load)
-            first = next(i for i, line in enumerate(body) if not declaration.fullmatch(line))
-            head = [f"  {real} hx[{n}], hs[{n}], hc[{n}];"]
-            head += [f"  hx[{slot}]={element};" for slot, element in enumerate(elements)]
-            head.append(f"  {macro}_SINCOS_N(hx, hs, hc, {n});")
-            body[first:first] = head
-        out += body
-        out.append("}")
-        k = end + 1
-    return "\n".join(out)
+        if len(found) < 2:
+            return body
+        elements = sorted(
+            dict.fromkeys(e for _, e, _, _ in found), key=lambda e: [int(x) for x in re.findall(r"\d+", e)]
+        )
+        n = len(elements)
+        for i, element, sine, cosine in found:
+            slot = elements.index(element)
+            body[i] = f"  {sine}=hs[{slot}]; {cosine}=hc[{slot}];"
+        body = _drop_unread(body, real, load)
+        first = next(i for i, line in enumerate(body) if not declaration.fullmatch(line))
+        head = [f"  {real} hx[{n}], hs[{n}], hc[{n}];"]
+        head += [f"  hx[{slot}]={element};" for slot, element in enumerate(elements)]
+        head.append(f"  {macro}_SINCOS_N(hx, hs, hc, {n});")
+        return body[:first] + head + body[first:]
+
+    return _each_function(code, rewrite)
 
 
 def _drop_unread(body: list[str], real: str, load: re.Pattern[str]) -> list[str]:
