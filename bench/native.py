@@ -46,6 +46,10 @@ class SDK:
     def libdir(self) -> Path:
         return self.prefix / "lib"
 
+    def cxx_flags(self) -> list[str]:
+        """What a translation unit including Pinocchio's headers needs: its definitions and include paths."""
+        return [*(f"-D{d}" for d in self.defines), f"-I{self.prefix / 'include'}", f"-I{self.eigen}"]
+
     def describe(self) -> dict[str, str]:
         return {"prefix": str(self.prefix), "eigen": str(self.eigen), "version": self.version}
 

@@ -346,9 +346,7 @@ def harness_object(sdk: SDK, may_compile: bool) -> tuple[Path, list[str]]:
     cmd = [
         require(CXX),
         *CXXFLAGS,
-        *(f"-D{d}" for d in sdk.defines),
-        f"-I{sdk.prefix / 'include'}",
-        f"-I{sdk.eigen}",
+        *sdk.cxx_flags(),
         "-c",
         str(SOURCE),
         "-o",

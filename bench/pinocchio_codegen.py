@@ -84,9 +84,7 @@ def generator(sdk: SDK, may_compile: bool) -> tuple[Path, list[str]]:
     cmd = [
         require(CXX),
         *CXXFLAGS,
-        *(f"-D{d}" for d in sdk.defines),
-        f"-I{sdk.prefix / 'include'}",
-        f"-I{sdk.eigen}",
+        *sdk.cxx_flags(),
         str(SOURCE),
         "-o",
         str(exe),
