@@ -302,7 +302,9 @@ def markdown(bench: dict[str, Any]) -> list[str]:
         "### Scaling with the robot's size (generated C vs Pinocchio's generated code and plain Pinocchio, each "
         "at its fastest; ratio = generated / peer)",
         "",
-        "Ratios: the median over the builds, their range, and the us per call (generated vs Pinocchio). "
+        "Each cell: generated / Pinocchio's generated code, then generated / plain Pinocchio (the median over the "
+        "builds and their range; `-` where Pinocchio's generated code was not built), then the us per call "
+        "(generated vs Pinocchio codegen vs plain Pinocchio). "
         "Bench build: every "
         "dynamics function generated and compiled with the bench's flags (compile seconds summed over "
         "the functions, the largest gcc peak). User's pipeline: `roughgen generate --urdf` (the default "
@@ -325,10 +327,9 @@ def markdown(bench: dict[str, Any]) -> list[str]:
             if k not in q:
                 return "not generated"
             x = q[k]
-            plain = f"{pb.ratio_cell(x)}, {x['generated_ns'] / 1000:.2f} vs {x['pinocchio_ns'] / 1000:.2f} us"
-            if "codegen_ns" not in x:
-                return f"codegen -; plain {plain}"
-            return f"codegen {pb.codegen_ratio_cell(x)}, {x['codegen_ns'] / 1000:.2f} us; plain {plain}"
+            cg, cg_us = (pb.codegen_ratio_cell(x), f"{x['codegen_ns'] / 1000:.2f}") if "codegen_ns" in x else ("-", "-")
+            us = f"{x['generated_ns'] / 1000:.2f} vs {cg_us} vs {x['pinocchio_ns'] / 1000:.2f} us"
+            return f"{cg} / {pb.ratio_cell(x)}, {us}"
 
         user = r.get("pipeline", {})
         user_cells = (

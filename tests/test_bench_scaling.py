@@ -62,13 +62,18 @@ def test_the_table_gives_each_ratio_its_range_and_says_what_was_skipped():
     bench = {"scaling": {"robots": {"biped": row, "g1": {"nv": 35, "skipped": "not installed"}}}}
     text = "\n".join(markdown(bench))
     assert (
-        "| biped (floating) | 18 | 1,439 | 0.30 (0.28-0.35), 1.20 vs 4.00 us | 0.30 (0.28-0.35), 1.20 vs 4.00 us |"
-        in text
+        "| biped (floating) | 18 | 1,439 | - / 0.30 (0.28-0.35), 1.20 vs - vs 4.00 us | - / 0.30 (0.28-0.35), 1.20 vs "
+        "- vs 4.00 us |" in text
     )
     assert "| not generated | 1,500 |" in text and "| 4.0 | 95 |" in text
     assert "| g1 | 35 | skipped: not installed |" in text
     panda = {**row, "nv": 8, "base": "fixed", "mimic": 1, "refused_by_pinocchio": ["forward_dynamics"]}
     text = "\n".join(markdown({"scaling": {"robots": {"panda": panda}}}))
     assert (
-        "| panda (fixed, 1 mimic) | 8 | 1,439 | 0.30 (0.28-0.35), 1.20 vs 4.00 us | Pinocchio 4.1 has none for" in text
+        "| panda (fixed, 1 mimic) | 8 | 1,439 | - / 0.30 (0.28-0.35), 1.20 vs - vs 4.00 us | Pinocchio 4.1 has none for"
+        in text
     )
+    made = {**q, "ratio_codegen": 0.6, "ratio_codegen_builds": [0.55, 0.6, 0.7], "codegen_ns": 2000.0}
+    both = {**row, "quantities": {"mass_matrix+bias_forces": made}}
+    text = "\n".join(markdown({"scaling": {"robots": {"biped": both}}}))
+    assert "| 0.60 (0.55-0.70) / 0.30 (0.28-0.35), 1.20 vs 2.00 vs 4.00 us |" in text
