@@ -94,16 +94,17 @@ typedef double biped_real;
  * with k exact); sin r and cos r are least-squares fits on that interval (relative error below
  * 2.1e-17 in double, 1.3e-8 in single: within an ulp or two of libm's); k mod 4 swaps them and sets
  * their signs through their bits. Beyond |x| <= 8192 (single: 512), or for a NaN, libm's sin and cos
- * give the result (one call site per file, biped_sincos_far). Built with -ffast-math, which
+ * give the result (biped_sincos_far, inline so that a program including the header
+ * without using it needs no libm). Built with -ffast-math, which
  * may reorder the rounding, it is libm's throughout. */
 #include <stdint.h>
 #include <string.h>
 #if defined(__GNUC__)
-#define BIPED_COLD __attribute__((noinline, cold, unused))
+#define BIPED_COLD __attribute__((cold))
 #else
 #define BIPED_COLD
 #endif
-static BIPED_COLD void biped_sincos_far(biped_real x, biped_real *s, biped_real *c) {
+static inline BIPED_COLD void biped_sincos_far(biped_real x, biped_real *s, biped_real *c) {
   *s = BIPED_SIN(x);
   *c = BIPED_COS(x);
 }

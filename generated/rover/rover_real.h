@@ -94,16 +94,17 @@ typedef double rover_real;
  * with k exact); sin r and cos r are least-squares fits on that interval (relative error below
  * 2.1e-17 in double, 1.3e-8 in single: within an ulp or two of libm's); k mod 4 swaps them and sets
  * their signs through their bits. Beyond |x| <= 8192 (single: 512), or for a NaN, libm's sin and cos
- * give the result (one call site per file, rover_sincos_far). Built with -ffast-math, which
+ * give the result (rover_sincos_far, inline so that a program including the header
+ * without using it needs no libm). Built with -ffast-math, which
  * may reorder the rounding, it is libm's throughout. */
 #include <stdint.h>
 #include <string.h>
 #if defined(__GNUC__)
-#define ROVER_COLD __attribute__((noinline, cold, unused))
+#define ROVER_COLD __attribute__((cold))
 #else
 #define ROVER_COLD
 #endif
-static ROVER_COLD void rover_sincos_far(rover_real x, rover_real *s, rover_real *c) {
+static inline ROVER_COLD void rover_sincos_far(rover_real x, rover_real *s, rover_real *c) {
   *s = ROVER_SIN(x);
   *c = ROVER_COS(x);
 }
