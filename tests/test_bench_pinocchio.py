@@ -71,9 +71,10 @@ def test_pinocchio_equals_generated_c(built: pb.Built) -> None:
 def test_pinocchio_generated_code_equals_ours(built: pb.Built) -> None:
     """Pinocchio's generated code (CppADCodeGen), every variant of every quantity, equals our generated C
     on every state (its outputs mapped to our order in the harness), and is timed beside both."""
-    if isinstance(built.codegen, pb.Skip):
-        pytest.skip(f"Pinocchio's code generation is not available: {built.codegen.reason}")
-    assert built.codegen is not None
+    lacking = pb.pcg.missing(built.sdk)
+    if lacking is not None:  # CppAD or CppADCodeGen not installed: the one reason to skip
+        pytest.skip(lacking.reason)
+    assert isinstance(built.codegen, pb.pcg.Built), built.codegen  # installed: a failed build is a bug
     made = {v.quantity for v in built.codegen.variants}
     assert made == set(OUTPUTS), made
     assert {v.label for v in built.codegen.variants} >= {"crba(LOCAL)", "CodeGenCRBA (crba WORLD)", "aba(LOCAL)"}
