@@ -34,9 +34,9 @@ import numpy as np
 from base import paths
 from base.errors import RoughgenError
 from base.owned import write_file
+from bench import native, sweep_engine
 from bench import pinocchio as pin_bench
 from bench import qp as qp_bench
-from bench import sweep_engine
 from bench.scaling import run_scaling
 from bench.wbc import run_wbc_bench
 from codegen.build import precision_flags, require, run
@@ -181,10 +181,7 @@ def build_harness(row: Row, sets: list[list[Any]], precision: str = "double") ->
     src = gen / row.meta["file"]
     folder = paths.build_dir() / "bench" / row.model / f"{row.name}-{precision}"
     folder.mkdir(parents=True, exist_ok=True)
-    harness = folder / "harness.c"
-    text = render_harness(row, sets)
-    if not harness.is_file() or harness.read_text() != text:
-        harness.write_text(text)
+    harness = native.write_changed(folder / "harness.c", render_harness(row, sets))
     exe = folder / "bench"
     cc = require(CC)
     flags = [*CFLAGS, *precision_flags(precision), f"-I{gen}"]

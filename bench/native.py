@@ -54,6 +54,14 @@ class SDK:
         return {"prefix": str(self.prefix), "eigen": str(self.eigen), "version": self.version}
 
 
+def write_changed(path: Path, text: str) -> Path:
+    """Write ``text`` to ``path`` unless it holds it already (its time, which the build steps do not
+    read but a user's tools may, then stays)."""
+    if not path.is_file() or path.read_text() != text:
+        path.write_text(text)
+    return path
+
+
 class NotBuiltError(RuntimeError):
     """A build step is out of date and compiling was not allowed."""
 

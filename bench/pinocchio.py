@@ -47,7 +47,7 @@ from base import paths
 from base.errors import RoughgenError
 from base.owned import staged_file
 from bench import pinocchio_codegen as pcg
-from bench.native import PEAK_SOURCE, SDK, NotBuiltError, Skip, peak_tool, step
+from bench.native import PEAK_SOURCE, SDK, NotBuiltError, Skip, peak_tool, step, write_changed
 from codegen.build import BuildError, precision_flags, require
 from codegen.targets import STRICT, host
 from models.common.urdf import URDFError, parse
@@ -423,8 +423,7 @@ def build_from(
         objects += [obj for v in variants for obj in v.objs]
         table = folder / "adapter.c"
         text = adapter(manifest["model"], f"{manifest['model']}.h", list(found)) + pcg.table(variants)
-        if not table.is_file() or table.read_text() != text:
-            table.write_text(text)
+        write_changed(table, text)
         table_obj = folder / "adapter.o"
         cmd = [cc, *CFLAGS, f"-I{gen}", "-c", str(table), "-o", str(table_obj)]
         step(cmd, [table, *headers], table_obj, may_compile)
@@ -432,8 +431,7 @@ def build_from(
         pads = []
         for k, nbytes in enumerate(PADDING):
             src, obj = folder / f"pad{k}.c", folder / f"pad{k}.o"
-            if not src.is_file() or src.read_text() != padding(k, nbytes):
-                src.write_text(padding(k, nbytes))
+            write_changed(src, padding(k, nbytes))
             step([cc, "-O0", "-c", str(src), "-o", str(obj)], [src], obj, may_compile)
             pads.append(obj)
         exes = []

@@ -29,7 +29,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from base import paths
-from bench.native import SDK, Skip, step
+from bench.native import SDK, Skip, step, write_changed
 from codegen.build import BuildError, precision_flags, require
 
 HERE = Path(__file__).resolve().parent
@@ -157,10 +157,7 @@ def build(
         src = out / name / f"{name}_forward_zero.c"
         if not src.is_file():
             raise BuildError(f"Pinocchio's generator wrote no {src}")
-        wrap = out / f"rg_pcg_{name}.c"
-        text = wrapper(name)
-        if not wrap.is_file() or wrap.read_text() != text:
-            wrap.write_text(text)
+        wrap = write_changed(out / f"rg_pcg_{name}.c", wrapper(name))
         parts = sorted(src.parent.glob(f"{name}_forward_zero__*.c"))
         objs = [out / f"rg_pcg_{name}.o", *(out / f"{p.stem}.o" for p in parts)]
         for c_file, inputs, obj in zip([wrap, *parts], [[wrap, src], *([p] for p in parts)], objs, strict=True):

@@ -96,10 +96,7 @@ def _chain(n: int) -> Callable[[], Path | None]:
     def make() -> Path:
         path = paths.build_dir() / "bench" / "scaling" / f"chain{n}.source.urdf"
         path.parent.mkdir(parents=True, exist_ok=True)
-        text = chain_urdf(n)
-        if not path.is_file() or path.read_text() != text:
-            path.write_text(text)
-        return path
+        return native.write_changed(path, chain_urdf(n))
 
     return make
 
@@ -162,9 +159,7 @@ def prepare(source: Path, out: Path, keep_mimic: bool = False) -> list[str]:
 def _write(folder: Path, files: dict[str, str]) -> None:
     folder.mkdir(parents=True, exist_ok=True)
     for name, text in files.items():
-        path = folder / name
-        if not path.is_file() or path.read_text() != text:
-            path.write_text(text)
+        native.write_changed(folder / name, text)
 
 
 def pipeline(urdf: Path, name: str, base: str | None = None) -> dict[str, float | str]:
