@@ -71,6 +71,9 @@ PART_STATEMENTS = 1000
 _DEF = re.compile(r"  (a\d+)=(.*);")
 _STORE = re.compile(r"  if \(res\[\d+\]!=0\) res\[\d+\]\[\d+\]=(.*);")
 _WORK_VAR = re.compile(r"\ba\d+\b")
+#: A kernel's value: a local (``a12``) or, in a split kernel, a work slot (``w[3]``); and its assignment.
+_VALUE = r"(?:a\d+|w\[\d+\])"
+_ASSIGN = re.compile(rf"  ({_VALUE})=")
 
 
 class EmitError(RoughgenError, RuntimeError):
@@ -317,8 +320,7 @@ def pair_sincos(code: str, real: str, macro: str) -> str:
     other result in a local of its own (``scN``), and the second reads that local. The values are
     within an ulp or two of the library's (``real.h``).
     """
-    trig = re.compile(rf"  ((?:a\d+)|(?:w\[\d+\]))={macro}_(SIN|COS)\(((?:a\d+)|(?:w\[\d+\]))\);")
-    assign = re.compile(r"  ((?:a\d+)|(?:w\[\d+\]))=")
+    trig = re.compile(rf"  ({_VALUE})={macro}_(SIN|COS)\(({_VALUE})\);")
 
     def rewrite(body: list[str]) -> list[str]:
         n_pairs = 0
@@ -337,7 +339,7 @@ def pair_sincos(code: str, real: str, macro: str) -> str:
                     body[j] = f"  {n.group(1)}={local};"
                     n_pairs += 1
                     break
-                a = assign.match(body[j])
+                a = _ASSIGN.match(body[j])
                 if a is not None and a.group(1) == arg:  # the argument changes: no pair
                     break
         names = [f"sc{q}" for q in range(n_pairs)]
@@ -372,9 +374,8 @@ def hoist_sincos(code: str, real: str, macro: str) -> str:
     not assigned since); reading that element earlier gives the same value. A function with fewer
     than two such pairs is left as it is.
     """
-    load = re.compile(r"  ((?:a\d+)|(?:w\[\d+\]))=(arg\[\d+\]\? arg\[\d+\]\[\d+\] : 0);")
-    call = re.compile(rf"  {macro}_SINCOS\(((?:a\d+)|(?:w\[\d+\])), &([\w\[\]]+), &([\w\[\]]+)\);")
-    assign = re.compile(r"  ((?:a\d+)|(?:w\[\d+\]))=")
+    load = re.compile(rf"  ({_VALUE})=(arg\[\d+\]\? arg\[\d+\]\[\d+\] : 0);")
+    call = re.compile(rf"  {macro}_SINCOS\(({_VALUE}), &([\w\[\]]+), &([\w\[\]]+)\);")
     declaration = re.compile(rf"  (?:{real} [^=]*;|\(void\).*)")
 
     def rewrite(body: list[str]) -> list[str]:
@@ -388,7 +389,7 @@ def hoist_sincos(code: str, real: str, macro: str) -> str:
                 for name in (c.group(2), c.group(3)):
                     holds.pop(name, None)
                 continue
-            a = assign.match(line)
+            a = _ASSIGN.match(line)
             if a is None:
                 continue
             m = load.fullmatch(line)
