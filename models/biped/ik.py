@@ -52,10 +52,8 @@ class IK:
         q, v = ca.SX.sym("q_d", fb.nq), ca.SX.sym("v", nv)
         ref = ca.SX.sym("ref", N_REF)
         r = {k: ref[s] for k, s in ref_slices().items()}
-        frames, (com, com_vel, _) = fb.motions(q, v, ["torso", *(f"{f}_foot" for f in FEET)])
-
-        def jac(twist: Sym) -> ca.SX:
-            return ca.substitute(ca.jacobian(twist, v), v, ca.DM.zeros(nv))
+        frames, (com, _, _) = fb.motions(q, v, ["torso", *(f"{f}_foot" for f in FEET)])
+        jacs = fb.frame_jacobians(q, ["torso", *(f"{f}_foot" for f in FEET)])
 
         k, w = p.gain, p.weights
         rows: list[Sym] = []
@@ -65,13 +63,13 @@ class IK:
             rows.append(np.sqrt(weight) * a)
             rhs.append(np.sqrt(weight) * b)
 
-        task(w["com"], jac(com_vel), r["com_vel"] + k * (r["com"] - com))
-        _, rot_t, tw_t, _ = frames["torso"]
-        task(w["torso"], jac(tw_t)[3:6, :], -k * rot_error(rot_t))
+        task(w["com"], fb.com_jacobian(q), r["com_vel"] + k * (r["com"] - com))
+        _, rot_t, _, _ = frames["torso"]
+        task(w["torso"], jacs["torso"][3:6, :], -k * rot_error(rot_t))
         for foot in FEET:
-            pos, rot, tw, _ = frames[f"{foot}_foot"]
+            pos, rot, _, _ = frames[f"{foot}_foot"]
             fr = r[f"{foot}_foot"]
-            task(w["feet"], jac(tw), ca.vertcat(fr[3:6] + k * (fr[0:3] - pos), -k * rot_error(rot)))
+            task(w["feet"], jacs[f"{foot}_foot"], ca.vertcat(fr[3:6] + k * (fr[0:3] - pos), -k * rot_error(rot)))
         task(w["reg"], ca.SX.eye(nv), ca.SX.zeros(nv))
         a_all, b_all = ca.vertcat(*rows), ca.vertcat(*rhs)
         select = ca.horzcat(ca.DM.zeros(nj, 6), ca.DM.eye(nj))

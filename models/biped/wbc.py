@@ -168,9 +168,7 @@ class WBC:
         r = {k: ref[s] for k, s in ref_slices().items()}
         feet = [f"{f}_foot" for f in FEET]
         frames, (com, com_vel, com_bias) = fb.motions(q, v, ["torso", *feet])
-
-        def jac(twist: Sym) -> ca.SX:
-            return ca.substitute(ca.jacobian(twist, v), v, ca.DM.zeros(nv))
+        jacs = fb.frame_jacobians(q, ["torso", *feet])
 
         mass = fb.mass_matrix(q)
         bias = fb.bias_forces(q, v)
@@ -178,8 +176,8 @@ class WBC:
         # generalised force per unit of each sole's wrench (at its centre, in the foot's axes)
         maps = []
         for k, foot in enumerate(feet):
-            _, rot, tw, _ = frames[foot]
-            j_foot = jac(tw)
+            _, rot, _, _ = frames[foot]
+            j_foot = jacs[foot]
             arm = ca.mtimes(rot, ca.DM(self.centres[k]))  # foot origin -> sole centre, world axes
             j_centre = j_foot[0:3, :] - ca.mtimes(ca.skew(arm), j_foot[3:6, :])
             maps.append(ca.horzcat(ca.mtimes(j_centre.T, rot), ca.mtimes(j_foot[3:6, :].T, rot)))
@@ -207,11 +205,11 @@ class WBC:
         acc_z = (
             r["com_acc"][2] + g["com_z_kp"] * (r["com"][2] - com[2]) + g["com_z_kd"] * (r["com_vel"][2] - com_vel[2])
         )
-        j_com = jac(com_vel)
+        j_com = fb.com_jacobian(q)
         task(w["com"], ca.horzcat(j_com, ca.repmat(zeros_w, 3, 1)), ca.vertcat(acc_xy, acc_z) - com_bias)
         # torso upright
         _, rot_t, tw_t, ac_t = frames["torso"]
-        j_t = jac(tw_t)[3:6, :]
+        j_t = jacs["torso"][3:6, :]
         acc_t = -g["torso_kp"] * rot_error(rot_t) - g["torso_kd"] * tw_t[3:6]
         task(w["torso"], ca.horzcat(j_t, ca.repmat(zeros_w, 3, 1)), acc_t - ac_t[3:6])
         # feet: swing PD or stance hold, by contact flag
@@ -223,7 +221,7 @@ class WBC:
             swing_ang = -g["swing_kp"] * rot_error(rot) - g["swing_kd"] * tw[3:6]
             target = contact * (-g["stance_kd"] * tw) + (1 - contact) * ca.vertcat(swing_lin, swing_ang)
             weight = contact * w["stance"] + (1 - contact) * w["swing"]
-            task(weight, ca.horzcat(jac(tw), ca.repmat(zeros_w, 6, 1)), target - ac)
+            task(weight, ca.horzcat(jacs[f"{foot}_foot"], ca.repmat(zeros_w, 6, 1)), target - ac)
         # CoP at the sole centre (its moment about the centre's horizontal axes), weight share
         fz_rows = []
         for k in range(len(FEET)):

@@ -27,6 +27,15 @@ from models.common.linalg import Sym, cholesky_solve, rot_rpy_np, skew
 from models.common.urdf_tree import Joint, Tree, bodies, placed
 
 GRAVITY = 9.81
+#: The composite-rigid-body forms :meth:`TreeDynamics.mass_matrix` chooses from: the depth from which a
+#: column jumps to the root frame (0: every column walks).
+CRBA_DEPTHS = (0, 4)
+
+
+def _operations(y: ca.SX) -> int:
+    """The operations the generated code spends on ``y`` from its symbols (common subexpressions once)."""
+    f = ca.Function("ops", ca.symvar(y), [y], {"cse": True})
+    return f.n_instructions() - f.nnz_in() - f.nnz_out()
 
 
 def quat_matrix(quat: ca.SX) -> ca.SX:
@@ -63,12 +72,10 @@ class Body:
     inertia: np.ndarray
 
 
-def merge_bodies(tree: Tree) -> list[Body]:
-    """The tree's bodies, the base first and every body after its parent."""
-    groups = bodies(tree)
-    head_of = {link: head for head, links in groups.items() for link in links}
+def poses_in_bodies(tree: Tree) -> dict[str, tuple[np.ndarray, np.ndarray]]:
+    """Each link's frame (rotation, origin) in its body's: the identity for a body's first link."""
     parent_joint = {j.child: j for j in tree.joints}
-    pose: dict[str, tuple[np.ndarray, np.ndarray]] = {}  # each link in its body's frame
+    pose: dict[str, tuple[np.ndarray, np.ndarray]] = {}
     for link in tree.links:
         j = parent_joint.get(link)
         if j is None or j.moves:
@@ -76,6 +83,15 @@ def merge_bodies(tree: Tree) -> list[Body]:
         else:
             r, p = pose[j.parent]
             pose[link] = (r @ rot_rpy_np(j.rpy), p + r @ j.xyz)
+    return pose
+
+
+def merge_bodies(tree: Tree) -> list[Body]:
+    """The tree's bodies, the base first and every body after its parent."""
+    groups = bodies(tree)
+    head_of = {link: head for head, links in groups.items() for link in links}
+    parent_joint = {j.child: j for j in tree.joints}
+    pose = poses_in_bodies(tree)
     index: dict[str, int] = {}
     out: list[Body] = []
     for head in groups:  # in tree order: a body's parent comes first
@@ -115,6 +131,13 @@ class TreeDynamics:
         self.nq, self.nv = self.base_nq + self.nj, self.base_nv + self.nj
         self._index = {name: k for k, name in enumerate(self.joint_names)}
         self.bodies = merge_bodies(tree)
+        in_body = poses_in_bodies(tree)
+        #: each link's body (index into :attr:`bodies`), its frame's origin and rotation in the body's
+        self._link_body = {
+            link: (k, in_body[link][1], in_body[link][0])
+            for k, links in enumerate(bodies(tree).values())
+            for link in links
+        }
         if [b.joint.name for b in self.bodies[1:] if b.joint] != [j.name for j in tree.moving]:
             raise AssertionError("the bodies are not in the joints' order")
         #: Size of the full coordinates (every moving joint its own), and the mimic bodies
@@ -173,62 +196,13 @@ class TreeDynamics:
             return q[0:3], quat_matrix(q[3:7])
         return ca.DM.zeros(3), ca.DM.eye(3)
 
-    def _joint_placement(self, j: Joint, q: ca.SX) -> tuple[Sym, Sym, Sym, Sym]:
-        """Child frame in the parent's (rotation, origin) at ``q``, and the joint's angular and linear axis."""
-        r: Sym = ca.DM(sp.snap(rot_rpy_np(j.rpy)))
-        p: Sym = ca.DM(j.xyz)
-        zero = ca.DM.zeros(3)
-        if j.kind in ("revolute", "continuous"):
-            angle = self._position(j, q)
-            return ca.mtimes(r, sp.axis_rotation(j.axis, ca.cos(angle), ca.sin(angle))), p, ca.DM(j.axis), zero
-        if j.kind == "prismatic":
-            return r, p + ca.mtimes(r, ca.DM(j.axis)) * self._position(j, q), zero, ca.DM(j.axis)
-        return r, p, zero, zero
-
-    def _kinematics(self, q: ca.SX, v: Sym, dv: Sym, gravity: float) -> tuple[dict, dict, dict, dict, dict]:
-        """Per link, in its own frame: angular velocity, origin velocity, angular acceleration, classical
-        acceleration of the origin (plus gravity's fiction), and the placement relative to the parent."""
-        tree = self.tree
-        up = ca.DM([0, 0, gravity])
-        # kinematics, root first: angular velocity w, origin velocity vel, angular and linear acceleration
-        w: dict[str, Sym]
-        vel: dict[str, Sym]
-        alpha: dict[str, Sym]
-        acc: dict[str, Sym]
-        if self.floating:
-            w, vel, alpha = {tree.root: v[3:6]}, {tree.root: v[0:3]}, {tree.root: dv[3:6]}
-            # classical acceleration of the base origin (v is in the moving frame), plus gravity's fiction
-            acc = {tree.root: dv[0:3] + ca.cross(v[3:6], v[0:3]) + ca.mtimes(quat_matrix(q[3:7]).T, up)}
-        else:
-            zero = ca.DM.zeros(3)
-            w, vel, alpha, acc = {tree.root: zero}, {tree.root: zero}, {tree.root: zero}, {tree.root: up}
-        rel: dict[str, tuple[Sym, Sym]] = {}
-        for j in tree.joints:
-            r, p, s_w, s_v = self._joint_placement(j, q)
-            qd: Sym | float = self._rate(j, v) if j.moves else 0.0
-            qdd: Sym | float = self._rate(j, dv) if j.moves else 0.0
-            rel[j.child] = (r, p)
-            wp, vp, ap, lp = w[j.parent], vel[j.parent], alpha[j.parent], acc[j.parent]
-            w_c = ca.mtimes(r.T, wp) + s_w * qd
-            w_parent_in_child = ca.mtimes(r.T, wp)
-            w[j.child] = w_c
-            vel[j.child] = ca.mtimes(r.T, vp + ca.cross(wp, p)) + s_v * qd
-            alpha[j.child] = ca.mtimes(r.T, ap) + s_w * qdd + ca.cross(w_parent_in_child, s_w * qd)
-            acc[j.child] = (
-                ca.mtimes(r.T, lp + ca.cross(ap, p) + ca.cross(wp, ca.cross(wp, p)))
-                + 2 * ca.cross(w_parent_in_child, s_v * qd)
-                + s_v * qdd
-            )
-        return w, vel, alpha, acc, rel
-
     def placements(self, q: ca.SX) -> dict[str, tuple[Sym, Sym]]:
-        """World position and rotation of every link frame."""
-        tree = self.tree
-        out: dict[str, tuple[Sym, Sym]] = {tree.root: self._base_pose(q)}
-        for j in tree.joints:
-            p_par, r_par = out[j.parent]
-            r, p, _, _ = self._joint_placement(j, q)
-            out[j.child] = (p_par + ca.mtimes(r_par, p), ca.mtimes(r_par, r))
+        """World position and rotation of every link frame (its body's placement, then its constant pose
+        in the body)."""
+        rot, origin = self._world_bodies(q)
+        out: dict[str, tuple[Sym, Sym]] = {}
+        for link, (k, offset, turn) in self._link_body.items():
+            out[link] = (origin[k] + ca.mtimes(rot[k], ca.DM(offset)), ca.mtimes(rot[k], ca.DM(sp.snap(turn))))
         return out
 
     def frame_pose(self, q: ca.SX, link: str) -> tuple[Sym, Sym]:
@@ -239,64 +213,140 @@ class TreeDynamics:
 
     def frame_motion(self, q: ca.SX, v: Sym, link: str) -> tuple[Sym, Sym]:
         """``(J v, Jdot v)`` of ``link``'s frame: linear (of its origin) over angular, world-aligned axes."""
-        _, rot = self.frame_pose(q, link)
-        w, vel, alpha, acc, _ = self._kinematics(q, v, ca.SX.zeros(self.nv), 0.0)
-        twist = ca.vertcat(ca.mtimes(rot, vel[link]), ca.mtimes(rot, w[link]))
-        accel = ca.vertcat(ca.mtimes(rot, acc[link]), ca.mtimes(rot, alpha[link]))
-        return twist, accel
+        frames, _ = self.motions(q, v, [link])
+        return frames[link][2], frames[link][3]
 
     def motions(
-        self, q: ca.SX, v: ca.SX, links: list[str]
+        self, q: ca.SX, v: Sym, links: list[str]
     ) -> tuple[dict[str, tuple[Sym, Sym, Sym, Sym]], tuple[Sym, Sym, Sym]]:
         """One kinematics pass for many frames and the CoM.
 
         Returns per link ``(position, rotation, J v, Jdot v)`` (as :meth:`frame_motion`) and for the CoM
         ``(com, J_com v, Jdot_com v)``, all in world axes.
         """
-        place = self.placements(q)
-        w, vel, alpha, acc, _ = self._kinematics(q, v, ca.SX.zeros(self.nv), 0.0)
+        unknown = [link for link in links if link not in self._link_body]
+        if unknown:
+            raise UnknownNameError(f"no link '{unknown[0]}' (links: {', '.join(self.tree.links)})")
+        place = self._body_placements(q)
+        rot, origin = self._root_placements(place, self._base_pose(q)[::-1])
+        # body frames: spatial velocity, and spatial acceleration at dv = 0 (no gravity)
+        vel, bias = self._velocities(place, v)
+        acc: list[sp.Motion] = [(ca.DM.zeros(3), ca.DM.zeros(3))]
+        for k, b in enumerate(self.bodies[1:], start=1):
+            acc.append(sp.add(place[k].motion_to_child(acc[b.parent]), bias[k]))
         frames: dict[str, tuple[Sym, Sym, Sym, Sym]] = {}
         for link in links:
-            p, r = place[link]
+            k, offset, turn = self._link_body[link]
+            (w, v_o), (alpha, a_o) = vel[k], acc[k]
+            d = ca.DM(offset)
+            v_d = v_o + sp.cross(w, d)  # the link origin's velocity and classical acceleration, body axes
+            a_d = a_o + sp.cross(alpha, d) + sp.cross(w, v_d)
             frames[link] = (
-                p,
-                r,
-                ca.vertcat(ca.mtimes(r, vel[link]), ca.mtimes(r, w[link])),
-                ca.vertcat(ca.mtimes(r, acc[link]), ca.mtimes(r, alpha[link])),
+                origin[k] + ca.mtimes(rot[k], d),
+                ca.mtimes(rot[k], ca.DM(sp.snap(turn))),
+                ca.vertcat(ca.mtimes(rot[k], v_d), ca.mtimes(rot[k], w)),
+                ca.vertcat(ca.mtimes(rot[k], a_d), ca.mtimes(rot[k], alpha)),
             )
-        total = sum(self.tree.inertials[k].mass for k in self.tree.links)
+        total = self._total_mass()
         c_sum: Sym = ca.DM.zeros(3)
         v_sum: Sym = ca.DM.zeros(3)
         a_sum: Sym = ca.DM.zeros(3)
-        for link, (p, r) in place.items():
-            ine = self.tree.inertials[link]
-            if ine.mass <= 0:
+        for k, b in enumerate(self.bodies):
+            if b.mass <= 0:
                 continue
-            c = ca.DM(ine.com)
-            c_sum = c_sum + ine.mass * (p + ca.mtimes(r, c))
-            v_sum = v_sum + ine.mass * ca.mtimes(r, vel[link] + ca.cross(w[link], c))
-            a_link = acc[link] + ca.cross(alpha[link], c) + ca.cross(w[link], ca.cross(w[link], c))
-            a_sum = a_sum + ine.mass * ca.mtimes(r, a_link)
+            (w, v_o), (alpha, a_o) = vel[k], acc[k]
+            h = ca.DM(b.first)  # m c, body axes
+            momentum = b.mass * v_o + sp.cross(w, h)
+            c_sum = c_sum + b.mass * origin[k] + ca.mtimes(rot[k], h)
+            v_sum = v_sum + ca.mtimes(rot[k], momentum)
+            a_sum = a_sum + ca.mtimes(rot[k], b.mass * a_o + sp.cross(alpha, h) + sp.cross(w, momentum))
         return frames, (c_sum / total, v_sum / total, a_sum / total)
 
     def frame_jacobian(self, q: ca.SX, link: str) -> ca.SX:
         """6 x nv Jacobian of ``link``'s frame (linear over angular, world-aligned axes)."""
-        v = ca.SX.sym("v", self.nv)
-        twist, _ = self.frame_motion(q, v, link)
-        jac = ca.jacobian(twist, v)  # the twist is linear in v: the Jacobian does not depend on it
-        return ca.substitute(jac, v, ca.DM.zeros(self.nv))
+        return self.frame_jacobians(q, [link])[link]
+
+    def _world_bodies(self, q: ca.SX) -> tuple[list[Sym], list[Sym]]:
+        """Each body's rotation and origin in the world."""
+        p0, r0 = self._base_pose(q)
+        return self._root_placements(self._body_placements(q), (r0, p0))
+
+    def _columns(self, rot: list[Sym], origin: list[Sym], k: int, point: Sym) -> dict[int, tuple[Sym, Sym]]:
+        """The full coordinates' columns ``(linear, angular)`` of the velocity of ``point`` (world), carried
+        by body ``k``: one per joint from ``k`` up to the root."""
+        out: dict[int, tuple[Sym, Sym]] = {}
+        while k > 0:
+            w, v = self._subspace(k)
+            axis = ca.mtimes(rot[k], w if v.is_zero() else v)
+            out[self._col(k)] = (axis, ca.DM.zeros(3)) if w.is_zero() else (sp.cross(axis, point - origin[k]), axis)
+            k = self.bodies[k].parent
+        return out
+
+    def _jacobian(self, rot: list[Sym], origin: list[Sym], k: int, point: Sym) -> ca.SX:
+        """6 x nv: the velocity (linear over angular, world axes) of ``point`` carried by body ``k``."""
+        jac = ca.SX.zeros(6, self.nfull)
+        if self.floating:  # v's base entries are in the base frame
+            r0 = rot[0]
+            jac[0:3, 0:3] = r0
+            jac[0:3, 3:6] = -ca.mtimes(skew(point - origin[0]), r0)
+            jac[3:6, 3:6] = r0
+        for c, (lin, ang) in self._columns(rot, origin, k, point).items():
+            jac[0:3, c] = lin
+            jac[3:6, c] = ang
+        return ca.mtimes(jac, self._fold()) if self._mimics else jac
+
+    def frame_jacobians(self, q: ca.SX, links: list[str]) -> dict[str, ca.SX]:
+        """:meth:`frame_jacobian` of many links from one pass over the bodies, each column written out
+        (a joint's axis in the world crossed with its lever arm) rather than differentiated."""
+        unknown = [link for link in links if link not in self._link_body]
+        if unknown:
+            raise UnknownNameError(f"no link '{unknown[0]}' (links: {', '.join(self.tree.links)})")
+        rot, origin = self._world_bodies(q)
+        out = {}
+        for link in links:
+            k, offset, _ = self._link_body[link]
+            point = origin[k] + ca.mtimes(rot[k], ca.DM(offset))
+            out[link] = self._jacobian(rot, origin, k, point)
+        return out
+
+    def com_jacobian(self, q: ca.SX) -> ca.SX:
+        """3 x nv Jacobian of the centre of mass: each joint's column is its axis crossed with the lever
+        arm to the CoM of the bodies it carries, weighted by their share of the mass."""
+        total = self._total_mass()
+        rot, origin = self._world_bodies(q)
+        nb = len(self.bodies)
+        mass = [b.mass for b in self.bodies]
+        moment = self._moments(rot, origin)
+        for k in range(nb - 1, 0, -1):  # each body's subtree: mass and first moment (world)
+            parent = self.bodies[k].parent
+            mass[parent] += mass[k]
+            moment[parent] = moment[parent] + moment[k]
+        jac = ca.SX.zeros(3, self.nfull)
+        if self.floating:
+            r0 = rot[0]
+            jac[:, 0:3] = r0
+            jac[:, 3:6] = -ca.mtimes(skew(moment[0] / total - origin[0]), r0)
+        for k in range(1, nb):
+            w, v = self._subspace(k)
+            axis = ca.mtimes(rot[k], w if v.is_zero() else v)
+            arm = moment[k] - mass[k] * origin[k]
+            jac[:, self._col(k)] = mass[k] / total * axis if w.is_zero() else sp.cross(axis, arm) / total
+        return ca.mtimes(jac, self._fold()) if self._mimics else jac
 
     def com(self, q: ca.SX) -> Sym:
         """Centre of mass in the world."""
-        total = sum(self.tree.inertials[k].mass for k in self.tree.links)
+        rot, origin = self._world_bodies(q)
+        return sum(self._moments(rot, origin), ca.DM.zeros(3)) / self._total_mass()
+
+    def _total_mass(self) -> float:
+        total = sum(b.mass for b in self.bodies)
         if total <= 0:
             raise BadValueError("the URDF has no mass")
-        acc_sum: Sym = ca.DM.zeros(3)
-        for link, (p, r) in self.placements(q).items():
-            ine = self.tree.inertials[link]
-            if ine.mass > 0:
-                acc_sum = acc_sum + ine.mass * (p + ca.mtimes(r, ca.DM(ine.com)))
-        return acc_sum / total
+        return total
+
+    def _moments(self, rot: list[Sym], origin: list[Sym]) -> list[Sym]:
+        """Each body's first moment of mass about the world's origin (``m`` times its CoM)."""
+        return [b.mass * origin[k] + ca.mtimes(rot[k], ca.DM(b.first)) for k, b in enumerate(self.bodies)]
 
     # --- tree algorithms over the bodies (spatial vectors in body frames) ----------------------
 
@@ -372,22 +422,82 @@ class TreeDynamics:
         return self._reduce(ca.vertcat(*tau))
 
     def mass_matrix(self, q: ca.SX) -> ca.SX:
-        """``M(q)`` by the composite-rigid-body algorithm: each joint's column walks up to the root only."""
+        """``M(q)`` by the composite-rigid-body algorithm, in whichever of its two forms costs the fewest
+        operations for this tree (:data:`CRBA_DEPTHS`).
+
+        Each column is the force ``F_k = I^c_k S_k`` of a body's composite inertia moved by its joint, paired
+        with the motion subspace of every ancestor. It can walk up to the root, moved to each ancestor's
+        frame in turn (one force transform per ancestor), or jump there at once and meet the ancestors'
+        subspaces expressed in the root frame (one transform per column and one six-term dot per
+        ancestor, after one root placement per body). A shallow tree is cheaper walked, a deep chain
+        jumped; the columns of depth ``jump`` and more jump.
+        """
+        deepest = max((self._depth(k) for k in range(1, len(self.bodies))), default=0)
+        forms = [self._crba(q, jump) for jump in CRBA_DEPTHS if jump <= deepest]
+        if len(forms) == 1:
+            return forms[0]
+        return min(forms, key=_operations)
+
+    def _depth(self, k: int) -> int:
+        """How many joints body ``k``'s joint has above it (0: its parent is the root)."""
+        depth, at = 0, self.bodies[k].parent
+        while at > 0:
+            depth, at = depth + 1, self.bodies[at].parent
+        return depth
+
+    def _root_placements(
+        self, place: list[sp.Placement], root: tuple[Sym, Sym] | None = None
+    ) -> tuple[list[Sym], list[Sym]]:
+        """Each body's rotation and origin in the root body's frame (or, given the root's ``(rotation,
+        origin)`` in the world, in the world's)."""
+        rot: list[Sym] = [ca.DM.eye(3) if root is None else root[0]]
+        origin: list[Sym] = [ca.DM.zeros(3) if root is None else root[1]]
+        for k, b in enumerate(self.bodies[1:], start=1):
+            x = place[k]
+            r_par = ca.mtimes(rot[b.parent], ca.DM(x.rot))
+            at = ca.DM(x.pos) if x.slide is None else ca.DM(x.pos) + ca.mtimes(ca.DM(x.rot), x.slide)
+            origin.append(origin[b.parent] + ca.mtimes(rot[b.parent], at))
+            rot.append(r_par if x.turn is None else ca.mtimes(r_par, x.turn))
+        return rot, origin
+
+    def _crba(self, q: ca.SX, jump: int) -> ca.SX:
+        """The composite-rigid-body algorithm; columns of depth ``jump`` and more move to the root frame
+        at once (``jump = 0``: never)."""
         place = self._body_placements(q)
-        comp: list[sp.Inertia] = [self._inertia(k) for k in range(len(self.bodies))]
+        nb = len(self.bodies)
+        jumps = [jump > 0 and k > 0 and self._depth(k) >= jump for k in range(nb)]
+        if any(jumps):
+            rot, origin = self._root_placements(place)
+            # each joint's motion subspace in the root frame: (w, v) at the root's origin
+            s_root: list[sp.Motion | None] = [None]
+            for k in range(1, nb):
+                w, v = self._subspace(k)
+                w0, v0 = ca.mtimes(rot[k], w), ca.mtimes(rot[k], v)
+                s_root.append((w0, v0 + sp.cross(origin[k], w0)))
+        comp: list[sp.Inertia] = [self._inertia(k) for k in range(nb)]
         m = ca.SX.zeros(self.nfull, self.nfull)
-        for k in range(len(self.bodies) - 1, 0, -1):
+        for k in range(nb - 1, 0, -1):
             col = self._col(k)
             s = self._subspace(k)
             f = sp.inertia_times(comp[k], s)
             m[col, col] = sp.pair(s, f)
             at = k
-            while True:
-                f = place[at].force_to_parent(f)
-                at = self.bodies[at].parent
-                if at == 0:
-                    break
-                m[self._col(at), col] = m[col, self._col(at)] = sp.pair(self._subspace(at), f)
+            if jumps[k]:
+                fl = ca.mtimes(rot[k], f[1])
+                f = ca.mtimes(rot[k], f[0]) + sp.cross(origin[k], fl), fl
+                at = self.bodies[k].parent
+                while at != 0:
+                    s_at = s_root[at]
+                    assert s_at is not None
+                    m[self._col(at), col] = m[col, self._col(at)] = sp.pair(s_at, f)
+                    at = self.bodies[at].parent
+            else:
+                while True:
+                    f = place[at].force_to_parent(f)
+                    at = self.bodies[at].parent
+                    if at == 0:
+                        break
+                    m[self._col(at), col] = m[col, self._col(at)] = sp.pair(self._subspace(at), f)
             for r in range(3 if self.floating else 0):
                 m[r, col] = m[col, r] = f[1][r]
                 m[3 + r, col] = m[col, 3 + r] = f[0][r]

@@ -133,6 +133,10 @@ def select_frames(settings: Settings, tree: Tree) -> list[str]:
     return settings.frames
 
 
+def _stacked(per_link: dict[str, ca.SX], frames: list[str]) -> ca.SX:
+    return ca.vertcat(*(per_link[f] for f in frames))
+
+
 def _functions(fb: TreeDynamics, frames: list[str], wanted: tuple[str, ...]) -> list[ca.Function]:
     """The functions named in ``wanted``, in that order."""
     q, v, a, tau = ca.SX.sym("q", fb.nq), ca.SX.sym("v", fb.nv), ca.SX.sym("a", fb.nv), ca.SX.sym("tau", fb.nv)
@@ -150,7 +154,7 @@ def _functions(fb: TreeDynamics, frames: list[str], wanted: tuple[str, ...]) -> 
         terms = [
             fb.mass_matrix(q),
             fb.bias_forces(q, v),
-            ca.vertcat(*(fb.frame_jacobian(q, f) for f in frames)),
+            _stacked(fb.frame_jacobians(q, frames), frames),
             ca.vertcat(*(fb.frame_motion(q, v, f)[1] for f in frames)),
             fb.com(q),
         ]
@@ -166,7 +170,7 @@ def _functions(fb: TreeDynamics, frames: list[str], wanted: tuple[str, ...]) -> 
         "com": lambda: ca.Function("com", [q], [fb.com(q)], ["q"], ["com"]),
         "frame_pose": poses,
         "frame_jacobian": lambda: ca.Function(
-            "frame_jacobian", [q], [ca.vertcat(*(fb.frame_jacobian(q, f) for f in frames))], ["q"], ["J"]
+            "frame_jacobian", [q], [_stacked(fb.frame_jacobians(q, frames), frames)], ["q"], ["J"]
         ),
         "frame_jdot_v": lambda: ca.Function(
             "frame_jdot_v", [q, v], [ca.vertcat(*(fb.frame_motion(q, v, f)[1] for f in frames))], ["q", "v"], ["Jdot_v"]
