@@ -75,7 +75,7 @@ def load_project(root: Path) -> Project:
     def folder(key: str) -> Path:
         p = (root / table.get(key, key)).resolve()
         if not p.is_relative_to(root):
-            raise ProjectError(f"{path}: [project] {key} = {table[key]!r} leaves the project folder")
+            raise ProjectError(f"{path}: [project] {key} = {table.get(key, key)!r} leaves the project folder")
         return p
 
     folders = {key: folder(key) for key in ("models", "generated", "build", "out")}

@@ -164,6 +164,15 @@ def test_a_bad_project_file_names_the_key(tmp_path, text, words):
         load_project(tmp_path)
 
 
+def test_a_default_folder_linked_out_of_the_project_is_refused_by_name(tmp_path):
+    """``build`` not set in the file, but a link to a folder elsewhere: a clear refusal, not a crash."""
+    (tmp_path / "proj").mkdir()
+    (tmp_path / "elsewhere").mkdir()
+    (tmp_path / "proj" / "build").symlink_to(tmp_path / "elsewhere")
+    with pytest.raises(ProjectError, match=r"\[project\] build = 'build' leaves the project folder"):
+        load_project(tmp_path / "proj")
+
+
 @pytest.mark.parametrize("where", ["before", "after"])
 def test_a_moved_project_is_up_to_date_wherever_it_sorts(user, where):
     """The fingerprints name files relative to the project and to roughgen: a copy of the project in a
