@@ -131,12 +131,19 @@ class SixTrackRef:
         dtheta_p: ArrayLike,
         belt: ArrayLike,
         pd: ArrayLike,
-        pd_dot: ArrayLike,
+        pd_s: ArrayLike,
+        com_d: ArrayLike,
+        sd_max: float,
+        sd_cap: float,
+        dt: float,
         slip_gain: float,
         rho_f: ArrayLike,
         dtheta_f: ArrayLike,
-    ) -> tuple[np.ndarray, np.ndarray, float, float, np.ndarray, np.ndarray, np.ndarray]:
-        """One control step: ``(u, rho, sigma_min, eta2, err_norm, rho_f_next, dtheta_f_next)``."""
+        s: float,
+        sd: float,
+    ) -> tuple:
+        """One control step: ``(u, rho, sigma_min, eta2, err_norm, rho_f_next, dtheta_f_next, s_next,
+        sd_next)``."""
         p = self.p
         rho_next = self.measured_slip(rpy, vel, float(omega_z), belt, rho_f)
         rho = float(slip_gain) * rho_next
@@ -148,6 +155,17 @@ class SixTrackRef:
         sig = self.sigma_min_est(jt)
         eta2 = self._damping(sig, p.eps, p.lambda_max)
         dtheta_next = np.ravel(dtheta_f) + p.passive_alpha * (np.ravel(dtheta_p) - np.ravel(dtheta_f))
+        err_norm = np.linalg.norm(err.reshape(N_LEGS, 3), axis=1)
+        # the pace: the plan's fastest (capped), slowed by the errors, rising at most pace_accel
+        legs = err.reshape(N_LEGS, 3)
+        shape = float(np.max(np.linalg.norm(legs - legs.mean(axis=0), axis=1)))
+        excess = max(shape - p.pace_err_free, 0.0) / p.pace_err_half
+        heading = rot[:2, 0] / max(1e-6, float(np.hypot(rot[0, 0], rot[1, 0])))
+        trail = max(float((np.ravel(com_d)[:2] - np.ravel(pos)[:2]) @ heading), 0.0)
+        slow = 1.0 + excess**p.pace_shape + (trail / p.pace_com_half) ** p.pace_shape
+        top = min(float(sd_max), float(sd_cap)) * max(1.0 / slow, p.pace_min_share)
+        sd_next = max(0.0, min(top, float(sd) + p.pace_accel * float(dt)))
+        pd_dot = np.ravel(pd_s) * sd_next
         # lateral steering: yaw rate K_lat * v * e_lat about the CoM
         x_h = np.array([rot[0, 0], rot[1, 0], 0.0]) / max(1e-6, float(np.hypot(rot[0, 0], rot[1, 0])))
         y_h = np.array([-x_h[1], x_h[0], 0.0])
@@ -155,7 +173,7 @@ class SixTrackRef:
         w = p.K_lat * float(np.ravel(vel) @ x_h) * e_lat
         rel = pts @ rot.T
         steer = (w * np.column_stack([-rel[:, 1], rel[:, 0], np.zeros(N_LEGS)])).ravel()
-        rhs = jt.T @ (np.ravel(pd_dot) + steer - d @ dtheta_next + p.K * err)
+        rhs = jt.T @ (pd_dot + steer - d @ dtheta_next + p.K * err)
         u = np.linalg.solve(jt.T @ jt + eta2 * np.eye(jt.shape[1]), rhs)
         th = np.ravel(theta)
         q = th[0::2] + th[1::2] + p.delta
@@ -166,8 +184,7 @@ class SixTrackRef:
         ground = np.array([fwd + omega_z * p.B / 2, fwd - omega_z * p.B / 2])
         over = float(np.max(np.abs(u[:2]) / (np.abs(ground) + p.belt_slip_max)))
         u[:2] /= max(1.0, 1.0 + float(slip_gain) * (over - 1.0))
-        err_norm = np.linalg.norm(err.reshape(N_LEGS, 3), axis=1)
-        return u, rho, sig, eta2, err_norm, rho_next, dtheta_next
+        return u, rho, sig, eta2, err_norm, rho_next, dtheta_next, float(s) + sd_next * float(dt), sd_next
 
     def functions(self) -> dict[str, Callable[..., Any]]:
         """Every reference function by its CasADi name (keyword arguments = CasADi input names)."""

@@ -64,7 +64,11 @@ def test_bad_output_is_caught(lib_double):
         "dtheta_p": np.zeros(6),
         "belt": np.zeros(2),
         "pd": np.full(18, 1e300),
-        "pd_dot": np.full(18, 1e300),
+        "pd_s": np.full(18, 1e300),
+        "com_d": np.zeros(3),
+        "sd_max": 0.5,
+        "sd_cap": 1e3,
+        "dt": 0.02,
         "slip_gain": 1.0,
     }
     status, out = ctrl.step(**x)

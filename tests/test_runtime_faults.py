@@ -70,7 +70,13 @@ def test_rover_steering_command_stays_within_delta_max(c_ahead):
 def test_sixtrack_commands_stay_within_actuator_limits(seed, slip_gain):
     rng = np.random.default_rng(seed)
     x = model("sixtrack").controllers[0].sample(rng)
-    far = {"pd": x["pd"] + rng.normal(0.0, 1e3, 18), "pd_dot": rng.normal(0.0, 1e4, 18), "belt": rng.normal(0, 50, 2)}
+    far = {
+        "pd": x["pd"] + rng.normal(0.0, 1e3, 18),
+        "pd_s": rng.normal(0.0, 1e4, 18),
+        "sd_max": 5.0,
+        "sd": 5.0,
+        "belt": rng.normal(0, 50, 2),
+    }
     u = assert_step_matches_casadi("sixtrack", x | far | {"slip_gain": slip_gain})["u"]
     use = np.abs(u) / np.r_[[SIXTRACK.v_track_max] * 2, [SIXTRACK.flipper_rate_max] * 6]
     assert np.all(use <= 1.0)

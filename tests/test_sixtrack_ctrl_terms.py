@@ -22,8 +22,9 @@ _T = ca.SX.sym("t", 12)
 FK = ca.Function("fk", [_T], [kin.end_points(P, _T)])
 
 
-def _inputs(theta: np.ndarray | None = None, **over):
-    """On-plan inputs for ``theta`` (the drive pose by default): the plan is where the end points are."""
+def _inputs(theta: np.ndarray | None = None, pd_dot: np.ndarray | None = None, **over):
+    """On-plan inputs for ``theta`` (the drive pose by default): the plan is where the end points are.
+    ``pd_dot`` is the feed-forward, given as the plan's motion per metre at a pace of 1 m/s."""
     theta = drive_theta(P) if theta is None else theta
     pos = np.array([0.0, 0.0, 0.36])
     actual = (pos + np.array(FK(theta)).reshape(6, 3)).ravel()
@@ -36,13 +37,55 @@ def _inputs(theta: np.ndarray | None = None, **over):
         "dtheta_p": np.zeros(6),
         "belt": np.array([0.4, 0.4]),
         "pd": actual,
-        "pd_dot": np.tile([0.4, 0.0, 0.0], 6),
+        "pd_s": np.tile([1.0, 0.0, 0.0], 6),
+        "com_d": pos,
+        "sd_max": 0.4,
+        "sd_cap": 1e3,
+        "dt": 0.02,
         "slip_gain": 1.0,
         "rho_f": np.zeros(2),
         "dtheta_f": np.zeros(6),
+        "s": 3.0,
+        "sd": 0.4,
     }
+    if pd_dot is not None:
+        x.update(pd_s=pd_dot, sd_max=1.0, sd=1.0)
     x.update(over)
     return x
+
+
+def _pace(ctrl, **over) -> tuple[float, float]:
+    out = ctrl(**_inputs(**over))
+    return float(out["sd_next"]), float(out["s_next"])
+
+
+def test_pace_follows_the_plan_and_the_cap_and_rises_gently(ctrl):
+    assert _pace(ctrl) == pytest.approx((0.4, 3.0 + 0.4 * 0.02), rel=1e-12)
+    assert _pace(ctrl, sd_cap=0.3)[0] == pytest.approx(0.3, rel=1e-12)
+    assert _pace(ctrl, sd=0.1)[0] == pytest.approx(0.1 + P.pace_accel * 0.02, rel=1e-12)
+    assert _pace(ctrl, sd=0.1, sd_max=0.0)[0] == 0.0  # it may stop at once
+
+
+def test_pace_slows_as_the_flippers_lag_or_the_machine_trails(ctrl):
+    """The machine's shape against the plan's (the end points' errors less their mean) and how far the
+    CoM trails along its heading slow it; a sideways offset of the whole machine does not."""
+    base = _inputs()
+    one_leg = base["pd"].copy()
+    one_leg[2] += P.pace_err_free + P.pace_err_half  # one end point off by that, relative to the rest
+    mean = one_leg.reshape(6, 3).mean(axis=0) - base["pd"].reshape(6, 3).mean(axis=0)
+    off = float(np.linalg.norm(np.array([0.0, 0.0, P.pace_err_free + P.pace_err_half]) - mean))
+    excess = (off - P.pace_err_free) / P.pace_err_half
+    assert _pace(ctrl, pd=one_leg)[0] == pytest.approx(0.4 / (1 + excess**P.pace_shape), rel=1e-9)
+    sideways = base["pd"] + np.tile([0.0, 0.5, 0.2], 6)  # the whole machine off the plan: no shape error
+    assert _pace(ctrl, pd=sideways, com_d=base["com_d"] + np.array([0.0, 0.5, 0.2]))[0] == pytest.approx(0.4)
+    trailing = base["com_d"] + np.array([P.pace_com_half, 0.0, 0.0])  # the plan's CoM ahead by com_half
+    assert _pace(ctrl, com_d=trailing)[0] == pytest.approx(0.2, rel=1e-9)
+    leading = base["com_d"] - np.array([P.pace_com_half, 0.0, 0.0])
+    assert _pace(ctrl, com_d=leading)[0] == pytest.approx(0.4, rel=1e-12)
+    far = base["com_d"] + np.array([100.0, 0.0, 0.0])
+    assert _pace(ctrl, com_d=far)[0] == pytest.approx(0.4 * P.pace_min_share, rel=1e-9)  # the floor
+    worse = [_pace(ctrl, com_d=base["com_d"] + np.array([e, 0.0, 0.0]))[0] for e in (0.05, 0.1, 0.2, 0.4)]
+    assert worse == sorted(worse, reverse=True) and len(set(worse)) == len(worse)
 
 
 def _u(ctrl, **over) -> np.ndarray:
@@ -66,7 +109,7 @@ def test_measured_slip_and_the_law_below_v_eps(ctrl):
 
 
 def test_traction_limit_caps_belts_only_when_compensating(ctrl):
-    stuck = {"vel": np.zeros(3), "pd_dot": np.tile([0.8, 0.0, 0.0], 6)}
+    stuck = {"vel": np.zeros(3), "pd_dot": np.tile([0.8, 0.0, 0.0], 6)}  # ground speed 0
     on = _u(ctrl, **stuck)
     off = _u(ctrl, slip_gain=0.0, **stuck)
     assert np.max(np.abs(on[:2])) <= P.belt_slip_max + 1e-9  # ground speed 0: belts at most belt_slip_max

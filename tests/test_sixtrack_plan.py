@@ -29,24 +29,49 @@ def test_plan_on_flat_ground_keeps_the_drive_pose_heights():
     z = plan.ends[len(plan.s) // 2, :, 2]
     np.testing.assert_allclose(z, plan.height + plan.ends_b[:, 2], atol=1e-9)
     np.testing.assert_allclose(plan.com[:, 2], plan.height, atol=1e-9)
-    assert plan.v.max() == pytest.approx(plan.cfg.v_flat)
+    # straight and flat: only the belt limit and the acceleration bind, from rest to rest
+    assert plan.v.max() == pytest.approx(plan.cfg.belt_use * P.v_track_max, rel=1e-3)
+    assert plan.v[0] == plan.v[-1] == pytest.approx(0.02)
 
 
-def test_plan_rises_before_a_step_and_slows_down_for_it():
+def test_plan_rises_before_a_step_and_its_pace_slows_down_for_it():
     terrain = Terrain((block(8.0, 0.0, 6.0, 4.0, 0.3),), (-2.0, 16.0, -3.0, 3.0))
     plan = Plan(P, terrain.height_map(), np.array([[0.0, 0.0], [15.0, 0.0]]))
     front = plan.ends[:, 0, :]
     before_edge = (front[:, 0] > 4.8) & (front[:, 0] < 5.0)  # step edge at x = 5
     assert np.all(front[before_edge, 2] > plan.height + plan.ends_b[0, 2] + 0.05)
     at_edge = (plan.xy[:, 0] > 3.0) & (plan.xy[:, 0] < 5.5)  # the footprint straddles the edge
-    assert np.min(plan.v[at_edge]) == pytest.approx(plan.cfg.v_obstacle)
+    top = plan.cfg.belt_use * P.v_track_max
+    assert np.min(plan.v[at_edge]) < 0.85 * top  # the flippers set the pace there
     assert np.min(plan.tilt[at_edge, 1]) < -0.1  # nose up while climbing (negative pitch)
     k_top = int(np.argmin(np.abs(plan.xy[:, 0] - 8.0)))
-    assert plan.flat[k_top] and plan.v[k_top] > plan.cfg.v_obstacle  # on top of a long step: flat again
+    assert plan.flat[k_top] and plan.v[k_top] == pytest.approx(top, rel=1e-3)  # on top: flat again
     assert plan.tilt[k_top, 1] == pytest.approx(0.0, abs=1e-9)
-    # the step ends at x = 11: with the CoM 1.2 m past it, the rear tracks are still coming down
-    k_down = int(np.argmin(np.abs(plan.xy[:, 0] - 12.2)))
-    assert plan.v[k_down] == pytest.approx(plan.cfg.v_obstacle)
+    # the step ends at x = 11: while the tracks come down it slows again
+    down = (plan.xy[:, 0] > 9.5) & (plan.xy[:, 0] < 13.0)
+    assert np.min(plan.v[down]) < 0.85 * top
+
+
+def test_pace_keeps_every_limit_it_is_given():
+    """The profile driven in time (finite differences along the route, independent of TOPP-RA) turns
+    the heading, tips the body and changes speed within the plan's limits, and it is no slower than it
+    has to be: somewhere along the route the turn and the acceleration limits bind (over these steps
+    the flippers bind before the body's tilt rate)."""
+    terrain = Terrain((block(5.0, 0.0, 1.2, 4.0, 0.25), block(9.0, 0.9, 1.5, 1.2, 0.15)), (-2.0, 18.0, -4.0, 10.0))
+    way = np.array([[0.0, 0.0], [11.0, 0.0], [15.0, 4.0]])
+    cfg = PlanConfig(corner=1.5, turn_rate_max=0.1)
+    plan = Plan(P, terrain.height_map(), way, cfg)
+    dt = np.diff(plan.t)
+    rate = {
+        "turn": np.abs(np.diff(plan.heading)) / dt,
+        "tilt": np.max(np.abs(np.diff(plan.tilt, axis=0)), axis=1) / dt,
+        "accel": np.abs(np.diff(plan.v)) / dt,
+    }
+    bound = {"turn": cfg.turn_rate_max, "tilt": cfg.tilt_rate_max, "accel": cfg.accel}
+    record("sixtrack_pace_limits", {k: float(np.max(v) / bound[k]) for k, v in rate.items()})
+    for k, v in rate.items():
+        assert np.max(v) <= 1.05 * bound[k], k  # the grid is coarser than the route's samples
+    assert np.max(rate["turn"]) >= 0.8 * cfg.turn_rate_max and np.max(rate["accel"]) >= 0.8 * cfg.accel
 
 
 def test_snapshots_are_taken_on_the_obstacles():
@@ -105,12 +130,14 @@ def test_plan_speed_leaves_the_outer_belt_a_margin_on_curves():
     terrain = Terrain((), (-6.0, 16.0, -6.0, 14.0))
     a = np.linspace(0.0, np.pi, 40)
     way = np.vstack([[[-4.0, 0.0]], np.column_stack([4.0 * np.sin(a) + 8.0, 4.0 - 4.0 * np.cos(a)]), [[-4.0, 8.0]]])
-    cfg = PlanConfig(v_flat=0.8, turn_rate_max=10.0, belt_use=0.9)
+    cfg = PlanConfig(turn_rate_max=10.0, belt_use=0.9)
     plan = Plan(P, terrain.height_map(), way, cfg)
-    kappa = np.abs(np.gradient(plan.psi, cfg.ds))
+    kappa = np.abs(np.gradient(plan.heading, cfg.ds))
     outer = plan.v * (1 + kappa * P.B / 2)
-    assert np.max(outer) <= cfg.belt_use * P.v_track_max * 1.02  # the curvature is smoothed for the limit
-    assert np.max(plan.v) == pytest.approx(cfg.belt_use * P.v_track_max)  # v_flat above it: the cap binds
+    assert np.max(outer) <= cfg.belt_use * P.v_track_max * 1.02
+    assert np.max(outer) >= cfg.belt_use * P.v_track_max * 0.98  # and the limit binds
+    on_arc = (plan.xy[:, 0] > 8.5) & (plan.xy[:, 1] > 1.0) & (plan.xy[:, 1] < 7.0)
+    assert np.max(plan.v[on_arc]) < 0.9 * np.max(plan.v)  # the outer belt runs faster there
 
 
 def test_plan_turns_the_heading_in_by_the_sideslip_on_curves():
@@ -287,11 +314,12 @@ def test_plan_pitches_the_body_as_the_machine_rests_on_a_steps_edge():
 
 def test_plan_slows_down_where_the_flippers_could_not_keep_up():
     """With ``flipper_use`` the planned end points never move over the body faster than that share of
-    the flippers' rate limit allows; without it they do at a short step, and only there is it slower."""
+    the flippers' rate limit allows (an end point turns about its flipper joint at ``T / 2``); with the
+    whole limit they do at a short step, and only there is that plan faster."""
     terrain = Terrain((block(4.0, 0.0, 1.2, 3.0, 0.3),), (-2.0, 12.0, -3.0, 3.0))
     way = np.array([[0.0, 0.0], [10.0, 0.0]])
-    fast = Plan(P, terrain.height_map(), way, PlanConfig(v_obstacle=0.65, flipper_use=0.0))
-    held = Plan(P, terrain.height_map(), way, PlanConfig(v_obstacle=0.65, flipper_use=0.5))
+    fast = Plan(P, terrain.height_map(), way, PlanConfig(flipper_use=1.0))
+    held = Plan(P, terrain.height_map(), way, PlanConfig(flipper_use=0.5))
     reach = P.flipper_rate_max * P.T / 2  # end point speed over the body at the full flipper rate
 
     def share(plan: Plan) -> np.ndarray:
@@ -303,18 +331,20 @@ def test_plan_slows_down_where_the_flippers_could_not_keep_up():
         speed = np.linalg.norm(np.diff(np.array(body), axis=0), axis=2) / np.diff(plan.t)[:, None]
         return np.max(speed, axis=1) / reach
 
-    assert np.max(share(fast)) > 0.6
+    record("sixtrack_pace_flippers", {"fast": float(np.max(share(fast))), "held": float(np.max(share(held)))})
+    assert 0.6 < np.max(share(fast)) < 1.1
     assert np.max(share(held)) < 0.55
     assert held.duration > fast.duration
     far = (held.xy[:, 0] < 0.5) | (held.xy[:, 0] > 7.5)  # flat and away from the step
     far[:30] = far[-30:] = False
-    np.testing.assert_allclose(held.v[far], fast.v[far])
+    np.testing.assert_allclose(held.v[far], fast.v[far], rtol=1e-3)
 
 
 def test_feed_forward_leaves_the_bodys_planned_roll_and_pitch_to_the_terrain():
-    """``Plan.at``'s ``pd_dot`` is the end points' planned velocity less the share the body's planned
-    roll and pitch give them (the controller's inputs do not tip the body); yaw stays in, as the belts
-    turn the body. Checked against an independent computation of the body's rotation rate (scipy)."""
+    """``Plan.at``'s ``pd_s`` is the end points' planned motion per metre of route less the share the
+    body's planned roll and pitch give them (the controller's inputs do not tip the body); yaw stays in,
+    as the belts turn the body. Checked against an independent computation of the body's rotation rate
+    (scipy)."""
     run = 0.35 / math.tan(math.radians(30.0))
     prisms = (
         ramp(2.0, 0.0, 0.0, run, 3.0, 0.0, 0.35, floor=-0.5),  # pitch: a 30 degree ramp onto a plateau
@@ -325,14 +355,14 @@ def test_feed_forward_leaves_the_bodys_planned_roll_and_pitch_to_the_terrain():
     way = np.array([[0.0, 0.0], [11.0, 0.0], [14.0, 3.0]])  # then a bend on flat ground: yaw
     plan = Plan(P, terrain.height_map(), way, PlanConfig(corner=1.5, climb_tilt=0.0))
     rot = Rotation.from_euler("ZYX", np.column_stack([plan.heading, plan.tilt[:, 1], plan.tilt[:, 0]]))
-    dt = np.diff(plan.t)
+    dt = np.diff(plan.s)  # per metre of route
     omega = (rot[1:] * rot[:-1].inv()).as_rotvec() / dt[:, None]  # world frame
     z_b = rot[:-1].as_matrix()[:, :, 2]
     tip = omega - np.sum(omega * z_b, axis=1, keepdims=True) * z_b
     mid = 0.5 * (plan.ends[1:] + plan.ends[:-1]) - 0.5 * (plan.com[1:] + plan.com[:-1])[:, None, :]
     planned = np.diff(plan.ends, axis=0) / dt[:, None, None]
     expected = planned - np.cross(tip[:, None, :], mid)
-    got = np.array([plan.at(0.5 * (a + b))[1].reshape(6, 3) for a, b in zip(plan.t[:-1], plan.t[1:], strict=True)])
+    got = np.array([plan.at(0.5 * (a + b))[1].reshape(6, 3) for a, b in zip(plan.s[:-1], plan.s[1:], strict=True)])
     np.testing.assert_allclose(got, expected, atol=1e-9)
     tipping = np.linalg.norm(tip, axis=1)
     # the course tips the body in both ways, and there the feed-forward differs from the plan's velocity
@@ -346,7 +376,7 @@ def test_feed_forward_leaves_the_bodys_planned_roll_and_pitch_to_the_terrain():
     np.testing.assert_allclose(got[level], planned[level], atol=1e-12)
     turning = np.abs(np.diff(plan.heading)) > 1e-4
     assert np.any(level & turning)
-    assert np.all(plan.at(plan.duration + 1.0)[1] == 0.0)
+    assert np.all(plan.at(plan.length + 1.0)[1] == 0.0) and plan.at(plan.length + 1.0)[3] == 0.0
 
 
 def test_the_simulated_machine_has_the_models_limits():

@@ -111,7 +111,7 @@ typedef struct {
 
 int sixtrack_dls_pinv(const sixtrack_dls_pinv_in *in, sixtrack_dls_pinv_out *out);
 
-/* sixtrack_ctrl: (pos[3], rpy[3], vel[3], omega_z[1], theta[12], dtheta_p[6], belt[2], pd[18], pd_dot[18], slip_gain[1], rho_f[2], dtheta_f[6]) -> (u[8], rho[2], sigma_min[1], eta2[1], err_norm[6], rho_f_next[2], dtheta_f_next[6]) */
+/* sixtrack_ctrl: (pos[3], rpy[3], vel[3], omega_z[1], theta[12], dtheta_p[6], belt[2], pd[18], pd_s[18], com_d[3], sd_max[1], sd_cap[1], dt[1], slip_gain[1], rho_f[2], dtheta_f[6], s[1], sd[1]) -> (u[8], rho[2], sigma_min[1], eta2[1], err_norm[6], rho_f_next[2], dtheta_f_next[6], s_next[1], sd_next[1]) */
 typedef struct {
   sixtrack_real pos[3];
   sixtrack_real rpy[3];
@@ -121,10 +121,16 @@ typedef struct {
   sixtrack_real dtheta_p[6];
   sixtrack_real belt[2];
   sixtrack_real pd[18];
-  sixtrack_real pd_dot[18];
+  sixtrack_real pd_s[18];
+  sixtrack_real com_d[3];
+  sixtrack_real sd_max;
+  sixtrack_real sd_cap;
+  sixtrack_real dt;
   sixtrack_real slip_gain;
   sixtrack_real rho_f[2];
   sixtrack_real dtheta_f[6];
+  sixtrack_real s;
+  sixtrack_real sd;
 } sixtrack_ctrl_in;
 
 typedef struct {
@@ -135,6 +141,8 @@ typedef struct {
   sixtrack_real err_norm[6];
   sixtrack_real rho_f_next[2];
   sixtrack_real dtheta_f_next[6];
+  sixtrack_real s_next;
+  sixtrack_real sd_next;
 } sixtrack_ctrl_out;
 
 int sixtrack_ctrl(const sixtrack_ctrl_in *in, sixtrack_ctrl_out *out);
@@ -143,6 +151,8 @@ int sixtrack_ctrl(const sixtrack_ctrl_in *in, sixtrack_ctrl_out *out);
 typedef struct {
   sixtrack_real rho_f[2];
   sixtrack_real dtheta_f[6];
+  sixtrack_real s;
+  sixtrack_real sd;
 } sixtrack_ctrl_mem;
 
 typedef struct {
@@ -154,7 +164,11 @@ typedef struct {
   sixtrack_real dtheta_p[6];
   sixtrack_real belt[2];
   sixtrack_real pd[18];
-  sixtrack_real pd_dot[18];
+  sixtrack_real pd_s[18];
+  sixtrack_real com_d[3];
+  sixtrack_real sd_max;
+  sixtrack_real sd_cap;
+  sixtrack_real dt;
   sixtrack_real slip_gain;
 } sixtrack_ctrl_step_in;
 

@@ -5,7 +5,7 @@ from __future__ import annotations
 import casadi as ca
 import numpy as np
 
-from models.common.linalg import rot_rpy
+from models.common.linalg import Sym, rot_rpy
 from models.common.spec import Controller, Inputs, ModelDef, Sampler
 from models.sixtrack import kinematics as kin
 from models.sixtrack.params import N_LEGS, SixTrackParams, load_params
@@ -64,6 +64,12 @@ def _controller(p: SixTrackParams) -> Controller:
     (:func:`kinematics.lateral_steer`) turns the body towards the plan when it is
     offset sideways. The tracks' inclinations are kept in a band
     (:func:`kinematics.inclination_limits`) and the command is saturated as a whole.
+
+    The controller sets its own pace along the plan. Its memory holds the path coordinate ``s`` and its
+    rate; each step it is given the plan at its ``s`` (``pd``, the feed-forward per metre ``pd_s``, the
+    desired CoM ``com_d`` and the fastest speed the machine's limits allow there, ``sd_max``) and the
+    speed cap ``sd_cap``, and chooses the speed :func:`pace` gives, slower as its errors grow: the
+    belts slow down when the flippers lag, so that both errors converge together.
     """
     pos = ca.SX.sym("pos", 3)
     rpy = ca.SX.sym("rpy", 3)
@@ -73,10 +79,16 @@ def _controller(p: SixTrackParams) -> Controller:
     dtheta_p = ca.SX.sym("dtheta_p", N_LEGS)
     belt = ca.SX.sym("belt", 2)
     pd = ca.SX.sym("pd", 3 * N_LEGS)
-    pd_dot = ca.SX.sym("pd_dot", 3 * N_LEGS)
+    pd_s = ca.SX.sym("pd_s", 3 * N_LEGS)
+    com_d = ca.SX.sym("com_d", 3)
+    sd_max = ca.SX.sym("sd_max")
+    sd_cap = ca.SX.sym("sd_cap")
+    dt = ca.SX.sym("dt")
     slip_gain = ca.SX.sym("slip_gain")
     rho_f = ca.SX.sym("rho_f", 2)
     dtheta_f = ca.SX.sym("dtheta_f", N_LEGS)
+    path_s = ca.SX.sym("s")
+    path_sd = ca.SX.sym("sd")
 
     rho_next = kin.measured_slip(p, rpy, vel, omega_z, belt, rho_f)
     rho = slip_gain * rho_next
@@ -89,26 +101,75 @@ def _controller(p: SixTrackParams) -> Controller:
     eta2 = kin.damping(sig, p.eps, p.lambda_max)
     dtheta_next = dtheta_f + p.passive_alpha * (dtheta_p - dtheta_f)
     rel = ca.vertcat(*(ca.mtimes(rot, pts[3 * i : 3 * i + 3]) for i in range(N_LEGS)))
+    err_norm = ca.vertcat(*(ca.norm_2(err[3 * i : 3 * i + 3]) for i in range(N_LEGS)))
+    sd_next = pace(p, err, rot, com_d - pos, ca.fmin(sd_max, sd_cap), path_sd, dt)
+    pd_dot = pd_s * sd_next
     steer = kin.lateral_steer(p, rpy, vel, err, rel)
     u = kin.dls_solve(jt, eta2, pd_dot + steer - ca.mtimes(d, dtheta_next) + p.K * err)
     u = kin.saturate(p, kin.inclination_limits(p, u, theta))
     u = kin.traction_limit(p, u, kin.track_ground_speeds(p, rpy, vel, omega_z), slip_gain)
-    err_norm = ca.vertcat(*(ca.norm_2(err[3 * i : 3 * i + 3]) for i in range(N_LEGS)))
-    f = ca.Function(
-        "ctrl",
-        [pos, rpy, vel, omega_z, theta, dtheta_p, belt, pd, pd_dot, slip_gain, rho_f, dtheta_f],
-        [u, rho, sig, eta2, err_norm, rho_next, dtheta_next],
-        ["pos", "rpy", "vel", "omega_z", "theta", "dtheta_p", "belt", "pd", "pd_dot", "slip_gain", "rho_f", "dtheta_f"],
-        ["u", "rho", "sigma_min", "eta2", "err_norm", "rho_f_next", "dtheta_f_next"],
-    )
+    ins = {
+        "pos": pos,
+        "rpy": rpy,
+        "vel": vel,
+        "omega_z": omega_z,
+        "theta": theta,
+        "dtheta_p": dtheta_p,
+        "belt": belt,
+        "pd": pd,
+        "pd_s": pd_s,
+        "com_d": com_d,
+        "sd_max": sd_max,
+        "sd_cap": sd_cap,
+        "dt": dt,
+        "slip_gain": slip_gain,
+        "rho_f": rho_f,
+        "dtheta_f": dtheta_f,
+        "s": path_s,
+        "sd": path_sd,
+    }
+    outs = {
+        "u": u,
+        "rho": rho,
+        "sigma_min": sig,
+        "eta2": eta2,
+        "err_norm": err_norm,
+        "rho_f_next": rho_next,
+        "dtheta_f_next": dtheta_next,
+        "s_next": path_s + sd_next * dt,
+        "sd_next": sd_next,
+    }
+    f = ca.Function("ctrl", list(ins.values()), list(outs.values()), list(ins), list(outs))
     return Controller(
         name="ctrl",
         function=f,
-        memory={"rho_f": "rho_f_next", "dtheta_f": "dtheta_f_next"},
-        initial={"rho_f": [0.0, 0.0], "dtheta_f": [0.0] * N_LEGS},
+        memory={"rho_f": "rho_f_next", "dtheta_f": "dtheta_f_next", "s": "s_next", "sd": "sd_next"},
+        initial={"rho_f": [0.0, 0.0], "dtheta_f": [0.0] * N_LEGS, "s": [0.0], "sd": [0.0]},
         safe_output={"u": 0.0, "rho": 0.0, "sigma_min": 0.0, "eta2": 0.0, "err_norm": 0.0},
         sample=_sampler(p),
     )
+
+
+def pace(p: SixTrackParams, err: Sym, rot: Sym, com_err: Sym, sd_top: Sym, sd: Sym, dt: Sym) -> Sym:
+    """The speed along the plan for this step: ``sd_top`` (the plan's fastest there, capped), slowed as
+    the machine falls behind its plan or its flippers lag (``params.toml`` [pace]), to no less than
+    ``pace_min_share`` of it, rising from the last step's ``sd`` at most ``pace_accel``; never
+    negative.
+
+    What slows it is what a lower speed can mend: the end points' errors less their mean (the machine's
+    shape against the plan's, which the flippers make, whatever the CoM's offset) beyond ``err_free``,
+    and how far the CoM trails its planned place along the heading. A sideways offset does not: a
+    skid-steered machine steers back onto its plan only while it moves.
+    """
+    mean = sum((err[3 * i : 3 * i + 3] for i in range(N_LEGS)), ca.SX.zeros(3)) / N_LEGS
+    worst = ca.norm_2(err[0:3] - mean)
+    for i in range(1, N_LEGS):
+        worst = ca.fmax(worst, ca.norm_2(err[3 * i : 3 * i + 3] - mean))
+    x_b = rot[:, 0]
+    ahead = (com_err[0] * x_b[0] + com_err[1] * x_b[1]) / ca.fmax(1e-6, ca.sqrt(x_b[0] ** 2 + x_b[1] ** 2))
+    excess = ca.fmax(worst - p.pace_err_free, 0.0) / p.pace_err_half
+    slow = 1.0 + ca.power(excess, p.pace_shape) + ca.power(ca.fmax(ahead, 0.0) / p.pace_com_half, p.pace_shape)
+    return ca.fmax(0.0, ca.fmin(sd_top * ca.fmax(1.0 / slow, p.pace_min_share), sd + p.pace_accel * dt))
 
 
 #: A driving pose: cantilevers forward-down (front, centre) and backward-down (rear), all tracks pointing forward.
@@ -136,7 +197,11 @@ def _sampler(p: SixTrackParams) -> Sampler:
             "dtheta_p": rng.uniform(-0.2, 0.2, N_LEGS),
             "belt": belt,
             "pd": actual + rng.normal(0.0, 0.05, 3 * N_LEGS),
-            "pd_dot": rng.normal(0.0, 0.2, 3 * N_LEGS),
+            "pd_s": rng.normal(0.0, 0.4, 3 * N_LEGS),
+            "com_d": pos + rng.normal(0.0, 0.05, 3),
+            "sd_max": rng.uniform(0.02, 0.8),
+            "sd_cap": rng.choice([rng.uniform(0.2, 0.8), 1e3]),
+            "dt": 0.02,
             "slip_gain": float(rng.integers(0, 2)),
         }
 
@@ -148,7 +213,12 @@ def _samplers(p: SixTrackParams, jac_split: ca.Function) -> dict[str, Sampler]:
     step = _sampler(p)
 
     def ctrl(rng: np.random.Generator) -> Inputs:
-        return step(rng) | {"rho_f": rng.uniform(-0.4, 0.4, 2), "dtheta_f": rng.uniform(-0.2, 0.2, N_LEGS)}
+        return step(rng) | {
+            "rho_f": rng.uniform(-0.4, 0.4, 2),
+            "dtheta_f": rng.uniform(-0.2, 0.2, N_LEGS),
+            "s": rng.uniform(0.0, 50.0),
+            "sd": rng.uniform(0.0, 0.8),
+        }
 
     def jt(rng: np.random.Generator) -> np.ndarray:
         theta, rpy, rho = rng.uniform(-np.pi, np.pi, 2 * N_LEGS), rng.uniform(-0.5, 0.5, 3), rng.uniform(-0.3, 0.3, 2)

@@ -39,6 +39,12 @@ class SixTrackParams:
     sigma_bisections: int
     sigma_newton: int
     passive_alpha: float
+    pace_err_free: float
+    pace_err_half: float
+    pace_com_half: float
+    pace_shape: float
+    pace_accel: float
+    pace_min_share: float
     v_track_max: float
     flipper_rate_max: float
     incl_min: float
@@ -98,6 +104,12 @@ def load_params(path: Path = PARAMS_FILE) -> SixTrackParams:
         sigma_bisections=iters["sigma_bisections"],
         sigma_newton=iters["sigma_newton"],
         passive_alpha=passive_alpha,
+        pace_err_free=num(table, "pace", "err_free_m", positive=True),
+        pace_err_half=num(table, "pace", "err_half_m", positive=True),
+        pace_com_half=num(table, "pace", "com_half_m", positive=True),
+        pace_shape=num(table, "pace", "shape", positive=True),
+        pace_accel=num(table, "pace", "accel_mps2", positive=True),
+        pace_min_share=fraction(table, "pace", "min_share"),
         v_track_max=num(table, "limits", "track_speed_max_mps", positive=True),
         flipper_rate_max=num(table, "limits", "flipper_rate_max_radps", positive=True),
         incl_min=incl[0],

@@ -18,6 +18,9 @@ from sim.sixtrack.baselines import MANUAL_POSES, leg_height_target, terrain_clas
 from sim.sixtrack.planner import Plan
 from sim.sixtrack.robot import State
 
+#: The speed cap given when there is none [m/s] (the plan's profile then binds alone).
+NO_CAP = 1e3
+
 
 @dataclass
 class Command:
@@ -29,20 +32,26 @@ class Command:
 
 
 class Unified:
-    """The generated controller; ``slip_gain`` 1 compensates the measured slip, 0 ignores it."""
+    """The generated controller; ``slip_gain`` 1 compensates the measured slip, 0 ignores it.
+
+    It sets its own pace: the C step's memory holds its place ``s`` on the plan, and each step it is
+    given the plan there (:meth:`Plan.at`) and ``cap``, the most it may drive at (``None``: the
+    machine's limits alone), and chooses its speed itself."""
 
     name = "unified"
 
-    def __init__(self, lib: Library, plan: Plan, slip_gain: float = 1.0) -> None:
+    def __init__(self, lib: Library, plan: Plan, dt: float, slip_gain: float = 1.0, cap: float | None = None):
         self.ctrl = lib.controllers["ctrl"]
         self.ctrl.reset()
         self.plan = plan
+        self.dt = dt
         self.slip_gain = slip_gain
+        self.cap = NO_CAP if cap is None else cap
         #: the inputs of the last step, as the C step received them (for replay checks)
         self.last_inputs: dict[str, np.ndarray | float] = {}
 
     def inputs(self, s: State) -> dict[str, np.ndarray | float]:
-        pd, pd_dot, _ = self.plan.at(s.t)
+        pd, pd_s, com_d, sd_max = self.plan.at(float(self.ctrl.memory()["s"]))
         return {
             "pos": s.pos,
             "rpy": s.rpy,
@@ -52,7 +61,11 @@ class Unified:
             "dtheta_p": s.dtheta[0::2],
             "belt": s.belt,
             "pd": pd,
-            "pd_dot": pd_dot,
+            "pd_s": pd_s,
+            "com_d": com_d,
+            "sd_max": sd_max,
+            "sd_cap": self.cap,
+            "dt": self.dt,
             "slip_gain": self.slip_gain,
         }
 

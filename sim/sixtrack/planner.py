@@ -20,11 +20,10 @@ The planner sees the course only as a height map (what a lidar map gives) and a
 * the body rolls with the plane through the ground under the end points and
   pitches as the machine rests on the ground: the lowest pose with every
   wheel on or above it (:meth:`Plan._attitude`);
-* the speed is ``v_flat`` where the envelope under the whole footprint is flat
-  and ``v_obstacle`` within ``slow_margin`` of anything else, limited on curves
-  by the turn rate and by the outer belt's speed limit, and wherever the end
-  points move over the body by the flippers' rate limit (``flipper_use``), and
-  smoothed by an acceleration limit;
+* the plan is a path, not a clock: everything is a function of the route
+  coordinate ``s``, with the fastest speed the machine's limits allow at each
+  ``s`` (:mod:`sim.sixtrack.pace`, by TOPP-RA); the controller chooses how fast
+  to advance ``s``, at most that;
 * on curves the body's heading leads the route's tangent by the angle a
   skid-steered machine turns with: its instantaneous centre of rotation (the
   body point with no sideways speed) sits ``icr_ahead`` in front of the CoM, so
@@ -48,8 +47,8 @@ from scipy.spatial.transform import Rotation
 
 from models.common.linalg import rot_rpy_np as rot_rpy
 from models.sixtrack.params import N_LEGS, SixTrackParams
+from sim.sixtrack import pace
 from sim.sixtrack.pose import (
-    belt_limited_speed,
     centre_tilted_theta,
     contour_bottom,
     drive_theta,
@@ -64,17 +63,18 @@ from sim.terrain import HeightMap
 
 @dataclass(frozen=True)
 class PlanConfig:
-    v_flat: float = 0.6
-    v_obstacle: float = 0.25
     turn_rate_max: float = 0.2  # [rad/s] for the speed limit on curves
-    belt_use: float = 0.85  # share of the belt speed limit the plan may ask of the outer belt on curves
+    tilt_rate_max: float = 0.5  # [rad/s] the body's roll and pitch rates the terrain may impose
+    flipper_accel: float = 5.0  # [rad/s^2] the flippers' angular acceleration the plan may ask
+    grid: float = 0.1  # [m] the speed profile's grid along the route
+    belt_use: float = 1.0  # share of the belt speed limit the plan may ask of the outer belt on curves
     corner: float = 2.0  # [m] how far before and after a waypoint the route starts to turn
     route_smooth: float = 0.4  # [m] length of the low-pass along the route (heading without kinks)
-    accel: float = 0.15  # [m/s^2]
+    accel: float = 1.0  # [m/s^2]
     ramp_slope: float = 0.6  # steepest envelope slope (31 degrees: a track meets a step edge already lifted)
     ramp_reach: float = 1.0  # [m] how far the envelope looks for an obstacle
     bridge: float = 0.5  # [m] gaps narrower than twice this are bridged (the track spans them)
-    slow_margin: float = 0.5  # [m] slow down this far before and after anything not flat
+    slow_margin: float = 0.5  # [m] ground within this of anything not flat is not counted as flat
     flat_tol: float = 0.03  # [m] envelope roughness still counted as flat
     #: [rad] turn pose (0: none): in a turn on flat ground the centre tracks tilt nose-up by this much.
     #: Their trailing ends, about 0.15 m behind the CoM, then reach below the front and rear tracks, so
@@ -94,8 +94,8 @@ class PlanConfig:
     climb_face: float = 1.5  # steepest ground gradient still counted as a slope, not a step face
     climb_smooth: float = 0.2  # [m] low-pass on the climb pose along the route (a Gaussian this wide)
     #: share of the flippers' rate limit the plan may ask of them (the speed is lowered where the end
-    #: points would move over the body faster; 0: no such limit)
-    flipper_use: float = 0.5
+    #: points would move over the body faster); the rest is left to the feedback
+    flipper_use: float = 1.0
     rest_smooth: float = 0.2  # [m] low-pass on the resting pitch along the route (a Gaussian this wide)
     ds: float = 0.02
     #: [m] how far ahead of the CoM the machine turns about. Identified from the simulated machine's
@@ -105,7 +105,8 @@ class PlanConfig:
 
 
 class Plan:
-    """Time-parametrised desired end points ``pd(t)`` (18), their rates, and the desired CoM."""
+    """Desired end points ``pd(s)`` (18) along the route coordinate ``s``, their rates per metre, the
+    desired CoM and the fastest the machine may drive, ``s_dot_max(s)`` (:mod:`sim.sixtrack.pace`)."""
 
     def __init__(self, p: SixTrackParams, hmap: HeightMap, waypoints: np.ndarray, cfg: PlanConfig | None = None):
         self.p = p
@@ -128,7 +129,9 @@ class Plan:
         attitude = self._attitude(xy, self.heading)
         ends, _ = self._poses(xy, self.heading, attitude, ends_b[None], np.array([self.height]))
         self.rough = self._roughness(ends[:, :, 0], ends[:, :, 1])
-        self.v = self._speed()
+        reach = int(cfg.slow_margin / cfg.ds)
+        #: route samples with nothing but flat ground within ``slow_margin``
+        self.flat = ~(np.convolve(self.rough.astype(float), np.ones(2 * reach + 1), mode="same") > 0)
         #: per route sample: the centre tracks' nose-up tilt (positive in the turn pose, negative in the
         #: climb pose), and each end point's planned height over the envelope below it (what a flipper
         #: position controller holds)
@@ -143,13 +146,33 @@ class Plan:
         #: body (roll, pitch) per route sample
         self.tilt = self._attitude(xy, self.heading) if share.any() else attitude
         self.ends, self.com = self._poses(xy, self.heading, self.tilt, pose_b, height)
-        if cfg.flipper_use > 0.0:
-            self.v = self._accel_limit(np.minimum(self.v, self._flipper_speed_limit()))
-        dt = cfg.ds / np.maximum(0.5 * (self.v[1:] + self.v[:-1]), 1e-3)
-        self.t = np.concatenate([[0.0], np.cumsum(dt)])
+        rot = rot_rpy(np.column_stack([self.tilt, self.heading]))
+        ends_body = np.einsum("nji,nmj->nmi", rot, self.ends - self.com[:, None, :])  # R^T (end - com)
+        limits = pace.Limits(
+            belt_speed=p.v_track_max,
+            belt_use=cfg.belt_use,
+            gauge=p.B,
+            accel=cfg.accel,
+            turn_rate=cfg.turn_rate_max,
+            tilt_rate=cfg.tilt_rate_max,
+            flipper_rate=cfg.flipper_use * p.flipper_rate_max,
+            flipper_reach=p.T / 2,
+            flipper_accel=cfg.flipper_accel,
+        )
+        path = {
+            "heading": self.heading,
+            "tilt": self.tilt,
+            "flippers": pace.flipper_angles(p, ends_body, self.theta[0::2]),
+            "over_body": np.append(np.max(np.linalg.norm(np.diff(ends_body, axis=0), axis=2), axis=1) / cfg.ds, 0.0),
+        }
+        #: per route sample: the fastest the machine may drive there, ``s_dot_max`` [m/s]
+        self.v = pace.profile(self.s, path, limits, cfg.grid)
+        #: the time at each route sample driving at :attr:`v`: the course's bound at the machine's limits
+        self.t = pace.duration(self.s, self.v)
         self.duration = float(self.t[-1])
-        #: per segment between samples: the end points' feed-forward velocity (see :meth:`at`)
-        self.rate = self._feed_forward(dt)
+        #: per segment between samples: the end points' feed-forward velocity per metre of route (see
+        #: :meth:`at`)
+        self.rate = self._feed_forward(np.diff(self.s))
 
     def _attitude(self, xy: np.ndarray, psi: np.ndarray) -> np.ndarray:
         """Body (roll, pitch) along the route (N, 2), for the body heading ``psi``.
@@ -261,44 +284,7 @@ class Plan:
         share = np.clip(kappa / cfg.turn_kappa, 0.0, 1.0) * flat_around
         return np.convolve(share, box, mode="same")
 
-    def _speed(self) -> np.ndarray:
-        cfg = self.cfg
-        reach = int(cfg.slow_margin / cfg.ds)
-        rough = np.convolve(self.rough.astype(float), np.ones(2 * reach + 1), mode="same") > 0
-        #: route samples with nothing but flat ground within ``slow_margin``
-        self.flat = ~rough
-        v = np.where(rough, cfg.v_obstacle, cfg.v_flat)
-        kappa = np.abs(np.gradient(self.psi, cfg.ds))
-        kappa = np.convolve(kappa, np.ones(51) / 51, mode="same")
-        v = np.minimum(v, cfg.turn_rate_max / np.maximum(kappa, 1e-6))
-        # leave the rest of the outer belt's limit to the feedback
-        v = np.minimum(v, belt_limited_speed(self.p, kappa, cfg.belt_use))
-        return self._accel_limit(v)
-
-    def _accel_limit(self, v: np.ndarray) -> np.ndarray:
-        """``v`` lowered where needed to keep the acceleration within ``accel``, from rest and to rest
-        at the ends of the route."""
-        step = 2 * self.cfg.accel * self.cfg.ds
-        v = v.copy()
-        v[0] = v[-1] = 0.05
-        for k in range(1, len(v)):  # forwards and backwards
-            v[k] = min(v[k], np.sqrt(v[k - 1] ** 2 + step))
-        for k in range(len(v) - 2, -1, -1):
-            v[k] = min(v[k], np.sqrt(v[k + 1] ** 2 + step))
-        return v
-
-    def _flipper_speed_limit(self) -> np.ndarray:
-        """Per route sample, the speed at which the planned end points move over the body no faster
-        than ``flipper_use`` of what the flippers can give (an end point turns about its flipper
-        joint at ``T / 2``), so that the rest of their rate limit is left to the feedback."""
-        rot = rot_rpy(np.column_stack([self.tilt, self.heading]))
-        body = np.einsum("nji,nmj->nmi", rot, self.ends - self.com[:, None, :])  # R^T (end - com)
-        step = np.max(np.linalg.norm(np.diff(body, axis=0), axis=2), axis=1) / self.cfg.ds
-        per_metre = np.maximum(np.append(step, 0.0), np.insert(step, 0, 0.0))  # the steps on either side
-        reach = self.cfg.flipper_use * self.p.flipper_rate_max * self.p.T / 2
-        return reach / np.maximum(per_metre, 1e-6)
-
-    def _feed_forward(self, dt: np.ndarray) -> np.ndarray:
+    def _feed_forward(self, dt: np.ndarray) -> np.ndarray:  # dt: per segment, the step of the parameter
         """The end points' velocity on each segment (N - 1, 6, 3) less the part the body's planned roll
         and pitch give them.
 
@@ -321,18 +307,18 @@ class Plan:
         mid = 0.5 * (self.ends[1:] + self.ends[:-1]) - 0.5 * (self.com[1:] + self.com[:-1])[:, None, :]
         return np.diff(self.ends, axis=0) / dt[:, None, None] - np.cross(tip[:, None, :], mid)
 
-    def at(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """``(pd, pd_dot, com_desired)`` at time ``t`` (held at the end of the route). ``pd_dot`` is the
-        feed-forward: the end points' planned velocity less the part of it the body's planned roll
-        and pitch give them (:meth:`_feed_forward`)."""
-        k = int(np.clip(np.searchsorted(self.t, t) - 1, 0, len(self.t) - 2))
-        a = float(np.clip((t - self.t[k]) / (self.t[k + 1] - self.t[k]), 0.0, 1.0))
+    def at(self, s: float) -> tuple[np.ndarray, np.ndarray, np.ndarray, float]:
+        """``(pd, pd_s, com_desired, s_dot_max)`` at the route coordinate ``s`` (held at the ends of the
+        route). ``pd_s`` is the feed-forward per metre of route: the end points' planned motion less the
+        part of it the body's planned roll and pitch give them (:meth:`_feed_forward`), zero past the
+        end; the controller multiplies it by the speed it chooses."""
+        k = int(np.clip(np.searchsorted(self.s, s) - 1, 0, len(self.s) - 2))
+        a = float(np.clip((s - self.s[k]) / (self.s[k + 1] - self.s[k]), 0.0, 1.0))
         pd = (1 - a) * self.ends[k] + a * self.ends[k + 1]
-        rate = self.rate[k]
-        if t >= self.duration:
-            rate = np.zeros_like(rate)
+        rate = self.rate[k] if s < self.length else np.zeros_like(self.rate[k])
         com = (1 - a) * self.com[k] + a * self.com[k + 1]
-        return pd.ravel(), rate.ravel(), com
+        v = (1 - a) * self.v[k] + a * self.v[k + 1] if s < self.length else 0.0
+        return pd.ravel(), rate.ravel(), com, float(v)
 
     def nearest(self, xy: np.ndarray) -> int:
         """Index of the route sample nearest to ``xy``."""

@@ -60,6 +60,61 @@ def faster_lines(tune: dict | None, bound: float, limit: float) -> list[str]:
     ]
 
 
+#: Where ``roughgen sweep sixtrack-speed`` writes its table (under ``out``).
+SPEED_SWEEP = Path("sweeps") / "sixtrack-speed" / "table.parquet"
+
+
+def course_bounds() -> dict[str, tuple[float, float]]:
+    """Per course: the least time at the belt speed limit alone (:func:`lap_time_bound_s`) and the
+    plan's time at all of the machine's limits (:mod:`sim.sixtrack.pace`, from rest to rest) [s]."""
+    out = {}
+    for name, scn in SCENARIOS.items():
+        plan = plan_for(scn)
+        out[name] = (lap_time_bound_s(plan), plan.duration)
+    return out
+
+
+def front_lines(out: Path) -> list[str]:
+    """The ``sixtrack-speed`` sweep's fronts, one table per course with its time bounds: each
+    controller's crossing time, mean CoM error and max slip norm at each speed."""
+    path = out / SPEED_SWEEP
+    if not path.is_file():
+        return []
+    import pyarrow.parquet as pq
+
+    rows = [r for r in pq.read_table(path).to_pylist() if r.get("error") is None]
+    bounds = course_bounds()
+    lines = ["### Speed against accuracy (`roughgen sweep sixtrack-speed`)", ""]
+    lines.append(
+        "The unified controller sets its own pace, at most the speed (its cap); a baseline cruises at it. Per "
+        "run: crossing time s / mean CoM error m / max slip norm m (x: did not cross, t: tipped)."
+    )
+    for course in dict.fromkeys(r["course"] for r in rows):
+        belt, plan = bounds.get(course, (float("nan"), float("nan")))
+        mine = [r for r in rows if r["course"] == course]
+        speeds = sorted({r["speed_mps"] for r in mine})
+        controllers = list(dict.fromkeys(r["controller"] for r in mine))
+        lines += [
+            "",
+            f"{course}: bound {belt:.1f} s at the belt speed limit, {plan:.1f} s at all the machine's limits "
+            "from rest to rest.",
+            "",
+            "| speed m/s | " + " | ".join(controllers) + " |",
+            "|---|" + "---|" * len(controllers),
+        ]
+        for v in speeds:
+            cells = []
+            for c in controllers:
+                r = next((x for x in mine if x["controller"] == c and x["speed_mps"] == v), None)
+                if r is None:
+                    cells.append("-")
+                    continue
+                mark = "" if r["crossed"] and not r["tipped"] else (" t" if r["tipped"] else " x")
+                cells.append(f"{r['time_s']:.1f} / {r['mean_com_err_m']:.4f} / {r['max_slip_norm_m']:.4f}{mark}")
+            lines.append(f"| {v:g} | " + " | ".join(cells) + " |")
+    return lines
+
+
 def _lower_or_higher(percent: float) -> str:
     """A percentage from :func:`_less` in words: "20.0 % lower" or "3.8 % higher"."""
     return f"{abs(percent):.1f} % {'lower' if percent >= 0 else 'higher'}"
@@ -126,6 +181,7 @@ def section_figures(out: Path) -> dict:
     if comp:
         fig["blocks"]["scrub"] = _block(scrub_lines({n: runs[n] for n in comp}))
     fig["blocks"]["spread"] = _block(spread_lines(out))
+    fig["blocks"]["fronts"] = _block(front_lines(out))
     if tune is not None:
         fig["tune_rows"] = [
             (

@@ -96,12 +96,13 @@ def make_controller(
     speed: float | None = None,
     lookahead: float | None = None,
 ) -> Unified | Decoupled | Manual:
-    """The named controller; ``speed`` and ``lookahead`` override a baseline's tuned cruise speed and
-    the decoupled tracker's tuned look-ahead (for tuning)."""
+    """The named controller; ``speed`` caps the unified controller's pace and is a baseline's cruise
+    speed (default: the tuned one); ``lookahead`` overrides the decoupled tracker's tuned look-ahead (for
+    tuning)."""
     if name in ("unified", "unified-noslip"):
         if lib is None:
             raise ValueError(f"controller '{name}' needs the compiled library")
-        return Unified(lib, plan, slip_gain=1.0 if name == "unified" else 0.0)
+        return Unified(lib, plan, 1.0 / RATE_HZ, slip_gain=1.0 if name == "unified" else 0.0, cap=speed)
     if name not in BASELINES:
         raise UnknownNameError(f"unknown controller '{name}' (known: {', '.join(CONTROLLERS)})")
     cruise = baseline_speed(name, speed)
@@ -234,8 +235,9 @@ def run(
     p = plan.p
     dt = 1.0 / PHYSICS_HZ
     sub = PHYSICS_HZ // RATE_HZ
-    # time allowed: the plan's duration, or the route at the baseline's own speed, plus a margin
-    speed = baseline_speed(controller, speed)
+    # time allowed: the plan's duration, or the route at the given (or a baseline's own) speed, plus a
+    # margin
+    speed = speed if speed is not None else baseline_speed(controller)
     own = plan.length / speed if speed else plan.duration
     limit = 1.2 * max(plan.duration, own) + scn.timeout_extra_s if max_time is None else max_time
     with World(scn.terrain, dt) as world:

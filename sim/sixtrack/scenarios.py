@@ -130,12 +130,8 @@ def circuit() -> Scenario:
         waypoints=_stadium(length, radius),
         start=(0.0, 0.0, 0.0),
         # the bends in the turn pose: in the drive pose the machine scrubs round them on its front and
-        # rear tracks, and turning faster than 0.12 rad/s costs the CoM tracking. No obstacle speed of
-        # its own: with the flipper rate limit setting the speed over the step, trench and slope,
-        # crossing them slower did not slip less
-        plan=PlanConfig(
-            v_flat=0.75, v_obstacle=0.75, turn_rate_max=0.25, belt_use=0.95, accel=0.3, corner=0.1, turn_tilt=0.2
-        ),
+        # rear tracks
+        plan=PlanConfig(turn_rate_max=0.4, corner=0.1, turn_tilt=0.2),
     )
 
 

@@ -1,9 +1,8 @@
 """The six-track's sweep rows (:mod:`sim.sweep`): a course driven by one controller at one speed, the
-plan's flat-ground speed for the unified controller, the cruise speed for the baselines."""
+cap on the unified controller's own pace, the cruise speed for the baselines."""
 
 from __future__ import annotations
 
-import dataclasses
 from functools import cache
 
 import numpy as np
@@ -13,9 +12,6 @@ from runtime.loader import Library
 from sim.sixtrack.run import CONTROLLERS, load_library, run, scenario
 from sim.sixtrack.scenarios import Scenario
 from sim.terrain import Terrain, block
-
-#: The controllers that follow the plan's speed (the others cruise at their own).
-PLANNED = ("unified", "unified-noslip")
 
 
 @cache
@@ -36,8 +32,8 @@ def step(height: float) -> Scenario:
 
 def row(name: str, params: dict, seed: int) -> dict:
     """One run. Scenario ``speed``: ``params`` ``course``, ``controller`` and ``speed_mps``; the unified
-    controller's plan runs at ``speed_mps`` on flat ground (and at most that near obstacles), a baseline
-    cruises at it. Scenario ``step``: the unified controller over a step ``step_m`` high with belts of
+    controller sets its own pace, at most ``speed_mps`` anywhere, a baseline cruises at it.
+    Scenario ``step``: the unified controller over a step ``step_m`` high with belts of
     grip ``belt_mu`` (friction along the belt). The simulation is deterministic: ``seed`` is not used."""
     if name == "step":
         metrics, _ = run(step(float(params["step_m"])), "unified", _library(), grip=float(params["belt_mu"]))
@@ -47,10 +43,5 @@ def row(name: str, params: dict, seed: int) -> dict:
     controller, v = str(params["controller"]), float(params["speed_mps"])
     if controller not in CONTROLLERS:
         raise UnknownNameError(f"unknown controller '{controller}' (known: {', '.join(CONTROLLERS)})")
-    scn = scenario(str(params["course"]))
-    if controller in PLANNED:
-        cfg = dataclasses.replace(scn.plan, v_flat=v, v_obstacle=min(scn.plan.v_obstacle, v))
-        metrics, _ = run(dataclasses.replace(scn, plan=cfg), controller, _library())
-    else:
-        metrics, _ = run(scn, controller, _library(), speed=v)
+    metrics, _ = run(scenario(str(params["course"])), controller, _library(), speed=v)
     return metrics

@@ -6,6 +6,8 @@ from pathlib import Path
 
 import numpy as np
 
+from sim.sixtrack.report import course_bounds
+
 
 def maps(scenario: str, rows: list[dict], folder: Path) -> list[Path]:
     """The map of the sweep's scenario: ``step.png`` for ``step``, ``speed.png`` for ``speed``."""
@@ -52,6 +54,7 @@ def _speed_map(rows: list[dict], folder: Path) -> Path:
     import matplotlib.pyplot as plt
 
     courses = list(dict.fromkeys(r["course"] for r in rows))
+    bounds = course_bounds()
     fig, axes = plt.subplots(2, len(courses), figsize=(3.2 * len(courses), 6), squeeze=False, constrained_layout=True)
     for j, course in enumerate(courses):
         for controller in dict.fromkeys(r["controller"] for r in rows):
@@ -65,12 +68,18 @@ def _speed_map(rows: list[dict], folder: Path) -> Path:
                 for r in mine:
                     face = line.get_color() if r["crossed"] and not r["tipped"] else "none"
                     ax.plot(r["time_s"], r[metric], "o", color=line.get_color(), mfc=face)
-        axes[0][j].set_title(course)
+        if course in bounds:
+            for ax in axes[:, j]:
+                ax.axvline(bounds[course][0], color="grey", ls="--", lw=1)
+        axes[0][j].set_title(f"{course} (bound {bounds[course][0]:.1f} s)" if course in bounds else course)
         axes[1][j].set_xlabel("time s")
     axes[0][0].set_ylabel("mean CoM error m")
     axes[1][0].set_ylabel("max slip norm m")
     axes[0][0].legend(fontsize=8)
-    fig.suptitle("speed against accuracy: each controller over its speeds (hollow: did not cross)")
+    fig.suptitle(
+        "speed against accuracy: each controller over its speeds (hollow: did not cross; dashed: the course's "
+        "time bound at the belt speed limit)"
+    )
     path = folder / "speed.png"
     fig.savefig(path, dpi=100)
     plt.close(fig)
