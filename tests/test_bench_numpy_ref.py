@@ -86,8 +86,12 @@ def test_ctrl(model: Any) -> None:
         pd = (pos + pts @ numpy_ref.rot_rpy(rpy).T).ravel() + rng.normal(0, rng.choice([0.05, 1.0]), 18)
         belt = np.where(rng.random(2) < 0.2, 0.01, rng.uniform(-0.6, 0.6, 2))
         vel, omega_z = rng.normal(0, 0.4, 3), rng.normal(0, 0.3)
-        args = [pos, rpy, vel, omega_z, theta, rng.normal(0, 0.3, 6), belt, pd, rng.normal(0, 0.2, 18)]
+        # the pace: the plan's fastest, a cap or none, the CoM's place near or far, memory anywhere
+        com_d = pos + rng.normal(0, rng.choice([0.05, 0.5]), 3)
+        pace = [rng.uniform(0.02, 0.8), rng.choice([rng.uniform(0.1, 0.8), 1e3]), 0.02]
+        args = [pos, rpy, vel, omega_z, theta, rng.normal(0, 0.3, 6), belt, pd, rng.normal(0, 0.4, 18), com_d, *pace]
         args += [float(rng.integers(0, 2)), rng.uniform(-0.4, 0.4, 2), rng.normal(0, 0.2, 6)]
+        args += [rng.uniform(0.0, 50.0), rng.uniform(0.0, 0.8)]
         _compare(model.function("ctrl"), numpy_ref.ctrl, args)
 
 

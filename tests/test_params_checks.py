@@ -47,7 +47,7 @@ def test_shipped_params_load_from_a_copy(tmp_path, name):
 
 CASES = [
     # unknown keys and sections, with the nearest known name
-    ("sixtrack", r"^K = 3.0", "K = 3.0\nKk = 2.0", r"unknown key \[control\] Kk \(did you mean K\?\)$"),
+    ("sixtrack", r"^K = 5.0", "K = 5.0\nKk = 2.0", r"unknown key \[control\] Kk \(did you mean K\?\)$"),
     ("sixtrack", r"^\[limits\]", "[limit]\nspare = 1\n\n[limits]", r"section \[limit\] \(did you mean limits\?\)"),
     ("sixtrack", r"^\[inertia\]", "[colour]\nrgb = [1, 0, 0]\n\n[inertia]", r"unknown section \[colour\]$"),
     ("rover", r"^v_cap_mps = 8.0", "v_cap_mps = 8.0\nv_cap_mph = 9.0", r"\[pfc\] v_cap_mph \(did you mean v_cap_mps\?"),
@@ -82,7 +82,7 @@ def test_bad_params_raise_naming_the_key(tmp_path, name, pattern, replacement, m
 
 
 def test_every_unknown_key_is_reported_on_its_own_line(tmp_path):
-    path = edited(tmp_path, "sixtrack", r"^K = 3.0", "K = 3.0\nKk = 2.0\nlambda_mx = 0.1\nzzz = 1")
+    path = edited(tmp_path, "sixtrack", r"^K = 5.0", "K = 5.0\nKk = 2.0\nlambda_mx = 0.1\nzzz = 1")
     with pytest.raises(ParamError) as err:
         load_sixtrack(path)
     assert str(err.value).splitlines() == [

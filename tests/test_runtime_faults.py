@@ -74,7 +74,6 @@ def test_sixtrack_commands_stay_within_actuator_limits(seed, slip_gain):
         "pd": x["pd"] + rng.normal(0.0, 1e3, 18),
         "pd_s": rng.normal(0.0, 1e4, 18),
         "sd_max": 5.0,
-        "sd": 5.0,
         "belt": rng.normal(0, 50, 2),
     }
     u = assert_step_matches_casadi("sixtrack", x | far | {"slip_gain": slip_gain})["u"]

@@ -27,9 +27,10 @@ from models.common.linalg import Sym, cholesky_solve, rot_rpy_np, skew
 from models.common.urdf_tree import Joint, Tree, bodies, placed
 
 GRAVITY = 9.81
-#: The composite-rigid-body forms :meth:`TreeDynamics.mass_matrix` chooses from: the depth from which a
-#: column jumps to the root frame (0: every column walks).
-CRBA_DEPTHS = (0, 4)
+#: :meth:`TreeDynamics.mass_matrix`: the depth from which a column jumps to the root frame, and the
+#: share of the walk's operations the jump has to save to be chosen.
+CRBA_JUMP = 4
+CRBA_SAVING = 0.03
 
 
 def _operations(y: ca.SX) -> int:
@@ -422,8 +423,8 @@ class TreeDynamics:
         return self._reduce(ca.vertcat(*tau))
 
     def mass_matrix(self, q: ca.SX) -> ca.SX:
-        """``M(q)`` by the composite-rigid-body algorithm, in whichever of its two forms costs the fewest
-        operations for this tree (:data:`CRBA_DEPTHS`).
+        """``M(q)`` by the composite-rigid-body algorithm, in the form that costs fewer operations for this
+        tree (:data:`CRBA_JUMP`, :data:`CRBA_SAVING`).
 
         Each column is the force ``F_k = I^c_k S_k`` of a body's composite inertia moved by its joint, paired
         with the motion subspace of every ancestor. It can walk up to the root, moved to each ancestor's
@@ -433,10 +434,13 @@ class TreeDynamics:
         jumped; the columns of depth ``jump`` and more jump.
         """
         deepest = max((self._depth(k) for k in range(1, len(self.bodies))), default=0)
-        forms = [self._crba(q, jump) for jump in CRBA_DEPTHS if jump <= deepest]
-        if len(forms) == 1:
-            return forms[0]
-        return min(forms, key=_operations)
+        walk = self._crba(q, 0)
+        if deepest < CRBA_JUMP:
+            return walk
+        jump = self._crba(q, CRBA_JUMP)
+        # equal counts are not equal times (g1: 0.3 % fewer operations jumping, and slower): the walk
+        # stays unless jumping saves a clear share
+        return jump if _operations(jump) <= (1.0 - CRBA_SAVING) * _operations(walk) else walk
 
     def _depth(self, k: int) -> int:
         """How many joints body ``k``'s joint has above it (0: its parent is the root)."""
