@@ -132,6 +132,8 @@ class TreeDynamics:
         self.nq, self.nv = self.base_nq + self.nj, self.base_nv + self.nj
         self._index = {name: k for k, name in enumerate(self.joint_names)}
         self.bodies = merge_bodies(tree)
+        #: whether :meth:`mass_matrix` takes the jumping form (decided on its first call)
+        self._crba_jumps: bool | None = None
         in_body = poses_in_bodies(tree)
         #: each link's body (index into :attr:`bodies`), its frame's origin and rotation in the body's
         self._link_body = {
@@ -229,7 +231,7 @@ class TreeDynamics:
         if unknown:
             raise UnknownNameError(f"no link '{unknown[0]}' (links: {', '.join(self.tree.links)})")
         place = self._body_placements(q)
-        rot, origin = self._root_placements(place, self._base_pose(q)[::-1])
+        rot, origin = self._world_bodies(q, place)
         # body frames: spatial velocity, and spatial acceleration at dv = 0 (no gravity)
         vel, bias = self._velocities(place, v)
         acc: list[sp.Motion] = [(ca.DM.zeros(3), ca.DM.zeros(3))]
@@ -267,10 +269,11 @@ class TreeDynamics:
         """6 x nv Jacobian of ``link``'s frame (linear over angular, world-aligned axes)."""
         return self.frame_jacobians(q, [link])[link]
 
-    def _world_bodies(self, q: ca.SX) -> tuple[list[Sym], list[Sym]]:
-        """Each body's rotation and origin in the world."""
+    def _world_bodies(self, q: ca.SX, place: list[sp.Placement] | None = None) -> tuple[list[Sym], list[Sym]]:
+        """Each body's rotation and origin in the world (from its placements ``place`` at ``q``, when
+        the caller has them)."""
         p0, r0 = self._base_pose(q)
-        return self._root_placements(self._body_placements(q), (r0, p0))
+        return self._root_placements(place or self._body_placements(q), (r0, p0))
 
     def _columns(self, rot: list[Sym], origin: list[Sym], k: int, point: Sym) -> dict[int, tuple[Sym, Sym]]:
         """The full coordinates' columns ``(linear, angular)`` of the velocity of ``point`` (world), carried
@@ -433,14 +436,14 @@ class TreeDynamics:
         ancestor, after one root placement per body). A shallow tree is cheaper walked, a deep chain
         jumped; the columns of depth ``jump`` and more jump.
         """
-        deepest = max((self._depth(k) for k in range(1, len(self.bodies))), default=0)
-        walk = self._crba(q, 0)
-        if deepest < CRBA_JUMP:
-            return walk
-        jump = self._crba(q, CRBA_JUMP)
-        # equal counts are not equal times (g1: 0.3 % fewer operations jumping, and slower): the walk
-        # stays unless jumping saves a clear share
-        return jump if _operations(jump) <= (1.0 - CRBA_SAVING) * _operations(walk) else walk
+        if self._crba_jumps is None:  # a property of the tree: decided once, on the first q
+            deepest = max((self._depth(k) for k in range(1, len(self.bodies))), default=0)
+            # equal counts are not equal times (g1: 0.3 % fewer operations jumping, and slower): the
+            # walk stays unless jumping saves a clear share
+            self._crba_jumps = deepest >= CRBA_JUMP and _operations(self._crba(q, CRBA_JUMP)) <= (
+                1.0 - CRBA_SAVING
+            ) * _operations(self._crba(q, 0))
+        return self._crba(q, CRBA_JUMP if self._crba_jumps else 0)
 
     def _depth(self, k: int) -> int:
         """How many joints body ``k``'s joint has above it (0: its parent is the root)."""

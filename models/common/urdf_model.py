@@ -147,6 +147,11 @@ def _functions(fb: TreeDynamics, frames: list[str], wanted: tuple[str, ...]) -> 
         rotations = ca.vertcat(*(ca.reshape(r.T, 1, 9) for _, r in both))  # row-major per frame
         return ca.Function("frame_pose", [q], [positions, rotations], ["q"], ["p", "R"])
 
+    def jdot_v() -> ca.SX:
+        """Every frame's ``Jdot v`` from one kinematics pass."""
+        moving, _ = fb.motions(q, v, frames)
+        return ca.vertcat(*(moving[f][3] for f in frames))
+
     def whole_body() -> ca.Function:
         """What a whole-body controller reads each tick, from one state in one function: the terms share
         the kinematics (the generator's common subexpressions), where the separate functions each make
@@ -155,7 +160,7 @@ def _functions(fb: TreeDynamics, frames: list[str], wanted: tuple[str, ...]) -> 
             fb.mass_matrix(q),
             fb.bias_forces(q, v),
             _stacked(fb.frame_jacobians(q, frames), frames),
-            ca.vertcat(*(fb.frame_motion(q, v, f)[1] for f in frames)),
+            jdot_v(),
             fb.com(q),
         ]
         return ca.Function("whole_body_terms", [q, v], terms, ["q", "v"], list(WHOLE_BODY_TERMS.values()))
@@ -172,9 +177,7 @@ def _functions(fb: TreeDynamics, frames: list[str], wanted: tuple[str, ...]) -> 
         "frame_jacobian": lambda: ca.Function(
             "frame_jacobian", [q], [_stacked(fb.frame_jacobians(q, frames), frames)], ["q"], ["J"]
         ),
-        "frame_jdot_v": lambda: ca.Function(
-            "frame_jdot_v", [q, v], [ca.vertcat(*(fb.frame_motion(q, v, f)[1] for f in frames))], ["q", "v"], ["Jdot_v"]
-        ),
+        "frame_jdot_v": lambda: ca.Function("frame_jdot_v", [q, v], [jdot_v()], ["q", "v"], ["Jdot_v"]),
         "inverse_dynamics": lambda: ca.Function(
             "inverse_dynamics", [q, v, a], [fb.rnea(q, v, a)], ["q", "v", "a"], ["tau"]
         ),

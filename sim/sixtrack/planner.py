@@ -284,9 +284,10 @@ class Plan:
         share = np.clip(kappa / cfg.turn_kappa, 0.0, 1.0) * flat_around
         return np.convolve(share, box, mode="same")
 
-    def _feed_forward(self, dt: np.ndarray) -> np.ndarray:  # dt: per segment, the step of the parameter
+    def _feed_forward(self, dt: np.ndarray) -> np.ndarray:
         """The end points' velocity on each segment (N - 1, 6, 3) less the part the body's planned roll
-        and pitch give them.
+        and pitch give them, per unit of the parameter whose step on each segment is ``dt`` (the route's
+        metres, for the plan's ``rate``).
 
         The controller's inputs move the end points by driving the body along its
         own x axis, yawing it about its own z axis and turning the flippers, with
