@@ -157,8 +157,14 @@ class SixTrackRef:
         dtheta_next = np.ravel(dtheta_f) + p.passive_alpha * (np.ravel(dtheta_p) - np.ravel(dtheta_f))
         err_norm = np.linalg.norm(err.reshape(N_LEGS, 3), axis=1)
         # the pace: the plan's fastest (capped), slowed by the errors, rising at most pace_accel
+        # the shape error: each end point's error less the mean and less the best-fit turn about z
+        rel = pts @ rot.T
         legs = err.reshape(N_LEGS, 3)
-        shape = float(np.max(np.linalg.norm(legs - legs.mean(axis=0), axis=1)))
+        dev = legs - legs.mean(axis=0)
+        arm = np.column_stack([-rel[:, 1], rel[:, 0], np.zeros(N_LEGS)])
+        arm -= arm.mean(axis=0)
+        turn = float(np.sum(arm * dev) / np.sum(arm * arm))
+        shape = float(np.max(np.linalg.norm(dev - turn * arm, axis=1)))
         excess = max(shape - p.pace_err_free, 0.0) / p.pace_err_half
         heading = rot[:2, 0] / max(1e-6, float(np.hypot(rot[0, 0], rot[1, 0])))
         trail = max(float((np.ravel(com_d)[:2] - np.ravel(pos)[:2]) @ heading), 0.0)
@@ -166,14 +172,17 @@ class SixTrackRef:
         top = min(float(sd_max), float(sd_cap)) * max(1.0 / slow, p.pace_min_share)
         sd_next = max(0.0, min(top, float(sd) + p.pace_accel * float(dt)))
         pd_dot = np.ravel(pd_s) * sd_next
-        # lateral steering: yaw rate K_lat * v * e_lat about the CoM
+        # lateral steering: yaw rate K_lat * v * e_lat about the CoM, saturating at K * approach_max
         x_h = np.array([rot[0, 0], rot[1, 0], 0.0]) / max(1e-6, float(np.hypot(rot[0, 0], rot[1, 0])))
         y_h = np.array([-x_h[1], x_h[0], 0.0])
         e_lat = float(np.mean(err.reshape(N_LEGS, 3) @ y_h))
-        w = p.K_lat * float(np.ravel(vel) @ x_h) * e_lat
-        rel = pts @ rot.T
+        bound = p.K * p.approach_max
+        w = bound * np.tanh(p.K_lat * float(np.ravel(vel) @ x_h) * e_lat / bound)
         steer = (w * np.column_stack([-rel[:, 1], rel[:, 0], np.zeros(N_LEGS)])).ravel()
-        rhs = jt.T @ (pd_dot + steer - d @ dtheta_next + p.K * err)
+        # the error feedback takes the offset (the mean error) clipped to offset_max
+        offset = legs.mean(axis=0)
+        clipped = (dev + offset * min(1.0, p.offset_max / max(float(np.linalg.norm(offset)), 1e-300))).ravel()
+        rhs = jt.T @ (pd_dot + steer - d @ dtheta_next + p.K * clipped)
         u = np.linalg.solve(jt.T @ jt + eta2 * np.eye(jt.shape[1]), rhs)
         th = np.ravel(theta)
         q = th[0::2] + th[1::2] + p.delta

@@ -63,6 +63,7 @@ CASES = [
     ("sixtrack", r"^B_m = 1.3", "B_m = 1.5", r"B_m = 1.5 must be within"),
     ("sixtrack", r"^D_m = 0.15", "D_m = 0.4", r"B_m = 1.3 must be within 10% of W_m \+ 2 D_m = 1.8"),
     ("sixtrack", r"^K_lat = 4.0", "K_lat = -4.0", r"\[control\] K_lat must be >= 0"),
+    ("sixtrack", r"^approach_max_rad = 0.35", "approach_max_rad = 1.6", r"approach_max_rad must be below pi/2"),
     ("sixtrack", r"^rho_max = 0.5", "rho_max = 1.0", r"\[slip\] rho_max must be in \(0, 1\)"),
     ("sixtrack", r"^v_eps_mps = 0.05", "v_eps_mps = 0.8", r"v_eps_mps must be smaller than \[limits\] track_speed_max"),
     ("sixtrack", r"^body_size_m = .*$", "body_size_m = [1.6, 0.0, 0.35]", r"\[inertia\] body_size_m must be three"),

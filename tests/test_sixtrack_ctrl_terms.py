@@ -88,6 +88,52 @@ def test_pace_slows_as_the_flippers_lag_or_the_machine_trails(ctrl):
     assert worse == sorted(worse, reverse=True) and len(set(worse)) == len(worse)
 
 
+def test_pace_ignores_a_turn_of_the_whole_machine(ctrl):
+    """A heading error (the plan's end points turned as a whole about the CoM) is no shape error: it
+    does not slow the pace, while the same turn of one end point alone does."""
+    base = _inputs()
+    ends = base["pd"].reshape(6, 3)
+    c, s = np.cos(0.4), np.sin(0.4)
+    turn = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+    turned = base["pos"] + (ends - base["pos"]) @ turn.T
+    assert _pace(ctrl, pd=turned.ravel())[0] == pytest.approx(0.4, rel=1e-9)
+    one = ends.copy()
+    one[0] = turned[0]
+    assert _pace(ctrl, pd=one.ravel())[0] < 0.4 * 0.9
+
+
+def test_clip_offset_keeps_the_shape_and_clips_the_offset():
+    err = ca.SX.sym("e", 18)
+    clip = ca.Function("clip", [err], [kin.clip_offset(P, err)])
+    shape = np.random.default_rng(3).normal(0.0, 0.05, (6, 3))
+    shape -= shape.mean(axis=0)
+    for offset in ([0.0, 0.1, 0.05], [0.0, 2.0, 0.0], [3.0, -4.0, 1.0]):
+        e = shape + np.array(offset)
+        out = np.array(clip(e.ravel())).reshape(6, 3)
+        np.testing.assert_allclose(out - out.mean(axis=0), shape, atol=1e-12)  # the shape is kept
+        norm = np.linalg.norm(offset)
+        want = np.array(offset) * min(1.0, P.offset_max / norm)
+        np.testing.assert_allclose(out.mean(axis=0), want, atol=1e-12)
+
+
+def test_lateral_steer_keeps_the_approach_angle_bounded():
+    """Near the plan the steering's yaw rate is ``K_lat v e_lat``; far off it saturates at
+    ``K approach_max``, the rate the heading feedback balances at that approach angle."""
+    rpy, vel, err, rel = ca.SX.sym("rpy", 3), ca.SX.sym("v", 3), ca.SX.sym("e", 18), ca.SX.sym("r", 18)
+    steer = ca.Function("steer", [rpy, vel, err, rel], [kin.lateral_steer(P, rpy, vel, err, rel)])
+    arm = np.tile([1.0, 0.0, 0.0], 6)  # every point 1 m ahead of the CoM: its y velocity is the yaw rate
+
+    def rate(e_lat: float, v: float) -> float:
+        out = np.array(steer(np.zeros(3), [v, 0.0, 0.0], np.tile([0.0, e_lat, 0.0], 6), arm)).reshape(6, 3)
+        return float(out[0, 1])
+
+    assert rate(0.01, 0.4) == pytest.approx(P.K_lat * 0.4 * 0.01, rel=1e-3)
+    assert rate(-0.01, 0.4) == pytest.approx(-P.K_lat * 0.4 * 0.01, rel=1e-3)
+    far = [rate(e, 0.8) for e in (0.5, 2.0, 20.0)]
+    assert far == sorted(far) and far[-1] == pytest.approx(P.K * P.approach_max, rel=1e-6)
+    assert far[-1] < P.K_lat * 0.8 * 2.0  # the unbounded law would ask more already at 2 m
+
+
 def _u(ctrl, **over) -> np.ndarray:
     return np.array(ctrl(**_inputs(**over))["u"]).ravel()
 

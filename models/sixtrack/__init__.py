@@ -102,10 +102,10 @@ def _controller(p: SixTrackParams) -> Controller:
     dtheta_next = dtheta_f + p.passive_alpha * (dtheta_p - dtheta_f)
     rel = ca.vertcat(*(ca.mtimes(rot, pts[3 * i : 3 * i + 3]) for i in range(N_LEGS)))
     err_norm = ca.vertcat(*(ca.norm_2(err[3 * i : 3 * i + 3]) for i in range(N_LEGS)))
-    sd_next = pace(p, err, rot, com_d - pos, ca.fmin(sd_max, sd_cap), path_sd, dt)
+    sd_next = pace(p, err, rel, rot, com_d - pos, ca.fmin(sd_max, sd_cap), path_sd, dt)
     pd_dot = pd_s * sd_next
     steer = kin.lateral_steer(p, rpy, vel, err, rel)
-    u = kin.dls_solve(jt, eta2, pd_dot + steer - ca.mtimes(d, dtheta_next) + p.K * err)
+    u = kin.dls_solve(jt, eta2, pd_dot + steer - ca.mtimes(d, dtheta_next) + p.K * kin.clip_offset(p, err))
     u = kin.saturate(p, kin.inclination_limits(p, u, theta))
     u = kin.traction_limit(p, u, kin.track_ground_speeds(p, rpy, vel, omega_z), slip_gain)
     ins = {
@@ -150,21 +150,27 @@ def _controller(p: SixTrackParams) -> Controller:
     )
 
 
-def pace(p: SixTrackParams, err: Sym, rot: Sym, com_err: Sym, sd_top: Sym, sd: Sym, dt: Sym) -> Sym:
+def pace(p: SixTrackParams, err: Sym, rel: Sym, rot: Sym, com_err: Sym, sd_top: Sym, sd: Sym, dt: Sym) -> Sym:
     """The speed along the plan for this step: ``sd_top`` (the plan's fastest there, capped), slowed as
     the machine falls behind its plan or its flippers lag (``params.toml`` [pace]), to no less than
     ``pace_min_share`` of it, rising from the last step's ``sd`` at most ``pace_accel``; never
     negative.
 
-    What slows it is what a lower speed can mend: the end points' errors less their mean (the machine's
-    shape against the plan's, which the flippers make, whatever the CoM's offset) beyond ``err_free``,
-    and how far the CoM trails its planned place along the heading. A sideways offset does not: a
-    skid-steered machine steers back onto its plan only while it moves.
+    What slows it is what a lower speed can mend: the machine's shape against the plan's, which the
+    flippers make, beyond ``err_free`` (the end points' errors less their mean and less the best-fit
+    turn about the vertical through the CoM, ``rel`` the end points from the CoM in the world frame),
+    and how far the CoM trails its planned place along the heading. A sideways offset and a heading
+    error do not: a skid-steered machine steers back onto its plan only while it moves.
     """
     mean = sum((err[3 * i : 3 * i + 3] for i in range(N_LEGS)), ca.SX.zeros(3)) / N_LEGS
-    worst = ca.norm_2(err[0:3] - mean)
+    arm = [ca.vertcat(-rel[3 * i + 1], rel[3 * i], 0) for i in range(N_LEGS)]  # z x r: a unit turn's velocity
+    arm_mean = sum(arm, ca.SX.zeros(3)) / N_LEGS
+    arm = [a - arm_mean for a in arm]
+    dev = [err[3 * i : 3 * i + 3] - mean for i in range(N_LEGS)]
+    turn = sum(ca.dot(a, d) for a, d in zip(arm, dev, strict=True)) / sum(ca.dot(a, a) for a in arm)
+    worst = ca.norm_2(dev[0] - turn * arm[0])
     for i in range(1, N_LEGS):
-        worst = ca.fmax(worst, ca.norm_2(err[3 * i : 3 * i + 3] - mean))
+        worst = ca.fmax(worst, ca.norm_2(dev[i] - turn * arm[i]))
     x_b = rot[:, 0]
     ahead = (com_err[0] * x_b[0] + com_err[1] * x_b[1]) / ca.fmax(1e-6, ca.sqrt(x_b[0] ** 2 + x_b[1] ** 2))
     excess = ca.fmax(worst - p.pace_err_free, 0.0) / p.pace_err_half

@@ -173,14 +173,37 @@ def lateral_steer(p: SixTrackParams, rpy: Sym, vel: Sym, err: Sym, rel: Sym) -> 
     mean error along the body's horizontal left axis), a path-following term in the
     manner of Samson's law, as the end-point velocities it implies about the CoM
     (``rel`` the end points relative to the CoM, world frame).
+
+    The error feedback turns the heading back at about ``K`` times its error, so
+    the term holds the machine at an approach angle near ``K_lat v e_lat / K``;
+    far off the plan that would be a right angle (a turn on the spot that only
+    scrubs the tracks), so the rate saturates smoothly to keep the approach angle
+    under ``approach_max``: ``K a tanh(K_lat v e_lat / (K a))``, the same law
+    near the plan.
     """
     rot = rot_rpy(rpy)
     x_b = rot[:, 0]
     x_h = ca.vertcat(x_b[0], x_b[1], 0) / ca.fmax(1e-6, ca.sqrt(x_b[0] ** 2 + x_b[1] ** 2))
     y_h = ca.vertcat(-x_h[1], x_h[0], 0)
     e_lat = sum(ca.dot(err[3 * i : 3 * i + 3], y_h) for i in range(N_LEGS)) / N_LEGS
-    w = p.K_lat * ca.dot(vel, x_h) * e_lat
+    bound = p.K * p.approach_max
+    w = bound * ca.tanh(p.K_lat * ca.dot(vel, x_h) * e_lat / bound)
     return ca.vertcat(*(w * ca.vertcat(-rel[3 * i + 1], rel[3 * i], 0) for i in range(N_LEGS)))
+
+
+def clip_offset(p: SixTrackParams, err: Sym) -> ca.SX:
+    """The end-point errors (18) with their mean, the machine's offset from its plan, clipped to
+    ``offset_max`` in length; the rest, its shape against the plan's, is kept.
+
+    Far off the plan (the s-curve starts 2 m off it) the full offset times ``K`` asks for
+    several metres per second sideways, which a skid-steered body cannot give; saturating the
+    command as a whole then turns whatever that demand happens to project on, hard, and the
+    belts slip. Clipped, the offset is taken back along the approach the lateral steering sets.
+    """
+    mean = sum((err[3 * i : 3 * i + 3] for i in range(N_LEGS)), ca.SX.zeros(3)) / N_LEGS
+    norm = ca.norm_2(mean)
+    shrink = (1 - p.offset_max / ca.fmax(norm, p.offset_max)) * mean
+    return err - ca.repmat(shrink, N_LEGS, 1)
 
 
 def inclination_limits(p: SixTrackParams, u: ca.SX, theta: Sym) -> ca.SX:

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -34,6 +35,8 @@ class SixTrackParams:
     belt_slip_max: float
     K: float
     K_lat: float
+    approach_max: float
+    offset_max: float
     eps: float
     lambda_max: float
     sigma_bisections: int
@@ -99,6 +102,8 @@ def load_params(path: Path = PARAMS_FILE) -> SixTrackParams:
         belt_slip_max=num(table, "slip", "belt_slip_max_mps", positive=True),
         K=num(table, "control", "K", positive=True),
         K_lat=num(table, "control", "K_lat"),
+        approach_max=num(table, "control", "approach_max_rad", positive=True),
+        offset_max=num(table, "control", "offset_max_m", positive=True),
         eps=num(table, "control", "eps", positive=True),
         lambda_max=num(table, "control", "lambda_max", positive=True),
         sigma_bisections=iters["sigma_bisections"],
@@ -136,6 +141,11 @@ def _check(p: SixTrackParams) -> None:
     if p.K_lat < 0.0:
         raise ParamError(
             f"params.toml: [control] K_lat must be >= 0 (a negative gain steers away from the plan), got {p.K_lat}"
+        )
+    if p.approach_max >= math.pi / 2:
+        raise ParamError(
+            "params.toml: [control] approach_max_rad must be below pi/2 (at a right angle to the plan the "
+            f"machine no longer advances along it), got {p.approach_max}"
         )
     if p.v_eps >= p.v_track_max:
         raise ParamError(
