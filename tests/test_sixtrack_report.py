@@ -427,3 +427,31 @@ def test_report_section_puts_the_paper_margins_beside_the_runs(tmp_path, monkeyp
         (Path(os.environ.get("TMPDIR", "/tmp")) / "sixtrack_section.got.md").write_text(text)
     assert text == golden.read_text(), f"the section differs from {golden}: `make test-update` accepts it"
     assert "circuit 0.18 m (plan 0.16 m)" in text and "s-curve" not in text.split("Skid-steer")[1]
+
+
+def _front_row(controller: str, speed: float, time: float, com: float, slip: float, **over) -> dict:
+    row = {"controller": controller, "speed_mps": speed, "time_s": time, "mean_com_err_m": com}
+    row.update(max_slip_norm_m=slip, crossed=True, tipped=False)
+    row.update(over)
+    return row
+
+
+def test_the_front_verdict_needs_time_com_and_slip_together():
+    """A decoupled crossing counts as dominated only by a unified crossing that is at most 5 % slower
+    and better on both errors; a tipped or stalled unified run dominates nothing."""
+    dec = _front_row("decoupled", 0.8, 20.0, 0.05, 0.10)
+    cases = {
+        "by unified at 0.6": _front_row("unified", 0.6, 20.9, 0.04, 0.09),  # 4.5 % slower: still in
+        "by none": _front_row("unified", 0.6, 21.1, 0.04, 0.09),  # too slow
+    }
+    for want, uni in cases.items():
+        (line,) = report.front_verdict([dec, uni])
+        assert f"0.8 m/s {want}" in line
+    for worse in ({"mean_com_err_m": 0.05}, {"max_slip_norm_m": 0.10}, {"tipped": True}, {"crossed": False}):
+        uni = _front_row("unified", 0.6, 19.0, 0.04, 0.09, **worse)
+        assert "0.8 m/s by none" in report.front_verdict([dec, uni, _front_row("unified", 0.3, 60.0, 0.01, 0.01)])[0]
+    (line,) = report.front_verdict([dec, _front_row("unified", 0.8, 21.2, 0.04, 0.09)])
+    assert "1/1" not in line and "1.060x (not held" in line
+    (line,) = report.front_verdict([dec, _front_row("unified", 0.8, 20.6, 0.04, 0.09)])
+    assert "1/1" in line and "1.030x (held" in line
+    assert "never crossed" in report.front_verdict([dec, _front_row("unified", 0.8, 20.0, 0.0, 0.0, crossed=False)])[0]

@@ -74,6 +74,49 @@ def course_bounds() -> dict[str, tuple[float, float]]:
     return out
 
 
+#: A unified crossing dominates a decoupled one when it takes at most this much of its time (and has
+#: both a lower mean CoM error and a lower max slip norm); unified's fastest crossing is held to it too.
+FRONT_TIME_SHARE = 1.05
+
+
+def _crossed(r: dict) -> bool:
+    return bool(r["crossed"]) and not r["tipped"]
+
+
+def front_verdict(rows: list[dict]) -> list[str]:
+    """For one course's sweep rows: which unified runs dominate each decoupled crossing (at most
+    :data:`FRONT_TIME_SHARE` of its time, lower mean CoM error and lower max slip norm), and
+    unified's fastest crossing against decoupled's."""
+    unified = [r for r in rows if r["controller"] == "unified" and _crossed(r)]
+    decoupled = sorted(
+        (r for r in rows if r["controller"] == "decoupled" and _crossed(r)), key=lambda r: r["speed_mps"]
+    )
+    if not unified or not decoupled:
+        return ["Against the decoupled tracker: " + ("unified" if not unified else "decoupled") + " never crossed."]
+    cells, held = [], 0
+    for d in decoupled:
+        by = [
+            f"{u['speed_mps']:g}"
+            for u in sorted(unified, key=lambda r: r["speed_mps"])
+            if u["time_s"] <= FRONT_TIME_SHARE * d["time_s"]
+            and u["mean_com_err_m"] < d["mean_com_err_m"]
+            and u["max_slip_norm_m"] < d["max_slip_norm_m"]
+        ]
+        held += bool(by)
+        cells.append(
+            f"{d['speed_mps']:g} m/s by unified at {', '.join(by)}" if by else f"{d['speed_mps']:g} m/s by none"
+        )
+    fast_u = min(unified, key=lambda r: r["time_s"])
+    fast_d = min(decoupled, key=lambda r: r["time_s"])
+    ratio = fast_u["time_s"] / fast_d["time_s"]
+    return [
+        f"Decoupled crossings dominated (a unified run in at most {FRONT_TIME_SHARE:g}x the time with a lower "
+        f"mean CoM error and a lower max slip norm): {held}/{len(decoupled)}; " + "; ".join(cells) + ". "
+        f"Fastest crossing: unified {fast_u['time_s']:.1f} s, decoupled {fast_d['time_s']:.1f} s, "
+        f"{ratio:.3f}x ({'held' if ratio <= FRONT_TIME_SHARE else 'not held'}: at most {FRONT_TIME_SHARE:g}x)."
+    ]
+
+
 def front_lines(out: Path) -> list[str]:
     """The ``sixtrack-speed`` sweep's fronts, one table per course with its time bounds: each
     controller's crossing time, mean CoM error and max slip norm at each speed."""
@@ -112,6 +155,7 @@ def front_lines(out: Path) -> list[str]:
                 mark = "" if r["crossed"] and not r["tipped"] else (" t" if r["tipped"] else " x")
                 cells.append(f"{r['time_s']:.1f} / {r['mean_com_err_m']:.4f} / {r['max_slip_norm_m']:.4f}{mark}")
             lines.append(f"| {v:g} | " + " | ".join(cells) + " |")
+        lines += ["", *front_verdict(mine)]
     return lines
 
 
