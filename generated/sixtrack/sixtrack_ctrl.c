@@ -549,8 +549,7 @@ static SIXTRACK_NOINLINE void sixtrack_ctrl_part0(const sixtrack_real** arg, six
   a128=SIXTRACK_LIT(1.2000000000000000e-01);
   a059=(a059-a128);
   a059=sixtrack_ctrl_fmax(a059,w[28]);
-  a128=SIXTRACK_LIT(1.0000000000000001e-01);
-  a059=(a059/a128);
+  a059=(a059/w[3]);
   a059=sixtrack_ctrl_sq(a059);
   a059=(w[10]+a059);
   a128=arg[9]? arg[9][0] : 0;
@@ -578,7 +577,8 @@ static SIXTRACK_NOINLINE void sixtrack_ctrl_part0(const sixtrack_real** arg, six
   a043=(a043*a059);
   a059=arg[17]? arg[17][0] : 0;
   w[97]=arg[12]? arg[12][0] : 0;
-  a059=(a059+w[97]);
+  a132=(SIXTRACK_LIT(2.)*w[97]);
+  a059=(a059+a132);
   a043=sixtrack_ctrl_fmin(a043,a059);
   w[98]=sixtrack_ctrl_fmax(w[28],a043);
   a027=(a027*w[98]);

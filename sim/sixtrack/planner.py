@@ -70,7 +70,7 @@ class PlanConfig:
     belt_use: float = 1.0  # share of the belt speed limit the plan may ask of the outer belt on curves
     corner: float = 2.0  # [m] how far before and after a waypoint the route starts to turn
     route_smooth: float = 0.4  # [m] length of the low-pass along the route (heading without kinks)
-    accel: float = 1.0  # [m/s^2]
+    accel: float = 2.0  # [m/s^2]
     ramp_slope: float = 0.6  # steepest envelope slope (31 degrees: a track meets a step edge already lifted)
     ramp_reach: float = 1.0  # [m] how far the envelope looks for an obstacle
     bridge: float = 0.5  # [m] gaps narrower than twice this are bridged (the track spans them)
