@@ -273,7 +273,7 @@ class TreeDynamics:
         """Each body's rotation and origin in the world (from its placements ``place`` at ``q``, when
         the caller has them)."""
         p0, r0 = self._base_pose(q)
-        return self._root_placements(place or self._body_placements(q), (r0, p0))
+        return self._root_placements(self._body_placements(q) if place is None else place, (r0, p0))
 
     def _columns(self, rot: list[Sym], origin: list[Sym], k: int, point: Sym) -> dict[int, tuple[Sym, Sym]]:
         """The full coordinates' columns ``(linear, angular)`` of the velocity of ``point`` (world), carried

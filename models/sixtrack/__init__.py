@@ -11,6 +11,8 @@ from models.sixtrack import kinematics as kin
 from models.sixtrack.params import N_LEGS, SixTrackParams, load_params
 
 NAME = "sixtrack"
+#: The speed cap ``sd_cap`` that caps nothing [m/s]: the plan's profile then binds alone.
+NO_CAP = 1e3
 
 
 def build(p: SixTrackParams) -> ModelDef:
@@ -162,9 +164,9 @@ def pace(p: SixTrackParams, err: Sym, rel: Sym, rot: Sym, com_err: Sym, sd_top: 
     and how far the CoM trails its planned place along the heading. A sideways offset and a heading
     error do not: a skid-steered machine steers back onto its plan only while it moves.
     """
-    mean = sum((err[3 * i : 3 * i + 3] for i in range(N_LEGS)), ca.SX.zeros(3)) / N_LEGS
+    mean = kin.mean_point(err)
     arm = [ca.vertcat(-rel[3 * i + 1], rel[3 * i], 0) for i in range(N_LEGS)]  # z x r: a unit turn's velocity
-    arm_mean = sum(arm, ca.SX.zeros(3)) / N_LEGS
+    arm_mean = kin.mean_point(ca.vertcat(*arm))
     arm = [a - arm_mean for a in arm]
     dev = [err[3 * i : 3 * i + 3] - mean for i in range(N_LEGS)]
     turn = sum(ca.dot(a, d) for a, d in zip(arm, dev, strict=True)) / sum(ca.dot(a, a) for a in arm)
@@ -206,7 +208,7 @@ def _sampler(p: SixTrackParams) -> Sampler:
             "pd_s": rng.normal(0.0, 0.4, 3 * N_LEGS),
             "com_d": pos + rng.normal(0.0, 0.05, 3),
             "sd_max": rng.uniform(0.02, 0.8),
-            "sd_cap": rng.choice([rng.uniform(0.2, 0.8), 1e3]),
+            "sd_cap": rng.choice([rng.uniform(0.2, 0.8), NO_CAP]),
             "dt": 0.02,
             "slip_gain": float(rng.integers(0, 2)),
         }

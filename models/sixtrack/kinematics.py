@@ -191,6 +191,11 @@ def lateral_steer(p: SixTrackParams, rpy: Sym, vel: Sym, err: Sym, rel: Sym) -> 
     return ca.vertcat(*(w * ca.vertcat(-rel[3 * i + 1], rel[3 * i], 0) for i in range(N_LEGS)))
 
 
+def mean_point(points: Sym) -> Sym:
+    """The mean of the six 3-vectors stacked in ``points`` (18): of end points, or of their errors."""
+    return sum((points[3 * i : 3 * i + 3] for i in range(N_LEGS)), ca.SX.zeros(3)) / N_LEGS
+
+
 def clip_offset(p: SixTrackParams, err: Sym) -> ca.SX:
     """The end-point errors (18) with their mean, the machine's offset from its plan, clipped to
     ``offset_max`` in length; the rest, its shape against the plan's, is kept.
@@ -200,7 +205,7 @@ def clip_offset(p: SixTrackParams, err: Sym) -> ca.SX:
     command as a whole then turns whatever that demand happens to project on, hard, and the
     belts slip. Clipped, the offset is taken back along the approach the lateral steering sets.
     """
-    mean = sum((err[3 * i : 3 * i + 3] for i in range(N_LEGS)), ca.SX.zeros(3)) / N_LEGS
+    mean = mean_point(err)
     norm = ca.norm_2(mean)
     shrink = (1 - p.offset_max / ca.fmax(norm, p.offset_max)) * mean
     return err - ca.repmat(shrink, N_LEGS, 1)

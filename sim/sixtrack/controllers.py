@@ -12,14 +12,12 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from models.sixtrack import NO_CAP
 from models.sixtrack.params import N_LEGS, SixTrackParams
 from runtime.loader import Library
 from sim.sixtrack.baselines import MANUAL_POSES, leg_height_target, terrain_class
 from sim.sixtrack.planner import Plan
 from sim.sixtrack.robot import State
-
-#: The speed cap given when there is none [m/s] (the plan's profile then binds alone).
-NO_CAP = 1e3
 
 
 @dataclass

@@ -42,9 +42,6 @@ FREE_ACCEL = 1e3
 class Limits:
     """The machine's limits along a path (see the module's docstring)."""
 
-    belt_speed: float  # [m/s] the belt speed limit
-    belt_use: float  # share of it the plan may ask of the outer belt
-    gauge: float  # [m] track gauge B
     accel: float  # [m/s^2]
     turn_rate: float  # [rad/s]
     tilt_rate: float  # [rad/s]
@@ -65,8 +62,9 @@ def flipper_angles(p: SixTrackParams, ends_b: np.ndarray, cantilever: np.ndarray
 
 def profile(s: np.ndarray, coords: dict[str, np.ndarray], lim: Limits, grid: float) -> np.ndarray:
     """``s_dot_max`` at each of the route samples ``s`` (N,), from the path's ``coords`` per sample:
-    ``heading`` (N,), ``tilt`` (N, 2: roll, pitch), ``flippers`` (N, 6) and ``over_body`` (N,), the
-    fastest an end point moves over the body per metre of route."""
+    ``heading`` (N,), ``tilt`` (N, 2: roll, pitch), ``flippers`` (N, 6), ``over_body`` (N,), the
+    fastest an end point moves over the body per metre of route, and ``belt`` (N,), the speed at which
+    the outer belt reaches its share of the belt speed limit."""
     step = max(1, round(grid / float(s[1] - s[0])))
     at = np.unique(np.append(np.arange(0, len(s), step), len(s) - 1))
     way = np.column_stack([s, coords["heading"], coords["tilt"], coords["flippers"]])[at]
@@ -74,12 +72,10 @@ def profile(s: np.ndarray, coords: dict[str, np.ndarray], lim: Limits, grid: flo
         raise BadValueError("the plan's path has non-finite coordinates: no speed profile")
     path = ta.SplineInterpolator(s[at], way)
     n = way.shape[1]
-    turning = np.abs(np.gradient(coords["heading"], s))
-    belt = lim.belt_use * lim.belt_speed / (1.0 + turning * lim.gauge / 2.0)
     # the end points' speed over the body, a limit on the speed itself (each end point's motion per
     # metre is given); the steps on either side of a sample count
     per_metre = np.maximum(coords["over_body"], np.roll(coords["over_body"], 1))
-    top = np.minimum(belt, lim.flipper_rate * lim.flipper_reach / np.maximum(per_metre, 1e-6))
+    top = np.minimum(coords["belt"], lim.flipper_rate * lim.flipper_reach / np.maximum(per_metre, 1e-6))
     # TOPP-RA keeps the limits at its grid points, and sd^2 runs linearly between them: each grid
     # point takes the tightest limit of the samples around it
     top = minimum_filter1d(top, 2 * step + 1, mode="nearest")

@@ -49,6 +49,7 @@ from models.common.linalg import rot_rpy_np as rot_rpy
 from models.sixtrack.params import N_LEGS, SixTrackParams
 from sim.sixtrack import pace
 from sim.sixtrack.pose import (
+    belt_limited_speed,
     centre_tilted_theta,
     contour_bottom,
     drive_theta,
@@ -149,9 +150,6 @@ class Plan:
         rot = rot_rpy(np.column_stack([self.tilt, self.heading]))
         ends_body = np.einsum("nji,nmj->nmi", rot, self.ends - self.com[:, None, :])  # R^T (end - com)
         limits = pace.Limits(
-            belt_speed=p.v_track_max,
-            belt_use=cfg.belt_use,
-            gauge=p.B,
             accel=cfg.accel,
             turn_rate=cfg.turn_rate_max,
             tilt_rate=cfg.tilt_rate_max,
@@ -164,6 +162,7 @@ class Plan:
             "tilt": self.tilt,
             "flippers": pace.flipper_angles(p, ends_body, self.theta[0::2]),
             "over_body": np.append(np.max(np.linalg.norm(np.diff(ends_body, axis=0), axis=2), axis=1) / cfg.ds, 0.0),
+            "belt": belt_limited_speed(p, np.abs(np.gradient(self.heading, self.s)), cfg.belt_use),
         }
         #: per route sample: the fastest the machine may drive there, ``s_dot_max`` [m/s]
         self.v = pace.profile(self.s, path, limits, cfg.grid)

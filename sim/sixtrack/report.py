@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+from functools import cache
 from pathlib import Path
 
 from codegen.render import render_from
@@ -64,6 +65,7 @@ def faster_lines(tune: dict | None, bound: float, limit: float) -> list[str]:
 SPEED_SWEEP = Path("sweeps") / "sixtrack-speed" / "table.parquet"
 
 
+@cache
 def course_bounds() -> dict[str, tuple[float, float]]:
     """Per course: the least time at the belt speed limit alone (:func:`lap_time_bound_s`) and the
     plan's time at all of the machine's limits (:mod:`sim.sixtrack.pace`, from rest to rest) [s]."""
