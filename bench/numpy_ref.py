@@ -182,8 +182,13 @@ class SixTrackRef:
         # the error feedback takes the offset (the mean error) clipped to offset_max
         offset = legs.mean(axis=0)
         clipped = (dev + offset * min(1.0, p.offset_max / max(float(np.linalg.norm(offset)), 1e-300))).ravel()
-        rhs = jt.T @ (pd_dot + steer - d @ dtheta_next + p.K * clipped)
-        u = np.linalg.solve(jt.T @ jt + eta2 * np.eye(jt.shape[1]), rhs)
+        gram = jt.T @ jt + eta2 * np.eye(jt.shape[1])
+        u = np.linalg.solve(gram, jt.T @ (pd_dot - d @ dtheta_next))
+        # the feedback's own solution, its belts' turn (half their difference) saturated smoothly
+        u_fb = np.linalg.solve(gram, jt.T @ (steer + p.K * clipped))
+        half, limit = 0.5 * (u_fb[0] - u_fb[1]), p.turn_fb_max * p.B / 2
+        u_fb[:2] += (limit * np.tanh(half / limit) - half) * np.array([1.0, -1.0])
+        u += u_fb
         th = np.ravel(theta)
         q = th[0::2] + th[1::2] + p.delta
         u[2:] = np.clip(u[2:], p.incl_gain * (p.incl_min - q), p.incl_gain * (p.incl_max - q))

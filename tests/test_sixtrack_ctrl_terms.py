@@ -134,6 +134,34 @@ def test_lateral_steer_keeps_the_approach_angle_bounded():
     assert far[-1] < P.K_lat * 0.8 * 2.0  # the unbounded law would ask more already at 2 m
 
 
+def test_clip_belt_turn_bounds_the_turn_and_keeps_the_rest():
+    u = ca.SX.sym("u", 8)
+    clip = ca.Function("clip", [u], [kin.clip_belt_turn(P, u)])
+    bound = P.turn_fb_max * P.B / 2
+    flippers = np.linspace(-0.3, 0.3, 6)
+    for half in (0.01, -0.1, 0.5, 5.0):
+        out = np.array(clip(np.concatenate([[0.2 + half, 0.2 - half], flippers]))).ravel()
+        assert (out[0] + out[1]) / 2 == pytest.approx(0.2, abs=1e-15)  # the mean speed is kept
+        assert (out[0] - out[1]) / 2 == pytest.approx(bound * np.tanh(half / bound), rel=1e-12)
+        np.testing.assert_array_equal(out[2:], flippers)
+    assert abs(float(clip(np.r_[0.01, -0.01, flippers])[0]) - 0.01) < 1e-3 * 0.01  # a small turn is left alone
+
+
+def test_a_heading_error_turns_the_belts_at_most_turn_fb_max(ctrl):
+    """However far the heading is off, the feedback asks the belts for at most ``turn_fb_max`` (as an
+    ideal differential drive) on top of the plan's feed-forward, in the direction that mends it (the
+    traction limit, which may scale the belts down further, off)."""
+    base = _inputs(pd_dot=np.tile([0.4, 0.0, 0.0], 6), slip_gain=0.0)
+    ends = base["pd"].reshape(6, 3)
+    halves = []
+    for angle in (0.01, 0.2, 0.8):
+        c, s = np.cos(angle), np.sin(angle)
+        turned = base["pos"] + (ends - base["pos"]) @ np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]]).T
+        u = _u(ctrl, pd=turned.ravel(), pd_s=base["pd_s"], sd_max=1.0, sd=1.0, slip_gain=0.0)
+        halves.append((u[0] - u[1]) / 2)  # the right belt faster: a left turn, towards the plan
+    assert 0.0 < halves[0] < halves[1] < halves[2] <= P.turn_fb_max * P.B / 2
+
+
 def _u(ctrl, **over) -> np.ndarray:
     return np.array(ctrl(**_inputs(**over))["u"]).ravel()
 
@@ -184,7 +212,7 @@ def test_lateral_steer_turns_towards_the_plan(ctrl):
 
     no_steer = build(replace(P, K_lat=0.0)).controllers[0].function
     base = _inputs()
-    x = dict(base, pd=base["pd"] + np.tile([0.0, 0.3, 0.0], 6))  # the plan lies 0.3 m to the left
+    x = dict(base, pd=base["pd"] + np.tile([0.0, 0.05, 0.0], 6))  # the plan lies 5 cm to the left
     with_term = np.array(ctrl(**x)["u"]).ravel()
     without = np.array(no_steer(**x)["u"]).ravel()
     # the steering term adds a left turn (right belt faster) on top of what the law does alone

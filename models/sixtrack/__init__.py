@@ -64,7 +64,9 @@ def _controller(p: SixTrackParams) -> Controller:
     by the flippers themselves, and feeding it back raw closes a fast loop
     through the contacts that shakes the machine. A lateral steering term
     (:func:`kinematics.lateral_steer`) turns the body towards the plan when it is
-    offset sideways. The tracks' inclinations are kept in a band
+    offset sideways. The feedback is solved on its own (the law is linear in its right-hand side) so
+    that the turn it asks of the belts can be bounded (:func:`kinematics.clip_belt_turn`): far off
+    the plan, more belt difference mostly slips the tracks. The tracks' inclinations are kept in a band
     (:func:`kinematics.inclination_limits`) and the command is saturated as a whole.
 
     The controller sets its own pace along the plan. Its memory holds the path coordinate ``s`` and its
@@ -107,7 +109,10 @@ def _controller(p: SixTrackParams) -> Controller:
     sd_next = pace(p, err, rel, rot, com_d - pos, ca.fmin(sd_max, sd_cap), path_sd, dt)
     pd_dot = pd_s * sd_next
     steer = kin.lateral_steer(p, rpy, vel, err, rel)
-    u = kin.dls_solve(jt, eta2, pd_dot + steer - ca.mtimes(d, dtheta_next) + p.K * kin.clip_offset(p, err))
+    parts = kin.dls_solve(
+        jt, eta2, ca.horzcat(pd_dot - ca.mtimes(d, dtheta_next), steer + p.K * kin.clip_offset(p, err))
+    )
+    u = parts[:, 0] + kin.clip_belt_turn(p, parts[:, 1])
     u = kin.saturate(p, kin.inclination_limits(p, u, theta))
     u = kin.traction_limit(p, u, kin.track_ground_speeds(p, rpy, vel, omega_z), slip_gain)
     ins = {

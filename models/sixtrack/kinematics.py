@@ -211,6 +211,22 @@ def clip_offset(p: SixTrackParams, err: Sym) -> ca.SX:
     return err - ca.repmat(shrink, N_LEGS, 1)
 
 
+def clip_belt_turn(p: SixTrackParams, u: ca.SX) -> ca.SX:
+    """The feedback's command ``u`` with the turn its belts ask for, half their difference,
+    saturated smoothly at ``turn_fb_max * B / 2`` (the ideal differential drive's turn rate
+    ``turn_fb_max``); their mean and the flipper rates are kept.
+
+    A skid-steered machine turns only as fast as its tracks can scrub sideways: well above the
+    plan's own turn rates, a larger belt difference buys little more turn and mostly slips the
+    belts. The heading feedback and the lateral steering together ask at most this much turn on
+    top of the plan's feed-forward.
+    """
+    half = (u[0] - u[1]) / 2
+    bound = p.turn_fb_max * p.B / 2
+    extra = bound * ca.tanh(half / bound) - half
+    return ca.vertcat(u[0] + extra, u[1] - extra, u[2:])
+
+
 def inclination_limits(p: SixTrackParams, u: ca.SX, theta: Sym) -> ca.SX:
     """Keep every track's inclination ``q = th_i1 + th_i2 + delta`` inside ``[incl_min, incl_max]``.
 

@@ -37,6 +37,7 @@ class SixTrackParams:
     K_lat: float
     approach_max: float
     offset_max: float
+    turn_fb_max: float
     eps: float
     lambda_max: float
     sigma_bisections: int
@@ -104,6 +105,7 @@ def load_params(path: Path = PARAMS_FILE) -> SixTrackParams:
         K_lat=num(table, "control", "K_lat"),
         approach_max=num(table, "control", "approach_max_rad", positive=True),
         offset_max=num(table, "control", "offset_max_m", positive=True),
+        turn_fb_max=num(table, "control", "turn_fb_max_radps", positive=True),
         eps=num(table, "control", "eps", positive=True),
         lambda_max=num(table, "control", "lambda_max", positive=True),
         sigma_bisections=iters["sigma_bisections"],
