@@ -4,7 +4,7 @@
 #ifndef BIPED_H
 #define BIPED_H
 
-/* floating-base dynamics of the URDF robot 'biped' (12 joints; frames: torso, l_foot, r_foot, l_sole_0, l_sole_1, l_sole_2, l_sole_3, r_sole_0, r_sole_1, r_sole_2, r_sole_3); the whole-body QP's data (wbc_qp), the IK QP's (ik_qp), integrate, joint_servo
+/* floating-base dynamics of the URDF robot 'biped' (12 joints; frames: torso, l_foot, r_foot, l_sole_0, l_sole_1, l_sole_2, l_sole_3, r_sole_0, r_sole_1, r_sole_2, r_sole_3); the whole-body QP's data (wbc_qp), the IK QP's (ik_qp), integrate, joint_servo, step_adjust
  *
  * Every array is dense and row-major: a field declared J[18][14] holds J(i, j)
  * at J[i][j]. Each function keeps its work memory in static storage, so calls
@@ -251,5 +251,27 @@ typedef struct {
 } biped_joint_servo_out;
 
 int biped_joint_servo(const biped_joint_servo_in *in, biped_joint_servo_out *out);
+
+/* biped_step_adjust: (dcm[2], stance[2], swing[2], u_nom[2], b_nom[2], t_nom[1], elapsed[1], side[1], psi[1]) -> (u[2], t_left[1], offset[2], tau[1]) */
+typedef struct {
+  biped_real dcm[2];
+  biped_real stance[2];
+  biped_real swing[2];
+  biped_real u_nom[2];
+  biped_real b_nom[2];
+  biped_real t_nom;
+  biped_real elapsed;
+  biped_real side;
+  biped_real psi;
+} biped_step_adjust_in;
+
+typedef struct {
+  biped_real u[2];
+  biped_real t_left;
+  biped_real offset[2];
+  biped_real tau;
+} biped_step_adjust_out;
+
+int biped_step_adjust(const biped_step_adjust_in *in, biped_step_adjust_out *out);
 
 #endif /* BIPED_H */

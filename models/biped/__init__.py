@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from pathlib import Path
 
 import numpy as np
@@ -9,8 +10,10 @@ import numpy as np
 from base.contract import QP_PARTS, Const, Header, Table
 from models.biped import tick
 from models.biped.ik import DT, IK, IKParams
+from models.biped.step import StepAdjuster, StepParams
 from models.biped.wbc import FEET, N_REF, WBC, WBCParams, ref_slices
 from models.common.params import ParamError, fraction, num, read_toml, reject_unknown
+from models.common.rbd import GRAVITY
 from models.common.spec import Inputs, ModelDef, Probe, TargetTick
 from models.common.urdf import parse
 from models.common.urdf_model import URDF_FILE, build, read_settings, select_frames
@@ -23,8 +26,8 @@ GAINS = ("com_z_kp", "com_z_kd", "torso_kp", "torso_kd", "swing_kp", "swing_kd",
 WEIGHTS = ("com", "torso", "swing", "stance", "cop", "weight_share", "qdd", "rho", "torque_rate")
 
 
-def read_params(path: Path = PARAMS_FILE) -> tuple[WBCParams, IKParams]:
-    """Both controllers' constants from one ``params.toml``, so a key neither of them reads is an error."""
+def read_params(path: Path = PARAMS_FILE) -> tuple[WBCParams, IKParams, StepParams]:
+    """The controllers' constants from one ``params.toml``, so a key none of them reads is an error."""
     t = read_toml(path)
     wbc = WBCParams(
         mu=num(t, "contact", "mu", positive=True),
@@ -40,13 +43,38 @@ def read_params(path: Path = PARAMS_FILE) -> tuple[WBCParams, IKParams]:
         weights={k: num(t, "ik", k, positive=True) for k in ("com", "torso", "feet", "reg")},
         servo={k: num(t, "servo", k, positive=True) for k in ("kp", "kd")},
     )
+    step = StepParams(
+        **{
+            k: num(t, "step", k, positive=True)
+            for k in (
+                "length_max",
+                "width_min",
+                "width_max",
+                "t_min",
+                "t_max",
+                "v_swing",
+                "w_step",
+                "w_offset",
+                "w_time",
+            )
+        }
+    )
     reject_unknown(t)
+    if not (step.width_min < step.width_max and step.t_min < step.t_max):
+        raise ParamError(
+            "params.toml: [step] needs width_min < width_max and t_min < t_max, got "
+            f"{step.width_min} / {step.width_max} and {step.t_min} / {step.t_max}"
+        )
     if ik.gain * DT >= 1.0:
         raise ParamError(
             f"params.toml: [ik] gain * DT = {ik.gain * DT:g} must be < 1 "
             f"(DT = {DT} s: the IK's velocity over one tick would overshoot its target)"
         )
-    return wbc, ik
+    return wbc, ik, step
+
+
+def load_step_params(path: Path = PARAMS_FILE) -> StepParams:
+    return read_params(path)[2]
 
 
 def load_ik_params(path: Path = PARAMS_FILE) -> IKParams:
@@ -121,22 +149,45 @@ def _integrate_sample(rng: np.random.Generator) -> Inputs:
     return {"q": w["q"], "v": w["v"]}
 
 
+def _step_sample(rng: np.random.Generator) -> Inputs:
+    """A single support of the walk, left foot in stance, with the DCM pushed off its plan."""
+    stance = np.array([rng.uniform(0.0, 1.0), 0.1])
+    return {
+        "dcm": stance + np.array([0.1, -0.05]) + rng.normal(scale=0.08, size=2),
+        "stance": stance,
+        "swing": stance + np.array([-0.3, -0.2]) + rng.normal(scale=0.05, size=2),
+        "u_nom": stance + np.array([0.3, -0.2]),
+        "b_nom": np.array([-0.03, 0.06]) + rng.normal(scale=0.01, size=2),
+        "t_nom": rng.uniform(0.2, 0.96),
+        "elapsed": rng.uniform(0.0, 0.9),
+        "side": -1.0,
+        "psi": rng.normal(scale=0.2),
+    }
+
+
 def load() -> ModelDef:
     tree = parse(HERE / URDF_FILE)
     settings = read_settings(HERE)
     base = build(NAME, tree, select_frames(settings, tree), settings.functions)
-    wbc_params, ik_params = read_params()
+    wbc_params, ik_params, step_params = read_params()
     controller = WBC(tree, wbc_params)
     ports = tick.ports(controller)
     wbc = controller.function()
     ik = IK(tree, ik_params).functions()
+    step = StepAdjuster(math.sqrt(GRAVITY / wbc_params.z_com), step_params).function()
     return ModelDef(
         name=NAME,
-        functions=[*base.functions, wbc, *ik],
+        functions=[*base.functions, wbc, *ik, step],
         controllers=[],
-        doc=base.doc + "; the whole-body QP's data (wbc_qp), the IK QP's (ik_qp), integrate, joint_servo",
+        doc=base.doc + "; the whole-body QP's data (wbc_qp), the IK QP's (ik_qp), integrate, joint_servo, step_adjust",
         coordinates=base.coordinates,
-        samplers={**base.samplers, "wbc_qp": _wbc_sample, "ik_qp": _ik_sample, "integrate": _integrate_sample},
+        samplers={
+            **base.samplers,
+            "wbc_qp": _wbc_sample,
+            "ik_qp": _ik_sample,
+            "integrate": _integrate_sample,
+            "step_adjust": _step_sample,
+        },
         c_files=_c_files(),
         headers=[_params_header(controller), ports.header()],
         runtime_parts=("rg_qp",),

@@ -1,0 +1,149 @@
+"""The step adjuster (``step_adjust``): the plan's own step when nothing pushes, the optimum of its
+problem against a brute-force search, its limits kept, and a push answered by the step a person takes."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+from models.biped import load_params, load_step_params
+from models.biped.step import StepAdjuster, nominal_offset
+from models.common.rbd import GRAVITY
+
+P = load_step_params()
+OMEGA = math.sqrt(GRAVITY / load_params().z_com)
+STEP = StepAdjuster(OMEGA, P).function()
+#: the same problem with an unbounded swing speed: its solution is the minimiser over the box alone
+FREE = StepAdjuster(OMEGA, replace(P, v_swing=1e9)).function()
+
+
+def _walk(dcm_push=(0.0, 0.0), elapsed: float = 0.3, psi: float = 0.0) -> dict:
+    """Mid single support on the left foot, the right foot swinging to 0.3 m ahead, the DCM on the
+    plan (plus ``dcm_push``), the walk's heading ``psi``."""
+    c, s = math.cos(psi), math.sin(psi)
+    turn = np.array([[c, -s], [s, c]])
+    stance = np.array([0.6, 0.1])
+    u_nom = stance + turn @ [0.3, -0.2]
+    t_nom = 0.96 - elapsed
+    dcm_plan = stance + turn @ [0.08, -0.04]
+    b_nom = nominal_offset(OMEGA, stance, dcm_plan, t_nom, u_nom)
+    swing = stance + turn @ [-0.3 + 0.6 * elapsed / 0.96, -0.2]
+    return {
+        "dcm": dcm_plan + turn @ np.asarray(dcm_push, dtype=float),
+        "stance": stance,
+        "swing": swing,
+        "u_nom": u_nom,
+        "b_nom": b_nom,
+        "t_nom": t_nom,
+        "elapsed": elapsed,
+        "side": -1.0,
+        "psi": psi,
+    }
+
+
+def _out(fn, x: dict) -> dict[str, np.ndarray]:
+    return {k: np.array(v, dtype=float).ravel() for k, v in fn(**x).items()}
+
+
+def _cost(x: dict, u: np.ndarray, tau: float) -> float:
+    b = x["stance"] + (x["dcm"] - x["stance"]) * tau - u
+    tau_n = math.exp(OMEGA * x["t_nom"])
+    return float(
+        P.w_step * np.sum((u - x["u_nom"]) ** 2)
+        + P.w_offset * np.sum((b - x["b_nom"]) ** 2)
+        + P.w_time * (tau - tau_n) ** 2
+    )
+
+
+@pytest.mark.parametrize("psi", [0.0, 0.4])
+def test_unpushed_the_plans_step_is_kept(psi):
+    x = _walk(psi=psi)
+    out = _out(STEP, x)
+    np.testing.assert_allclose(out["u"], x["u_nom"], atol=1e-9)
+    assert out["t_left"][0] == pytest.approx(x["t_nom"], abs=1e-9)
+    np.testing.assert_allclose(out["offset"], x["b_nom"], atol=1e-9)
+
+
+def _brute(x: dict) -> tuple[float, float]:
+    """The least cost over a dense grid of tau, the landing point clipped per axis (the walking frame
+    is the world's at psi = 0): an independent search, not the bisection."""
+    lo_t = max(P.t_min - x["elapsed"], 0.0)
+    hi_t = max(P.t_max - x["elapsed"], lo_t)
+    taus = np.exp(OMEGA * np.linspace(lo_t, hi_t, 200001))
+    side = x["side"]
+    lo = np.array([-P.length_max, P.width_min if side > 0 else -P.width_max])
+    hi = np.array([P.length_max, P.width_max if side > 0 else -P.width_min])
+    d, r = x["dcm"] - x["stance"], x["stance"]
+    n = x["u_nom"] - r  # per tau: the unconstrained landing point, clipped, then the cost
+    v = (P.w_step * n[None, :] + P.w_offset * (d[None, :] * taus[:, None] - x["b_nom"][None, :])) / (
+        P.w_step + P.w_offset
+    )
+    v = np.clip(v, lo, hi)
+    u = r + v
+    b = r + d[None, :] * taus[:, None] - u
+    tau_n = min(max(math.exp(OMEGA * x["t_nom"]), taus[0]), taus[-1])
+    cost = (
+        P.w_step * np.sum((u - x["u_nom"]) ** 2, axis=1)
+        + P.w_offset * np.sum((b - x["b_nom"]) ** 2, axis=1)
+        + P.w_time * (taus - tau_n) ** 2
+    )
+    k = int(np.argmin(cost))
+    return float(cost[k]), float(taus[k])
+
+
+@pytest.mark.parametrize("seed", range(12))
+def test_the_solution_is_the_problems_minimum(seed):
+    rng = np.random.default_rng(seed)
+    x = _walk(dcm_push=rng.normal(scale=0.12, size=2), elapsed=float(rng.uniform(0.0, 0.9)))
+    x["t_nom"] = max(0.96 - x["elapsed"], 0.05)
+    out = _out(FREE, x)
+    brute_cost, brute_tau = _brute(x)
+    ours = _cost(x, out["u"], float(out["tau"][0]))
+    assert ours <= brute_cost * (1 + 1e-6) + 1e-12  # no worse than the best of 200,001 candidates
+    assert out["tau"][0] == pytest.approx(brute_tau, rel=1e-3)
+
+
+@pytest.mark.parametrize("seed", range(12))
+def test_the_limits_hold(seed):
+    rng = np.random.default_rng(100 + seed)
+    psi = float(rng.normal(scale=0.5))
+    x = _walk(dcm_push=rng.normal(scale=0.25, size=2), elapsed=float(rng.uniform(0.0, 1.1)), psi=psi)
+    out = _out(STEP, x)
+    c, s = math.cos(psi), math.sin(psi)
+    rel = np.array([[c, s], [-s, c]]) @ (out["u"] - x["stance"])  # in the walking frame
+    assert -P.length_max - 1e-12 <= rel[0] <= P.length_max + 1e-12
+    assert -P.width_max - 1e-12 <= rel[1] <= -P.width_min + 1e-12  # the right foot stays right: no crossing
+    t = float(out["t_left"][0])
+    assert (
+        max(P.t_min - x["elapsed"], 0.0) - 1e-9 <= t <= max(P.t_max - x["elapsed"], P.t_min - x["elapsed"], 0.0) + 1e-9
+    )
+    assert out["tau"][0] == pytest.approx(math.exp(OMEGA * t), rel=1e-12)
+    b = x["stance"] + (x["dcm"] - x["stance"]) * out["tau"][0] - out["u"]
+    np.testing.assert_allclose(out["offset"], b, atol=1e-12)
+
+
+def test_the_swing_foot_is_given_the_time_to_get_there():
+    for elapsed, push in ((0.3, 0.1), (0.5, 0.05), (0.7, 0.3), (0.8, 0.2)):
+        x = _walk(dcm_push=(push, 0.0), elapsed=elapsed)
+        x["swing"] = x["stance"] + np.array([-0.3, -0.2])  # the swing foot still at its lift-off place
+        out, free = _out(STEP, x), _out(FREE, x)
+        assert free["t_left"][0] < np.linalg.norm(free["u"] - x["swing"]) / P.v_swing  # out of reach
+        assert np.linalg.norm(out["u"] - x["swing"]) / P.v_swing <= out["t_left"][0] + 1e-9
+
+
+def test_a_push_is_answered_by_the_step_a_person_takes():
+    base = _out(STEP, _walk())
+    forward = _out(STEP, _walk(dcm_push=(0.06, 0.0)))
+    assert forward["u"][0] > base["u"][0] + 0.05 or forward["t_left"][0] < base["t_left"][0] - 0.05
+    outward = _out(STEP, _walk(dcm_push=(0.0, -0.05)))  # towards the swing foot's side (right)
+    assert outward["u"][1] < base["u"][1] - 0.05  # a wider step
+    inward = _out(STEP, _walk(dcm_push=(0.0, 0.15)))  # towards the stance foot: the swing foot may not cross
+    assert inward["u"][1] <= 0.1 - P.width_min + 1e-12
+    for push, out in (((0.06, 0.0), forward), ((0.0, -0.05), outward)):
+        x = _walk(dcm_push=push)
+        # the adjusted step lands nearer the nominal offset than the plan's own step would
+        plan_b = x["stance"] + (x["dcm"] - x["stance"]) * math.exp(OMEGA * x["t_nom"]) - x["u_nom"]
+        assert np.linalg.norm(out["offset"] - x["b_nom"]) < 0.5 * np.linalg.norm(plan_b - x["b_nom"])
