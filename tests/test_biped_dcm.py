@@ -7,6 +7,7 @@ from dataclasses import dataclass
 import numpy as np
 import pytest
 
+from base.errors import BadValueError
 from sim.biped.dcm import FOOT_LENGTH, FOOT_WIDTH, Gait, Plan, plot
 
 DT = 1e-3
@@ -274,3 +275,52 @@ def test_plot_writes_a_png(tmp_path, default: Samples) -> None:
     path = plot(default.plan, tmp_path / "plan" / "dcm.png")
     assert path.exists() and path.stat().st_size > 10_000
     assert path.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_an_adjusted_step_moves_the_rest_of_the_walk_with_it() -> None:
+    """The step adjuster's answer: the step in progress lands elsewhere and later; the later footholds
+    move and the later times are delayed as much, the swing foot goes on smoothly from where it was,
+    the CoM continues from where it was and the new plan is a DCM plan (xdd = omega^2 (x - r))."""
+    plan = Plan(Gait())
+    t = 1.5  # in the first single support (the right foot swinging)
+    k = plan.step_at(t)
+    assert k == 0 and plan.step_at(plan.touch_down[0] + 0.01) is None
+    land = plan.footholds[0][1][0:2] + np.array([0.12, -0.08])
+    new = plan.adjusted(t, land, plan.touch_down[0] + 0.1)
+    np.testing.assert_allclose(new.footholds[0][1][0:2], land)
+    for (f0, p0), (f1, p1) in zip(plan.footholds[1:], new.footholds[1:], strict=True):
+        assert f0 == f1
+        np.testing.assert_allclose(p1 - p0, [0.12, -0.08, 0.0], atol=1e-15)
+    np.testing.assert_allclose(np.subtract(new.touch_down, plan.touch_down), 0.1, atol=1e-12)
+    np.testing.assert_allclose(np.subtract(new.lift_off[1:], plan.lift_off[1:]), 0.1, atol=1e-12)
+    assert new.duration == pytest.approx(plan.duration + 0.1)
+    before, after = plan.at(t), new.at(t)
+    np.testing.assert_allclose(after.com, before.com, atol=1e-12)  # the CoM goes on from where it was
+    for a, b in zip(before.feet["r"], after.feet["r"], strict=True):  # and the swing foot too
+        np.testing.assert_allclose(a, b, atol=1e-12)
+    landed = new.at(new.touch_down[0])
+    np.testing.assert_allclose(landed.feet["r"][0][0:2], land, atol=1e-12)
+    np.testing.assert_allclose(landed.feet["r"][1], 0.0, atol=1e-12)
+    w2 = new.omega**2
+    for s in np.linspace(t + 0.01, new.duration - 0.01, 50):
+        r = new.at(s)
+        np.testing.assert_allclose(r.com_acc, w2 * (r.com - r.vrp), atol=1e-9)
+        np.testing.assert_allclose(r.dcm, r.com + r.com_vel / new.omega, atol=1e-12)
+    with pytest.raises(BadValueError, match="single support"):
+        plan.adjusted(0.5, land, 2.0)
+    with pytest.raises(BadValueError, match="land after"):
+        plan.adjusted(t, land, t)
+
+
+def test_an_adjustment_to_the_plans_own_step_changes_nothing_ahead() -> None:
+    plan = Plan(Gait())
+    t = 3.0
+    k = plan.step_at(t)
+    assert k is not None
+    same = plan.adjusted(t, plan.footholds[k][1][0:2], plan.touch_down[k])
+    for s in np.linspace(t, plan.duration, 40):
+        a, b = plan.at(s), same.at(s)
+        for name in ("com", "com_vel", "dcm", "vrp"):
+            np.testing.assert_allclose(getattr(b, name), getattr(a, name), atol=1e-9)
+        for f in "lr":
+            np.testing.assert_allclose(b.feet[f][0], a.feet[f][0], atol=1e-9)

@@ -16,8 +16,10 @@ from models.common.rbd import GRAVITY
 P = load_step_params()
 OMEGA = math.sqrt(GRAVITY / load_params().z_com)
 STEP = StepAdjuster(OMEGA, P).function()
-#: the same problem with an unbounded swing speed: its solution is the minimiser over the box alone
-FREE = StepAdjuster(OMEGA, replace(P, v_swing=1e9)).function()
+#: the problem with nothing left to the ankles (the step answers the whole deviation) ...
+BARE = StepAdjuster(OMEGA, replace(P, ankle_x=0.0, ankle_y=0.0)).function()
+#: ... and with an unbounded swing speed too: its solution is the minimiser over the box alone
+FREE = StepAdjuster(OMEGA, replace(P, v_swing=1e9, ankle_x=0.0, ankle_y=0.0)).function()
 
 
 def _walk(dcm_push=(0.0, 0.0), elapsed: float = 0.3, psi: float = 0.0) -> dict:
@@ -70,7 +72,7 @@ def test_unpushed_the_plans_step_is_kept(psi):
 def _brute(x: dict) -> tuple[float, float]:
     """The least cost over a dense grid of tau, the landing point clipped per axis (the walking frame
     is the world's at psi = 0): an independent search, not the bisection."""
-    lo_t = max(P.t_min - x["elapsed"], 0.0)
+    lo_t = max(P.t_min - x["elapsed"], P.t_react)
     hi_t = max(P.t_max - x["elapsed"], lo_t)
     taus = np.exp(OMEGA * np.linspace(lo_t, hi_t, 200001))
     side = x["side"]
@@ -97,8 +99,7 @@ def _brute(x: dict) -> tuple[float, float]:
 @pytest.mark.parametrize("seed", range(12))
 def test_the_solution_is_the_problems_minimum(seed):
     rng = np.random.default_rng(seed)
-    x = _walk(dcm_push=rng.normal(scale=0.12, size=2), elapsed=float(rng.uniform(0.0, 0.9)))
-    x["t_nom"] = max(0.96 - x["elapsed"], 0.05)
+    x = _walk(dcm_push=rng.normal(scale=0.12, size=2), elapsed=float(rng.uniform(0.0, 0.95 - P.t_react)))
     out = _out(FREE, x)
     brute_cost, brute_tau = _brute(x)
     ours = _cost(x, out["u"], float(out["tau"][0]))
@@ -111,7 +112,7 @@ def test_the_limits_hold(seed):
     rng = np.random.default_rng(100 + seed)
     psi = float(rng.normal(scale=0.5))
     x = _walk(dcm_push=rng.normal(scale=0.25, size=2), elapsed=float(rng.uniform(0.0, 1.1)), psi=psi)
-    out = _out(STEP, x)
+    out = _out(BARE, x)
     c, s = math.cos(psi), math.sin(psi)
     rel = np.array([[c, s], [-s, c]]) @ (out["u"] - x["stance"])  # in the walking frame
     assert -P.length_max - 1e-12 <= rel[0] <= P.length_max + 1e-12
@@ -129,9 +130,24 @@ def test_the_swing_foot_is_given_the_time_to_get_there():
     for elapsed, push in ((0.3, 0.1), (0.5, 0.05), (0.7, 0.3), (0.8, 0.2)):
         x = _walk(dcm_push=(push, 0.0), elapsed=elapsed)
         x["swing"] = x["stance"] + np.array([-0.3, -0.2])  # the swing foot still at its lift-off place
-        out, free = _out(STEP, x), _out(FREE, x)
+        out, free = _out(BARE, x), _out(FREE, x)
         assert free["t_left"][0] < np.linalg.norm(free["u"] - x["swing"]) / P.v_swing  # out of reach
         assert np.linalg.norm(out["u"] - x["swing"]) / P.v_swing <= out["t_left"][0] + 1e-9
+
+
+def test_what_the_ankles_can_mend_is_left_to_them():
+    """A deviation of the DCM within the CoP's reach times (1 - e^{-omega T}) keeps the plan's step; one
+    beyond it moves the step by what lies beyond only."""
+    x = _walk(elapsed=0.3)
+    room = 1 - math.exp(-OMEGA * x["t_nom"])
+    inside = _out(STEP, _walk(dcm_push=(0.95 * P.ankle_x * room, -0.95 * P.ankle_y * room), elapsed=0.3))
+    np.testing.assert_allclose(inside["u"], x["u_nom"], atol=1e-9)
+    assert inside["t_left"][0] == pytest.approx(x["t_nom"], abs=1e-9)
+    beyond = (P.ankle_x * room + 0.03, 0.0)
+    ours = _out(STEP, _walk(dcm_push=beyond, elapsed=0.3))
+    bare = _out(BARE, _walk(dcm_push=(0.03, 0.0), elapsed=0.3))
+    np.testing.assert_allclose(ours["u"], bare["u"], atol=1e-9)
+    assert ours["t_left"][0] == pytest.approx(bare["t_left"][0], abs=1e-9)
 
 
 def test_a_push_is_answered_by_the_step_a_person_takes():

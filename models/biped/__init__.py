@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from dataclasses import fields
 from pathlib import Path
 
 import numpy as np
@@ -43,22 +44,7 @@ def read_params(path: Path = PARAMS_FILE) -> tuple[WBCParams, IKParams, StepPara
         weights={k: num(t, "ik", k, positive=True) for k in ("com", "torso", "feet", "reg")},
         servo={k: num(t, "servo", k, positive=True) for k in ("kp", "kd")},
     )
-    step = StepParams(
-        **{
-            k: num(t, "step", k, positive=True)
-            for k in (
-                "length_max",
-                "width_min",
-                "width_max",
-                "t_min",
-                "t_max",
-                "v_swing",
-                "w_step",
-                "w_offset",
-                "w_time",
-            )
-        }
-    )
+    step = StepParams(**{f.name: num(t, "step", f.name, positive=True) for f in fields(StepParams)})
     reject_unknown(t)
     if not (step.width_min < step.width_max and step.t_min < step.t_max):
         raise ParamError(

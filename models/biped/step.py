@@ -10,7 +10,9 @@ unknowns, ``b = r + (xi - r) tau - u``, and the adjuster solves
     subject to  the landing point in a box about the stance foot, in the walking frame (heading
                 ``psi``): forward within +-length_max, sideways between width_min (no crossing)
                 and width_max on the swing foot's side; and tau within the times allowed:
-                T >= t_min - elapsed (a minimum single support) and T <= t_max - elapsed.
+                T >= t_min - elapsed (a minimum single support), T >= t_react (the swing foot
+                is not asked to land at once) and T <= t_max - elapsed; in the plan's last
+                t_react the foot is landing and the plan's step is kept.
 
 Units: lengths in m, times in s; ``tau`` is dimensionless. For a given ``tau`` the two axes of
 ``u`` separate and each is a clipped scalar quadratic; what remains, the cost as a function of
@@ -21,8 +23,12 @@ with the lower bound on ``T`` raised to the time the last solution needs (a late
 the DCM further out, so the need only grows, to a bound the box sets), ``REACH_PASSES`` times,
 and what is still out of reach is drawn back towards the swing foot along the line between.
 
-When nothing pushes the robot, the measured DCM is the plan's and the plan's touch-down already
-has offset ``b_nom`` at ``(u_nom, tau_nom)``: the solution is the plan's step, unchanged.
+The ankles come first: a CoP held ``c`` off the sole centre for the remaining time ``T`` moves the
+touch-down DCM by ``c (e^{omega T} - 1)``, so a deviation of the measured DCM from the plan's up to
+``c (1 - e^{-omega T})`` (``c`` = ``ankle_x`` / ``ankle_y``, per axis of the walking frame) is left
+to them and the step answers only what lies beyond. When nothing pushes the robot, the measured DCM
+is within that of the plan's, whose touch-down has offset ``b_nom`` at ``(u_nom, tau_nom)``: the
+solution is the plan's step, unchanged; ``offset`` is the touch-down offset of that excess.
 """
 
 from __future__ import annotations
@@ -54,6 +60,9 @@ class StepParams:
     w_step: float  # weight on the landing point's change [1/m^2]
     w_offset: float  # weight on the DCM offset's error at touch-down [1/m^2]
     w_time: float  # weight on tau's change
+    t_react: float  # the least time left to land after a change, unless the plan's own is less [s]
+    ankle_x: float  # the CoP's reach left to the ankles, forward and back of the sole centre [m]
+    ankle_y: float  # ... and sideways [m]
 
 
 def _rotate(psi: Sym, v: Sym) -> ca.SX:
@@ -107,14 +116,21 @@ class StepAdjuster:
         side = ca.SX.sym("side")
         psi = ca.SX.sym("psi")
 
-        d = _rotate(-psi, dcm - stance)
+        # what the ankles can still mend is left to them: the DCM's deviation from the plan's beyond
+        # the CoP's reach times (1 - e^{-omega T}), the most a CoP held off the sole centre moves it
+        plan = stance + (u_nom + b_nom - stance) * ca.exp(-w * t_nom)
+        dev = _rotate(-psi, dcm - plan)
+        room = 1 - ca.exp(-w * ca.fmax(t_nom, 0.0))
+        margin = (p.ankle_x * room, p.ankle_y * room)
+        excess = ca.vertcat(*(dev[a] - _clip(dev[a], -margin[a], margin[a]) for a in range(2)))
+        d = _rotate(-psi, plan - stance) + excess
         n = _rotate(-psi, u_nom - stance)
         bn = _rotate(-psi, b_nom)
         reach = _rotate(-psi, swing - stance)
         left = side > 0
         lo: list[Sym] = [ca.SX(-p.length_max), ca.if_else(left, p.width_min, -p.width_max)]
         hi: list[Sym] = [ca.SX(p.length_max), ca.if_else(left, p.width_max, -p.width_min)]
-        t_lo = ca.fmax(p.t_min - elapsed, 0.0)
+        t_lo = ca.fmax(p.t_min - elapsed, p.t_react)
         t_hi = ca.fmax(p.t_max - elapsed, t_lo)
         tau_lo, tau_hi = ca.exp(w * t_lo), ca.exp(w * t_hi)
         tau_n = _clip(ca.exp(w * t_nom), tau_lo, tau_hi)
@@ -127,8 +143,12 @@ class StepAdjuster:
         gap = v - reach
         v = reach + gap * ca.fmin(1.0, p.v_swing * t_left / ca.fmax(ca.norm_2(gap), 1e-9))
         v = ca.vertcat(*(_clip(v[a], lo[a], hi[a]) for a in range(2)))
-        u = stance + _rotate(psi, v)
-        offset = stance + (dcm - stance) * tau - u
+        # in its last t_react the swing foot is landing: the step is left as planned
+        late = t_nom < p.t_react
+        u = ca.if_else(late, u_nom, stance + _rotate(psi, v))
+        tau = ca.if_else(late, ca.exp(w * t_nom), tau)
+        t_left = ca.if_else(late, t_nom, t_left)
+        offset = stance + (plan + _rotate(psi, excess) - stance) * tau - u
         return ca.Function(
             "step_adjust",
             [dcm, stance, swing, u_nom, b_nom, t_nom, elapsed, side, psi],

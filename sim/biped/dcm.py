@@ -64,8 +64,9 @@ Feet and weight share
 from __future__ import annotations
 
 import bisect
+import copy
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 import numpy as np
@@ -230,11 +231,33 @@ def _fit(rows: list[Vec], rhs: list[Vec]) -> Vec:
 
 @dataclass(frozen=True)
 class _Swing:
+    """One swing of ``foot`` from ``start`` to ``end`` over ``[t0, t1)``; ``replanned`` (time, position,
+    velocity, acceleration): the swing was given a new end or time then, and the state it was in
+    then fades into its new path by ``t1`` (a quintic correction), so it moves on without a jump."""
+
     foot: str
     t0: float
     t1: float
     start: Vec
     end: Vec
+    replanned: tuple[float, Vec, Vec, Vec] | None = None
+
+
+def _swings(start: dict[str, Vec], footholds: list[tuple[str, Vec]], lift_off: list[float], touch_down: list[float]):
+    """Each foot's swings, each from the foot's last foothold to its next."""
+    swings: dict[str, list[_Swing]] = {"l": [], "r": []}
+    last = dict(start)
+    for k, (foot, pos) in enumerate(footholds):
+        swings[foot].append(_Swing(foot, lift_off[k], touch_down[k], last[foot], pos))
+        last[foot] = pos
+    return swings
+
+
+def _quintic(p0: Vec, v0: Vec, a0: Vec, p1: Vec, span: float) -> Vec:
+    """Coefficients (6 x 3, low to high) of the quintic from (p0, v0, a0) to (p1, 0, 0) over ``span``."""
+    rows = [_poly_row(0.0, d, 6) for d in range(3)] + [_poly_row(span, d, 6) for d in range(3)]
+    zero = np.zeros_like(p0)
+    return _fit(rows, [p0, v0, a0, p1, zero, zero])
 
 
 def _min_jerk(s: float) -> tuple[float, float, float]:
@@ -258,6 +281,9 @@ class Plan:
     ``footholds`` (``(foot, position)`` per step), ``waypoints`` (VRP points: start
     middle, the stance feet, final middle), ``lift_off`` / ``touch_down`` times per
     step, and ``boundaries`` (segment start times and ``duration``).
+
+    :meth:`adjusted` gives the plan with the step in progress landing elsewhere or at another
+    time (the step adjuster's answer), the rest of the walk moved and delayed with it.
     """
 
     def __init__(
@@ -267,35 +293,51 @@ class Plan:
         start_right: npt.ArrayLike = (0.0, -0.1, 0.0),
     ) -> None:
         self.gait = gait
-        self.omega = w = gait.omega
-        lift = np.array([0.0, 0.0, gait.z_com])
+        self.omega = gait.omega
         self.start: dict[str, Vec] = {
             "l": np.array(start_left, dtype=float).reshape(3),
             "r": np.array(start_right, dtype=float).reshape(3),
         }
         mid = 0.5 * (self.start["l"] + self.start["r"])
         n = gait.steps
-
-        self.footholds: list[tuple[str, Vec]] = []
+        footholds: list[tuple[str, Vec]] = []
         for k in range(1, n + 1):
             foot = "r" if k % 2 else "l"
             side = 1.0 if foot == "l" else -1.0
             x = mid[0] + gait.stride * min(k, n - 1)
-            self.footholds.append((foot, np.array([x, mid[1] + side * gait.foot_y, mid[2]])))
-        final_mid = 0.5 * (self.footholds[-1][1] + (self.footholds[-2][1] if n > 1 else self.start["l"]))
+            footholds.append((foot, np.array([x, mid[1] + side * gait.foot_y, mid[2]])))
+        lift_off = [gait.t_start + k * gait.period for k in range(n)]
+        touch_down = [t + gait.t_ss for t in lift_off]
+        self._build(footholds, lift_off, touch_down)
+        self._swings = _swings(self.start, footholds, lift_off, touch_down)
+        self._swing_starts = {f: [s.t0 for s in sw] for f, sw in self._swings.items()}
 
-        stance = [self.start["l"]] + [p for _, p in self.footholds[:-1]]
-        stance_foot = ["l"] + [f for f, _ in self.footholds[:-1]]
+    def _build(
+        self,
+        footholds: list[tuple[str, Vec]],
+        lift_off: list[float],
+        touch_down: list[float],
+        since: tuple[float, Plan] | None = None,
+    ) -> None:
+        """The DCM plan of these steps: from rest at t = 0, or, with ``since = (t, old)``, ``old``'s
+        segments up to ``t`` and then this plan's, its CoM continuing from ``old``'s at ``t`` (``t``
+        in a single support)."""
+        gait, w = self.gait, self.omega
+        lift = np.array([0.0, 0.0, gait.z_com])
+        mid = 0.5 * (self.start["l"] + self.start["r"])
+        n = len(footholds)
+        self.footholds = footholds
+        final_mid = 0.5 * (footholds[-1][1] + (footholds[-2][1] if n > 1 else self.start["l"]))
+        stance = [self.start["l"]] + [p for _, p in footholds[:-1]]
+        stance_foot = ["l"] + [f for f, _ in footholds[:-1]]
         self.waypoints: list[Vec] = [mid + lift] + [p + lift for p in stance] + [final_mid + lift]
         r = self.waypoints
-
-        t_ss, t_ds, period = gait.t_ss, gait.t_ds, gait.period
-        lift_off = [gait.t_start + k * period for k in range(n)]
-        touch_down = [t + t_ss for t in lift_off]
-        self.duration = touch_down[-1] + gait.t_end
         self.lift_off, self.touch_down = lift_off, touch_down
+        self.duration = touch_down[-1] + gait.t_end
 
-        switch = [t + 0.5 * t_ds for t in touch_down[:-1]] + [touch_down[-1] + min(1.0 / w, 0.5 * gait.t_end)]
+        ds = [lift_off[k + 1] - touch_down[k] for k in range(n - 1)]
+        switch = [t + 0.5 * d for t, d in zip(touch_down[:-1], ds, strict=True)]
+        switch.append(touch_down[-1] + min(1.0 / w, 0.5 * gait.t_end))
         xi_switch = [r[n + 1]] * n
         for k in range(n - 1, 0, -1):
             xi_switch[k - 1] = r[k + 1] + math.exp(-w * (switch[k] - switch[k - 1])) * (xi_switch[k] - r[k + 1])
@@ -307,24 +349,40 @@ class Plan:
             e = xi_ss(k, t) - r[k + 1]
             return [e + r[k + 1], w * e, w * w * e]
 
-        segments: list[_Segment] = []
-        x0 = mid + lift
-        rows = [_poly_row(0.0, d, 6) for d in range(3)] + [_poly_row(gait.t_start, d, 6) for d in range(3)]
-        p = _fit(rows, [x0, np.zeros(3), np.zeros(3), *ss_state(0, lift_off[0])])
         share = [1.0 if f == "l" else 0.0 for f in stance_foot]
-        segments.append(_Segment(0.0, lift_off[0], p, np.zeros(3), x0, w, "ds", (0.5, share[0])))
+        # pieces as (t0, t1, DCM polynomial, exponential part at t0, phase, share ends), then the CoM
+        pieces: list[tuple[float, float, Vec, Vec, str, tuple[float, float]]] = []
+        x0 = mid + lift
+        rows = [_poly_row(0.0, d, 6) for d in range(3)] + [_poly_row(lift_off[0], d, 6) for d in range(3)]
+        p = _fit(rows, [x0, np.zeros(3), np.zeros(3), *ss_state(0, lift_off[0])])
+        pieces.append((0.0, lift_off[0], p, np.zeros(3), "ds", (0.5, share[0])))
         for k in range(n):
-            x0 = segments[-1].end_com()
-            xi0 = xi_ss(k, lift_off[k])
             phase = "ss-l" if stance_foot[k] == "l" else "ss-r"
             held = (share[k], share[k])
-            segments.append(_Segment(lift_off[k], touch_down[k], r[k + 1][None, :], xi0 - r[k + 1], x0, w, phase, held))
-            x0 = segments[-1].end_com()
+            pieces.append(
+                (lift_off[k], touch_down[k], r[k + 1][None, :], xi_ss(k, lift_off[k]) - r[k + 1], phase, held)
+            )
             if k < n - 1:
-                rows = [_poly_row(0.0, d, 6) for d in range(3)] + [_poly_row(t_ds, d, 6) for d in range(3)]
+                rows = [_poly_row(0.0, d, 6) for d in range(3)] + [_poly_row(ds[k], d, 6) for d in range(3)]
                 p = _fit(rows, [*ss_state(k, touch_down[k]), *ss_state(k + 1, lift_off[k + 1])])
-                ramp = (share[k], share[k + 1])
-                segments.append(_Segment(touch_down[k], lift_off[k + 1], p, np.zeros(3), x0, w, "ds", ramp))
+                pieces.append((touch_down[k], lift_off[k + 1], p, np.zeros(3), "ds", (share[k], share[k + 1])))
+
+        segments: list[_Segment] = []
+        if since is not None:
+            t_r, old = since
+            segments.extend(seg for seg in old.segments() if seg.t0 < t_r)
+            x0 = old.at(t_r).com
+            kept = []
+            for t0, t1, p, a, phase, sh in pieces:
+                if t1 <= t_r:
+                    continue
+                if t0 < t_r:  # the single support in progress, from t_r on
+                    a, t0 = a * math.exp(w * (t_r - t0)), t_r
+                kept.append((t0, t1, p, a, phase, sh))
+            pieces = kept
+        for t0, t1, p, a, phase, sh in pieces:
+            segments.append(_Segment(t0, t1, p, a, x0, w, phase, sh))
+            x0 = segments[-1].end_com()
         t_f = gait.t_end
         decay = math.exp(-w * t_f)
         com_row = (_poly_row(t_f, 0, 7) - decay * _poly_row(0.0, 0, 7)) @ _com_matrix(7, w)
@@ -332,16 +390,56 @@ class Plan:
         rest = r[n + 1]
         p = _fit(rows, [*ss_state(n - 1, touch_down[-1]), rest, np.zeros(3), np.zeros(3), rest - decay * x0])
         segments.append(_Segment(touch_down[-1], self.duration, p, np.zeros(3), x0, w, "ds", (share[-1], 0.5)))
-        self._segments = segments
+        self._segments: list[_Segment] = segments
         self._starts = [s.t0 for s in segments]
         self.boundaries: list[float] = [*self._starts, self.duration]
 
-        self._swings: dict[str, list[_Swing]] = {"l": [], "r": []}
-        last = dict(self.start)
-        for k, (foot, pos) in enumerate(self.footholds):
-            self._swings[foot].append(_Swing(foot, lift_off[k], touch_down[k], last[foot], pos))
-            last[foot] = pos
-        self._swing_starts = {f: [s.t0 for s in sw] for f, sw in self._swings.items()}
+    def segments(self) -> list[_Segment]:
+        """The plan's pieces in time order (a replanned plan's begin with those it was made from)."""
+        return self._segments
+
+    def step_at(self, t: float) -> int | None:
+        """The step whose single support holds ``t``, if any."""
+        k = bisect.bisect_right(self.lift_off, t) - 1
+        return k if k >= 0 and t < self.touch_down[k] else None
+
+    def adjusted(self, t: float, land: npt.ArrayLike, touch_down: float) -> Plan:
+        """This plan with the step in progress at ``t`` landing at ``land`` (x, y) at ``touch_down``: the
+        later footholds move with it and the later times are delayed by as much, the DCM and CoM are
+        planned anew from ``t`` (the CoM from this plan's there) and the swing foot goes from its
+        planned state at ``t`` to the new foothold."""
+        k = self.step_at(t)
+        if k is None:
+            raise BadValueError(f"no step is in single support at t = {t} s")
+        touch_down = float(touch_down)
+        if not touch_down > t:
+            raise BadValueError(f"the step must land after t = {t} s, not at {touch_down} s")
+        foot, old = self.footholds[k]
+        shift = np.zeros(3)
+        shift[0:2] = np.asarray(land, dtype=float).reshape(2) - old[0:2]
+        delay = touch_down - self.touch_down[k]
+        footholds = self.footholds[:k] + [(f, p + shift) for f, p in self.footholds[k:]]
+        lift_off = self.lift_off[: k + 1] + [x + delay for x in self.lift_off[k + 1 :]]
+        touch = self.touch_down[:k] + [x + delay for x in self.touch_down[k:]]
+        plan = copy.copy(self)
+        plan._build(footholds, lift_off, touch, since=(t, self))
+        pos, vel, acc = self._foot(foot, t)[0]
+        swings = _swings(self.start, footholds, lift_off, touch)
+        current = bisect.bisect_right(self._swing_starts[foot], t) - 1
+        swings[foot][current] = replace(swings[foot][current], replanned=(t, pos, vel, acc))
+        plan._swings = swings
+        plan._swing_starts = {f: [s.t0 for s in sw] for f, sw in swings.items()}
+        return plan
+
+    def _swing_path(self, sw: _Swing, t: float) -> FootState:
+        """The swing's own path at ``t``: min-jerk from its start to its end plus the lift."""
+        span = sw.t1 - sw.t0
+        s = (t - sw.t0) / span
+        h, dh, ddh = _min_jerk(s)
+        b, db, ddb = _bump(s)
+        delta = sw.end - sw.start
+        up = np.array([0.0, 0.0, self.gait.step_height])
+        return sw.start + h * delta + b * up, (dh * delta + db * up) / span, (ddh * delta + ddb * up) / span**2
 
     def _foot(self, foot: str, t: float) -> tuple[FootState, bool]:
         """Foot state at ``t`` and whether the foot is in contact."""
@@ -352,15 +450,13 @@ class Plan:
         sw = self._swings[foot][i]
         if t >= sw.t1:
             return (sw.end.copy(), zero, zero.copy()), True
-        span = sw.t1 - sw.t0
-        s = (t - sw.t0) / span
-        h, dh, ddh = _min_jerk(s)
-        b, db, ddb = _bump(s)
-        delta = sw.end - sw.start
-        up = np.array([0.0, 0.0, self.gait.step_height])
-        pos = sw.start + h * delta + b * up
-        vel = (dh * delta + db * up) / span
-        acc = (ddh * delta + ddb * up) / span**2
+        pos, vel, acc = self._swing_path(sw, t)
+        if sw.replanned is not None:  # plus a correction that fades from the state it was in to nothing
+            t_r, p0, v0, a0 = sw.replanned
+            q0, w0, b0 = self._swing_path(sw, t_r)
+            coef = _quintic(p0 - q0, v0 - w0, a0 - b0, np.zeros(3), sw.t1 - t_r)
+            for d, out in enumerate((pos, vel, acc)):
+                out += _poly_row(t - t_r, d, 6) @ coef
         return (pos, vel, acc), False
 
     def at(self, t: float) -> Ref:

@@ -43,6 +43,7 @@ class Scenario:
     push_t: float = 1.5  # ... from this time ...
     push_s: float = 0.1  # ... for this long
     push_dir_deg: float = 0.0  # the push's direction in the ground plane, from +x (forward) towards +y (left)
+    adjust: bool = False  # the step adjuster moves the swing foot's landing point and time from the measured DCM
     gait: Gait = field(default_factory=Gait)
 
 
@@ -138,6 +139,7 @@ def run(
 ) -> tuple[dict, Log]:
     """Simulate ``sc``; returns its metrics and the log."""
     frame_pose = controller.lib.functions["frame_pose"]  # the generated C: no symbolic model to build per run
+    step_adjust = controller.lib.functions["step_adjust"]
     q0 = start_pose(frame_pose)
     gait = replace(sc.gait, z_com=load_params().z_com)  # the controller's pendulum and the plan's agree
     feet = frame_pose(q=q0)["p"][1:3] - ANKLE_FROM_SOLE
@@ -157,14 +159,18 @@ def run(
         q_d = q0.copy()
         limits = np.array([j.effort for j in parse(urdf).moving], dtype=float)
         log = Log()
-        duration = t_max if t_max is not None else plan.duration
         fell = False
-        for k in range(round(duration / DT)):
+        # to the end of the plan, which a step adjustment may delay (at most twice the nominal walk)
+        limit = round(2 * plan.duration / DT)
+        k = -1
+        while (k := k + 1) < (round(t_max / DT) if t_max is not None else min(round(plan.duration / DT), limit)):
             t = k * DT
             q, v = robot.state()
             r = plan.at(t)
             ref = reference(r)
             tick = controller.step(q, v, ref)
+            if sc.adjust:
+                plan = adjust_step(plan, step_adjust, t, tick.dcm)
             log.tick_us.append(tick.wall_us)
             log.x.append(tick.x)
             ik_status, q_next, v_d = controller.ik(q_d, ref)
@@ -202,6 +208,38 @@ def run(
     finally:
         pb.disconnect(client)
     return metrics(sc, plan, log, fell), log
+
+
+#: [m], [s]: a step adjustment smaller than this in place and in time leaves the plan as it is
+ADJUST_TOL = (1e-3, 1e-3)
+
+
+def adjust_step(plan: Plan, step_adjust, t: float, dcm: np.ndarray) -> Plan:
+    """``plan`` with the step in single support at ``t`` moved where the generated step adjuster puts
+    it for the measured DCM ``dcm`` (x, y); the plan itself when no step is in single support or the
+    adjuster keeps it."""
+    k = plan.step_at(t)
+    if k is None:
+        return plan
+    foot, hold = plan.footholds[k]
+    stance = plan.start["l"] if k == 0 else plan.footholds[k - 1][1]
+    td = plan.touch_down[k]
+    b_nom = plan.at(np.nextafter(td, -np.inf)).dcm[0:2] - hold[0:2]
+    out = step_adjust(
+        dcm=dcm,
+        stance=stance[0:2],
+        swing=plan.at(t).feet[foot][0][0:2],
+        u_nom=hold[0:2],
+        b_nom=b_nom,
+        t_nom=td - t,
+        elapsed=t - plan.lift_off[k],
+        side=1.0 if foot == "l" else -1.0,
+        psi=0.0,
+    )
+    land, t_left = np.ravel(out["u"]), float(np.ravel(out["t_left"])[0])
+    if np.linalg.norm(land - hold[0:2]) <= ADJUST_TOL[0] and abs(t + t_left - td) <= ADJUST_TOL[1]:
+        return plan
+    return plan.adjusted(t, land, t + max(t_left, DT))
 
 
 def _total_cop(contacts) -> np.ndarray:
