@@ -281,7 +281,7 @@ def test_an_adjusted_step_moves_the_rest_of_the_walk_with_it() -> None:
     """The step adjuster's answer: the step in progress lands elsewhere and later; the later footholds
     move and the later times are delayed as much, the swing foot goes on smoothly from where it was,
     the CoM continues from where it was and the new plan is a DCM plan (xdd = omega^2 (x - r))."""
-    plan = Plan(Gait())
+    plan = Plan(Gait(ds_recover=1.0))  # the plan's double supports kept (checked below)
     t = 1.5  # in the first single support (the right foot swinging)
     k = plan.step_at(t)
     assert k == 0 and plan.step_at(plan.touch_down[0] + 0.01) is None
@@ -306,6 +306,8 @@ def test_an_adjusted_step_moves_the_rest_of_the_walk_with_it() -> None:
         r = new.at(s)
         np.testing.assert_allclose(r.com_acc, w2 * (r.com - r.vrp), atol=1e-9)
         np.testing.assert_allclose(r.dcm, r.com + r.com_vel / new.omega, atol=1e-12)
+    quick = Plan(Gait()).adjusted(t, land, plan.touch_down[0] + 0.1)
+    assert quick.lift_off[1] == pytest.approx(quick.touch_down[0] + Gait().ds_recover)
     with pytest.raises(BadValueError, match="single support"):
         plan.adjusted(0.5, land, 2.0)
     with pytest.raises(BadValueError, match="land after"):

@@ -88,7 +88,7 @@ static BIPED_NOINLINE void biped_step_adjust_part0(const biped_real** arg, biped
   a35=BIPED_LIT(1.2000000000000000e+00);
   a36=arg[6]? arg[6][0] : 0;
   a35=(a35-a36);
-  a37=BIPED_LIT(3.4999999999999998e-01);
+  a37=BIPED_LIT(2.5000000000000000e-01);
   a37=(a37-a36);
   a37=biped_step_adjust_fmax(a37,a01);
   a35=biped_step_adjust_fmax(a35,a37);

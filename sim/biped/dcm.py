@@ -102,6 +102,7 @@ class Gait:
     step_height: float = 0.06
     t_start: float = 1.0
     t_end: float = 1.5
+    ds_recover: float = 0.05  # after an adjusted step the next lifts off after at most this double support
 
     def __post_init__(self) -> None:
         if isinstance(self.steps, bool) or not isinstance(self.steps, int | np.integer) or self.steps < 1:
@@ -405,7 +406,8 @@ class Plan:
 
     def adjusted(self, t: float, land: npt.ArrayLike, touch_down: float) -> Plan:
         """This plan with the step in progress at ``t`` landing at ``land`` (x, y) at ``touch_down``: the
-        later footholds move with it and the later times are delayed by as much, the DCM and CoM are
+        later footholds move with it and the later times are delayed by as much (less what the next
+        double support is cut to ``gait.ds_recover``, when the step changed), the DCM and CoM are
         planned anew from ``t`` (the CoM from this plan's there) and the swing foot goes from its
         planned state at ``t`` to the new foothold."""
         k = self.step_at(t)
@@ -418,9 +420,11 @@ class Plan:
         shift = np.zeros(3)
         shift[0:2] = np.asarray(land, dtype=float).reshape(2) - old[0:2]
         delay = touch_down - self.touch_down[k]
+        if k + 1 < len(self.lift_off) and (delay or shift.any()):  # then lifts off after at most ds_recover
+            delay += min(0.0, self.gait.ds_recover - (self.lift_off[k + 1] - self.touch_down[k]))
         footholds = self.footholds[:k] + [(f, p + shift) for f, p in self.footholds[k:]]
         lift_off = self.lift_off[: k + 1] + [x + delay for x in self.lift_off[k + 1 :]]
-        touch = self.touch_down[:k] + [x + delay for x in self.touch_down[k:]]
+        touch = self.touch_down[:k] + [touch_down] + [x + delay for x in self.touch_down[k + 1 :]]
         plan = copy.copy(self)
         plan._build(footholds, lift_off, touch, since=(t, self))
         pos, vel, acc = self._foot(foot, t)[0]
