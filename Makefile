@@ -42,6 +42,7 @@ demo: env toolchain
 	$(BIN)/roughgen run-target sixtrack --vectors 20
 	$(BIN)/roughgen run-target rover --vectors 20
 	$(BIN)/roughgen run-target biped --vectors 20
+	$(BIN)/roughgen run-target biped --function step_adjust --vectors 20
 	$(BIN)/roughgen bench --quick
 	$(BIN)/roughgen sim all
 	$(BIN)/roughgen sweep rover-rollover

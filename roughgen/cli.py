@@ -241,10 +241,10 @@ def cmd_run_target(args: argparse.Namespace) -> int:
     (model,) = _models(args.model)
     robot = ROBOTS.get(model)
     replay = None
-    if args.replay and robot is not None and robot.replay is not None:
+    if args.function is None and args.replay and robot is not None and robot.replay is not None:
         say(f"logging {args.replay} ticks of the {model}'s simulation to replay")
         replay = robot.replay(args.replay)
-    report = target("cortex-m4").run(model, vectors=args.vectors, progress=say, replay=replay)
+    report = target("cortex-m4").run(model, vectors=args.vectors, progress=say, replay=replay, function=args.function)
     print(json.dumps(report, indent=2, sort_keys=True))
     return 0
 
@@ -438,6 +438,10 @@ def parser() -> argparse.ArgumentParser:
         default=REPLAY_TICKS,
         help=f"then this many consecutive ticks logged in the robot's simulation, in order (warm-started as on "
         f"the robot), 0..2000 (default {REPLAY_TICKS}; robots without such a log: none)",
+    )
+    s.add_argument(
+        "--function",
+        help="run this generated function on its own golden vectors instead of the step (no replay)",
     )
     s = add("bench", cmd_bench, "time generated C vs CasADi vs numpy; writes out/bench.json")
     s.add_argument("--quick", action="store_true", help="fewer repetitions; Pinocchio only if its harness is built")

@@ -79,6 +79,11 @@ def summary(out: Path, started: float | None = None) -> dict:
     """What the report shows, as data: the demo's duration, the target runs, the benchmark rows, the
     checks the test suite recorded, and each simulated robot's section."""
     deploy = {name: _load(out / "deploy" / name / "report.json") for name in model_names()}
+    for name in model_names():  # a generated function run on its own (run-target --function)
+        for f in sorted((out / "deploy").glob(f"{name}-*/report.json")):
+            d = _load(f)
+            if d and d.get("function"):
+                deploy[f"{name}: {d['function']}()"] = d
     bench = _load(out / "bench.json")
     checks_dir = out / "checks"
     checks = (

@@ -113,6 +113,21 @@ def test_run_target_single_matches_host_double(name):
     record("run_target" if name == "sixtrack" else f"run_target_{name}", report)
 
 
+@needs_qemu
+def test_run_target_runs_one_generated_function_on_its_own(tmp_path):
+    """``--function``: the biped's step adjuster on its own golden vectors, single on the target against
+    double on the host; a NaN input passes through the same on both, and a replay cannot be given."""
+    r = cli("run-target", "biped", "--function", "step_adjust", "--vectors", "20")
+    assert r.returncode == 0, r.stderr
+    report = json.loads((paths.out_dir() / "deploy" / "biped-step_adjust" / "report.json").read_text())
+    assert report["function"] == "step_adjust" and report["vectors"] == 20
+    assert report["status_mismatches"] == 0 and report["max_rel_err"] <= 1e-4
+    assert report["instr_per_step"] > 1000
+    record("run_target_biped_step_adjust", report)
+    bad = cli("run-target", "biped", "--function", "no_such", "--vectors", "5")
+    assert bad.returncode != 0 and "no input sampler for 'no_such'" in bad.stderr
+
+
 #: Single vs double for a QP-solving tick: the solver's active set and conditioning set the bound.
 TICK_BOUND = 5e-2
 

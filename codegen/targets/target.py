@@ -56,8 +56,10 @@ class Target:
         vectors: int,
         progress: Progress,
         replay: list[dict[str, np.ndarray]] | None = None,
+        function: str | None = None,
     ) -> dict:
-        """``model``'s golden vectors (and ``replay``) on the target against the host double build."""
+        """``model``'s golden vectors (and ``replay``; or one generated ``function``'s) on the target against
+        the host double build."""
         raise UnsupportedError(f"target '{self.name}' has no run against the host (run on cortex-m4)")
 
     def fuzz(self, model: str, out_dir: Path, *, iterations: int, seed: int, precision: str, mdef: ModelDef) -> Path:

@@ -42,7 +42,7 @@ from models.common.linalg import Sym
 
 #: Bisection steps on tau: the allowed interval (at most e^{omega t_max} wide) halves each step, to
 #: below 1e-12 of its width.
-BISECTIONS = 48
+BISECTIONS = 32
 #: Solves with the lower bound on the time raised to what the last solution needs to be reached.
 REACH_PASSES = 3
 

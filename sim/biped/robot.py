@@ -138,6 +138,11 @@ class Biped:
         )
 
 
+def total_mass(urdf: Path = URDF) -> float:
+    """The robot's mass [kg]: the sum of its links' masses in the URDF."""
+    return sum(float(m.get("value", "0")) for m in ET.parse(urdf).getroot().iter("mass"))
+
+
 def perturbed_urdf(dest: Path, extra_mass: float = 0.0, com_ahead: float = 0.0, urdf: Path = URDF) -> Path:
     """A copy of the URDF with ``extra_mass`` added to the torso and the whole robot's CoM moved
     ``com_ahead`` forward (by moving the torso's centre of mass): the simulated robot the model

@@ -1,5 +1,6 @@
 """The biped's sweep rows (:mod:`sim.sweep`): the 5-step walk with a 0.1 s push on the torso of a
-given magnitude and direction, in the middle of a single or a double support."""
+given magnitude and direction, in the middle of a single or a double support, its steps fixed by
+the plan or adjusted from the DCM (:mod:`models.biped.step`)."""
 
 from __future__ import annotations
 
@@ -13,6 +14,8 @@ from sim.biped.run import Scenario, run
 #: Pushes start after the walk's first step has begun (the initial double support is not a gait's).
 AFTER_S = 1.2
 PUSH_S = 0.1
+#: The sweep's ``stepping`` values: the plan's steps, or the step adjuster's.
+STEPPING = ("fixed", "adjusted")
 
 
 def push_start(gait: Gait, phase: str, push_s: float = PUSH_S, after: float = AFTER_S) -> float:
@@ -34,10 +37,14 @@ def _controller() -> WBCController:
 
 
 def row(scenario: str, params: dict, seed: int) -> dict:
-    """One walk: ``params`` ``push_n`` (N), ``direction_deg`` (from forward towards the left) and
-    ``phase`` (single or double support). The simulation is deterministic: ``seed`` is not used."""
+    """One walk: ``params`` ``push_n`` (N), ``direction_deg`` (from forward towards the left),
+    ``phase`` (single or double support) and ``stepping`` (fixed or adjusted). The simulation is
+    deterministic: ``seed`` is not used."""
     if scenario != "walk-push":
         raise BadValueError(f"the biped sweeps scenario 'walk-push', not '{scenario}'")
+    stepping = str(params.get("stepping", "fixed"))
+    if stepping not in STEPPING:
+        raise BadValueError(f"stepping must be one of {', '.join(STEPPING)}, not '{stepping}'")
     gait = Gait()
     sc = Scenario(
         "walk-push",
@@ -45,6 +52,7 @@ def row(scenario: str, params: dict, seed: int) -> dict:
         push_t=push_start(gait, str(params.get("phase", "single"))),
         push_s=PUSH_S,
         push_dir_deg=float(params.get("direction_deg", 0.0)),
+        adjust=stepping == "adjusted",
         gait=gait,
     )
     metrics, _ = run(sc, _controller())

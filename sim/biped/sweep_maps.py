@@ -1,4 +1,4 @@
-"""The biped's sweep maps (:mod:`sim.sweep`): the largest push survived per direction and phase."""
+"""The biped's sweep maps (:mod:`sim.sweep`): per direction, phase and stepping, the pushes survived."""
 
 from __future__ import annotations
 
@@ -7,31 +7,97 @@ from pathlib import Path
 
 import numpy as np
 
+from base.owned import write_file
+from sim.biped.robot import total_mass
+from sim.biped.sweep import STEPPING
+
+#: The nominal push scenario's impulse (30 N for 0.1 s) [N s].
+NOMINAL_NS = 3.0
+#: The impulse per kg of the robot that every direction should survive with the step adjuster [N s/kg].
+TARGET_NS_PER_KG = 0.3
+
+
+def held(rows: list[dict], phase: str, stepping: str, direction: float) -> tuple[float, float]:
+    """(every push up to this impulse survived, the largest impulse survived) [N s] for one cell; 0
+    where the smallest push already fell."""
+    cell = sorted(
+        (
+            r
+            for r in rows
+            if r["phase"] == phase and r.get("stepping", "fixed") == stepping and r["direction_deg"] == direction
+        ),
+        key=lambda r: r["impulse_ns"],
+    )
+    upto = 0.0
+    for r in cell:
+        if not r["survived"]:
+            break
+        upto = r["impulse_ns"]
+    best = max((r["impulse_ns"] for r in cell if r["survived"]), default=0.0)
+    return upto, best
+
+
+def table(rows: list[dict], mass: float) -> list[str]:
+    """Markdown: per phase and direction, the impulses held with the plan's steps and with the
+    adjuster's, per kg, and the ratio of the largest survived."""
+    dirs = sorted({r["direction_deg"] for r in rows})
+    steppings = [s for s in STEPPING if any(r.get("stepping", "fixed") == s for r in rows)]
+    top = max((r["impulse_ns"] for r in rows), default=0.0)
+    lines = [
+        f"Every push up to (largest survived) [N s], a 0.1 s push on the torso of the {mass:.1f} kg robot, pushes up "
+        f"to {top:g} N s; target with the adjuster {TARGET_NS_PER_KG:g} N s/kg = {TARGET_NS_PER_KG * mass:.1f} N s.",
+        "",
+        "| phase | direction [deg] | "
+        + " | ".join(f"{s} [N s] | {s} [N s/kg]" for s in steppings)
+        + " | largest, ratio |",
+        "|---|---|" + "---|---|" * len(steppings) + "---|",
+    ]
+    for phase in ("single", "double"):
+        for d in dirs:
+            cells, bests = [], []
+            for s in steppings:
+                upto, best = held(rows, phase, s, d)
+                cells.append(f"{upto:g} ({best:g}) | {upto / mass:.3f}")
+                bests.append(best)
+            ratio = f"{bests[-1] / bests[0]:.2f}" if len(bests) == 2 and bests[0] > 0 else "-"
+            lines.append(f"| {phase} | {d:g} | " + " | ".join(cells) + f" | {ratio} |")
+    return lines
+
 
 def maps(scenario: str, rows: list[dict], folder: Path) -> list[Path]:
-    """``push.png``: per direction and phase, the largest impulse the walk survived (all five steps,
-    no fall), on a polar plot, with the nominal 30 N x 0.1 s push."""
+    """``push.png``: per phase (one polar panel each), the impulse every push up to which the walk
+    survived (all five steps, no fall), by direction, with the plan's steps and with the step
+    adjuster's; the nominal 30 N x 0.1 s push and the adjuster's target beside them. ``push.md``:
+    the same as a table, per kg and with the largest impulse survived."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    fig = plt.figure(figsize=(6.5, 6))
-    ax = fig.add_subplot(projection="polar")
-    for phase, colour in (("single", "tab:blue"), ("double", "tab:orange")):
-        dirs = sorted({r["direction_deg"] for r in rows if r["phase"] == phase})
-        best = []
-        for d in dirs:
-            ok = [r["impulse_ns"] for r in rows if r["phase"] == phase and r["direction_deg"] == d and r["survived"]]
-            best.append(max(ok) if ok else 0.0)
-        if dirs:
+    mass = total_mass()
+    fig = plt.figure(figsize=(12, 6))
+    ring = np.linspace(0, 2 * math.pi, 100)
+    styles = {"fixed": ("tab:blue", "o-"), "adjusted": ("tab:green", "s-")}
+    for i, phase in enumerate(("single", "double")):
+        ax = fig.add_subplot(1, 2, i + 1, projection="polar")
+        for stepping in STEPPING:
+            dirs = sorted(
+                {r["direction_deg"] for r in rows if r["phase"] == phase and r.get("stepping", "fixed") == stepping}
+            )
+            if not dirs:
+                continue
+            upto = [held(rows, phase, stepping, d)[0] for d in dirs]
+            colour, style = styles[stepping]
             theta = np.radians([*dirs, dirs[0]])
-            ax.plot(theta, [*best, best[0]], "o-", color=colour, label=f"{phase} support")
-    ax.plot(np.linspace(0, 2 * math.pi, 100), np.full(100, 3.0), "k--", label="nominal 30 N x 0.1 s")
-    ax.set_theta_zero_location("N")  # type: ignore[attr-defined]  # forward up, left to the left
-    ax.set_title("largest torso impulse survived [N s], by direction (forward up)")
-    ax.legend(loc="lower left", bbox_to_anchor=(-0.15, -0.12))
+            ax.plot(theta, [*upto, upto[0]], style, color=colour, label=f"{stepping} steps")
+        ax.plot(ring, np.full(ring.size, NOMINAL_NS), "k--", lw=0.8, label=f"nominal {NOMINAL_NS:g} N s")
+        target = TARGET_NS_PER_KG * mass
+        ax.plot(ring, np.full(ring.size, target), ":", color="tab:red", label=f"target {target:.1f} N s")
+        ax.set_theta_zero_location("N")  # type: ignore[attr-defined]  # forward up, left to the left
+        ax.set_title(f"{phase} support")
+        ax.legend(loc="lower left", bbox_to_anchor=(-0.2, -0.15), fontsize=8)
+    fig.suptitle("every torso impulse up to this survived [N s], by direction (forward up)")
     path = folder / "push.png"
     fig.savefig(path, dpi=110)
     plt.close(fig)
-    return [path]
+    return [path, write_file(folder / "push.md", "\n".join(table(rows, mass)) + "\n")]

@@ -19,7 +19,7 @@ from codegen.registry import load_model
 from codegen.render import render
 from codegen.targets import cortex_m4
 from codegen.views import PortRef, c_real
-from models.common.spec import ModelDef, TargetTick
+from models.common.spec import ModelDef, Sampler, TargetTick
 
 PORT_FILES = ("port.c", "startup.c", "mps2_an386.ld")
 #: What the folder's own builds write (its Makefile, the CMake build, ``run-target``'s host build).
@@ -32,9 +32,18 @@ class DeployError(RoughgenError, RuntimeError):
     """The model is not generated, stale, or has no controller to run."""
 
 
-def golden_vectors(mdef: ModelDef, n: int, seed: int = 2024) -> tuple[str, list[dict[str, np.ndarray]]]:
-    """``n`` seeded input sets for the model's first controller; tick 3 carries a NaN (guard check)."""
-    if mdef.controllers:
+def golden_vectors(
+    mdef: ModelDef, n: int, seed: int = 2024, function: str | None = None
+) -> tuple[str, list[dict[str, np.ndarray]]]:
+    """``n`` seeded input sets for the model's first controller (or ``function``, one of its generated
+    functions, from its sampler); tick 3 carries a NaN (guard check)."""
+    if function is not None:
+        if function not in mdef.samplers:
+            known = ", ".join(sorted(mdef.samplers)) or "none"
+            raise DeployError(f"model '{mdef.name}' has no input sampler for '{function}' (it has: {known})")
+        sample: Sampler | None = mdef.samplers[function]
+        name = ""
+    elif mdef.controllers:
         sample, name = mdef.controllers[0].sample, mdef.controllers[0].name
     elif mdef.target_tick is not None:
         sample, name = mdef.target_tick.sample, ""
@@ -72,6 +81,25 @@ def _ctrl_context(manifest: dict, ctrl: str) -> dict:
         call=f"{c_name}_step(&mem_, &in, &out)",
         init=f"{c_name}_init(&mem_);",
         what=f"{c_name}_step()",
+        header="",
+    )
+
+
+def _function_context(manifest: dict, function: str) -> dict:
+    """The app context of one generated function, called once per golden vector."""
+    fn = manifest["functions"].get(function)
+    if fn is None:
+        raise DeployError(f"generated/{manifest['model']} has no function '{function}'")
+    c_name = fn["c_name"]
+    return _app_context(
+        [Port.from_json(p) for p in fn["inputs"]],
+        [Port.from_json(p) for p in fn["outputs"]],
+        decl="",
+        in_type=f"{c_name}_in",
+        out_type=f"{c_name}_out",
+        call=f"{c_name}(&in, &out)",
+        init="",
+        what=f"{c_name}()",
         header="",
     )
 
@@ -137,9 +165,11 @@ def deploy(
     force: bool = False,
     replay: list[dict[str, np.ndarray]] | None = None,
     mdef: ModelDef | None = None,
+    function: str | None = None,
 ) -> Path:
     """Write the project folder at ``out``, staged and swapped in (:mod:`base.owned`): a folder that
     exists is replaced only if it is empty or an earlier deploy's, unedited (``force``: edited too).
+    ``function``: the app calls this generated function on its golden vectors instead of the step.
 
     ``replay``: logged inputs of consecutive ticks of a run, which the app runs in order after the
     ``n_vectors`` golden vectors, from a fresh start (the tick's ``init`` again). ``mdef``: the model,
@@ -152,8 +182,12 @@ def deploy(
 
     if mdef is None:
         mdef = load_model(model)  # built once: building the biped's takes seconds
-    ctrl, vecs = golden_vectors(mdef, n_vectors)
-    if ctrl:
+    if function is not None and replay:
+        raise DeployError(f"replayed ticks are the step's inputs, not {function}'s: give one or the other")
+    ctrl, vecs = golden_vectors(mdef, n_vectors, function=function)
+    if function is not None:
+        c = _function_context(manifest, function)
+    elif ctrl:
         c = _ctrl_context(manifest, ctrl)
     else:
         tick = mdef.target_tick

@@ -128,8 +128,10 @@ def compare(target: dict, ref: dict) -> dict:
     if not pairs:
         return {"max_rel_err": float("nan"), "status_mismatches": mismatched}
     got, want = np.array([p[0] for p in pairs]), np.array([p[1] for p in pairs])
-    scale = np.maximum(np.abs(want), np.maximum(np.median(np.abs(want), axis=0), 1e-30))
-    return {"max_rel_err": float(np.max(np.abs(got - want) / scale)), "status_mismatches": mismatched}
+    scale = np.maximum(np.abs(want), np.maximum(np.nanmedian(np.abs(want), axis=0), 1e-30))
+    err = np.abs(got - want) / scale
+    err[np.isnan(got) & np.isnan(want)] = 0.0  # the same NaN on both sides (a NaN input passed through)
+    return {"max_rel_err": float(np.max(np.where(np.isnan(err), np.inf, err))), "status_mismatches": mismatched}
 
 
 def _spread(values: list[float]) -> dict:
@@ -176,18 +178,24 @@ def run_target(
     precision: str = "single",
     progress=lambda s: None,
     replay: list[dict[str, np.ndarray]] | None = None,
+    function: str | None = None,
 ) -> dict:
     """Deploy, cross-build, run under QEMU, run the host double build, compare; writes report.json.
 
     ``replay``: logged inputs of consecutive ticks of a run, run after the golden vectors from a fresh
-    start; the report's ``replay`` holds their figures (instructions per warm tick)."""
-    outdir = paths.out_dir() / "deploy" / model
+    start; the report's ``replay`` holds their figures (instructions per warm tick). ``function``: one
+    of the model's generated functions, run on its own golden vectors instead of the step (its report
+    in ``deploy/<model>-<function>``, its instructions per call as ``instr_per_step``)."""
+    outdir = paths.out_dir() / "deploy" / (model if function is None else f"{model}-{function}")
     replay = list(replay or [])
     more = f" and {len(replay)} replayed ticks" if replay else ""
-    progress(f"deploying {model} ({vectors} golden vectors{more}) to {outdir / 'project'}")
+    what = f"{function}: " if function else ""
+    progress(f"deploying {model} ({what}{vectors} golden vectors{more}) to {outdir / 'project'}")
     mdef = load_model(model)  # built once (the biped's takes seconds), for the deploy and the report
-    tick = mdef.target_tick
-    project = deploy(model, outdir / "project", precision=precision, n_vectors=vectors, replay=replay, mdef=mdef)
+    tick = None if function is not None else mdef.target_tick
+    project = deploy(
+        model, outdir / "project", precision=precision, n_vectors=vectors, replay=replay, mdef=mdef, function=function
+    )
     progress("cross-compiling with arm-none-eabi-gcc (and the host double build beside it)")
     with ThreadPoolExecutor(max_workers=1) as pool:  # the two builds share nothing but the sources
         host_build = pool.submit(host_app, project)
@@ -212,6 +220,7 @@ def run_target(
     flash, ram = _size(elf)
     report = {
         "model": model,
+        **({"function": function} if function is not None else {}),
         "precision": precision,
         "machine": cortex_m4.MACHINE,
         "vectors": vectors,

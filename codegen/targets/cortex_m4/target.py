@@ -40,8 +40,9 @@ class CortexM4(Target):
         vectors: int,
         progress: Progress,
         replay: list[dict[str, np.ndarray]] | None = None,
+        function: str | None = None,
     ) -> dict:
-        return run_target(model, vectors=vectors, progress=progress, replay=replay)
+        return run_target(model, vectors=vectors, progress=progress, replay=replay, function=function)
 
 
 TARGET = CortexM4()
