@@ -163,3 +163,28 @@ def test_a_push_is_answered_by_the_step_a_person_takes():
         # the adjusted step lands nearer the nominal offset than the plan's own step would
         plan_b = x["stance"] + (x["dcm"] - x["stance"]) * math.exp(OMEGA * x["t_nom"]) - x["u_nom"]
         assert np.linalg.norm(out["offset"] - x["b_nom"]) < 0.5 * np.linalg.norm(plan_b - x["b_nom"])
+
+
+def test_the_push_maps_count_every_push_up_to_the_first_fall():
+    from sim.biped.sweep_maps import held, table
+
+    def rows(stepping, survived):
+        return [
+            {"phase": "single", "stepping": stepping, "direction_deg": 0.0, "impulse_ns": i, "survived": ok}
+            for i, ok in zip((5.0, 10.0, 15.0, 20.0), survived, strict=True)
+        ]
+
+    data = rows("fixed", (True, False, True, False)) + rows("adjusted", (True, True, True, False))
+    assert held(data, "single", "fixed", 0.0) == (5.0, 15.0)  # a survival after a fall is not "up to"
+    assert held(data, "single", "adjusted", 0.0) == (15.0, 15.0)
+    assert held(rows("fixed", (False,) * 4), "single", "fixed", 0.0) == (0.0, 0.0)
+    lines = table(data, 62.0)
+    assert "| single | 0 | 5 (15) | 0.081 | 15 (15) | 0.242 | 1.00 |" in lines
+
+
+def test_the_push_sweep_refuses_an_unknown_stepping():
+    from base.errors import BadValueError
+    from sim.biped.sweep import row
+
+    with pytest.raises(BadValueError, match="stepping must be one of fixed, adjusted"):
+        row("walk-push", {"push_n": 10.0, "stepping": "hopping"}, 0)

@@ -27,6 +27,8 @@ def section(out: Path) -> list[str]:
         "Five steps of 0.30 m at 1.2 s per step. Tick = generated QP assembly + embedded dual active-set",
         "solve + torques, one C call (wall clock through ctypes on this machine; `roughgen bench` times it natively).",
         "Peak foot force counts after the first 0.3 s (the robot is dropped onto its soles at t = 0).",
+        "The step adjuster (`step_adjust`, generated C) moves the step in progress from the measured DCM in every",
+        "scenario; what the ankles can mend it leaves to them, so the unpushed walks keep the plan's steps.",
         "",
     ]
     if not runs:
@@ -45,6 +47,16 @@ def section(out: Path) -> list[str]:
             f"| {m['qp_time_us_median']:.0f} / {m['qp_time_us_p99']:.0f} | {cell(m.get('max_push_n'), 0)} |"
         )
     lines.append("")
+    push = out / "sweeps" / "biped-push" / "push.md"
+    if push.is_file():
+        lines += [
+            "### Pushes survived, the plan's steps against the step adjuster's (`roughgen sweep biped-push`)",
+            "",
+            *push.read_text().splitlines(),
+            "",
+            "Map: `out/sweeps/biped-push/push.png`.",
+            "",
+        ]
     if "walk" in runs and "walk-position" in runs:
         f, p = runs["walk"], runs["walk-position"]
         lines += [

@@ -43,7 +43,7 @@ class Scenario:
     push_t: float = 1.5  # ... from this time ...
     push_s: float = 0.1  # ... for this long
     push_dir_deg: float = 0.0  # the push's direction in the ground plane, from +x (forward) towards +y (left)
-    adjust: bool = False  # the step adjuster moves the swing foot's landing point and time from the measured DCM
+    adjust: bool = True  # the step adjuster moves the swing foot's landing point and time from the measured DCM
     gait: Gait = field(default_factory=Gait)
 
 
