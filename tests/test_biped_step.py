@@ -188,3 +188,36 @@ def test_the_push_sweep_refuses_an_unknown_stepping():
 
     with pytest.raises(BadValueError, match="stepping must be one of fixed, adjusted"):
         row("walk-push", {"push_n": 10.0, "stepping": "hopping"}, 0)
+
+
+def test_the_report_carries_the_push_sweeps_table(tmp_path):
+    import json
+
+    from sim.biped.report import section
+
+    run = tmp_path / "biped-walk"
+    run.mkdir()
+    metrics = {
+        "control": "torque",
+        "fell": False,
+        "steps_completed": 5,
+        "steps_planned": 5,
+        "rms_dcm_err_m": 1e-3,
+        "max_dcm_err_m": 9e-3,
+        "cop_outside_support_s": 0.0,
+        "cop_rate_rms_m_s": 0.1,
+        "peak_foot_force_n": 600.0,
+        "qp_fail_ticks": 0,
+        "qp_iterations_median": 1,
+        "qp_iterations_max": 3,
+        "qp_time_us_median": 20.0,
+        "qp_time_us_p99": 40.0,
+    }
+    (run / "metrics.json").write_text(json.dumps(metrics))
+    assert not any("Pushes survived" in line for line in section(tmp_path))
+    sweep = tmp_path / "sweeps" / "biped-push"
+    sweep.mkdir(parents=True)
+    (sweep / "push.md").write_text("| phase | direction [deg] |\n| single | 0 |\n")
+    lines = section(tmp_path)
+    at = next(i for i, line in enumerate(lines) if "Pushes survived" in line)
+    assert lines[at + 2 : at + 4] == ["| phase | direction [deg] |", "| single | 0 |"]
