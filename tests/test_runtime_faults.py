@@ -80,7 +80,7 @@ def test_sixtrack_commands_stay_within_actuator_limits(seed, slip_gain):
     use = np.abs(u) / np.r_[[SIXTRACK.v_track_max] * 2, [SIXTRACK.flipper_rate_max] * 6]
     assert np.all(use <= 1.0)
     if not slip_gain:  # the traction limit, when on, slows the belts further
-        assert np.max(use) == 1.0
+        assert np.max(use) == pytest.approx(1.0, rel=4 * np.finfo(float).eps)  # scaled to it, to round-off
 
 
 @pytest.mark.parametrize(
