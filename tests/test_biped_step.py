@@ -9,6 +9,7 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
+from base.errors import BadValueError
 from models.biped import load_params, load_step_params
 from models.biped.step import StepAdjuster, nominal_offset
 from models.common.rbd import GRAVITY
@@ -183,7 +184,6 @@ def test_the_push_maps_count_every_push_up_to_the_first_fall():
 
 
 def test_the_push_sweep_refuses_an_unknown_stepping():
-    from base.errors import BadValueError
     from sim.biped.sweep import row
 
     with pytest.raises(BadValueError, match="stepping must be one of fixed, adjusted"):
@@ -221,3 +221,24 @@ def test_the_report_carries_the_push_sweeps_table(tmp_path):
     lines = section(tmp_path)
     at = next(i for i, line in enumerate(lines) if "Pushes survived" in line)
     assert lines[at + 2 : at + 4] == ["| phase | direction [deg] |", "| single | 0 |"]
+
+
+def test_a_standing_plan_holds_the_rest_state_and_the_stand_sweep_tables_it():
+    from sim.biped.dcm import Gait, Plan
+    from sim.biped.sweep_maps import stand_table
+
+    plan = Plan.standing(Gait(), (0.0, 0.1, 0.0), (0.0, -0.1, 0.0), 4.0)
+    for t in (0.0, 1.0, 3.9):
+        r = plan.at(t)
+        np.testing.assert_allclose(r.com, [0.0, 0.0, Gait().z_com])
+        np.testing.assert_allclose(r.dcm, r.com)
+        np.testing.assert_allclose(r.com_vel, 0.0)
+        assert r.contact == (True, True) and r.phase == "ds" and r.support_share == 0.5
+    assert plan.step_at(1.0) is None and plan.duration == 4.0 and not plan.footholds
+    with pytest.raises(BadValueError, match="duration > 0"):
+        Plan.standing(Gait(), (0.0, 0.1, 0.0), (0.0, -0.1, 0.0), 0.0)
+    rows = [
+        {"direction_deg": 0.0, "impulse_ns": i, "survived": ok}
+        for i, ok in ((5.0, True), (10.0, True), (15.0, False), (20.0, True))
+    ]
+    assert "| 0 | 10 (20) | 0.161 |" in stand_table(rows, 62.0)

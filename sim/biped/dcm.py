@@ -395,6 +395,28 @@ class Plan:
         self._starts = [s.t0 for s in segments]
         self.boundaries: list[float] = [*self._starts, self.duration]
 
+    @classmethod
+    def standing(cls, gait: Gait, start_left: npt.ArrayLike, start_right: npt.ArrayLike, duration: float) -> Plan:
+        """A plan of no steps: standing still for ``duration`` [s], the CoM, the DCM and the VRP over the
+        middle of the feet."""
+        if not (math.isfinite(duration) and duration > 0.0):
+            raise BadValueError(f"a standing plan needs a duration > 0, got {duration!r}")
+        plan = cls.__new__(cls)
+        plan.gait, plan.omega = gait, gait.omega
+        plan.start = {
+            "l": np.array(start_left, dtype=float).reshape(3),
+            "r": np.array(start_right, dtype=float).reshape(3),
+        }
+        rest = 0.5 * (plan.start["l"] + plan.start["r"]) + np.array([0.0, 0.0, gait.z_com])
+        plan.footholds, plan.lift_off, plan.touch_down = [], [], []
+        plan.waypoints, plan.duration = [rest], float(duration)
+        plan._segments = [_Segment(0.0, plan.duration, rest[None, :], np.zeros(3), rest, plan.omega, "ds", (0.5, 0.5))]
+        plan._starts = [0.0]
+        plan.boundaries = [0.0, plan.duration]
+        plan._swings = {"l": [], "r": []}
+        plan._swing_starts = {"l": [], "r": []}
+        return plan
+
     def segments(self) -> list[_Segment]:
         """The plan's pieces in time order (a replanned plan's begin with those it was made from)."""
         return self._segments

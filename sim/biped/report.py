@@ -57,6 +57,9 @@ def section(out: Path) -> list[str]:
             "Map: `out/sweeps/biped-push/push.png`.",
             "",
         ]
+    stand = out / "sweeps" / "biped-stand" / "stand.md"
+    if stand.is_file():
+        lines += ["### Pushes stood through (`roughgen sweep biped-stand`)", "", *stand.read_text().splitlines(), ""]
     if "walk" in runs and "walk-position" in runs:
         f, p = runs["walk"], runs["walk-position"]
         lines += [

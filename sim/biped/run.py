@@ -44,6 +44,7 @@ class Scenario:
     push_s: float = 0.1  # ... for this long
     push_dir_deg: float = 0.0  # the push's direction in the ground plane, from +x (forward) towards +y (left)
     adjust: bool = True  # the step adjuster moves the swing foot's landing point and time from the measured DCM
+    stand: float = 0.0  # > 0: stand still this long [s] instead of walking
     gait: Gait = field(default_factory=Gait)
 
 
@@ -143,7 +144,10 @@ def run(
     q0 = start_pose(frame_pose)
     gait = replace(sc.gait, z_com=load_params().z_com)  # the controller's pendulum and the plan's agree
     feet = frame_pose(q=q0)["p"][1:3] - ANKLE_FROM_SOLE
-    plan = Plan(gait, start_left=feet[0], start_right=feet[1])
+    if sc.stand > 0.0:
+        plan = Plan.standing(gait, feet[0], feet[1], sc.stand)
+    else:
+        plan = Plan(gait, start_left=feet[0], start_right=feet[1])
     urdf = URDF
     if sc.extra_mass or sc.com_ahead:
         urdf = perturbed_urdf((out_dir or Path("out")) / f".{sc.name}.urdf", sc.extra_mass, sc.com_ahead)

@@ -1,6 +1,7 @@
-"""The biped's sweep rows (:mod:`sim.sweep`): the 5-step walk with a 0.1 s push on the torso of a
-given magnitude and direction, in the middle of a single or a double support, its steps fixed by
-the plan or adjusted from the DCM (:mod:`models.biped.step`)."""
+"""The biped's sweep rows (:mod:`sim.sweep`): a 0.1 s push on the torso of a given magnitude and
+direction, in the 5-step walk (``walk-push``: in the middle of a single or a double support, its
+steps fixed by the plan or adjusted from the DCM, :mod:`models.biped.step`) or standing still
+(``stand-push``)."""
 
 from __future__ import annotations
 
@@ -16,6 +17,9 @@ AFTER_S = 1.2
 PUSH_S = 0.1
 #: The sweep's ``stepping`` values: the plan's steps, or the step adjuster's.
 STEPPING = ("fixed", "adjusted")
+#: Standing: how long the robot stands, and when the push starts [s].
+STAND_S, STAND_PUSH_T = 4.0, 1.5
+SCENARIOS = ("walk-push", "stand-push")
 
 
 def push_start(gait: Gait, phase: str, push_s: float = PUSH_S, after: float = AFTER_S) -> float:
@@ -37,11 +41,24 @@ def _controller() -> WBCController:
 
 
 def row(scenario: str, params: dict, seed: int) -> dict:
-    """One walk: ``params`` ``push_n`` (N), ``direction_deg`` (from forward towards the left),
-    ``phase`` (single or double support) and ``stepping`` (fixed or adjusted). The simulation is
-    deterministic: ``seed`` is not used."""
-    if scenario != "walk-push":
-        raise BadValueError(f"the biped sweeps scenario 'walk-push', not '{scenario}'")
+    """One walk (or stand): ``params`` ``push_n`` (N), ``direction_deg`` (from forward towards the
+    left) and, walking, ``phase`` (single or double support) and ``stepping`` (fixed or adjusted).
+    The simulation is deterministic: ``seed`` is not used."""
+    if scenario not in SCENARIOS:
+        raise BadValueError(f"the biped sweeps scenarios {', '.join(SCENARIOS)}, not '{scenario}'")
+    if scenario == "stand-push":
+        stand = Scenario(
+            "stand-push",
+            push_n=float(params["push_n"]),
+            push_t=STAND_PUSH_T,
+            push_s=PUSH_S,
+            push_dir_deg=float(params.get("direction_deg", 0.0)),
+            stand=STAND_S,
+        )
+        metrics, _ = run(stand, _controller())
+        metrics["survived"] = not metrics["fell"]
+        metrics["impulse_ns"] = float(params["push_n"]) * PUSH_S
+        return metrics
     stepping = str(params.get("stepping", "fixed"))
     if stepping not in STEPPING:
         raise BadValueError(f"stepping must be one of {', '.join(STEPPING)}, not '{stepping}'")

@@ -19,12 +19,14 @@ TARGET_NS_PER_KG = 0.3
 
 def held(rows: list[dict], phase: str, stepping: str, direction: float) -> tuple[float, float]:
     """(every push up to this impulse survived, the largest impulse survived) [N s] for one cell; 0
-    where the smallest push already fell."""
+    where the smallest push already fell. Standing rows have neither phase nor stepping."""
     cell = sorted(
         (
             r
             for r in rows
-            if r["phase"] == phase and r.get("stepping", "fixed") == stepping and r["direction_deg"] == direction
+            if r.get("phase", phase) == phase
+            and r.get("stepping", stepping) == stepping
+            and r["direction_deg"] == direction
         ),
         key=lambda r: r["impulse_ns"],
     )
@@ -64,17 +66,38 @@ def table(rows: list[dict], mass: float) -> list[str]:
     return lines
 
 
+def stand_table(rows: list[dict], mass: float) -> list[str]:
+    """Markdown: standing still, per direction, the impulse every push up to which it stood through
+    (and the largest), per kg."""
+    dirs = sorted({r["direction_deg"] for r in rows})
+    top = max((r["impulse_ns"] for r in rows), default=0.0)
+    lines = [
+        f"Standing still, a 0.1 s push on the torso of the {mass:.1f} kg robot, pushes up to {top:g} N s: every "
+        "push up to (largest survived) [N s], without a step.",
+        "",
+        "| direction [deg] | up to (largest) [N s] | [N s/kg] |",
+        "|---|---|---|",
+    ]
+    for d in dirs:
+        upto, best = held(rows, "", "", d)
+        lines.append(f"| {d:g} | {upto:g} ({best:g}) | {upto / mass:.3f} |")
+    return lines
+
+
 def maps(scenario: str, rows: list[dict], folder: Path) -> list[Path]:
     """``push.png``: per phase (one polar panel each), the impulse every push up to which the walk
     survived (all five steps, no fall), by direction, with the plan's steps and with the step
     adjuster's; the nominal 30 N x 0.1 s push and the adjuster's target beside them. ``push.md``:
-    the same as a table, per kg and with the largest impulse survived."""
+    the same as a table, per kg and with the largest impulse survived. Standing (``stand-push``):
+    ``stand.md``, the table per direction."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
     mass = total_mass()
+    if scenario == "stand-push":
+        return [write_file(folder / "stand.md", "\n".join(stand_table(rows, mass)) + "\n")]
     fig = plt.figure(figsize=(12, 6))
     ring = np.linspace(0, 2 * math.pi, 100)
     styles = {"fixed": ("tab:blue", "o-"), "adjusted": ("tab:green", "s-")}
