@@ -11,7 +11,7 @@ import pytest
 
 from base.errors import BadValueError
 from models.biped import load_params, load_step_params
-from models.biped.step import StepAdjuster, nominal_offset
+from models.biped.step import StepAdjuster
 from models.common.rbd import GRAVITY
 
 P = load_step_params()
@@ -21,6 +21,12 @@ STEP = StepAdjuster(OMEGA, P).function()
 BARE = StepAdjuster(OMEGA, replace(P, ankle_x=0.0, ankle_y=0.0)).function()
 #: ... and with an unbounded swing speed too: its solution is the minimiser over the box alone
 FREE = StepAdjuster(OMEGA, replace(P, v_swing=1e9, ankle_x=0.0, ankle_y=0.0)).function()
+
+
+def nominal_offset(omega: float, stance, dcm, t_left: float, u):
+    """The DCM offset at touch-down of a plan whose DCM is ``dcm`` with ``t_left`` of single support
+    left over the stance foot ``stance``, landing at ``u`` (the pendulum's own motion, in closed form)."""
+    return stance + (dcm - stance) * math.exp(omega * t_left) - u
 
 
 def _walk(dcm_push=(0.0, 0.0), elapsed: float = 0.3, psi: float = 0.0) -> dict:
@@ -176,9 +182,10 @@ def test_the_push_maps_count_every_push_up_to_the_first_fall():
         ]
 
     data = rows("fixed", (True, False, True, False)) + rows("adjusted", (True, True, True, False))
-    assert held(data, "single", "fixed", 0.0) == (5.0, 15.0)  # a survival after a fall is not "up to"
-    assert held(data, "single", "adjusted", 0.0) == (15.0, 15.0)
-    assert held(rows("fixed", (False,) * 4), "single", "fixed", 0.0) == (0.0, 0.0)
+    assert held(data, 0.0, "single", "fixed") == (5.0, 15.0)  # a survival after a fall is not "up to"
+    assert held(data, 0.0, "single", "adjusted") == (15.0, 15.0)
+    assert held(rows("fixed", (False,) * 4), 0.0, "single", "fixed") == (0.0, 0.0)
+    assert held(data, 90.0, "single", "fixed") == (0.0, 0.0)  # no rows there
     lines = table(data, 62.0)
     assert "| single | 0 | 5 (15) | 0.081 | 15 (15) | 0.242 | 1.00 |" in lines
 
@@ -242,3 +249,25 @@ def test_a_standing_plan_holds_the_rest_state_and_the_stand_sweep_tables_it():
         for i, ok in ((5.0, True), (10.0, True), (15.0, False), (20.0, True))
     ]
     assert "| 0 | 10 (20) | 0.161 |" in stand_table(rows, 62.0)
+
+
+def test_a_nan_dcm_gives_a_nan_step_not_a_bounded_one():
+    x = _walk()
+    x["dcm"] = np.array([np.nan, 0.0])
+    out = _out(STEP, x)
+    assert np.isnan(out["u"]).all() and np.isnan(out["t_left"]).all()
+
+
+def test_the_loop_keeps_its_plan_on_a_nan_dcm_and_when_nothing_pushes():
+    from sim.biped.dcm import Gait, Plan
+    from sim.biped.run import adjust_step
+    from tests.conftest import library
+
+    fn = library("biped").functions["step_adjust"]
+    plan = Plan(Gait(z_com=load_params().z_com))  # the adjuster's pendulum
+    t = 1.4  # in the first single support
+    ref = plan.at(t)
+    assert adjust_step(plan, fn, ref, t, np.array([np.nan, np.nan])) is plan
+    assert adjust_step(plan, fn, ref, t, ref.dcm[0:2]) is plan  # on its plan: the plan's step
+    pushed = adjust_step(plan, fn, ref, t, ref.dcm[0:2] + np.array([0.05, 0.0]))
+    assert pushed is not plan and pushed.footholds[0][1][0] > plan.footholds[0][1][0]

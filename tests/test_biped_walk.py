@@ -34,6 +34,14 @@ def walk():
     return metrics, log
 
 
+def test_the_step_adjuster_leaves_the_unpushed_walk_as_planned(walk):
+    """The same two steps with the adjuster off (the walk fixture runs with it on): the same motion,
+    tick for tick, since what the ankles mend is left to them."""
+    _, with_adjuster = walk
+    _, fixed = run(Scenario("walk", adjust=False), WBCController(), t_max=T_MAX)
+    np.testing.assert_array_equal(np.asarray(with_adjuster.q), np.asarray(fixed.q))
+
+
 def test_walks_two_steps_without_falling(walk):
     metrics, _ = walk
     out = ROOT / "out" / "checks"

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import math
 from dataclasses import fields
 from pathlib import Path
 
@@ -14,7 +13,6 @@ from models.biped.ik import DT, IK, IKParams
 from models.biped.step import StepAdjuster, StepParams
 from models.biped.wbc import FEET, N_REF, WBC, WBCParams, ref_slices
 from models.common.params import ParamError, fraction, num, read_toml, reject_unknown
-from models.common.rbd import GRAVITY
 from models.common.spec import Inputs, ModelDef, Probe, TargetTick
 from models.common.urdf import parse
 from models.common.urdf_model import URDF_FILE, build, read_settings, select_frames
@@ -160,7 +158,7 @@ def load() -> ModelDef:
     ports = tick.ports(controller)
     wbc = controller.function()
     ik = IK(tree, ik_params).functions()
-    step = StepAdjuster(math.sqrt(GRAVITY / wbc_params.z_com), step_params).function()
+    step = StepAdjuster(wbc_params.omega, step_params).function()
     return ModelDef(
         name=NAME,
         functions=[*base.functions, wbc, *ik, step],

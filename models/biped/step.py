@@ -28,7 +28,8 @@ touch-down DCM by ``c (e^{omega T} - 1)``, so a deviation of the measured DCM fr
 ``c (1 - e^{-omega T})`` (``c`` = ``ankle_x`` / ``ankle_y``, per axis of the walking frame) is left
 to them and the step answers only what lies beyond. When nothing pushes the robot, the measured DCM
 is within that of the plan's, whose touch-down has offset ``b_nom`` at ``(u_nom, tau_nom)``: the
-solution is the plan's step, unchanged; ``offset`` is the touch-down offset of that excess.
+solution is the plan's step, unchanged; ``offset`` is the touch-down offset of that excess. A NaN
+input gives NaN outputs (the bounds inside would turn it into a finite step), for the caller to see.
 """
 
 from __future__ import annotations
@@ -65,14 +66,14 @@ class StepParams:
     ankle_y: float  # ... and sideways [m]
 
 
+def _clip(x: Sym, lo: Sym, hi: Sym) -> ca.SX:
+    return ca.fmin(hi, ca.fmax(lo, x))
+
+
 def _rotate(psi: Sym, v: Sym) -> ca.SX:
     """``v`` (2) turned by ``psi`` (from the walking frame to the world frame)."""
     c, s = ca.cos(psi), ca.sin(psi)
     return ca.vertcat(c * v[0] - s * v[1], s * v[0] + c * v[1])
-
-
-def _clip(x: Sym, lo: Sym, hi: Sym) -> ca.SX:
-    return ca.fmin(hi, ca.fmax(lo, x))
 
 
 class StepAdjuster:
@@ -149,16 +150,14 @@ class StepAdjuster:
         tau = ca.if_else(late, ca.exp(w * t_nom), tau)
         t_left = ca.if_else(late, t_nom, t_left)
         offset = stance + (plan + _rotate(psi, excess) - stance) * tau - u
+        inputs = [dcm, stance, swing, u_nom, b_nom, t_nom, elapsed, side, psi]
+        finite = ca.SX(1)
+        for e in ca.vertsplit(ca.vertcat(*inputs)):
+            finite = ca.logic_and(finite, ca.fabs(e) < ca.inf)
         return ca.Function(
             "step_adjust",
-            [dcm, stance, swing, u_nom, b_nom, t_nom, elapsed, side, psi],
-            [u, t_left, offset, tau],
+            inputs,
+            [ca.if_else(finite, out, math.nan) for out in (u, t_left, offset, tau)],
             ["dcm", "stance", "swing", "u_nom", "b_nom", "t_nom", "elapsed", "side", "psi"],
             ["u", "t_left", "offset", "tau"],
         )
-
-
-def nominal_offset(omega: float, stance: Sym, dcm: Sym, t_left: float, u: Sym) -> Sym:
-    """The DCM offset at touch-down of a plan whose DCM is ``dcm`` with ``t_left`` of single support
-    left over the stance foot ``stance``, landing at ``u``."""
-    return stance + (dcm - stance) * math.exp(omega * t_left) - u

@@ -76,6 +76,11 @@ class WBCParams:
     decay: float
     damping: float
 
+    @property
+    def omega(self) -> float:
+        """The linear inverted pendulum's frequency at the CoM height ``z_com`` [1/s]."""
+        return float(np.sqrt(GRAVITY / self.z_com))
+
 
 def sole_frames(foot: str) -> list[str]:
     return [f"{foot}_sole_{k}" for k in range(CORNERS)]
@@ -197,7 +202,7 @@ class WBC:
         g = p.gains
         w = p.weights
         # CoM: DCM P feedback (horizontal), PD on height
-        omega = np.sqrt(GRAVITY / p.z_com)
+        omega = p.omega
         dcm = com[0:2] + com_vel[0:2] / omega
         dcm_dot_cmd = r["dcm_vel"] + p.k_dcm * (r["dcm"] - dcm)
         vrp_cmd = dcm - dcm_dot_cmd / omega

@@ -113,6 +113,7 @@ class Gait:
             "foot_y": self.foot_y,
             "t_start": self.t_start,
             "t_end": self.t_end,
+            "ds_recover": self.ds_recover,
         }
         for name, value in positive.items():
             if not (math.isfinite(value) and value > 0.0):
@@ -232,19 +233,26 @@ def _fit(rows: list[Vec], rhs: list[Vec]) -> Vec:
 
 @dataclass(frozen=True)
 class _Swing:
-    """One swing of ``foot`` from ``start`` to ``end`` over ``[t0, t1)``; ``replanned`` (time, position,
-    velocity, acceleration): the swing was given a new end or time then, and the state it was in
-    then fades into its new path by ``t1`` (a quintic correction), so it moves on without a jump."""
+    """One swing of ``foot`` from ``start`` to ``end`` over ``[t0, t1)``; ``fade`` (time, coefficients):
+    the swing was given a new end or time then, and the difference between the state it was in and
+    its new path fades out by ``t1`` (a quintic, 6 x 3 coefficients from that time), so it moves on
+    without a jump."""
 
     foot: str
     t0: float
     t1: float
     start: Vec
     end: Vec
-    replanned: tuple[float, Vec, Vec, Vec] | None = None
+    fade: tuple[float, Vec] | None = None
 
 
-def _swings(start: dict[str, Vec], footholds: list[tuple[str, Vec]], lift_off: list[float], touch_down: list[float]):
+def _feet(left: npt.ArrayLike, right: npt.ArrayLike) -> dict[str, Vec]:
+    return {"l": np.array(left, dtype=float).reshape(3), "r": np.array(right, dtype=float).reshape(3)}
+
+
+def _swings(
+    start: dict[str, Vec], footholds: list[tuple[str, Vec]], lift_off: list[float], touch_down: list[float]
+) -> dict[str, list[_Swing]]:
     """Each foot's swings, each from the foot's last foothold to its next."""
     swings: dict[str, list[_Swing]] = {"l": [], "r": []}
     last = dict(start)
@@ -254,11 +262,11 @@ def _swings(start: dict[str, Vec], footholds: list[tuple[str, Vec]], lift_off: l
     return swings
 
 
-def _quintic(p0: Vec, v0: Vec, a0: Vec, p1: Vec, span: float) -> Vec:
-    """Coefficients (6 x 3, low to high) of the quintic from (p0, v0, a0) to (p1, 0, 0) over ``span``."""
+def _fade(p0: Vec, v0: Vec, a0: Vec, span: float) -> Vec:
+    """Coefficients (6 x 3, low to high) of the quintic from (p0, v0, a0) to rest at 0 over ``span``."""
     rows = [_poly_row(0.0, d, 6) for d in range(3)] + [_poly_row(span, d, 6) for d in range(3)]
     zero = np.zeros_like(p0)
-    return _fit(rows, [p0, v0, a0, p1, zero, zero])
+    return _fit(rows, [p0, v0, a0, zero, zero, zero])
 
 
 def _min_jerk(s: float) -> tuple[float, float, float]:
@@ -295,10 +303,7 @@ class Plan:
     ) -> None:
         self.gait = gait
         self.omega = gait.omega
-        self.start: dict[str, Vec] = {
-            "l": np.array(start_left, dtype=float).reshape(3),
-            "r": np.array(start_right, dtype=float).reshape(3),
-        }
+        self.start: dict[str, Vec] = _feet(start_left, start_right)
         mid = 0.5 * (self.start["l"] + self.start["r"])
         n = gait.steps
         footholds: list[tuple[str, Vec]] = []
@@ -331,6 +336,8 @@ class Plan:
         final_mid = 0.5 * (footholds[-1][1] + (footholds[-2][1] if n > 1 else self.start["l"]))
         stance = [self.start["l"]] + [p for _, p in footholds[:-1]]
         stance_foot = ["l"] + [f for f, _ in footholds[:-1]]
+        #: per step: the stance foot's sole centre during its single support
+        self.stance: list[Vec] = stance
         self.waypoints: list[Vec] = [mid + lift] + [p + lift for p in stance] + [final_mid + lift]
         r = self.waypoints
         self.lift_off, self.touch_down = lift_off, touch_down
@@ -345,6 +352,9 @@ class Plan:
 
         def xi_ss(k: int, t: float) -> Vec:
             return r[k + 1] + math.exp(w * (t - switch[k])) * (xi_switch[k] - r[k + 1])
+
+        #: per step: the DCM at its touch-down (VRP height), what its landing point's offset is taken from
+        self.touch_down_dcm: list[Vec] = [xi_ss(k, touch_down[k]) for k in range(n)]
 
         def ss_state(k: int, t: float) -> list[Vec]:
             e = xi_ss(k, t) - r[k + 1]
@@ -403,12 +413,10 @@ class Plan:
             raise BadValueError(f"a standing plan needs a duration > 0, got {duration!r}")
         plan = cls.__new__(cls)
         plan.gait, plan.omega = gait, gait.omega
-        plan.start = {
-            "l": np.array(start_left, dtype=float).reshape(3),
-            "r": np.array(start_right, dtype=float).reshape(3),
-        }
+        plan.start = _feet(start_left, start_right)
         rest = 0.5 * (plan.start["l"] + plan.start["r"]) + np.array([0.0, 0.0, gait.z_com])
         plan.footholds, plan.lift_off, plan.touch_down = [], [], []
+        plan.stance, plan.touch_down_dcm = [], []
         plan.waypoints, plan.duration = [rest], float(duration)
         plan._segments = [_Segment(0.0, plan.duration, rest[None, :], np.zeros(3), rest, plan.omega, "ds", (0.5, 0.5))]
         plan._starts = [0.0]
@@ -449,10 +457,12 @@ class Plan:
         touch = self.touch_down[:k] + [touch_down] + [x + delay for x in self.touch_down[k + 1 :]]
         plan = copy.copy(self)
         plan._build(footholds, lift_off, touch, since=(t, self))
-        pos, vel, acc = self._foot(foot, t)[0]
+        was = self._foot(foot, t)[0]
         swings = _swings(self.start, footholds, lift_off, touch)
         current = bisect.bisect_right(self._swing_starts[foot], t) - 1
-        swings[foot][current] = replace(swings[foot][current], replanned=(t, pos, vel, acc))
+        new = swings[foot][current]
+        p, v, a = (x - y for x, y in zip(was, self._swing_path(new, t), strict=True))
+        swings[foot][current] = replace(new, fade=(t, _fade(p, v, a, new.t1 - t)))
         plan._swings = swings
         plan._swing_starts = {f: [s.t0 for s in sw] for f, sw in swings.items()}
         return plan
@@ -477,10 +487,8 @@ class Plan:
         if t >= sw.t1:
             return (sw.end.copy(), zero, zero.copy()), True
         pos, vel, acc = self._swing_path(sw, t)
-        if sw.replanned is not None:  # plus a correction that fades from the state it was in to nothing
-            t_r, p0, v0, a0 = sw.replanned
-            q0, w0, b0 = self._swing_path(sw, t_r)
-            coef = _quintic(p0 - q0, v0 - w0, a0 - b0, np.zeros(3), sw.t1 - t_r)
+        if sw.fade is not None:  # plus what is left of the difference from the state it was in
+            t_r, coef = sw.fade
             for d, out in enumerate((pos, vel, acc)):
                 out += _poly_row(t - t_r, d, 6) @ coef
         return (pos, vel, acc), False

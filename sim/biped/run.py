@@ -9,6 +9,7 @@ the paper's comparison of position and force control.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 
@@ -21,7 +22,7 @@ from models.biped.wbc import REF_LAYOUT, ref_slices
 from models.common.rbd import GRAVITY
 from models.common.urdf import parse
 from sim.biped.control import WBCController
-from sim.biped.dcm import FOOT_LENGTH, FOOT_WIDTH, Gait, Plan
+from sim.biped.dcm import FOOT_LENGTH, FOOT_WIDTH, Gait, Plan, Ref
 from sim.biped.robot import URDF, Biped, perturbed_urdf
 
 DT = 1e-3
@@ -165,16 +166,17 @@ def run(
         log = Log()
         fell = False
         # to the end of the plan, which a step adjustment may delay (at most twice the nominal walk)
-        limit = round(2 * plan.duration / DT)
-        k = -1
-        while (k := k + 1) < (round(t_max / DT) if t_max is not None else min(round(plan.duration / DT), limit)):
+        longest = round((t_max if t_max is not None else 2 * plan.duration) / DT)
+        k = 0
+        while k < (longest if t_max is not None else min(round(plan.duration / DT), longest)):
             t = k * DT
+            k += 1
             q, v = robot.state()
             r = plan.at(t)
             ref = reference(r)
             tick = controller.step(q, v, ref)
             if sc.adjust:
-                plan = adjust_step(plan, step_adjust, t, tick.dcm)
+                plan = adjust_step(plan, step_adjust, r, t, tick.dcm)
             log.tick_us.append(tick.wall_us)
             log.x.append(tick.x)
             ik_status, q_next, v_d = controller.ik(q_d, ref)
@@ -218,29 +220,29 @@ def run(
 ADJUST_TOL = (1e-3, 1e-3)
 
 
-def adjust_step(plan: Plan, step_adjust, t: float, dcm: np.ndarray) -> Plan:
-    """``plan`` with the step in single support at ``t`` moved where the generated step adjuster puts
-    it for the measured DCM ``dcm`` (x, y); the plan itself when no step is in single support or the
-    adjuster keeps it."""
+def adjust_step(plan: Plan, step_adjust, ref: Ref, t: float, dcm: np.ndarray) -> Plan:
+    """``plan`` (``ref`` its references at ``t``) with the step in single support at ``t`` moved where
+    the generated step adjuster puts it for the measured DCM ``dcm`` (x, y); the plan itself when no
+    step is in single support, the adjuster keeps it, or its answer is not finite (a NaN measurement)."""
     k = plan.step_at(t)
     if k is None:
         return plan
     foot, hold = plan.footholds[k]
-    stance = plan.start["l"] if k == 0 else plan.footholds[k - 1][1]
     td = plan.touch_down[k]
-    b_nom = plan.at(np.nextafter(td, -np.inf)).dcm[0:2] - hold[0:2]
     out = step_adjust(
         dcm=dcm,
-        stance=stance[0:2],
-        swing=plan.at(t).feet[foot][0][0:2],
+        stance=plan.stance[k][0:2],
+        swing=ref.feet[foot][0][0:2],
         u_nom=hold[0:2],
-        b_nom=b_nom,
+        b_nom=plan.touch_down_dcm[k][0:2] - hold[0:2],
         t_nom=td - t,
         elapsed=t - plan.lift_off[k],
         side=1.0 if foot == "l" else -1.0,
         psi=0.0,
     )
     land, t_left = np.ravel(out["u"]), float(np.ravel(out["t_left"])[0])
+    if not (np.all(np.isfinite(land)) and math.isfinite(t_left)):
+        return plan
     if np.linalg.norm(land - hold[0:2]) <= ADJUST_TOL[0] and abs(t + t_left - td) <= ADJUST_TOL[1]:
         return plan
     return plan.adjusted(t, land, t + max(t_left, DT))

@@ -5,6 +5,7 @@ steps fixed by the plan or adjusted from the DCM, :mod:`models.biped.step`) or s
 
 from __future__ import annotations
 
+from dataclasses import replace
 from functools import cache
 
 from base.errors import BadValueError
@@ -46,32 +47,19 @@ def row(scenario: str, params: dict, seed: int) -> dict:
     The simulation is deterministic: ``seed`` is not used."""
     if scenario not in SCENARIOS:
         raise BadValueError(f"the biped sweeps scenarios {', '.join(SCENARIOS)}, not '{scenario}'")
-    if scenario == "stand-push":
-        stand = Scenario(
-            "stand-push",
-            push_n=float(params["push_n"]),
-            push_t=STAND_PUSH_T,
-            push_s=PUSH_S,
-            push_dir_deg=float(params.get("direction_deg", 0.0)),
-            stand=STAND_S,
-        )
-        metrics, _ = run(stand, _controller())
-        metrics["survived"] = not metrics["fell"]
-        metrics["impulse_ns"] = float(params["push_n"]) * PUSH_S
-        return metrics
-    stepping = str(params.get("stepping", "fixed"))
-    if stepping not in STEPPING:
-        raise BadValueError(f"stepping must be one of {', '.join(STEPPING)}, not '{stepping}'")
-    gait = Gait()
-    sc = Scenario(
-        "walk-push",
+    push = Scenario(
+        scenario,
         push_n=float(params["push_n"]),
-        push_t=push_start(gait, str(params.get("phase", "single"))),
         push_s=PUSH_S,
         push_dir_deg=float(params.get("direction_deg", 0.0)),
-        adjust=stepping == "adjusted",
-        gait=gait,
     )
+    if scenario == "stand-push":
+        sc = replace(push, push_t=STAND_PUSH_T, stand=STAND_S)
+    else:
+        stepping = str(params.get("stepping", "fixed"))
+        if stepping not in STEPPING:
+            raise BadValueError(f"stepping must be one of {', '.join(STEPPING)}, not '{stepping}'")
+        sc = replace(push, push_t=push_start(Gait(), str(params.get("phase", "single"))), adjust=stepping == "adjusted")
     metrics, _ = run(sc, _controller())
     metrics["survived"] = bool(not metrics["fell"] and metrics["steps_completed"] == metrics["steps_planned"])
     metrics["impulse_ns"] = float(params["push_n"]) * PUSH_S

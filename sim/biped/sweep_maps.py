@@ -17,17 +17,14 @@ NOMINAL_NS = 3.0
 TARGET_NS_PER_KG = 0.3
 
 
-def held(rows: list[dict], phase: str, stepping: str, direction: float) -> tuple[float, float]:
-    """(every push up to this impulse survived, the largest impulse survived) [N s] for one cell; 0
-    where the smallest push already fell. Standing rows have neither phase nor stepping."""
+def held(
+    rows: list[dict], direction: float, phase: str | None = None, stepping: str | None = None
+) -> tuple[float, float]:
+    """(every push up to this impulse survived, the largest impulse survived) [N s] for the rows of
+    one direction (and ``phase`` and ``stepping``, when given); 0 where the smallest push already fell."""
+    want = {"direction_deg": direction, "phase": phase, "stepping": stepping}
     cell = sorted(
-        (
-            r
-            for r in rows
-            if r.get("phase", phase) == phase
-            and r.get("stepping", stepping) == stepping
-            and r["direction_deg"] == direction
-        ),
+        (r for r in rows if all(v is None or r.get(k) == v for k, v in want.items())),
         key=lambda r: r["impulse_ns"],
     )
     upto = 0.0
@@ -58,7 +55,7 @@ def table(rows: list[dict], mass: float) -> list[str]:
         for d in dirs:
             cells, bests = [], []
             for s in steppings:
-                upto, best = held(rows, phase, s, d)
+                upto, best = held(rows, d, phase, s)
                 cells.append(f"{upto:g} ({best:g}) | {upto / mass:.3f}")
                 bests.append(best)
             ratio = f"{bests[-1] / bests[0]:.2f}" if len(bests) == 2 and bests[0] > 0 else "-"
@@ -79,7 +76,7 @@ def stand_table(rows: list[dict], mass: float) -> list[str]:
         "|---|---|---|",
     ]
     for d in dirs:
-        upto, best = held(rows, "", "", d)
+        upto, best = held(rows, d)
         lines.append(f"| {d:g} | {upto:g} ({best:g}) | {upto / mass:.3f} |")
     return lines
 
@@ -109,7 +106,7 @@ def maps(scenario: str, rows: list[dict], folder: Path) -> list[Path]:
             )
             if not dirs:
                 continue
-            upto = [held(rows, phase, stepping, d)[0] for d in dirs]
+            upto = [held(rows, d, phase, stepping)[0] for d in dirs]
             colour, style = styles[stepping]
             theta = np.radians([*dirs, dirs[0]])
             ax.plot(theta, [*upto, upto[0]], style, color=colour, label=f"{stepping} steps")
