@@ -363,3 +363,34 @@ def test_a_recovery_step_from_standing_lands_closes_and_comes_to_rest() -> None:
         stand.recovery(t, "r", land, t, t + 0.4)
     with pytest.raises(BadValueError, match="foot"):
         stand.recovery(t, "x", land, t + 0.1, t + 0.4)
+
+
+def test_a_step_lifted_sooner_moves_the_rest_of_the_walk_earlier() -> None:
+    """A double support cut short: the next step lifts off when told and lands as much sooner, the
+    footholds stay, the references go on from the old plan's without a jump (the weight share too),
+    the DCM plan holds after the cut and the foot is still on the ground until it lifts."""
+    plan = Plan(Gait())
+    t = plan.touch_down[0] + 0.05  # in the double support after the first step
+    assert plan.next_step(t) == 1 and plan.next_step(1.5) is None and plan.next_step(0.5) is None
+    new = plan.lifted(t, t + 0.02)
+    shift = t + 0.02 - plan.lift_off[1]
+    assert shift < -0.1
+    np.testing.assert_allclose(np.subtract(new.lift_off[1:], plan.lift_off[1:]), shift, atol=1e-12)
+    np.testing.assert_allclose(np.subtract(new.touch_down[1:], plan.touch_down[1:]), shift, atol=1e-12)
+    assert new.touch_down[0] == plan.touch_down[0] and new.lift_off[0] == plan.lift_off[0]
+    for (f0, p0), (f1, p1) in zip(plan.footholds, new.footholds, strict=True):
+        assert f0 == f1
+        np.testing.assert_array_equal(p0, p1)
+    before, after = plan.at(t), new.at(t)
+    for name in ("com", "com_vel", "dcm", "dcm_vel", "vrp"):
+        np.testing.assert_allclose(getattr(after, name), getattr(before, name), atol=1e-9)
+    assert after.support_share == pytest.approx(before.support_share)
+    assert all(new.at(t + 0.015).contact) and not new.at(t + 0.05).contact[0]  # the left foot lifts
+    w2 = new.omega**2
+    for s in np.linspace(t + 0.005, new.duration - 0.005, 60):
+        r = new.at(s)
+        np.testing.assert_allclose(r.com_acc, w2 * (r.com - r.vrp), atol=1e-9)
+    with pytest.raises(BadValueError, match="double support"):
+        plan.lifted(1.5, 1.6)
+    with pytest.raises(BadValueError, match="lift_off"):
+        plan.lifted(t, plan.lift_off[1] + 0.1)

@@ -14,7 +14,7 @@ from models.biped import load_params, load_step_params
 from models.biped.step import StepAdjuster
 from models.common.rbd import GRAVITY
 from sim.biped.dcm import Gait, Plan
-from sim.biped.run import recovery_step
+from sim.biped.run import lift_sooner, recovery_step
 
 P = load_step_params()
 OMEGA = math.sqrt(GRAVITY / load_params().z_com)
@@ -332,3 +332,27 @@ def test_the_stand_sweep_draws_its_map_and_writes_its_table(tmp_path):
     assert [p.name for p in written] == ["stand.png", "stand.md"]
     assert (tmp_path / "stand.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     assert "| 0 | 15 (15) | 0.242 | 0 | 20 (20) |" in (tmp_path / "stand.md").read_text()
+
+
+def test_a_push_towards_the_stance_foot_in_double_support_lifts_the_next_step_sooner() -> None:
+    """``lift_sooner``: no change within ``early_dcm`` of the plan's DCM, for a DCM still on the swing
+    foot's side of the stance foot or over it, on NaN, or in a single support; a DCM pushed near the
+    stance sole's outer edge (``early_margin``) or beyond it lifts the swing foot ``early_lead`` from now."""
+    gait = Gait()
+    plan = Plan(gait)
+    t = plan.touch_down[0] + 0.05  # the left foot lifts next; the right foot (y -0.1) will stand
+    ref = plan.at(t)
+    here = ref.dcm[0:2]
+    assert lift_sooner(plan, ref, t, here) is plan
+    assert lift_sooner(plan, ref, t, here + np.array([0.0, 0.02])) is plan  # within early_dcm
+    assert lift_sooner(plan, ref, t, here + np.array([0.0, 0.1])) is plan  # pushed towards the swing foot
+    assert lift_sooner(plan, ref, t, np.array([here[0], np.nan])) is plan
+    assert lift_sooner(plan, plan.at(1.5), 1.5, here - np.array([0.0, 0.2])) is plan  # single support
+    pushed = here.copy()
+    pushed[1] = plan.stance[1][1]  # over the right foot: its ankle still holds it
+    assert lift_sooner(plan, ref, t, pushed) is plan
+    pushed[1] = plan.stance[1][1] - 0.05  # near its outer edge
+    sooner = lift_sooner(plan, ref, t, pushed)
+    assert sooner.lift_off[1] == pytest.approx(t + gait.early_lead)
+    at_edge = lift_sooner(sooner, sooner.at(t + 0.01), t + 0.01, pushed)
+    assert at_edge is sooner  # already lifting within early_lead

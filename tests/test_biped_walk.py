@@ -20,8 +20,9 @@ from models.biped import HERE, load_params
 from models.biped.wbc import WBC
 from models.common.urdf import parse
 from sim.biped.control import WBCController
+from sim.biped.dcm import Gait
 from sim.biped.run import Scenario, run
-from sim.biped.sweep import PUSH_S, REST_SPEED, STAND_PUSH_T, STAND_S
+from sim.biped.sweep import PUSH_S, REST_SPEED, STAND_PUSH_T, STAND_S, push_start
 from tests.conftest import ROOT
 
 daqp = pytest.importorskip("daqp")
@@ -134,3 +135,18 @@ def test_standing_a_push_past_the_ankles_is_answered_by_two_steps_and_the_robot_
     assert stepped["end_speed_m_s"] < REST_SPEED  # the pelvis at rest over the last 0.2 s
     pelvis = np.asarray(log.q)[:, 0:2]
     assert np.linalg.norm(pelvis[-1] - pelvis[0]) > 0.1  # it moved to get there: steps, not the ankles
+
+
+def test_walking_a_push_towards_the_stance_side_in_double_support_is_met_by_lifting_sooner():
+    """Walking, an 18.6 N s push back and to the right in the double support before the left foot
+    lifts: waiting for the plan's lift-off, the robot falls; lifting the left foot as the DCM nears
+    the right sole's outer edge (``lift_sooner``), it walks all five steps."""
+    controller = WBCController()
+    gait = Gait()
+    push = Scenario(
+        "walk", push_n=186.0, push_t=push_start(gait, "double"), push_s=PUSH_S, push_dir_deg=225.0, gait=gait
+    )
+    waited, _ = run(replace(push, gait=replace(gait, early_dcm=10.0)), controller)  # never lifts sooner
+    sooner, _ = run(push, controller)
+    assert waited["fell"]
+    assert not sooner["fell"] and sooner["steps_completed"] == sooner["steps_planned"] == gait.steps

@@ -69,7 +69,7 @@ CASES = [
     ("sixtrack", r"^body_size_m = .*$", "body_size_m = [1.6, 0.0, 0.35]", r"\[inertia\] body_size_m must be three"),
     ("rover", r"^Kd_per_m = 0.8", "Kd_per_m = -0.8", r"\[control\] Kd_per_m must be > 0"),
     ("biped", r"^gain = 20.0", "gain = 1000.0", r"\[ik\] gain \* DT = 1 must be < 1"),
-    ("biped", r"^k_dcm = 3.0", "k_dcm = 0.0", r"\[dcm\] k_dcm must be > 0"),
+    ("biped", r"^k_dcm = 10.0", "k_dcm = 0.0", r"\[dcm\] k_dcm must be > 0"),
 ]  # fmt: skip
 
 

@@ -110,6 +110,13 @@ class Gait:
     recover_margin: float = 0.01
     recover_shift: float = 0.1
     recover_ss: float = 0.5
+    #: walking, in a double support the next step lifts off after early_lead [s] once the measured DCM
+    #: is early_dcm [m] from the plan's and less than early_margin [m] inside the next stance sole's
+    #: edge away from the swing foot, or beyond it (a push there: the swing foot must land beside the
+    #: stance foot so that the stance foot can step out)
+    early_dcm: float = 0.03
+    early_margin: float = 0.03
+    early_lead: float = 0.02
 
     def __post_init__(self) -> None:
         if isinstance(self.steps, bool) or not isinstance(self.steps, int | np.integer) or self.steps < 1:
@@ -124,6 +131,8 @@ class Gait:
             "recover_dcm": self.recover_dcm,
             "recover_shift": self.recover_shift,
             "recover_ss": self.recover_ss,
+            "early_dcm": self.early_dcm,
+            "early_lead": self.early_lead,
         }
         for name, value in positive.items():
             if not (math.isfinite(value) and value > 0.0):
@@ -132,6 +141,8 @@ class Gait:
             raise BadValueError(f"Gait.ds_fraction must lie strictly between 0 and 1, got {self.ds_fraction!r}")
         if not math.isfinite(self.stride):
             raise BadValueError(f"Gait.stride must be finite, got {self.stride!r}")
+        if not (math.isfinite(self.early_margin) and 0.0 <= self.early_margin <= FOOT_WIDTH):
+            raise BadValueError(f"Gait.early_margin must lie in [0, {FOOT_WIDTH}] m, got {self.early_margin!r}")
         if not (math.isfinite(self.recover_margin) and self.recover_margin >= 0.0):
             raise BadValueError(f"Gait.recover_margin must be a finite value >= 0, got {self.recover_margin!r}")
         if not (math.isfinite(self.step_height) and self.step_height >= 0.0):
@@ -549,6 +560,29 @@ class Plan:
         p, v, a = (x - y for x, y in zip(was, self._swing_path(new, t), strict=True))
         swings[foot][current] = replace(new, fade=(t, _fade(p, v, a, new.t1 - t)))
         plan._set_swings(swings)
+        return plan
+
+    def next_step(self, t: float) -> int | None:
+        """The step that lifts off next, when ``t`` is in the double support before it."""
+        k = bisect.bisect_right(self.touch_down, t) - 1
+        return k + 1 if 0 <= k < len(self.lift_off) - 1 and t < self.lift_off[k + 1] else None
+
+    def lifted(self, t: float, lift_off: float) -> Plan:
+        """This plan with the step that lifts off next after the double support at ``t`` lifting off at
+        ``lift_off`` instead (sooner), the rest of the walk moved as much earlier; the DCM and CoM are
+        planned anew from ``t``, the double support's rest from the old plan's DCM state there."""
+        j = self.next_step(t)
+        if j is None:
+            raise BadValueError(f"no step waits in double support at t = {t} s")
+        lift_off = float(lift_off)
+        if not (t < lift_off <= self.lift_off[j]):
+            raise BadValueError(f"need t < lift_off <= {self.lift_off[j]} s, got {t}, {lift_off}")
+        shift = lift_off - self.lift_off[j]
+        lifts = self.lift_off[:j] + [x + shift for x in self.lift_off[j:]]
+        touches = self.touch_down[:j] + [x + shift for x in self.touch_down[j:]]
+        plan = copy.copy(self)
+        plan._build(self.footholds, lifts, touches, since=(t, self))
+        plan._set_swings(_swings(self.start, self.footholds, lifts, touches))
         return plan
 
     def _swing_path(self, sw: _Swing, t: float) -> FootState:

@@ -177,6 +177,7 @@ def run(
             tick = controller.step(q, v, ref)
             if sc.adjust:
                 plan = adjust_step(plan, step_adjust, r, t, tick.dcm)
+                plan = lift_sooner(plan, r, t, tick.dcm)
                 if sc.stand > 0.0:
                     plan = recovery_step(plan, r, t, tick.dcm)
             log.tick_us.append(tick.wall_us)
@@ -248,6 +249,27 @@ def adjust_step(plan: Plan, step_adjust, ref: Ref, t: float, dcm: np.ndarray) ->
     if np.linalg.norm(land - hold[0:2]) <= ADJUST_TOL[0] and abs(t + t_left - td) <= ADJUST_TOL[1]:
         return plan
     return plan.adjusted(t, land, t + max(t_left, DT))
+
+
+def lift_sooner(plan: Plan, ref: Ref, t: float, dcm: np.ndarray) -> Plan:
+    """Walking, in a double support: ``plan`` with the next step lifting off ``gait.early_lead`` from
+    now once the measured DCM ``dcm`` (x, y) is ``gait.early_dcm`` from the plan's (``ref`` at ``t``)
+    and less than ``gait.early_margin`` inside the next stance sole's edge away from the swing foot,
+    or beyond it; the plan itself otherwise, and for a non-finite measurement.
+
+    A push towards the stance foot's side is answered by two steps, the swing foot beside the stance
+    foot and then the stance foot out (the feet may not cross); every moment waited before the first
+    costs the second its reach."""
+    g = plan.gait
+    j = plan.next_step(t)
+    if j is None or plan.lift_off[j] - t <= g.early_lead or not np.all(np.isfinite(dcm)):
+        return plan
+    if np.linalg.norm(dcm - ref.dcm[0:2]) <= g.early_dcm:
+        return plan
+    side = 1.0 if plan.footholds[j][0] == "l" else -1.0
+    if (dcm[1] - plan.stance[j][1]) * side > g.early_margin - 0.5 * FOOT_WIDTH:  # the ankles still hold it
+        return plan
+    return plan.lifted(t, t + g.early_lead)
 
 
 def recovery_step(plan: Plan, ref: Ref, t: float, dcm: np.ndarray) -> Plan:
