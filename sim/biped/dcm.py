@@ -102,7 +102,7 @@ class Gait:
     step_height: float = 0.06
     t_start: float = 1.0
     t_end: float = 1.5
-    ds_recover: float = 0.05  # after an adjusted step the next lifts off after at most this double support
+    ds_recover: float = 0.02  # after an adjusted step the next lifts off after at most this double support
     #: standing, a step is taken once the measured DCM is recover_dcm [m] from the plan's and less than
     #: recover_margin [m] inside the feet's support polygon (or outside it): the foot lifts after
     #: recover_shift [s] of weight shift and is planned to land recover_ss [s] later
