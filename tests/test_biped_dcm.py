@@ -264,6 +264,10 @@ def test_support_share_ramps_between_stances(run: Samples) -> None:
         ({"z_com": 0.0}, "z_com"),
         ({"t_start": 0.0}, "t_start"),
         ({"step_height": -0.01}, "step_height"),
+        ({"early_dcm": 0.0}, "early_dcm"),
+        ({"early_lead": float("nan")}, "early_lead"),
+        ({"early_margin": -0.01}, "early_margin"),
+        ({"early_margin": 0.2}, "early_margin"),
     ],
 )
 def test_bad_gait_is_rejected(kwargs: dict[str, float], word: str) -> None:

@@ -252,10 +252,11 @@ def adjust_step(plan: Plan, step_adjust, ref: Ref, t: float, dcm: np.ndarray) ->
 
 
 def lift_sooner(plan: Plan, ref: Ref, t: float, dcm: np.ndarray) -> Plan:
-    """Walking, in a double support: ``plan`` with the next step lifting off ``gait.early_lead`` from
-    now once the measured DCM ``dcm`` (x, y) is ``gait.early_dcm`` from the plan's (``ref`` at ``t``)
-    and less than ``gait.early_margin`` inside the next stance sole's edge away from the swing foot,
-    or beyond it; the plan itself otherwise, and for a non-finite measurement.
+    """In a double support between two steps (a walk's, or a standing recovery's): ``plan`` with the
+    next step lifting off ``gait.early_lead`` from now once the measured DCM ``dcm`` (x, y) is
+    ``gait.early_dcm`` from the plan's (``ref`` at ``t``) and less than ``gait.early_margin`` inside
+    the next stance sole's edge away from the swing foot, or beyond it; the plan itself otherwise,
+    and for a non-finite measurement.
 
     A push towards the stance foot's side is answered by two steps, the swing foot beside the stance
     foot and then the stance foot out (the feet may not cross); every moment waited before the first
