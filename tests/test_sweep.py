@@ -98,6 +98,12 @@ def _table(folder: Path) -> list[dict]:
     return pq.read_table(folder / "table.parquet").to_pylist()
 
 
+def _row_pids(folder: Path) -> set[int]:
+    """The worker pids of the rows written so far (each row file is swapped in whole)."""
+    found = sorted((folder / "rows").glob("*.parquet")) if (folder / "rows").is_dir() else []
+    return {pid for path in found for pid in pq.read_table(path, columns=["worker_pid"]).column(0).to_pylist()}
+
+
 @pytest.fixture
 def cluster(tmp_path):
     """A Dask scheduler and two workers, each its own process, on 127.0.0.1."""
@@ -170,7 +176,11 @@ def test_a_worker_killed_mid_sweep_loses_no_row(tmp_path, cluster):
         target=lambda: outcome.update(vars(run_sweep(sweep, folder, workers=0, scheduler=address, progress=print)))
     )
     thread.start()
-    while len(list((folder / "rows").glob("*.parquet")) if (folder / "rows").is_dir() else []) < 3:
+    # kill the first worker once it has finished a row (so it has been taking rows: on a busy machine
+    # the other may take the first few alone), most likely in the middle of its next
+    deadline = time.monotonic() + 120.0
+    while workers[0].pid not in _row_pids(folder):
+        assert time.monotonic() < deadline, "the first worker finished no row in 120 s"
         time.sleep(0.05)
     workers[0].send_signal(signal.SIGKILL)  # kill -9: no goodbye to the scheduler
     thread.join(timeout=300)
