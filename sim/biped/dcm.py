@@ -110,7 +110,7 @@ class Gait:
     recover_margin: float = 0.01
     recover_shift: float = 0.1
     recover_ss: float = 0.5
-    #: walking, in a double support the next step lifts off after early_lead [s] once the measured DCM
+    #: in a double support between steps the next lifts off after early_lead [s] once the measured DCM
     #: is early_dcm [m] from the plan's and less than early_margin [m] inside the next stance sole's
     #: edge away from the swing foot, or beyond it (a push there: the swing foot must land beside the
     #: stance foot so that the stance foot can step out)
@@ -509,10 +509,18 @@ class Plan:
         first[0:2] = np.asarray(land, dtype=float).reshape(2)
         beside = first + np.array([0.0, 2.0 * self.gait.foot_y * (1.0 if other == "l" else -1.0), 0.0])
         close = touch_down + self.gait.t_ds
-        plan = copy.copy(self)
-        plan.rest_until = self.duration
         footholds = [(foot, first), (other, beside)]
         lifts, touches = [lift_off, close], [touch_down, close + (touch_down - lift_off)]
+        return self._replanned(t, footholds, lifts, touches, rest_until=self.duration)
+
+    def _replanned(
+        self, t: float, footholds: list[tuple[str, Vec]], lifts: list[float], touches: list[float], **attrs: float
+    ) -> Plan:
+        """A copy of this plan (``attrs`` set on it) with these steps from ``t`` on: DCM and CoM
+        replanned from this plan's state at ``t``, each foot's swings from its footholds."""
+        plan = copy.copy(self)
+        for name, value in attrs.items():
+            setattr(plan, name, value)
         plan._build(footholds, lifts, touches, since=(t, self))
         plan._set_swings(_swings(self.start, footholds, lifts, touches))
         return plan
@@ -551,10 +559,9 @@ class Plan:
         footholds = self.footholds[:k] + [(f, p + shift) for f, p in self.footholds[k:]]
         lift_off = self.lift_off[: k + 1] + [x + delay for x in self.lift_off[k + 1 :]]
         touch = self.touch_down[:k] + [touch_down] + [x + delay for x in self.touch_down[k + 1 :]]
-        plan = copy.copy(self)
-        plan._build(footholds, lift_off, touch, since=(t, self))
+        plan = self._replanned(t, footholds, lift_off, touch)
         was = self._foot(foot, t)[0]
-        swings = _swings(self.start, footholds, lift_off, touch)
+        swings = plan._swings
         current = bisect.bisect_right(self._swing_starts[foot], t) - 1
         new = swings[foot][current]
         p, v, a = (x - y for x, y in zip(was, self._swing_path(new, t), strict=True))
@@ -580,10 +587,7 @@ class Plan:
         shift = lift_off - self.lift_off[j]
         lifts = self.lift_off[:j] + [x + shift for x in self.lift_off[j:]]
         touches = self.touch_down[:j] + [x + shift for x in self.touch_down[j:]]
-        plan = copy.copy(self)
-        plan._build(self.footholds, lifts, touches, since=(t, self))
-        plan._set_swings(_swings(self.start, self.footholds, lifts, touches))
-        return plan
+        return self._replanned(t, self.footholds, lifts, touches)
 
     def _swing_path(self, sw: _Swing, t: float) -> FootState:
         """The swing's own path at ``t``: min-jerk from its start to its end plus the lift."""

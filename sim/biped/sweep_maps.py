@@ -167,6 +167,10 @@ def stand_table(rows: list[dict], mass: float) -> list[str]:
     return lines
 
 
+#: each stepping's colour and line on the maps
+STYLES = {"fixed": ("tab:blue", "o-"), "adjusted": ("tab:green", "s-"), "eager": ("tab:purple", "^-")}
+
+
 def _polar(ax, dirs: list[float], upto: list[float], style: str, colour: str, label: str) -> None:
     """One closed curve of "every push up to" by direction on a polar panel (forward up, left left)."""
     theta = np.radians([*dirs, dirs[0]])
@@ -194,11 +198,10 @@ def maps(scenario: str, rows: list[dict], folder: Path) -> list[Path]:
     if scenario == "stand-push":
         fig = plt.figure(figsize=(7, 6.5))
         ax = fig.add_subplot(1, 1, 1, projection="polar")
-        colours = {"fixed": ("tab:blue", "o-"), "adjusted": ("tab:green", "s-"), "eager": ("tab:purple", "^-")}
         for stepping in STAND_STEPPING:
             dirs = sorted({r["direction_deg"] for r in rows if _value(r, "stepping") == stepping})
             if dirs:
-                colour, style = colours[stepping]
+                colour, style = STYLES[stepping]
                 _polar(ax, dirs, [held(rows, d, stepping=stepping)[0] for d in dirs], style, colour, stepping)
         _ring(ax, STAND_PROBE_NS, ":", "tab:red", f"{STAND_PROBE_NS:g} N s")
         ax.legend(loc="lower left", bbox_to_anchor=(-0.15, -0.12), fontsize=8)
@@ -208,7 +211,6 @@ def maps(scenario: str, rows: list[dict], folder: Path) -> list[Path]:
         plt.close(fig)
         return [path, write_file(folder / "stand.md", "\n".join(stand_table(rows, mass)) + "\n")]
     fig = plt.figure(figsize=(12, 6))
-    styles = {"fixed": ("tab:blue", "o-"), "adjusted": ("tab:green", "s-")}
     for i, phase in enumerate(("single", "double")):
         ax = fig.add_subplot(1, 2, i + 1, projection="polar")
         for stepping in STEPPING:
@@ -217,7 +219,7 @@ def maps(scenario: str, rows: list[dict], folder: Path) -> list[Path]:
             )
             if not dirs:
                 continue
-            colour, style = styles[stepping]
+            colour, style = STYLES[stepping]
             upto = [held(rows, d, phase, stepping)[0] for d in dirs]
             _polar(ax, dirs, upto, style, colour, f"{stepping} steps")
         _ring(ax, NOMINAL_NS, "--", "k", f"nominal {NOMINAL_NS:g} N s")
