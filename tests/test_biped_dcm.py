@@ -268,6 +268,8 @@ def test_support_share_ramps_between_stances(run: Samples) -> None:
         ({"early_lead": float("nan")}, "early_lead"),
         ({"early_margin": -0.01}, "early_margin"),
         ({"early_margin": 0.2}, "early_margin"),
+        ({"contact_window": 0.0}, "contact_window"),
+        ({"contact_fz": float("nan")}, "contact_fz"),
     ],
 )
 def test_bad_gait_is_rejected(kwargs: dict[str, float], word: str) -> None:
@@ -398,3 +400,30 @@ def test_a_step_lifted_sooner_moves_the_rest_of_the_walk_earlier() -> None:
         plan.lifted(1.5, 1.6)
     with pytest.raises(BadValueError, match="lift_off"):
         plan.lifted(t, plan.lift_off[1] + 0.1)
+
+
+def test_a_step_landed_sooner_keeps_the_later_times() -> None:
+    """A step that met the ground early: it lands on its foothold when told, the later footholds and
+    times stay, the CoM goes on from where it was, the new plan is a DCM plan and both feet are on
+    the ground at once."""
+    plan = Plan(Gait())
+    td = plan.touch_down[1]
+    t = td - 0.05  # the left foot (the second step) is about to land
+    new = plan.landed(t, t + 0.001)
+    assert new.touch_down[1] == t + 0.001 and new.touch_down[2:] == plan.touch_down[2:]
+    assert new.lift_off == plan.lift_off and new.touch_down[0] == plan.touch_down[0]
+    assert new.footholds == plan.footholds
+    np.testing.assert_allclose(new.at(t).com, plan.at(t).com, atol=1e-12)  # the CoM goes on from where it was
+    assert all(new.at(t + 0.002).contact) and not plan.at(t + 0.002).contact[0]
+    np.testing.assert_allclose(new.at(t + 0.002).feet["l"][0], plan.footholds[1][1], atol=1e-12)
+    w2 = new.omega**2
+    for s in np.linspace(t + 0.005, new.duration - 0.005, 60):
+        r = new.at(s)
+        np.testing.assert_allclose(r.com_acc, w2 * (r.com - r.vrp), atol=1e-9)
+        np.testing.assert_allclose(r.dcm, r.com + r.com_vel / new.omega, atol=1e-12)
+    with pytest.raises(BadValueError, match="single support"):
+        plan.landed(td + 0.05, td + 0.06)
+    with pytest.raises(BadValueError, match="touch_down"):
+        plan.landed(t, td + 0.01)  # later than planned: not sooner
+    with pytest.raises(BadValueError, match="touch_down"):
+        plan.landed(t, t)

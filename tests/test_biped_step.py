@@ -14,7 +14,7 @@ from models.biped import load_params, load_step_params
 from models.biped.step import StepAdjuster
 from models.common.rbd import GRAVITY
 from sim.biped.dcm import Gait, Plan
-from sim.biped.run import lift_sooner, recovery_step
+from sim.biped.run import DT, lift_sooner, recovery_step, touch_down_sooner
 
 P = load_step_params()
 OMEGA = math.sqrt(GRAVITY / load_params().z_com)
@@ -356,3 +356,34 @@ def test_a_push_towards_the_stance_foot_in_double_support_lifts_the_next_step_so
     assert sooner.lift_off[1] == pytest.approx(t + gait.early_lead)
     at_edge = lift_sooner(sooner, sooner.at(t + 0.01), t + 0.01, pushed)
     assert at_edge is sooner  # already lifting within early_lead
+
+
+def test_a_swing_foot_that_meets_the_ground_early_lands_there_and_then() -> None:
+    """``touch_down_sooner``: no change outside the single support's last ``contact_window`` (and its
+    last two ticks), for a swing sole carrying at most ``contact_fz``, for the stance sole's force,
+    for a DCM within ``early_dcm`` of the plan's, or on NaN; pushed, a loaded swing sole in the window
+    lands the step now, on its foothold, the later footholds and times staying."""
+    gait = Gait()
+    plan = Plan(gait)
+    td = plan.touch_down[0]  # the right foot swings first
+    loaded = np.array([500.0, 1.5 * gait.contact_fz])
+    t = td - 0.5 * gait.contact_window
+    ref = plan.at(t)
+    pushed = ref.dcm[0:2] + np.array([0.0, -1.5 * gait.early_dcm])
+
+    def sooner(t: float, fz: np.ndarray, dcm: np.ndarray = pushed) -> Plan:
+        return touch_down_sooner(plan, plan.at(t), t, dcm, fz)
+
+    assert sooner(td - 2.0 * gait.contact_window, loaded) is plan  # too early
+    assert sooner(td - 1.5 * DT, loaded) is plan  # landing anyway
+    assert sooner(td + 0.05, loaded) is plan  # double support
+    assert sooner(t, np.array([500.0, gait.contact_fz])) is plan
+    assert sooner(t, np.array([500.0, np.nan])) is plan
+    assert sooner(t, np.array([loaded[1], 0.0])) is plan  # the stance sole
+    assert sooner(t, loaded, ref.dcm[0:2] + np.array([0.0, -0.5 * gait.early_dcm])) is plan  # on the plan
+    assert sooner(t, loaded, np.array([np.nan, 0.0])) is plan
+    landed = sooner(t, loaded)
+    assert landed.touch_down[0] == pytest.approx(t + DT, abs=1e-12)
+    assert landed.lift_off == plan.lift_off and landed.touch_down[1:] == plan.touch_down[1:]
+    assert landed.footholds == plan.footholds
+    assert landed.at(t + 2 * DT).contact == (True, True) and plan.at(t + 2 * DT).contact == (True, False)

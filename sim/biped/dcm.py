@@ -117,6 +117,11 @@ class Gait:
     early_dcm: float = 0.03
     early_margin: float = 0.03
     early_lead: float = 0.02
+    #: in a single support's last contact_window [s], the measured DCM early_dcm off the plan's (pushed),
+    #: the step lands at once, on its foothold, when the swing sole's measured normal force exceeds
+    #: contact_fz [N] (it met the ground early)
+    contact_window: float = 0.1
+    contact_fz: float = 200.0
 
     def __post_init__(self) -> None:
         if isinstance(self.steps, bool) or not isinstance(self.steps, int | np.integer) or self.steps < 1:
@@ -133,6 +138,8 @@ class Gait:
             "recover_ss": self.recover_ss,
             "early_dcm": self.early_dcm,
             "early_lead": self.early_lead,
+            "contact_window": self.contact_window,
+            "contact_fz": self.contact_fz,
         }
         for name, value in positive.items():
             if not (math.isfinite(value) and value > 0.0):
@@ -334,7 +341,9 @@ class Plan:
     ``duration``).
 
     :meth:`adjusted` gives the plan with the step in progress landing elsewhere or at another
-    time (the step adjuster's answer), the rest of the walk moved and delayed with it;
+    time (the step adjuster's answer), the rest of the walk moved and delayed with it, :meth:`landed`
+    the plan with that step landing sooner (its foot met the ground early), :meth:`lifted` with the
+    next step lifting sooner;
     :meth:`standing` a plan of no steps, and :meth:`recovery` that plan with a recovery step.
     """
 
@@ -544,21 +553,44 @@ class Plan:
         double support is cut to ``gait.ds_recover``, when the step changed), the DCM and CoM are
         planned anew from ``t`` (the CoM from this plan's there) and the swing foot goes from its
         planned state at ``t`` to the new foothold."""
-        k = self.step_at(t)
-        if k is None:
-            raise BadValueError(f"no step is in single support at t = {t} s")
+        k = self._stepping(t)
         touch_down = float(touch_down)
         if not touch_down > t:
             raise BadValueError(f"the step must land after t = {t} s, not at {touch_down} s")
-        foot, old = self.footholds[k]
         shift = np.zeros(3)
-        shift[0:2] = np.asarray(land, dtype=float).reshape(2) - old[0:2]
+        shift[0:2] = np.asarray(land, dtype=float).reshape(2) - self.footholds[k][1][0:2]
         delay = touch_down - self.touch_down[k]
         if k + 1 < len(self.lift_off) and (delay or shift.any()):  # then lifts off after at most ds_recover
             delay += min(0.0, self.gait.ds_recover - (self.lift_off[k + 1] - self.touch_down[k]))
         footholds = self.footholds[:k] + [(f, p + shift) for f, p in self.footholds[k:]]
         lift_off = self.lift_off[: k + 1] + [x + delay for x in self.lift_off[k + 1 :]]
         touch = self.touch_down[:k] + [touch_down] + [x + delay for x in self.touch_down[k + 1 :]]
+        return self._step_replanned(t, k, footholds, lift_off, touch)
+
+    def landed(self, t: float, touch_down: float) -> Plan:
+        """This plan with the step in progress at ``t`` landing on its foothold at ``touch_down``,
+        sooner than planned (its foot met the ground early); the later footholds and times stay (the
+        next double support is as much longer)."""
+        k = self._stepping(t)
+        touch_down = float(touch_down)
+        if not t < touch_down <= self.touch_down[k]:
+            raise BadValueError(f"need t < touch_down <= {self.touch_down[k]} s, got {t}, {touch_down}")
+        touch = [*self.touch_down[:k], touch_down, *self.touch_down[k + 1 :]]
+        return self._step_replanned(t, k, self.footholds, self.lift_off, touch)
+
+    def _stepping(self, t: float) -> int:
+        """The step in single support at ``t``; refused when there is none."""
+        k = self.step_at(t)
+        if k is None:
+            raise BadValueError(f"no step is in single support at t = {t} s")
+        return k
+
+    def _step_replanned(
+        self, t: float, k: int, footholds: list[tuple[str, Vec]], lift_off: list[float], touch: list[float]
+    ) -> Plan:
+        """The plan replanned from ``t`` with these steps, step ``k`` (in single support at ``t``)
+        changed: its swing foot goes from its planned state at ``t`` into its new path."""
+        foot = self.footholds[k][0]
         plan = self._replanned(t, footholds, lift_off, touch)
         was = self._foot(foot, t)[0]
         swings = plan._swings

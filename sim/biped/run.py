@@ -165,6 +165,7 @@ def run(
         limits = np.array([j.effort for j in parse(urdf).moving], dtype=float)
         log = Log()
         fell = False
+        fz = np.zeros(2)  # the last tick's measured normal force on each sole
         # to the end of the plan, which a step adjustment may delay (at most twice the nominal walk)
         longest = round((t_max if t_max is not None else 2 * plan.duration) / DT)
         k = 0
@@ -177,6 +178,7 @@ def run(
             tick = controller.step(q, v, ref)
             if sc.adjust:
                 plan = adjust_step(plan, step_adjust, r, t, tick.dcm)
+                plan = touch_down_sooner(plan, r, t, tick.dcm, fz)
                 plan = lift_sooner(plan, r, t, tick.dcm)
                 if sc.stand > 0.0:
                     plan = recovery_step(plan, r, t, tick.dcm)
@@ -249,6 +251,30 @@ def adjust_step(plan: Plan, step_adjust, ref: Ref, t: float, dcm: np.ndarray) ->
     if np.linalg.norm(land - hold[0:2]) <= ADJUST_TOL[0] and abs(t + t_left - td) <= ADJUST_TOL[1]:
         return plan
     return plan.adjusted(t, land, t + max(t_left, DT))
+
+
+def touch_down_sooner(plan: Plan, ref: Ref, t: float, dcm: np.ndarray, fz: np.ndarray) -> Plan:
+    """In the last ``gait.contact_window`` of a single support, the measured DCM ``dcm`` (x, y)
+    ``gait.early_dcm`` or more off the plan's (``ref`` at ``t``: pushed): ``plan`` with the swing
+    foot landing now, on its foothold, once its sole carries more than ``gait.contact_fz`` (``fz``:
+    the measured normal forces, left and right); the plan itself otherwise, and for a non-finite
+    measurement.
+
+    A push makes the body sink or tilt towards the swing foot, which then meets the ground before the
+    plan's touch-down; until the plan says it has landed, the controller keeps the weight off it. On
+    the plan (a walk not pushed, or a heavier robot than the model) the plan's touch-down stands."""
+    g = plan.gait
+    k = plan.step_at(t)
+    if k is None:
+        return plan
+    td = plan.touch_down[k]
+    if not (td - g.contact_window < t < td - 2 * DT):
+        return plan
+    if not fz[0 if plan.footholds[k][0] == "l" else 1] > g.contact_fz:  # NaN: not loaded
+        return plan
+    if not np.linalg.norm(dcm - ref.dcm[0:2]) > g.early_dcm:  # NaN: not pushed
+        return plan
+    return plan.landed(t, t + DT)
 
 
 def lift_sooner(plan: Plan, ref: Ref, t: float, dcm: np.ndarray) -> Plan:
