@@ -137,19 +137,26 @@ def test_standing_a_push_past_the_ankles_is_answered_by_two_steps_and_the_robot_
     assert np.linalg.norm(pelvis[-1] - pelvis[0]) > 0.1  # it moved to get there: steps, not the ankles
 
 
+def _double_support_push(push_n: float, direction_deg: float, **without: float) -> None:
+    """A walk pushed (``push_n`` N for ``PUSH_S``) in the double support before the left foot lifts:
+    with the gait's ``without`` settings (a rule turned off) the robot falls, with the default gait it
+    walks all five steps."""
+    controller = WBCController()
+    gait = Gait()
+    push = Scenario(
+        "walk", push_n=push_n, push_t=push_start(gait, "double"), push_s=PUSH_S, push_dir_deg=direction_deg, gait=gait
+    )
+    off, _ = run(replace(push, gait=replace(gait, **without)), controller)
+    on, _ = run(push, controller)
+    assert off["fell"]
+    assert not on["fell"] and on["steps_completed"] == on["steps_planned"] == gait.steps
+
+
 def test_walking_a_push_towards_the_stance_side_in_double_support_is_met_by_lifting_sooner():
     """Walking, a 21 N s push back and to the right in the double support before the left foot
     lifts: waiting for the plan's lift-off, the robot falls; lifting the left foot as the DCM nears
     the right sole's outer edge (``lift_sooner``), it walks all five steps."""
-    controller = WBCController()
-    gait = Gait()
-    push = Scenario(
-        "walk", push_n=210.0, push_t=push_start(gait, "double"), push_s=PUSH_S, push_dir_deg=225.0, gait=gait
-    )
-    waited, _ = run(replace(push, gait=replace(gait, early_dcm=10.0)), controller)  # never lifts sooner
-    sooner, _ = run(push, controller)
-    assert waited["fell"]
-    assert not sooner["fell"] and sooner["steps_completed"] == sooner["steps_planned"] == gait.steps
+    _double_support_push(210.0, 225.0, early_dcm=10.0)  # never lifts sooner
 
 
 def test_walking_a_sideways_push_in_double_support_is_met_by_landing_when_the_foot_meets_the_ground():
@@ -157,12 +164,4 @@ def test_walking_a_sideways_push_in_double_support_is_met_by_landing_when_the_fo
     foot, sent beside the right one, meets the ground before its planned touch-down. Held off the
     ground by the plan until then, the robot falls; landed on the measured contact
     (``touch_down_sooner``), it walks all five steps."""
-    controller = WBCController()
-    gait = Gait()
-    push = Scenario(
-        "walk", push_n=150.0, push_t=push_start(gait, "double"), push_s=PUSH_S, push_dir_deg=270.0, gait=gait
-    )
-    planned, _ = run(replace(push, gait=replace(gait, contact_fz=1e9)), controller)  # never lands sooner
-    sensed, _ = run(push, controller)
-    assert planned["fell"]
-    assert not sensed["fell"] and sensed["steps_completed"] == sensed["steps_planned"] == gait.steps
+    _double_support_push(150.0, 270.0, contact_fz=1e9)  # never lands sooner
