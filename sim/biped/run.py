@@ -253,6 +253,12 @@ def adjust_step(plan: Plan, step_adjust, ref: Ref, t: float, dcm: np.ndarray) ->
     return plan.adjusted(t, land, t + max(t_left, DT))
 
 
+def _pushed(ref: Ref, dcm: np.ndarray, by: float) -> bool:
+    """Whether the measured DCM ``dcm`` (x, y) is more than ``by`` [m] from the plan's (``ref``); not
+    for a non-finite measurement."""
+    return bool(np.linalg.norm(dcm - ref.dcm[0:2]) > by)
+
+
 def touch_down_sooner(plan: Plan, ref: Ref, t: float, dcm: np.ndarray, fz: np.ndarray) -> Plan:
     """In the last ``gait.contact_window`` of a single support, the measured DCM ``dcm`` (x, y)
     ``gait.early_dcm`` or more off the plan's (``ref`` at ``t``: pushed): ``plan`` with the swing
@@ -272,7 +278,7 @@ def touch_down_sooner(plan: Plan, ref: Ref, t: float, dcm: np.ndarray, fz: np.nd
         return plan
     if not fz[0 if plan.footholds[k][0] == "l" else 1] > g.contact_fz:  # NaN: not loaded
         return plan
-    if not np.linalg.norm(dcm - ref.dcm[0:2]) > g.early_dcm:  # NaN: not pushed
+    if not _pushed(ref, dcm, g.early_dcm):
         return plan
     return plan.landed(t, t + DT)
 
@@ -291,7 +297,7 @@ def lift_sooner(plan: Plan, ref: Ref, t: float, dcm: np.ndarray) -> Plan:
     j = plan.next_step(t)
     if j is None or plan.lift_off[j] - t <= g.early_lead or not np.all(np.isfinite(dcm)):
         return plan
-    if np.linalg.norm(dcm - ref.dcm[0:2]) <= g.early_dcm:
+    if not _pushed(ref, dcm, g.early_dcm):
         return plan
     side = 1.0 if plan.footholds[j][0] == "l" else -1.0
     if (dcm[1] - plan.stance[j][1]) * side > g.early_margin - 0.5 * FOOT_WIDTH:  # the ankles still hold it
@@ -312,9 +318,9 @@ def recovery_step(plan: Plan, ref: Ref, t: float, dcm: np.ndarray) -> Plan:
     g = plan.gait
     if plan.footholds or not np.all(np.isfinite(dcm)):
         return plan
-    dev = dcm - ref.dcm[0:2]
-    if np.linalg.norm(dev) <= g.recover_dcm:
+    if not _pushed(ref, dcm, g.recover_dcm):
         return plan
+    dev = dcm - ref.dcm[0:2]
     if inside_hull(dcm, support_polygon([ref.feet[f][0][0:2] for f in ("l", "r")]), margin=-g.recover_margin):
         return plan
     onto = "l" if dev[1] > 0.0 else "r"
