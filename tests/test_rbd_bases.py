@@ -172,3 +172,36 @@ def test_pinocchio_mimic_model_agrees_with_the_folded_reference():
         assert _rel(ref.fold.T @ m_full @ ref.fold, m_ref) < 1e-12
         tau = ref.fold.T @ pin.rnea(ref.model, ref.data, ref.q(qq), ref.fold @ vv, ref.fold @ aa)
         assert _rel(tau, pin.rnea(mimic, data, qq, vv, aa)) < 1e-12
+
+
+@pytest.mark.parametrize("robot", sorted(ROBOTS))
+def test_whole_body_terms_equal_the_separate_ones_on_fixed_and_mimic_robots(robot):
+    """:meth:`TreeDynamics.whole_body` (``Jdot v`` from the bias forces' accelerations; on a floating
+    base the CoM and its Jacobian from ``M``'s and ``b``'s base rows) equals the separate functions,
+    which the test above and the PyBullet suite check against their references."""
+    relative, base, given = ROBOTS[robot]
+    dyn = TreeDynamics(parse(erd(relative), base=base if given else None))
+    links = [link for link in dyn.tree.links if not dyn.tree.children[link]][:6]
+    q, v = ca.SX.sym("q", dyn.nq), ca.SX.sym("v", dyn.nv)
+    wb = dyn.whole_body(q, v, links)
+    frames, (com, com_vel, com_bias) = dyn.motions(q, v, links)
+    jacs = dyn.frame_jacobians(q, links)
+
+    def outputs(*xs: ca.SX) -> list[ca.SX]:
+        return [ca.vec(x) for x in xs]
+
+    fused = [wb.mass, wb.bias, wb.com, wb.com_jacobian, wb.com_vel, wb.com_bias]
+    alone = [dyn.mass_matrix(q), dyn.bias_forces(q, v), com, dyn.com_jacobian(q), com_vel, com_bias]
+    for link in links:
+        fused += [*wb.frames[link], wb.jacobians[link]]
+        alone += [*frames[link], jacs[link]]
+    f_fused = ca.Function("fused", [q, v], outputs(*fused))
+    f_alone = ca.Function("alone", [q, v], outputs(*alone))
+    worst = 0.0
+    for qq, vv, _, _ in _states(dyn, np.random.default_rng(5)):
+        for x, y in zip(f_fused(qq, vv), f_alone(qq, vv), strict=True):
+            y = np.array(y)
+            worst = max(worst, float(np.max(np.abs(np.array(x) - y), initial=0.0)) / max(1.0, np.max(np.abs(y))))
+        if worst > 1e-12:
+            break
+    assert worst <= 1e-12, worst

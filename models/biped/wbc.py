@@ -172,11 +172,9 @@ class WBC:
         ref, tau_prev = ca.SX.sym("ref", N_REF), ca.SX.sym("tau_prev", nj)
         r = {k: ref[s] for k, s in ref_slices().items()}
         feet = [f"{f}_foot" for f in FEET]
-        frames, (com, com_vel, com_bias) = fb.motions(q, v, ["torso", *feet])
-        jacs = fb.frame_jacobians(q, ["torso", *feet])
-
-        mass = fb.mass_matrix(q)
-        bias = fb.bias_forces(q, v)
+        terms = fb.whole_body(q, v, ["torso", *feet])
+        frames, jacs, mass, bias = terms.frames, terms.jacobians, terms.mass, terms.bias
+        com, com_vel, com_bias = terms.com, terms.com_vel, terms.com_bias
         unit = ca.DM(np.diag(WRENCH_UNIT))
         # generalised force per unit of each sole's wrench (at its centre, in the foot's axes)
         maps = []
@@ -210,7 +208,7 @@ class WBC:
         acc_z = (
             r["com_acc"][2] + g["com_z_kp"] * (r["com"][2] - com[2]) + g["com_z_kd"] * (r["com_vel"][2] - com_vel[2])
         )
-        j_com = fb.com_jacobian(q)
+        j_com = terms.com_jacobian
         task(w["com"], ca.horzcat(j_com, ca.repmat(zeros_w, 3, 1)), ca.vertcat(acc_xy, acc_z) - com_bias)
         # torso upright
         _, rot_t, tw_t, ac_t = frames["torso"]

@@ -73,6 +73,22 @@ class Body:
     inertia: np.ndarray
 
 
+@dataclass(frozen=True)
+class WholeBody:
+    """:meth:`TreeDynamics.whole_body`'s terms at one state, world axes where not said: ``mass`` (``M``),
+    ``bias`` (``b``), per link ``frames`` (position, rotation, ``J v``, ``Jdot v``) and ``jacobians``
+    (6 x nv), and the CoM with its Jacobian, velocity and ``Jdot_com v``."""
+
+    mass: Sym
+    bias: Sym
+    frames: dict[str, tuple[Sym, Sym, Sym, Sym]]
+    jacobians: dict[str, ca.SX]
+    com: Sym
+    com_jacobian: Sym
+    com_vel: Sym
+    com_bias: Sym
+
+
 def poses_in_bodies(tree: Tree) -> dict[str, tuple[np.ndarray, np.ndarray]]:
     """Each link's frame (rotation, origin) in its body's: the identity for a body's first link."""
     parent_joint = {j.child: j for j in tree.joints}
@@ -227,9 +243,7 @@ class TreeDynamics:
         Returns per link ``(position, rotation, J v, Jdot v)`` (as :meth:`frame_motion`) and for the CoM
         ``(com, J_com v, Jdot_com v)``, all in world axes.
         """
-        unknown = [link for link in links if link not in self._link_body]
-        if unknown:
-            raise UnknownNameError(f"no link '{unknown[0]}' (links: {', '.join(self.tree.links)})")
+        self._known(links)
         place = self._body_placements(q)
         rot, origin = self._world_bodies(q, place)
         # body frames: spatial velocity, and spatial acceleration at dv = 0 (no gravity)
@@ -237,6 +251,61 @@ class TreeDynamics:
         acc: list[sp.Motion] = [(ca.DM.zeros(3), ca.DM.zeros(3))]
         for k, b in enumerate(self.bodies[1:], start=1):
             acc.append(sp.add(place[k].motion_to_child(acc[b.parent]), bias[k]))
+        lift = ca.DM.zeros(3)
+        return self._frame_motions(rot, origin, vel, acc, lift, links), self._com_motion(rot, origin, vel, acc, lift)
+
+    def whole_body(self, q: ca.SX, v: Sym, links: list[str]) -> WholeBody:
+        """What a whole-body controller reads at one state, from one pass over the tree: ``M``, ``b``, the
+        links' motions and Jacobians (as :meth:`motions` and :meth:`frame_jacobians`), and the CoM.
+
+        The frames' ``Jdot v`` come from the bias forces' own accelerations (gravity, the base's upward
+        acceleration there, taken off again in the world); on a floating base the CoM, its Jacobian and
+        its ``Jdot v`` come from the base's rows of ``M`` and ``b`` (the whole robot's momentum and its
+        rate), with no pass of their own.
+        """
+        self._known(links)
+        place = self._body_placements(q)
+        rot, origin = self._world_bodies(q, place)
+        vel, bias = self._velocities(place, v)
+        acc = self._accelerations(q, place, bias, None)
+        b = self._newton_euler(place, vel, acc)
+        m = self.mass_matrix(q)
+        lift = ca.DM([0.0, 0.0, GRAVITY])
+        frames = self._frame_motions(rot, origin, vel, acc, lift, links)
+        jacobians = {link: self._jacobian(rot, origin, *self._point(rot, origin, link)) for link in links}
+        if not self.floating:
+            com, com_vel, com_bias = self._com_motion(rot, origin, vel, acc, lift)
+            return WholeBody(m, b, frames, jacobians, com, self.com_jacobian(q), com_vel, com_bias)
+        total = self._total_mass()
+        r0 = rot[0]
+        first = ca.vertcat(m[5, 1], m[3, 2], m[4, 0])  # M's base block is [[m 1, -h^], [h^, I]], h = m c
+        j_com = ca.mtimes(r0, m[0:3, :]) / total
+        com_bias = ca.mtimes(r0, b[0:3]) / total - lift
+        return WholeBody(
+            m, b, frames, jacobians, origin[0] + ca.mtimes(r0, first) / total, j_com, ca.mtimes(j_com, v), com_bias
+        )
+
+    def _known(self, links: list[str]) -> None:
+        unknown = [link for link in links if link not in self._link_body]
+        if unknown:
+            raise UnknownNameError(f"no link '{unknown[0]}' (links: {', '.join(self.tree.links)})")
+
+    def _point(self, rot: list[Sym], origin: list[Sym], link: str) -> tuple[int, Sym]:
+        """``link``'s body and its frame's origin in the world."""
+        k, offset, _ = self._link_body[link]
+        return k, origin[k] + ca.mtimes(rot[k], ca.DM(offset))
+
+    def _frame_motions(
+        self,
+        rot: list[Sym],
+        origin: list[Sym],
+        vel: list[sp.Motion],
+        acc: list[sp.Motion],
+        lift: Sym,
+        links: list[str],
+    ) -> dict[str, tuple[Sym, Sym, Sym, Sym]]:
+        """Per link ``(position, rotation, J v, Jdot v)`` in world axes from the bodies' velocities and
+        accelerations (body frames; ``acc`` holding the world acceleration ``lift`` on every body)."""
         frames: dict[str, tuple[Sym, Sym, Sym, Sym]] = {}
         for link in links:
             k, offset, turn = self._link_body[link]
@@ -248,8 +317,14 @@ class TreeDynamics:
                 origin[k] + ca.mtimes(rot[k], d),
                 ca.mtimes(rot[k], ca.DM(sp.snap(turn))),
                 ca.vertcat(ca.mtimes(rot[k], v_d), ca.mtimes(rot[k], w)),
-                ca.vertcat(ca.mtimes(rot[k], a_d), ca.mtimes(rot[k], alpha)),
+                ca.vertcat(ca.mtimes(rot[k], a_d) - lift, ca.mtimes(rot[k], alpha)),
             )
+        return frames
+
+    def _com_motion(
+        self, rot: list[Sym], origin: list[Sym], vel: list[sp.Motion], acc: list[sp.Motion], lift: Sym
+    ) -> tuple[Sym, Sym, Sym]:
+        """``(com, J_com v, Jdot_com v)`` in the world from the bodies' motions (as :meth:`_frame_motions`)."""
         total = self._total_mass()
         c_sum: Sym = ca.DM.zeros(3)
         v_sum: Sym = ca.DM.zeros(3)
@@ -263,7 +338,7 @@ class TreeDynamics:
             c_sum = c_sum + b.mass * origin[k] + ca.mtimes(rot[k], h)
             v_sum = v_sum + ca.mtimes(rot[k], momentum)
             a_sum = a_sum + ca.mtimes(rot[k], b.mass * a_o + sp.cross(alpha, h) + sp.cross(w, momentum))
-        return frames, (c_sum / total, v_sum / total, a_sum / total)
+        return c_sum / total, v_sum / total, a_sum / total - lift
 
     def frame_jacobian(self, q: ca.SX, link: str) -> ca.SX:
         """6 x nv Jacobian of ``link``'s frame (linear over angular, world-aligned axes)."""
@@ -302,16 +377,9 @@ class TreeDynamics:
     def frame_jacobians(self, q: ca.SX, links: list[str]) -> dict[str, ca.SX]:
         """:meth:`frame_jacobian` of many links from one pass over the bodies, each column written out
         (a joint's axis in the world crossed with its lever arm) rather than differentiated."""
-        unknown = [link for link in links if link not in self._link_body]
-        if unknown:
-            raise UnknownNameError(f"no link '{unknown[0]}' (links: {', '.join(self.tree.links)})")
+        self._known(links)
         rot, origin = self._world_bodies(q)
-        out = {}
-        for link in links:
-            k, offset, _ = self._link_body[link]
-            point = origin[k] + ca.mtimes(rot[k], ca.DM(offset))
-            out[link] = self._jacobian(rot, origin, k, point)
-        return out
+        return {link: self._jacobian(rot, origin, *self._point(rot, origin, link)) for link in links}
 
     def com_jacobian(self, q: ca.SX) -> ca.SX:
         """3 x nv Jacobian of the centre of mass: each joint's column is its axis crossed with the lever
@@ -400,15 +468,30 @@ class TreeDynamics:
         """The base's velocity (or acceleration) as a motion ``(w, v)``: zero on a fixed base."""
         return (v[3:6], v[0:3]) if self.floating else (ca.DM.zeros(3), ca.DM.zeros(3))
 
-    def rnea(self, q: ca.SX, v: Sym, dv: Sym) -> ca.SX:
-        """Generalised forces ``tau`` for the motion ``(q, v, dv)`` (recursive Newton-Euler over the bodies)."""
+    def rnea(self, q: ca.SX, v: Sym, dv: Sym | None) -> ca.SX:
+        """Generalised forces ``tau`` for the motion ``(q, v, dv)`` (recursive Newton-Euler over the bodies;
+        ``dv = None``: zero)."""
         place = self._body_placements(q)
         vel, bias = self._velocities(place, v)
-        acc: list[sp.Motion] = [sp.add(self._base_motion(dv), (ca.DM.zeros(3), self._gravity(q)))]
+        return self._newton_euler(place, vel, self._accelerations(q, place, bias, dv))
+
+    def _accelerations(
+        self, q: ca.SX, place: list[sp.Placement], bias: list[sp.Motion], dv: Sym | None
+    ) -> list[sp.Motion]:
+        """Each body's acceleration at ``dv`` (``None``: zero), gravity as the base's upward acceleration,
+        in its frame."""
+        base = (ca.DM.zeros(3), self._gravity(q))
+        acc: list[sp.Motion] = [base if dv is None else sp.add(self._base_motion(dv), base)]
         for k, b in enumerate(self.bodies[1:], start=1):
             assert b.joint is not None
-            a = sp.add(place[k].motion_to_child(acc[b.parent]), sp.scale(self._subspace(k), self._rate(b.joint, dv)))
+            a = place[k].motion_to_child(acc[b.parent])
+            if dv is not None:
+                a = sp.add(a, sp.scale(self._subspace(k), self._rate(b.joint, dv)))
             acc.append(sp.add(a, bias[k]))
+        return acc
+
+    def _newton_euler(self, place: list[sp.Placement], vel: list[sp.Motion], acc: list[sp.Motion]) -> ca.SX:
+        """``tau`` from the bodies' velocities and accelerations: each body's force, summed to the root."""
         force: list[sp.Force] = []
         for k in range(len(self.bodies)):
             inertia = self._inertia(k)
@@ -523,7 +606,7 @@ class TreeDynamics:
 
     def bias_forces(self, q: ca.SX, v: ca.SX) -> ca.SX:
         """``b(q, v)``: Coriolis, centrifugal and gravity forces."""
-        return self.rnea(q, v, ca.SX.zeros(self.nv))
+        return self.rnea(q, v, None)
 
     def forward_dynamics(self, q: ca.SX, v: ca.SX, tau: ca.SX) -> ca.SX:
         """``dv = M(q)^-1 (tau - b(q, v))`` by the articulated-body algorithm (body frames; gravity as an

@@ -153,15 +153,15 @@ def _functions(fb: TreeDynamics, frames: list[str], wanted: tuple[str, ...]) -> 
         return ca.vertcat(*(moving[f][3] for f in frames))
 
     def whole_body() -> ca.Function:
-        """What a whole-body controller reads each tick, from one state in one function: the terms share
-        the kinematics (the generator's common subexpressions), where the separate functions each make
-        them again."""
+        """What a whole-body controller reads each tick, from one state in one pass over the tree
+        (:meth:`TreeDynamics.whole_body`), where the separate functions each make their kinematics again."""
+        wb = fb.whole_body(q, v, frames)
         terms = [
-            fb.mass_matrix(q),
-            fb.bias_forces(q, v),
-            _stacked(fb.frame_jacobians(q, frames), frames),
-            jdot_v(),
-            fb.com(q),
+            wb.mass,
+            wb.bias,
+            _stacked(wb.jacobians, frames),
+            ca.vertcat(*(wb.frames[f][3] for f in frames)),
+            wb.com,
         ]
         return ca.Function("whole_body_terms", [q, v], terms, ["q", "v"], list(WHOLE_BODY_TERMS.values()))
 
