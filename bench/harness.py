@@ -34,12 +34,13 @@ import numpy as np
 from base import paths
 from base.errors import RoughgenError
 from base.owned import write_file
+from bench import fused as fused_bench
 from bench import native, sweep_engine
 from bench import pinocchio as pin_bench
 from bench import qp as qp_bench
 from bench.scaling import run_scaling
 from bench.wbc import run_wbc_bench
-from codegen.build import precision_flags, require, run
+from codegen.build import BuildError, precision_flags, require, run
 from codegen.objcache import compile_many
 from codegen.objstats import library_figures
 from codegen.registry import load_model
@@ -201,10 +202,7 @@ def build_harness(row: Row, sets: list[list[Any]], precision: str = "double") ->
 
 def run_harness(exe: Path, samples: int, target_ns: int) -> tuple[list[float], int]:
     """Run a built harness: per-sample ns per call and the batch size."""
-    proc = subprocess.run([str(exe), str(samples), str(target_ns)], capture_output=True, text=True)
-    if proc.returncode != 0:
-        raise BenchError(f"{exe} exited with {proc.returncode}: {proc.stderr.strip()}")
-    res = json.loads(proc.stdout)
+    res = native.run_json([str(exe), str(samples), str(target_ns)], BenchError)
     if res["status"] != 0:
         raise BenchError(f"{exe}: the function returned status {res['status']} on the benchmark inputs")
     return [float(x) for x in res["ns"]], int(res["batch"])
@@ -269,11 +267,12 @@ def _merge(old: dict[str, Any], new: dict[str, Any], models: list[str] | None, s
     from an earlier run is kept unless this run made one."""
     if models:
         merged = {k: v for k, v in old.items() if not k.startswith("_") and k.split(".")[0] not in models}
-        merged.update({k: v for k, v in new.items() if k != "pinocchio"})
-        pin = {m: r for m, r in old.get("pinocchio", {}).items() if m not in models}
-        pin.update(new.get("pinocchio", {}))
-        if pin:
-            merged["pinocchio"] = pin
+        merged.update({k: v for k, v in new.items() if k not in ("pinocchio", "fused")})
+        for section in ("pinocchio", "fused"):
+            kept = {m: r for m, r in old.get(section, {}).items() if m not in models}
+            kept.update(new.get(section, {}))
+            if kept:
+                merged[section] = kept
     else:
         merged = dict(new)
     if not scaling and "scaling" in old:
@@ -349,6 +348,17 @@ def run_bench(
         progress(f"bench: {m} vs Pinocchio: {pin_bench.summary(pinocchio[m])}")
     if pinocchio:
         result["pinocchio"] = pinocchio
+    fused_rows: dict[str, Any] = {}
+    for m, manifest in manifests.items():
+        if manifest is not None and fused_bench.applicable(manifest):
+            progress(f"bench: {m}.{fused_bench.FUSED} against the separate functions, one program")
+            try:
+                fused_rows[m] = fused_bench.run(m, manifest, mdefs[m].samplers[fused_bench.FUSED], mode)
+            except (fused_bench.FusedError, BuildError) as exc:
+                fused_rows[m] = {"skipped": str(exc)}
+            progress(f"bench: {m} fused: {fused_bench.summary(fused_rows[m])}")
+    if fused_rows:
+        result["fused"] = fused_rows
     if not models or "biped" in models:
         result["wbc_tick"] = run_wbc_bench(mode, progress)
     if not models:

@@ -62,6 +62,14 @@ def write_changed(path: Path, text: str) -> Path:
     return path
 
 
+def run_json(cmd: list[str], error: type[Exception]) -> dict:
+    """Run a harness that prints one JSON object; a non-zero exit raises ``error`` with its stderr."""
+    proc = subprocess.run(cmd, capture_output=True, text=True)
+    if proc.returncode != 0:
+        raise error(f"{cmd[0]} exited with {proc.returncode}: {proc.stderr.strip()}")
+    return dict(json.loads(proc.stdout))
+
+
 class NotBuiltError(RuntimeError):
     """A build step is out of date and compiling was not allowed."""
 

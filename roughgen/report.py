@@ -9,6 +9,7 @@ from pathlib import Path
 
 from base import paths
 from base.owned import write_file
+from bench.fused import markdown as fused_markdown
 from bench.pinocchio import markdown as pinocchio_markdown
 from bench.qp import markdown as qp_markdown
 from bench.scaling import markdown as scaling_markdown
@@ -16,31 +17,11 @@ from bench.sweep_engine import markdown as sweep_markdown
 from bench.wbc import markdown as wbc_markdown
 from codegen.registry import model_names
 from codegen.render import render_from
-from models.common.urdf_model import WHOLE_BODY_TERMS
 from sim.robots import ROBOTS
 
 
 def _load(path: Path) -> dict | None:
     return json.loads(path.read_text()) if path.is_file() else None
-
-
-def fused_markdown(bench: dict | None) -> list[str]:
-    """Per model with ``whole_body_terms``: its C time beside the sum of the separate functions it
-    replaces, all rows of one model being from one run."""
-    lines: list[str] = []
-    bench = bench or {}
-    for key, row in sorted(bench.items()):
-        model, _, name = key.partition(".")
-        parts = [bench.get(f"{model}.{p}", {}).get("c_ns_median") for p in WHOLE_BODY_TERMS]
-        if name != "whole_body_terms" or None in parts:
-            continue
-        total = sum(float(p) for p in parts)
-        lines.append(
-            f"{model}.whole_body_terms (M, b, J, Jdot_v, com from one state in one function): "
-            f"{row['c_ns_median']:.0f} ns against {total:.0f} ns for {', '.join(WHOLE_BODY_TERMS)} one by one "
-            f"({row['c_ns_median'] / total:.2f} x), same run."
-        )
-    return [*lines, ""] if lines else []
 
 
 def _figures(row: dict) -> str:
