@@ -20,6 +20,7 @@ from bench import pinocchio as pb
 from models.common.rbd import TreeDynamics
 from models.common.urdf import parse
 from tests.conftest import record
+from tests.test_rbd import _mixed_urdf
 
 pin = pytest.importorskip("pinocchio")
 
@@ -111,10 +112,28 @@ def _rel(ours: np.ndarray, ref: np.ndarray) -> float:
     return float(np.max(np.abs(ours - ref)) / max(np.max(np.abs(ref)), 1e-300))
 
 
-@pytest.mark.parametrize("robot", sorted(ROBOTS))
-def test_dynamics_equal_pinocchio_on_fixed_and_mimic_robots(robot):
+def mixed_mimic(folder: Path) -> Path:
+    """A floating base with a mimic joint that follows a joint before an independent one (every joint
+    kind: ``tests/test_rbd.py``'s mixed tree, its joint e made to follow joint b), which no public robot
+    here has."""
+    text = _mixed_urdf()
+    at = text.index("</joint>", text.index('<joint name="je"'))
+    path = folder / "mixed_mimic.urdf"
+    path.write_text(text[:at] + '<mimic joint="jb" multiplier="-0.5" offset="0.1"/>' + text[at:])
+    return path
+
+
+def _robot(robot: str, folder: Path) -> tuple[Path, str, bool]:
+    """``(URDF, its base, whether --base must say it)`` of a robot of :data:`ROBOTS` or ``mixed_mimic``."""
+    if robot == "mixed_mimic":
+        return mixed_mimic(folder), "floating", False
     relative, base, given = ROBOTS[robot]
-    path = erd(relative)
+    return erd(relative), base, given
+
+
+@pytest.mark.parametrize("robot", [*sorted(ROBOTS), "mixed_mimic"])
+def test_dynamics_equal_pinocchio_on_fixed_and_mimic_robots(robot, tmp_path):
+    path, base, given = _robot(robot, tmp_path)
     tree = parse(path, base=base if given else None)  # no other flag: each imports as it is
     assert tree.base == base, (tree.base, tree.base_why)
     dyn = TreeDynamics(tree)
@@ -174,13 +193,13 @@ def test_pinocchio_mimic_model_agrees_with_the_folded_reference():
         assert _rel(tau, pin.rnea(mimic, data, qq, vv, aa)) < 1e-12
 
 
-@pytest.mark.parametrize("robot", sorted(ROBOTS))
-def test_whole_body_terms_equal_the_separate_ones_on_fixed_and_mimic_robots(robot):
+@pytest.mark.parametrize("robot", [*sorted(ROBOTS), "mixed_mimic"])
+def test_whole_body_terms_equal_the_separate_ones_on_fixed_and_mimic_robots(robot, tmp_path):
     """:meth:`TreeDynamics.whole_body` (``Jdot v`` from the bias forces' accelerations; on a floating
     base the CoM and its Jacobian from ``M``'s and ``b``'s base rows) equals the separate functions,
     which the test above and the PyBullet suite check against their references."""
-    relative, base, given = ROBOTS[robot]
-    dyn = TreeDynamics(parse(erd(relative), base=base if given else None))
+    path, base, given = _robot(robot, tmp_path)
+    dyn = TreeDynamics(parse(path, base=base if given else None))
     links = [link for link in dyn.tree.links if not dyn.tree.children[link]][:6]
     q, v = ca.SX.sym("q", dyn.nq), ca.SX.sym("v", dyn.nv)
     wb = dyn.whole_body(q, v, links)

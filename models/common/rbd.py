@@ -199,7 +199,9 @@ class TreeDynamics:
             rows.append(self._col(k))
             cols.append(self.base_nv + self._index[rule.joint if rule else b.joint.name])
             vals.append(rule.multiplier if rule else 1.0)
-        return ca.DM(ca.Sparsity.triplet(self.nfull, self.nv, rows, cols), vals)
+        # each value with its own (row, col): a pattern's nonzeros are in column order, which is not the
+        # triplets' when a mimic joint follows a joint before an independent one
+        return ca.DM.triplet(rows, cols, ca.DM(vals), self.nfull, self.nv)
 
     def _reduce(self, x: ca.SX, both: bool = False) -> ca.SX:
         """``G^T x`` (a vector or, ``both``, ``G^T x G``): full coordinates folded into ``v``'s."""
