@@ -497,14 +497,12 @@ class TreeDynamics:
         force: list[sp.Force] = []
         for k in range(len(self.bodies)):
             inertia = self._inertia(k)
-            force.append(
-                sp.add(sp.inertia_times(inertia, acc[k]), sp.cross_force(vel[k], sp.inertia_times(inertia, vel[k])))
-            )
+            force.append(sp.cross_force(vel[k], sp.inertia_times(inertia, vel[k]), sp.inertia_times(inertia, acc[k])))
         tau: list[Sym] = [ca.SX(0)] * self.nfull
         for k in range(len(self.bodies) - 1, 0, -1):
             tau[self._col(k)] = sp.pair(self._subspace(k), force[k])
             parent = self.bodies[k].parent
-            force[parent] = sp.add(force[parent], place[k].force_to_parent(force[k]))
+            force[parent] = place[k].force_to_parent(force[k], force[parent])
         if self.floating:
             n0, f0 = force[0]
             tau[0:6] = [f0[0], f0[1], f0[2], n0[0], n0[1], n0[2]]

@@ -33,8 +33,23 @@ def snap(a: np.ndarray) -> np.ndarray:
     return out
 
 
-def cross(a: Sym, b: Sym) -> Sym:
-    return ca.vertcat(a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0])
+def cross(a: Sym, b: Sym, onto: Sym | None = None) -> Sym:
+    """``a x b``, or ``onto + a x b`` written as one chain of products (each sum takes a product, so
+    that the compiler can fuse every one into a multiply-add)."""
+    if onto is None:
+        return ca.vertcat(a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0])
+    return ca.vertcat(
+        (onto[0] + a[1] * b[2]) - a[2] * b[1],
+        (onto[1] + a[2] * b[0]) - a[0] * b[2],
+        (onto[2] + a[0] * b[1]) - a[1] * b[0],
+    )
+
+
+def times(m: Sym, x: Sym, onto: Sym | None = None) -> Sym:
+    """``m x`` (3 x 3 by 3), or ``onto + m x`` as one chain of products (see :func:`cross`)."""
+    if onto is None:
+        return ca.mtimes(m, x)
+    return ca.vertcat(*(((onto[i] + m[i, 0] * x[0]) + m[i, 1] * x[1]) + m[i, 2] * x[2] for i in range(3)))
 
 
 def dot(a: Sym, b: Sym) -> Sym:
@@ -90,17 +105,19 @@ def inertia_times(inertia: Inertia, motion: Motion) -> Force:
     """The momentum ``I v`` of the motion ``(w, v)``."""
     m, h, i_o = inertia
     w, v = motion
-    return ca.mtimes(i_o, w) + cross(h, v), m * v - cross(h, w)
+    return cross(h, v, ca.mtimes(i_o, w)), cross(w, h, m * v)
 
 
 def cross_motion(a: Motion, b: Motion) -> Motion:
     """``a x b`` for two motions."""
-    return cross(a[0], b[0]), cross(a[0], b[1]) + cross(a[1], b[0])
+    return cross(a[0], b[0]), cross(a[1], b[0], cross(a[0], b[1]))
 
 
-def cross_force(a: Motion, f: Force) -> Force:
-    """``a x* f``: the rate of a force vector carried by the motion ``a``."""
-    return cross(a[0], f[0]) + cross(a[1], f[1]), cross(a[0], f[1])
+def cross_force(a: Motion, f: Force, onto: Force | None = None) -> Force:
+    """``a x* f``: the rate of a force vector carried by the motion ``a`` (``onto + a x* f``: as one
+    chain of products)."""
+    n0, f0 = (None, None) if onto is None else onto
+    return cross(a[1], f[1], cross(a[0], f[0], n0)), cross(a[0], f[1], f0)
 
 
 def add(a: tuple[Sym, Sym], b: tuple[Sym, Sym]) -> tuple[Sym, Sym]:
@@ -225,23 +242,27 @@ class Placement:
         """A motion given in the parent's frame, in the child's."""
         p = ca.DM(self.pos)
         w = self._const_rot_t(m[0])
-        v = self._const_rot_t(m[1] + cross(m[0], p))
+        v = self._const_rot_t(cross(m[0], p, m[1]))
         if self.slide is not None:
             v = v + cross(w, self.slide)
         if self.turn is not None:
             w, v = ca.mtimes(self.turn.T, w), ca.mtimes(self.turn.T, v)
         return w, v
 
-    def force_to_parent(self, f: Force) -> Force:
-        """A force given in the child's frame, in the parent's."""
+    def force_to_parent(self, f: Force, onto: Force | None = None) -> Force:
+        """A force given in the child's frame, in the parent's (``onto`` plus it, as one chain of
+        products)."""
         n, fl = f
         if self.turn is not None:
             n, fl = ca.mtimes(self.turn, n), ca.mtimes(self.turn, fl)
         if self.slide is not None:
-            n = n + cross(self.slide, fl)
-        fl = self._const_rot(fl)
-        n = self._const_rot(n) + cross(ca.DM(self.pos), fl)
-        return n, fl
+            n = cross(self.slide, fl, n)
+        rot = ca.DM(self.rot)
+        if onto is None:
+            fl = self._const_rot(fl)
+            return cross(ca.DM(self.pos), fl, self._const_rot(n)), fl
+        fl_p = times(rot, fl, onto[1])
+        return cross(ca.DM(self.pos), times(rot, fl), times(rot, n, onto[0])), fl_p
 
     def articulated_to_parent(self, a: Articulated) -> Articulated:
         """An articulated inertia given in the child's frame, in the parent's."""
