@@ -21,9 +21,8 @@ import numpy as np
 from base import paths
 from base.errors import RoughgenError
 from bench import native
-from bench.pinocchio import CFLAGS, N_BUILDS, PADDING, padding
+from bench.pinocchio import CFLAGS, PADDING, link_orders, padding
 from codegen.build import require
-from codegen.build import run as run_tool
 from codegen.objcache import compile_many
 from codegen.render import render_from
 from codegen.targets import host
@@ -102,18 +101,9 @@ def build(model: str, manifest: dict, sampler: Any) -> list[Path]:
     compile_many(cc, flags, list(objects.items()))
     generated = [objects[s] for s in sources[1:]]
     exes = []
-    for k in range(N_BUILDS):
-        gen_objs = generated if k % 2 == 0 else list(reversed(generated))
-        order = [objects[pads[k]], *([*gen_objs, objects[harness]] if k == 1 else [objects[harness], *gen_objs])]
+    for k, order in enumerate(link_orders(objects[harness], None, generated, [objects[p] for p in pads])):
         exe = folder / f"fused-{k}"
-        link = [cc, *map(str, order), "-o", str(exe), "-lm"]
-        h = hashlib.sha256(" ".join(link).encode())
-        for obj in order:
-            h.update(obj.read_bytes())
-        stamp = exe.with_name(exe.name + ".stamp")
-        if not (exe.is_file() and stamp.is_file() and stamp.read_text() == h.hexdigest()):
-            run_tool(link)
-            stamp.write_text(h.hexdigest())
+        native.step([cc, *map(str, order), "-o", str(exe), "-lm"], order, exe)
         exes.append(exe)
     return exes
 

@@ -357,15 +357,16 @@ def harness_object(sdk: SDK, may_compile: bool) -> tuple[Path, list[str]]:
     return obj, cmd
 
 
-def link_orders(harness: Path, adapter_obj: Path, generated: list[Path], pads: list[Path]) -> list[list[Path]]:
-    """The objects of each build, in its link order."""
+def link_orders(harness: Path, adapter_obj: Path | None, generated: list[Path], pads: list[Path]) -> list[list[Path]]:
+    """The objects of each build, in its link order (``adapter_obj``: linked beside the harness, if any)."""
+    beside = [adapter_obj] if adapter_obj is not None else []
     orders = []
     for k in range(N_BUILDS):
         gen = generated if k % 2 == 0 else list(reversed(generated))
         if k == 1:
-            orders.append([pads[k], *gen, adapter_obj, harness])
+            orders.append([pads[k], *gen, *beside, harness])
         else:
-            orders.append([pads[k], harness, adapter_obj, *gen])
+            orders.append([pads[k], harness, *beside, *gen])
     return orders
 
 

@@ -8,6 +8,7 @@ import json
 import pytest
 
 from bench import fused
+from bench.pinocchio import N_BUILDS
 from codegen.generate import read_manifest
 from codegen.registry import load_model
 
@@ -21,7 +22,7 @@ def test_every_build_times_the_six_entries_and_checks_their_outputs(biped) -> No
     manifest, sampler = biped
     assert fused.applicable(manifest)
     row = fused.run("biped", manifest, sampler, "quick")
-    assert len(row["builds"]) == fused.N_BUILDS == len(row["ratio_builds"])
+    assert len(row["builds"]) == N_BUILDS == len(row["ratio_builds"])
     for b in row["builds"]:
         assert set(b["ns"]) == {fused.FUSED, *fused.WHOLE_BODY_TERMS}
         assert b["max_rel_diff"] <= fused.AGREE

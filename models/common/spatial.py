@@ -232,9 +232,6 @@ class Placement:
     turn: ca.SX | None = None
     slide: Sym | None = None
 
-    def _const_rot(self, x: Sym) -> Sym:
-        return ca.mtimes(ca.DM(self.rot), x)
-
     def _const_rot_t(self, x: Sym) -> Sym:
         return ca.mtimes(ca.DM(self.rot.T), x)
 
@@ -258,11 +255,9 @@ class Placement:
         if self.slide is not None:
             n = cross(self.slide, fl, n)
         rot = ca.DM(self.rot)
-        if onto is None:
-            fl = self._const_rot(fl)
-            return cross(ca.DM(self.pos), fl, self._const_rot(n)), fl
-        fl_p = times(rot, fl, onto[1])
-        return cross(ca.DM(self.pos), times(rot, fl), times(rot, n, onto[0])), fl_p
+        fl_r = times(rot, fl)
+        n_r = times(rot, n, None if onto is None else onto[0])
+        return cross(ca.DM(self.pos), fl_r, n_r), fl_r if onto is None else times(rot, fl, onto[1])
 
     def articulated_to_parent(self, a: Articulated) -> Articulated:
         """An articulated inertia given in the child's frame, in the parent's."""
