@@ -268,6 +268,10 @@ def test_support_share_ramps_between_stances(run: Samples) -> None:
         ({"early_lead": float("nan")}, "early_lead"),
         ({"early_margin": -0.01}, "early_margin"),
         ({"early_margin": 0.2}, "early_margin"),
+        ({"early_toe": float("nan")}, "early_toe"),
+        ({"early_toe": 0.2}, "early_toe"),
+        ({"restep_ratio": -1.0}, "restep_ratio"),
+        ({"restep_ratio": float("nan")}, "restep_ratio"),
         ({"contact_window": 0.0}, "contact_window"),
         ({"contact_fz": float("nan")}, "contact_fz"),
     ],
@@ -400,6 +404,49 @@ def test_a_step_lifted_sooner_moves_the_rest_of_the_walk_earlier() -> None:
         plan.lifted(1.5, 1.6)
     with pytest.raises(BadValueError, match="lift_off"):
         plan.lifted(t, plan.lift_off[1] + 0.1)
+
+
+def test_a_restep_lifts_the_foot_that_landed_last_again_and_the_other_closes_beside_it() -> None:
+    """In the double support after the first step (the right foot's), the right foot steps again:
+    it lifts and lands when told, from where it stood to the new point; the left foot, next before,
+    closes beside it after ``ds_recover``; the later footholds move as far as the new step and the
+    later times as much later; the references go on without a jump, the plan stays a DCM plan, and
+    the right foot carries no weight once it lifts."""
+    gait = Gait()
+    plan = Plan(gait)
+    t = plan.touch_down[0] + 0.1
+    land = plan.footholds[0][1][0:2] + np.array([0.05, -0.2])
+    new = plan.restepped(t, land, t + 0.02, t + 0.4)
+    assert [f for f, _ in new.footholds] == ["r", "r", "l", "r", "l", "r"]
+    np.testing.assert_allclose(new.footholds[1][1][0:2], land)
+    assert new.footholds[1][1][2] == plan.footholds[0][1][2]
+    np.testing.assert_allclose(new.footholds[2][1], new.footholds[1][1] + [0.0, 2.0 * gait.foot_y, 0.0])
+    shift = new.footholds[1][1] - plan.footholds[0][1]
+    for (f0, p0), (f1, p1) in zip(plan.footholds[2:], new.footholds[3:], strict=True):
+        assert f0 == f1
+        np.testing.assert_allclose(p1, p0 + shift)
+    assert (new.lift_off[1], new.touch_down[1]) == (t + 0.02, t + 0.4)
+    assert new.lift_off[2] == pytest.approx(t + 0.4 + gait.ds_recover)
+    delay = new.lift_off[2] - plan.lift_off[1]
+    np.testing.assert_allclose(np.subtract(new.lift_off[2:], plan.lift_off[1:]), delay, atol=1e-12)
+    np.testing.assert_allclose(np.subtract(new.touch_down[2:], plan.touch_down[1:]), delay, atol=1e-12)
+    np.testing.assert_allclose(new.stance[1], plan.start["l"])  # it stands on the left foot
+    before, after = plan.at(t), new.at(t)
+    for name in ("com", "com_vel", "dcm", "dcm_vel", "vrp"):
+        np.testing.assert_allclose(getattr(after, name), getattr(before, name), atol=1e-8)
+    swing = new.at(t + 0.2)
+    assert swing.contact == (True, False) and swing.support_share == pytest.approx(1.0)
+    np.testing.assert_allclose(new.at(t + 0.41).feet["r"][0][0:2], land, atol=1e-12)
+    w2 = new.omega**2
+    for s in np.linspace(t + 0.005, new.duration - 0.005, 60):
+        r = new.at(s)
+        np.testing.assert_allclose(r.com_acc, w2 * (r.com - r.vrp), atol=1e-9)
+    with pytest.raises(BadValueError, match="double support"):
+        plan.restepped(1.5, land, 1.6, 1.9)
+    with pytest.raises(BadValueError, match="nothing to close"):  # the right foot is due again already
+        new.restepped(t, land, t + 0.01, t + 0.4)
+    with pytest.raises(BadValueError, match="lift_off"):
+        plan.restepped(t, land, t, t + 0.4)
 
 
 def test_a_step_landed_sooner_keeps_the_later_times() -> None:

@@ -13,7 +13,7 @@ from base.errors import BadValueError
 from models.biped import load_params, load_step_params
 from models.biped.step import StepAdjuster
 from models.common.rbd import GRAVITY
-from sim.biped.dcm import Gait, Plan
+from sim.biped.dcm import FOOT_LENGTH, Gait, Plan
 from sim.biped.run import DT, lift_sooner, recovery_step, touch_down_sooner
 
 P = load_step_params()
@@ -334,10 +334,14 @@ def test_the_stand_sweep_draws_its_map_and_writes_its_table(tmp_path):
     assert "| 0 | 15 (15) | 0.242 | 0 | 20 (20) |" in (tmp_path / "stand.md").read_text()
 
 
-def test_a_push_towards_the_stance_foot_in_double_support_lifts_the_next_step_sooner() -> None:
+def test_a_push_towards_the_stance_foot_in_double_support_lifts_a_step_sooner() -> None:
     """``lift_sooner``: no change within ``early_dcm`` of the plan's DCM, for a DCM still on the swing
     foot's side of the stance foot or over it, on NaN, or in a single support; a DCM pushed near the
-    stance sole's outer edge (``early_margin``) or beyond it lifts the swing foot ``early_lead`` from now."""
+    stance sole's outer edge (``early_margin``) or beyond it, sideways, lifts the foot that landed
+    last again ``early_lead`` from now (``restepped``, ``2 dev`` out); pushed back as well (beyond
+    ``restep_ratio``), with re-steps turned off, or in a double support cut short, it lifts the swing
+    foot then instead; so does a DCM pushed forward beyond the stance sole's toe (``early_toe`` inside
+    it), not one inside it."""
     gait = Gait()
     plan = Plan(gait)
     t = plan.touch_down[0] + 0.05  # the left foot lifts next; the right foot (y -0.1) will stand
@@ -351,11 +355,33 @@ def test_a_push_towards_the_stance_foot_in_double_support_lifts_the_next_step_so
     pushed = here.copy()
     pushed[1] = plan.stance[1][1]  # over the right foot: its ankle still holds it
     assert lift_sooner(plan, ref, t, pushed) is plan
-    pushed[1] = plan.stance[1][1] - 0.05  # near its outer edge
-    sooner = lift_sooner(plan, ref, t, pushed)
-    assert sooner.lift_off[1] == pytest.approx(t + gait.early_lead)
-    at_edge = lift_sooner(sooner, sooner.at(t + 0.01), t + 0.01, pushed)
-    assert at_edge is sooner  # already lifting within early_lead
+    pushed[1] = plan.stance[1][1] - 0.05  # near its outer edge, sideways: the right foot steps again
+    again = lift_sooner(plan, ref, t, pushed)
+    assert [f for f, _ in again.footholds[:3]] == ["r", "r", "l"] and len(again.footholds) == gait.steps + 1
+    assert again.lift_off[1] == pytest.approx(t + gait.early_lead)
+    assert again.touch_down[1] == pytest.approx(t + gait.early_lead + gait.recover_ss)
+    dev = pushed - here
+    np.testing.assert_allclose(again.footholds[1][1][0:2], plan.footholds[0][1][0:2] + 2.0 * dev)
+    back = pushed - np.array([1.01 * abs(dev[1]) / gait.restep_ratio, 0.0])  # not mostly sideways
+    never = Plan(replace(gait, restep_ratio=math.inf))
+    short = plan.lifted(t, plan.touch_down[0] + 0.5 * gait.t_ds - 0.01)  # a double support cut short
+    for sooner in (
+        lift_sooner(plan, ref, t, back),
+        lift_sooner(never, never.at(t), t, pushed),
+        lift_sooner(short, short.at(t), t, pushed),
+    ):
+        assert [f for f, _ in sooner.footholds] == [f for f, _ in plan.footholds]
+        assert sooner.lift_off[1] == pytest.approx(t + gait.early_lead)
+    at_edge = lift_sooner(again, again.at(t + 0.01), t + 0.01, pushed)
+    assert at_edge is again  # already lifting within early_lead
+    toe = plan.stance[1][0] + 0.5 * FOOT_LENGTH  # forward, beyond the right sole's toe: the left foot lifts
+    inside, ahead = np.array([toe - 0.01, here[1]]), np.array([toe + 0.01, here[1]])
+    assert lift_sooner(plan, ref, t, inside) is plan
+    never = Plan(replace(gait, early_toe=-math.inf))
+    assert lift_sooner(never, never.at(t), t, ahead + np.array([1.0, 0.0])) is never
+    for lifted in (lift_sooner(plan, ref, t, ahead), lift_sooner(Plan(replace(gait, early_toe=0.02)), ref, t, inside)):
+        assert [f for f, _ in lifted.footholds] == [f for f, _ in plan.footholds]
+        assert lifted.lift_off[1] == pytest.approx(t + gait.early_lead)
 
 
 def test_a_swing_foot_that_meets_the_ground_early_lands_there_and_then() -> None:

@@ -10,6 +10,7 @@ torques and the planned configurations must follow from the solutions.
 from __future__ import annotations
 
 import json
+import math
 from dataclasses import replace
 
 import numpy as np
@@ -137,10 +138,10 @@ def test_standing_a_push_past_the_ankles_is_answered_by_two_steps_and_the_robot_
     assert np.linalg.norm(pelvis[-1] - pelvis[0]) > 0.1  # it moved to get there: steps, not the ankles
 
 
-def _double_support_push(push_n: float, direction_deg: float, **without: float) -> None:
+def _double_support_push(push_n: float, direction_deg: float, steps: int = 5, **without: float) -> None:
     """A walk pushed (``push_n`` N for ``PUSH_S``) in the double support before the left foot lifts:
     with the gait's ``without`` settings (a rule turned off) the robot falls, with the default gait it
-    walks all five steps."""
+    walks all its ``steps`` steps (the plan's five, and a re-step)."""
     controller = WBCController()
     gait = Gait()
     push = Scenario(
@@ -149,7 +150,7 @@ def _double_support_push(push_n: float, direction_deg: float, **without: float) 
     off, _ = run(replace(push, gait=replace(gait, **without)), controller)
     on, _ = run(push, controller)
     assert off["fell"]
-    assert not on["fell"] and on["steps_completed"] == on["steps_planned"] == gait.steps
+    assert not on["fell"] and on["steps_completed"] == on["steps_planned"] == steps
 
 
 def test_walking_a_push_towards_the_stance_side_in_double_support_is_met_by_lifting_sooner():
@@ -159,9 +160,24 @@ def test_walking_a_push_towards_the_stance_side_in_double_support_is_met_by_lift
     _double_support_push(210.0, 225.0, early_dcm=10.0)  # never lifts sooner
 
 
-def test_walking_a_sideways_push_in_double_support_is_met_by_landing_when_the_foot_meets_the_ground():
-    """Walking, a 15 N s push to the right in the double support before the left foot lifts: the left
-    foot, sent beside the right one, meets the ground before its planned touch-down. Held off the
-    ground by the plan until then, the robot falls; landed on the measured contact
+def test_walking_a_push_back_and_right_in_double_support_is_met_by_landing_when_the_foot_meets_the_ground():
+    """Walking, a 20 N s push back and to the right in the double support before the left foot lifts:
+    the left foot, sent beside the right one, meets the ground before its planned touch-down. Held off
+    the ground by the plan until then, the robot falls; landed on the measured contact
     (``touch_down_sooner``), it walks all five steps."""
-    _double_support_push(150.0, 270.0, contact_fz=1e9)  # never lands sooner
+    _double_support_push(200.0, 225.0, contact_fz=1e9)  # never lands sooner
+
+
+def test_walking_a_forward_push_in_double_support_is_met_by_lifting_once_the_dcm_passes_the_toe():
+    """Walking, a 30 N s push forward in the double support before the left foot lifts: waiting for
+    the plan's lift-off, the robot falls; lifting the left foot once the DCM passes the right sole's
+    toe (``lift_sooner``, ``early_toe``), it walks all five steps."""
+    _double_support_push(300.0, 0.0, early_toe=-math.inf)  # never for a push forward
+
+
+def test_walking_a_sideways_push_in_double_support_is_met_by_the_landed_foot_stepping_again():
+    """Walking, an 18.6 N s push to the right (0.3 N s/kg) in the double support before the left foot
+    lifts: with the left foot sent beside the right one first, the robot falls; with the right foot,
+    just landed, stepping out again at once and the left closing beside it (``lift_sooner``'s
+    re-step), it walks all six steps."""
+    _double_support_push(186.0, 270.0, steps=6, restep_ratio=math.inf)  # never re-steps

@@ -117,6 +117,15 @@ class Gait:
     early_dcm: float = 0.03
     early_margin: float = 0.03
     early_lead: float = 0.02
+    #: ... or once it is less than early_toe [m] inside that sole's toe or heel, or beyond (a push
+    #: forward or back, past what the ankle holds; negative: that far beyond; -math.inf never)
+    early_toe: float = 0.0
+    #: in the walk's own double support (at least half t_ds), a push past the next stance sole's edge
+    #: away from the swing foot, sideways or forward and sideways (the DCM's deviation back along the
+    #: walk at most 1 / restep_ratio of the sideways one), lifts the foot that landed last again
+    #: instead, early_lead from now: it steps out towards the push (planned recover_ss long, then
+    #: adjusted like any step) and the other foot closes beside it; math.inf never re-steps
+    restep_ratio: float = 3.0
     #: in a single support's last contact_window [s], the measured DCM early_dcm off the plan's (pushed),
     #: the step lands at once, on its foothold, when the swing sole's measured normal force exceeds
     #: contact_fz [N] (it met the ground early)
@@ -150,6 +159,10 @@ class Gait:
             raise BadValueError(f"Gait.stride must be finite, got {self.stride!r}")
         if not (math.isfinite(self.early_margin) and 0.0 <= self.early_margin <= FOOT_WIDTH):
             raise BadValueError(f"Gait.early_margin must lie in [0, {FOOT_WIDTH}] m, got {self.early_margin!r}")
+        if not (self.early_toe <= 0.5 * FOOT_LENGTH):  # -inf allowed: never for a push forward or back
+            raise BadValueError(f"Gait.early_toe must be <= {0.5 * FOOT_LENGTH} m, got {self.early_toe!r}")
+        if not (self.restep_ratio >= 0.0):  # inf allowed: never re-step
+            raise BadValueError(f"Gait.restep_ratio must be >= 0, got {self.restep_ratio!r}")
         if not (math.isfinite(self.recover_margin) and self.recover_margin >= 0.0):
             raise BadValueError(f"Gait.recover_margin must be a finite value >= 0, got {self.recover_margin!r}")
         if not (math.isfinite(self.step_height) and self.step_height >= 0.0):
@@ -273,6 +286,18 @@ def _other(foot: str) -> str:
     return "l" if foot == "r" else "r"
 
 
+def side(foot: str) -> float:
+    """Which way along y the foot's side lies: +1 for the left foot, -1 for the right."""
+    return 1.0 if foot == "l" else -1.0
+
+
+def _placed(at: Vec, land: npt.ArrayLike) -> Vec:
+    """A foothold at ``land`` (x, y), on the ground where ``at`` stands (its z)."""
+    out = at.copy()
+    out[0:2] = np.asarray(land, dtype=float).reshape(2)
+    return out
+
+
 def _fit(rows: list[Vec], rhs: list[Vec]) -> Vec:
     """Polynomial coefficients (n x 3) from n linear conditions."""
     return np.linalg.solve(np.array(rows), np.array(rhs))
@@ -343,7 +368,7 @@ class Plan:
     :meth:`adjusted` gives the plan with the step in progress landing elsewhere or at another
     time (the step adjuster's answer), the rest of the walk moved and delayed with it, :meth:`landed`
     the plan with that step landing sooner (its foot met the ground early), :meth:`lifted` with the
-    next step lifting sooner;
+    next step lifting sooner, :meth:`restepped` with the foot that landed last stepping again;
     :meth:`standing` a plan of no steps, and :meth:`recovery` that plan with a recovery step.
     """
 
@@ -364,9 +389,8 @@ class Plan:
         footholds: list[tuple[str, Vec]] = []
         for k in range(1, n + 1):
             foot = "r" if k % 2 else "l"
-            side = 1.0 if foot == "l" else -1.0
             x = mid[0] + gait.stride * min(k, n - 1)
-            footholds.append((foot, np.array([x, mid[1] + side * gait.foot_y, mid[2]])))
+            footholds.append((foot, np.array([x, mid[1] + side(foot) * gait.foot_y, mid[2]])))
         lift_off = [gait.t_start + k * gait.period for k in range(n)]
         touch_down = [t + gait.t_ss for t in lift_off]
         self._build(footholds, lift_off, touch_down)
@@ -514,13 +538,15 @@ class Plan:
         if not (t < lift_off < touch_down):
             raise BadValueError(f"need t < lift_off < touch_down, got {t}, {lift_off}, {touch_down}")
         other = _other(foot)
-        first = self.start[foot].copy()
-        first[0:2] = np.asarray(land, dtype=float).reshape(2)
-        beside = first + np.array([0.0, 2.0 * self.gait.foot_y * (1.0 if other == "l" else -1.0), 0.0])
+        first = _placed(self.start[foot], land)
         close = touch_down + self.gait.t_ds
-        footholds = [(foot, first), (other, beside)]
+        footholds = [(foot, first), (other, self._beside(first, other))]
         lifts, touches = [lift_off, close], [touch_down, close + (touch_down - lift_off)]
         return self._replanned(t, footholds, lifts, touches, rest_until=self.duration)
+
+    def _beside(self, at: Vec, foot: str) -> Vec:
+        """Where ``foot`` closes beside a foot standing at ``at``: ``2 foot_y`` to ``foot``'s side."""
+        return at + np.array([0.0, 2.0 * self.gait.foot_y * side(foot), 0.0])
 
     def _replanned(
         self, t: float, footholds: list[tuple[str, Vec]], lifts: list[float], touches: list[float], **attrs: float
@@ -620,6 +646,30 @@ class Plan:
         lifts = self.lift_off[:j] + [x + shift for x in self.lift_off[j:]]
         touches = self.touch_down[:j] + [x + shift for x in self.touch_down[j:]]
         return self._replanned(t, self.footholds, lifts, touches)
+
+    def restepped(self, t: float, land: npt.ArrayLike, lift_off: float, touch_down: float) -> Plan:
+        """This plan with one more step in the double support at ``t``: the foot that landed last lifts
+        again at ``lift_off`` and lands at ``land`` (x, y) at ``touch_down``; the step that was to lift
+        next closes beside it (``2 foot_y`` to its side) after a double support of ``gait.ds_recover``,
+        and the rest of the walk moves as far as the new step did, and as much later."""
+        j = self.next_step(t)
+        if j is None:
+            raise BadValueError(f"no step waits in double support at t = {t} s")
+        lift_off, touch_down = float(lift_off), float(touch_down)
+        if not (t < lift_off < touch_down):
+            raise BadValueError(f"need t < lift_off < touch_down, got {t}, {lift_off}, {touch_down}")
+        foot, was = self.footholds[j - 1]
+        closing = self.footholds[j][0]
+        if closing == foot:
+            raise BadValueError(f"the step due at t = {t} s is the foot that landed last's again: nothing to close")
+        out = _placed(was, land)
+        shift = out - was
+        delay = touch_down + self.gait.ds_recover - self.lift_off[j]
+        footholds = [*self.footholds[:j], (foot, out), (closing, self._beside(out, closing))]
+        footholds += [(f, p + shift) for f, p in self.footholds[j + 1 :]]
+        lifts = [*self.lift_off[:j], lift_off, *(x + delay for x in self.lift_off[j:])]
+        touches = [*self.touch_down[:j], touch_down, *(x + delay for x in self.touch_down[j:])]
+        return self._replanned(t, footholds, lifts, touches)
 
     def _swing_path(self, sw: _Swing, t: float) -> FootState:
         """The swing's own path at ``t``: min-jerk from its start to its end plus the lift."""

@@ -22,7 +22,7 @@ from models.biped.wbc import REF_LAYOUT, ref_slices
 from models.common.rbd import GRAVITY
 from models.common.urdf import parse
 from sim.biped.control import WBCController
-from sim.biped.dcm import FOOT_LENGTH, FOOT_WIDTH, Gait, Plan, Ref
+from sim.biped.dcm import FOOT_LENGTH, FOOT_WIDTH, Gait, Plan, Ref, side
 from sim.biped.robot import URDF, Biped, perturbed_urdf
 
 DT = 1e-3
@@ -242,7 +242,7 @@ def adjust_step(plan: Plan, step_adjust, ref: Ref, t: float, dcm: np.ndarray) ->
         b_nom=plan.touch_down_dcm[k][0:2] - hold[0:2],
         t_nom=td - t,
         elapsed=t - plan.lift_off[k],
-        side=1.0 if foot == "l" else -1.0,
+        side=side(foot),
         psi=0.0,
     )
     land, t_left = np.ravel(out["u"]), float(np.ravel(out["t_left"])[0])
@@ -286,22 +286,35 @@ def touch_down_sooner(plan: Plan, ref: Ref, t: float, dcm: np.ndarray, fz: np.nd
 def lift_sooner(plan: Plan, ref: Ref, t: float, dcm: np.ndarray) -> Plan:
     """In a double support between two steps (a walk's, or a standing recovery's): ``plan`` with the
     next step lifting off ``gait.early_lead`` from now once the measured DCM ``dcm`` (x, y) is
-    ``gait.early_dcm`` from the plan's (``ref`` at ``t``) and less than ``gait.early_margin`` inside
-    the next stance sole's edge away from the swing foot, or beyond it; the plan itself otherwise,
-    and for a non-finite measurement.
+    ``gait.early_dcm`` from the plan's (``ref`` at ``t``) and either less than ``gait.early_margin``
+    inside the next stance sole's edge away from the swing foot, or beyond it, or less than
+    ``gait.early_toe`` inside its toe or heel, or beyond; the plan itself otherwise, and for a
+    non-finite measurement.
 
     A push towards the stance foot's side is answered by two steps, the swing foot beside the stance
     foot and then the stance foot out (the feet may not cross); every moment waited before the first
-    costs the second its reach."""
+    costs the second its reach. In the walk's own double support (at least half ``gait.t_ds``: not
+    the short one after an adjusted step), such a push sideways or forward and sideways (its
+    deviation back at most ``1 / gait.restep_ratio`` of the sideways one) is answered sooner: the
+    foot that landed last, on the push's side, steps out again at once, and the swing foot closes
+    beside it (:meth:`Plan.restepped`, planned ``gait.recover_ss`` long and ``2 dev`` out, where the
+    step adjuster takes it over). A push forward or back, past what the stance ankle can hold, lifts
+    the swing foot as soon."""
     g = plan.gait
     j = plan.next_step(t)
     if j is None or plan.lift_off[j] - t <= g.early_lead or not np.all(np.isfinite(dcm)):
         return plan
     if not _pushed(ref, dcm, g.early_dcm):
         return plan
-    side = 1.0 if plan.footholds[j][0] == "l" else -1.0
-    if (dcm[1] - plan.stance[j][1]) * side > g.early_margin - 0.5 * FOOT_WIDTH:  # the ankles still hold it
+    out = (dcm[1] - plan.stance[j][1]) * side(plan.footholds[j][0]) <= g.early_margin - 0.5 * FOOT_WIDTH
+    along = abs(dcm[0] - plan.stance[j][0]) > 0.5 * FOOT_LENGTH - g.early_toe
+    if not (out or along):  # the ankles still hold it
         return plan
+    dev = dcm - ref.dcm[0:2]
+    full = plan.lift_off[j] - plan.touch_down[j - 1] >= 0.5 * g.t_ds
+    if out and full and math.isfinite(g.restep_ratio) and abs(dev[1]) >= g.restep_ratio * max(0.0, -dev[0]):
+        lift = t + g.early_lead
+        return plan.restepped(t, plan.footholds[j - 1][1][0:2] + 2.0 * dev, lift, lift + g.recover_ss)
     return plan.lifted(t, t + g.early_lead)
 
 
