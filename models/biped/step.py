@@ -17,11 +17,13 @@ unknowns, ``b = r + (xi - r) tau - u``, and the adjuster solves
 Units: lengths in m, times in s; ``tau`` is dimensionless. For a given ``tau`` the two axes of
 ``u`` separate and each is a clipped scalar quadratic; what remains, the cost as a function of
 ``tau``, is convex (a partial minimum of a convex function over a box) with a monotone, piecewise
-linear derivative, whose zero in the allowed interval is found by bisection to round-off. The
-swing foot's reach, ``|u - swing| <= v_swing T``, couples the two: the problem is solved again
-with the lower bound on ``T`` raised to the time the last solution needs (a later landing has
-the DCM further out, so the need only grows, to a bound the box sets), ``REACH_PASSES`` times,
-and what is still out of reach is drawn back towards the swing foot along the line between.
+linear derivative, whose zero in the allowed interval is bracketed by bisection and then taken
+on the line through the bracket's ends: to round-off where no clip starts or stops inside the last
+bracket, within it otherwise. The swing foot's reach, ``|u - swing| <= v_swing T``, couples the
+two: the problem is solved again with the lower bound on ``T`` raised to the time the last
+solution needs (a later landing has the DCM further out, so the need only grows, to a bound the box
+sets), ``REACH_PASSES`` times, and what is still out of reach is drawn back towards the swing foot
+along the line between.
 
 The ankles come first: a CoP held ``c`` off the sole centre for the remaining time ``T`` moves the
 touch-down DCM by ``c (e^{omega T} - 1)``, so a deviation of the measured DCM from the plan's up to
@@ -42,8 +44,8 @@ import casadi as ca
 from models.common.linalg import Sym
 
 #: Bisection steps on tau: the allowed interval (at most e^{omega t_max} wide) halves each step, to
-#: below 1e-12 of its width.
-BISECTIONS = 32
+#: 1/65536 of its width, and the slope's zero on the line through the last bracket's ends ends it.
+BISECTIONS = 16
 #: Solves with the lower bound on the time raised to what the last solution needs to be reached.
 REACH_PASSES = 3
 
@@ -96,11 +98,16 @@ class StepAdjuster:
             return sum(wb * d[a] * (d[a] * tau - bn[a] - v[a]) for a in range(2)) + wt * (tau - tau_n)
 
         a, b = tau_lo, tau_hi
+        sa, sb = slope(a), slope(b)
         for _ in range(BISECTIONS):
             mid = 0.5 * (a + b)
-            up = slope(mid) > 0
+            sm = slope(mid)
+            up = sm > 0
             a, b = ca.if_else(up, a, mid), ca.if_else(up, mid, b)
-        tau = 0.5 * (a + b)
+            sa, sb = ca.if_else(up, sa, sm), ca.if_else(up, sm, sb)
+        # the slope's zero on the line through the bracket's ends: exact when no clip of the landing
+        # point starts or stops inside it; the bracket's end when the minimum is at an end of the interval
+        tau = _clip(a - sa * (b - a) / ca.fmax(sb - sa, 1e-30), a, b)
         return ca.vertcat(*step_at(tau)), tau
 
     def function(self) -> ca.Function:

@@ -257,7 +257,7 @@ class Placement:
         rot = ca.DM(self.rot)
         fl_r = times(rot, fl)
         n_r = times(rot, n, None if onto is None else onto[0])
-        return cross(ca.DM(self.pos), fl_r, n_r), fl_r if onto is None else times(rot, fl, onto[1])
+        return cross(ca.DM(self.pos), fl_r, n_r), fl_r if onto is None else fl_r + onto[1]
 
     def articulated_to_parent(self, a: Articulated) -> Articulated:
         """An articulated inertia given in the child's frame, in the parent's."""
