@@ -192,11 +192,15 @@ class SixTrackRef:
         th = np.ravel(theta)
         q = th[0::2] + th[1::2] + p.delta
         u[2:] = np.clip(u[2:], p.incl_gain * (p.incl_min - q), p.incl_gain * (p.incl_max - q))
-        ratio = max(1.0, np.max(np.abs(u[:2])) / p.v_track_max, np.max(np.abs(u[2:])) / p.flipper_rate_max)
-        u = u / ratio
+        u /= max(1.0, np.max(np.abs(u[:2])) / p.v_track_max)
+        u[2:] = np.clip(u[2:], -p.flipper_rate_max, p.flipper_rate_max)
         fwd = float((rot.T @ np.ravel(vel))[0])
         ground = np.array([fwd + omega_z * p.B / 2, fwd - omega_z * p.B / 2])
-        over = float(np.max(np.abs(u[:2]) / (np.abs(ground) + p.belt_slip_max)))
+        # the traction limit on the belts, led past it by the drive's lag
+        allowed = np.abs(ground) + p.belt_slip_max
+        now = np.abs(np.ravel(belt))
+        lead = now + (allowed - now) / (1.0 - np.exp(-float(dt) / p.belt_lag))
+        over = float(np.max(np.abs(u[:2]) / np.maximum(allowed, lead)))
         u[:2] /= max(1.0, 1.0 + float(slip_gain) * (over - 1.0))
         return u, rho, sig, eta2, err_norm, rho_next, dtheta_next, float(s) + sd_next * float(dt), sd_next
 

@@ -190,10 +190,30 @@ def test_traction_limit_caps_belts_only_when_compensating(ctrl):
     assert np.max(np.abs(off[:2])) > 2 * P.belt_slip_max
 
 
-def test_whole_command_saturation(ctrl):
+def test_the_traction_limit_leads_a_lagging_belt_to_its_allowed_speed(ctrl):
+    """From rest, the command leads the belt by as much as the drive's lag takes off in one step, so
+    that the belt itself, not only its command, reaches ``belt_slip_max`` over the ground; a belt
+    already there is commanded to it."""
+    rest = {"vel": np.zeros(3), "pd_dot": np.tile([0.8, 0.0, 0.0], 6)}
+    reach = 1.0 - np.exp(-0.02 / P.belt_lag)
+    u = _u(ctrl, belt=np.zeros(2), **rest)
+    np.testing.assert_allclose(u[:2], P.belt_slip_max / reach, rtol=1e-9)
+    np.testing.assert_allclose(reach * u[:2], P.belt_slip_max, rtol=1e-9)  # the belt one step later
+    there = _u(ctrl, belt=np.full(2, P.belt_slip_max), **rest)
+    np.testing.assert_allclose(there[:2], P.belt_slip_max, rtol=1e-9)
+
+
+def test_belts_saturate_together_and_flippers_each_on_its_own(ctrl):
     u = _u(ctrl, pd_dot=np.tile([5.0, 0.0, 0.0], 6), slip_gain=0.0)
     assert np.max(np.abs(u[:2])) == pytest.approx(P.v_track_max)
     assert np.max(np.abs(u[2:])) <= P.flipper_rate_max + 1e-12
+    # one end point asked to rise far faster than its flipper turns: that flipper at its limit, the
+    # belts at the plan's speed (scaling the whole command by that flipper would stop them)
+    lift = np.tile([0.4, 0.0, 0.0], 6)
+    lift[2] = 8.0
+    u = _u(ctrl, pd_dot=lift, sd_max=1.0, sd=1.0, slip_gain=0.0)
+    assert np.max(np.abs(u[2:])) == pytest.approx(P.flipper_rate_max)
+    assert np.mean(u[:2]) > 0.3
 
 
 def test_inclination_damper_pushes_tracks_back_into_the_band(ctrl):

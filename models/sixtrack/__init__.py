@@ -67,7 +67,7 @@ def _controller(p: SixTrackParams) -> Controller:
     offset sideways. The feedback is solved on its own (the law is linear in its right-hand side) so
     that the turn it asks of the belts can be bounded (:func:`kinematics.clip_belt_turn`): far off
     the plan, more belt difference mostly slips the tracks. The tracks' inclinations are kept in a band
-    (:func:`kinematics.inclination_limits`) and the command is saturated as a whole.
+    (:func:`kinematics.inclination_limits`) and the command saturated (:func:`kinematics.saturate`).
 
     The controller sets its own pace along the plan. Its memory holds the path coordinate ``s`` and its
     rate; each step it is given the plan at its ``s`` (``pd``, the feed-forward per metre ``pd_s``, the
@@ -114,7 +114,7 @@ def _controller(p: SixTrackParams) -> Controller:
     )
     u = parts[:, 0] + kin.clip_belt_turn(p, parts[:, 1])
     u = kin.saturate(p, kin.inclination_limits(p, u, theta))
-    u = kin.traction_limit(p, u, kin.track_ground_speeds(p, rpy, vel, omega_z), slip_gain)
+    u = kin.traction_limit(p, u, kin.track_ground_speeds(p, rpy, vel, omega_z), belt, dt, slip_gain)
     ins = {
         "pos": pos,
         "rpy": rpy,

@@ -112,18 +112,27 @@ def track_ground_speeds(p: SixTrackParams, rpy: Sym, vel: Sym, omega_z: Sym) -> 
     return ca.vertcat(fwd + omega_z * p.B / 2, fwd - omega_z * p.B / 2)
 
 
-def traction_limit(p: SixTrackParams, u: ca.SX, ground: ca.SX, gain: Sym) -> ca.SX:
+def traction_limit(p: SixTrackParams, u: ca.SX, ground: ca.SX, belt: Sym, dt: Sym, gain: Sym) -> ca.SX:
     """Scale both belt speeds (keeping their ratio, so the turn) so that neither belt runs more than
     ``belt_slip_max`` faster than its track's ground speed; the flipper rates are left alone.
 
     Friction saturates once the slip exceeds a few centimetres per second, so a
     belt spinning faster only wears the track and the ground: this keeps the
     traction and drops the slip. ``gain`` blends it in (1 on, 0 off).
+
+    The limit is on the belt, not on its command: a belt follows its command with the drive's lag
+    ``belt_lag``, so a command capped at the allowed speed leaves the belt, which accelerates the
+    machine, barely ahead of the ground (from rest, about 1 m/s^2 where friction allows ten). A belt
+    ``belt`` short of its allowed speed is commanded past it, by as much as brings it there in one
+    step ``dt`` of the lag; a belt already there is commanded to it.
     """
-    ratio = ca.fmax(
-        ca.fabs(u[0]) / (ca.fabs(ground[0]) + p.belt_slip_max),
-        ca.fabs(u[1]) / (ca.fabs(ground[1]) + p.belt_slip_max),
-    )
+    reach = 1 - ca.exp(-dt / p.belt_lag)  # the share of the gap to its command a belt closes in dt
+    over = []
+    for k in range(2):
+        allowed = ca.fabs(ground[k]) + p.belt_slip_max
+        lead = ca.fabs(belt[k]) + (allowed - ca.fabs(belt[k])) / reach
+        over.append(ca.fabs(u[k]) / ca.fmax(allowed, lead))
+    ratio = ca.fmax(over[0], over[1])
     scale = 1 / ca.fmax(1, 1 + gain * (ratio - 1))
     return ca.vertcat(u[0] * scale, u[1] * scale, u[2:])
 
@@ -147,17 +156,18 @@ def measured_slip(p: SixTrackParams, rpy: Sym, vel: Sym, omega_z: Sym, belt: Sym
 
 
 def saturate(p: SixTrackParams, u: ca.SX) -> ca.SX:
-    """Scale the active command as a whole so belt speeds and flipper rates respect their limits.
+    """Keep belt speeds and flipper rates within their limits: the whole command scaled by the faster
+    belt's excess (the direction of ``u``, so the turn and the end points' heading, kept), then each
+    flipper rate clipped on its own.
 
-    Scaling (rather than clipping each entry) keeps the direction of ``u``, so the
-    end points still move towards their targets, only slower: when the flippers
-    need their full rate, the tracks slow down with them. The division can round
-    the largest entry an ulp past its limit, so each entry is then clipped too
-    (a clip that passes NaN through, for the step's finite check to see it).
+    The belts do not slow down for a flipper at its limit here: the pace does that
+    (:func:`pace`), as far as the flipper's error grows. Scaling the whole command by the fastest
+    flipper's excess slowed the belts at every step edge to a third or a half of their speed, well
+    below what the errors asked (on the short step at 0.8 m/s it cost 0.5 s of 24.9). The division
+    can round the larger belt an ulp past its limit, so each entry is then clipped too (a clip that
+    passes NaN through, for the step's finite check to see it).
     """
     ratio = ca.fmax(ca.fabs(u[0]), ca.fabs(u[1])) / p.v_track_max
-    for k in range(2, N_ACTIVE):
-        ratio = ca.fmax(ratio, ca.fabs(u[k]) / p.flipper_rate_max)
     scaled = u / ca.fmax(1, ratio)
     limits = [p.v_track_max] * 2 + [p.flipper_rate_max] * (N_ACTIVE - 2)
     return ca.vertcat(*(clip(scaled[k], -lim, lim) for k, lim in enumerate(limits)))

@@ -33,6 +33,7 @@ class SixTrackParams:
     v_eps: float
     slip_alpha: float
     belt_slip_max: float
+    belt_lag: float
     K: float
     K_lat: float
     approach_max: float
@@ -101,6 +102,7 @@ def load_params(path: Path = PARAMS_FILE) -> SixTrackParams:
         v_eps=num(table, "slip", "v_eps_mps", positive=True),
         slip_alpha=alpha,
         belt_slip_max=num(table, "slip", "belt_slip_max_mps", positive=True),
+        belt_lag=num(table, "slip", "belt_lag_s", positive=True),
         K=num(table, "control", "K", positive=True),
         K_lat=num(table, "control", "K_lat"),
         approach_max=num(table, "control", "approach_max_rad", positive=True),

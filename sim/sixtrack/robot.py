@@ -54,9 +54,9 @@ def _row_norms(x: np.ndarray) -> np.ndarray:
 class Actuation:
     """Motor, belt and suspension constants of the simulated machine.
 
-    The belt speed and flipper rate limits default to the model's own (``[limits]`` in
-    ``params.toml``, see :meth:`for_model`): every controller drives the same motors, and the
-    generated controller plans within the limits the machine really has.
+    The belt speed and flipper rate limits and the belt's lag default to the model's own (``[limits]``
+    and ``[slip]`` in ``params.toml``, see :meth:`for_model`): every controller drives the same
+    motors, and the generated controller plans within the limits the machine really has.
     """
 
     spring_nm_per_rad: float = 6000.0
@@ -71,8 +71,8 @@ class Actuation:
 
     @classmethod
     def for_model(cls, p: SixTrackParams) -> Actuation:
-        """The machine with the model's belt speed and flipper rate limits."""
-        return cls(track_speed_max=p.v_track_max, flipper_rate_max=p.flipper_rate_max)
+        """The machine with the model's belt speed and flipper rate limits and belt lag."""
+        return cls(track_speed_max=p.v_track_max, flipper_rate_max=p.flipper_rate_max, belt_lag_s=p.belt_lag)
 
 
 @dataclass
