@@ -160,8 +160,8 @@ def saturate(p: SixTrackParams, u: ca.SX) -> ca.SX:
     belt's excess (the direction of ``u``, so the turn and the end points' heading, kept), then each
     flipper rate clipped on its own.
 
-    The belts do not slow down for a flipper at its limit here: the pace does that
-    (:func:`pace`), as far as the flipper's error grows. Scaling the whole command by the fastest
+    The belts do not slow down for a flipper at its limit here: the controller's pace does that
+    (:func:`models.sixtrack.pace`), as far as the flipper's error grows. Scaling the whole command by the fastest
     flipper's excess slowed the belts at every step edge to a third or a half of their speed, well
     below what the errors asked (on the short step at 0.8 m/s it cost 0.5 s of 24.9). The division
     can round the larger belt an ulp past its limit, so each entry is then clipped too (a clip that
