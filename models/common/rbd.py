@@ -729,7 +729,7 @@ class TreeDynamics:
         # each body's inertia, momentum, force and inertia rate in that frame; summed over subtrees below
         comp: list[sp.Inertia] = [sp.place_inertia(self._inertia(k), rot[k], pos[k]) for k in range(nb)]
         mom = [sp.inertia_times(comp[k], vel[k]) for k in range(nb)]
-        force = [sp.add(sp.inertia_times(comp[k], acc[k]), sp.cross_force(vel[k], mom[k])) for k in range(nb)]
+        force = [sp.cross_force(vel[k], mom[k], sp.inertia_times(comp[k], acc[k])) for k in range(nb)]
         rate = [sp.inertia_rate(comp[k], vel[k]) for k in range(nb)]
         d_q = ca.SX.zeros(self.nfull, self.nfull)
         d_v = ca.SX.zeros(self.nfull, self.nfull)
@@ -737,8 +737,8 @@ class TreeDynamics:
         def rate_times(k: int, m: sp.Motion) -> tuple[sp.Force, sp.Force]:
             # (D m, D^T m) with D = (the subtree's inertia rate, symmetric) + (m -> m x* momentum,
             # antisymmetric)
-            sym, extra = sp.matrix_times(rate[k], m), sp.cross_force(m, mom[k])
-            return sp.add(sym, extra), (sym[0] - extra[0], sym[1] - extra[1])
+            sym = sp.matrix_times(rate[k], m)
+            return sp.cross_force(m, mom[k], sym), sp.cross_force((-m[0], -m[1]), mom[k], sym)
 
         def column(k: int, c: int) -> int:
             return c if k == 0 else self._col(k)
@@ -755,16 +755,13 @@ class TreeDynamics:
                 for at in chain:
                     for c2, s2 in enumerate(cols[at]):
                         col = column(at, c2)
-                        d_q[row, col] = sp.pair(d_aq[at][c2], psi_a) + sp.pair(d_vq[at][c2], psi_v)
-                        d_v[row, col] = sp.pair(d_av[at][c2], psi_a) + sp.pair(s2, psi_v)
+                        d_q[row, col] = sp.pair(d_vq[at][c2], psi_v, sp.pair(d_aq[at][c2], psi_a))
+                        d_v[row, col] = sp.pair(s2, psi_v, sp.pair(d_av[at][c2], psi_a))
                 if k == 0:
                     continue
                 # the ancestors' rows for this column: their fixed S against the subtree's change
-                phi_q = sp.add(
-                    sp.add(sp.cross_force(s, force[k]), sp.inertia_times(comp[k], d_aq[k][c])),
-                    rate_times(k, d_vq[k][c])[0],
-                )
-                phi_v = sp.add(sp.inertia_times(comp[k], d_av[k][c]), d_s)
+                phi_q = sp.cross_force(s, force[k], sp.inertia_times(comp[k], d_aq[k][c], rate_times(k, d_vq[k][c])[0]))
+                phi_v = sp.inertia_times(comp[k], d_av[k][c], d_s)
                 for at in chain[1:]:
                     for c2, s2 in enumerate(cols[at]):
                         d_q[column(at, c2), row] = sp.pair(s2, phi_q)

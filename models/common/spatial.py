@@ -101,11 +101,13 @@ def shift_inertia(inertia: Inertia, p: Sym) -> Inertia:
     return m, h + m * p, out
 
 
-def inertia_times(inertia: Inertia, motion: Motion) -> Force:
-    """The momentum ``I v`` of the motion ``(w, v)``."""
+def inertia_times(inertia: Inertia, motion: Motion, onto: Force | None = None) -> Force:
+    """The momentum ``I v`` of the motion ``(w, v)`` (``onto`` plus it, as one chain of products)."""
     m, h, i_o = inertia
     w, v = motion
-    return cross(h, v, ca.mtimes(i_o, w)), cross(w, h, m * v)
+    if onto is None:
+        return cross(h, v, ca.mtimes(i_o, w)), cross(w, h, m * v)
+    return cross(h, v, times(i_o, w, onto[0])), cross(w, h, onto[1] + m * v)
 
 
 def cross_motion(a: Motion, b: Motion) -> Motion:
@@ -129,9 +131,14 @@ def scale(a: tuple[Sym, Sym], x: Sym) -> tuple[Sym, Sym]:
     return a[0] * x, a[1] * x
 
 
-def pair(m: Motion, f: Force) -> Sym:
-    """The power ``m . f`` of a force on a motion."""
-    return dot(m[0], f[0]) + dot(m[1], f[1])
+def pair(m: Motion, f: Force, onto: Sym | None = None) -> Sym:
+    """The power ``m . f`` of a force on a motion (``onto`` plus it), as one chain of products (see
+    :func:`cross`): six multiply-adds, where two dot products and their sum leave one add alone."""
+    terms = [(m[0][i], f[0][i]) for i in range(3)] + [(m[1][i], f[1][i]) for i in range(3)]
+    out = terms[0][0] * terms[0][1] if onto is None else onto + terms[0][0] * terms[0][1]
+    for a, b in terms[1:]:
+        out = out + a * b
+    return out
 
 
 def place_inertia(inertia: Inertia, r: Sym, p: Sym) -> Inertia:
