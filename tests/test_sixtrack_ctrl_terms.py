@@ -9,6 +9,8 @@ import pytest
 from models.sixtrack import kinematics as kin
 from models.sixtrack.params import load_params
 from sim.sixtrack.pose import drive_theta
+from sim.sixtrack.robot import Actuation
+from sim.sixtrack.run import PHYSICS_HZ, RATE_HZ
 
 P = load_params()
 
@@ -198,7 +200,12 @@ def test_the_traction_limit_leads_a_lagging_belt_to_its_allowed_speed(ctrl):
     reach = 1.0 - np.exp(-0.02 / P.belt_lag)
     u = _u(ctrl, belt=np.zeros(2), **rest)
     np.testing.assert_allclose(u[:2], P.belt_slip_max / reach, rtol=1e-9)
-    np.testing.assert_allclose(reach * u[:2], P.belt_slip_max, rtol=1e-9)  # the belt one step later
+    # the simulated drive (its lag integrated over the physics steps of one control step) brings the
+    # belt there, to the discretisation's error
+    belt = np.zeros(2)
+    for _ in range(PHYSICS_HZ // RATE_HZ):
+        belt += (u[:2] - belt) * min(1.0, 1.0 / (PHYSICS_HZ * Actuation.for_model(P).belt_lag_s))
+    np.testing.assert_allclose(belt, P.belt_slip_max, rtol=0.03)
     there = _u(ctrl, belt=np.full(2, P.belt_slip_max), **rest)
     np.testing.assert_allclose(there[:2], P.belt_slip_max, rtol=1e-9)
 

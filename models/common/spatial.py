@@ -52,8 +52,10 @@ def times(m: Sym, x: Sym, onto: Sym | None = None) -> Sym:
     return ca.vertcat(*(((onto[i] + m[i, 0] * x[0]) + m[i, 1] * x[1]) + m[i, 2] * x[2] for i in range(3)))
 
 
-def dot(a: Sym, b: Sym) -> Sym:
-    return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
+def dot(a: Sym, b: Sym, onto: Sym | None = None) -> Sym:
+    """``a . b``, or ``onto + a . b``, as one chain of products (see :func:`cross`)."""
+    first = a[0] * b[0] if onto is None else onto + a[0] * b[0]
+    return (first + a[1] * b[1]) + a[2] * b[2]
 
 
 def axis_rotation(axis: np.ndarray, c: Sym, s: Sym) -> ca.SX:
@@ -105,9 +107,8 @@ def inertia_times(inertia: Inertia, motion: Motion, onto: Force | None = None) -
     """The momentum ``I v`` of the motion ``(w, v)`` (``onto`` plus it, as one chain of products)."""
     m, h, i_o = inertia
     w, v = motion
-    if onto is None:
-        return cross(h, v, ca.mtimes(i_o, w)), cross(w, h, m * v)
-    return cross(h, v, times(i_o, w, onto[0])), cross(w, h, onto[1] + m * v)
+    n0, f0 = (None, m * v) if onto is None else (onto[0], onto[1] + m * v)
+    return cross(h, v, times(i_o, w, n0)), cross(w, h, f0)
 
 
 def cross_motion(a: Motion, b: Motion) -> Motion:
@@ -132,13 +133,9 @@ def scale(a: tuple[Sym, Sym], x: Sym) -> tuple[Sym, Sym]:
 
 
 def pair(m: Motion, f: Force, onto: Sym | None = None) -> Sym:
-    """The power ``m . f`` of a force on a motion (``onto`` plus it), as one chain of products (see
-    :func:`cross`): six multiply-adds, where two dot products and their sum leave one add alone."""
-    terms = [(m[0][i], f[0][i]) for i in range(3)] + [(m[1][i], f[1][i]) for i in range(3)]
-    out = terms[0][0] * terms[0][1] if onto is None else onto + terms[0][0] * terms[0][1]
-    for a, b in terms[1:]:
-        out = out + a * b
-    return out
+    """The power ``m . f`` of a force on a motion (``onto`` plus it), as one chain of products: six
+    multiply-adds, where two dot products and their sum leave one add alone."""
+    return dot(m[1], f[1], dot(m[0], f[0], onto))
 
 
 def place_inertia(inertia: Inertia, r: Sym, p: Sym) -> Inertia:
