@@ -69,7 +69,7 @@ SPLIT_ABOVE = 4000
 PART_STATEMENTS = 1000
 
 _DEF = re.compile(r"  (a\d+)=(.*);")
-_STORE = re.compile(r"  if \(res\[\d+\]!=0\) res\[\d+\]\[\d+\]=(.*);")
+_STORE = re.compile(r"  (?:if \(res\[\d+\]!=0\) )?res\[\d+\]\[\d+\]=(.*);")  # CasADi's, or without its guard
 _WORK_VAR = re.compile(r"\ba\d+\b")
 #: A kernel's value: a local (``a12``) or, in a split kernel, a work slot (``w[3]``); and its assignment.
 _VALUE = r"(?:a\d+|w\[\d+\])"
@@ -181,10 +181,29 @@ def make_kernel(fn: ca.Function, prefix: str, real: str, macro: str, pair: bool 
     code, work = split_kernel(code, prefix, real, macro)
     if pair:
         code = hoist_sincos(pair_sincos(code, real, macro), real, macro)
+    code = drop_null_guards(code)
     if not work and re.search(r"\bw\b", re.sub(r"\* w, int mem\)|\(void\)w;", "", code)):
         work = fn.sz_w()  # CasADi's own use of w (an SX kernel keeps its values in locals instead)
     _check_calls(code, fn.name(), prefix, macro)
     return Kernel(code=code, entry=prefix + "f0", work=work)
+
+
+_RESULT_GUARD = re.compile(r"if \(res\[(\d+)\]!=0\) (?=res\[\1\]\[)")
+_ARGUMENT_GUARD = re.compile(r"arg\[(\d+)\]\? (arg\[\1\]\[\d+\]) : 0")
+
+
+def drop_null_guards(code: str) -> str:
+    """Every result stored and every argument read without CasADi's test for a null pointer
+    (``if (res[2]!=0) res[2][5]=a7;`` -> ``res[2][5]=a7;``, ``arg[0]? arg[0][3] : 0`` -> ``arg[0][3]``).
+
+    CasADi lets its caller leave out any input or output; roughgen's entry points never do: the
+    function's wrapper and the controller's step point every ``arg`` and ``res`` at a port
+    (``function.c.jinja``). The tests are then dead, and they are not free: each store's test ends a
+    basic block, so a kernel of a thousand stores is a thousand blocks, and GCC schedules and
+    allocates registers block by block. Without them the biped's mass matrix takes about a quarter
+    less time at the same operations (``bench/fused.py``'s harness, the separate functions).
+    """
+    return _ARGUMENT_GUARD.sub(r"\2", _RESULT_GUARD.sub("", code))
 
 
 def _check_calls(code: str, name: str, prefix: str, macro: str) -> None:

@@ -11,7 +11,7 @@ import casadi as ca
 import numpy as np
 import pytest
 
-from codegen.emit import EmitError, _check_calls, make_kernel, precision_neutral, split_kernel
+from codegen.emit import EmitError, _check_calls, drop_null_guards, make_kernel, precision_neutral, split_kernel
 from codegen.targets import host
 from tests.conftest import ROOT
 
@@ -136,7 +136,7 @@ def test_a_long_kernel_in_parts_computes_the_same_operations(tmp_path):
     assert "part0" not in whole  # far below the size at which the generator splits
     split, slots = split_kernel(whole, "m_long_", "m_real", "M", above=20, size=15)
     n_parts = split.count("static M_NOINLINE void m_long_part")
-    n_stmts = len(re.findall(r"^  (?:a\d+=|if \(res)", whole, flags=re.M))
+    n_stmts = len(re.findall(r"^  (?:a\d+=|res\[)", whole, flags=re.M))
     assert n_stmts // 22 <= n_parts <= n_stmts // 7  # 15 statements a part, give or take half a part
     crossing = len(re.findall(r"^  w\[\d+\]=", split, flags=re.M))  # each value that crosses parts
     assert 0 < slots < crossing  # a slot is reused once its value's last reader is done
@@ -151,6 +151,17 @@ def test_a_long_kernel_in_parts_computes_the_same_operations(tmp_path):
     np.testing.assert_array_equal(got_split, got_whole)
     want = np.array(fn(np.array([0.7, -1.3, 0.4]))).ravel()
     np.testing.assert_allclose(got_split, want, rtol=1e-14, atol=0)
+
+
+def test_every_argument_is_read_and_every_result_stored_without_a_null_test():
+    """The entry points set every ``arg`` and ``res`` (``function.c.jinja``): CasADi's tests for a left-out
+    port go, and nothing else of its statements changes."""
+    code = make_kernel(CASES["literal"], "m_literal_", "m_real", "M").code
+    assert "!=0" not in code and "? arg" not in code
+    assert "  res[0][1]=a0;" in code and "  a2=arg[0][1];" in code
+    assert drop_null_guards("  if (res[1]!=0) res[1][4]=a3;\n  a5=arg[2]? arg[2][0] : 0;") == (
+        "  res[1][4]=a3;\n  a5=arg[2][0];"
+    )
 
 
 def test_a_kernel_at_or_below_the_limit_stays_whole():

@@ -8,26 +8,26 @@ static int rover_kin_ext_f0(const rover_real** arg, rover_real** res, int* iw, r
   rover_real sc0;
   (void)iw; (void)w; (void)mem;
   rover_real a0, a1, a2, a3, a4, a5, a6, a7;
-  a0=arg[1]? arg[1][0] : 0;
-  a1=arg[0]? arg[0][2] : 0;
-  a2=arg[1]? arg[1][3] : 0;
+  a0=arg[1][0];
+  a1=arg[0][2];
+  a2=arg[1][3];
   a1=(a1+a2);
   ROVER_SINCOS(a1, &sc0, &a3);
   a4=(a0*a3);
   a5=ROVER_LIT(1.);
-  a6=arg[2]? arg[2][0] : 0;
-  a7=arg[0]? arg[0][1] : 0;
+  a6=arg[2][0];
+  a7=arg[0][1];
   a7=(a6*a7);
   a5=(a5-a7);
   a4=(a4/a5);
-  if (res[0]!=0) res[0][0]=a4;
+  res[0][0]=a4;
   a1=sc0;
   a1=(a0*a1);
-  if (res[0]!=0) res[0][1]=a1;
+  res[0][1]=a1;
   a1=ROVER_COS(a2);
   a0=(a0*a1);
-  a4=arg[1]? arg[1][1] : 0;
-  a7=arg[1]? arg[1][2] : 0;
+  a4=arg[1][1];
+  a7=arg[1][2];
   a4=(a4+a7);
   a4=ROVER_TAN(a4);
   a2=ROVER_TAN(a2);
@@ -39,7 +39,7 @@ static int rover_kin_ext_f0(const rover_real** arg, rover_real** res, int* iw, r
   a6=(a6/a1);
   a4=(a4-a6);
   a0=(a0*a4);
-  if (res[0]!=0) res[0][2]=a0;
+  res[0][2]=a0;
   return 0;
 }
 

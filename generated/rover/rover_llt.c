@@ -11,15 +11,15 @@ static int rover_llt_f0(const rover_real** arg, rover_real** res, int* iw, rover
   (void)iw; (void)w; (void)mem;
   rover_real a0, a1, a2, a3, a4, a5, a6, a7, a8, a9;
   a0=ROVER_LIT(1.1772000000000000e+03);
-  a1=arg[0]? arg[0][0] : 0;
+  a1=arg[0][0];
   ROVER_SINCOS(a1, &a2, &sc0);
   a0=(a0*a2);
   a3=ROVER_LIT(120.);
   a3=(a3*a2);
   a4=-ROVER_LIT(4.0000000000000002e-01);
-  a5=arg[2]? arg[2][0] : 0;
+  a5=arg[2][0];
   a6=(a5*a2);
-  a7=arg[1]? arg[1][0] : 0;
+  a7=arg[1][0];
   a7=rover_llt_sq(a7);
   a1=sc0;
   a8=(a7*a1);
@@ -33,7 +33,7 @@ static int rover_llt_f0(const rover_real** arg, rover_real** res, int* iw, rover
   a9=(a9*a1);
   a8=(a8+a9);
   a3=(a3*a8);
-  a8=arg[3]? arg[3][0] : 0;
+  a8=arg[3][0];
   a1=(a5*a1);
   a7=(a7*a2);
   a1=(a1-a7);
@@ -53,7 +53,7 @@ static int rover_llt_f0(const rover_real** arg, rover_real** res, int* iw, rover
   a5=(a5*a6);
   a3=(a3+a5);
   a0=(a0/a3);
-  if (res[0]!=0) res[0][0]=a0;
+  res[0][0]=a0;
   return 0;
 }
 

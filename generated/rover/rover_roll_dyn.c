@@ -10,20 +10,20 @@ static int rover_roll_dyn_f0(const rover_real** arg, rover_real** res, int* iw, 
   rover_real sc0;
   (void)iw; (void)w; (void)mem;
   rover_real a0, a1, a2, a3, a4, a5, a6;
-  a0=arg[0]? arg[0][1] : 0;
-  if (res[0]!=0) res[0][0]=a0;
+  a0=arg[0][1];
+  res[0][0]=a0;
   a1=ROVER_LIT(1.1772000000000000e+03);
-  a2=arg[0]? arg[0][0] : 0;
+  a2=arg[0][0];
   ROVER_SINCOS(a2, &a3, &sc0);
   a1=(a1*a3);
   a4=ROVER_LIT(120.);
-  a5=arg[1]? arg[1][0] : 0;
+  a5=arg[1][0];
   a4=(a4*a5);
   a5=sc0;
   a4=(a4*a5);
   a1=(a1+a4);
   a4=ROVER_LIT(4.8000000000000007e+01);
-  a6=arg[2]? arg[2][0] : 0;
+  a6=arg[2][0];
   a6=rover_roll_dyn_sq(a6);
   a4=(a4*a6);
   a4=(a4*a3);
@@ -37,7 +37,7 @@ static int rover_roll_dyn_f0(const rover_real** arg, rover_real** res, int* iw, 
   a1=(a1-a4);
   a4=ROVER_LIT(88.);
   a1=(a1/a4);
-  if (res[0]!=0) res[0][1]=a1;
+  res[0][1]=a1;
   return 0;
 }
 

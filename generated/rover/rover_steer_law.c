@@ -19,10 +19,10 @@ static int rover_steer_law_f0(const rover_real** arg, rover_real** res, int* iw,
   rover_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
   rover_real a12;
   a00=ROVER_LIT(3.4899999999999998e-01);
-  a01=arg[5]? arg[5][0] : 0;
+  a01=arg[5][0];
   a02=ROVER_LIT(9.9609375000000000e-01);
   a03=ROVER_LIT(1.2000000000000000e+00);
-  a04=arg[3]? arg[3][0] : 0;
+  a04=arg[3][0];
   a04=(a03*a04);
   a04=ROVER_ATAN(a04);
   a04=(a04-a01);
@@ -34,17 +34,17 @@ static int rover_steer_law_f0(const rover_real** arg, rover_real** res, int* iw,
   a02=rover_steer_law_fmax(a02,a04);
   a04=ROVER_LIT(5.2349999999999997e-01);
   a02=rover_steer_law_fmin(a02,a04);
-  a04=arg[4]? arg[4][1] : 0;
+  a04=arg[4][1];
   a05=ROVER_TAN(a04);
   a06=ROVER_COS(a04);
   a06=(a03/a06);
-  a07=arg[2]? arg[2][0] : 0;
-  a08=arg[1]? arg[1][0] : 0;
+  a07=arg[2][0];
+  a08=arg[1][0];
   a08=(a08+a04);
   a04=ROVER_COS(a08);
   a09=(a07*a04);
   a10=ROVER_LIT(1.);
-  a11=arg[0]? arg[0][0] : 0;
+  a11=arg[0][0];
   a12=(a07*a11);
   a10=(a10-a12);
   a12=ROVER_LIT(1.0000000000000001e-01);
@@ -70,7 +70,7 @@ static int rover_steer_law_f0(const rover_real** arg, rover_real** res, int* iw,
   a06=(a06*a09);
   a05=(a05+a06);
   a05=ROVER_ATAN(a05);
-  a06=arg[4]? arg[4][0] : 0;
+  a06=arg[4][0];
   a05=(a05-a06);
   a03=(a03*a07);
   a03=ROVER_ATAN(a03);
@@ -87,13 +87,13 @@ static int rover_steer_law_f0(const rover_real** arg, rover_real** res, int* iw,
   a07=(a07+a06);
   a03=(a03?a07:0);
   a00=(a00+a03);
-  if (res[0]!=0) res[0][0]=a00;
+  res[0][0]=a00;
   a00=ROVER_LIT(6.7032004603563933e-01);
   a00=(a00*a01);
   a01=ROVER_LIT(3.2967995396436067e-01);
   a01=(a01*a02);
   a00=(a00+a01);
-  if (res[1]!=0) res[1][0]=a00;
+  res[1][0]=a00;
   return 0;
 }
 

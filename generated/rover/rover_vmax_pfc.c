@@ -22,10 +22,10 @@ static int rover_vmax_pfc_f0(const rover_real** arg, rover_real** res, int* iw, 
   (void)iw; (void)w; (void)mem;
   rover_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
   rover_real a12, a13, a14;
-  a00=arg[3]? arg[3][0] : 0;
-  a01=arg[4]? arg[4][0] : 0;
+  a00=arg[3][0];
+  a01=arg[4][0];
   a00=(a00+a01);
-  a01=arg[4]? arg[4][1] : 0;
+  a01=arg[4][1];
   a00=(a00-a01);
   a01=rover_vmax_pfc_fabs(a00);
   a02=ROVER_LIT(2.0000000000000000e-02);
@@ -35,22 +35,22 @@ static int rover_vmax_pfc_f0(const rover_real** arg, rover_real** res, int* iw, 
   a04=(!a01);
   a05=ROVER_LIT(3.7571969815256932e-03);
   a06=rover_vmax_pfc_sign(a00);
-  a07=arg[5]? arg[5][0] : 0;
+  a07=arg[5][0];
   a06=(a06*a07);
   a07=ROVER_LIT(1.0938401048492791e+01);
   a06=(a06/a07);
   a07=ROVER_LIT(4.0000000000000002e-01);
-  a08=arg[1]? arg[1][0] : 0;
+  a08=arg[1][0];
   a09=(a06-a08);
   a07=(a07*a09);
   a07=(a06-a07);
-  a10=arg[0]? arg[0][0] : 0;
+  a10=arg[0][0];
   a08=(a08-a10);
   a07=(a07-a08);
   a11=ROVER_LIT(6.6600226651046390e-01);
   a11=(a11*a10);
   a12=ROVER_LIT(6.2301262138440963e-02);
-  a13=arg[0]? arg[0][1] : 0;
+  a13=arg[0][1];
   a12=(a12*a13);
   a11=(a11+a12);
   a07=(a07-a11);
@@ -150,7 +150,7 @@ static int rover_vmax_pfc_f0(const rover_real** arg, rover_real** res, int* iw, 
   a06=ROVER_LIT(1.);
   a01=(a01?a06:0);
   a06=ROVER_LIT(120.);
-  a08=arg[2]? arg[2][0] : 0;
+  a08=arg[2][0];
   a08=ROVER_COS(a08);
   a06=(a06*a08);
   a06=(a06*a00);
@@ -168,7 +168,7 @@ static int rover_vmax_pfc_f0(const rover_real** arg, rover_real** res, int* iw, 
   a05=rover_vmax_pfc_fmin(a05,a02);
   a04=(a04?a05:0);
   a03=(a03+a04);
-  if (res[0]!=0) res[0][0]=a03;
+  res[0][0]=a03;
   return 0;
 }
 

@@ -16,15 +16,15 @@ static int rover_yaw_dyn_f0(const rover_real** arg, rover_real** res, int* iw, r
   rover_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
   rover_real a12;
   a00=-ROVER_LIT(6.2000000000000000e-01);
-  a01=arg[3]? arg[3][0] : 0;
+  a01=arg[3][0];
   a00=(a00*a01);
   a02=ROVER_LIT(5.7999999999999996e-01);
-  a03=arg[0]? arg[0][0] : 0;
+  a03=arg[0][0];
   a04=(a02*a03);
-  a05=arg[0]? arg[0][1] : 0;
+  a05=arg[0][1];
   ROVER_SINCOS(a05, &a06, &sc0);
   a07=(a04*a06);
-  a08=arg[2]? arg[2][0] : 0;
+  a08=arg[2][0];
   a08=rover_yaw_dyn_sq(a08);
   a09=sc0;
   a10=(a04*a09);
@@ -42,12 +42,12 @@ static int rover_yaw_dyn_f0(const rover_real** arg, rover_real** res, int* iw, r
   a08=(a06+a08);
   a10=(a07*a09);
   a08=ROVER_ATAN2(a08,a10);
-  a11=arg[1]? arg[1][0] : 0;
+  a11=arg[1][0];
   a08=(a08-a11);
   a00=(a00*a08);
   a12=ROVER_COS(a11);
   a00=(a00*a12);
-  a12=arg[3]? arg[3][1] : 0;
+  a12=arg[3][1];
   a02=(a02*a12);
   a06=(a06-a04);
   a06=ROVER_ATAN2(a06,a10);
@@ -55,7 +55,7 @@ static int rover_yaw_dyn_f0(const rover_real** arg, rover_real** res, int* iw, r
   a00=(a00+a02);
   a02=ROVER_LIT(270.);
   a00=(a00/a02);
-  if (res[0]!=0) res[0][0]=a00;
+  res[0][0]=a00;
   a01=(a01*a08);
   a05=(a05-a11);
   a05=ROVER_COS(a05);
@@ -68,9 +68,9 @@ static int rover_yaw_dyn_f0(const rover_real** arg, rover_real** res, int* iw, r
   a01=(a01/a12);
   a01=(a01+a03);
   a01=(-a01);
-  if (res[0]!=0) res[0][1]=a01;
-  if (res[1]!=0) res[1][0]=a08;
-  if (res[1]!=0) res[1][1]=a06;
+  res[0][1]=a01;
+  res[1][0]=a08;
+  res[1][1]=a06;
   return 0;
 }
 

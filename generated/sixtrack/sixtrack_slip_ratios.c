@@ -23,8 +23,8 @@ static sixtrack_real sixtrack_slip_ratios_fmin(sixtrack_real x, sixtrack_real y)
 static int sixtrack_slip_ratios_f0(const sixtrack_real** arg, sixtrack_real** res, int* iw, sixtrack_real* w, int mem) {
   (void)iw; (void)w; (void)mem;
   sixtrack_real a0, a1, a2, a3, a4;
-  a0=arg[0]? arg[0][0] : 0;
-  a1=arg[0]? arg[0][1] : 0;
+  a0=arg[0][0];
+  a1=arg[0][1];
   a2=(a0*a1);
   a2=sixtrack_slip_ratios_sign(a2);
   a3=sixtrack_slip_ratios_fabs(a0);
@@ -43,9 +43,9 @@ static int sixtrack_slip_ratios_f0(const sixtrack_real** arg, sixtrack_real** re
   a4=sixtrack_slip_ratios_sq(a4);
   a3=sixtrack_slip_ratios_fmin(a3,a4);
   a2=(a2*a3);
-  if (res[0]!=0) res[0][0]=a2;
+  res[0][0]=a2;
   a2=(-a2);
-  if (res[0]!=0) res[0][1]=a2;
+  res[0][1]=a2;
   return 0;
 }
 
