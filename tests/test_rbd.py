@@ -11,6 +11,7 @@ import pytest
 
 from bench.scaling import ROBOTS as SCALING
 from bench.scaling import prepare
+from models.common import spatial as sp
 from models.common.rbd import TreeDynamics, quat_matrix
 from models.common.urdf import URDFError, parse
 from tests.conftest import record
@@ -288,3 +289,31 @@ def test_the_rotation_of_a_quaternion_is_that_of_its_unit_multiple():
             assert np.linalg.det(r) == pytest.approx(1.0, abs=1e-12)
     assert worst < 1e-13, worst
     assert not np.isfinite(np.array(rot(np.zeros(4)))).all()  # no rotation: not a silent identity
+
+
+def _six(a) -> np.ndarray:
+    big_a, big_b, big_c = (np.array(ca.DM(x)) for x in a)
+    return np.block([[big_a, big_b], [big_b.T, big_c]])
+
+
+@pytest.mark.parametrize("axis", [((0, 0, 1), (0, 0, 0)), ((0, 0, 0), (0, -1, 0)), ((0.6, 0.8, 0), (0, 0, 0))])
+def test_an_articulated_inertia_loses_exactly_what_its_joint_projects_out(axis) -> None:
+    """``(IA - U U^T / D) S = 0``: :func:`spatial.without_axis` writes those entries as zeros for an
+    axis-aligned ``S`` (the rest unchanged), and leaves any other subspace alone."""
+    rng = np.random.default_rng(3)
+    root = rng.normal(size=(3, 3))
+    art = sp.articulated((ca.DM(2.0 + rng.random()), ca.DM(rng.normal(size=3)), ca.DM(root @ root.T + 3 * np.eye(3))))
+    s = (ca.DM(axis[0]), ca.DM(axis[1]))
+    big_u = sp.articulated_times(art, s)
+    full = sp.outer_update(art, big_u, 1 / sp.pair(s, big_u))
+    cut = sp.without_axis(full, s)
+    s6 = np.concatenate([np.ravel(np.array(ca.DM(x))) for x in s])
+    np.testing.assert_allclose(_six(full) @ s6, 0.0, atol=1e-12)  # the identity the cut rests on
+    if np.count_nonzero(s6) > 1:
+        assert cut is full
+        return
+    k = int(np.flatnonzero(s6)[0])
+    assert np.all(_six(cut)[k, :] == 0) and np.all(_six(cut)[:, k] == 0)
+    assert np.count_nonzero(_six(full)[k, :] == 0) < 6  # computed, not zero, before the cut
+    keep = np.arange(6) != k
+    np.testing.assert_array_equal(_six(cut)[np.ix_(keep, keep)], _six(full)[np.ix_(keep, keep)])

@@ -625,7 +625,7 @@ class TreeDynamics:
             s = self._subspace(k)
             big_u[k] = sp.articulated_times(art[k], s)
             d_inv[k] = 1 / sp.pair(s, big_u[k])
-            reduced[k] = sp.outer_update(art[k], big_u[k], d_inv[k])
+            reduced[k] = sp.without_axis(sp.outer_update(art[k], big_u[k], d_inv[k]), s)
             parent = self.bodies[k].parent
             if parent or self.floating:
                 art[parent] = sp.add3(art[parent], place[k].articulated_to_parent(reduced[k]))

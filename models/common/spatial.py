@@ -219,6 +219,33 @@ def outer_update(a: Articulated, u: Force, d_inv: Sym) -> Articulated:
     )
 
 
+def without_axis(a: Articulated, motion: Motion) -> Articulated:
+    """``a`` (an articulated inertia ``IA - U U^T / D`` after :func:`outer_update` with ``U = IA S``)
+    with the rows and columns along its joint's subspace ``S`` exactly zero, when ``S`` is one axis
+    (``motion``: a unit vector along a body axis, angular or linear).
+
+    Those entries are zero in exact arithmetic (``(IA - U U^T / D) S = U - U (S^T U) / D = 0``) but
+    left as ``x - x * x / x``, they are computed, rotated, shifted and summed into the parent like
+    the others: a revolute joint's inertia passed to its parent has 15 of its 21 entries left, and
+    each product with a zero drops (in the articulated-body algorithm, 1 to 1.6 % of the operations
+    on the bench's robots). Any other subspace: ``a`` as it is.
+    """
+    w, v = (np.asarray(ca.DM(x)).ravel() for x in motion)
+    axes = [(0, int(i)) for i in np.flatnonzero(w)] + [(1, int(i)) for i in np.flatnonzero(v)]
+    if len(axes) != 1 or abs(float((w, v)[axes[0][0]][axes[0][1]])) != 1.0:
+        return a
+    (part, i), (big_a, big_b, big_c) = axes[0], (ca.SX(x) for x in a)
+    if part == 0:  # angular: A's row and column, B's row
+        big_a[i, :] = 0
+        big_a[:, i] = 0
+        big_b[i, :] = 0
+    else:  # linear: B's column, C's row and column
+        big_b[:, i] = 0
+        big_c[i, :] = 0
+        big_c[:, i] = 0
+    return big_a, big_b, big_c
+
+
 def add3(a: tuple[Sym, Sym, Sym], b: tuple[Sym, Sym, Sym]) -> tuple[Sym, Sym, Sym]:
     return a[0] + b[0], a[1] + b[1], a[2] + b[2]
 
