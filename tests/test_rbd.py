@@ -317,3 +317,20 @@ def test_an_articulated_inertia_loses_exactly_what_its_joint_projects_out(axis) 
     assert np.count_nonzero(_six(full)[k, :] == 0) < 6  # computed, not zero, before the cut
     keep = np.arange(6) != k
     np.testing.assert_array_equal(_six(cut)[np.ix_(keep, keep)], _six(full)[np.ix_(keep, keep)])
+
+
+@pytest.mark.parametrize("mass", [3.2, 0.0])
+def test_a_body_force_about_the_centre_of_mass_equals_the_origin_form(mass) -> None:
+    """:func:`spatial.body_force` (about the centre of mass, ``v x m v`` left out) is ``I a + v x* I v``
+    written about the origin, with and without an acceleration; a massless body takes that form."""
+    rng = np.random.default_rng(11)
+    root = rng.normal(size=(3, 3))
+    first = mass * rng.normal(size=3)
+    inertia = (ca.DM(mass), ca.DM(first), ca.DM(root @ root.T + np.eye(3)))
+    vel = (ca.DM(rng.normal(size=3)), ca.DM(rng.normal(size=3)))
+    acc = (ca.DM(rng.normal(size=3)), ca.DM(rng.normal(size=3)))
+    for a in (acc, None):
+        want = sp.cross_force(vel, sp.inertia_times(inertia, vel), None if a is None else sp.inertia_times(inertia, a))
+        got = sp.body_force(inertia, vel, a)
+        for g, w in zip(got, want, strict=True):
+            np.testing.assert_allclose(np.array(ca.DM(g)), np.array(ca.DM(w)), rtol=1e-12, atol=1e-12)

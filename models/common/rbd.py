@@ -497,7 +497,7 @@ class TreeDynamics:
         force: list[sp.Force] = []
         for k in range(len(self.bodies)):
             inertia = self._inertia(k)
-            force.append(sp.cross_force(vel[k], sp.inertia_times(inertia, vel[k]), sp.inertia_times(inertia, acc[k])))
+            force.append(sp.body_force(inertia, vel[k], acc[k]))
         tau: list[Sym] = [ca.SX(0)] * self.nfull
         for k in range(len(self.bodies) - 1, 0, -1):
             tau[self._col(k)] = sp.pair(self._subspace(k), force[k])
@@ -635,7 +635,7 @@ class TreeDynamics:
             assert b.joint is not None
             if b.joint.mimic is None:
                 joint_tau[k] = tau[self.base_nv + self._index[b.joint.name]]
-        p_a = [sp.cross_force(vel[k], sp.inertia_times(self._inertia(k), vel[k])) for k in range(nb)]
+        p_a = [sp.body_force(self._inertia(k), vel[k]) for k in range(nb)]
         base_tau = (tau[3:6], tau[0:3]) if self.floating else None
         g_base = self._gravity(q)
         a0 = aba.solve(p_a, joint_tau, base_tau, (ca.DM.zeros(3), g_base), with_bias=True)

@@ -111,6 +111,30 @@ def inertia_times(inertia: Inertia, motion: Motion, onto: Force | None = None) -
     return cross(h, v, times(i_o, w, n0)), cross(w, h, f0)
 
 
+def body_force(inertia: Inertia, vel: Motion, acc: Motion | None = None) -> Force:
+    """The force ``I a + v x* (I v)`` that moves a rigid body of constant inertia at the velocity
+    ``vel = (w, v)`` and the acceleration ``acc = (alpha, a)`` (``None``: zero, the velocity's own term).
+
+    Written about the centre of mass ``c``, with ``I_c`` the rotational inertia there and ``l = m v + w x
+    m c`` the momentum: ``f = m a + alpha x m c + w x l`` and ``n = I_c alpha + w x I_c w + c x f``.
+    ``v x l`` is ``(w x m c) x l`` there (``v x m v`` is zero), and the moments of ``I a`` and of the
+    velocity's term about the origin meet in one ``c x f``: 96 operations a body where
+    ``cross_force(vel, I v, I a)`` takes 120. A massless body, or an inertia not known at generation
+    (a composite one): that form as it is.
+    """
+    m, h, i_o = inertia
+    if not all(isinstance(x, ca.DM) for x in inertia) or float(m) <= 0:
+        return cross_force(vel, inertia_times(inertia, vel), None if acc is None else inertia_times(inertia, acc))
+    mass, first = float(m), np.ravel(np.array(h))
+    c = first / mass
+    i_c = ca.DM(snap(np.array(i_o) - mass * (float(c @ c) * np.eye(3) - np.outer(c, c))))
+    w, v = vel
+    linear = cross(w, h, mass * v)
+    f = cross(w, linear, None if acc is None else cross(acc[0], h, mass * acc[1]))
+    n = cross(w, times(i_c, w), None if acc is None else times(i_c, acc[0]))
+    return cross(ca.DM(snap(c)), f, n), f
+
+
 def cross_motion(a: Motion, b: Motion) -> Motion:
     """``a x b`` for two motions."""
     return cross(a[0], b[0]), cross(a[1], b[0], cross(a[0], b[1]))
