@@ -12,8 +12,10 @@ import pytest
 from bench.scaling import ROBOTS as SCALING
 from bench.scaling import prepare
 from models.common import spatial as sp
-from models.common.rbd import TreeDynamics, quat_matrix
+from models.common.linalg import rot_rpy_np
+from models.common.rbd import TreeDynamics, fold_turn, quat_matrix
 from models.common.urdf import URDFError, parse
+from models.common.urdf_tree import Joint
 from tests.conftest import record
 
 pin = pytest.importorskip("pinocchio")
@@ -334,3 +336,28 @@ def test_a_body_force_about_the_centre_of_mass_equals_the_origin_form(mass) -> N
         got = sp.body_force(inertia, vel, a)
         for g, w in zip(got, want, strict=True):
             np.testing.assert_allclose(np.array(ca.DM(g)), np.array(ca.DM(w)), rtol=1e-12, atol=1e-12)
+
+
+@pytest.mark.parametrize(
+    ("kind", "rpy", "axis", "folded"),
+    [
+        ("revolute", (0.0, 0.1749, 0.0), (0, 1, 0), 0.1749),  # g1's knee: turned about its own axis
+        ("continuous", (-0.2792, 0.0, 0.0), (-1, 0, 0), 0.2792),  # about the axis, the other way
+        ("revolute", (0.2792, 0.0, 0.0), (0, 1, 0), None),  # about another axis
+        ("revolute", (0.0, np.pi / 2, 0.0), (0, 1, 0), None),  # a quarter turn: already free
+        ("prismatic", (0.0, 0.3, 0.0), (0, 1, 0), None),
+    ],
+)
+def test_a_turn_about_the_joints_own_axis_folds_into_its_angle(kind, rpy, axis, folded) -> None:
+    """:func:`rbd.fold_turn`: ``R J(q) = J(q + angle)`` when ``R`` turns about the joint's axis only."""
+    joint = Joint("j", kind, "a", "b", np.zeros(3), np.array(rpy), np.array(axis, dtype=float))
+    rot = sp.snap(rot_rpy_np(np.array(rpy)))
+    out, angle = fold_turn(rot, joint)
+    if folded is None:
+        assert angle == 0.0 and out is rot
+        return
+    assert angle == pytest.approx(folded, abs=1e-15) and np.array_equal(out, np.eye(3))
+    q = 0.37
+    turn = sp.axis_rotation(joint.axis, ca.DM(np.cos(q)), ca.DM(np.sin(q)))
+    both = sp.axis_rotation(joint.axis, ca.DM(np.cos(q + angle)), ca.DM(np.sin(q + angle)))
+    np.testing.assert_allclose(np.array(ca.evalf(ca.mtimes(ca.DM(rot), turn))), np.array(ca.evalf(both)), atol=1e-15)

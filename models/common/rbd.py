@@ -61,7 +61,9 @@ class Body:
 
     The body's frame is its first link's. ``parent`` is the parent body's index (-1: the base);
     ``rot``/``pos`` place the joint's frame in the parent body's frame; ``mass``/``first``/``inertia``
-    are the body's (all its links) about its frame's origin.
+    are the body's (all its links) about its frame's origin. ``turn0``: the angle a revolute joint's
+    frame is turned about the joint's own axis before the joint moves (see :func:`fold_turn`), taken out
+    of ``rot``.
     """
 
     joint: Joint | None
@@ -71,6 +73,30 @@ class Body:
     mass: float
     first: np.ndarray
     inertia: np.ndarray
+    turn0: float = 0.0
+
+
+def fold_turn(rot: np.ndarray, joint: Joint) -> tuple[np.ndarray, float]:
+    """``(rot, 0)``, or ``(I, angle)`` when ``rot`` turns only about the revolute ``joint``'s own axis.
+
+    The joint's frame is then ``rot`` times the joint's rotation, two turns about one axis: one turn by
+    the joint's angle plus ``angle``. Folded, every tree algorithm meets one rotation there instead of
+    two, a constant one and the joint's (example-robot-data's g1 has four such joints, its knees and
+    shoulder rolls); the bodies' frames are the same. A ``rot`` of quarter turns (entries 0 and +-1)
+    stays: it costs nothing as it is.
+    """
+    if joint.kind == "prismatic":
+        return rot, 0.0
+    axis = sp.snap(joint.axis)
+    quarter_turns = np.all(np.isin(rot, (-1.0, 0.0, 1.0)))  # already free: its products fold away
+    if np.count_nonzero(axis) != 1 or quarter_turns or not np.allclose(rot @ axis, axis, rtol=0, atol=1e-12):
+        return rot, 0.0
+    sine = float(axis @ np.array([rot[2, 1] - rot[1, 2], rot[0, 2] - rot[2, 0], rot[1, 0] - rot[0, 1]])) / 2
+    angle = float(np.arctan2(sine, (np.trace(rot) - 1) / 2))
+    turned = np.array(ca.DM(ca.evalf(sp.axis_rotation(axis, ca.DM(np.cos(angle)), ca.DM(np.sin(angle))))))
+    if not np.allclose(turned, rot, rtol=0, atol=1e-12):
+        return rot, 0.0
+    return np.eye(3), angle
 
 
 @dataclass(frozen=True)
@@ -121,17 +147,8 @@ def merge_bodies(tree: Tree) -> list[Body]:
             out.append(Body(None, -1, np.eye(3), np.zeros(3), m, h, 0.5 * (i_o + i_o.T)))
         else:
             r, p = pose[j.parent]
-            out.append(
-                Body(
-                    j,
-                    index[head_of[j.parent]],
-                    sp.snap(r @ rot_rpy_np(j.rpy)),
-                    p + r @ j.xyz,
-                    m,
-                    h,
-                    0.5 * (i_o + i_o.T),
-                )
-            )
+            rot, turn0 = fold_turn(sp.snap(r @ rot_rpy_np(j.rpy)), j)
+            out.append(Body(j, index[head_of[j.parent]], rot, p + r @ j.xyz, m, h, 0.5 * (i_o + i_o.T), turn0))
         index[head] = len(out) - 1
     return out
 
@@ -178,6 +195,13 @@ class TreeDynamics:
         x = q[self.base_nq + self._index[j.mimic.joint]]
         x = x * j.mimic.multiplier if j.mimic.multiplier != 1 else x
         return x + j.mimic.offset if j.mimic.offset != 0 else x
+
+    def _angle(self, k: int, q: Sym) -> Sym:
+        """Body ``k``'s joint position, with its frame's own turn (:attr:`Body.turn0`) added."""
+        b = self.bodies[k]
+        assert b.joint is not None
+        x = self._position(b.joint, q)
+        return x + b.turn0 if b.turn0 else x
 
     def _rate(self, j: Joint, v: Sym) -> Sym:
         """Joint ``j``'s rate (or acceleration) from ``v`` (or ``dv``)."""
@@ -427,10 +451,10 @@ class TreeDynamics:
     def _body_placements(self, q: ca.SX) -> list[sp.Placement]:
         """Each body's frame in its parent's at ``q`` (index 0, the base, is a placeholder)."""
         out = [sp.Placement(np.eye(3), np.zeros(3))]
-        for b in self.bodies[1:]:
+        for k, b in enumerate(self.bodies[1:], start=1):
             j = b.joint
             assert j is not None
-            angle = self._position(j, q)
+            angle = self._angle(k, q)
             if j.kind == "prismatic":
                 out.append(sp.Placement(b.rot, b.pos, slide=ca.DM(sp.snap(j.axis)) * angle))
             else:
@@ -708,7 +732,7 @@ class TreeDynamics:
             axis = ca.mtimes(rot[lam], ca.DM(sp.snap(b.rot @ sp.snap(j.axis))))
             p = pos[lam] + ca.mtimes(rot[lam], ca.DM(b.pos))
             r = ca.mtimes(rot[lam], ca.DM(b.rot))
-            angle = self._position(j, q)
+            angle = self._angle(k, q)
             if j.kind == "prismatic":
                 p = p + axis * angle
                 s: sp.Motion = (zero, axis)
