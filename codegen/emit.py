@@ -200,8 +200,8 @@ def drop_null_guards(code: str) -> str:
     function's wrapper and the controller's step point every ``arg`` and ``res`` at a port
     (``function.c.jinja``). The tests are then dead, and they are not free: each store's test ends a
     basic block, so a kernel of a thousand stores is a thousand blocks, and GCC schedules and
-    allocates registers block by block. Without them the biped's mass matrix takes about a quarter
-    less time at the same operations (``bench/fused.py``'s harness, the separate functions).
+    allocates registers block by block. Without them the biped's mass matrix and bias forces took 9 %
+    less time at the same operations (``bench/fused.py``'s harness, old and new builds alternated).
     """
     return _ARGUMENT_GUARD.sub(r"\2", _RESULT_GUARD.sub("", code))
 

@@ -321,14 +321,12 @@ def test_an_articulated_inertia_loses_exactly_what_its_joint_projects_out(axis) 
     np.testing.assert_array_equal(_six(cut)[np.ix_(keep, keep)], _six(full)[np.ix_(keep, keep)])
 
 
-@pytest.mark.parametrize("mass", [3.2, 0.0])
-def test_a_body_force_about_the_centre_of_mass_equals_the_origin_form(mass) -> None:
+def test_a_body_force_about_the_centre_of_mass_equals_the_origin_form() -> None:
     """:func:`spatial.body_force` (about the centre of mass, ``v x m v`` left out) is ``I a + v x* I v``
-    written about the origin, with and without an acceleration; a massless body takes that form."""
+    written about the origin, with and without an acceleration."""
     rng = np.random.default_rng(11)
     root = rng.normal(size=(3, 3))
-    first = mass * rng.normal(size=3)
-    inertia = (ca.DM(mass), ca.DM(first), ca.DM(root @ root.T + np.eye(3)))
+    inertia = (ca.DM(3.2), ca.DM(3.2 * rng.normal(size=3)), ca.DM(root @ root.T + np.eye(3)))
     vel = (ca.DM(rng.normal(size=3)), ca.DM(rng.normal(size=3)))
     acc = (ca.DM(rng.normal(size=3)), ca.DM(rng.normal(size=3)))
     for a in (acc, None):
@@ -336,6 +334,18 @@ def test_a_body_force_about_the_centre_of_mass_equals_the_origin_form(mass) -> N
         got = sp.body_force(inertia, vel, a)
         for g, w in zip(got, want, strict=True):
             np.testing.assert_allclose(np.array(ca.DM(g)), np.array(ca.DM(w)), rtol=1e-12, atol=1e-12)
+
+
+def test_a_massless_rotor_feels_only_its_spin() -> None:
+    """A body without mass (a rotor: inertia, no mass, no first moment) has no centre of mass: its force
+    is ``(I alpha + w x I w, 0)``, written out here, not taken from the origin form it falls back to."""
+    rng = np.random.default_rng(12)
+    root = rng.normal(size=(3, 3))
+    i_o = root @ root.T + np.eye(3)
+    w, v, alpha, a = (rng.normal(size=3) for _ in range(4))
+    n, f = sp.body_force((ca.DM(0.0), ca.DM.zeros(3), ca.DM(i_o)), (ca.DM(w), ca.DM(v)), (ca.DM(alpha), ca.DM(a)))
+    np.testing.assert_allclose(np.ravel(np.array(ca.DM(n))), i_o @ alpha + np.cross(w, i_o @ w), rtol=1e-12)
+    np.testing.assert_array_equal(np.ravel(np.array(ca.DM(f))), np.zeros(3))
 
 
 @pytest.mark.parametrize(

@@ -202,9 +202,9 @@ def test_the_traction_limit_leads_a_lagging_belt_to_its_allowed_speed(ctrl):
     np.testing.assert_allclose(u[:2], P.belt_slip_max / reach, rtol=1e-9)
     # the simulated drive (its lag integrated over the physics steps of one control step) brings the
     # belt there, to the discretisation's error
-    belt = np.zeros(2)
+    belt, drive = np.zeros(2), Actuation.for_model(P)
     for _ in range(PHYSICS_HZ // RATE_HZ):
-        belt += (u[:2] - belt) * min(1.0, 1.0 / (PHYSICS_HZ * Actuation.for_model(P).belt_lag_s))
+        belt = drive.belt_after(belt, u[:2], 1.0 / PHYSICS_HZ)
     np.testing.assert_allclose(belt, P.belt_slip_max, rtol=0.03)
     there = _u(ctrl, belt=np.full(2, P.belt_slip_max), **rest)
     np.testing.assert_allclose(there[:2], P.belt_slip_max, rtol=1e-9)

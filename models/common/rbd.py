@@ -93,7 +93,7 @@ def fold_turn(rot: np.ndarray, joint: Joint) -> tuple[np.ndarray, float]:
         return rot, 0.0
     sine = float(axis @ np.array([rot[2, 1] - rot[1, 2], rot[0, 2] - rot[2, 0], rot[1, 0] - rot[0, 1]])) / 2
     angle = float(np.arctan2(sine, (np.trace(rot) - 1) / 2))
-    turned = np.array(ca.DM(ca.evalf(sp.axis_rotation(axis, ca.DM(np.cos(angle)), ca.DM(np.sin(angle))))))
+    turned = np.array(ca.evalf(sp.axis_rotation(axis, ca.DM(np.cos(angle)), ca.DM(np.sin(angle)))))
     if not np.allclose(turned, rot, rtol=0, atol=1e-12):
         return rot, 0.0
     return np.eye(3), angle

@@ -119,11 +119,11 @@ def body_force(inertia: Inertia, vel: Motion, acc: Motion | None = None) -> Forc
     m c`` the momentum: ``f = m a + alpha x m c + w x l`` and ``n = I_c alpha + w x I_c w + c x f``.
     ``v x l`` is ``(w x m c) x l`` there (``v x m v`` is zero), and the moments of ``I a`` and of the
     velocity's term about the origin meet in one ``c x f``: 96 operations a body where
-    ``cross_force(vel, I v, I a)`` takes 120. A massless body, or an inertia not known at generation
-    (a composite one): that form as it is.
+    ``cross_force(vel, I v, I a)`` takes 120. The inertia is a body's own, known at generation (``DM``);
+    a massless body, which has no centre of mass, takes the origin form.
     """
     m, h, i_o = inertia
-    if not all(isinstance(x, ca.DM) for x in inertia) or float(m) <= 0:
+    if float(m) <= 0:
         return cross_force(vel, inertia_times(inertia, vel), None if acc is None else inertia_times(inertia, acc))
     mass, first = float(m), np.ravel(np.array(h))
     c = first / mass

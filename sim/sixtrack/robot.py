@@ -74,6 +74,10 @@ class Actuation:
         """The machine with the model's belt speed and flipper rate limits and belt lag."""
         return cls(track_speed_max=p.v_track_max, flipper_rate_max=p.flipper_rate_max, belt_lag_s=p.belt_lag)
 
+    def belt_after(self, belt: np.ndarray, command: np.ndarray, dt: float) -> np.ndarray:
+        """The belt speeds ``dt`` later, following ``command`` with the drive's first-order lag."""
+        return belt + (command - belt) * min(1.0, dt / self.belt_lag_s)
+
 
 @dataclass
 class State:
@@ -278,7 +282,7 @@ class SixTrackSim:
         dth = np.array([s[1] for s in states])
         tau = -a.spring_nm_per_rad * (th - self.theta_rest) - a.damper_nms_per_rad * dth
         pb.setJointMotorControlArray(self.body, self.cant, pb.TORQUE_CONTROL, forces=list(tau), physicsClientId=cid)
-        self.belt += (self.belt_cmd - self.belt) * min(1.0, dt / a.belt_lag_s)
+        self.belt = a.belt_after(self.belt, self.belt_cmd, dt)
         self._belt_friction()
 
     def _belt_friction(self) -> None:
