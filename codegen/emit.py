@@ -19,6 +19,7 @@ from pathlib import Path
 import casadi as ca
 
 from base.errors import RoughgenError
+from codegen.schedule import schedule_body
 
 #: C math functions CasADi may emit, mapped to their precision macro suffix.
 MATH_FUNCS = [
@@ -71,6 +72,7 @@ PART_STATEMENTS = 1000
 _DEF = re.compile(r"  (a\d+)=(.*);")
 _STORE = re.compile(r"  (?:if \(res\[\d+\]!=0\) )?res\[\d+\]\[\d+\]=(.*);")  # CasADi's, or without its guard
 _WORK_VAR = re.compile(r"\ba\d+\b")
+_SINCOS_CALL = re.compile(r"  [A-Z0-9_]+_SINCOS\((?:a\d+|arg\[\d+\]\[\d+\]), &a\d+, &a\d+\);")
 #: A kernel's value: a local (``a12``) or, in a split kernel, a work slot (``w[3]``); and its assignment.
 _VALUE = r"(?:a\d+|w\[\d+\])"
 _ASSIGN = re.compile(rf"  ({_VALUE})=")
@@ -129,7 +131,9 @@ def precision_neutral(code: str, macro: str) -> str:
     return _map_code(code, rewrite)
 
 
-def make_kernel(fn: ca.Function, prefix: str, real: str, macro: str, pair: bool = True) -> Kernel:
+def make_kernel(
+    fn: ca.Function, prefix: str, real: str, macro: str, pair: bool = True, schedule: bool = True
+) -> Kernel:
     """Extract and rewrite the kernel of ``fn``.
 
     Args:
@@ -137,9 +141,11 @@ def make_kernel(fn: ca.Function, prefix: str, real: str, macro: str, pair: bool 
         prefix: prefix for the file's private symbols (``sixtrack_end_points_body_``).
         real: the model's real type (``sixtrack_real``).
         macro: the model's macro prefix (``SIXTRACK``): ``SIXTRACK_LIT(x)``, ``SIXTRACK_SIN(x)``.
-        pair: each sine and cosine of one value as one ``{MACRO}_SINCOS`` (:func:`pair_sincos`), after
-            the split into parts, and those of the inputs all at once (:func:`hoist_sincos`); off,
-            CasADi's statements as they are.
+        pair: each sine and cosine of one value as one ``{MACRO}_SINCOS`` (:func:`pair_sincos`),
+            before the statements are ordered and split into parts, and those of the inputs all at
+            once in each part (:func:`hoist_sincos`); off, CasADi's statements as they are.
+        schedule: the statements in the order that needs the fewest registers of those tried
+            (:mod:`codegen.schedule`), before the split; off, CasADi's order.
     """
     raw = casadi_c(fn)
     renames = dict(re.findall(r"#define (casadi_\w+) CASADI_PREFIX\((\w+)\)", raw))
@@ -178,10 +184,14 @@ def make_kernel(fn: ca.Function, prefix: str, real: str, macro: str, pair: bool 
         code = re.sub(rf"\b{old}\b", prefix + new, code)
     code = re.sub(r"\bcasadi_real\b", real, code)
     code = re.sub(r"\bcasadi_int\b", "int", code)
+    code = drop_null_guards(code)
+    if pair:
+        code = pair_sincos(code, real, macro)
+    if schedule:
+        code = _each_function(code, lambda body: schedule_body(body, real))
     code, work = split_kernel(code, prefix, real, macro)
     if pair:
-        code = hoist_sincos(pair_sincos(code, real, macro), real, macro)
-    code = drop_null_guards(code)
+        code = hoist_sincos(code, real, macro)
     if not work and re.search(r"\bw\b", re.sub(r"\* w, int mem\)|\(void\)w;", "", code)):
         work = fn.sz_w()  # CasADi's own use of w (an SX kernel keeps its values in locals instead)
     _check_calls(code, fn.name(), prefix, macro)
@@ -233,7 +243,7 @@ def split_kernel(
     its own. Cut into parts that GCC may not inline back (``{MACRO}_NOINLINE``), each part is a small
     problem. A value computed in one part and read in a later one is kept in the work array ``w``;
     its slot is reused once the last part that reads it is done. Every other value stays a local of
-    its part under CasADi's name. The statements and their order are CasADi's, so the arithmetic is
+    its part under its name. The statements and their order are the kernel's, so the arithmetic is
     the same, operation for operation.
 
     Returns the code and the number of work slots it needs (0 when it is left whole: short, or not
@@ -250,27 +260,38 @@ def split_kernel(
     stmts = [ln for ln in lines if ln != "  (void)iw; (void)w; (void)mem;" and not decl.fullmatch(ln)]
     if len(stmts) <= max(above, size) or any(re.search(r"\b(?:iw|w|mem)\b", ln) for ln in stmts):
         return code, 0
-    parsed: list[tuple[str | None, str]] = []  # (the variable assigned, or None for a store; what is read)
+    # Per statement, each work-variable occurrence in order and whether the statement assigns it
+    # (``a3=...``, or the results ``&a4, &a5`` of a sine-cosine call).
+    parsed: list[list[tuple[str, bool]]] = []
     for ln in stmts:
-        m = _DEF.fullmatch(ln) or _STORE.fullmatch(ln)
+        m = _DEF.fullmatch(ln) or _STORE.fullmatch(ln) or _SINCOS_CALL.fullmatch(ln)
         if m is None:
             return code, 0
-        parsed.append((m.group(1), m.group(2)) if m.re is _DEF else (None, m.group(1)))
+        parsed.append(
+            [
+                (v.group(0), (v.start() == 2 and m.re is _DEF) or ln[v.start() - 3 : v.start()] == ", &")
+                for v in _WORK_VAR.finditer(ln)
+            ]
+        )
 
     # Each assignment makes a value; note where it is made and where it is last read.
     made: list[int] = []  # statement that makes each value
     last: list[int] = []  # last statement that reads it
     refs: list[list[int]] = []  # per statement, the value at each work-variable occurrence, in order
     current: dict[str, int] = {}
-    for n, (lhs, rhs) in enumerate(parsed):
-        used = [current[v] for v in _WORK_VAR.findall(rhs)]
-        for v in used:
-            last[v] = n
-        if lhs is not None:
-            current[lhs] = len(made)
-            made.append(n)
-            last.append(n)
-            used.insert(0, current[lhs])
+    for n, occurrences in enumerate(parsed):
+        used = []
+        for name, assigned in occurrences:
+            if assigned:
+                used.append(len(made))
+                made.append(n)
+                last.append(n)
+            else:
+                used.append(current[name])
+                last[current[name]] = n
+        for (name, assigned), value in zip(occurrences, used, strict=True):
+            if assigned:
+                current[name] = value
         refs.append(used)
     # Cut where the fewest values are live (made before the cut, read after it), within half a part
     # of every nominal cut: each of those values must go through memory.
@@ -336,13 +357,14 @@ def pair_sincos(code: str, real: str, macro: str) -> str:
     CasADi writes ``aX={M}_COS(aY);`` and, later, ``aZ={M}_SIN(aY);`` as two statements; GCC merges
     such a pair only sometimes (in the biped's mass matrix, 4 of 12). Where ``aY`` keeps its value
     from the first statement to the second, the first becomes ``{M}_SINCOS(aY, &s, &c)`` with the
-    other result in a local of its own (``scN``), and the second reads that local. The values are
+    other result in a local of its own (a new ``aN``), and the second reads that local. The values are
     within an ulp or two of the library's (``real.h``).
     """
     trig = re.compile(rf"  ({_VALUE})={macro}_(SIN|COS)\(({_VALUE})\);")
 
     def rewrite(body: list[str]) -> list[str]:
         n_pairs = 0
+        fresh = 1 + max((int(v[1:]) for line in body for v in _WORK_VAR.findall(line)), default=-1)
         for i, line in enumerate(body):
             m = trig.fullmatch(line)
             if m is None or m.group(1) == m.group(3):  # not a trig statement, or it overwrites its argument
@@ -352,7 +374,7 @@ def pair_sincos(code: str, real: str, macro: str) -> str:
             for j in range(i + 1, len(body)):
                 n = trig.fullmatch(body[j])
                 if n is not None and n.group(2) == other and n.group(3) == arg:
-                    local = f"sc{n_pairs}"
+                    local = f"a{fresh + n_pairs}"
                     s, c_ = (lhs, local) if kind == "SIN" else (local, lhs)
                     body[i] = f"  {macro}_SINCOS({arg}, &{s}, &{c_});"
                     body[j] = f"  {n.group(1)}={local};"
@@ -361,7 +383,7 @@ def pair_sincos(code: str, real: str, macro: str) -> str:
                 a = _ASSIGN.match(body[j])
                 if a is not None and a.group(1) == arg:  # the argument changes: no pair
                     break
-        names = [f"sc{q}" for q in range(n_pairs)]
+        names = [f"a{fresh + q}" for q in range(n_pairs)]
         return [f"  {real} {', '.join(names[q : q + 12])};" for q in range(0, n_pairs, 12)] + body
 
     return _each_function(code, rewrite)
@@ -389,11 +411,11 @@ def hoist_sincos(code: str, real: str, macro: str) -> str:
     angles) computed together, first, by one ``{MACRO}_SINCOS_N`` over an array, which the compiler
     vectorises; each pair then reads its two values.
 
-    A pair qualifies when its argument ``aY`` holds an input element (``aY=arg[i]? arg[i][j] : 0;``,
+    A pair qualifies when its argument ``aY`` holds an input element (``aY=arg[i][j];``,
     not assigned since); reading that element earlier gives the same value. A function with fewer
     than two such pairs is left as it is.
     """
-    load = re.compile(rf"  ({_VALUE})=(arg\[\d+\]\? arg\[\d+\]\[\d+\] : 0);")
+    load = re.compile(rf"  ({_VALUE})=(arg\[\d+\]\[\d+\]);")
     call = re.compile(rf"  {macro}_SINCOS\(({_VALUE}), &([\w\[\]]+), &([\w\[\]]+)\);")
     declaration = re.compile(rf"  (?:{real} [^=]*;|\(void\).*)")
 

@@ -30,8 +30,8 @@ KERNEL = """static int m_f0(const m_real** arg, m_real** res, int* iw, m_real* w
 
 def test_pairs_only_where_the_argument_holds():
     out = pair_sincos(KERNEL, "m_real", "M").splitlines()
-    assert "  m_real sc0;" in out  # one pair, one local
-    assert "  M_SINCOS(a0, &sc0, &a1);" in out and "  a3=sc0;" in out  # a0 holds between cos and sin
+    assert "  m_real a6;" in out  # one pair, one new local
+    assert "  M_SINCOS(a0, &a6, &a1);" in out and "  a3=a6;" in out  # a0 holds between cos and sin
     assert "  a5=M_SIN(a4);" in out and "  a1=M_COS(a4);" in out  # a4 is assigned between: no pair
     assert "  a2=M_SIN(a2);" in out and "  a2=M_COS(a2);" in out  # the sine overwrites its argument
     assert len(out) == len(KERNEL.splitlines()) + 1
@@ -45,7 +45,7 @@ def test_split_parts_and_slots_are_paired_in_their_own_function():
         "  w[5]=M_COS(w[1]);\n}"
     )
     out = pair_sincos(code, "m_real", "M")
-    assert "M_SINCOS(w[1], &w[3], &sc0);" in out and "w[4]=sc0;" in out
+    assert "M_SINCOS(w[1], &w[3], &a0);" in out and "w[4]=a0;" in out
     assert "w[5]=M_COS(w[1]);" in out  # the other part's cosine is its own
 
 
@@ -66,13 +66,13 @@ HOIST = """static int m_f0(const m_real** arg, m_real** res, int* iw, m_real* w,
   m_real sc0, sc1, sc2;
   (void)iw; (void)w; (void)mem;
   m_real a0, a1, a2, a3, a4, a5;
-  a0=arg[0]? arg[0][3] : 0;
+  a0=arg[0][3];
   M_SINCOS(a0, &sc0, &a1);
-  a2=arg[0]? arg[0][1] : 0;
+  a2=arg[0][1];
   M_SINCOS(a2, &a3, &sc1);
   a4=(a2*a3);
   M_SINCOS(a4, &a5, &sc2);
-  if (res[0]!=0) res[0][0]=(sc0+a1+sc1+a5+sc2);
+  res[0][0]=(sc0+a1+sc1+a5+sc2);
   return 0;
 }"""
 
@@ -80,13 +80,13 @@ HOIST = """static int m_f0(const m_real** arg, m_real** res, int* iw, m_real* w,
 def test_the_pairs_of_inputs_are_computed_first_and_together():
     out = hoist_sincos(HOIST, "m_real", "M").splitlines()
     at = out.index("  M_SINCOS_N(hx, hs, hc, 2);")
-    assert out[at - 2 : at] == ["  hx[0]=arg[0]? arg[0][1] : 0;", "  hx[1]=arg[0]? arg[0][3] : 0;"]  # in input order
+    assert out[at - 2 : at] == ["  hx[0]=arg[0][1];", "  hx[1]=arg[0][3];"]  # in input order
     assert "  sc0=hs[1]; a1=hc[1];" in out and "  a3=hs[0]; sc1=hc[0];" in out
     assert "  M_SINCOS(a4, &a5, &sc2);" in out  # a computed value: left in place
-    assert "  a2=arg[0]? arg[0][1] : 0;" in out  # still read (a4=a2*a3)
+    assert "  a2=arg[0][1];" in out  # still read (a4=a2*a3)
     assert not any("a0" in line for line in out)  # read by its pair only: its load and declaration go
     assert "  m_real a1, a2, a3, a4, a5;" in out
-    single = HOIST.replace("  a2=arg[0]? arg[0][1] : 0;\n", "  a2=(a1*a1);\n")
+    single = HOIST.replace("  a2=arg[0][1];\n", "  a2=(a1*a1);\n")
     assert hoist_sincos(single, "m_real", "M") == single  # one pair of an input: nothing to gain
 
 

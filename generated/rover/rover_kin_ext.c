@@ -5,14 +5,13 @@
 
 /* kin_ext:(x[3],u[4],c)->(x_dot[3]) */
 static int rover_kin_ext_f0(const rover_real** arg, rover_real** res, int* iw, rover_real* w, int mem) {
-  rover_real sc0;
   (void)iw; (void)w; (void)mem;
   rover_real a0, a1, a2, a3, a4, a5, a6, a7;
   a0=arg[1][0];
   a1=arg[0][2];
   a2=arg[1][3];
   a1=(a1+a2);
-  ROVER_SINCOS(a1, &sc0, &a3);
+  ROVER_SINCOS(a1, &a1, &a3);
   a4=(a0*a3);
   a5=ROVER_LIT(1.);
   a6=arg[2][0];
@@ -21,7 +20,7 @@ static int rover_kin_ext_f0(const rover_real** arg, rover_real** res, int* iw, r
   a5=(a5-a7);
   a4=(a4/a5);
   res[0][0]=a4;
-  a1=sc0;
+  a1=a1;
   a1=(a0*a1);
   res[0][1]=a1;
   a1=ROVER_COS(a2);
@@ -31,14 +30,14 @@ static int rover_kin_ext_f0(const rover_real** arg, rover_real** res, int* iw, r
   a4=(a4+a7);
   a4=ROVER_TAN(a4);
   a2=ROVER_TAN(a2);
-  a4=(a4-a2);
-  a2=ROVER_LIT(1.2000000000000000e+00);
-  a4=(a4/a2);
-  a6=(a6*a3);
+  a2=(a4-a2);
+  a4=ROVER_LIT(1.2000000000000000e+00);
+  a2=(a2/a4);
+  a3=(a6*a3);
   a1=(a1*a5);
-  a6=(a6/a1);
-  a4=(a4-a6);
-  a0=(a0*a4);
+  a1=(a3/a1);
+  a1=(a2-a1);
+  a0=(a0*a1);
   res[0][2]=a0;
   return 0;
 }

@@ -7,37 +7,36 @@ static rover_real rover_roll_dyn_sq(rover_real x) { return x*x;}
 
 /* roll_dyn:(x[2],a_lat,psidot)->(x_dot[2]) */
 static int rover_roll_dyn_f0(const rover_real** arg, rover_real** res, int* iw, rover_real* w, int mem) {
-  rover_real sc0;
   (void)iw; (void)w; (void)mem;
   rover_real a0, a1, a2, a3, a4, a5, a6;
   a0=arg[0][1];
   res[0][0]=a0;
   a1=ROVER_LIT(1.1772000000000000e+03);
   a2=arg[0][0];
-  ROVER_SINCOS(a2, &a3, &sc0);
+  ROVER_SINCOS(a2, &a3, &a4);
   a1=(a1*a3);
-  a4=ROVER_LIT(120.);
-  a5=arg[1][0];
-  a4=(a4*a5);
-  a5=sc0;
-  a4=(a4*a5);
-  a1=(a1+a4);
-  a4=ROVER_LIT(4.8000000000000007e+01);
+  a5=ROVER_LIT(120.);
+  a6=arg[1][0];
+  a5=(a5*a6);
+  a4=a4;
+  a5=(a5*a4);
+  a1=(a1+a5);
+  a5=ROVER_LIT(4.8000000000000007e+01);
   a6=arg[2][0];
   a6=rover_roll_dyn_sq(a6);
-  a4=(a4*a6);
-  a4=(a4*a3);
-  a4=(a4*a5);
-  a1=(a1+a4);
-  a4=ROVER_LIT(9000.);
-  a4=(a4*a2);
-  a1=(a1-a4);
-  a4=ROVER_LIT(600.);
-  a4=(a4*a0);
-  a1=(a1-a4);
-  a4=ROVER_LIT(88.);
-  a1=(a1/a4);
-  res[0][1]=a1;
+  a5=(a5*a6);
+  a3=(a5*a3);
+  a3=(a3*a4);
+  a1=(a1+a3);
+  a3=ROVER_LIT(9000.);
+  a2=(a3*a2);
+  a1=(a1-a2);
+  a2=ROVER_LIT(600.);
+  a0=(a2*a0);
+  a0=(a1-a0);
+  a1=ROVER_LIT(88.);
+  a0=(a0/a1);
+  res[0][1]=a0;
   return 0;
 }
 

@@ -39,13 +39,13 @@ static int sixtrack_slip_ratios_f0(const sixtrack_real** arg, sixtrack_real** re
   a0=sixtrack_slip_ratios_fabs(a0);
   a1=SIXTRACK_LIT(5.0000000000000003e-02);
   a0=sixtrack_slip_ratios_fmax(a0,a1);
-  a4=(a4/a0);
-  a4=sixtrack_slip_ratios_sq(a4);
-  a3=sixtrack_slip_ratios_fmin(a3,a4);
-  a2=(a2*a3);
-  res[0][0]=a2;
-  a2=(-a2);
-  res[0][1]=a2;
+  a0=(a4/a0);
+  a0=sixtrack_slip_ratios_sq(a0);
+  a0=sixtrack_slip_ratios_fmin(a3,a0);
+  a0=(a2*a0);
+  res[0][0]=a0;
+  a0=(-a0);
+  res[0][1]=a0;
   return 0;
 }
 

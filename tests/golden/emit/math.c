@@ -12,7 +12,7 @@ static int m_math_f0(const m_real** arg, m_real** res, int* iw, m_real* w, int m
   res[0][0]=a1;
   a0=m_math_fabs(a0);
   a1=M_SQRT(a0);
-  a1=(a1*a0);
-  res[0][1]=a1;
+  a0=(a1*a0);
+  res[0][1]=a0;
   return 0;
 }

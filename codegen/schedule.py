@@ -1,0 +1,361 @@
+"""A straight-line kernel's statements reordered so that fewer values are live at once.
+
+CasADi writes an expression graph's statements in the order it walked the graph: a shared value is
+computed where its first reader needed it, and each output is stored where its expression was
+finished. In a long kernel many values are then alive at once, more than a processor has registers,
+and the compiler spills them to the stack: GCC allocates registers in the order the statements come
+and, at its default settings on x86 and ARM, does not reorder them first to need fewer.
+:func:`schedule_body` keeps every statement as it is and changes only their order and the names of
+the locals:
+
+- a statement comes after everything it reads (and a work-array slot or a result keeps the order of
+  its writes and reads);
+- of the statements that may come next, the one that leaves the fewest values live comes first (a
+  store, or a statement that reads the last use of its operands, before one that only makes a new
+  value); among equals, the one that reads the most recently made value, then the earliest in
+  CasADi's order;
+- a statement that reads no local (an input element, a sine of the hoisted table, a literal) comes
+  just before the first statement that reads what it makes;
+- the locals are then named again, a name reused as soon as its value has been read for the last time.
+
+The operations and their operands are the same, so the results are the same to the bit wherever the
+compiler does not contract (the host library); only the kernel's register use changes.
+"""
+
+from __future__ import annotations
+
+import heapq
+import re
+from dataclasses import dataclass, field
+
+#: A local of a kernel: CasADi's work variables and the sine-cosine pairs' second results.
+_LOCAL = re.compile(r"\ba\d+\b")
+#: Memory a kernel writes: a work-array slot (split kernels) or a result element.
+_MEMORY = re.compile(r"\bw\[\d+\]|\bres\[\d+\]\[\d+\]")
+#: One statement: ``target=expression`` or a call whose results are passed by address.
+_ASSIGN = re.compile(r"(?:a\d+|w\[\d+\]|res\[\d+\]\[\d+\])=[^;=]+")
+_CALL = re.compile(r"[A-Z0-9_]+_SINCOS\([^;]*\)")
+
+
+@dataclass
+class _Stmt:
+    pieces: list[str]  # the text around its locals: pieces[0] + name(values[0]) + pieces[1] + ...
+    values: list[int]  # the value at each local occurrence
+    defs: list[int] = field(default_factory=list)
+    uses: list[int] = field(default_factory=list)  # distinct values read
+    after: set[int] = field(default_factory=set)  # statements that must come first (memory order)
+
+
+@dataclass
+class _Parsed:
+    prologue: list[str]
+    stmts: list[_Stmt]
+    epilogue: list[str]
+    n_values: int
+
+
+def _by_address(text: str, at: int) -> bool:
+    """Whether the name at ``text[at:]`` is passed by address (``, &a4``; not ``a3&&a4``)."""
+    return at >= 2 and text[at - 1] == "&" and text[at - 2] in " (,"
+
+
+def _split(line: str) -> list[str] | None:
+    """The statements of one line of a kernel's body, or None when it is not of the forms scheduled."""
+    if not line.startswith("  ") or not line.endswith(";"):
+        return None
+    parts = [p.strip() for p in line[:-1].split(";")]
+    if not all(_ASSIGN.fullmatch(p) or _CALL.fullmatch(p) for p in parts):
+        return None
+    return parts
+
+
+def _parse(body: list[str], declaration: re.Pattern[str]) -> _Parsed | None:
+    k = 0
+    while k < len(body) and (_split(body[k]) is None or body[k].startswith("  hx[")):
+        k += 1
+    prologue = [ln for ln in body[:k] if not declaration.fullmatch(ln)]
+    rest = body[k:]
+    epilogue: list[str] = []
+    while rest and rest[-1] in ("  return 0;", ""):
+        epilogue.insert(0, rest.pop())
+    current: dict[str, int] = {}
+    n_values = 0
+    writer: dict[str, int] = {}
+    readers: dict[str, list[int]] = {}
+    stmts: list[_Stmt] = []
+    for line in rest:
+        parts = _split(line)
+        if parts is None:
+            return None
+        for text in parts:
+            n = len(stmts)
+            s = _Stmt(pieces=[], values=[])
+            is_call = _CALL.fullmatch(text) is not None
+            pos = 0
+            made: list[tuple[str, int]] = []
+            for m in _LOCAL.finditer(text):
+                name = m.group(0)
+                target = (m.start() == 0 and not is_call) or _by_address(text, m.start())
+                s.pieces.append(text[pos : m.start()])
+                pos = m.end()
+                if target:
+                    s.values.append(n_values)
+                    s.defs.append(n_values)
+                    made.append((name, n_values))
+                    n_values += 1
+                elif name in current:
+                    s.values.append(current[name])
+                    if current[name] not in s.uses:
+                        s.uses.append(current[name])
+                else:
+                    return None  # read before it is made
+            s.pieces.append(text[pos:])
+            for m in _MEMORY.finditer(text):
+                loc = m.group(0)
+                if (m.start() == 0 and not is_call) or _by_address(text, m.start()):
+                    if loc in writer:
+                        s.after.add(writer[loc])
+                    s.after.update(r for r in readers.get(loc, []) if r != n)
+                    writer[loc], readers[loc] = n, []
+                else:
+                    if loc in writer:
+                        s.after.add(writer[loc])
+                    readers.setdefault(loc, []).append(n)
+            for name, value in made:
+                current[name] = value
+            stmts.append(s)
+    return _Parsed(prologue, stmts, epilogue, n_values)
+
+
+def _latency(s: _Stmt) -> int:
+    text = "".join(s.pieces)
+    if "SINCOS" in text or "_SIN(" in text or "_COS(" in text:
+        return 20
+    if "/" in text or "SQRT" in text:
+        return 12
+    return 4
+
+
+@dataclass
+class _Graph:
+    """What every order of one kernel's statements shares: who makes and who reads each value."""
+
+    stmts: list[_Stmt]
+    maker: list[int]  # statement that makes each value
+    users: list[list[int]]  # statements that read each value
+    floating: list[bool]  # reads no local and no memory: placed just before its first reader
+    succ: list[list[int]]  # statements that must wait for each one (floating ones excepted)
+    waiting: list[int]  # how many statements each one waits for
+    height: list[int]  # the longest chain of latencies from each statement to the end
+
+    @classmethod
+    def of(cls, stmts: list[_Stmt], n_values: int) -> _Graph:
+        n = len(stmts)
+        maker = [0] * n_values
+        users: list[list[int]] = [[] for _ in range(n_values)]
+        for i, s in enumerate(stmts):
+            for v in s.defs:
+                maker[v] = i
+            for v in s.uses:
+                users[v].append(i)
+        floating = [not s.uses and not s.after and bool(s.defs) and all(users[v] for v in s.defs) for s in stmts]
+        succ: list[list[int]] = [[] for _ in range(n)]
+        waiting = [0] * n
+        for i, s in enumerate(stmts):
+            preds = {maker[v] for v in s.uses if not floating[maker[v]]} | s.after
+            waiting[i] = len(preds)
+            for p in preds:
+                succ[p].append(i)
+        height = [0] * n
+        for i in range(n - 1, -1, -1):
+            height[i] = _latency(stmts[i]) + max((height[j] for j in succ[i]), default=0)
+        return cls(stmts, maker, users, floating, succ, waiting, height)
+
+
+def _order(g: _Graph, room: int, by_height_too: bool) -> list[int]:
+    """One new order (see the module's docstring): while fewer than ``room`` values are live, the
+    statement that starts the longest chain of work left; at ``room`` or more, the one that leaves
+    the fewest values live, ties broken by the longest chain (``by_height_too``) or CasADi's order.
+    A value made by a floating statement counts for nothing (an input or a literal: the compiler
+    loads it again rather than keeping it)."""
+    stmts, maker, users, floating, height = g.stmts, g.maker, g.users, g.floating, g.height
+    n = len(stmts)
+    counted = [[v for v in s.uses if not floating[maker[v]]] for s in stmts]
+    left = [len(u) for u in users]  # readers not yet placed
+    waiting = list(g.waiting)
+    placed = [False] * n
+    order: list[int] = []
+    by_height: list[tuple[int, int]] = []
+    by_cost: list[tuple[int, int, int]] = []
+    live = 0
+
+    def cost(i: int) -> int:
+        return sum(1 for v in stmts[i].defs if left[v] > 0) - sum(1 for v in counted[i] if left[v] == 1)
+
+    def tie(i: int) -> int:
+        return -height[i] if by_height_too else i
+
+    for i in range(n):
+        if waiting[i] == 0 and not floating[i]:
+            heapq.heappush(by_height, (-height[i], i))
+            heapq.heappush(by_cost, (cost(i), tie(i), i))
+    while True:
+        i = -1
+        if live < room:
+            while by_height and placed[i := heapq.heappop(by_height)[1]]:
+                i = -1
+        else:
+            while by_cost:
+                c, _, i = heapq.heappop(by_cost)
+                if placed[i]:
+                    i = -1
+                elif c != cost(i):  # its cost fell since it was pushed
+                    heapq.heappush(by_cost, (cost(i), tie(i), i))
+                    i = -1
+                else:
+                    break
+        if i < 0:
+            break
+        for v in stmts[i].uses:
+            f = maker[v]
+            if floating[f] and not placed[f]:
+                placed[f] = True
+                order.append(f)
+        placed[i] = True
+        order.append(i)
+        live += sum(1 for v in stmts[i].defs if left[v] > 0 and not floating[i])
+        for v in stmts[i].uses:
+            left[v] -= 1
+            if floating[maker[v]]:
+                continue
+            if left[v] == 0:
+                live -= 1
+            elif left[v] == 1:
+                for u in users[v]:
+                    if not placed[u] and waiting[u] == 0:
+                        heapq.heappush(by_cost, (cost(u), tie(u), u))
+        for j in g.succ[i]:
+            waiting[j] -= 1
+            if waiting[j] == 0:
+                heapq.heappush(by_height, (-height[j], j))
+                heapq.heappush(by_cost, (cost(j), tie(j), j))
+    order += [i for i in range(n) if not placed[i]]  # statements whose values nothing reads
+    return order
+
+
+def spill_estimate(stmts: list[_Stmt], order: list[int], n_values: int, registers: int) -> int:
+    """The loads and stores a register allocator with ``registers`` registers and perfect foresight
+    needs for ``order`` (Belady: the value read furthest ahead leaves first); a value made by a
+    statement that reads nothing local is loaded again rather than stored."""
+    at: list[list[int]] = [[] for _ in range(n_values)]
+    for pos, i in enumerate(order):
+        for v in stmts[i].uses:
+            at[v].append(pos)
+    never = len(order) + 1
+    ptr = [0] * n_values
+    reloadable = [False] * n_values
+    for s in stmts:
+        if not s.uses and not s.after:
+            for v in s.defs:
+                reloadable[v] = True
+    held: set[int] = set()
+    stored = [False] * n_values
+    heap: list[tuple[int, int]] = []
+    cost = 0
+
+    def next_use(v: int) -> int:
+        return at[v][ptr[v]] if ptr[v] < len(at[v]) else never
+
+    def hold(v: int) -> None:
+        nonlocal cost
+        while len(held) >= registers:
+            key, w = heapq.heappop(heap)
+            if w in held and -key == next_use(w):
+                held.discard(w)
+                if not stored[w] and not reloadable[w]:
+                    stored[w] = True
+                    cost += 1
+        held.add(v)
+        heapq.heappush(heap, (-next_use(v), v))
+
+    for i in order:
+        s = stmts[i]
+        for v in s.uses:
+            if v not in held:
+                cost += 1
+                hold(v)
+        for v in s.uses:
+            ptr[v] += 1
+            if next_use(v) == never:
+                held.discard(v)
+            else:
+                heapq.heappush(heap, (-next_use(v), v))
+        for v in s.defs:
+            if next_use(v) != never:
+                hold(v)
+    return cost
+
+
+#: The orders tried: (room, tie-break); the one with the fewest estimated spills is kept.
+CANDIDATES = ((0, True), (0, False), (32, False))
+#: The registers the estimate assumes: x86-64 with AVX-512 and the Cortex-M4F's FPU both have 32
+#: (AVX2 has 16; the choice among the orders barely moves with it).
+REGISTERS = 32
+#: Kernels of more statements keep CasADi's order: trying the others takes seconds per ten thousand
+#: statements, and on every kernel this large we measured (the RNEA derivatives of the 30- and
+#: 60-link chains, g1, talos) CasADi's order had the fewest estimated spills.
+LARGEST = 60_000
+
+
+def best_order(stmts: list[_Stmt], n_values: int, registers: int = REGISTERS) -> list[int]:
+    """Of the given order and each of :data:`CANDIDATES`, the one with the fewest estimated spills
+    (:func:`spill_estimate`); the given order on a tie."""
+    best = list(range(len(stmts)))
+    fewest = spill_estimate(stmts, best, n_values, registers)
+    graph = _Graph.of(stmts, n_values)
+    for room, by_height in CANDIDATES:
+        order = _order(graph, room, by_height)
+        spills = spill_estimate(stmts, order, n_values, registers)
+        if spills < fewest:
+            best, fewest = order, spills
+    return best
+
+
+def schedule_body(body: list[str], real: str) -> list[str]:
+    """One function's body (the lines between its braces) with its statements reordered and its locals
+    renamed (see the module's docstring); unchanged when any line is not of the forms understood."""
+    declaration = re.compile(rf"  {re.escape(real)} a\d+(?:, a\d+)*;")
+    if len(body) > LARGEST:  # (a line holds at most a statement or two)
+        return body
+    parsed = _parse(body, declaration)
+    if parsed is None or len(parsed.stmts) < 2:
+        return body
+    order = best_order(parsed.stmts, parsed.n_values)
+    last = [-1] * parsed.n_values
+    for pos, i in enumerate(order):
+        for v in parsed.stmts[i].uses:
+            last[v] = pos
+    name: list[str | None] = [None] * parsed.n_values
+    free: list[int] = []
+    n_names = 0
+    lines = []
+    for pos, i in enumerate(order):
+        s = parsed.stmts[i]
+        for v in s.uses:  # read for the last time here: the name is free for what this statement makes
+            if last[v] == pos:
+                heapq.heappush(free, int(name[v][1:]))  # type: ignore[index]
+        for v in s.defs:
+            if free:
+                k = heapq.heappop(free)
+            else:
+                k, n_names = n_names, n_names + 1
+            name[v] = f"a{k}"
+        for v in s.defs:
+            if last[v] < pos:  # never read: the name is free again at once
+                heapq.heappush(free, int(name[v][1:]))  # type: ignore[index]
+        text = s.pieces[0] + "".join(name[v] + p for v, p in zip(s.values, s.pieces[1:], strict=True))  # type: ignore[operator]
+        lines.append(f"  {text};")
+    names = [f"a{k}" for k in range(n_names)]
+    decls = [f"  {real} {', '.join(names[q : q + 12])};" for q in range(0, n_names, 12)]
+    k = next((j for j, line in enumerate(parsed.prologue) if not line.startswith("  (void)")), len(parsed.prologue))
+    return parsed.prologue[:k] + decls + parsed.prologue[k:] + lines + parsed.epilogue
