@@ -10,12 +10,14 @@ the locals:
 
 - a statement comes after everything it reads (and a work-array slot or a result keeps the order of
   its writes and reads);
-- of the statements that may come next, the one that leaves the fewest values live comes first (a
-  store, or a statement that reads the last use of its operands, before one that only makes a new
-  value); among equals, the one that reads the most recently made value, then the earliest in
-  CasADi's order;
+- an order is built one statement at a time: while fewer than a given number of values are live,
+  the ready statement that starts the longest chain of latencies left; past it, the one that leaves
+  the fewest values live (a store, or a statement that reads the last use of its operands, before
+  one that only makes a new value), ties broken by that chain or by CasADi's order;
 - a statement that reads no local (an input element, a sine of the hoisted table, a literal) comes
   just before the first statement that reads what it makes;
+- of CasADi's order and the candidates (:data:`CANDIDATES`), the one a register allocator with
+  perfect foresight would spill least in (:func:`spill_estimate`) is kept;
 - the locals are then named again, a name reused as soon as its value has been read for the last time.
 
 The operations and their operands are the same, so the results are the same to the bit wherever the
@@ -28,7 +30,7 @@ import heapq
 import re
 from dataclasses import dataclass, field
 
-#: A local of a kernel: CasADi's work variables and the sine-cosine pairs' second results.
+#: A local of a kernel: CasADi's work variables (and the second results of the sine-cosine pairs).
 _LOCAL = re.compile(r"\ba\d+\b")
 #: Memory a kernel writes: a work-array slot (split kernels) or a result element.
 _MEMORY = re.compile(r"\bw\[\d+\]|\bres\[\d+\]\[\d+\]")
@@ -71,7 +73,7 @@ def _split(line: str) -> list[str] | None:
 
 def _parse(body: list[str], declaration: re.Pattern[str]) -> _Parsed | None:
     k = 0
-    while k < len(body) and (_split(body[k]) is None or body[k].startswith("  hx[")):
+    while k < len(body) and _split(body[k]) is None:  # declarations, (void) casts
         k += 1
     prologue = [ln for ln in body[:k] if not declaration.fullmatch(ln)]
     rest = body[k:]
@@ -110,17 +112,20 @@ def _parse(body: list[str], declaration: re.Pattern[str]) -> _Parsed | None:
                 else:
                     return None  # read before it is made
             s.pieces.append(text[pos:])
+            written = None
             for m in _MEMORY.finditer(text):
                 loc = m.group(0)
                 if (m.start() == 0 and not is_call) or _by_address(text, m.start()):
-                    if loc in writer:
-                        s.after.add(writer[loc])
-                    s.after.update(r for r in readers.get(loc, []) if r != n)
-                    writer[loc], readers[loc] = n, []
-                else:
-                    if loc in writer:
-                        s.after.add(writer[loc])
-                    readers.setdefault(loc, []).append(n)
+                    written = loc
+                    continue
+                if loc in writer:  # read after the write before it
+                    s.after.add(writer[loc])
+                readers.setdefault(loc, []).append(n)
+            if written is not None:  # written after the write and the reads before it
+                if written in writer:
+                    s.after.add(writer[written])
+                s.after.update(r for r in readers.get(written, []) if r != n)
+                writer[written], readers[written] = n, []
             for name, value in made:
                 current[name] = value
             stmts.append(s)
@@ -143,7 +148,7 @@ class _Graph:
     stmts: list[_Stmt]
     maker: list[int]  # statement that makes each value
     users: list[list[int]]  # statements that read each value
-    floating: list[bool]  # reads no local and no memory: placed just before its first reader
+    floating: list[bool]  # reads no local and orders no memory: placed just before its first reader
     succ: list[list[int]]  # statements that must wait for each one (floating ones excepted)
     waiting: list[int]  # how many statements each one waits for
     height: list[int]  # the longest chain of latencies from each statement to the end
@@ -158,7 +163,11 @@ class _Graph:
                 maker[v] = i
             for v in s.uses:
                 users[v].append(i)
-        floating = [not s.uses and not s.after and bool(s.defs) and all(users[v] for v in s.defs) for s in stmts]
+        before = set().union(*(s.after for s in stmts))  # what a later write must wait for
+        floating = [
+            not s.uses and not s.after and i not in before and bool(s.defs) and all(users[v] for v in s.defs)
+            for i, s in enumerate(stmts)
+        ]
         succ: list[list[int]] = [[] for _ in range(n)]
         waiting = [0] * n
         for i, s in enumerate(stmts):
@@ -239,7 +248,8 @@ def _order(g: _Graph, room: int, by_height_too: bool) -> list[int]:
             if waiting[j] == 0:
                 heapq.heappush(by_height, (-height[j], j))
                 heapq.heappush(by_cost, (cost(j), tie(j), j))
-    order += [i for i in range(n) if not placed[i]]  # statements whose values nothing reads
+    if len(order) < n:  # cannot happen in straight-line code: keep CasADi's order rather than guess
+        return list(range(n))
     return order
 
 

@@ -128,3 +128,29 @@ def test_a_body_it_does_not_understand_is_left_as_it_is():
     assert schedule.schedule_body(body, "m_real") == body
     body = ["  m_real a0, a1;", "  a1=(a0*2.);", "  res[0][0]=a1;"]  # a0 read before it is made
     assert schedule.schedule_body(body, "m_real") == body
+
+
+def test_a_work_slot_keeps_the_order_of_its_reads_and_writes():
+    """In every candidate order (not only the one kept), a slot is read, written and read again in
+    CasADi's order, and what is written is read after."""
+    body = [
+        "  m_real a0, a1, a2;",
+        "  a0=w[1];",
+        "  w[1]=(w[1]*M_LIT(2.));",
+        "  a1=w[1];",
+        "  w[2]=(a0*a0);",
+        "  a2=(w[2]+a1);",
+        "  res[0][0]=(a2+a0);",
+        "  res[0][1]=a1;",  # a store ready early: it would pull its load before the write
+    ]
+    parsed = schedule._parse(body, re.compile(r"  m_real a\d+(?:, a\d+)*;"))
+    assert parsed is not None
+    graph = schedule._Graph.of(parsed.stmts, parsed.n_values)
+    for room, by_height in schedule.CANDIDATES:
+        order = schedule._order(graph, room, by_height)
+        assert sorted(order) == list(range(len(parsed.stmts)))
+        text = ["".join(parsed.stmts[i].pieces) for i in order]
+        kinds = [
+            "write" if t.startswith(slot + "=") else "read" for slot in ("w[1]", "w[2]") for t in text if slot in t
+        ]
+        assert kinds == ["read", "write", "read", "write", "read"], text
