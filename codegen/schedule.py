@@ -16,8 +16,9 @@ the locals:
   one that only makes a new value), ties broken by that chain or by CasADi's order;
 - a statement that reads no local (an input element, a sine of the hoisted table, a literal) comes
   just before the first statement that reads what it makes;
-- of CasADi's order and the candidates (:data:`CANDIDATES`), the one a register allocator with
-  perfect foresight would spill least in (:func:`spill_estimate`) is kept;
+- of CasADi's order and the candidates (:data:`CANDIDATES`), the one that takes the fewest cycles
+  on a model of an out-of-order core (:func:`estimated_cycles`: issue width, reorder window,
+  latencies, and the loads and stores a register allocator with perfect foresight adds) is kept;
 - the locals are then named again, a name reused as soon as its value has been read for the last time.
 
 The operations and their operands are the same, so the results are the same to the bit wherever the
@@ -253,9 +254,12 @@ def _order(g: _Graph, room: int, by_height_too: bool) -> list[int]:
     return order
 
 
-def spill_estimate(stmts: list[_Stmt], order: list[int], n_values: int, registers: int) -> int:
-    """The loads and stores a register allocator with ``registers`` registers and perfect foresight
-    needs for ``order`` (Belady: the value read furthest ahead leaves first); a value made by a
+def _spills(
+    stmts: list[_Stmt], order: list[int], n_values: int, registers: int
+) -> tuple[list[int], set[tuple[int, int]]]:
+    """Where a register allocator with ``registers`` registers and perfect foresight (Belady: the
+    value read furthest ahead leaves first) adds loads and stores in ``order``: their number at each
+    position, and the ``(position, value)`` reads that load the value first. A value made by a
     statement that reads nothing local is loaded again rather than stored."""
     at: list[list[int]] = [[] for _ in range(n_values)]
     for pos, i in enumerate(order):
@@ -271,29 +275,30 @@ def spill_estimate(stmts: list[_Stmt], order: list[int], n_values: int, register
     held: set[int] = set()
     stored = [False] * n_values
     heap: list[tuple[int, int]] = []
-    cost = 0
+    extra = [0] * len(order)
+    loaded: set[tuple[int, int]] = set()
 
     def next_use(v: int) -> int:
         return at[v][ptr[v]] if ptr[v] < len(at[v]) else never
 
-    def hold(v: int) -> None:
-        nonlocal cost
+    def hold(v: int, pos: int) -> None:
         while len(held) >= registers:
             key, w = heapq.heappop(heap)
             if w in held and -key == next_use(w):
                 held.discard(w)
                 if not stored[w] and not reloadable[w]:
                     stored[w] = True
-                    cost += 1
+                    extra[pos] += 1
         held.add(v)
         heapq.heappush(heap, (-next_use(v), v))
 
-    for i in order:
+    for pos, i in enumerate(order):
         s = stmts[i]
         for v in s.uses:
             if v not in held:
-                cost += 1
-                hold(v)
+                extra[pos] += 1
+                loaded.add((pos, v))
+                hold(v, pos)
         for v in s.uses:
             ptr[v] += 1
             if next_use(v) == never:
@@ -302,32 +307,73 @@ def spill_estimate(stmts: list[_Stmt], order: list[int], n_values: int, register
                 heapq.heappush(heap, (-next_use(v), v))
         for v in s.defs:
             if next_use(v) != never:
-                hold(v)
-    return cost
+                hold(v, pos)
+    return extra, loaded
 
 
-#: The orders tried: (room, tie-break); the one with the fewest estimated spills is kept.
+def estimated_cycles(stmts: list[_Stmt], order: list[int], n_values: int, core: Core) -> float:
+    """The cycles ``order`` takes on a model of an out-of-order core: each statement (and each load
+    or store the register allocator adds, :func:`_spills`) takes an issue slot (``core.width`` a
+    cycle) and an entry of a reorder window of ``core.window`` instructions retired in order; it
+    starts once its operands are ready (a reloaded one ``core.load`` cycles later) and takes its
+    latency (:func:`_latency`)."""
+    extra, loaded = _spills(stmts, order, n_values, core.registers)
+    ready = [0.0] * n_values
+    retired: list[float] = []  # when each instruction slot leaves the window
+    issue = last = 0.0
+    for pos, i in enumerate(order):
+        s = stmts[i]
+        slots = 1 + extra[pos]
+        for _ in range(slots):
+            if len(retired) >= core.window:
+                issue = max(issue, retired[len(retired) - core.window])
+            issue += 1.0 / core.width
+            retired.append(0.0)
+        start = issue
+        for v in s.uses:
+            start = max(start, ready[v] + (core.load if (pos, v) in loaded else 0))
+        done = start + _latency(s)
+        for v in s.defs:
+            ready[v] = done
+        last = max(last, done)
+        retired[len(retired) - slots :] = [last] * slots
+    return last
+
+
+@dataclass(frozen=True)
+class Core:
+    """The core :func:`estimated_cycles` models: registers for the values, instructions issued a
+    cycle, the reorder window, a reload's latency. The defaults are a recent x86-64 (AVX-512's 32
+    vector registers, four floating-point pipes, a window of a few hundred); the Cortex-M4F's FPU
+    also has 32 registers (single precision)."""
+
+    registers: int = 32
+    width: int = 4
+    window: int = 224
+    load: int = 5
+
+
+#: The orders tried beside CasADi's: (live values below which the longest chain goes first, ties
+#: broken by the longest chain rather than CasADi's order).
 CANDIDATES = ((0, True), (0, False), (32, False))
-#: The registers the estimate assumes: x86-64 with AVX-512 and the Cortex-M4F's FPU both have 32
-#: (AVX2 has 16; the choice among the orders barely moves with it).
-REGISTERS = 32
 #: Kernels of more statements keep CasADi's order: trying the others takes seconds per ten thousand
 #: statements, and on every kernel this large we measured (the RNEA derivatives of the 30- and
-#: 60-link chains, g1, talos) CasADi's order had the fewest estimated spills.
+#: 60-link chains, g1, talos) CasADi's order came out best.
 LARGEST = 60_000
 
 
-def best_order(stmts: list[_Stmt], n_values: int, registers: int = REGISTERS) -> list[int]:
-    """Of the given order and each of :data:`CANDIDATES`, the one with the fewest estimated spills
-    (:func:`spill_estimate`); the given order on a tie."""
+def best_order(stmts: list[_Stmt], n_values: int, core: Core | None = None) -> list[int]:
+    """Of the given order and each of :data:`CANDIDATES`, the one of the fewest estimated cycles
+    (:func:`estimated_cycles`); the given order on a tie."""
+    core = core or Core()
     best = list(range(len(stmts)))
-    fewest = spill_estimate(stmts, best, n_values, registers)
+    fewest = estimated_cycles(stmts, best, n_values, core)
     graph = _Graph.of(stmts, n_values)
     for room, by_height in CANDIDATES:
         order = _order(graph, room, by_height)
-        spills = spill_estimate(stmts, order, n_values, registers)
-        if spills < fewest:
-            best, fewest = order, spills
+        cycles = estimated_cycles(stmts, order, n_values, core)
+        if cycles < fewest:
+            best, fewest = order, cycles
     return best
 
 

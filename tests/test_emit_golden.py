@@ -158,7 +158,7 @@ def test_every_argument_is_read_and_every_result_stored_without_a_null_test():
     port go, and nothing else of its statements changes."""
     code = make_kernel(CASES["literal"], "m_literal_", "m_real", "M").code
     assert "!=0" not in code and "? arg" not in code
-    assert "  res[0][1]=a0;" in code and "  a2=arg[0][1];" in code
+    assert re.search(r"^  res\[0\]\[1\]=a\d+;$", code, re.M) and re.search(r"^  a\d+=arg\[0\]\[1\];$", code, re.M)
     assert drop_null_guards("  if (res[1]!=0) res[1][4]=a3;\n  a5=arg[2]? arg[2][0] : 0;") == (
         "  res[1][4]=a3;\n  a5=arg[2][0];"
     )

@@ -106,9 +106,9 @@ def test_a_scheduled_kernel_gives_the_same_bits(tmp_path, monkeypatch, seed):
         np.testing.assert_allclose(got[k], ref, rtol=1e-12, atol=1e-12)
 
 
-def test_the_order_kept_has_the_fewest_estimated_spills():
-    """The scheduler keeps CasADi's order unless a candidate spills less, and on a real kernel (a
-    15-link chain's mass matrix) a candidate does."""
+def test_the_order_kept_takes_the_fewest_estimated_cycles():
+    """The scheduler keeps CasADi's order unless a candidate takes fewer estimated cycles, and on a
+    real kernel (a 15-link chain's mass matrix) a candidate does."""
     dyn = TreeDynamics(parse(chain_urdf(15)))
     q = ca.SX.sym("q", dyn.nq)
     fn = ca.Function("g", [q], [dyn.mass_matrix(q)], {"cse": True})
@@ -119,8 +119,13 @@ def test_the_order_kept_has_the_fewest_estimated_spills():
     assert parsed is not None
     given = list(range(len(parsed.stmts)))
     best = schedule.best_order(parsed.stmts, parsed.n_values)
-    cost = [schedule.spill_estimate(parsed.stmts, o, parsed.n_values, schedule.REGISTERS) for o in (given, best)]
-    assert cost[1] < 0.8 * cost[0]
+    core = schedule.Core()
+    cycles = [schedule.estimated_cycles(parsed.stmts, o, parsed.n_values, core) for o in (given, best)]
+    assert cycles[1] < 0.85 * cycles[0]
+    graph = schedule._Graph.of(parsed.stmts, parsed.n_values)
+    for room, by_height in schedule.CANDIDATES:
+        order = schedule._order(graph, room, by_height)
+        assert cycles[1] <= schedule.estimated_cycles(parsed.stmts, order, parsed.n_values, core)
 
 
 def test_a_body_it_does_not_understand_is_left_as_it_is():
