@@ -16,9 +16,10 @@ the locals:
   one that only makes a new value), ties broken by that chain or by CasADi's order;
 - a statement that reads no local (an input element, a sine of the hoisted table, a literal) comes
   just before the first statement that reads what it makes;
-- of CasADi's order and the candidates (:data:`CANDIDATES`), the one that takes the fewest cycles
-  on a model of an out-of-order core (:func:`estimated_cycles`: issue width, reorder window,
-  latencies, and the loads and stores a register allocator with perfect foresight adds) is kept;
+- of CasADi's order and the candidates (:data:`CANDIDATES`) that need no more loads and stores
+  than it, the one that takes the fewest cycles on a model of an out-of-order core
+  (:func:`estimated_cycles`: issue width, reorder window, latencies, and the loads and stores a
+  register allocator with perfect foresight adds) is kept;
 - the locals are then named again, a name reused as soon as its value has been read for the last time.
 
 The operations and their operands are the same, so the results are the same to the bit wherever the
@@ -363,14 +364,18 @@ LARGEST = 60_000
 
 
 def best_order(stmts: list[_Stmt], n_values: int, core: Core | None = None) -> list[int]:
-    """Of the given order and each of :data:`CANDIDATES`, the one of the fewest estimated cycles
-    (:func:`estimated_cycles`); the given order on a tie."""
+    """Of the given order and each of :data:`CANDIDATES` that needs no more loads and stores than it
+    (:func:`_spills`: an in-order core such as the Cortex-M4 pays each of them), the one of the
+    fewest estimated cycles (:func:`estimated_cycles`); the given order on a tie."""
     core = core or Core()
     best = list(range(len(stmts)))
+    spills = sum(_spills(stmts, best, n_values, core.registers)[0])
     fewest = estimated_cycles(stmts, best, n_values, core)
     graph = _Graph.of(stmts, n_values)
     for room, by_height in CANDIDATES:
         order = _order(graph, room, by_height)
+        if sum(_spills(stmts, order, n_values, core.registers)[0]) > spills:
+            continue
         cycles = estimated_cycles(stmts, order, n_values, core)
         if cycles < fewest:
             best, fewest = order, cycles
