@@ -144,8 +144,9 @@ def make_kernel(
         pair: each sine and cosine of one value as one ``{MACRO}_SINCOS`` (:func:`pair_sincos`),
             before the statements are ordered and split into parts, and those of the inputs all at
             once in each part (:func:`hoist_sincos`); off, CasADi's statements as they are.
-        schedule: the statements in the order that needs the fewest registers of those tried
-            (:mod:`codegen.schedule`), before the split; off, CasADi's order.
+        schedule: the statements in the order of those tried that takes the fewest estimated cycles
+            without more loads and stores than CasADi's (:mod:`codegen.schedule`), before the split;
+            off, CasADi's order.
     """
     raw = casadi_c(fn)
     renames = dict(re.findall(r"#define (casadi_\w+) CASADI_PREFIX\((\w+)\)", raw))

@@ -4,7 +4,8 @@ CasADi writes an expression graph's statements in the order it walked the graph:
 computed where its first reader needed it, and each output is stored where its expression was
 finished. In a long kernel many values are then alive at once, more than a processor has registers,
 and the compiler spills them to the stack: GCC allocates registers in the order the statements come
-and, at its default settings on x86 and ARM, does not reorder them first to need fewer.
+and, on x86-64 at its default settings, does not reorder them first to need fewer (on ARM it does,
+``-fsched-pressure``, which is why the Cortex-M4's instruction counts barely move).
 :func:`schedule_body` keeps every statement as it is and changes only their order and the names of
 the locals:
 
@@ -48,6 +49,7 @@ class _Stmt:
     defs: list[int] = field(default_factory=list)
     uses: list[int] = field(default_factory=list)  # distinct values read
     after: set[int] = field(default_factory=set)  # statements that must come first (memory order)
+    latency: int = 4  # cycles from its operands to its result (:func:`_latency`)
 
 
 @dataclass
@@ -73,7 +75,12 @@ def _split(line: str) -> list[str] | None:
     return parts
 
 
-def _parse(body: list[str], declaration: re.Pattern[str]) -> _Parsed | None:
+def parse_body(body: list[str], real: str) -> _Parsed | None:
+    """One function's body as statements, each with the values it makes and reads and the memory
+    order it must keep, after a prologue (its declarations of locals dropped) and before a closing
+    ``return 0;``; None when a line is not of the forms understood (``target=expression`` or a
+    sine-cosine call, several to a line) or a local is read before it is made."""
+    declaration = re.compile(rf"  {re.escape(real)} a\d+(?:, a\d+)*;")
     k = 0
     while k < len(body) and _split(body[k]) is None:  # declarations, (void) casts
         k += 1
@@ -114,6 +121,7 @@ def _parse(body: list[str], declaration: re.Pattern[str]) -> _Parsed | None:
                 else:
                     return None  # read before it is made
             s.pieces.append(text[pos:])
+            s.latency = _latency(text)
             written = None
             for m in _MEMORY.finditer(text):
                 loc = m.group(0)
@@ -134,8 +142,8 @@ def _parse(body: list[str], declaration: re.Pattern[str]) -> _Parsed | None:
     return _Parsed(prologue, stmts, epilogue, n_values)
 
 
-def _latency(s: _Stmt) -> int:
-    text = "".join(s.pieces)
+def _latency(text: str) -> int:
+    """A statement's latency on the modelled core: a sine 20 cycles, a division or root 12, else 4."""
     if "SINCOS" in text or "_SIN(" in text or "_COS(" in text:
         return 20
     if "/" in text or "SQRT" in text:
@@ -179,7 +187,7 @@ class _Graph:
                 succ[p].append(i)
         height = [0] * n
         for i in range(n - 1, -1, -1):
-            height[i] = _latency(stmts[i]) + max((height[j] for j in succ[i]), default=0)
+            height[i] = stmts[i].latency + max((height[j] for j in succ[i]), default=0)
         return cls(stmts, maker, users, floating, succ, waiting, height)
 
 
@@ -312,13 +320,19 @@ def _spills(
     return extra, loaded
 
 
-def estimated_cycles(stmts: list[_Stmt], order: list[int], n_values: int, core: Core) -> float:
+def estimated_cycles(
+    stmts: list[_Stmt],
+    order: list[int],
+    n_values: int,
+    core: Core,
+    spills: tuple[list[int], set[tuple[int, int]]] | None = None,
+) -> float:
     """The cycles ``order`` takes on a model of an out-of-order core: each statement (and each load
     or store the register allocator adds, :func:`_spills`) takes an issue slot (``core.width`` a
     cycle) and an entry of a reorder window of ``core.window`` instructions retired in order; it
     starts once its operands are ready (a reloaded one ``core.load`` cycles later) and takes its
-    latency (:func:`_latency`)."""
-    extra, loaded = _spills(stmts, order, n_values, core.registers)
+    latency (:func:`_latency`). ``spills``: :func:`_spills` of ``order``, when already known."""
+    extra, loaded = spills or _spills(stmts, order, n_values, core.registers)
     ready = [0.0] * n_values
     retired: list[float] = []  # when each instruction slot leaves the window
     issue = last = 0.0
@@ -333,7 +347,7 @@ def estimated_cycles(stmts: list[_Stmt], order: list[int], n_values: int, core: 
         start = issue
         for v in s.uses:
             start = max(start, ready[v] + (core.load if (pos, v) in loaded else 0))
-        done = start + _latency(s)
+        done = start + s.latency
         for v in s.defs:
             ready[v] = done
         last = max(last, done)
@@ -369,14 +383,16 @@ def best_order(stmts: list[_Stmt], n_values: int, core: Core | None = None) -> l
     fewest estimated cycles (:func:`estimated_cycles`); the given order on a tie."""
     core = core or Core()
     best = list(range(len(stmts)))
-    spills = sum(_spills(stmts, best, n_values, core.registers)[0])
-    fewest = estimated_cycles(stmts, best, n_values, core)
+    spilled = _spills(stmts, best, n_values, core.registers)
+    limit = sum(spilled[0])
+    fewest = estimated_cycles(stmts, best, n_values, core, spilled)
     graph = _Graph.of(stmts, n_values)
     for room, by_height in CANDIDATES:
         order = _order(graph, room, by_height)
-        if sum(_spills(stmts, order, n_values, core.registers)[0]) > spills:
+        spilled = _spills(stmts, order, n_values, core.registers)
+        if sum(spilled[0]) > limit:
             continue
-        cycles = estimated_cycles(stmts, order, n_values, core)
+        cycles = estimated_cycles(stmts, order, n_values, core, spilled)
         if cycles < fewest:
             best, fewest = order, cycles
     return best
@@ -385,10 +401,9 @@ def best_order(stmts: list[_Stmt], n_values: int, core: Core | None = None) -> l
 def schedule_body(body: list[str], real: str) -> list[str]:
     """One function's body (the lines between its braces) with its statements reordered and its locals
     renamed (see the module's docstring); unchanged when any line is not of the forms understood."""
-    declaration = re.compile(rf"  {re.escape(real)} a\d+(?:, a\d+)*;")
     if len(body) > LARGEST:  # (a line holds at most a statement or two)
         return body
-    parsed = _parse(body, declaration)
+    parsed = parse_body(body, real)
     if parsed is None or len(parsed.stmts) < 2:
         return body
     order = best_order(parsed.stmts, parsed.n_values)

@@ -4,7 +4,6 @@ bodies it does not understand left alone."""
 from __future__ import annotations
 
 import functools
-import re
 import subprocess
 
 import casadi as ca
@@ -115,7 +114,7 @@ def test_the_order_kept_takes_the_fewest_estimated_cycles():
     code = make_kernel(fn, "m_g_", "m_real", "M", schedule=False).code
     body = code[code.index("static int m_g_f0(") :].split("\n")[1:]
     body = body[: body.index("}")]
-    parsed = schedule._parse(body, re.compile(r"  m_real a\d+(?:, a\d+)*;"))
+    parsed = schedule.parse_body(body, "m_real")
     assert parsed is not None
     given = list(range(len(parsed.stmts)))
     best = schedule.best_order(parsed.stmts, parsed.n_values)
@@ -148,7 +147,7 @@ def test_a_work_slot_keeps_the_order_of_its_reads_and_writes():
         "  res[0][0]=(a2+a0);",
         "  res[0][1]=a1;",  # a store ready early: it would pull its load before the write
     ]
-    parsed = schedule._parse(body, re.compile(r"  m_real a\d+(?:, a\d+)*;"))
+    parsed = schedule.parse_body(body, "m_real")
     assert parsed is not None
     graph = schedule._Graph.of(parsed.stmts, parsed.n_values)
     for room, by_height in schedule.CANDIDATES:
